@@ -1,0 +1,2 @@
+//! sinew
+pub mod math;

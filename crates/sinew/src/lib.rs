@@ -1,2 +1,17 @@
-//! sinew
+//! # sinew
+//!
+//! Inverse kinematics for characters (BVH motion capture) and robot arms (URDF).
+#![warn(missing_docs)]
+#![deny(unsafe_code)]
+
+pub mod config;
+pub mod kinematics;
 pub mod math;
+pub mod model;
+
+/// The names most programs need.
+pub mod prelude {
+    pub use crate::kinematics::{Workspace, forward_kinematics};
+    pub use crate::math::{Iso3, Quat, Real, Vec3};
+    pub use crate::model::{Chain, FrameId, JointId, JointKind, JointLimit, Model, ModelBuilder};
+}

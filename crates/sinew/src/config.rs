@@ -1,0 +1,273 @@
+//! Configurations (`q`, length `nq`) and tangent steps (`v`, length `nv`): neutral, random,
+//! integrate, difference, limits. See [`crate::model`] for the layout.
+
+use crate::math::{Quat, Real, Rng, Vec3, exp_so3, log_so3};
+use crate::model::{JointKind, JointLimit, Model};
+use nalgebra as na;
+
+/// Errors in a configuration given by the caller.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ConfigError {
+    /// Wrong length.
+    #[error("configuration has {found} values, the model needs {expected}")]
+    Length {
+        /// nq of the model.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
+    /// NaN or infinite value.
+    #[error("configuration value {index} (joint '{joint}') is not finite")]
+    NotFinite {
+        /// Index in q.
+        index: usize,
+        /// Joint owning it.
+        joint: String,
+    },
+    /// A quaternion far from unit length (or zero).
+    #[error("joint '{joint}': quaternion has length {norm}, expected 1")]
+    NotUnit {
+        /// Joint.
+        joint: String,
+        /// Its norm.
+        norm: Real,
+    },
+}
+
+pub(crate) fn quat_at(q: &[Real], i: usize) -> Quat {
+    Quat::new_unchecked(na::Quaternion::new(q[i + 3], q[i], q[i + 1], q[i + 2]))
+}
+
+pub(crate) fn set_quat(q: &mut [Real], i: usize, r: &Quat) {
+    let c = r.coords; // x, y, z, w
+    q[i..i + 4].copy_from_slice(&[c[0], c[1], c[2], c[3]]);
+}
+
+/// Swing-twist split of `r` about the unit `axis`: returns (swing rotation vector, twist angle).
+pub fn swing_twist(r: &Quat, axis: &Vec3) -> (Vec3, Real) {
+    let r = if r.w < 0.0 {
+        Quat::new_unchecked(-r.into_inner())
+    } else {
+        *r
+    };
+    let v = r.imag();
+    let p = axis * v.dot(axis);
+    let twist_angle = 2.0 * p.dot(axis).atan2(r.w);
+    let twist = exp_so3(&(axis * twist_angle));
+    let swing = r * twist.inverse();
+    (log_so3(&swing), twist_angle)
+}
+
+impl Model {
+    /// The neutral configuration: every angle and displacement zero, every rotation identity.
+    pub fn neutral(&self) -> Vec<Real> {
+        let mut q = vec![0.0; self.nq];
+        for j in &self.joints {
+            match j.kind {
+                JointKind::Spherical => q[j.q_index + 3] = 1.0,
+                JointKind::Free => q[j.q_index + 6] = 1.0,
+                _ => {}
+            }
+        }
+        q
+    }
+
+    /// A random configuration within limits, reproducible from `seed`. Unlimited revolute
+    /// joints take angles in [-pi, pi], unlimited prismatic ones in [-1, 1], free joints a
+    /// translation in [-1, 1]^3; rotations are uniform, then limited.
+    pub fn random(&self, seed: u64) -> Vec<Real> {
+        let mut rng = Rng::new(seed);
+        self.random_with(&mut rng)
+    }
+
+    /// A random configuration drawn from `rng` (see [`Model::random`]).
+    pub fn random_with(&self, rng: &mut Rng) -> Vec<Real> {
+        let mut q = self.neutral();
+        for j in &self.joints {
+            let i = j.q_index;
+            match (&j.kind, &j.limit) {
+                (JointKind::Revolute { .. }, JointLimit::Range { lower, upper }) => {
+                    q[i] = rng.range(lower.max(-1e3), upper.min(1e3))
+                }
+                (JointKind::Prismatic { .. }, JointLimit::Range { lower, upper }) => {
+                    q[i] = rng.range(lower.max(-1e3), upper.min(1e3))
+                }
+                (JointKind::Revolute { .. }, _) => {
+                    q[i] = rng.range(-std::f64::consts::PI, std::f64::consts::PI)
+                }
+                (JointKind::Prismatic { .. }, _) => q[i] = rng.range(-1.0, 1.0),
+                (JointKind::Spherical, _) => set_quat(&mut q, i, &rng.rotation()),
+                (JointKind::Free, _) => {
+                    for k in 0..3 {
+                        q[i + k] = rng.range(-1.0, 1.0);
+                    }
+                    set_quat(&mut q, i + 3, &rng.rotation());
+                }
+                (JointKind::Fixed, _) => {}
+            }
+        }
+        self.clamp_to_limits(&mut q);
+        q
+    }
+
+    /// `q_out = q ⊕ v`: moves `q` by the tangent step `v` (rotations through the exponential map).
+    pub fn integrate(&self, q: &[Real], v: &[Real], q_out: &mut [Real]) {
+        q_out.copy_from_slice(q);
+        self.integrate_in_place(q_out, v, 1.0);
+    }
+
+    /// `q = q ⊕ (scale * v)`, in place.
+    pub fn integrate_in_place(&self, q: &mut [Real], v: &[Real], scale: Real) {
+        for j in &self.joints {
+            let (i, k) = (j.q_index, j.v_index);
+            match j.kind {
+                JointKind::Fixed => {}
+                JointKind::Revolute { .. } | JointKind::Prismatic { .. } => q[i] += scale * v[k],
+                JointKind::Spherical => {
+                    let w = Vec3::new(v[k], v[k + 1], v[k + 2]) * scale;
+                    let r = quat_at(q, i) * exp_so3(&w);
+                    set_quat(q, i, &r.renormalize_fast_copy());
+                }
+                JointKind::Free => {
+                    for a in 0..3 {
+                        q[i + a] += scale * v[k + a];
+                    }
+                    let w = Vec3::new(v[k + 3], v[k + 4], v[k + 5]) * scale;
+                    let r = quat_at(q, i + 3) * exp_so3(&w);
+                    set_quat(q, i + 3, &r.renormalize_fast_copy());
+                }
+            }
+        }
+    }
+
+    /// The step `v` with `integrate(q0, v) == q1` (rotations through the logarithm, so each
+    /// rotational part has angle at most pi).
+    pub fn difference(&self, q0: &[Real], q1: &[Real], v: &mut [Real]) {
+        for j in &self.joints {
+            let (i, k) = (j.q_index, j.v_index);
+            match j.kind {
+                JointKind::Fixed => {}
+                JointKind::Revolute { .. } | JointKind::Prismatic { .. } => v[k] = q1[i] - q0[i],
+                JointKind::Spherical => {
+                    let w = log_so3(&(quat_at(q0, i).inverse() * quat_at(q1, i)));
+                    v[k..k + 3].copy_from_slice(w.as_slice());
+                }
+                JointKind::Free => {
+                    for a in 0..3 {
+                        v[k + a] = q1[i + a] - q0[i + a];
+                    }
+                    let w = log_so3(&(quat_at(q0, i + 3).inverse() * quat_at(q1, i + 3)));
+                    v[k + 3..k + 6].copy_from_slice(w.as_slice());
+                }
+            }
+        }
+    }
+
+    /// Checks length, finiteness and unit quaternions (to 1e-6, then renormalises them).
+    pub fn check_config(&self, q: &mut [Real]) -> Result<(), ConfigError> {
+        if q.len() != self.nq {
+            return Err(ConfigError::Length {
+                expected: self.nq,
+                found: q.len(),
+            });
+        }
+        for j in &self.joints {
+            for index in j.q_index..j.q_index + j.kind.nq() {
+                if !q[index].is_finite() {
+                    return Err(ConfigError::NotFinite {
+                        index,
+                        joint: j.name.clone(),
+                    });
+                }
+            }
+            let qi = match j.kind {
+                JointKind::Spherical => j.q_index,
+                JointKind::Free => j.q_index + 3,
+                _ => continue,
+            };
+            let norm = (q[qi..qi + 4]).iter().map(|x| x * x).sum::<Real>().sqrt();
+            if (norm - 1.0).abs() > 1e-6 {
+                return Err(ConfigError::NotUnit {
+                    joint: j.name.clone(),
+                    norm,
+                });
+            }
+            for x in &mut q[qi..qi + 4] {
+                *x /= norm;
+            }
+        }
+        Ok(())
+    }
+
+    /// True when `q` satisfies every joint limit to within `tol`.
+    pub fn within_limits(&self, q: &[Real], tol: Real) -> bool {
+        self.joints.iter().all(|j| match (&j.kind, &j.limit) {
+            (_, JointLimit::None) => true,
+            (_, JointLimit::Range { lower, upper }) => {
+                q[j.q_index] >= lower - tol && q[j.q_index] <= upper + tol
+            }
+            (
+                JointKind::Spherical,
+                JointLimit::SwingTwist {
+                    axis,
+                    swing,
+                    twist_min,
+                    twist_max,
+                },
+            ) => {
+                let (s, t) = swing_twist(&quat_at(q, j.q_index), axis);
+                s.norm() <= swing + tol && t >= twist_min - tol && t <= twist_max + tol
+            }
+            _ => true,
+        })
+    }
+
+    /// Projects `q` onto the joint limits (ranges clamped; swing and twist clamped separately).
+    pub fn clamp_to_limits(&self, q: &mut [Real]) {
+        for j in &self.joints {
+            self.clamp_joint(j, q);
+        }
+    }
+
+    pub(crate) fn clamp_joint(&self, j: &crate::model::Joint, q: &mut [Real]) {
+        match (&j.kind, &j.limit) {
+            (_, JointLimit::Range { lower, upper }) => {
+                q[j.q_index] = q[j.q_index].clamp(*lower, *upper)
+            }
+            (
+                JointKind::Spherical,
+                JointLimit::SwingTwist {
+                    axis,
+                    swing,
+                    twist_min,
+                    twist_max,
+                },
+            ) => {
+                let r = quat_at(q, j.q_index);
+                let (mut s, t) = swing_twist(&r, axis);
+                let tc = t.clamp(*twist_min, *twist_max);
+                let sn = s.norm();
+                if sn <= *swing && tc == t {
+                    return;
+                }
+                if sn > *swing {
+                    s *= swing / sn;
+                }
+                let r = exp_so3(&s) * exp_so3(&(axis.into_inner() * tc));
+                set_quat(q, j.q_index, &r);
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Renormalisation helper for unit quaternions after many small steps.
+trait Renorm {
+    fn renormalize_fast_copy(self) -> Self;
+}
+impl Renorm for Quat {
+    #[inline]
+    fn renormalize_fast_copy(self) -> Self {
+        Quat::new_normalize(self.into_inner())
+    }
+}

@@ -1,0 +1,228 @@
+//! The one forward-kinematics routine, the one analytic Jacobian routine, and a
+//! finite-difference Jacobian to check it against.
+
+use crate::config::quat_at;
+use crate::math::{Iso3, Quat, Real, Vec3, log_so3};
+use crate::model::{Chain, Direction, FrameId, JointId, JointKind, Model};
+use nalgebra as na;
+
+/// Everything forward kinematics writes: the world pose of every joint. Sized from the model
+/// once and reused; [`forward_kinematics`] allocates nothing.
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    /// `world_from_joint[j]`: pose of joint `j` in the world.
+    pub world_from_joint: Vec<Iso3>,
+}
+
+impl Workspace {
+    /// A workspace sized for `model`.
+    pub fn new(model: &Model) -> Self {
+        Workspace {
+            world_from_joint: vec![Iso3::identity(); model.joints().len()],
+        }
+    }
+    /// World pose of a joint (after [`forward_kinematics`]).
+    #[inline]
+    pub fn joint_pose(&self, j: JointId) -> &Iso3 {
+        &self.world_from_joint[j.0]
+    }
+    /// World pose of a frame (after [`forward_kinematics`]).
+    #[inline]
+    pub fn frame_pose(&self, model: &Model, f: FrameId) -> Iso3 {
+        let fr = model.frame_info(f);
+        match fr.joint {
+            Some(j) => self.world_from_joint[j.0] * fr.joint_from_frame,
+            None => fr.joint_from_frame,
+        }
+    }
+    /// World position of a frame.
+    #[inline]
+    pub fn frame_position(&self, model: &Model, f: FrameId) -> Vec3 {
+        self.frame_pose(model, f).translation.vector
+    }
+}
+
+/// The motion of a joint for its coordinates `qj` (`q[q_index ..]`).
+#[inline]
+pub fn joint_motion(kind: &JointKind, qj: &[Real]) -> Iso3 {
+    match kind {
+        JointKind::Fixed => Iso3::identity(),
+        JointKind::Revolute { axis } => Iso3::from_parts(
+            na::Translation3::identity(),
+            Quat::from_axis_angle(axis, qj[0]),
+        ),
+        JointKind::Prismatic { axis } => Iso3::from_parts(
+            na::Translation3::from(axis.into_inner() * qj[0]),
+            Quat::identity(),
+        ),
+        JointKind::Spherical => Iso3::from_parts(na::Translation3::identity(), quat_at(qj, 0)),
+        JointKind::Free => {
+            Iso3::from_parts(na::Translation3::new(qj[0], qj[1], qj[2]), quat_at(qj, 3))
+        }
+    }
+}
+
+#[inline]
+fn update_joint(model: &Model, q: &[Real], ws: &mut Workspace, i: usize) {
+    let j = &model.joints()[i];
+    let local = j.parent_from_joint * joint_motion(&j.kind, &q[j.q_index..]);
+    ws.world_from_joint[i] = match j.parent {
+        Some(p) => ws.world_from_joint[p.0] * local,
+        None => local,
+    };
+}
+
+/// Forward kinematics: the world pose of every joint for configuration `q` (length `nq`, unit
+/// quaternions; see [`Model::check_config`]). Allocates nothing.
+pub fn forward_kinematics(model: &Model, q: &[Real], ws: &mut Workspace) {
+    debug_assert_eq!(q.len(), model.nq());
+    for i in 0..model.joints().len() {
+        update_joint(model, q, ws, i);
+    }
+}
+
+/// Forward kinematics of the sub-tree of `root` only (its ancestors' poses must be current).
+pub fn forward_kinematics_subtree(model: &Model, q: &[Real], ws: &mut Workspace, root: JointId) {
+    for i in root.0..model.subtree_end(root) {
+        update_joint(model, q, ws, i);
+    }
+}
+
+/// Calls `f(k, linear, angular)` for each degree of freedom `k` of joint `j`: the world-frame
+/// velocity of the world point `p` (linear) and the angular velocity (angular) per unit of the
+/// tangent coordinate `v[v_index + k]`. A revolute joint gives `(a x (p - o), a)`; a ball joint
+/// three such columns with the axes of its own frame; a prismatic joint `(a, 0)`.
+#[inline]
+pub fn joint_columns(
+    model: &Model,
+    ws: &Workspace,
+    q: &[Real],
+    j: JointId,
+    p: &Vec3,
+    mut f: impl FnMut(usize, Vec3, Vec3),
+) {
+    let joint = &model.joints()[j.0];
+    let x = &ws.world_from_joint[j.0];
+    let o = x.translation.vector;
+    let r = p - o;
+    match &joint.kind {
+        JointKind::Fixed => {}
+        JointKind::Revolute { axis } => {
+            let a = x.rotation * axis.into_inner();
+            f(0, a.cross(&r), a);
+        }
+        JointKind::Prismatic { axis } => {
+            f(0, x.rotation * axis.into_inner(), Vec3::zeros());
+        }
+        JointKind::Spherical => {
+            let m = x.rotation.to_rotation_matrix();
+            for k in 0..3 {
+                let a: Vec3 = m.matrix().column(k).into();
+                f(k, a.cross(&r), a);
+            }
+        }
+        JointKind::Free => {
+            let local_rot = quat_at(q, joint.q_index + 3);
+            let placement = (x.rotation * local_rot.inverse()).to_rotation_matrix();
+            for k in 0..3 {
+                f(k, placement.matrix().column(k).into(), Vec3::zeros());
+            }
+            let m = x.rotation.to_rotation_matrix();
+            for k in 0..3 {
+                let a: Vec3 = m.matrix().column(k).into();
+                f(3 + k, a.cross(&r), a);
+            }
+        }
+    }
+}
+
+/// The geometric Jacobian of the chain's effector frame with the base held: a 6 x `chain.nv`
+/// matrix, rows `[linear; angular]` in world coordinates, columns in chain order (each joint's
+/// DOFs in its own order). `Up` joints enter with the opposite sign. Call after
+/// [`forward_kinematics`]; `out` is resized (no allocation when already that size).
+pub fn chain_jacobian(
+    model: &Model,
+    ws: &Workspace,
+    q: &[Real],
+    chain: &Chain,
+    out: &mut na::DMatrix<Real>,
+) {
+    let n = chain.nv(model);
+    if out.shape() != (6, n) {
+        *out = na::DMatrix::zeros(6, n);
+    }
+    let p = ws.frame_position(model, chain.effector);
+    let mut col = 0;
+    for cj in &chain.joints {
+        let s = if cj.dir == Direction::Up { -1.0 } else { 1.0 };
+        joint_columns(model, ws, q, cj.joint, &p, |k, lin, ang| {
+            let c = col + k;
+            out.fixed_view_mut::<3, 1>(0, c).copy_from(&(lin * s));
+            out.fixed_view_mut::<3, 1>(3, c).copy_from(&(ang * s));
+        });
+        col += model.joint(cj.joint).kind.nv();
+    }
+}
+
+/// Moves the chain's anchor (a free joint above base and effector) so that the base frame is at
+/// `world_from_base` again, then updates the anchor's sub-tree. A chain without an anchor is left
+/// as it is. Call after [`forward_kinematics`] of the changed `q`.
+pub fn anchor_base(
+    model: &Model,
+    q: &mut [Real],
+    ws: &mut Workspace,
+    chain: &Chain,
+    world_from_base: &Iso3,
+) {
+    let Some(a) = chain.anchor else { return };
+    let current = ws.frame_pose(model, chain.base);
+    let correction = world_from_base * current.inverse();
+    let joint = model.joint(a);
+    let world_from_placement = match joint.parent {
+        Some(p) => ws.world_from_joint[p.0] * joint.parent_from_joint,
+        None => joint.parent_from_joint,
+    };
+    let motion = world_from_placement.inverse() * correction * ws.world_from_joint[a.0];
+    let i = joint.q_index;
+    let t = motion.translation.vector;
+    q[i..i + 3].copy_from_slice(t.as_slice());
+    let c = motion.rotation.coords;
+    q[i + 3..i + 7].copy_from_slice(&[c[0], c[1], c[2], c[3]]);
+    forward_kinematics_subtree(model, q, ws, a);
+}
+
+/// Central finite-difference Jacobian of the chain's effector (same layout as
+/// [`chain_jacobian`]), each column by stepping one tangent coordinate by `±h` through
+/// [`Model::integrate`], with the base held by [`anchor_base`]. Allocates; for checks only.
+pub fn chain_jacobian_fd(model: &Model, q: &[Real], chain: &Chain, h: Real) -> na::DMatrix<Real> {
+    let n = chain.nv(model);
+    let mut out = na::DMatrix::zeros(6, n);
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, q, &mut ws);
+    let base = ws.frame_pose(model, chain.base);
+    let mut v = vec![0.0; model.nv()];
+    let mut qp = q.to_vec();
+    let mut col = 0;
+    let eval = |v: &[Real], qp: &mut Vec<Real>, ws: &mut Workspace| {
+        model.integrate(q, v, qp);
+        forward_kinematics(model, qp, ws);
+        anchor_base(model, qp, ws, chain, &base);
+        ws.frame_pose(model, chain.effector)
+    };
+    for cj in &chain.joints {
+        let joint = model.joint(cj.joint);
+        for k in 0..joint.kind.nv() {
+            v[joint.v_index + k] = h;
+            let plus = eval(&v, &mut qp, &mut ws);
+            v[joint.v_index + k] = -h;
+            let minus = eval(&v, &mut qp, &mut ws);
+            v[joint.v_index + k] = 0.0;
+            let dl = (plus.translation.vector - minus.translation.vector) / (2.0 * h);
+            let da = log_so3(&(plus.rotation * minus.rotation.inverse())) / (2.0 * h);
+            out.fixed_view_mut::<3, 1>(0, col).copy_from(&dl);
+            out.fixed_view_mut::<3, 1>(3, col).copy_from(&da);
+            col += 1;
+        }
+    }
+    out
+}

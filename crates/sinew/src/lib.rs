@@ -8,6 +8,7 @@ pub mod config;
 pub mod kinematics;
 pub mod math;
 pub mod model;
+pub mod solver;
 
 /// The names most programs need.
 pub mod prelude {

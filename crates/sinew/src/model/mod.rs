@@ -24,7 +24,7 @@ mod builder;
 mod chain;
 
 pub use builder::ModelBuilder;
-pub use chain::{Chain, ChainJoint, Direction};
+pub use chain::{Chain, ChainError, ChainJoint, Direction};
 
 use crate::math::{Iso3, Real, UnitVec3};
 use std::collections::HashMap;

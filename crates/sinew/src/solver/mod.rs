@@ -1,0 +1,558 @@
+//! The one solve interface shared by every solver in sinew.
+//!
+//! A [`Problem`] holds the goals (position, orientation, full pose or aim, each with a weight,
+//! on any joint or frame), the base frame that stays fixed, and the [`SolveOptions`]. It is
+//! validated once, outside the per-frame loop; targets are then updated in place with
+//! [`Problem::set_target`]. A [`Solver`] updates the configuration in place and returns a
+//! [`SolveReport`]: `Err` only for misuse (NaN target, size mismatch); not converging is a
+//! [`Status`], and `q` always holds the best pose found, finite and within limits.
+
+use crate::kinematics::{Workspace, forward_kinematics};
+use crate::math::{Iso3, Quat, Real, Vec3, is_finite3, log_so3};
+use crate::model::{Chain, ChainError, FrameId, JointKind, Model, ModelError};
+use std::time::Duration;
+
+/// What a goal asks of its frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Target {
+    /// The frame's origin at this world point [model units].
+    Position(Vec3),
+    /// The frame's orientation equal to this world rotation.
+    Orientation(Quat),
+    /// Both: the frame's pose equal to `world_from_frame`.
+    Pose(Iso3),
+    /// Look-at: the frame's local `axis` (unit) points at the world point `point`.
+    Aim {
+        /// Axis in the frame's own coordinates.
+        axis: Vec3,
+        /// World point to look at.
+        point: Vec3,
+    },
+}
+
+impl Target {
+    /// True when every number is finite (and the aim axis non-zero).
+    pub fn is_valid(&self) -> bool {
+        match self {
+            Target::Position(p) => is_finite3(p),
+            Target::Orientation(r) => r.coords.iter().all(|c| c.is_finite()),
+            Target::Pose(x) => {
+                is_finite3(&x.translation.vector) && x.rotation.coords.iter().all(|c| c.is_finite())
+            }
+            Target::Aim { axis, point } => {
+                is_finite3(axis) && is_finite3(point) && axis.norm() > 1e-12
+            }
+        }
+    }
+    /// The target position, if the goal has one.
+    pub fn position(&self) -> Option<Vec3> {
+        match self {
+            Target::Position(p) => Some(*p),
+            Target::Pose(x) => Some(x.translation.vector),
+            _ => None,
+        }
+    }
+    /// The target orientation, if the goal has one.
+    pub fn orientation(&self) -> Option<Quat> {
+        match self {
+            Target::Orientation(r) => Some(*r),
+            Target::Pose(x) => Some(x.rotation),
+            _ => None,
+        }
+    }
+}
+
+/// A goal on one frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Goal {
+    /// The frame to move (a joint's own frame, an end site, a link, a tool frame).
+    pub frame: FrameId,
+    /// What to reach.
+    pub target: Target,
+    /// Weight of the position rows [1/model unit] (1 by default).
+    pub position_weight: Real,
+    /// Weight of the orientation rows [1/rad] (1 by default; a robot tool often uses 0.1-1).
+    pub orientation_weight: Real,
+    /// Priority level: 0 is met first; higher levels act in the null space of lower ones
+    /// (used by the differential solvers; the others treat all goals alike).
+    pub priority: u8,
+}
+
+impl Goal {
+    /// A goal with unit weights and priority 0.
+    pub fn new(frame: FrameId, target: Target) -> Self {
+        Goal {
+            frame,
+            target,
+            position_weight: 1.0,
+            orientation_weight: 1.0,
+            priority: 0,
+        }
+    }
+    /// Rows this goal adds to a stacked residual.
+    pub fn rows(&self) -> usize {
+        match self.target {
+            Target::Position(_) | Target::Orientation(_) => 3,
+            Target::Pose(_) => 6,
+            Target::Aim { .. } => 3,
+        }
+    }
+}
+
+/// Options common to all solvers, with their defaults.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SolveOptions {
+    /// Converged when every goal's position error is below this [model units]. Default 1e-4.
+    pub position_tolerance: Real,
+    /// Converged when every goal's orientation (or aim) error is below this [rad]. Default 1e-4.
+    pub orientation_tolerance: Real,
+    /// Most iterations (one iteration: one pass / one step). Default 100.
+    pub max_iterations: usize,
+    /// Stop with [`Status::TimedOut`] after this long. Default: none.
+    pub time_budget: Option<Duration>,
+    /// Stalled when the error improves by less than this fraction over `stall_window`
+    /// iterations. Default 1e-6.
+    pub stall_ratio: Real,
+    /// Iterations over which a stall is judged. Default 10.
+    pub stall_window: usize,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            position_tolerance: 1e-4,
+            orientation_tolerance: 1e-4,
+            max_iterations: 100,
+            time_budget: None,
+            stall_ratio: 1e-6,
+            stall_window: 10,
+        }
+    }
+}
+
+/// How a solve ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Status {
+    /// Every goal within tolerance.
+    Converged,
+    /// A target lies outside the chain's reach from its base; `q` holds the closest reach found.
+    Unreachable,
+    /// Stopped at the iteration limit.
+    MaxIterations,
+    /// The error stopped improving (a local minimum, or joint limits in the way).
+    Stalled,
+    /// Stopped by the time budget.
+    TimedOut,
+}
+
+impl Status {
+    /// The name used in JSON output: `converged`, `unreachable`, `max_iterations`, `stalled`,
+    /// `timed_out`.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Status::Converged => "converged",
+            Status::Unreachable => "unreachable",
+            Status::MaxIterations => "max_iterations",
+            Status::Stalled => "stalled",
+            Status::TimedOut => "timed_out",
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// The error of one goal at the final pose.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct GoalError {
+    /// Distance from target [model units] (0 for goals without position).
+    pub position: Real,
+    /// Rotation angle from target, or aim angle [rad] (0 for position goals).
+    pub orientation: Real,
+}
+
+/// What a solve did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveReport {
+    /// How it ended.
+    pub status: Status,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Largest position error over the goals [model units].
+    pub position_error: Real,
+    /// Largest orientation error over the goals [rad].
+    pub orientation_error: Real,
+    /// Wall time of the solve.
+    pub time: Duration,
+}
+
+/// Misuse of a solver: these are errors, not statuses.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// A name lookup failed.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// A chain could not be made.
+    #[error(transparent)]
+    Chain(#[from] ChainError),
+    /// The configuration is not valid for the model.
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+    /// A target has NaN or infinite numbers.
+    #[error("goal {index} ('{frame}'): the target has a NaN or infinite number")]
+    BadTarget {
+        /// Goal index.
+        index: usize,
+        /// Frame name.
+        frame: String,
+    },
+    /// No goals.
+    #[error("the problem has no goals")]
+    NoGoals,
+    /// A goal whose frame cannot move from the base (no moving joint between them).
+    #[error("goal {index} ('{frame}'): no moving joint lies between the base and this frame")]
+    NoJoints {
+        /// Goal index.
+        index: usize,
+        /// Frame name.
+        frame: String,
+    },
+    /// The solver cannot serve this problem (e.g. two-bone with a chain of other than two bones).
+    #[error("{0}")]
+    Unsupported(String),
+    /// An option out of range.
+    #[error("option {name}: {what}")]
+    BadOption {
+        /// Option name.
+        name: &'static str,
+        /// What is wrong.
+        what: String,
+    },
+}
+
+/// Goals, base and options, validated once; targets then change in place.
+#[derive(Clone, Debug)]
+pub struct Problem {
+    base: FrameId,
+    goals: Vec<Goal>,
+    chains: Vec<Chain>,
+    reach: Vec<Real>,
+    /// Solve options.
+    pub options: SolveOptions,
+    /// Tangent indices of every DOF that some goal's chain moves, in model order.
+    dofs: Vec<usize>,
+    anchor: Option<crate::model::JointId>,
+}
+
+impl Problem {
+    /// A problem on `model` with `base` held fixed. Fails on NaN targets, unknown frames, or a goal
+    /// that no joint can move.
+    pub fn new(
+        model: &Model,
+        base: FrameId,
+        goals: Vec<Goal>,
+        options: SolveOptions,
+    ) -> Result<Problem, SolveError> {
+        if goals.is_empty() {
+            return Err(SolveError::NoGoals);
+        }
+        let mut chains = Vec::with_capacity(goals.len());
+        let mut reach = Vec::with_capacity(goals.len());
+        let mut moving = vec![false; model.nv()];
+        let mut anchor = None;
+        let q0 = model.neutral();
+        let mut ws = Workspace::new(model);
+        forward_kinematics(model, &q0, &mut ws);
+        for (index, g) in goals.iter().enumerate() {
+            if g.frame.0 >= model.frames().len() {
+                return Err(SolveError::Unsupported(format!(
+                    "goal {index}: frame id out of range"
+                )));
+            }
+            let frame = model.frame_info(g.frame).name.clone();
+            if !g.target.is_valid()
+                || !g.position_weight.is_finite()
+                || !g.orientation_weight.is_finite()
+            {
+                return Err(SolveError::BadTarget { index, frame });
+            }
+            let c = Chain::new(model, base, g.frame)?;
+            if c.joints.is_empty() {
+                return Err(SolveError::NoJoints { index, frame });
+            }
+            for cj in &c.joints {
+                let j = model.joint(cj.joint);
+                for k in 0..j.kind.nv() {
+                    moving[j.v_index + k] = true;
+                }
+            }
+            if c.anchor.is_some() {
+                anchor = c.anchor;
+            }
+            reach.push(chain_reach(model, &ws, &c));
+            chains.push(c);
+        }
+        check_options(&options)?;
+        Ok(Problem {
+            base,
+            goals,
+            chains,
+            reach,
+            options,
+            dofs: (0..model.nv()).filter(|&i| moving[i]).collect(),
+            anchor,
+        })
+    }
+
+    /// A problem from frame names: `base` and `(frame, target)` pairs, default weights and options.
+    pub fn from_names(
+        model: &Model,
+        base: &str,
+        goals: &[(&str, Target)],
+    ) -> Result<Problem, SolveError> {
+        let base = model.frame(base)?;
+        let goals = goals
+            .iter()
+            .map(|(n, t)| Ok(Goal::new(model.frame(n)?, *t)))
+            .collect::<Result<Vec<_>, ModelError>>()?;
+        Problem::new(model, base, goals, SolveOptions::default())
+    }
+
+    /// The base frame.
+    pub fn base(&self) -> FrameId {
+        self.base
+    }
+    /// The goals.
+    pub fn goals(&self) -> &[Goal] {
+        &self.goals
+    }
+    /// The chain from the base to each goal's frame.
+    pub fn chains(&self) -> &[Chain] {
+        &self.chains
+    }
+    /// The free joint moved to keep the base fixed, when a chain runs up through the hierarchy.
+    pub fn anchor(&self) -> Option<crate::model::JointId> {
+        self.anchor
+    }
+    /// Tangent indices of all DOFs moved by some goal.
+    pub fn dofs(&self) -> &[usize] {
+        &self.dofs
+    }
+    /// Largest distance from the base frame that goal `i`'s frame can reach [model units]: the sum
+    /// of the link lengths along its chain (prismatic joints at their farthest).
+    pub fn reach(&self, i: usize) -> Real {
+        self.reach[i]
+    }
+
+    /// Changes the target of goal `i` in place. NaN or infinite numbers are refused.
+    pub fn set_target(&mut self, i: usize, target: Target) -> Result<(), SolveError> {
+        if !target.is_valid() {
+            return Err(SolveError::BadTarget {
+                index: i,
+                frame: format!("#{i}"),
+            });
+        }
+        let g = self.goals.get_mut(i).ok_or(SolveError::NoGoals)?;
+        g.target = target;
+        Ok(())
+    }
+    /// Changes the weights of goal `i`.
+    pub fn set_weights(&mut self, i: usize, position: Real, orientation: Real) {
+        if let Some(g) = self.goals.get_mut(i) {
+            g.position_weight = position;
+            g.orientation_weight = orientation;
+        }
+    }
+
+    /// Checks `q` against the model (length, finite, unit quaternions) and the options.
+    pub fn validate(&self, model: &Model, q: &mut [Real]) -> Result<(), SolveError> {
+        model.check_config(q)?;
+        check_options(&self.options)?;
+        Ok(())
+    }
+
+    /// True when some position target lies beyond its chain's reach from the base (plus the
+    /// tolerance). Call after forward kinematics.
+    pub fn any_unreachable(&self, model: &Model, ws: &Workspace) -> bool {
+        let base = ws.frame_position(model, self.base);
+        self.goals
+            .iter()
+            .enumerate()
+            .any(|(i, g)| match g.target.position() {
+                Some(p) => {
+                    (p - base).norm()
+                        > self.reach[i] * (1.0 + 1e-9) + self.options.position_tolerance
+                }
+                None => false,
+            })
+    }
+
+    /// Error of goal `i` at the current FK.
+    pub fn goal_error(&self, model: &Model, ws: &Workspace, i: usize) -> GoalError {
+        let g = &self.goals[i];
+        let x = ws.frame_pose(model, g.frame);
+        match g.target {
+            Target::Position(p) => GoalError {
+                position: (p - x.translation.vector).norm(),
+                orientation: 0.0,
+            },
+            Target::Orientation(r) => GoalError {
+                position: 0.0,
+                orientation: log_so3(&(r * x.rotation.inverse())).norm(),
+            },
+            Target::Pose(t) => GoalError {
+                position: (t.translation.vector - x.translation.vector).norm(),
+                orientation: log_so3(&(t.rotation * x.rotation.inverse())).norm(),
+            },
+            Target::Aim { axis, point } => {
+                let a = x.rotation * axis.normalize();
+                let d = point - x.translation.vector;
+                let n = d.norm();
+                GoalError {
+                    position: 0.0,
+                    orientation: if n < 1e-12 {
+                        0.0
+                    } else {
+                        a.dot(&(d / n)).clamp(-1.0, 1.0).acos()
+                    },
+                }
+            }
+        }
+    }
+
+    /// Largest position and orientation errors over all goals, and the weighted squared cost
+    /// `sum_i (wp_i^2 |e_p|^2 + wo_i^2 |e_o|^2)`.
+    pub fn errors(&self, model: &Model, ws: &Workspace) -> (Real, Real, Real) {
+        let (mut p, mut o, mut cost) = (0.0 as Real, 0.0 as Real, 0.0);
+        for i in 0..self.goals.len() {
+            let e = self.goal_error(model, ws, i);
+            let g = &self.goals[i];
+            p = p.max(e.position);
+            o = o.max(e.orientation);
+            cost += (g.position_weight * e.position).powi(2)
+                + (g.orientation_weight * e.orientation).powi(2);
+        }
+        (p, o, cost)
+    }
+
+    /// True when every goal is within tolerance.
+    pub fn converged(&self, position_error: Real, orientation_error: Real) -> bool {
+        position_error <= self.options.position_tolerance
+            && orientation_error <= self.options.orientation_tolerance
+    }
+}
+
+fn check_options(o: &SolveOptions) -> Result<(), SolveError> {
+    let pos = |name: &'static str, v: Real| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(SolveError::BadOption {
+                name,
+                what: format!("must be a positive number, got {v}"),
+            })
+        }
+    };
+    pos("position_tolerance", o.position_tolerance)?;
+    pos("orientation_tolerance", o.orientation_tolerance)?;
+    if o.max_iterations == 0 || o.max_iterations > 10_000_000 {
+        return Err(SolveError::BadOption {
+            name: "max_iterations",
+            what: format!("must be in 1..=10000000, got {}", o.max_iterations),
+        });
+    }
+    if !(o.stall_ratio.is_finite() && o.stall_ratio >= 0.0) {
+        return Err(SolveError::BadOption {
+            name: "stall_ratio",
+            what: "must be finite and >= 0".into(),
+        });
+    }
+    Ok(())
+}
+
+/// Sum of link lengths along a chain: base origin -> each joint pivot -> effector origin, with
+/// prismatic joints at their farthest.
+fn chain_reach(model: &Model, ws: &Workspace, c: &Chain) -> Real {
+    let mut prev = ws.frame_position(model, c.base);
+    let mut total = 0.0;
+    for cj in &c.joints {
+        let x = ws.joint_pose(cj.joint);
+        let p = x.translation.vector;
+        total += (p - prev).norm();
+        prev = p;
+        let j = model.joint(cj.joint);
+        if let JointKind::Prismatic { .. } = j.kind {
+            total += match j.limit {
+                crate::model::JointLimit::Range { lower, upper } => lower.abs().max(upper.abs()),
+                _ => Real::INFINITY,
+            };
+        }
+    }
+    total + (ws.frame_position(model, c.effector) - prev).norm()
+}
+
+/// Tracks the best configuration seen during a solve and the stall test.
+#[derive(Clone, Debug, Default)]
+pub struct BestTracker {
+    /// Best q so far.
+    pub q: Vec<Real>,
+    /// Its cost.
+    pub cost: Real,
+    history: Vec<Real>,
+    count: usize,
+}
+
+impl BestTracker {
+    /// Resets for a new solve (no allocation once sized).
+    pub fn reset(&mut self, q: &[Real], cost: Real) {
+        self.q.clear();
+        self.q.extend_from_slice(q);
+        self.cost = cost;
+        self.history.clear();
+        self.count = 0;
+    }
+    /// Records an iterate; keeps it if it is the best.
+    pub fn offer(&mut self, q: &[Real], cost: Real) {
+        if cost < self.cost {
+            self.cost = cost;
+            self.q.copy_from_slice(q);
+        }
+    }
+    /// Records the best cost after an iteration and says whether the solve has stalled:
+    /// less than `ratio` relative improvement over the last `window` iterations.
+    pub fn stalled(&mut self, window: usize, ratio: Real) -> bool {
+        if window == 0 {
+            return false;
+        }
+        // Ring buffer of the last window + 1 best costs (allocates only when the window grows).
+        let n = window + 1;
+        let old = if self.history.len() < n {
+            self.history.push(self.cost);
+            if self.history.len() < n {
+                return false;
+            }
+            self.history[0]
+        } else {
+            self.history[self.count] = self.cost;
+            self.count = (self.count + 1) % n;
+            self.history[self.count]
+        };
+        old - self.cost <= ratio * old
+    }
+}
+
+/// A solver on the common interface.
+pub trait Solver {
+    /// Solves `problem` starting from `q`, which holds the best pose found on return (finite,
+    /// within limits). `Err` only for misuse.
+    fn solve(
+        &mut self,
+        model: &Model,
+        problem: &Problem,
+        ws: &mut Workspace,
+        q: &mut [Real],
+    ) -> Result<SolveReport, SolveError>;
+}

@@ -6,9 +6,11 @@
 
 pub mod config;
 pub mod kinematics;
+pub mod linalg;
 pub mod math;
 pub mod model;
 pub mod solver;
+pub mod task;
 
 /// The names most programs need.
 pub mod prelude {

@@ -311,7 +311,7 @@ fn validate_limit(
             JointKind::Spherical,
         ) => {
             let n = axis.norm();
-            if !(n.is_finite() && n > 1e-12) || !(0.0..=std::f64::consts::PI).contains(swing) {
+            if !(n.is_finite() && n > 1e-12 && (0.0..=std::f64::consts::PI).contains(swing)) {
                 return Err(bad(
                     name,
                     "swing-twist limit needs a unit axis and swing in [0, pi]",

@@ -1,0 +1,163 @@
+//! Small dense linear algebra on caller-owned buffers, so that solver steps allocate nothing:
+//! Cholesky solves of symmetric positive definite systems and a one-sided Jacobi SVD.
+//! Matrices are column-major slices (`a[r + c * rows]`), as in nalgebra.
+
+use crate::math::Real;
+
+/// Solves `A x = b` in place for a symmetric positive definite `n x n` matrix `a` (column-major,
+/// overwritten by its Cholesky factor). Returns `false` (leaving `b` unspecified) when `A` is not
+/// positive definite to working precision.
+pub fn cholesky_solve(a: &mut [Real], n: usize, b: &mut [Real]) -> bool {
+    debug_assert!(a.len() >= n * n && b.len() >= n);
+    for j in 0..n {
+        let mut d = a[j + j * n];
+        for k in 0..j {
+            d -= a[j + k * n] * a[j + k * n];
+        }
+        if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j + j * n] = d;
+        for i in j + 1..n {
+            let mut s = a[i + j * n];
+            for k in 0..j {
+                s -= a[i + k * n] * a[j + k * n];
+            }
+            a[i + j * n] = s / d;
+        }
+    }
+    // Forward: L y = b.
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[i + k * n] * b[k];
+        }
+        b[i] = s / a[i + i * n];
+    }
+    // Back: L^T x = y.
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= a[k + i * n] * b[k];
+        }
+        b[i] = s / a[i + i * n];
+    }
+    true
+}
+
+/// One-sided Jacobi SVD of the `m x n` matrix `a` (column-major), overwritten with `U * diag(s)`
+/// (column `i` is `s_i u_i`); `v` (`n x n`, column-major) receives `V`; `s` the singular values
+/// (unsorted). `A = U diag(s) V^T`. Converges to machine precision in a few sweeps for the small
+/// matrices of IK.
+pub fn jacobi_svd(a: &mut [Real], m: usize, n: usize, v: &mut [Real], s: &mut [Real]) {
+    debug_assert!(a.len() >= m * n && v.len() >= n * n && s.len() >= n);
+    for x in v[..n * n].iter_mut() {
+        *x = 0.0;
+    }
+    for i in 0..n {
+        v[i + i * n] = 1.0;
+    }
+    for _sweep in 0..60 {
+        let mut off = 0.0 as Real;
+        for p in 0..n {
+            for q in p + 1..n {
+                let (mut alpha, mut beta, mut gamma) = (0.0, 0.0, 0.0);
+                for r in 0..m {
+                    let x = a[r + p * m];
+                    let y = a[r + q * m];
+                    alpha += x * x;
+                    beta += y * y;
+                    gamma += x * y;
+                }
+                if gamma == 0.0 {
+                    continue;
+                }
+                let scale = (alpha * beta).sqrt();
+                if scale == 0.0 {
+                    continue;
+                }
+                off = off.max(gamma.abs() / scale);
+                if gamma.abs() <= 1e-15 * scale {
+                    continue;
+                }
+                let zeta = (beta - alpha) / (2.0 * gamma);
+                let t = zeta.signum() / (zeta.abs() + (1.0 + zeta * zeta).sqrt());
+                let t = if zeta == 0.0 { 1.0 } else { t };
+                let c = 1.0 / (1.0 + t * t).sqrt();
+                let sn = c * t;
+                for r in 0..m {
+                    let x = a[r + p * m];
+                    let y = a[r + q * m];
+                    a[r + p * m] = c * x - sn * y;
+                    a[r + q * m] = sn * x + c * y;
+                }
+                for r in 0..n {
+                    let x = v[r + p * n];
+                    let y = v[r + q * n];
+                    v[r + p * n] = c * x - sn * y;
+                    v[r + q * n] = sn * x + c * y;
+                }
+            }
+        }
+        if off <= 1e-15 {
+            break;
+        }
+    }
+    for i in 0..n {
+        let mut norm = 0.0;
+        for r in 0..m {
+            norm += a[r + i * m] * a[r + i * m];
+        }
+        s[i] = norm.sqrt();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Rng;
+    use nalgebra::DMatrix;
+
+    #[test]
+    fn cholesky_solves_spd_systems() {
+        let mut rng = Rng::new(9);
+        for n in 1..10 {
+            let b = DMatrix::from_fn(n + 3, n, |_, _| rng.normal());
+            let a = b.transpose() * &b + DMatrix::identity(n, n) * 0.1;
+            let x: Vec<Real> = (0..n).map(|_| rng.normal()).collect();
+            let rhs = &a * nalgebra::DVector::from_column_slice(&x);
+            let mut am = a.as_slice().to_vec();
+            let mut r = rhs.as_slice().to_vec();
+            assert!(cholesky_solve(&mut am, n, &mut r));
+            for i in 0..n {
+                assert!((r[i] - x[i]).abs() < 1e-9);
+            }
+        }
+        let mut not_pd = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_solve(&mut not_pd, 2, &mut [1.0, 1.0]));
+    }
+
+    #[test]
+    fn jacobi_svd_reconstructs() {
+        let mut rng = Rng::new(4);
+        for (m, n) in [(6, 7), (6, 3), (3, 3), (12, 20), (6, 1)] {
+            let a = DMatrix::from_fn(m, n, |_, _| rng.normal());
+            let mut us = a.as_slice().to_vec();
+            let mut v = vec![0.0; n * n];
+            let mut s = vec![0.0; n];
+            jacobi_svd(&mut us, m, n, &mut v, &mut s);
+            let us = DMatrix::from_column_slice(m, n, &us);
+            let v = DMatrix::from_column_slice(n, n, &v);
+            let back = &us * v.transpose();
+            assert!((back - &a).abs().max() < 1e-10);
+            assert!((v.transpose() * &v - DMatrix::identity(n, n)).abs().max() < 1e-10);
+            let mut mine: Vec<f64> = s.clone();
+            mine.sort_by(|a, b| b.partial_cmp(a).unwrap());
+            let reference = a.clone().svd(false, false).singular_values;
+            for i in 0..m.min(n) {
+                assert!((mine[i] - reference[i]).abs() < 1e-9);
+            }
+        }
+    }
+}

@@ -1,0 +1,136 @@
+//! Goal residuals and their exact Jacobians, the rows every differential solver stacks.
+//!
+//! Each goal is a task `f(q)` that is zero when it is met, weighted by its
+//! [`Goal::position_weight`] / [`Goal::orientation_weight`]:
+//!
+//! | target | rows | `f(q)` |
+//! |---|---|---|
+//! | position | 3 | `w_p (p(q) - p_target)` [model units] |
+//! | orientation | 3 | `w_o log(R(q) R_target^T)` (world frame) [rad] |
+//! | pose | 6 | both |
+//! | aim | 3 | `w_o (R(q) a - d)`, `d` the unit direction from the frame to the point |
+//!
+//! Jacobians are exact derivatives with respect to the tangent coordinates (the orientation
+//! rows carry the inverse left Jacobian of SO(3)), so they agree with finite differences and
+//! dual numbers everywhere away from rotation angles of pi.
+
+use crate::kinematics::{Workspace, joint_columns};
+use crate::math::{Mat3, Real, Vec3, log_so3};
+use crate::model::{Chain, Direction, Model};
+use crate::solver::{Goal, Target};
+use nalgebra as na;
+
+/// Marks a tangent index that has no column in a stacked Jacobian.
+pub const NO_COLUMN: usize = usize::MAX;
+
+/// The inverse left Jacobian of SO(3) at the rotation vector `phi`: `log(exp(d) exp(phi)) =
+/// phi + J_l^{-1}(phi) d + O(d^2)`.
+pub fn so3_left_jacobian_inv(phi: &Vec3) -> Mat3 {
+    let t2 = phi.norm_squared();
+    let k = phi.cross_matrix();
+    let c = if t2 < 1e-8 {
+        1.0 / 12.0 + t2 / 720.0
+    } else {
+        let t = t2.sqrt();
+        1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
+    };
+    Mat3::identity() - 0.5 * k + c * k * k
+}
+
+/// Writes the goal's weighted residual `f(q)` into `out[..goal.rows()]`. Call after forward
+/// kinematics.
+pub fn goal_residual(model: &Model, ws: &Workspace, goal: &Goal, out: &mut [Real]) {
+    let x = ws.frame_pose(model, goal.frame);
+    let p = x.translation.vector;
+    let (wp, wo) = (goal.position_weight, goal.orientation_weight);
+    match goal.target {
+        Target::Position(t) => out[..3].copy_from_slice((wp * (p - t)).as_slice()),
+        Target::Orientation(r) => {
+            out[..3].copy_from_slice((wo * log_so3(&(x.rotation * r.inverse()))).as_slice())
+        }
+        Target::Pose(t) => {
+            out[..3].copy_from_slice((wp * (p - t.translation.vector)).as_slice());
+            out[3..6]
+                .copy_from_slice((wo * log_so3(&(x.rotation * t.rotation.inverse()))).as_slice());
+        }
+        Target::Aim { axis, point } => {
+            let a = x.rotation * axis.normalize();
+            let d = point - p;
+            let n = d.norm();
+            let d = if n > 1e-12 { d / n } else { a };
+            out[..3].copy_from_slice((wo * (a - d)).as_slice());
+        }
+    }
+}
+
+/// Writes the goal's weighted Jacobian rows into `jac` at rows `row ..row + goal.rows()`, columns
+/// `col_of[v_index]` (tangent indices mapped to [`NO_COLUMN`] are skipped). Only the chain's
+/// columns are written: zero the block first. Call after forward kinematics.
+#[allow(clippy::too_many_arguments)]
+pub fn goal_jacobian(
+    model: &Model,
+    ws: &Workspace,
+    q: &[Real],
+    goal: &Goal,
+    chain: &Chain,
+    col_of: &[usize],
+    jac: &mut na::DMatrix<Real>,
+    row: usize,
+) {
+    let x = ws.frame_pose(model, goal.frame);
+    let p = x.translation.vector;
+    let (wp, wo) = (goal.position_weight, goal.orientation_weight);
+    // Per-kind transform of the geometric columns (lin, ang) into task columns.
+    enum Rows {
+        Position,
+        Orientation(Mat3),
+        Pose(Mat3),
+        Aim(Mat3, Mat3),
+    }
+    let rows = match goal.target {
+        Target::Position(_) => Rows::Position,
+        Target::Orientation(r) => {
+            Rows::Orientation(so3_left_jacobian_inv(&log_so3(&(x.rotation * r.inverse()))))
+        }
+        Target::Pose(t) => Rows::Pose(so3_left_jacobian_inv(&log_so3(
+            &(x.rotation * t.rotation.inverse()),
+        ))),
+        Target::Aim { axis, point } => {
+            let a = x.rotation * axis.normalize();
+            let d = point - p;
+            let n = d.norm();
+            let dl = if n > 1e-12 {
+                let d = d / n;
+                (Mat3::identity() - d * d.transpose()) / n
+            } else {
+                Mat3::zeros()
+            };
+            Rows::Aim(-a.cross_matrix(), dl)
+        }
+    };
+    for cj in &chain.joints {
+        let s = if cj.dir == Direction::Up { -1.0 } else { 1.0 };
+        let v0 = model.joint(cj.joint).v_index;
+        joint_columns(model, ws, q, cj.joint, &p, |k, lin, ang| {
+            let c = col_of[v0 + k];
+            if c == NO_COLUMN {
+                return;
+            }
+            let (lin, ang) = (lin * s, ang * s);
+            match &rows {
+                Rows::Position => jac.fixed_view_mut::<3, 1>(row, c).copy_from(&(wp * lin)),
+                Rows::Orientation(m) => jac
+                    .fixed_view_mut::<3, 1>(row, c)
+                    .copy_from(&(wo * (m * ang))),
+                Rows::Pose(m) => {
+                    jac.fixed_view_mut::<3, 1>(row, c).copy_from(&(wp * lin));
+                    jac.fixed_view_mut::<3, 1>(row + 3, c)
+                        .copy_from(&(wo * (m * ang)));
+                }
+                Rows::Aim(ma, ml) => jac
+                    .fixed_view_mut::<3, 1>(row, c)
+                    .copy_from(&(wo * (ma * ang + ml * lin))),
+            }
+        });
+    }
+}

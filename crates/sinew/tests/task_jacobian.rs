@@ -40,6 +40,7 @@ pub fn fd(model: &Model, p: &Problem, gi: usize, q: &[Real], h: Real) -> DMatrix
     out
 }
 
+/// Analytic Jacobian of goal `gi` of `p` at `q` over the problem DOFs.
 pub fn analytic(model: &Model, p: &Problem, gi: usize, q: &[Real]) -> DMatrix<Real> {
     let g = &p.goals()[gi];
     let mut ws = Workspace::new(model);

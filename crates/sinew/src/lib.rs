@@ -1,2 +1,3 @@
 //! sinew
+pub mod io;
 pub mod math;

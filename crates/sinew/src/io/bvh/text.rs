@@ -1,0 +1,813 @@
+//! Reading and writing the BVH text format.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::io;
+
+/// Deepest joint nesting [`parse`] accepts; the `ROOT` is at depth 1.
+pub const MAX_DEPTH: usize = 512;
+
+/// One animated degree of freedom of a joint, as named on a `CHANNELS` line.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Channel {
+    /// Translation along X.
+    Xposition,
+    /// Translation along Y.
+    Yposition,
+    /// Translation along Z.
+    Zposition,
+    /// Rotation about X, in degrees.
+    Xrotation,
+    /// Rotation about Y, in degrees.
+    Yrotation,
+    /// Rotation about Z, in degrees.
+    Zrotation,
+}
+
+impl Channel {
+    /// All six channels, positions first.
+    pub const ALL: [Channel; 6] = [
+        Channel::Xposition,
+        Channel::Yposition,
+        Channel::Zposition,
+        Channel::Xrotation,
+        Channel::Yrotation,
+        Channel::Zrotation,
+    ];
+
+    /// The name used in BVH files, e.g. `"Xrotation"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Channel::Xposition => "Xposition",
+            Channel::Yposition => "Yposition",
+            Channel::Zposition => "Zposition",
+            Channel::Xrotation => "Xrotation",
+            Channel::Yrotation => "Yrotation",
+            Channel::Zrotation => "Zrotation",
+        }
+    }
+
+    /// The channel with this name, ignoring ASCII case (`"Xrotation"`, `"XROTATION"`).
+    pub fn from_name(name: &str) -> Option<Channel> {
+        Channel::ALL
+            .into_iter()
+            .find(|c| c.name().eq_ignore_ascii_case(name))
+    }
+
+    /// Whether this is a rotation channel (as opposed to a position channel).
+    pub fn is_rotation(&self) -> bool {
+        matches!(
+            self,
+            Channel::Xrotation | Channel::Yrotation | Channel::Zrotation
+        )
+    }
+
+    /// The axis of the channel: 0 for X, 1 for Y, 2 for Z.
+    pub fn axis(&self) -> usize {
+        match self {
+            Channel::Xposition | Channel::Xrotation => 0,
+            Channel::Yposition | Channel::Yrotation => 1,
+            Channel::Zposition | Channel::Zrotation => 2,
+        }
+    }
+}
+
+impl fmt::Display for Channel {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A `ROOT` or `JOINT` of the hierarchy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhJoint {
+    /// The joint name (unique in the document). A name written with several words in the
+    /// file is kept with single spaces between the words.
+    pub name: String,
+    /// Index of the parent joint in [`BvhDocument::joints`]; `None` for the root.
+    pub parent: Option<usize>,
+    /// Position of the joint in its parent's frame (`OFFSET`).
+    pub offset: [f64; 3],
+    /// The joint's channels, in file order.
+    pub channels: Vec<Channel>,
+    /// Offsets of the joint's `End Site` blocks, in its own frame.
+    pub end_sites: Vec<[f64; 3]>,
+}
+
+/// A whole BVH file: the hierarchy and the motion values, in the file's own layout.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BvhDocument {
+    /// Joints in file order: depth-first, each parent before its children; index 0 is the
+    /// root.
+    pub joints: Vec<BvhJoint>,
+    /// Seconds per frame (`Frame Time`).
+    pub frame_time: f64,
+    /// Number of frames (`Frames`).
+    pub num_frames: usize,
+    /// All motion values, row-major: `num_frames` rows of [`num_channels`] values each.
+    /// A row lists the joints' channels in joint order.
+    ///
+    /// [`num_channels`]: BvhDocument::num_channels
+    pub motion: Vec<f64>,
+}
+
+impl BvhDocument {
+    /// Number of values in one frame: the total channel count of all joints.
+    pub fn num_channels(&self) -> usize {
+        self.joints.iter().map(|j| j.channels.len()).sum()
+    }
+
+    /// The values of frame `i`, one per channel.
+    ///
+    /// # Panics
+    ///
+    /// If `i >= num_frames` or `motion` is shorter than the frame count says.
+    pub fn frame(&self, i: usize) -> &[f64] {
+        let n = self.num_channels();
+        &self.motion[i * n..(i + 1) * n]
+    }
+
+    /// Index within a frame row of the first channel of joint `joint`. For
+    /// `joint == joints.len()` this is [`num_channels`](BvhDocument::num_channels).
+    ///
+    /// # Panics
+    ///
+    /// If `joint > joints.len()`.
+    pub fn channel_offset(&self, joint: usize) -> usize {
+        self.joints[..joint].iter().map(|j| j.channels.len()).sum()
+    }
+}
+
+/// A syntax or consistency error in a BVH text.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("line {line}: {message}")]
+pub struct BvhError {
+    /// The 1-based line of the text where the problem was found.
+    pub line: usize,
+    /// What was expected and what was found instead.
+    pub message: String,
+}
+
+fn is_space(b: u8) -> bool {
+    matches!(b, b' ' | b'\t' | b'\n' | b'\r' | 0x0b | 0x0c)
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Token<'a> {
+    text: &'a str,
+    line: usize,
+}
+
+impl Token<'_> {
+    fn is(&self, keyword: &str) -> bool {
+        self.text.eq_ignore_ascii_case(keyword)
+    }
+}
+
+/// Splits a text into whitespace-separated tokens, keeping their line numbers.
+struct Lexer<'a> {
+    src: &'a str,
+    /// Byte position just after the peeked token.
+    pos: usize,
+    line: usize,
+    peeked: Option<Token<'a>>,
+    /// Byte position where the peeked token starts (or `src.len()`).
+    peeked_start: usize,
+    /// Line of the last token handed out (1 before the first one).
+    last_line: usize,
+}
+
+impl<'a> Lexer<'a> {
+    fn new(src: &'a str) -> Self {
+        let mut lexer = Lexer {
+            src,
+            pos: 0,
+            line: 1,
+            peeked: None,
+            peeked_start: 0,
+            last_line: 1,
+        };
+        lexer.advance();
+        lexer
+    }
+
+    fn advance(&mut self) {
+        let bytes = self.src.as_bytes();
+        let mut i = self.pos;
+        while i < bytes.len() && is_space(bytes[i]) {
+            if bytes[i] == b'\n' {
+                self.line += 1;
+            }
+            i += 1;
+        }
+        self.peeked_start = i;
+        if i == bytes.len() {
+            self.pos = i;
+            self.peeked = None;
+            return;
+        }
+        let start = i;
+        while i < bytes.len() && !is_space(bytes[i]) {
+            i += 1;
+        }
+        self.pos = i;
+        // Token boundaries are ASCII bytes, so they are character boundaries.
+        self.peeked = Some(Token {
+            text: &self.src[start..i],
+            line: self.line,
+        });
+    }
+
+    fn peek(&self) -> Option<Token<'a>> {
+        self.peeked
+    }
+
+    fn next(&mut self) -> Option<Token<'a>> {
+        let token = self.peeked?;
+        self.last_line = token.line;
+        self.advance();
+        Some(token)
+    }
+
+    /// Bytes left, starting at the next token.
+    fn remaining(&self) -> usize {
+        self.src.len() - self.peeked_start
+    }
+}
+
+/// Shows a token in a message: quoted, escaped and shortened if long.
+fn quote(text: &str) -> String {
+    const MAX: usize = 40;
+    match text.char_indices().nth(MAX) {
+        Some((cut, _)) => format!("{:?}...", &text[..cut]),
+        None => format!("{text:?}"),
+    }
+}
+
+/// Parses a finite number; on failure says what kind of number was expected.
+fn parse_number(text: &str) -> std::result::Result<f64, &'static str> {
+    match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err("a finite number"),
+        Err(_) => Err("a number"),
+    }
+}
+
+fn describe(token: Option<Token<'_>>) -> String {
+    match token {
+        Some(t) => quote(t.text),
+        None => "end of file".to_string(),
+    }
+}
+
+struct Parser<'a> {
+    lex: Lexer<'a>,
+    joints: Vec<BvhJoint>,
+    /// Joint name to the line where it was defined.
+    names: HashMap<String, usize>,
+}
+
+type Result<T> = std::result::Result<T, BvhError>;
+
+impl<'a> Parser<'a> {
+    fn error(&self, line: usize, message: String) -> BvhError {
+        BvhError { line, message }
+    }
+
+    /// An error for an unexpected `found` token (or the end of the text).
+    fn unexpected(&self, found: Option<Token<'_>>, expected: &str) -> BvhError {
+        let line = found.map_or(self.lex.last_line, |t| t.line);
+        self.error(
+            line,
+            format!("expected {expected}, found {}", describe(found)),
+        )
+    }
+
+    fn expect_keyword(&mut self, keyword: &str, expected: &str) -> Result<Token<'a>> {
+        match self.lex.next() {
+            Some(t) if t.is(keyword) => Ok(t),
+            other => Err(self.unexpected(other, expected)),
+        }
+    }
+
+    fn number(&mut self, what: impl FnOnce() -> String) -> Result<f64> {
+        let token = self.lex.next();
+        let result = token.map(|t| parse_number(t.text));
+        match result {
+            Some(Ok(v)) => Ok(v),
+            Some(Err(kind)) => Err(self.unexpected(token, &format!("{kind} ({})", what()))),
+            None => Err(self.unexpected(token, &format!("a number ({})", what()))),
+        }
+    }
+
+    fn vector(&mut self, what: &str) -> Result<[f64; 3]> {
+        let mut v = [0.0; 3];
+        for (k, slot) in v.iter_mut().enumerate() {
+            let axis = ["X", "Y", "Z"][k];
+            *slot = self.number(|| format!("{axis} of the OFFSET of {what}"))?;
+        }
+        Ok(v)
+    }
+
+    /// Reads the joint name after `keyword`: the words on the same line, up to a `{`.
+    fn name(&mut self, keyword: Token<'a>) -> Result<String> {
+        let mut words: Vec<&str> = Vec::new();
+        while let Some(t) = self.lex.peek() {
+            if t.line != keyword.line || t.text == "{" {
+                break;
+            }
+            words.push(t.text);
+            self.lex.next();
+        }
+        if words.is_empty() {
+            let found = match self.lex.peek() {
+                Some(t) if t.line == keyword.line => quote(t.text),
+                _ => "end of line".to_string(),
+            };
+            return Err(self.error(
+                keyword.line,
+                format!(
+                    "expected a joint name after {} on the same line, found {found}",
+                    keyword.text
+                ),
+            ));
+        }
+        let name = words.join(" ");
+        if let Some(&first) = self.names.get(&name) {
+            return Err(self.error(
+                keyword.line,
+                format!(
+                    "expected unique joint names, found {} again (first defined on line {first})",
+                    quote(&name)
+                ),
+            ));
+        }
+        self.names.insert(name.clone(), keyword.line);
+        Ok(name)
+    }
+
+    /// Reads a joint from its name up to and including its `CHANNELS` line, and returns
+    /// its index and the line of its `{`.
+    fn joint_header(
+        &mut self,
+        keyword: Token<'a>,
+        parent: Option<usize>,
+    ) -> Result<(usize, usize)> {
+        let name = self.name(keyword)?;
+        let shown = quote(&name);
+        let open = self.expect_keyword(
+            "{",
+            &format!("'{{' after {} {shown}", keyword.text.to_ascii_uppercase()),
+        )?;
+        self.expect_keyword("OFFSET", &format!("OFFSET in joint {shown}"))?;
+        let offset = self.vector(&format!("joint {shown}"))?;
+        let mut channels = Vec::new();
+        if self.lex.peek().is_some_and(|t| t.is("CHANNELS")) {
+            self.lex.next();
+            let token = self.lex.next();
+            let count = match token.map(|t| t.text.parse::<usize>()) {
+                Some(Ok(n)) if n <= 6 => n,
+                _ => {
+                    return Err(self.unexpected(
+                        token,
+                        &format!("a channel count from 0 to 6 after CHANNELS in joint {shown}"),
+                    ));
+                }
+            };
+            for k in 0..count {
+                let token = self.lex.next();
+                let channel = token.and_then(|t| Channel::from_name(t.text));
+                let Some(channel) = channel else {
+                    return Err(self.unexpected(
+                        token,
+                        &format!(
+                            "channel name {} of {count} in joint {shown} (Xposition, Yposition, \
+                             Zposition, Xrotation, Yrotation or Zrotation)",
+                            k + 1
+                        ),
+                    ));
+                };
+                if channels.contains(&channel) {
+                    return Err(self.unexpected(
+                        token,
+                        &format!("each channel at most once in joint {shown}"),
+                    ));
+                }
+                channels.push(channel);
+            }
+        }
+        self.joints.push(BvhJoint {
+            name,
+            parent,
+            offset,
+            channels,
+            end_sites: Vec::new(),
+        });
+        Ok((self.joints.len() - 1, open.line))
+    }
+
+    fn end_site(&mut self, joint: usize) -> Result<()> {
+        self.expect_keyword("Site", "Site after End")?;
+        let open = self.expect_keyword("{", "'{' after End Site")?;
+        let what = format!("an End Site of joint {}", quote(&self.joints[joint].name));
+        self.expect_keyword("OFFSET", &format!("OFFSET in {what}"))?;
+        let offset = self.vector(&what)?;
+        self.expect_keyword(
+            "}",
+            &format!("'}}' closing {what} (opened on line {})", open.line),
+        )?;
+        self.joints[joint].end_sites.push(offset);
+        Ok(())
+    }
+
+    fn hierarchy(&mut self) -> Result<()> {
+        self.expect_keyword("HIERARCHY", "HIERARCHY at the start of the file")?;
+        let root = self.expect_keyword("ROOT", "ROOT after HIERARCHY")?;
+        let mut stack = vec![self.joint_header(root, None)?];
+        while let Some(&(current, open_line)) = stack.last() {
+            let token = self.lex.next();
+            match token {
+                Some(t) if t.is("JOINT") => {
+                    if stack.len() >= MAX_DEPTH {
+                        return Err(self.error(
+                            t.line,
+                            format!(
+                                "expected at most {MAX_DEPTH} levels of nested joints, found a \
+                                 JOINT at level {}",
+                                stack.len() + 1
+                            ),
+                        ));
+                    }
+                    stack.push(self.joint_header(t, Some(current))?);
+                }
+                Some(t) if t.is("End") => self.end_site(current)?,
+                Some(t) if t.text == "}" => {
+                    stack.pop();
+                }
+                _ => return Err(self.block_error(token, current, open_line)),
+            }
+        }
+        Ok(())
+    }
+
+    /// The error for an unexpected token inside the block of joint `joint`.
+    fn block_error(&self, found: Option<Token<'_>>, joint: usize, open_line: usize) -> BvhError {
+        let shown = quote(&self.joints[joint].name);
+        let closing = format!("'}}' closing joint {shown} (opened on line {open_line})");
+        let Some(t) = found else {
+            return self.unexpected(found, &closing);
+        };
+        let expected = format!("JOINT, End Site or '}}' in joint {shown}");
+        let message = if ["MOTION", "ROOT", "HIERARCHY", "Frames:"]
+            .iter()
+            .any(|k| t.is(k))
+        {
+            format!("expected {closing}, found {}", quote(t.text))
+        } else if Channel::from_name(t.text).is_some() {
+            format!(
+                "expected {expected}, found channel name {} (the CHANNELS line lists more \
+                 names than its count)",
+                quote(t.text)
+            )
+        } else if t.is("OFFSET") || t.is("CHANNELS") {
+            format!("expected {expected}, found a second {}", t.text)
+        } else {
+            format!("expected {expected}, found {}", quote(t.text))
+        };
+        self.error(t.line, message)
+    }
+
+    /// Reads a whole-number header value such as the frame count.
+    fn count(&mut self, expected: &str) -> Result<(usize, usize)> {
+        let token = self.lex.next();
+        match token.map(|t| (t.text.parse::<usize>(), t.line)) {
+            Some((Ok(n), line)) => Ok((n, line)),
+            _ => Err(self.unexpected(token, expected)),
+        }
+    }
+
+    fn motion(&mut self) -> Result<(usize, f64, Vec<f64>)> {
+        match self.lex.next() {
+            Some(t) if t.is("MOTION") => {}
+            Some(t) if t.is("ROOT") => {
+                return Err(self.error(
+                    t.line,
+                    "expected MOTION after the hierarchy, found a second ROOT (files with more \
+                     than one ROOT are not supported)"
+                        .to_string(),
+                ));
+            }
+            Some(t) if t.text == "}" => {
+                return Err(self.error(
+                    t.line,
+                    "expected MOTION after the hierarchy, found '}' (more closing braces than \
+                     opened joints)"
+                        .to_string(),
+                ));
+            }
+            other => return Err(self.unexpected(other, "MOTION after the hierarchy")),
+        }
+        self.expect_keyword("Frames:", "Frames: after MOTION")?;
+        let (num_frames, frames_line) =
+            self.count("a frame count (a whole number) after Frames:")?;
+        self.expect_keyword("Frame", "Frame Time: after the frame count")?;
+        self.expect_keyword("Time:", "Frame Time: after the frame count")?;
+        let time_token = self.lex.peek();
+        let frame_time = self.number(|| "the frame time in seconds".to_string())?;
+        if frame_time <= 0.0 {
+            return Err(self.unexpected(time_token, "a positive frame time"));
+        }
+
+        let layout: Vec<(usize, Channel)> = self
+            .joints
+            .iter()
+            .enumerate()
+            .flat_map(|(j, joint)| joint.channels.iter().map(move |&c| (j, c)))
+            .collect();
+        let num_channels = layout.len();
+        if num_channels == 0 && num_frames > 0 {
+            return Err(self.error(
+                frames_line,
+                format!(
+                    "expected Frames: 0 for a hierarchy without channels, found Frames: \
+                     {num_frames}"
+                ),
+            ));
+        }
+        let Some(total) = num_frames.checked_mul(num_channels) else {
+            return Err(self.error(
+                frames_line,
+                format!(
+                    "expected a frame count whose values fit in memory, found Frames: \
+                     {num_frames} with {num_channels} channels per frame"
+                ),
+            ));
+        };
+        // Each value takes at least one character and a separator, so the rest of the text
+        // bounds how many values can follow whatever the header claims.
+        let mut motion = Vec::with_capacity(total.min(self.lex.remaining() / 2 + 1));
+        for k in 0..total {
+            let (frame, channel) = (k / num_channels, k % num_channels);
+            let Some(token) = self.lex.peek() else {
+                return Err(self.error(
+                    self.lex.last_line,
+                    format!(
+                        "expected {total} motion values ({num_frames} frames of {num_channels} \
+                         channels), found {k}: the text ends in frame {}",
+                        frame + 1
+                    ),
+                ));
+            };
+            self.lex.next();
+            match parse_number(token.text) {
+                Ok(v) => motion.push(v),
+                Err(kind) => {
+                    let (joint, c) = layout[channel];
+                    let mut message = format!(
+                        "expected {kind} (value {} of frame {}, {c} of joint {}), found {}",
+                        channel + 1,
+                        frame + 1,
+                        quote(&self.joints[joint].name),
+                        quote(token.text)
+                    );
+                    if channel == 0 && kind == "a number" {
+                        // A word where a frame should start: most likely the values ran
+                        // out and something else follows, so give the count as well.
+                        message.push_str(&format!("; {k} of {total} motion values were read"));
+                    }
+                    return Err(self.error(token.line, message));
+                }
+            }
+        }
+        if let Some(t) = self.lex.peek() {
+            return Err(self.error(
+                t.line,
+                format!(
+                    "expected end of file after {num_frames} frames of {num_channels} values, \
+                     found more text: {}",
+                    quote(t.text)
+                ),
+            ));
+        }
+        Ok((num_frames, frame_time, motion))
+    }
+}
+
+/// Parses a BVH text.
+///
+/// Accepts LF, CRLF or mixed line endings, tabs or spaces, empty lines, keywords in any
+/// ASCII case, any number (0 to 6) and order of channels per joint, and motion values laid
+/// out over lines in any way: exactly `Frames` times the channel count values must follow
+/// `Frame Time`. A leading UTF-8 byte order mark is skipped.
+///
+/// Refuses, with the line and what was expected: anything out of place, missing or extra
+/// braces, unknown channel names, channel counts that do not match, non-finite numbers,
+/// a frame time that is not positive, empty or duplicate joint names, nesting deeper than
+/// [`MAX_DEPTH`], more than one `ROOT`, and too few or too many motion values.
+pub fn parse(text: &str) -> std::result::Result<BvhDocument, BvhError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut parser = Parser {
+        lex: Lexer::new(text),
+        joints: Vec::new(),
+        names: HashMap::new(),
+    };
+    parser.hierarchy()?;
+    let (num_frames, frame_time, motion) = parser.motion()?;
+    Ok(BvhDocument {
+        joints: parser.joints,
+        frame_time,
+        num_frames,
+        motion,
+    })
+}
+
+fn invalid(message: String) -> io::Error {
+    io::Error::new(io::ErrorKind::InvalidInput, message)
+}
+
+fn check_finite(values: &[f64], what: impl Fn() -> String) -> io::Result<()> {
+    match values.iter().find(|v| !v.is_finite()) {
+        Some(v) => Err(invalid(format!("{} is {v}, not a finite number", what()))),
+        None => Ok(()),
+    }
+}
+
+/// Checks that `doc` can be written so that [`parse`] reads it back unchanged.
+fn validate(doc: &BvhDocument) -> io::Result<()> {
+    if doc.joints.is_empty() {
+        return Err(invalid("the document has no joints".to_string()));
+    }
+    let mut names = HashMap::new();
+    let mut ancestors: Vec<usize> = Vec::new();
+    for (i, joint) in doc.joints.iter().enumerate() {
+        let shown = quote(&joint.name);
+        let words: Vec<&str> = joint
+            .name
+            .split(|c: char| c.is_ascii() && is_space(c as u8))
+            .filter(|w| !w.is_empty())
+            .collect();
+        if words.is_empty() || words.join(" ") != joint.name || words.contains(&"{") {
+            return Err(invalid(format!(
+                "joint {i} has the name {shown}, which cannot be written: names must be \
+                 non-empty words separated by single spaces, none of them '{{'"
+            )));
+        }
+        if let Some(first) = names.insert(joint.name.as_str(), i) {
+            return Err(invalid(format!(
+                "joints {first} and {i} are both named {shown}"
+            )));
+        }
+        match (i, joint.parent) {
+            (0, None) => {}
+            (0, Some(_)) => return Err(invalid("joint 0 (the root) has a parent".to_string())),
+            (_, None) => {
+                return Err(invalid(format!(
+                    "joint {i} ({shown}) has no parent: only one root is supported"
+                )));
+            }
+            (_, Some(p)) => {
+                while ancestors.last().is_some_and(|&a| a != p) {
+                    ancestors.pop();
+                }
+                if ancestors.is_empty() {
+                    return Err(invalid(format!(
+                        "joint {i} ({shown}) has parent {p}, but joints must be listed \
+                         depth-first with each parent before its children"
+                    )));
+                }
+            }
+        }
+        ancestors.push(i);
+        if ancestors.len() > MAX_DEPTH {
+            return Err(invalid(format!(
+                "joint {i} ({shown}) is nested deeper than {MAX_DEPTH} levels"
+            )));
+        }
+        if joint.channels.len() > 6 {
+            return Err(invalid(format!("joint {shown} has more than 6 channels")));
+        }
+        for (k, c) in joint.channels.iter().enumerate() {
+            if joint.channels[..k].contains(c) {
+                return Err(invalid(format!("joint {shown} has the channel {c} twice")));
+            }
+        }
+        check_finite(&joint.offset, || format!("the offset of joint {shown}"))?;
+        for site in &joint.end_sites {
+            check_finite(site, || format!("an End Site offset of joint {shown}"))?;
+        }
+    }
+    if !(doc.frame_time.is_finite() && doc.frame_time > 0.0) {
+        return Err(invalid(format!(
+            "the frame time is {}, not a positive number",
+            doc.frame_time
+        )));
+    }
+    let num_channels = doc.num_channels();
+    if num_channels == 0 && doc.num_frames > 0 {
+        return Err(invalid(format!(
+            "the document has {} frames but no channels",
+            doc.num_frames
+        )));
+    }
+    if doc.num_frames.checked_mul(num_channels) != Some(doc.motion.len()) {
+        return Err(invalid(format!(
+            "the document has {} motion values, but {} frames of {num_channels} channels",
+            doc.motion.len(),
+            doc.num_frames
+        )));
+    }
+    check_finite(&doc.motion, || "a motion value".to_string())
+}
+
+/// Writes `doc` as BVH text: LF line endings, tab indentation, the document's own joint
+/// and channel layout, and numbers in the shortest form that reads back exactly, so that
+/// `parse` of the output equals `doc`.
+///
+/// # Errors
+///
+/// Errors from `out`, and [`io::ErrorKind::InvalidInput`] if the document cannot be
+/// written faithfully: no joints, joints not in depth-first order or with several roots,
+/// empty, duplicate or unwritable names (names are words separated by single spaces),
+/// more than 6 or repeated channels on a joint, non-finite numbers, a frame time that is
+/// not positive, frames without channels, or a `motion` length other than
+/// `num_frames * num_channels()`.
+pub fn write(doc: &BvhDocument, out: &mut impl io::Write) -> io::Result<()> {
+    use std::fmt::Write as _;
+    validate(doc)?;
+    let mut text = String::from("HIERARCHY\n");
+    // Joints whose blocks are open, innermost last.
+    let mut open: Vec<usize> = Vec::new();
+    let close = |text: &mut String, joint: usize, depth: usize| {
+        let inner = "\t".repeat(depth + 1);
+        for site in &doc.joints[joint].end_sites {
+            let _ = write!(
+                text,
+                "{inner}End Site\n{inner}{{\n{inner}\tOFFSET {} {} {}\n{inner}}}\n",
+                site[0], site[1], site[2]
+            );
+        }
+        let _ = writeln!(text, "{}}}", "\t".repeat(depth));
+    };
+    for (i, joint) in doc.joints.iter().enumerate() {
+        while let Some(&top) = open.last() {
+            if Some(top) == joint.parent {
+                break;
+            }
+            open.pop();
+            close(&mut text, top, open.len());
+        }
+        let indent = "\t".repeat(open.len());
+        let keyword = if i == 0 { "ROOT" } else { "JOINT" };
+        let [x, y, z] = joint.offset;
+        let _ = write!(
+            text,
+            "{indent}{keyword} {}\n{indent}{{\n{indent}\tOFFSET {x} {y} {z}\n{indent}\tCHANNELS {}",
+            joint.name,
+            joint.channels.len()
+        );
+        for c in &joint.channels {
+            let _ = write!(text, " {c}");
+        }
+        text.push('\n');
+        open.push(i);
+    }
+    while let Some(top) = open.pop() {
+        close(&mut text, top, open.len());
+    }
+    let _ = write!(
+        text,
+        "MOTION\nFrames: {}\nFrame Time: {}\n",
+        doc.num_frames, doc.frame_time
+    );
+    out.write_all(text.as_bytes())?;
+
+    let num_channels = doc.num_channels();
+    if num_channels > 0 {
+        for row in doc.motion.chunks(num_channels) {
+            text.clear();
+            for (k, v) in row.iter().enumerate() {
+                if k > 0 {
+                    text.push(' ');
+                }
+                let _ = write!(text, "{v}");
+            }
+            text.push('\n');
+            out.write_all(text.as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes `doc` as BVH text into a string; see [`write`].
+///
+/// # Panics
+///
+/// If `doc` cannot be written faithfully (the cases [`write`] reports as
+/// [`io::ErrorKind::InvalidInput`]). Documents returned by [`parse`] can always be written.
+pub fn to_string(doc: &BvhDocument) -> String {
+    let mut out = Vec::new();
+    if let Err(e) = write(doc, &mut out) {
+        panic!("cannot write the BVH document: {e}");
+    }
+    String::from_utf8(out).expect("the writer only writes UTF-8 text")
+}

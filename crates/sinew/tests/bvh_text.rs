@@ -1,8 +1,14 @@
-//! Tests of the BVH text reader and writer.
+//! Tests of the BVH text reader and writer and of the Euler angle conversions.
 
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 use std::path::{Path, PathBuf};
 
-use sinew::io::bvh::{self, BvhDocument, BvhError, BvhJoint, Channel};
+use nalgebra::{UnitQuaternion, Vector3};
+use proptest::prelude::*;
+use sinew::io::bvh::{
+    self, BvhDocument, BvhError, BvhJoint, Channel, euler_to_rotation, euler_to_rotation_partial,
+    rotation_to_euler,
+};
 
 fn repo_data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh")
@@ -734,4 +740,293 @@ fn long_tokens_are_shortened_in_messages() {
     let e = parse_err(&edit(10, &long));
     assert!(e.message.len() < 200, "{e}");
     assert!(e.message.ends_with("xxxx\"..."), "{e}");
+}
+
+// ---------------------------------------------------------------------------------------
+// Euler angles
+
+/// The six Tait–Bryan and six proper Euler orders.
+const ORDERS: [[usize; 3]; 12] = [
+    [0, 1, 2],
+    [0, 2, 1],
+    [1, 0, 2],
+    [1, 2, 0],
+    [2, 0, 1],
+    [2, 1, 0],
+    [0, 1, 0],
+    [0, 2, 0],
+    [1, 0, 1],
+    [1, 2, 1],
+    [2, 0, 2],
+    [2, 1, 2],
+];
+
+/// Distance between two rotations as unit quaternions (q and -q are the same rotation);
+/// about half the rotation angle between them.
+fn gap(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
+    let (a, b) = (a.coords, b.coords);
+    (a - b).norm().min((a + b).norm())
+}
+
+/// The middle angle at gimbal lock for an order.
+fn lock_angle(axes: [usize; 3]) -> f64 {
+    if axes[0] == axes[2] { 0.0 } else { FRAC_PI_2 }
+}
+
+/// How far from gimbal lock a middle angle is (|cos| or |sin|), 0 at lock.
+fn lock_distance(axes: [usize; 3], middle: f64) -> f64 {
+    if axes[0] == axes[2] {
+        middle.sin().abs()
+    } else {
+        middle.cos().abs()
+    }
+}
+
+fn axis_vector(axis: usize) -> Vector3<f64> {
+    Vector3::ith(axis, 1.0)
+}
+
+#[test]
+fn euler_composition_is_intrinsic_in_channel_order() {
+    let (z, x, y) = (0.3, -1.1, 2.0);
+    let expected = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), z)
+        * UnitQuaternion::from_axis_angle(&Vector3::x_axis(), x)
+        * UnitQuaternion::from_axis_angle(&Vector3::y_axis(), y);
+    assert!(gap(&euler_to_rotation([2, 0, 1], [z, x, y]), &expected) < 1e-15);
+    // A quarter turn about Z then about the new X: the new X is the old Y.
+    let r = euler_to_rotation([2, 0, 1], [FRAC_PI_2, FRAC_PI_2, 0.0]);
+    assert!((r * axis_vector(2) - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-15);
+
+    let partial = euler_to_rotation_partial(&[1, 2], &[0.4, -0.2]);
+    let expected = UnitQuaternion::from_axis_angle(&Vector3::y_axis(), 0.4)
+        * UnitQuaternion::from_axis_angle(&Vector3::z_axis(), -0.2);
+    assert!(gap(&partial, &expected) < 1e-15);
+    let single = euler_to_rotation_partial(&[0], &[0.7]);
+    assert!(
+        gap(
+            &single,
+            &UnitQuaternion::from_axis_angle(&Vector3::x_axis(), 0.7)
+        ) < 1e-15
+    );
+    assert_eq!(
+        euler_to_rotation_partial(&[], &[]),
+        UnitQuaternion::identity()
+    );
+}
+
+#[test]
+fn euler_without_near_is_in_the_principal_range() {
+    for axes in ORDERS {
+        for angles in [
+            [0.1, 0.2, 0.3],
+            [3.0, -1.5, -3.0],
+            [-2.0, 2.5, 1.0],
+            [0.0, 0.0, 0.0],
+        ] {
+            let r = euler_to_rotation(axes, angles);
+            let e = rotation_to_euler(axes, &r, None);
+            assert!(
+                gap(&euler_to_rotation(axes, e), &r) < 1e-12,
+                "{axes:?} {angles:?}"
+            );
+            assert!(e.iter().all(|v| v.abs() <= PI), "{axes:?} {e:?}");
+            if axes[0] == axes[2] {
+                assert!((0.0..=PI).contains(&e[1]), "{axes:?} {e:?}");
+            } else {
+                assert!(e[1].abs() <= FRAC_PI_2, "{axes:?} {e:?}");
+            }
+        }
+        // Inside the principal range the angles come back as given.
+        let angles = [0.5, 1.2, -2.5];
+        let e = rotation_to_euler(axes, &euler_to_rotation(axes, angles), None);
+        for m in 0..3 {
+            assert!((e[m] - angles[m]).abs() < 1e-12, "{axes:?} {e:?}");
+        }
+    }
+}
+
+#[test]
+fn euler_at_exact_gimbal_lock() {
+    for axes in ORDERS {
+        for lock in [
+            lock_angle(axes),
+            lock_angle(axes) - PI,
+            lock_angle(axes) + PI,
+        ] {
+            for (a, c) in [(0.3, -0.4), (2.9, 3.1), (0.0, 0.0), (-1.0, 1.0)] {
+                let r = euler_to_rotation(axes, [a, lock, c]);
+                let plain = rotation_to_euler(axes, &r, None);
+                assert!(gap(&euler_to_rotation(axes, plain), &r) < 1e-12, "{axes:?}");
+                // Only the combination of the outer angles is determined; the solution
+                // closest to the given angles is found.
+                let near = [a + 0.01, lock + 0.01, c - 0.01];
+                let e = rotation_to_euler(axes, &r, Some(near));
+                assert!(
+                    gap(&euler_to_rotation(axes, e), &r) < 1e-12,
+                    "{axes:?} {e:?}"
+                );
+                for m in 0..3 {
+                    assert!((e[m] - near[m]).abs() < 0.0101, "{axes:?} {near:?} {e:?}");
+                }
+                let far = [a + 1.0, lock, c + 1.0];
+                let e = rotation_to_euler(axes, &r, Some(far));
+                assert!(
+                    gap(&euler_to_rotation(axes, e), &r) < 1e-12,
+                    "{axes:?} {e:?}"
+                );
+                assert!((e[1] - lock).abs() < 1e-7, "{axes:?} {e:?}");
+                // The outer angles share the offset.
+                let (da, dc) = (e[0] - far[0], e[2] - far[2]);
+                assert!((da.abs() - dc.abs()).abs() < 1e-7 && da.abs() <= 1.0 + 1e-7);
+            }
+        }
+    }
+}
+
+#[test]
+fn euler_near_picks_the_closest_branch_and_turn() {
+    for axes in ORDERS {
+        let angles = [0.4, 0.9, -0.7];
+        let r = euler_to_rotation(axes, angles);
+        // The other branch.
+        let other = if axes[0] == axes[2] {
+            [angles[0] + PI, -angles[1], angles[2] + PI]
+        } else {
+            [angles[0] + PI, PI - angles[1], angles[2] + PI]
+        };
+        assert!(gap(&euler_to_rotation(axes, other), &r) < 1e-12);
+        for (target, near) in [
+            (angles, [0.3, 1.0, -0.6]),
+            (other, [other[0] - 0.1, other[1] + 0.1, other[2]]),
+            (
+                [angles[0] + TAU, angles[1] - TAU, angles[2] + 2.0 * TAU],
+                [6.6, -5.3, 11.9],
+            ),
+        ] {
+            let e = rotation_to_euler(axes, &r, Some(near));
+            for m in 0..3 {
+                assert!((e[m] - target[m]).abs() < 1e-12, "{axes:?} {near:?} {e:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn euler_continuity_through_gimbal_lock() {
+    // A path that crosses gimbal lock exactly: the outer angles can only be followed up to
+    // their combination at the lock frame, so steps stay below twice the path's own step
+    // (never a jump of the order of a turn) and every frame is exact.
+    for axes in ORDERS {
+        let lock = lock_angle(axes);
+        let step = 0.02;
+        let mut previous: Option<[f64; 3]> = None;
+        for t in -20i32..=20 {
+            let t = f64::from(t);
+            let angles = [1.0 + step * t, lock + step * t, -0.5 - 0.7 * step * t];
+            let r = euler_to_rotation(axes, angles);
+            let e = rotation_to_euler(axes, &r, previous);
+            assert!(gap(&euler_to_rotation(axes, e), &r) < 1e-12, "{axes:?} {t}");
+            if let Some(p) = previous {
+                for m in 0..3 {
+                    assert!(
+                        (e[m] - p[m]).abs() <= 2.0 * step + 1e-9,
+                        "{axes:?} {t} {p:?} {e:?}"
+                    );
+                }
+            }
+            previous = Some(e);
+        }
+    }
+}
+
+#[test]
+#[should_panic(expected = "no two consecutive axes equal")]
+fn euler_refuses_repeated_consecutive_axes() {
+    rotation_to_euler([0, 0, 1], &UnitQuaternion::identity(), None);
+}
+
+fn order() -> impl Strategy<Value = [usize; 3]> {
+    (0..ORDERS.len()).prop_map(|k| ORDERS[k])
+}
+
+/// Middle angles anywhere, or within a tiny distance of gimbal lock.
+fn middle_angle(axes: [usize; 3]) -> impl Strategy<Value = f64> {
+    let lock = lock_angle(axes);
+    prop_oneof![
+        -7.0..7.0f64,
+        (-15.0..-1.0f64, any::<bool>(), -1i32..=1).prop_map(move |(e, s, turn)| lock
+            + f64::from(turn) * PI
+            + if s { 1.0 } else { -1.0 } * 10f64.powf(e)),
+        (-1i32..=1).prop_map(move |turn| lock + f64::from(turn) * PI),
+    ]
+}
+
+proptest! {
+    #[test]
+    fn euler_round_trip_reproduces_the_rotation(
+        (axes, middle) in order().prop_flat_map(|axes| (Just(axes), middle_angle(axes))),
+        first in -7.0..7.0f64,
+        last in -7.0..7.0f64,
+        near in prop::option::of(prop::array::uniform3(-10.0..10.0f64)),
+    ) {
+        let r = euler_to_rotation(axes, [first, middle, last]);
+        let e = rotation_to_euler(axes, &r, near);
+        prop_assert!(e.iter().all(|v| v.is_finite()));
+        let back = euler_to_rotation(axes, e);
+        prop_assert!(gap(&back, &r) < 1e-12, "{:?} {:?} -> {:?}: {}", axes, [first, middle, last], e, gap(&back, &r));
+        if near.is_none() {
+            prop_assert!(e.iter().all(|v| v.abs() <= PI));
+        }
+    }
+
+    #[test]
+    fn euler_near_is_no_farther_than_the_original_angles(
+        axes in order(),
+        angles in prop::array::uniform3(-7.0..7.0f64),
+        offset in prop::array::uniform3(-0.5..0.5f64),
+    ) {
+        // The angles themselves are a solution, so the closest one is at least as close.
+        let r = euler_to_rotation(axes, angles);
+        let near = [angles[0] + offset[0], angles[1] + offset[1], angles[2] + offset[2]];
+        let e = rotation_to_euler(axes, &r, Some(near));
+        let d = |x: [f64; 3]| (0..3).map(|m| (x[m] - near[m]).powi(2)).sum::<f64>();
+        prop_assert!(d(e) <= d(angles) + 1e-12, "{:?}: {:?} vs {:?}", axes, e, angles);
+        prop_assert!(gap(&euler_to_rotation(axes, e), &r) < 1e-12);
+    }
+
+    #[test]
+    fn euler_continuity_along_smooth_paths(
+        axes in order(),
+        start in prop::array::uniform3(-PI..PI),
+        steps in prop::collection::vec(prop::array::uniform3(-0.1..0.1f64), 1..80),
+        first_near in any::<bool>(),
+    ) {
+        let mut path = vec![start];
+        for s in &steps {
+            let p = path[path.len() - 1];
+            path.push([p[0] + s[0], p[1] + s[1], p[2] + s[2]]);
+        }
+        // Close to gimbal lock the decomposition itself is ill-conditioned (see the test
+        // through the lock above).
+        prop_assume!(path.iter().all(|p| lock_distance(axes, p[1]) > 1e-4));
+        let mut previous = if first_near { Some(start) } else { None };
+        let mut previous_angles = start;
+        for (t, angles) in path.iter().enumerate() {
+            let r = euler_to_rotation(axes, *angles);
+            let e = rotation_to_euler(axes, &r, previous);
+            prop_assert!(gap(&euler_to_rotation(axes, e), &r) < 1e-12);
+            if let (Some(p), true) = (previous, t > 0) {
+                for m in 0..3 {
+                    let own = (angles[m] - previous_angles[m]).abs();
+                    prop_assert!(
+                        (e[m] - p[m]).abs() <= own + 1e-9,
+                        "{:?} frame {}: angle {} moved {} for a path step of {}",
+                        axes, t, m, (e[m] - p[m]).abs(), own
+                    );
+                }
+            }
+            previous = Some(e);
+            previous_angles = *angles;
+        }
+    }
 }

@@ -8,7 +8,14 @@
 //! [`parse`] reads such a text into a [`BvhDocument`] that keeps the file's own layout
 //! (joint order, channel order per joint, raw values), and [`write`] / [`to_string`] write a
 //! document back so that parsing the output gives an identical document.
+//!
+//! Rotation channels are in degrees in BVH files. A joint's rotation is the product of its
+//! rotation channels in the order they are listed (for `Zrotation Xrotation Yrotation`,
+//! `R = Rz * Rx * Ry`); [`euler_to_rotation`] and [`rotation_to_euler`] convert between such
+//! angles (in radians) and quaternions.
 
+mod euler;
 mod text;
 
+pub use euler::*;
 pub use text::*;

@@ -5,6 +5,7 @@
 #![deny(unsafe_code)]
 
 pub mod config;
+pub mod io;
 pub mod kinematics;
 pub mod linalg;
 pub mod math;

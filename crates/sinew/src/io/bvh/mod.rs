@@ -15,7 +15,9 @@
 //! angles (in radians) and quaternions.
 
 mod euler;
+mod model;
 mod text;
 
 pub use euler::*;
+pub use model::*;
 pub use text::*;

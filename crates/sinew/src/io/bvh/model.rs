@@ -373,7 +373,7 @@ impl Bvh {
         let deg = std::f64::consts::PI / 180.0;
         for (j, l) in self.header.joints.iter().zip(&self.layout) {
             let vals = &row[l.channel_offset..l.channel_offset + j.channels.len()];
-            let pos = |axes: &[usize; 3]| {
+            let pos = || {
                 let mut t = [0.0; 3];
                 for (c, v) in j.channels.iter().zip(vals) {
                     if !c.is_rotation() {
@@ -401,7 +401,7 @@ impl Bvh {
                     rot: ra,
                 } => {
                     let i = self.model.joint(*joint).q_index;
-                    q[i..i + 3].copy_from_slice(&pos(pa));
+                    q[i..i + 3].copy_from_slice(&pos());
                     set_quat(q, i + 3, &euler_to_rotation(*ra, rot()));
                 }
                 Mapping::Ball { joint, rot: ra } => {

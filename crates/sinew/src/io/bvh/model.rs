@@ -92,10 +92,9 @@ fn file_prefix(p: &Option<PathBuf>) -> String {
 #[derive(Clone, Debug, PartialEq)]
 enum Mapping {
     Fixed,
-    /// A free joint: position channel axes (file order) and rotation axes.
+    /// A free joint with its rotation axes (channel order).
     Free {
         joint: JointId,
-        pos: [usize; 3],
         rot: [usize; 3],
     },
     /// A ball joint with three rotation channels.
@@ -288,12 +287,6 @@ pub fn from_document(doc: BvhDocument, name: &str, opts: &BvhOptions) -> Result<
     let mut offset = 0;
     for (j, kind) in doc.joints.iter().zip(&kinds) {
         let id = model.joint_id(&j.name).map_err(model_err)?;
-        let pos: Vec<usize> = j
-            .channels
-            .iter()
-            .filter(|c| !c.is_rotation())
-            .map(|c| c.axis())
-            .collect();
         let rot: Vec<usize> = j
             .channels
             .iter()
@@ -304,7 +297,6 @@ pub fn from_document(doc: BvhDocument, name: &str, opts: &BvhOptions) -> Result<
             0 => Mapping::Fixed,
             1 => Mapping::Free {
                 joint: id,
-                pos: [pos[0], pos[1], pos[2]],
                 rot: [rot[0], rot[1], rot[2]],
             },
             2 => Mapping::Ball {
@@ -395,11 +387,7 @@ impl Bvh {
             };
             match &l.mapping {
                 Mapping::Fixed => {}
-                Mapping::Free {
-                    joint,
-                    pos: pa,
-                    rot: ra,
-                } => {
+                Mapping::Free { joint, rot: ra } => {
                     let i = self.model.joint(*joint).q_index;
                     q[i..i + 3].copy_from_slice(&pos());
                     set_quat(q, i + 3, &euler_to_rotation(*ra, rot()));

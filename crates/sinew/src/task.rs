@@ -134,3 +134,27 @@ pub fn goal_jacobian(
         });
     }
 }
+
+/// A residual task beyond the goals, stacked by the differential solvers after the goals: a
+/// pose prior, a posture term, a closed-loop constraint. It gives `rows()` weighted residual
+/// values `e` (zero when satisfied) and their Jacobian with respect to the tangent coordinates,
+/// written at columns `col_of[v_index]` (skip [`NO_COLUMN`]).
+pub trait Task: Send + Sync {
+    /// Number of residual rows.
+    fn rows(&self) -> usize;
+    /// Priority level (0 = with the first goals; higher = in their null space). Default 0.
+    fn priority(&self) -> u8 {
+        0
+    }
+    /// Writes the residual into `e` (length `rows()`) and the Jacobian rows into `jac`
+    /// (`rows()` x problem columns, zeroed before the call). Forward kinematics is current.
+    fn evaluate(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        q: &[Real],
+        col_of: &[usize],
+        e: &mut [Real],
+        jac: &mut na::DMatrixViewMut<Real>,
+    );
+}

@@ -12,7 +12,7 @@ use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
 use crate::linalg::{cholesky_solve, jacobi_svd};
 use crate::math::{Iso3, Real};
 use crate::model::{JointKind, JointLimit, Model};
-use crate::task::{NO_COLUMN, goal_jacobian, goal_residual};
+use crate::task::{NO_COLUMN, Task, goal_jacobian, goal_residual};
 use nalgebra as na;
 use std::time::Instant;
 
@@ -120,11 +120,14 @@ impl Secondary {
     }
 }
 
-/// A differential IK solver: a [`StepRule`], secondary objectives, and reusable scratch.
-#[derive(Clone, Debug)]
+/// A differential IK solver: a [`StepRule`], secondary objectives, extra tasks (such as a pose
+/// prior) stacked after the goals, and reusable scratch.
 pub struct Differential {
     /// The step rule.
     pub rule: StepRule,
+    /// Extra residual tasks stacked after the goals (e.g. a pose prior), each at its own
+    /// priority level.
+    pub tasks: Vec<Box<dyn Task>>,
     /// Null-space objectives.
     pub secondary: Secondary,
     /// Largest change of any joint coordinate in one step [rad or model units] (default 0.5).
@@ -153,7 +156,8 @@ struct Scratch {
     null: Vec<Real>,
     tmp: Vec<Real>,
     locked: Vec<bool>,
-    rows_of_level: Vec<(usize, usize)>,
+    /// (first row, row count, priority) of each goal, then of each extra task.
+    rows_of_level: Vec<(usize, usize, u8)>,
     best: BestTracker,
 }
 
@@ -163,6 +167,7 @@ impl Differential {
         Differential {
             rule,
             secondary: Secondary::default(),
+            tasks: Vec::new(),
             max_step: 0.5,
             s: Scratch::default(),
         }
@@ -188,9 +193,49 @@ impl Differential {
     }
 }
 
+impl std::fmt::Debug for Differential {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Differential")
+            .field("rule", &self.rule)
+            .field("secondary", &self.secondary)
+            .field("tasks", &self.tasks.len())
+            .field("max_step", &self.max_step)
+            .finish()
+    }
+}
+
 /// Stacked weighted residual and Jacobian of all goals into `s.e`, `s.jac`.
-fn stack(model: &Model, problem: &Problem, ws: &Workspace, q: &[Real], s: &mut Scratch) {
+fn stack(
+    model: &Model,
+    problem: &Problem,
+    tasks: &[Box<dyn Task>],
+    ws: &Workspace,
+    q: &[Real],
+    s: &mut Scratch,
+) {
     stack_into(model, problem, ws, q, &s.col_of, &mut s.jac, &mut s.e);
+    stack_tasks(
+        model, problem, tasks, ws, q, &s.col_of, &mut s.jac, &mut s.e,
+    );
+}
+
+fn stack_tasks(
+    model: &Model,
+    problem: &Problem,
+    tasks: &[Box<dyn Task>],
+    ws: &Workspace,
+    q: &[Real],
+    col_of: &[usize],
+    jac: &mut na::DMatrix<Real>,
+    e: &mut [Real],
+) {
+    let mut row: usize = problem.goals().iter().map(|g| g.rows()).sum();
+    for t in tasks {
+        let r = t.rows();
+        let mut view = jac.rows_mut(row, r);
+        t.evaluate(model, ws, q, col_of, &mut e[row..row + r], &mut view);
+        row += r;
+    }
 }
 
 /// Stacked weighted residual `e` and Jacobian `jac` of all goals, columns by `col_of`.
@@ -214,17 +259,12 @@ pub fn stack_into(
 
 /// Half the squared residual; with priority levels, each level's part is weighted 1e4 times
 /// more than the level after it, so the best pose kept is the one that serves the first levels.
-fn cost_of(e: &[Real], problem: &Problem, rows: &[(usize, usize)]) -> Real {
-    let max_level = problem
-        .goals()
-        .iter()
-        .map(|g| g.priority)
-        .max()
-        .unwrap_or(0);
+fn cost_of(e: &[Real], rows: &[(usize, usize, u8)]) -> Real {
+    let max_level = rows.iter().map(|r| r.2).max().unwrap_or(0);
     let mut total = 0.0;
-    for (g, &(r0, n)) in problem.goals().iter().zip(rows) {
+    for &(r0, n, level) in rows {
         let c: Real = e[r0..r0 + n].iter().map(|x| x * x).sum();
-        total += c * 1e4f64.powi((max_level - g.priority) as i32);
+        total += c * 1e4f64.powi((max_level - level) as i32);
     }
     0.5 * total
 }
@@ -362,7 +402,7 @@ impl Differential {
         n: usize,
         e: &[Real],
         lambda: Real,
-        goal_rows: &[(usize, usize)],
+        goal_rows: &[(usize, usize, u8)],
         s: &mut StepScratch,
         dq: &mut [Real],
     ) -> bool {
@@ -440,7 +480,7 @@ impl Differential {
                     }
                     // N_i = sum over goal blocks of |u_i block|; M_i = sum_l sum_j |v_ji| rho_lj / s_i.
                     let (mut nn, mut mm) = (0.0, 0.0);
-                    for &(r0, rows) in goal_rows {
+                    for &(r0, rows, _) in goal_rows {
                         let mut un = 0.0;
                         for row in r0..r0 + rows {
                             un += s.u[row + i * m] * s.u[row + i * m];
@@ -524,7 +564,8 @@ impl Solver for Differential {
         // Column layout: the problem's DOFs in model order.
         let cols = problem.dofs();
         let n = cols.len();
-        let m: usize = problem.goals().iter().map(|g| g.rows()).sum();
+        let m: usize = problem.goals().iter().map(|g| g.rows()).sum::<usize>()
+            + self.tasks.iter().map(|t| t.rows()).sum::<usize>();
         s.col_of.clear();
         s.col_of.resize(model.nv(), NO_COLUMN);
         s.cols.clear();
@@ -552,17 +593,17 @@ impl Solver for Differential {
         {
             let mut row = 0;
             for g in problem.goals() {
-                s.rows_of_level.push((row, g.rows()));
+                s.rows_of_level.push((row, g.rows(), g.priority));
                 row += g.rows();
+            }
+            for t in &self.tasks {
+                s.rows_of_level.push((row, t.rows(), t.priority()));
+                row += t.rows();
             }
         }
         let levels = {
-            let mut max = 0u8;
-            let mut min = u8::MAX;
-            for g in problem.goals() {
-                max = max.max(g.priority);
-                min = min.min(g.priority);
-            }
+            let max = s.rows_of_level.iter().map(|r| r.2).max().unwrap_or(0);
+            let min = s.rows_of_level.iter().map(|r| r.2).min().unwrap_or(0);
             (min, max)
         };
         model.clamp_to_limits_dofs(q, cols);
@@ -570,8 +611,8 @@ impl Solver for Differential {
         let world_from_base: Iso3 = ws.frame_pose(model, problem.base());
         anchor_base_all(model, problem, q, ws, &world_from_base);
         let unreachable = problem.any_unreachable(model, ws);
-        stack(model, problem, ws, q, s);
-        let mut cost = cost_of(&s.e, problem, &s.rows_of_level);
+        stack(model, problem, &self.tasks, ws, q, s);
+        let mut cost = cost_of(&s.e, &s.rows_of_level);
         s.best.reset(q, cost);
         let (mut pe, mut oe, _) = problem.errors(model, ws);
         let mut lambda = match self.rule {
@@ -601,27 +642,28 @@ impl Solver for Differential {
                 StepRule::LevenbergMarquardt { .. } => lambda,
                 _ => 0.0,
             };
-            self.compute_step(model, problem, q, m, n, damping, levels);
+            self.compute_step(model, q, m, n, damping, levels);
             let s = &mut self.s;
             // Line search / acceptance.
             let mut scale = 1.0;
             let accepted = loop {
-                apply_step(
-                    model,
-                    problem,
-                    q,
-                    &mut s.q_trial,
-                    &mut s.v,
-                    &s.dq,
-                    cols,
-                    scale,
-                );
+                apply_step(model, q, &mut s.q_trial, &mut s.v, &s.dq, cols, scale);
                 forward_kinematics(model, &s.q_trial, ws);
                 anchor_base_all(model, problem, &mut s.q_trial, ws, &world_from_base);
                 stack_into(
                     model, problem, ws, &s.q_trial, &s.col_of, &mut s.jac, &mut s.e,
                 );
-                let new_cost = cost_of(&s.e, problem, &s.rows_of_level);
+                stack_tasks(
+                    model,
+                    problem,
+                    &self.tasks,
+                    ws,
+                    &s.q_trial,
+                    &s.col_of,
+                    &mut s.jac,
+                    &mut s.e,
+                );
+                let new_cost = cost_of(&s.e, &s.rows_of_level);
                 match self.rule {
                     StepRule::LevenbergMarquardt { .. } => {
                         if new_cost < cost {
@@ -644,7 +686,7 @@ impl Solver for Differential {
             let s = &mut self.s;
             if accepted {
                 q.copy_from_slice(&s.q_trial);
-                cost = cost_of(&s.e, problem, &s.rows_of_level);
+                cost = cost_of(&s.e, &s.rows_of_level);
                 let errs = problem.errors(model, ws);
                 pe = errs.0;
                 oe = errs.1;
@@ -653,7 +695,7 @@ impl Solver for Differential {
                 // Restore FK and stack of the current q.
                 forward_kinematics(model, q, ws);
                 anchor_base_all(model, problem, q, ws, &world_from_base);
-                stack(model, problem, ws, q, s);
+                stack(model, problem, &self.tasks, ws, q, s);
             }
             // A rejected LM step is not progress lost: judge stalls on accepted steps only.
             if (accepted || !matches!(self.rule, StepRule::LevenbergMarquardt { .. }))
@@ -736,7 +778,6 @@ fn anchor_base_all(
 #[allow(clippy::too_many_arguments)]
 fn apply_step(
     model: &Model,
-    problem: &Problem,
     q: &[Real],
     q_out: &mut [Real],
     v: &mut [Real],
@@ -744,7 +785,6 @@ fn apply_step(
     cols: &[usize],
     scale: Real,
 ) {
-    let _ = problem;
     for x in v.iter_mut() {
         *x = 0.0;
     }
@@ -761,7 +801,6 @@ impl Differential {
     fn compute_step(
         &mut self,
         model: &Model,
-        problem: &Problem,
         q: &[Real],
         m: usize,
         n: usize,
@@ -818,7 +857,7 @@ impl Differential {
                     }
                 }
             } else {
-                prioritized_step(problem, s, m, n, damping.max(1e-6), levels);
+                prioritized_step(s, m, n, damping.max(1e-6), levels);
             }
             // Cap the step (before the limit check, so an overlong step does not pin every joint).
             if !matches!(rule, StepRule::GradientDescent { .. }) {
@@ -858,14 +897,7 @@ impl Differential {
 }
 
 /// Strict priorities: level by level, each level's DLS step in the null space of the levels before.
-fn prioritized_step(
-    problem: &Problem,
-    s: &mut Scratch,
-    m: usize,
-    n: usize,
-    damping: Real,
-    levels: (u8, u8),
-) {
+fn prioritized_step(s: &mut Scratch, m: usize, n: usize, damping: Real, levels: (u8, u8)) {
     // null = I (n x n)
     s.null.clear();
     s.null.resize(n * n, 0.0);
@@ -876,12 +908,11 @@ fn prioritized_step(
     dq.iter_mut().for_each(|x| *x = 0.0);
     for level in levels.0..=levels.1 {
         // Rows of this level.
-        let rows: Vec<(usize, usize)> = problem
-            .goals()
+        let rows: Vec<(usize, usize)> = s
+            .rows_of_level
             .iter()
-            .zip(&s.rows_of_level)
-            .filter(|(g, _)| g.priority == level)
-            .map(|(_, r)| *r)
+            .filter(|r| r.2 == level)
+            .map(|r| (r.0, r.1))
             .collect();
         let ml: usize = rows.iter().map(|r| r.1).sum();
         if ml == 0 {

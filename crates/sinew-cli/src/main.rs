@@ -1,1 +1,158 @@
-fn main() {}
+//! The `sinew` command: inverse kinematics on BVH characters and URDF robots from the terminal.
+//!
+//! Exit codes: 0 success, 1 internal or other errors, 2 bad input (usage errors, unknown models,
+//! joints or methods, malformed vectors, refused output files), 3 a solve that ended with the
+//! target out of reach (the best pose is still printed).
+
+mod cmd;
+mod models;
+mod output;
+
+use clap::{Parser, Subcommand};
+use std::io::{self, Write};
+use std::process::ExitCode;
+
+/// Inverse kinematics for characters (BVH) and robot arms (URDF).
+#[derive(Parser, Debug)]
+#[command(name = "sinew", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+/// Declares the subcommands, one line each: `Variant => module`, where `cmd::module` has an
+/// `Args` type (its doc comment is the subcommand's help) and `run(Args, &mut dyn Write)`.
+macro_rules! commands {
+    ($($variant:ident => $module:ident,)*) => {
+        /// The subcommands.
+        #[derive(Subcommand, Debug)]
+        enum Command {
+            $($variant(cmd::$module::Args),)*
+        }
+
+        impl Command {
+            fn run(self, out: &mut dyn Write) -> CmdResult {
+                match self {
+                    $(Command::$variant(args) => cmd::$module::run(args, out),)*
+                }
+            }
+        }
+    };
+}
+
+commands! {
+    Info => info,
+    Fk => fk,
+    Solve => solve,
+    Demo => demo,
+}
+
+/// How a command that did not fail ended.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// Everything as asked (exit 0).
+    Done,
+    /// A solve ended with a target out of reach; the best pose was printed (exit 3).
+    Unreachable,
+}
+
+/// Why a command failed.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input: an unknown model, joint or method, a malformed value, a refused file (exit 2).
+    Input(String),
+    /// Anything else (exit 1).
+    Other(String),
+    /// Standard output was closed by the reader (e.g. `| head`): stop quietly.
+    Closed,
+}
+
+impl CliError {
+    /// A bad-input error.
+    pub fn input(msg: impl Into<String>) -> Self {
+        CliError::Input(msg.into())
+    }
+    /// Any other error.
+    pub fn other(msg: impl Into<String>) -> Self {
+        CliError::Other(msg.into())
+    }
+}
+
+impl From<io::Error> for CliError {
+    fn from(e: io::Error) -> Self {
+        if e.kind() == io::ErrorKind::BrokenPipe {
+            CliError::Closed
+        } else {
+            CliError::Other(format!("cannot write the output: {e}"))
+        }
+    }
+}
+
+/// What every command returns.
+pub type CmdResult = Result<Outcome, CliError>;
+
+fn error_line(msg: &str) {
+    let _ = writeln!(io::stderr(), "sinew: error: {msg}");
+}
+
+fn real_main() -> u8 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return clap_error(e),
+    };
+    let stdout = io::stdout();
+    let mut out = io::BufWriter::new(stdout.lock());
+    let result = cli.command.run(&mut out);
+    let flushed = out.flush();
+    match (result, flushed) {
+        (Err(CliError::Closed), _) => 0,
+        (Err(CliError::Input(msg)), _) => {
+            error_line(&msg);
+            2
+        }
+        (Err(CliError::Other(msg)), _) => {
+            error_line(&msg);
+            1
+        }
+        (Ok(_), Err(e)) if e.kind() == io::ErrorKind::BrokenPipe => 0,
+        (Ok(_), Err(e)) => {
+            error_line(&format!("cannot write the output: {e}"));
+            1
+        }
+        (Ok(Outcome::Done), Ok(())) => 0,
+        (Ok(Outcome::Unreachable), Ok(())) => 3,
+    }
+}
+
+/// Help and version go to stdout (exit 0); usage errors become `sinew: error: ...` (exit 2).
+fn clap_error(e: clap::Error) -> u8 {
+    use clap::error::ErrorKind;
+    match e.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+            let _ = write!(io::stdout(), "{}", e.render());
+            0
+        }
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = write!(io::stderr(), "{}", e.render());
+            2
+        }
+        _ => {
+            let text = e.render().to_string();
+            let text = text.strip_prefix("error: ").unwrap_or(&text);
+            let _ = write!(io::stderr(), "sinew: error: {text}");
+            u8::try_from(e.exit_code()).unwrap_or(2)
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    // A panic is a bug; report it as an internal error (exit 1) rather than abort with 101.
+    std::panic::set_hook(Box::new(|info| {
+        let _ = writeln!(
+            io::stderr(),
+            "sinew: error: internal error (a bug in sinew): {info}"
+        );
+    }));
+    let code = std::panic::catch_unwind(real_main).unwrap_or(1);
+    ExitCode::from(code)
+}

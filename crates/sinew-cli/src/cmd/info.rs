@@ -1,0 +1,329 @@
+//! `sinew info MODEL`: the joint tree, degrees of freedom, limits, bone lengths, frames, clip.
+
+use crate::models::{self, Loaded};
+use crate::output::{quat_wxyz, vec3, write_json};
+use crate::{CmdResult, Outcome};
+use serde::Serialize;
+use sinew::math::Real;
+use sinew::model::{FrameId, JointKind, JointLimit, Model};
+use std::io::Write;
+
+/// Show a model's joint tree: kinds, degrees of freedom, limits, bone lengths, frames, clip.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A built-in model (humanoid, panda) or a path to a .bvh or .urdf file.
+    #[arg(value_name = "MODEL")]
+    pub model: String,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The `info --json` object.
+#[derive(Serialize, Debug)]
+pub struct InfoJson {
+    /// The model's name (robot name, or the BVH file stem).
+    pub name: String,
+    /// `bvh` or `urdf`.
+    pub format: &'static str,
+    /// Length of a configuration vector.
+    pub nq: usize,
+    /// Degrees of freedom.
+    pub nv: usize,
+    /// Every joint, parents first.
+    pub joints: Vec<JointJson>,
+    /// The frames that are not a joint's own frame (End Sites, URDF links, tool frames).
+    pub frames: Vec<FrameJson>,
+    /// The motion clip (BVH), or null.
+    pub clip: Option<ClipJson>,
+}
+
+/// One joint in `info --json`.
+#[derive(Serialize, Debug)]
+pub struct JointJson {
+    /// Joint name.
+    pub name: String,
+    /// Parent joint name, null for a root.
+    pub parent: Option<String>,
+    /// `fixed`, `revolute`, `prismatic`, `spherical` or `free`.
+    pub kind: &'static str,
+    /// Degrees of freedom.
+    pub dof: usize,
+    /// Motion axis of a revolute or prismatic joint (placement frame), else null.
+    pub axis: Option<[Real; 3]>,
+    /// Limits (radians for angles, model units for lengths), null when unlimited.
+    pub limit: Option<LimitJson>,
+    /// Placement translation in the parent's frame [model units]; its norm is the bone length.
+    pub offset: [Real; 3],
+    /// Placement rotation in the parent's frame `[w, x, y, z]`.
+    pub rotation: [Real; 4],
+}
+
+/// A joint limit in `info --json`.
+#[derive(Serialize, Debug)]
+#[serde(untagged)]
+pub enum LimitJson {
+    /// A range of a one-DOF joint [rad] or [model units].
+    Range {
+        /// Lower bound.
+        lower: Real,
+        /// Upper bound.
+        upper: Real,
+    },
+    /// A swing-twist cone of a ball joint [rad].
+    SwingTwist {
+        /// Twist axis (child frame).
+        axis: [Real; 3],
+        /// Largest swing angle.
+        swing: Real,
+        /// Smallest twist angle.
+        twist_min: Real,
+        /// Largest twist angle.
+        twist_max: Real,
+    },
+}
+
+/// A frame in `info --json`.
+#[derive(Serialize, Debug)]
+pub struct FrameJson {
+    /// Frame name.
+    pub name: String,
+    /// The joint it moves with, null when fixed in the world.
+    pub joint: Option<String>,
+    /// Placement translation in that joint's frame [model units].
+    pub offset: [Real; 3],
+}
+
+/// The clip in `info --json`.
+#[derive(Serialize, Debug)]
+pub struct ClipJson {
+    /// Number of frames.
+    pub frames: usize,
+    /// Seconds per frame.
+    pub frame_time: Real,
+}
+
+fn limit_json(l: &JointLimit) -> Option<LimitJson> {
+    match l {
+        JointLimit::None => None,
+        JointLimit::Range { lower, upper } => Some(LimitJson::Range {
+            lower: *lower,
+            upper: *upper,
+        }),
+        JointLimit::SwingTwist {
+            axis,
+            swing,
+            twist_min,
+            twist_max,
+        } => Some(LimitJson::SwingTwist {
+            axis: vec3(axis),
+            swing: *swing,
+            twist_min: *twist_min,
+            twist_max: *twist_max,
+        }),
+    }
+}
+
+fn axis_of(kind: &JointKind) -> Option<[Real; 3]> {
+    match kind {
+        JointKind::Revolute { axis } | JointKind::Prismatic { axis } => Some(vec3(axis)),
+        _ => None,
+    }
+}
+
+/// The `info --json` object of a loaded model.
+pub fn info_json(loaded: &Loaded) -> InfoJson {
+    let m = loaded.model();
+    let joints = m
+        .joints()
+        .iter()
+        .map(|j| JointJson {
+            name: j.name.clone(),
+            parent: j.parent.map(|p| m.joint(p).name.clone()),
+            kind: j.kind.name(),
+            dof: j.kind.nv(),
+            axis: axis_of(&j.kind),
+            limit: limit_json(&j.limit),
+            offset: vec3(&j.parent_from_joint.translation.vector),
+            rotation: quat_wxyz(&j.parent_from_joint.rotation),
+        })
+        .collect();
+    let frames = extra_frames(m)
+        .map(|f| {
+            let fr = m.frame_info(f);
+            FrameJson {
+                name: fr.name.clone(),
+                joint: fr.joint.map(|j| m.joint(j).name.clone()),
+                offset: vec3(&fr.joint_from_frame.translation.vector),
+            }
+        })
+        .collect();
+    InfoJson {
+        name: m.name().to_string(),
+        format: if loaded.is_robot() { "urdf" } else { "bvh" },
+        nq: m.nq(),
+        nv: m.nv(),
+        joints,
+        frames,
+        clip: loaded.clip().map(|c| ClipJson {
+            frames: c.len(),
+            frame_time: c.frame_time,
+        }),
+    }
+}
+
+/// The frames that are not a joint's own frame.
+fn extra_frames(m: &Model) -> impl Iterator<Item = FrameId> + '_ {
+    (m.joints().len()..m.frames().len()).map(FrameId)
+}
+
+fn limit_text(kind: &JointKind, l: &JointLimit) -> String {
+    match (kind, l) {
+        (_, JointLimit::None) => match kind {
+            JointKind::Fixed => String::new(),
+            _ => "none".to_string(),
+        },
+        (JointKind::Revolute { .. }, JointLimit::Range { lower, upper }) => format!(
+            "[{:.1}°, {:.1}°]",
+            lower.to_degrees(),
+            upper.to_degrees()
+        ),
+        (_, JointLimit::Range { lower, upper }) => format!("[{lower:.4}, {upper:.4}]"),
+        (
+            _,
+            JointLimit::SwingTwist {
+                swing,
+                twist_min,
+                twist_max,
+                ..
+            },
+        ) => format!(
+            "swing {:.1}°, twist [{:.1}°, {:.1}°]",
+            swing.to_degrees(),
+            twist_min.to_degrees(),
+            twist_max.to_degrees()
+        ),
+    }
+}
+
+/// Runs `sinew info`.
+pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
+    let loaded = models::resolve(&args.model)?;
+    if args.json {
+        write_json(out, &info_json(&loaded))?;
+        return Ok(Outcome::Done);
+    }
+    write_human(&loaded, out)?;
+    Ok(Outcome::Done)
+}
+
+fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliError> {
+    let m = loaded.model();
+    let format = if loaded.is_robot() { "URDF" } else { "BVH" };
+    let frame_word = if loaded.is_robot() {
+        "links and frames"
+    } else {
+        "End Sites"
+    };
+    writeln!(out, "model   {} ({format}, from {})", m.name(), loaded.label)?;
+    let mut kinds: Vec<(&str, usize)> = Vec::new();
+    for j in m.joints() {
+        match kinds.iter_mut().find(|(k, _)| *k == j.kind.name()) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((j.kind.name(), 1)),
+        }
+    }
+    let kinds = kinds
+        .iter()
+        .map(|(k, n)| format!("{n} {k}"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    writeln!(out, "joints  {} ({kinds})", m.joints().len())?;
+    writeln!(
+        out,
+        "frames  {} {frame_word}",
+        m.frames().len() - m.joints().len()
+    )?;
+    writeln!(
+        out,
+        "dof     nq {} (configuration values), nv {} (degrees of freedom)",
+        m.nq(),
+        m.nv()
+    )?;
+    match loaded.clip() {
+        Some(c) => {
+            let fps = if c.frame_time > 0.0 {
+                format!(", {:.1} fps", 1.0 / c.frame_time)
+            } else {
+                String::new()
+            };
+            writeln!(
+                out,
+                "clip    {} frames, frame time {} s{fps}, {:.2} s long",
+                c.len(),
+                c.frame_time,
+                c.frame_time * c.len() as Real
+            )?;
+        }
+        None => writeln!(out, "clip    none")?,
+    }
+    for n in &loaded.notes {
+        writeln!(out, "note    {n}")?;
+    }
+    writeln!(out)?;
+
+    // Rows: (indented name, kind, dof, bone length, limit).
+    let mut rows: Vec<(String, String, String, String, String)> = Vec::new();
+    let mut depth = vec![0usize; m.joints().len()];
+    let frame_row = |f: FrameId, d: usize| {
+        let fr = m.frame_info(f);
+        let kind = if loaded.is_robot() {
+            "frame"
+        } else {
+            "end site"
+        };
+        (
+            format!("{}{}", "  ".repeat(d), fr.name),
+            kind.to_string(),
+            String::new(),
+            format!("{:.4}", fr.joint_from_frame.translation.vector.norm()),
+            String::new(),
+        )
+    };
+    for f in extra_frames(m).filter(|&f| m.frame_info(f).joint.is_none()) {
+        rows.push(frame_row(f, 0));
+    }
+    for (i, j) in m.joints().iter().enumerate() {
+        depth[i] = j.parent.map_or(0, |p| depth[p.0] + 1);
+        let d = depth[i];
+        rows.push((
+            format!("{}{}", "  ".repeat(d), j.name),
+            j.kind.name().to_string(),
+            j.kind.nv().to_string(),
+            format!("{:.4}", j.parent_from_joint.translation.vector.norm()),
+            limit_text(&j.kind, &j.limit),
+        ));
+        for f in extra_frames(m).filter(|&f| m.frame_info(f).joint.map(|x| x.0) == Some(i)) {
+            rows.push(frame_row(f, d + 1));
+        }
+    }
+    let w = rows
+        .iter()
+        .map(|r| r.0.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(10);
+    writeln!(
+        out,
+        "{:<w$}  {:<9}  {:>3}  {:>8}  limit",
+        "joint tree", "kind", "dof", "bone"
+    )?;
+    for (name, kind, dof, bone, limit) in rows {
+        writeln!(out, "{name:<w$}  {kind:<9}  {dof:>3}  {bone:>8}  {limit}")?;
+    }
+    writeln!(
+        out,
+        "\nbone: length of the offset from the parent [file units]; limits in degrees for revolute joints"
+    )?;
+    Ok(())
+}

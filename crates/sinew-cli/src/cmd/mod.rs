@@ -1,0 +1,6 @@
+//! The subcommands, one module each: an `Args` type (clap) and `run`.
+
+pub mod demo;
+pub mod fk;
+pub mod info;
+pub mod solve;

@@ -1,0 +1,606 @@
+//! `sinew solve MODEL --goal JOINT=x,y,z ...`: inverse kinematics from the command line.
+
+use crate::models::{self, Loaded};
+use crate::output::{
+    FramePose, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3, write_json,
+    write_pose_table,
+};
+use crate::{CliError, CmdResult, Outcome};
+use serde::Serialize;
+use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
+use sinew::model::{FrameId, Model};
+use sinew::solver::{
+    Differential, Goal, Problem, Secondary, SolveError, SolveOptions, SolveReport, Solver, Status,
+    StepRule, Target,
+};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Solve inverse kinematics: move joints or frames to target positions and orientations.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A built-in model (humanoid, panda) or a path to a .bvh or .urdf file.
+    #[arg(value_name = "MODEL")]
+    pub model: String,
+    /// A position goal: the joint or frame JOINT at the world point x,y,z [file units].
+    /// Repeat for several goals.
+    #[arg(
+        long = "goal",
+        value_name = "JOINT=X,Y,Z",
+        value_parser = parse_goal,
+        required_unless_present = "orients"
+    )]
+    pub goals: Vec<PositionArg>,
+    /// An orientation goal: the world rotation of JOINT as a quaternion w,x,y,z (normalised).
+    /// With a --goal on the same joint, the two make one pose goal.
+    #[arg(long = "orient", value_name = "JOINT=W,X,Y,Z", value_parser = parse_orient)]
+    pub orients: Vec<OrientArg>,
+    /// The joint or frame held fixed (default: the root joint of a BVH file, the root link of a
+    /// URDF robot).
+    #[arg(long, value_name = "JOINT")]
+    pub base: Option<String>,
+    /// The solver. `auto`: two-bone for one position goal on a chain of two moving joints, LM
+    /// for robots, DLS with a pull toward the rest pose for characters.
+    #[arg(long, value_enum, default_value_t = Method::Auto)]
+    pub method: Method,
+    /// The starting pose: `rest` (every channel zero) or a clip frame number.
+    #[arg(long, value_name = "rest|FRAME", default_value = "rest", value_parser = parse_from)]
+    pub from: StartPose,
+    /// Position tolerance [file units; metres for the built-ins] (default 1e-4).
+    #[arg(long, value_name = "METRES", value_parser = parse_tol)]
+    pub tol: Option<Real>,
+    /// Most iterations (default 100; 1000 for jt and gd).
+    #[arg(long = "max-iters", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
+    pub max_iters: Option<u32>,
+    /// Print one JSON object instead of the report.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the solved pose as a one-frame BVH file in the input's channel layout.
+    #[arg(long, value_name = "FILE.bvh")]
+    pub out: Option<PathBuf>,
+    /// Let --out overwrite an existing file.
+    #[arg(long, requires = "out")]
+    pub force: bool,
+}
+
+/// The solvers `--method` can name.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Chosen from the problem and the model (see --help).
+    Auto,
+    /// Analytic two-bone solver.
+    TwoBone,
+    /// Cyclic coordinate descent.
+    Ccd,
+    /// Forward and backward reaching.
+    Fabrik,
+    /// Jacobian transpose.
+    Jt,
+    /// Jacobian pseudoinverse.
+    Pinv,
+    /// Damped least squares.
+    Dls,
+    /// Selectively damped least squares.
+    Sdls,
+    /// Levenberg-Marquardt.
+    Lm,
+    /// Gradient descent.
+    Gd,
+}
+
+impl Method {
+    /// Every method but `auto`, in the order of the demo tables.
+    pub const ALL: [Method; 9] = [
+        Method::TwoBone,
+        Method::Ccd,
+        Method::Fabrik,
+        Method::Jt,
+        Method::Pinv,
+        Method::Dls,
+        Method::Sdls,
+        Method::Lm,
+        Method::Gd,
+    ];
+
+    /// The name used on the command line and in JSON.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Auto => "auto",
+            Method::TwoBone => "two-bone",
+            Method::Ccd => "ccd",
+            Method::Fabrik => "fabrik",
+            Method::Jt => "jt",
+            Method::Pinv => "pinv",
+            Method::Dls => "dls",
+            Method::Sdls => "sdls",
+            Method::Lm => "lm",
+            Method::Gd => "gd",
+        }
+    }
+
+    /// True when this build has the solver.
+    pub fn available(self) -> bool {
+        !matches!(self, Method::TwoBone | Method::Ccd | Method::Fabrik)
+    }
+
+    /// The iteration limit used when none is given: the first-order methods crawl, so they get
+    /// more iterations.
+    pub fn default_max_iterations(self) -> usize {
+        match self {
+            Method::Jt | Method::Gd => 1000,
+            _ => SolveOptions::default().max_iterations,
+        }
+    }
+}
+
+/// A `--goal JOINT=x,y,z` argument.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PositionArg {
+    /// Joint or frame name.
+    pub joint: String,
+    /// Target world position.
+    pub target: [Real; 3],
+}
+
+/// An `--orient JOINT=w,x,y,z` argument.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OrientArg {
+    /// Joint or frame name.
+    pub joint: String,
+    /// Target world rotation, normalised, `[w, x, y, z]`.
+    pub target: [Real; 4],
+}
+
+/// The `--from` argument.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartPose {
+    /// Every channel zero.
+    Rest,
+    /// A clip frame.
+    Frame(usize),
+}
+
+/// Splits `JOINT=a,b,c` and reads exactly `N` finite numbers.
+fn parse_named<const N: usize>(s: &str, what: &str) -> Result<(String, [Real; N]), String> {
+    let Some((name, values)) = s.rsplit_once('=') else {
+        return Err(format!(
+            "expected JOINT={what} (a joint or frame name, '=', then {N} numbers separated by commas)"
+        ));
+    };
+    let name = name.trim();
+    if name.is_empty() {
+        return Err(format!("expected JOINT={what}: the joint name is empty"));
+    }
+    let parts: Vec<&str> = values.split(',').map(str::trim).collect();
+    if parts.len() != N {
+        return Err(format!(
+            "expected {N} numbers {what} after '=', got {}",
+            parts.len()
+        ));
+    }
+    let mut out = [0.0; N];
+    for (i, (slot, p)) in out.iter_mut().zip(&parts).enumerate() {
+        let v: Real = p
+            .parse()
+            .map_err(|_| format!("number {} of {what} is '{p}', which is not a number", i + 1))?;
+        if !v.is_finite() {
+            return Err(format!(
+                "number {} of {what} is '{p}': NaN and infinity are not allowed",
+                i + 1
+            ));
+        }
+        *slot = v;
+    }
+    Ok((name.to_string(), out))
+}
+
+fn parse_goal(s: &str) -> Result<PositionArg, String> {
+    let (joint, target) = parse_named::<3>(s, "x,y,z")?;
+    Ok(PositionArg { joint, target })
+}
+
+fn parse_orient(s: &str) -> Result<OrientArg, String> {
+    let (joint, q) = parse_named::<4>(s, "w,x,y,z")?;
+    let n = q.iter().map(|x| x * x).sum::<Real>().sqrt();
+    if !(n > 1e-9 && n.is_finite()) {
+        return Err("the quaternion w,x,y,z has zero length".to_string());
+    }
+    Ok(OrientArg {
+        joint,
+        target: q.map(|x| x / n),
+    })
+}
+
+fn parse_from(s: &str) -> Result<StartPose, String> {
+    if s == "rest" {
+        return Ok(StartPose::Rest);
+    }
+    s.parse::<usize>()
+        .map(StartPose::Frame)
+        .map_err(|_| "expected 'rest' or a clip frame number (0, 1, ...)".to_string())
+}
+
+fn parse_tol(s: &str) -> Result<Real, String> {
+    match s.parse::<Real>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
+        _ => Err("expected a positive number of file units (metres for the built-ins)".into()),
+    }
+}
+
+/// `[w, x, y, z]` as a rotation.
+pub fn quat_from_wxyz(q: &[Real; 4]) -> Quat {
+    Quat::new_normalize(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]))
+}
+
+/// The solver for `method` (not `auto`). `rest_bias` adds the null-space pull toward the rest
+/// pose (gain 0.1) to a differential solver.
+pub fn make_solver(
+    method: Method,
+    model: &Model,
+    rest_bias: bool,
+) -> Result<Box<dyn Solver>, CliError> {
+    let rule = match method {
+        Method::Auto => {
+            return Err(CliError::other("the auto method must be resolved first"));
+        }
+        Method::TwoBone | Method::Ccd | Method::Fabrik => {
+            return Err(CliError::input(format!(
+                "method '{}' is not available in this build",
+                method.name()
+            )));
+        }
+        m => StepRule::from_name(m.name())
+            .ok_or_else(|| CliError::other(format!("no step rule named '{}'", m.name())))?,
+    };
+    let mut d = Differential::new(rule);
+    if rest_bias {
+        d.secondary = Secondary {
+            rest: Some((model.neutral(), 0.1)),
+            ..Secondary::default()
+        };
+    }
+    Ok(Box::new(d))
+}
+
+/// What `auto` picks for this problem: the method, and whether to add the rest-pose bias.
+pub fn auto_method(loaded: &Loaded, problem: &Problem) -> (Method, bool) {
+    let goals = problem.goals();
+    if Method::TwoBone.available()
+        && goals.len() == 1
+        && matches!(goals[0].target, Target::Position(_))
+        && problem.chains()[0].joints.len() == 2
+    {
+        (Method::TwoBone, false)
+    } else if loaded.is_robot() {
+        (Method::Lm, false)
+    } else {
+        (Method::Dls, true)
+    }
+}
+
+/// A library error in setting up or running a solve: always bad input here.
+pub fn solve_error(e: SolveError) -> CliError {
+    CliError::input(e.to_string())
+}
+
+/// The goals of the command line, merged per joint: a --goal and an --orient on one joint make
+/// one pose goal. Unknown names give the library's error with the nearest names.
+pub fn build_goals(
+    model: &Model,
+    positions: &[PositionArg],
+    orients: &[OrientArg],
+) -> Result<Vec<Goal>, CliError> {
+    let mut merged: Vec<(FrameId, Option<Vec3>, Option<Quat>)> = Vec::new();
+    let lookup = |flag: &str, name: &str| {
+        model
+            .frame(name)
+            .map_err(|e| CliError::input(format!("{flag} {name}=...: {e}")))
+    };
+    for p in positions {
+        let f = lookup("--goal", &p.joint)?;
+        let v = Vec3::new(p.target[0], p.target[1], p.target[2]);
+        match merged.iter_mut().find(|m| m.0 == f) {
+            Some((_, Some(_), _)) => {
+                return Err(CliError::input(format!(
+                    "--goal is given twice for '{}'",
+                    p.joint
+                )));
+            }
+            Some(m) => m.1 = Some(v),
+            None => merged.push((f, Some(v), None)),
+        }
+    }
+    for o in orients {
+        let f = lookup("--orient", &o.joint)?;
+        let r = quat_from_wxyz(&o.target);
+        match merged.iter_mut().find(|m| m.0 == f) {
+            Some((_, _, Some(_))) => {
+                return Err(CliError::input(format!(
+                    "--orient is given twice for '{}'",
+                    o.joint
+                )));
+            }
+            Some(m) => m.2 = Some(r),
+            None => merged.push((f, None, Some(r))),
+        }
+    }
+    Ok(merged
+        .into_iter()
+        .map(|(f, p, r)| {
+            let target = match (p, r) {
+                (Some(p), Some(r)) => Target::Pose(Iso3::from_parts(p.into(), r)),
+                (Some(p), None) => Target::Position(p),
+                (None, Some(r)) => Target::Orientation(r),
+                (None, None) => unreachable!("every merged goal has a position or a rotation"),
+            };
+            Goal::new(f, target)
+        })
+        .collect())
+}
+
+/// The `solve --json` object.
+#[derive(Serialize, Debug)]
+pub struct SolveJson {
+    /// `converged`, `unreachable`, `max_iterations`, `stalled` or `timed_out`.
+    pub status: &'static str,
+    /// The method that ran (what `auto` chose, when it was asked for).
+    pub method: &'static str,
+    /// The frame held fixed.
+    pub base: String,
+    /// Iterations run.
+    pub iterations: usize,
+    /// Wall time of the solve [µs].
+    pub time_us: Real,
+    /// One entry per --goal and per --orient, in command-line order.
+    pub goals: Vec<GoalJson>,
+    /// The solved pose, as in `fk --json`.
+    pub joints: Vec<FramePose>,
+}
+
+/// One goal's result in `solve --json`.
+#[derive(Serialize, Debug)]
+#[serde(untagged)]
+pub enum GoalJson {
+    /// A --goal.
+    Position {
+        /// Joint or frame name.
+        joint: String,
+        /// `position`.
+        kind: &'static str,
+        /// Target `[x, y, z]`.
+        target: [Real; 3],
+        /// Where the frame ended `[x, y, z]`.
+        reached: [Real; 3],
+        /// Distance between the two [file units].
+        error: Real,
+    },
+    /// An --orient.
+    Orientation {
+        /// Joint or frame name.
+        joint: String,
+        /// `orientation`.
+        kind: &'static str,
+        /// Target rotation `[w, x, y, z]`.
+        target: [Real; 4],
+        /// The frame's final rotation `[w, x, y, z]`.
+        reached: [Real; 4],
+        /// Angle between the two [rad].
+        error_rad: Real,
+    },
+}
+
+fn goal_results(
+    model: &Model,
+    ws: &Workspace,
+    positions: &[PositionArg],
+    orients: &[OrientArg],
+) -> Vec<GoalJson> {
+    let mut out = Vec::new();
+    for p in positions {
+        let Ok(f) = model.frame(&p.joint) else {
+            continue;
+        };
+        let reached = ws.frame_position(model, f);
+        let target = Vec3::new(p.target[0], p.target[1], p.target[2]);
+        out.push(GoalJson::Position {
+            joint: p.joint.clone(),
+            kind: "position",
+            target: p.target,
+            reached: vec3(&reached),
+            error: (target - reached).norm(),
+        });
+    }
+    for o in orients {
+        let Ok(f) = model.frame(&o.joint) else {
+            continue;
+        };
+        let reached = ws.frame_pose(model, f).rotation;
+        let target = quat_from_wxyz(&o.target);
+        out.push(GoalJson::Orientation {
+            joint: o.joint.clone(),
+            kind: "orientation",
+            target: o.target,
+            reached: quat_wxyz(&reached),
+            error_rad: angle_of(&(target * reached.inverse())),
+        });
+    }
+    out
+}
+
+/// Runs one solve of `problem` from `q` (updated in place) with `method` (`auto` resolved here).
+/// Returns the method that ran and the report.
+pub fn run_method(
+    loaded: &Loaded,
+    problem: &Problem,
+    method: Method,
+    q: &mut [Real],
+) -> Result<(Method, bool, SolveReport), CliError> {
+    let model = loaded.model();
+    let (method, bias) = match method {
+        Method::Auto => auto_method(loaded, problem),
+        m => (m, false),
+    };
+    let mut solver = make_solver(method, model, bias)?;
+    let mut ws = Workspace::new(model);
+    let report = solver
+        .solve(model, problem, &mut ws, q)
+        .map_err(solve_error)?;
+    Ok((method, bias, report))
+}
+
+/// Runs `sinew solve`.
+pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
+    let loaded = models::resolve(&args.model)?;
+    let model = loaded.model();
+    if let Some(path) = &args.out {
+        if loaded.bvh().is_none() {
+            return Err(CliError::input(format!(
+                "--out writes a BVH file, but '{}' is not a BVH model",
+                loaded.label
+            )));
+        }
+        if !args.force && std::fs::symlink_metadata(path).is_ok() {
+            return Err(CliError::input(format!(
+                "--out: '{}' already exists (add --force to overwrite it)",
+                path.display()
+            )));
+        }
+    }
+    let goals = build_goals(model, &args.goals, &args.orients)?;
+    let base = match &args.base {
+        Some(name) => model
+            .frame(name)
+            .map_err(|e| CliError::input(format!("--base {name}: {e}")))?,
+        None => loaded.default_base(),
+    };
+    let mut options = SolveOptions::default();
+    if let Some(t) = args.tol {
+        options.position_tolerance = t;
+    }
+    let method_for_iters = match args.method {
+        Method::Auto => Method::Dls,
+        m => m,
+    };
+    options.max_iterations = args
+        .max_iters
+        .map_or(method_for_iters.default_max_iterations(), |n| n as usize);
+    let problem = Problem::new(model, base, goals, options).map_err(solve_error)?;
+    let mut q = match args.from {
+        StartPose::Rest => model.neutral(),
+        StartPose::Frame(n) => loaded.clip_frame(n)?,
+    };
+    let (method, bias, report) = run_method(&loaded, &problem, args.method, &mut q)?;
+
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &q, &mut ws);
+    let goals = goal_results(model, &ws, &args.goals, &args.orients);
+    let joints = frame_poses_of(model, &ws);
+
+    if let (Some(path), Some(bvh)) = (&args.out, loaded.bvh()) {
+        write_bvh(bvh, &q, path, args.force)?;
+    }
+
+    let base_name = model.frame_info(base).name.clone();
+    let time_us = report.time.as_secs_f64() * 1e6;
+    if args.json {
+        write_json(
+            out,
+            &SolveJson {
+                status: report.status.as_str(),
+                method: method.name(),
+                base: base_name,
+                iterations: report.iterations,
+                time_us,
+                goals,
+                joints,
+            },
+        )?;
+    } else {
+        let how = match (args.method, bias) {
+            (Method::Auto, true) => " (auto: a character, with a pull toward the rest pose)",
+            (Method::Auto, false) if loaded.is_robot() => " (auto: a robot)",
+            (Method::Auto, false) => " (auto)",
+            _ => "",
+        };
+        writeln!(out, "status      {}", report.status)?;
+        writeln!(out, "method      {}{how}", method.name())?;
+        writeln!(out, "base        {base_name}")?;
+        writeln!(out, "iterations  {}", report.iterations)?;
+        writeln!(out, "time        {}", fmt_us(time_us))?;
+        for g in &goals {
+            match g {
+                GoalJson::Position {
+                    joint,
+                    target,
+                    reached,
+                    error,
+                    ..
+                } => writeln!(
+                    out,
+                    "goal        {joint} position {} reached {} error {}",
+                    fmt3(target, 4),
+                    fmt3(reached, 6),
+                    fmt_err(*error)
+                )?,
+                GoalJson::Orientation {
+                    joint,
+                    target,
+                    reached,
+                    error_rad,
+                    ..
+                } => writeln!(
+                    out,
+                    "goal        {joint} orientation {} reached {} error {} rad",
+                    fmt4(target, 4),
+                    fmt4(reached, 6),
+                    fmt_err(*error_rad)
+                )?,
+            }
+        }
+        if let Some(path) = &args.out {
+            writeln!(out, "written     {}", path.display())?;
+        }
+        writeln!(out, "pose (world, file units):")?;
+        write_pose_table(out, &joints)?;
+    }
+    if report.status == Status::Unreachable {
+        let _ = writeln!(
+            std::io::stderr(),
+            "sinew: a target is out of reach from the base; the closest pose found was printed"
+        );
+        return Ok(Outcome::Unreachable);
+    }
+    Ok(Outcome::Done)
+}
+
+/// Writes `q` as a one-frame BVH file in the input's layout; without `force`, never replaces an
+/// existing file.
+fn write_bvh(
+    bvh: &sinew::io::bvh::Bvh,
+    q: &[Real],
+    path: &std::path::Path,
+    force: bool,
+) -> Result<(), CliError> {
+    let mut opts = std::fs::OpenOptions::new();
+    opts.write(true);
+    if force {
+        opts.create(true).truncate(true);
+    } else {
+        opts.create_new(true);
+    }
+    let file = opts.open(path).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            CliError::input(format!(
+                "--out: '{}' already exists (add --force to overwrite it)",
+                path.display()
+            ))
+        } else {
+            CliError::input(format!("--out: cannot create '{}': {e}", path.display()))
+        }
+    })?;
+    let mut w = std::io::BufWriter::new(file);
+    bvh.write(&[q.to_vec()], &mut w)
+        .and_then(|_| w.flush())
+        .map_err(|e| CliError::other(format!("--out: cannot write '{}': {e}", path.display())))
+}

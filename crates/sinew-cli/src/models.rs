@@ -1,0 +1,196 @@
+//! Resolving the MODEL argument: a built-in name or a path to a `.bvh` or `.urdf` file.
+//!
+//! The built-in files are compiled into the binary, so `sinew demo` and `sinew info humanoid`
+//! work from any directory.
+
+use crate::CliError;
+use sinew::io::bvh::{Bvh, BvhOptions, Clip, from_text, load_bvh};
+use sinew::math::Real;
+use sinew::model::{FrameId, Model};
+use std::path::Path;
+
+/// The GAMES-105 character with its walk clip.
+const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
+/// The Franka Emika Panda arm and hand.
+const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
+
+/// The built-in models: name and what it is.
+pub const BUILTINS: &[(&str, &str)] = &[
+    (
+        "humanoid",
+        "the GAMES-105 character with its walk clip (data/bvh/games105_walk60.bvh)",
+    ),
+    (
+        "panda",
+        "the Franka Emika Panda arm and hand (data/urdf/franka_panda.urdf)",
+    ),
+];
+
+/// Where a model came from, with what only that kind of file has.
+#[derive(Debug)]
+pub enum Source {
+    /// A BVH file: model, clip and the layout to write it back.
+    Bvh(Box<Bvh>),
+    /// A URDF robot.
+    Urdf(Box<Model>),
+}
+
+/// A loaded model.
+#[derive(Debug)]
+pub struct Loaded {
+    /// What the user named: the built-in name or the path.
+    pub label: String,
+    /// The model and its extras.
+    pub source: Source,
+    /// What the loader left out or changed (frozen mimic joints, ignored elements).
+    pub notes: Vec<String>,
+}
+
+impl Loaded {
+    /// The kinematic model.
+    pub fn model(&self) -> &Model {
+        match &self.source {
+            Source::Bvh(b) => &b.model,
+            Source::Urdf(m) => m,
+        }
+    }
+    /// The BVH file, when the model is one.
+    pub fn bvh(&self) -> Option<&Bvh> {
+        match &self.source {
+            Source::Bvh(b) => Some(b),
+            Source::Urdf(_) => None,
+        }
+    }
+    /// The motion clip (BVH files only).
+    pub fn clip(&self) -> Option<&Clip> {
+        self.bvh().map(|b| &b.clip)
+    }
+    /// True for a robot description (URDF), false for a character (BVH).
+    pub fn is_robot(&self) -> bool {
+        matches!(self.source, Source::Urdf(_))
+    }
+    /// The frame held fixed when no base is given: the root joint's frame for a BVH file, the
+    /// root link (the frame fixed in the world) for a URDF robot.
+    pub fn default_base(&self) -> FrameId {
+        let model = self.model();
+        if self.is_robot()
+            && let Some(i) = model.frames().iter().position(|f| f.joint.is_none())
+        {
+            return FrameId(i);
+        }
+        let root = model
+            .roots()
+            .next()
+            .expect("a model has at least one joint");
+        model.joint_frame(root)
+    }
+    /// The configuration of clip frame `index`, or an error naming the clip length.
+    pub fn clip_frame(&self, index: usize) -> Result<Vec<Real>, CliError> {
+        let Some(clip) = self.clip() else {
+            return Err(CliError::input(format!(
+                "'{}' is a robot without motion: there is no frame {index} (use the rest pose)",
+                self.label
+            )));
+        };
+        match clip.frames.get(index) {
+            Some(q) => Ok(q.clone()),
+            None if clip.is_empty() => Err(CliError::input(format!(
+                "frame {index} is out of range: the clip of '{}' has no frames",
+                self.label
+            ))),
+            None => Err(CliError::input(format!(
+                "frame {index} is out of range: the clip of '{}' has {} frames (0..={})",
+                self.label,
+                clip.len(),
+                clip.len() - 1
+            ))),
+        }
+    }
+}
+
+fn builtin_list() -> String {
+    BUILTINS
+        .iter()
+        .map(|(n, _)| *n)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Loads a built-in model by name (`humanoid`, `panda`).
+pub fn builtin(name: &str) -> Result<Loaded, CliError> {
+    match name {
+        "humanoid" => {
+            let bvh = from_text(HUMANOID_BVH, "games105_walk60", &BvhOptions::default())
+                .map_err(|e| CliError::other(format!("built-in humanoid: {e}")))?;
+            Ok(Loaded {
+                label: name.to_string(),
+                source: Source::Bvh(Box::new(bvh)),
+                notes: Vec::new(),
+            })
+        }
+        "panda" => urdf_from_text(PANDA_URDF, name, None),
+        _ => Err(unknown(name)),
+    }
+}
+
+fn unknown(name: &str) -> CliError {
+    let p = Path::new(name);
+    if p.extension().is_some() || p.components().count() > 1 {
+        CliError::input(format!(
+            "model file '{name}' does not exist (a model is a .bvh or .urdf file, or a built-in: {})",
+            builtin_list()
+        ))
+    } else {
+        CliError::input(format!(
+            "unknown model '{name}': not a built-in ({}) and no such file",
+            builtin_list()
+        ))
+    }
+}
+
+/// Resolves MODEL: a built-in name, else a path to a `.bvh` or `.urdf` file.
+pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
+    if BUILTINS.iter().any(|(n, _)| *n == arg) {
+        return builtin(arg);
+    }
+    let path = Path::new(arg);
+    if !path.exists() {
+        return Err(unknown(arg));
+    }
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    match ext.as_deref() {
+        Some("bvh") => {
+            let bvh = load_bvh(path, &BvhOptions::default())
+                .map_err(|e| CliError::input(format!("cannot load BVH model: {e}")))?;
+            Ok(Loaded {
+                label: arg.to_string(),
+                source: Source::Bvh(Box::new(bvh)),
+                notes: Vec::new(),
+            })
+        }
+        Some("urdf") => {
+            let text = std::fs::read(path)
+                .map_err(|e| CliError::input(format!("cannot read URDF model '{arg}': {e}")))?;
+            let text = String::from_utf8(text).map_err(|_| {
+                CliError::input(format!("cannot load URDF model '{arg}': not UTF-8 text"))
+            })?;
+            urdf_from_text(&text, arg, Some(path))
+        }
+        Some(other) => Err(CliError::input(format!(
+            "unsupported model file '{arg}' (.{other}): expected a .bvh or .urdf file, or a built-in ({})",
+            builtin_list()
+        ))),
+        None => Err(CliError::input(format!(
+            "unsupported model file '{arg}': expected a .bvh or .urdf file, or a built-in ({})",
+            builtin_list()
+        ))),
+    }
+}
+
+fn urdf_from_text(_xml: &str, label: &str, _path: Option<&Path>) -> Result<Loaded, CliError> {
+    Err(CliError::other(format!(
+        "'{label}': URDF models are not supported by this build yet"
+    )))
+}

@@ -1,0 +1,131 @@
+//! Printing helpers shared by the subcommands: JSON records, human tables, number formats.
+
+use crate::CliError;
+use serde::Serialize;
+use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::math::{Quat, Real, Vec3};
+use sinew::model::Model;
+use std::io::Write;
+
+/// The world pose of one joint or frame, as printed by `fk --json` and `solve --json`.
+#[derive(Serialize, Debug, Clone, PartialEq)]
+pub struct FramePose {
+    /// Joint or frame name.
+    pub name: String,
+    /// World position `[x, y, z]` [model units].
+    pub position: [Real; 3],
+    /// World rotation as a unit quaternion `[w, x, y, z]`, with `w >= 0`.
+    pub rotation: [Real; 4],
+}
+
+/// The `{"joints": [...]}` object of `fk --json`.
+#[derive(Serialize, Debug)]
+pub struct PoseList {
+    /// Every joint, then every other frame (End Sites, links), in model order.
+    pub joints: Vec<FramePose>,
+}
+
+/// `[x, y, z]`.
+pub fn vec3(v: &Vec3) -> [Real; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// `[w, x, y, z]` with `w >= 0` (the same rotation either way).
+pub fn quat_wxyz(r: &Quat) -> [Real; 4] {
+    let s = if r.w < 0.0 { -1.0 } else { 1.0 };
+    [s * r.w, s * r.i, s * r.j, s * r.k]
+}
+
+/// Forward kinematics of `q`, then the world pose of every frame of the model (each joint's own
+/// frame first, in joint order, then End Sites, links and tool frames).
+pub fn frame_poses(model: &Model, q: &[Real]) -> Vec<FramePose> {
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, q, &mut ws);
+    frame_poses_of(model, &ws)
+}
+
+/// The world pose of every frame from a workspace whose forward kinematics is current.
+pub fn frame_poses_of(model: &Model, ws: &Workspace) -> Vec<FramePose> {
+    (0..model.frames().len())
+        .map(|i| {
+            let f = sinew::model::FrameId(i);
+            let x = ws.frame_pose(model, f);
+            FramePose {
+                name: model.frame_info(f).name.clone(),
+                position: vec3(&x.translation.vector),
+                rotation: quat_wxyz(&x.rotation),
+            }
+        })
+        .collect()
+}
+
+/// Writes `value` as pretty JSON followed by a newline.
+pub fn write_json(out: &mut dyn Write, value: &impl Serialize) -> Result<(), CliError> {
+    serde_json::to_writer_pretty(&mut *out, value).map_err(|e| {
+        if e.is_io() {
+            CliError::from(std::io::Error::from(e))
+        } else {
+            CliError::other(format!("cannot encode JSON: {e}"))
+        }
+    })?;
+    writeln!(out)?;
+    Ok(())
+}
+
+/// Writes a table of frame poses: name, position, rotation.
+pub fn write_pose_table(out: &mut dyn Write, poses: &[FramePose]) -> Result<(), CliError> {
+    let w = poses
+        .iter()
+        .map(|p| p.name.chars().count())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    writeln!(
+        out,
+        "  {:<w$}  {:>10} {:>10} {:>10}   {:>8} {:>8} {:>8} {:>8}",
+        "name", "x", "y", "z", "qw", "qx", "qy", "qz"
+    )?;
+    for p in poses {
+        writeln!(
+            out,
+            "  {:<w$}  {:>10.6} {:>10.6} {:>10.6}   {:>8.5} {:>8.5} {:>8.5} {:>8.5}",
+            p.name,
+            p.position[0],
+            p.position[1],
+            p.position[2],
+            p.rotation[0],
+            p.rotation[1],
+            p.rotation[2],
+            p.rotation[3],
+        )?;
+    }
+    Ok(())
+}
+
+/// `(x, y, z)` with `d` decimals.
+pub fn fmt3(v: &[Real; 3], d: usize) -> String {
+    format!("({:.d$}, {:.d$}, {:.d$})", v[0], v[1], v[2])
+}
+
+/// `(w, x, y, z)` with `d` decimals.
+pub fn fmt4(v: &[Real; 4], d: usize) -> String {
+    format!("({:.d$}, {:.d$}, {:.d$}, {:.d$})", v[0], v[1], v[2], v[3])
+}
+
+/// A duration in microseconds, e.g. `85.3 µs` or `1204 µs`.
+pub fn fmt_us(us: Real) -> String {
+    if us < 100.0 {
+        format!("{us:.1} µs")
+    } else {
+        format!("{us:.0} µs")
+    }
+}
+
+/// A small error value in scientific notation, e.g. `3.2e-6`.
+pub fn fmt_err(e: Real) -> String {
+    if e == 0.0 {
+        "0".to_string()
+    } else {
+        format!("{e:.1e}")
+    }
+}

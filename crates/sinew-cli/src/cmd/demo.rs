@@ -106,7 +106,11 @@ fn error_text(e: &CliError) -> String {
 fn humanoid_summary(h: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
     let m = h.model();
     let clip = h.clip().map_or(String::new(), |c| {
-        format!(", walk clip of {} frames at {:.0} fps", c.len(), 1.0 / c.frame_time)
+        format!(
+            ", walk clip of {} frames at {:.0} fps",
+            c.len(),
+            1.0 / c.frame_time
+        )
     });
     writeln!(
         out,
@@ -153,7 +157,8 @@ fn panda_target_config(m: &Model) -> Vec<Real> {
     let mut q = m.neutral();
     let mut k = 0;
     for j in m.joints() {
-        if let (JointKind::Revolute { .. }, JointLimit::Range { lower, upper }) = (&j.kind, &j.limit)
+        if let (JointKind::Revolute { .. }, JointLimit::Range { lower, upper }) =
+            (&j.kind, &j.limit)
         {
             let f = PANDA_TARGET_FRACTIONS[k % PANDA_TARGET_FRACTIONS.len()];
             q[j.q_index] = lower + f * (upper - lower);
@@ -176,7 +181,11 @@ fn panda_summary(p: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
         m.frames().len() - m.joints().len(),
         m.nv()
     )?;
-    writeln!(out, "  {:<16} {:>28}", "frame [m]", "mid-point of the limits")?;
+    writeln!(
+        out,
+        "  {:<16} {:>28}",
+        "frame [m]", "mid-point of the limits"
+    )?;
     let poses = frame_poses(m, &mid_limits(m));
     for name in ["panda_link4", "panda_link7", PANDA_TOOL] {
         if let Some(pose) = poses.iter().find(|x| x.name == name) {

@@ -183,11 +183,9 @@ fn limit_text(kind: &JointKind, l: &JointLimit) -> String {
             JointKind::Fixed => String::new(),
             _ => "none".to_string(),
         },
-        (JointKind::Revolute { .. }, JointLimit::Range { lower, upper }) => format!(
-            "[{:.1}°, {:.1}°]",
-            lower.to_degrees(),
-            upper.to_degrees()
-        ),
+        (JointKind::Revolute { .. }, JointLimit::Range { lower, upper }) => {
+            format!("[{:.1}°, {:.1}°]", lower.to_degrees(), upper.to_degrees())
+        }
         (_, JointLimit::Range { lower, upper }) => format!("[{lower:.4}, {upper:.4}]"),
         (
             _,
@@ -225,7 +223,12 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
     } else {
         "End Sites"
     };
-    writeln!(out, "model   {} ({format}, from {})", m.name(), loaded.label)?;
+    writeln!(
+        out,
+        "model   {} ({format}, from {})",
+        m.name(),
+        loaded.label
+    )?;
     let mut kinds: Vec<(&str, usize)> = Vec::new();
     for j in m.joints() {
         match kinds.iter_mut().find(|(k, _)| *k == j.kind.name()) {

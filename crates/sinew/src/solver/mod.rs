@@ -12,6 +12,7 @@ use crate::math::{Iso3, Quat, Real, Vec3, is_finite3, log_so3};
 use crate::model::{Chain, ChainError, FrameId, JointKind, Model, ModelError};
 use std::time::Duration;
 
+pub mod arm;
 pub mod differential;
 pub use differential::{Differential, Secondary, StepRule};
 

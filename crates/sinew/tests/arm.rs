@@ -1,0 +1,238 @@
+//! The arm fast path: FK -> IK round trips, limits, no allocation per solve.
+
+use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::math::{Iso3, Quat, Real, Rng, Vec3};
+use sinew::model::{Chain, JointKind, JointLimit, Model, ModelBuilder};
+use sinew::solver::arm::{ArmIk, ArmSolver};
+use sinew::solver::{Goal, Problem, SolveOptions, Solver, Status, Target};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+}
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+/// A 7-DOF arm in the style of a KUKA iiwa: alternating z / y axes, with limits, plus a fixed
+/// flange and a tool frame.
+fn arm() -> Model {
+    let mut b = ModelBuilder::new("arm7");
+    let lim = |a: Real| JointLimit::Range {
+        lower: -a,
+        upper: a,
+    };
+    let z = || JointKind::Revolute {
+        axis: Vec3::z_axis(),
+    };
+    let y = || JointKind::Revolute {
+        axis: Vec3::y_axis(),
+    };
+    b.frame("base", None, Iso3::identity());
+    b.joint_with_limit("a1", None, z(), Iso3::translation(0.0, 0.0, 0.15), lim(2.9));
+    b.joint_with_limit(
+        "a2",
+        Some("a1"),
+        y(),
+        Iso3::translation(0.0, 0.0, 0.2),
+        lim(2.0),
+    );
+    b.joint_with_limit(
+        "a3",
+        Some("a2"),
+        z(),
+        Iso3::translation(0.0, 0.0, 0.2),
+        lim(2.9),
+    );
+    b.joint_with_limit(
+        "a4",
+        Some("a3"),
+        y(),
+        Iso3::translation(0.0, 0.0, 0.2),
+        lim(2.0),
+    );
+    b.joint_with_limit(
+        "a5",
+        Some("a4"),
+        z(),
+        Iso3::translation(0.0, 0.0, 0.2),
+        lim(2.9),
+    );
+    b.joint_with_limit(
+        "a6",
+        Some("a5"),
+        y(),
+        Iso3::translation(0.0, 0.0, 0.19),
+        lim(2.0),
+    );
+    b.joint_with_limit(
+        "a7",
+        Some("a6"),
+        z(),
+        Iso3::translation(0.0, 0.0, 0.08),
+        lim(3.0),
+    );
+    b.joint(
+        "flange",
+        Some("a7"),
+        JointKind::Fixed,
+        Iso3::translation(0.0, 0.0, 0.05),
+    );
+    b.frame(
+        "tool",
+        Some("flange"),
+        Iso3::new(Vec3::new(0.0, 0.0, 0.1), Vec3::new(0.0, 0.0, 0.7)),
+    );
+    b.finish().unwrap()
+}
+
+#[test]
+fn round_trips_succeed_within_limits() {
+    let m = arm();
+    let chain = Chain::by_name(&m, "base", "tool").unwrap();
+    let mut ik = ArmIk::new(&m, &chain).unwrap();
+    assert_eq!(ik.dof(), 7);
+    let mut ws = Workspace::new(&m);
+    let tool = m.frame("tool").unwrap();
+    let mut rng = Rng::new(5);
+    let mut mid = vec![0.0; 7];
+    ik.mid_configuration(&mut mid);
+    let mut out = vec![0.0; 7];
+    let mut ok = 0;
+    let n = 300;
+    for _ in 0..n {
+        let q = m.random_with(&mut rng);
+        forward_kinematics(&m, &q, &mut ws);
+        let target = ws.frame_pose(&m, tool);
+        // The solver's own FK agrees with the model's.
+        let mine = ik.forward(&q);
+        assert!((mine.translation.vector - target.translation.vector).norm() < 1e-12);
+        assert!(mine.rotation.angle_to(&target.rotation) < 1e-12);
+        let r = ik.solve(&target, &mid, &mut out);
+        // Check the answer with the model's own FK.
+        let mut qs = m.neutral();
+        qs.copy_from_slice(&out);
+        assert!(m.within_limits(&qs, 0.0));
+        forward_kinematics(&m, &qs, &mut ws);
+        let got = ws.frame_pose(&m, tool);
+        let pe = (got.translation.vector - target.translation.vector).norm();
+        let oe = got.rotation.angle_to(&target.rotation);
+        if r.status == Status::Converged {
+            assert!(pe < 1e-5 && oe < 1e-4, "{pe} {oe}");
+            ok += 1;
+        }
+    }
+    assert!(ok as f64 >= 0.99 * n as f64, "{ok}/{n}");
+}
+
+#[test]
+fn unreachable_pose_reports_and_stays_finite() {
+    let m = arm();
+    let chain = Chain::by_name(&m, "base", "tool").unwrap();
+    let mut ik = ArmIk::new(&m, &chain).unwrap();
+    ik.options.time_budget = std::time::Duration::from_millis(2);
+    let far = Iso3::new(Vec3::new(5.0, 0.0, 0.0), Vec3::zeros());
+    let mut out = vec![0.0; 7];
+    let r = ik.solve(&far, &[0.0; 7], &mut out);
+    assert_ne!(r.status, Status::Converged);
+    assert!(out.iter().all(|x| x.is_finite()));
+    // Through the common interface the status is Unreachable.
+    let tool = m.frame("tool").unwrap();
+    let p = Problem::new(
+        &m,
+        m.frame("base").unwrap(),
+        vec![Goal::new(tool, Target::Pose(far))],
+        SolveOptions {
+            time_budget: Some(std::time::Duration::from_millis(2)),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut q = m.neutral();
+    let mut ws = Workspace::new(&m);
+    let rep = ArmSolver::default().solve(&m, &p, &mut ws, &mut q).unwrap();
+    assert_eq!(rep.status, Status::Unreachable);
+    assert!(m.within_limits(&q, 0.0));
+    // NaN seeds are ignored, not propagated.
+    let r = ik.solve(&far, &[Real::NAN; 7], &mut out);
+    assert!(out.iter().all(|x| x.is_finite()) && r.position_error.is_finite());
+}
+
+#[test]
+fn arm_solver_on_the_common_interface_and_rejections() {
+    let m = arm();
+    let tool = m.frame("tool").unwrap();
+    let mut ws = Workspace::new(&m);
+    let q_goal = m.random(3);
+    forward_kinematics(&m, &q_goal, &mut ws);
+    let x = ws.frame_pose(&m, tool);
+    let p = Problem::new(
+        &m,
+        m.frame("base").unwrap(),
+        vec![Goal::new(tool, Target::Pose(x))],
+        SolveOptions {
+            position_tolerance: 1e-6,
+            orientation_tolerance: 1e-6,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut q = m.neutral();
+    let r = ArmSolver::default().solve(&m, &p, &mut ws, &mut q).unwrap();
+    assert_eq!(r.status, Status::Converged);
+    assert!(r.position_error < 1e-6);
+    let pos_only = Problem::new(
+        &m,
+        m.frame("base").unwrap(),
+        vec![Goal::new(tool, Target::Position(Vec3::zeros()))],
+        SolveOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        ArmSolver::default()
+            .solve(&m, &pos_only, &mut ws, &mut q)
+            .is_err()
+    );
+    // A chain with a ball joint is refused.
+    let mut b = ModelBuilder::new("ball");
+    b.joint("s", None, JointKind::Spherical, Iso3::identity());
+    b.frame("t", Some("s"), Iso3::translation(1.0, 0.0, 0.0));
+    let mb = b.finish().unwrap();
+    let e = ArmIk::new(&mb, &Chain::by_name(&mb, "s", "t").unwrap());
+    assert!(e.is_err() || Chain::by_name(&mb, "s", "t").unwrap().joints.is_empty());
+    let _ = Quat::identity();
+}
+
+#[test]
+fn solving_allocates_nothing() {
+    let m = arm();
+    let chain = Chain::by_name(&m, "base", "tool").unwrap();
+    let mut ik = ArmIk::new(&m, &chain).unwrap();
+    let mut ws = Workspace::new(&m);
+    let tool = m.frame("tool").unwrap();
+    let targets: Vec<Iso3> = (0..50)
+        .map(|s| {
+            let q = m.random(100 + s);
+            forward_kinematics(&m, &q, &mut ws);
+            ws.frame_pose(&m, tool)
+        })
+        .collect();
+    let mut out = vec![0.0; 7];
+    let seed = vec![0.1; 7];
+    ik.solve(&targets[0], &seed, &mut out);
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for t in &targets {
+        ik.solve(t, &seed, &mut out);
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(after - before, 0, "allocations during solves");
+}

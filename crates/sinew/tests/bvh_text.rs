@@ -1030,3 +1030,216 @@ proptest! {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Random documents and random damage
+
+/// Any finite number, including zeros, subnormals and extremes.
+fn finite() -> impl Strategy<Value = f64> {
+    use prop::num::f64::{NEGATIVE, NORMAL, POSITIVE, SUBNORMAL, ZERO};
+    prop_oneof![
+        POSITIVE | NEGATIVE | NORMAL | SUBNORMAL | ZERO,
+        -1000.0..1000.0f64,
+        (-100i32..100).prop_map(f64::from),
+    ]
+}
+
+/// One joint before it is placed in the tree: how many levels to go up from the previous
+/// joint, a name, channels, offset and End Sites.
+type JointSpec = (usize, String, Vec<Channel>, [f64; 3], Vec<[f64; 3]>);
+
+fn joint_spec() -> impl Strategy<Value = JointSpec> {
+    (
+        0usize..4,
+        "[A-Za-z][A-Za-z0-9_.:-]{0,8}( [A-Za-z0-9]{1,4}){0,2}",
+        prop::sample::subsequence(Channel::ALL.to_vec(), 0..=6).prop_shuffle(),
+        prop::array::uniform3(finite()),
+        prop::collection::vec(prop::array::uniform3(finite()), 0..3),
+    )
+}
+
+fn document() -> impl Strategy<Value = BvhDocument> {
+    (
+        prop::collection::vec(joint_spec(), 1..25),
+        0usize..5,
+        prop_oneof![
+            1e-6..1.0f64,
+            prop::num::f64::POSITIVE | prop::num::f64::NORMAL
+        ],
+    )
+        .prop_flat_map(|(specs, frames, frame_time)| {
+            let mut joints: Vec<BvhJoint> = Vec::new();
+            let mut open: Vec<usize> = Vec::new();
+            for (i, (up, word, channels, offset, end_sites)) in specs.into_iter().enumerate() {
+                let keep = open.len().saturating_sub(up).max(1).min(open.len());
+                open.truncate(keep);
+                joints.push(BvhJoint {
+                    // The index prefix keeps names unique.
+                    name: format!("{i}_{word}"),
+                    parent: open.last().copied(),
+                    offset,
+                    channels,
+                    end_sites,
+                });
+                open.push(i);
+            }
+            let channels: usize = joints.iter().map(|j| j.channels.len()).sum();
+            let frames = if channels == 0 { 0 } else { frames };
+            let motion = prop::collection::vec(finite(), frames * channels);
+            (Just(joints), Just(frames), Just(frame_time), motion)
+        })
+        .prop_map(|(joints, num_frames, frame_time, motion)| BvhDocument {
+            joints,
+            frame_time,
+            num_frames,
+            motion,
+        })
+}
+
+/// A change to a text: delete, insert or replace bytes, duplicate a piece, or cut.
+#[derive(Clone, Debug)]
+enum Damage {
+    Delete(usize, usize),
+    Insert(usize, Vec<u8>),
+    Replace(usize, u8),
+    Digit(usize, u8),
+    Duplicate(usize, usize),
+    Truncate(usize),
+}
+
+fn damage() -> impl Strategy<Value = Damage> {
+    let token = prop::sample::select(vec![
+        "{",
+        "}",
+        "JOINT x",
+        "ROOT r",
+        "End Site",
+        "OFFSET",
+        "CHANNELS 7",
+        "CHANNELS 3",
+        "Xrotation",
+        "nan",
+        "inf",
+        "1e999",
+        "-",
+        ".",
+        "MOTION",
+        "Frames:",
+        "Frame Time:",
+        "99999999999",
+        "\n",
+        "\r\n",
+        "\t",
+        " ",
+        "\u{feff}",
+        "é",
+        "0",
+    ]);
+    prop_oneof![
+        (any::<usize>(), 1usize..40).prop_map(|(at, n)| Damage::Delete(at, n)),
+        (any::<usize>(), token).prop_map(|(at, t)| Damage::Insert(at, t.as_bytes().to_vec())),
+        (any::<usize>(), prop::collection::vec(any::<u8>(), 1..8))
+            .prop_map(|(at, b)| Damage::Insert(at, b)),
+        (any::<usize>(), any::<u8>()).prop_map(|(at, b)| Damage::Replace(at, b)),
+        (any::<usize>(), b'0'..=b'9').prop_map(|(at, b)| Damage::Digit(at, b)),
+        (any::<usize>(), 1usize..200).prop_map(|(at, n)| Damage::Duplicate(at, n)),
+        any::<usize>().prop_map(Damage::Truncate),
+    ]
+}
+
+/// A data file cut to its first `frames` frames (one frame per line in these files).
+fn short_clip(file: &str, frames: usize) -> String {
+    let text = read(&repo_data().join(file));
+    let doc = bvh::parse(&text).unwrap();
+    let frames = frames.min(doc.num_frames);
+    let at = text.find("Frames:").unwrap();
+    let (head, tail) = text.split_at(at);
+    let mut lines = tail.split_inclusive('\n');
+    let _ = lines.next();
+    let mut out = format!("{head}Frames: {frames}\n");
+    for line in lines.take(frames + 1) {
+        out.push_str(line);
+    }
+    let short = bvh::parse(&out).unwrap();
+    assert_eq!(short.motion[..], doc.motion[..frames * doc.num_channels()]);
+    out
+}
+
+fn apply(bytes: &mut Vec<u8>, damage: &Damage) {
+    let len = bytes.len();
+    let at = |p: usize| if len == 0 { 0 } else { p % (len + 1) };
+    match damage {
+        Damage::Delete(p, n) => {
+            let start = at(*p);
+            bytes.drain(start..(start + n).min(len));
+        }
+        Damage::Insert(p, b) => {
+            let start = at(*p);
+            bytes.splice(start..start, b.iter().copied());
+        }
+        Damage::Replace(p, b) => {
+            if len > 0 {
+                bytes[p % len] = *b;
+            }
+        }
+        Damage::Digit(p, b) => {
+            // Replaces a digit, so the text usually stays valid.
+            if let Some(k) = (0..len)
+                .map(|k| (p + k) % len)
+                .find(|&k| bytes[k].is_ascii_digit())
+            {
+                bytes[k] = *b;
+            }
+        }
+        Damage::Duplicate(p, n) => {
+            let start = at(*p);
+            let piece = bytes[start..(start + n).min(len)].to_vec();
+            bytes.splice(start..start, piece);
+        }
+        Damage::Truncate(p) => bytes.truncate(at(*p)),
+    }
+}
+
+proptest! {
+    #[test]
+    fn random_documents_round_trip_exactly(doc in document()) {
+        let text = bvh::to_string(&doc);
+        let again = bvh::parse(&text).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
+        prop_assert!(again == doc, "{:?}\n{}\n{:?}", doc, text, again);
+        prop_assert_eq!(bvh::to_string(&again), text);
+    }
+
+    #[test]
+    fn parse_survives_damaged_real_files(
+        clip in 0..4usize,
+        damages in prop::collection::vec(damage(), 1..4),
+    ) {
+        static CLIPS: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+        let clips = CLIPS.get_or_init(|| {
+            [
+                "edge_cases/bvhio_example.bvh",
+                "games105_run_forward.bvh",
+                "cmu_131_01.bvh",
+                "edge_cases/mh_03_03_tab_separated.bvh",
+            ]
+            .map(|f| short_clip(f, 3))
+            .to_vec()
+        });
+        let mut bytes = clips[clip].clone().into_bytes();
+        for d in &damages {
+            apply(&mut bytes, d);
+        }
+        let text = String::from_utf8_lossy(&bytes);
+        match bvh::parse(&text) {
+            Ok(doc) => {
+                let again = bvh::parse(&bvh::to_string(&doc)).unwrap();
+                prop_assert!(again == doc);
+            }
+            Err(e) => {
+                let lines = text.split('\n').count();
+                prop_assert!(e.line >= 1 && e.line <= lines, "{} of {} lines", e, lines);
+                prop_assert!(e.message.starts_with("expected"), "{}", e);
+            }
+        }
+    }
+}

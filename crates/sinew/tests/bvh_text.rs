@@ -973,7 +973,9 @@ proptest! {
         let e = rotation_to_euler(axes, &r, near);
         prop_assert!(e.iter().all(|v| v.is_finite()));
         let back = euler_to_rotation(axes, e);
-        prop_assert!(gap(&back, &r) < 1e-12, "{:?} {:?} -> {:?}: {}", axes, [first, middle, last], e, gap(&back, &r));
+        let angles = [first, middle, last];
+        let error = gap(&back, &r);
+        prop_assert!(error < 1e-12, "{:?} {:?} -> {:?}: {}", axes, angles, e, error);
         if near.is_none() {
             prop_assert!(e.iter().all(|v| v.abs() <= PI));
         }

@@ -6,7 +6,7 @@
 //! frame, one value per channel, in the order the channels appear in the hierarchy.
 //!
 //! [`parse`] reads such a text into a [`BvhDocument`] that keeps the file's own layout
-//! (joint order, channel order per joint, raw values), and [`write`] / [`to_string`] write a
+//! (joint order, channel order per joint, raw values), and [`write()`] / [`to_string`] write a
 //! document back so that parsing the output gives an identical document.
 //!
 //! Rotation channels are in degrees in BVH files. A joint's rotation is the product of its

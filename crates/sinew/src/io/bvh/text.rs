@@ -798,11 +798,11 @@ pub fn write(doc: &BvhDocument, out: &mut impl io::Write) -> io::Result<()> {
     Ok(())
 }
 
-/// Writes `doc` as BVH text into a string; see [`write`].
+/// Writes `doc` as BVH text into a string; see [`write()`].
 ///
 /// # Panics
 ///
-/// If `doc` cannot be written faithfully (the cases [`write`] reports as
+/// If `doc` cannot be written faithfully (the cases [`write()`] reports as
 /// [`io::ErrorKind::InvalidInput`]). Documents returned by [`parse`] can always be written.
 pub fn to_string(doc: &BvhDocument) -> String {
     let mut out = Vec::new();

@@ -6,6 +6,7 @@
 
 pub mod config;
 pub mod kinematics;
+pub mod limit;
 pub mod math;
 pub mod model;
 pub mod solver;

@@ -7,6 +7,10 @@
 //! [`SolveReport`]: `Err` only for misuse (NaN target, size mismatch); not converging is a
 //! [`Status`], and `q` always holds the best pose found, finite and within limits.
 
+pub mod analytic;
+pub mod ccd;
+pub mod fabrik;
+
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Iso3, Quat, Real, Vec3, is_finite3, log_so3};
 use crate::model::{Chain, ChainError, FrameId, JointKind, Model, ModelError};

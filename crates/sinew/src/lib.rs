@@ -7,6 +7,7 @@
 pub mod config;
 pub mod io;
 pub mod kinematics;
+pub mod limit;
 pub mod linalg;
 pub mod math;
 pub mod model;

@@ -101,6 +101,8 @@ fn round_trips_succeed_within_limits() {
     let chain = Chain::by_name(&m, "base", "tool").unwrap();
     let mut ik = ArmIk::new(&m, &chain).unwrap();
     assert_eq!(ik.dof(), 7);
+    // Success is asserted here, speed by the benchmarks: a budget independent of the load.
+    ik.options.time_budget = std::time::Duration::from_millis(100);
     let mut ws = Workspace::new(&m);
     let tool = m.frame("tool").unwrap();
     let mut rng = Rng::new(5);

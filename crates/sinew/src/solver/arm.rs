@@ -382,6 +382,10 @@ impl ArmIk {
                     self.best[..n].copy_from_slice(&self.q[..n]);
                 }
                 if res.pn <= tol_p && res.on <= tol_o {
+                    // Converged: this pose is the answer even if an earlier attempt had a lower
+                    // combined cost outside tolerance.
+                    best_errs = (res.pn, res.on);
+                    self.best[..n].copy_from_slice(&self.q[..n]);
                     status = Status::Converged;
                     break 'attempts;
                 }
@@ -458,7 +462,7 @@ impl ArmIk {
                     }
                 }
             }
-            if res.cost < best_cost {
+            if res.pn <= tol_p && res.on <= tol_o || res.cost < best_cost {
                 best_cost = res.cost;
                 best_errs = (res.pn, res.on);
                 self.best[..n].copy_from_slice(&self.q[..n]);

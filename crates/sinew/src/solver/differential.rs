@@ -132,6 +132,12 @@ pub struct Differential {
     pub secondary: Secondary,
     /// Largest change of any joint coordinate in one step [rad or model units] (default 0.5).
     pub max_step: Real,
+    /// Random restarts after a solve that neither converged nor found the target unreachable
+    /// (default 0). A restart re-draws, within limits, only the joints of the goals that were not
+    /// met, so limbs that already reached stay put; the best result over all attempts is kept.
+    pub restarts: usize,
+    /// Seed of the restart generator.
+    pub restart_seed: u64,
     s: Scratch,
 }
 
@@ -169,6 +175,8 @@ impl Differential {
             secondary: Secondary::default(),
             tasks: Vec::new(),
             max_step: 0.5,
+            restarts: 0,
+            restart_seed: 1,
             s: Scratch::default(),
         }
     }
@@ -534,6 +542,69 @@ struct StepScratch<'a> {
 
 impl Solver for Differential {
     fn solve(
+        &mut self,
+        model: &Model,
+        problem: &Problem,
+        ws: &mut Workspace,
+        q: &mut [Real],
+    ) -> Result<SolveReport, SolveError> {
+        let start = Instant::now();
+        let mut report = self.solve_once(model, problem, ws, q)?;
+        if self.restarts == 0 || matches!(report.status, Status::Converged | Status::Unreachable) {
+            return Ok(report);
+        }
+        let mut rng = crate::math::Rng::new(self.restart_seed);
+        let mut best_q = q.to_vec();
+        let mut best_cost = problem.errors(model, ws).2;
+        let mut trial = q.to_vec();
+        for _ in 0..self.restarts {
+            if let Some(b) = problem.options.time_budget
+                && start.elapsed() >= b
+            {
+                report.status = Status::TimedOut;
+                break;
+            }
+            // Re-draw the joints of the goals not met, starting from the best pose so far.
+            trial.copy_from_slice(&best_q);
+            forward_kinematics(model, &trial, ws);
+            let draw = model.random_with(&mut rng);
+            for (i, c) in problem.chains().iter().enumerate() {
+                let e = problem.goal_error(model, ws, i);
+                if e.position <= problem.options.position_tolerance
+                    && e.orientation <= problem.options.orientation_tolerance
+                {
+                    continue;
+                }
+                for cj in &c.joints {
+                    let j = model.joint(cj.joint);
+                    trial[j.q_index..j.q_index + j.kind.nq()]
+                        .copy_from_slice(&draw[j.q_index..j.q_index + j.kind.nq()]);
+                }
+            }
+            let r = self.solve_once(model, problem, ws, &mut trial)?;
+            let cost = problem.errors(model, ws).2;
+            report.iterations += r.iterations;
+            if r.status == Status::Converged || cost < best_cost {
+                best_cost = cost;
+                best_q.copy_from_slice(&trial);
+                report.status = r.status;
+                report.position_error = r.position_error;
+                report.orientation_error = r.orientation_error;
+            }
+            if r.status == Status::Converged {
+                break;
+            }
+        }
+        q.copy_from_slice(&best_q);
+        forward_kinematics(model, q, ws);
+        report.time = start.elapsed();
+        Ok(report)
+    }
+}
+
+impl Differential {
+    /// One solve from `q`, without restarts.
+    fn solve_once(
         &mut self,
         model: &Model,
         problem: &Problem,

@@ -276,3 +276,53 @@ fn bad_files_name_file_and_line() {
     assert!(e.contains("scale"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn toe_to_wrist_chain_runs_up_through_the_root_and_keeps_the_toe() {
+    use sinew::kinematics::anchor_base;
+    use sinew::model::{Chain, Direction};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh/games105_walk60.bvh");
+    let bvh = load_bvh(&root, &BvhOptions::default()).unwrap();
+    let m = &bvh.model;
+    let c = Chain::by_name(m, "lToeJoint_end", "lWrist_end").unwrap();
+    let names: Vec<(&str, Direction)> = c
+        .joints
+        .iter()
+        .map(|j| (m.joint(j.joint).name.as_str(), j.dir))
+        .collect();
+    // Up from the toe to the hips (turning the other way), then down the spine to the wrist.
+    assert_eq!(names[0], ("lToeJoint", Direction::Up));
+    assert!(names.contains(&("lHip", Direction::Up)));
+    assert!(names.contains(&("lowerback_torso", Direction::Down)));
+    assert_eq!(names.last().unwrap(), &("lWrist", Direction::Down));
+    assert!(
+        !names.iter().any(|(n, _)| *n == "RootJoint"),
+        "the root is the anchor, not a chain joint"
+    );
+    assert_eq!(m.joint(c.anchor.unwrap()).name, "RootJoint");
+    let mut ws = Workspace::new(m);
+    let mut rng = sinew::math::Rng::new(3);
+    for f in (0..bvh.clip.len()).step_by(20) {
+        let mut q = bvh.clip.frames[f].clone();
+        forward_kinematics(m, &q, &mut ws);
+        let toe = ws.frame_pose(m, c.base);
+        let wrist = ws.frame_position(m, c.effector);
+        let mut v = vec![0.0; m.nv()];
+        for cj in &c.joints {
+            let j = m.joint(cj.joint);
+            for k in 0..j.kind.nv() {
+                v[j.v_index + k] = rng.range(-0.3, 0.3);
+            }
+        }
+        let q0 = q.clone();
+        m.integrate(&q0, &v, &mut q);
+        forward_kinematics(m, &q, &mut ws);
+        anchor_base(m, &mut q, &mut ws, &c, &toe);
+        let mut fresh = Workspace::new(m);
+        forward_kinematics(m, &q, &mut fresh);
+        let after = fresh.frame_pose(m, c.base);
+        assert!((after.translation.vector - toe.translation.vector).norm() < 1e-9);
+        assert!(after.rotation.angle_to(&toe.rotation) < 1e-9);
+        assert!((fresh.frame_position(m, c.effector) - wrist).norm() > 1e-3);
+    }
+}

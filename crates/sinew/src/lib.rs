@@ -11,6 +11,8 @@ pub mod limit;
 pub mod linalg;
 pub mod math;
 pub mod model;
+pub mod motion;
+pub mod rig;
 pub mod solver;
 pub mod task;
 

@@ -1,0 +1,321 @@
+//! Foot contacts: when a foot's heel (the ankle joint) or toe (the ball of the foot) rests on
+//! the ground, from height and speed thresholds with hysteresis.
+//!
+//! For each foot and each of its two points, a frame is in contact when the point is low and
+//! slow. A contact starts when the point's height above its floor level is below
+//! [`ContactParams::height_on`] and its speed below [`ContactParams::speed_on`], and lasts while
+//! they stay below the larger `*_off` thresholds (hysteresis, so a contact does not flicker on
+//! and off). Contacts of one point less than [`ContactParams::min_gap`] apart are joined, and
+//! contacts shorter than [`ContactParams::min_duration`] are dropped. Lengths are in
+//! units of the character's leg length (rest hip-to-ankle distance), so the same thresholds fit
+//! metres, centimetres and inches.
+//!
+//! The floor level of a point is the clip's own: a low percentile (5 %) of the heights of that
+//! point on both feet within a sliding window ([`ContactParams::floor_window`]), so a sloping
+//! floor or a step is followed. Speeds are central differences over
+//! [`ContactParams::speed_window`], so the noise of rounded capture data does not read as motion. (A ground plane given to the editor moves the contacts
+//! onto it; detection always looks at the clip as it is.)
+
+use super::positions;
+use crate::io::bvh::Clip;
+use crate::math::{Real, Vec3};
+use crate::model::{FrameId, Model};
+use crate::rig::humanoid::{HumanoidMap, Role, Side};
+use std::ops::Range;
+
+/// Which point of a foot.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
+pub enum FootPoint {
+    /// The ankle joint (the heel's stand-in).
+    Heel,
+    /// The toe joint (ball of the foot), or the foot's End Site when there is no toe joint.
+    Toe,
+}
+
+impl FootPoint {
+    /// `heel` or `toe`.
+    pub fn name(self) -> &'static str {
+        match self {
+            FootPoint::Heel => "heel",
+            FootPoint::Toe => "toe",
+        }
+    }
+}
+
+/// Thresholds of the contact detector (lengths in leg lengths, times in seconds).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactParams {
+    /// A contact starts below this height above the floor level [leg lengths]. Default 0.035.
+    pub height_on: Real,
+    /// A contact ends above this height [leg lengths]. Default 0.06.
+    pub height_off: Real,
+    /// A contact starts below this speed [leg lengths / s]. Default 0.25.
+    pub speed_on: Real,
+    /// A contact ends above this speed [leg lengths / s]. Default 0.5.
+    pub speed_off: Real,
+    /// Shortest contact kept [s]. Default 0.05.
+    pub min_duration: Real,
+    /// Contacts of one point separated by less than this are joined [s]. Default 0.2.
+    pub min_gap: Real,
+    /// Span of the central difference that measures speed [s]. Default 0.05.
+    pub speed_window: Real,
+    /// Half-width of the sliding window in which the floor level is found [s]. Default 1.
+    pub floor_window: Real,
+}
+
+impl Default for ContactParams {
+    fn default() -> Self {
+        ContactParams {
+            height_on: 0.035,
+            height_off: 0.06,
+            speed_on: 0.25,
+            speed_off: 0.5,
+            min_duration: 0.05,
+            min_gap: 0.2,
+            speed_window: 0.05,
+            floor_window: 1.0,
+        }
+    }
+}
+
+impl ContactParams {
+    /// Checks that every threshold is finite and positive and each `off` at least its `on`.
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = [
+            self.height_on,
+            self.height_off,
+            self.speed_on,
+            self.speed_off,
+            self.min_duration,
+            self.min_gap,
+            self.speed_window,
+            self.floor_window,
+        ]
+        .iter()
+        .all(|x| x.is_finite() && *x >= 0.0)
+            && self.height_off >= self.height_on
+            && self.speed_off >= self.speed_on;
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "contact thresholds must be finite and >= 0, with height_off >= height_on and speed_off >= speed_on: {self:?}"
+            ))
+        }
+    }
+}
+
+/// The contacts of one point of one foot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointContacts {
+    /// The foot.
+    pub side: Side,
+    /// The point.
+    pub point: FootPoint,
+    /// The frame whose origin is the point (ankle joint, toe joint or foot End Site).
+    pub frame: FrameId,
+    /// The point's floor level along the up axis on each frame [model units]: its height when
+    /// resting.
+    pub floor: Vec<Real>,
+    /// Frame ranges in contact, in order, disjoint.
+    pub intervals: Vec<Range<usize>>,
+}
+
+impl PointContacts {
+    /// True when frame `f` is in contact.
+    pub fn contains(&self, f: usize) -> bool {
+        self.intervals.iter().any(|r| r.contains(&f))
+    }
+    /// Number of frames in contact.
+    pub fn frames(&self) -> usize {
+        self.intervals.iter().map(|r| r.len()).sum()
+    }
+}
+
+/// The rest hip-to-ankle length of the left leg [model units].
+pub fn leg_length(model: &Model, map: &HumanoidMap) -> Real {
+    let mut ws = crate::kinematics::Workspace::new(model);
+    crate::kinematics::forward_kinematics(model, &model.neutral(), &mut ws);
+    match (
+        map.get(Role::Thigh(Side::Left)),
+        map.get(Role::Foot(Side::Left)),
+    ) {
+        (Some(a), Some(b)) => (ws.joint_pose(a).translation.vector
+            - ws.joint_pose(b).translation.vector)
+            .norm()
+            .max(1e-12),
+        _ => 1.0,
+    }
+}
+
+/// The frames of the heel and toe points of a foot.
+pub fn foot_point_frames(model: &Model, map: &HumanoidMap, side: Side) -> Option<[FrameId; 2]> {
+    let heel = model.joint_frame(map.get(Role::Foot(side))?);
+    let toe = map.toe_frame(model, side)?;
+    Some([heel, toe])
+}
+
+/// The `p`-quantile (0..1) of `v` (sorted copy).
+fn quantile(v: &[Real], p: Real) -> Real {
+    if v.is_empty() {
+        return 0.0;
+    }
+    let mut s: Vec<Real> = v.to_vec();
+    s.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    let i = ((s.len() - 1) as Real * p).round() as usize;
+    s[i.min(s.len() - 1)]
+}
+
+/// Detects the contacts of both feet (heel and toe each) over a clip; `up` is the world up axis.
+pub fn detect_contacts(
+    model: &Model,
+    map: &HumanoidMap,
+    clip: &Clip,
+    up: &Vec3,
+    params: &ContactParams,
+) -> Vec<PointContacts> {
+    let leg = leg_length(model, map);
+    let dt = clip.frame_time.max(1e-9);
+    let n = clip.len();
+    let mut frames = Vec::new();
+    for side in Side::BOTH {
+        if let Some(f) = foot_point_frames(model, map, side) {
+            for (k, point) in [FootPoint::Heel, FootPoint::Toe].into_iter().enumerate() {
+                frames.push((side, point, f[k]));
+            }
+        }
+    }
+    let ids: Vec<FrameId> = frames.iter().map(|f| f.2).collect();
+    let pos = positions(model, clip, &ids);
+    // Floor level per point kind and frame: the 5 % height quantile of both feet's points of that
+    // kind within a sliding window, so a floor that slopes or steps is followed.
+    let half = ((params.floor_window / dt).round() as usize).max(1);
+    let heights: Vec<Vec<Real>> = pos
+        .iter()
+        .map(|p| p.iter().map(|x| x.dot(up)).collect())
+        .collect();
+    let mut floor_of_kind: [Vec<Real>; 2] = [Vec::new(), Vec::new()];
+    for (kind, point) in [FootPoint::Heel, FootPoint::Toe].into_iter().enumerate() {
+        let members: Vec<usize> = (0..frames.len())
+            .filter(|&k| frames[k].1 == point)
+            .collect();
+        let mut buf = Vec::new();
+        floor_of_kind[kind] = (0..n)
+            .map(|f| {
+                let (lo, hi) = (f.saturating_sub(half), (f + half + 1).min(n));
+                buf.clear();
+                for &k in &members {
+                    buf.extend_from_slice(&heights[k][lo..hi]);
+                }
+                quantile(&buf, 0.05)
+            })
+            .collect();
+    }
+    // Speeds over a short window (central differences), which keeps noise of rounded or jittery
+    // capture data from reading as motion.
+    let sw = ((params.speed_window / (2.0 * dt)).round() as usize).max(1);
+    let mut out = Vec::with_capacity(frames.len());
+    for (i, (side, point, frame)) in frames.into_iter().enumerate() {
+        let floor = &floor_of_kind[usize::from(point == FootPoint::Toe)];
+        let height = |f: usize| -> Real { heights[i][f] - floor[f] };
+        let speed = |f: usize| -> Real {
+            if n < 2 {
+                return 0.0;
+            }
+            let (a, b) = (f.saturating_sub(sw), (f + sw).min(n - 1));
+            (pos[i][b] - pos[i][a]).norm() / (dt * (b - a) as Real)
+        };
+        let mut intervals = Vec::new();
+        let mut start: Option<usize> = None;
+        for f in 0..n {
+            let (h, v) = (height(f) / leg, speed(f) / leg);
+            match start {
+                None => {
+                    if h < params.height_on && v < params.speed_on {
+                        start = Some(f);
+                    }
+                }
+                Some(s) => {
+                    if !(h < params.height_off && v < params.speed_off) {
+                        intervals.push(s..f);
+                        start = None;
+                    }
+                }
+            }
+        }
+        if let Some(s) = start {
+            intervals.push(s..n);
+        }
+        // Gaps shorter than `min_gap` are noise or a brief lift of a point that stays planted:
+        // join them; then drop contacts shorter than `min_duration`.
+        let min_gap = (params.min_gap / dt).round() as usize;
+        let mut joined: Vec<Range<usize>> = Vec::with_capacity(intervals.len());
+        for r in intervals {
+            match joined.last_mut() {
+                Some(last) if r.start - last.end < min_gap => last.end = r.end,
+                _ => joined.push(r),
+            }
+        }
+        let mut intervals = joined;
+        let min_frames = (params.min_duration / dt).round() as usize;
+        intervals.retain(|r| r.len() >= min_frames.max(1));
+        out.push(PointContacts {
+            side,
+            point,
+            frame,
+            floor: floor.clone(),
+            intervals,
+        });
+    }
+    out
+}
+
+/// Clearances of the heel and toe points above the sole in the rest pose [model units]: the
+/// height of each point above the lowest point of the feet (joints and End Sites of the foot
+/// sub-trees), measured along the rest pose's up direction.
+pub fn point_clearance(model: &Model, map: &HumanoidMap) -> [Real; 2] {
+    let mut ws = crate::kinematics::Workspace::new(model);
+    crate::kinematics::forward_kinematics(model, &model.neutral(), &mut ws);
+    // The rest pose may use another up axis than the clip (a Z-up rest, a Y-up clip): measure
+    // along the rest pose's own up.
+    let rest_up = map.body_frame(model).up;
+    let mut out = [0.0; 2];
+    let mut count = [0usize; 2];
+    for side in Side::BOTH {
+        let Some(foot) = map.get(Role::Foot(side)) else {
+            continue;
+        };
+        let end = model.subtree_end(foot);
+        let mut sole = Real::INFINITY;
+        for f in model.frames() {
+            if let Some(j) = f.joint
+                && j.0 >= foot.0
+                && j.0 < end
+            {
+                let p = (ws.joint_pose(j) * f.joint_from_frame).translation.vector;
+                sole = sole.min(p.dot(&rest_up));
+            }
+        }
+        if let Some([heel, toe]) = foot_point_frames(model, map, side) {
+            for (k, fr) in [heel, toe].into_iter().enumerate() {
+                let h = ws.frame_position(model, fr).dot(&rest_up) - sole;
+                out[k] += h.max(0.0);
+                count[k] += 1;
+            }
+        }
+    }
+    for k in 0..2 {
+        if count[k] > 0 {
+            out[k] /= count[k] as Real;
+        }
+    }
+    out
+}
+
+/// The clearance of one point from [`point_clearance`].
+pub fn clearance_of(c: &[Real; 2], p: FootPoint) -> Real {
+    match p {
+        FootPoint::Heel => c[0],
+        FootPoint::Toe => c[1],
+    }
+}

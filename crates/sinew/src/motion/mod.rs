@@ -1,0 +1,157 @@
+//! Motion clips: foot contacts ([`contacts`]), whole-clip editing with the full-body rig
+//! ([`edit`]: pins, the GAMES-105 relative hand pin, foot locking, ground planes) and quality
+//! measures shared by the tests and the command line ([`metrics`]).
+
+pub mod contacts;
+pub mod edit;
+pub mod metrics;
+
+use crate::io::bvh::Clip;
+use crate::kinematics::{Workspace, forward_kinematics};
+use crate::math::{Real, Vec3};
+use crate::model::{FrameId, Model};
+use crate::rig::humanoid::{HumanoidMap, Role, nearest_axis};
+
+/// A ground plane: the points `p` with `normal · p + offset = 0`; `height(p) = normal · p +
+/// offset` is the signed distance above it [model units].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    /// Unit normal, pointing up out of the ground.
+    pub normal: Vec3,
+    /// Offset [model units].
+    pub offset: Real,
+}
+
+impl Plane {
+    /// The plane `a x + b y + c z + d = 0` (normalised; the normal is flipped, if needed, to point
+    /// along `up`). Fails on a zero or non-finite normal, or a vertical plane.
+    pub fn new(a: Real, b: Real, c: Real, d: Real, up: &Vec3) -> Result<Plane, String> {
+        let n = Vec3::new(a, b, c);
+        let len = n.norm();
+        if !(len.is_finite() && len > 1e-12 && d.is_finite()) {
+            return Err(format!(
+                "ground plane {a},{b},{c},{d}: the normal (a, b, c) must be finite and non-zero"
+            ));
+        }
+        let (mut n, mut d) = (n / len, d / len);
+        if n.dot(up) < 0.0 {
+            n = -n;
+            d = -d;
+        }
+        if n.dot(up) < 0.2 {
+            return Err(format!(
+                "ground plane {a},{b},{c},{d}: steeper than 78 degrees from the floor; a foot cannot stand on it"
+            ));
+        }
+        Ok(Plane {
+            normal: n,
+            offset: d,
+        })
+    }
+    /// The horizontal plane at `height` along the unit `up`.
+    pub fn horizontal(up: &Vec3, height: Real) -> Plane {
+        Plane {
+            normal: up.normalize(),
+            offset: -height,
+        }
+    }
+    /// Parses `a,b,c,d`.
+    pub fn parse(text: &str, up: &Vec3) -> Result<Plane, String> {
+        let v = parse_numbers(text, 4).map_err(|e| format!("--ground-plane '{text}': {e}"))?;
+        Plane::new(v[0], v[1], v[2], v[3], up)
+    }
+    /// Signed height of `p` above the plane [model units].
+    pub fn height(&self, p: &Vec3) -> Real {
+        self.normal.dot(p) + self.offset
+    }
+    /// `p` moved along `up` so that its height above the plane is `h`.
+    pub fn lift_to(&self, p: &Vec3, h: Real, up: &Vec3) -> Vec3 {
+        let s = (h - self.height(p)) / self.normal.dot(up);
+        p + up * s
+    }
+}
+
+/// Parses `n` comma-separated finite numbers.
+pub fn parse_numbers(text: &str, n: usize) -> Result<Vec<Real>, String> {
+    let v: Vec<&str> = text.split(',').map(str::trim).collect();
+    if v.len() != n {
+        return Err(format!(
+            "expected {n} comma-separated numbers, got {}",
+            v.len()
+        ));
+    }
+    v.iter()
+        .map(|s| {
+            s.parse::<Real>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("'{s}' is not a finite number"))
+        })
+        .collect()
+}
+
+/// The world positions of `frames` over every clip frame: `out[k][f]` is frame `frames[k]` at clip
+/// frame `f`.
+pub fn positions(model: &Model, clip: &Clip, frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+    positions_of(model, &clip.frames, frames)
+}
+
+/// The world positions of `frames` over configurations `qs`.
+pub fn positions_of(model: &Model, qs: &[Vec<Real>], frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+    let mut ws = Workspace::new(model);
+    let mut out = vec![Vec::with_capacity(qs.len()); frames.len()];
+    for q in qs {
+        forward_kinematics(model, q, &mut ws);
+        for (k, f) in frames.iter().enumerate() {
+            out[k].push(ws.frame_position(model, *f));
+        }
+    }
+    out
+}
+
+/// The world up axis of a clip, as a signed coordinate axis: the mean over the frames of the
+/// hips-to-head direction, rounded to the nearest axis (the rest pose's up when the clip is
+/// empty).
+pub fn estimate_up(model: &Model, map: &HumanoidMap, clip: &Clip) -> Vec3 {
+    let (Some(h), Some(t)) = (map.get(Role::Hips), map.get(Role::Head)) else {
+        return Vec3::y();
+    };
+    let mut ws = Workspace::new(model);
+    let mut sum = Vec3::zeros();
+    for q in &clip.frames {
+        forward_kinematics(model, q, &mut ws);
+        let d = ws.joint_pose(t).translation.vector - ws.joint_pose(h).translation.vector;
+        if d.norm() > 0.0 {
+            sum += d.normalize();
+        }
+    }
+    if sum.norm() < 1e-9 {
+        sum = map.body_frame(model).up;
+    }
+    nearest_axis(&sum)
+}
+
+/// The heading frame of the hips in a pose: the hips' horizontal position, and the character's
+/// forward and left directions turned by the hips' rotation and flattened onto the ground (unit).
+/// `ws` holds the pose's forward kinematics.
+pub fn heading(model: &Model, map: &HumanoidMap, ws: &Workspace, up: &Vec3) -> (Vec3, Vec3, Vec3) {
+    let body = map.body_frame(model);
+    let hips = map.get(Role::Hips).expect("a validated map has hips");
+    let x = ws.joint_pose(hips);
+    let p = x.translation.vector;
+    let origin = p - up * up.dot(&p);
+    let f = x.rotation * body.forward;
+    let mut fh = f - up * up.dot(&f);
+    if fh.norm() < 1e-9 {
+        // Facing straight up or down: use the turned up axis instead.
+        let u = x.rotation * body.up;
+        fh = -(u - up * up.dot(&u));
+    }
+    let fh = if fh.norm() > 1e-12 {
+        fh.normalize()
+    } else {
+        crate::solver::analytic::any_perpendicular(up)
+    };
+    let left = up.cross(&fh);
+    (origin, fh, left)
+}

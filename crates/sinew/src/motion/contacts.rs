@@ -155,15 +155,16 @@ pub fn foot_point_frames(model: &Model, map: &HumanoidMap, side: Side) -> Option
     Some([heel, toe])
 }
 
-/// The `p`-quantile (0..1) of `v` (sorted copy).
-fn quantile(v: &[Real], p: Real) -> Real {
+/// The `p`-quantile (0..1) of `v` (reorders `v`).
+fn quantile(v: &mut [Real], p: Real) -> Real {
     if v.is_empty() {
         return 0.0;
     }
-    let mut s: Vec<Real> = v.to_vec();
-    s.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
-    let i = ((s.len() - 1) as Real * p).round() as usize;
-    s[i.min(s.len() - 1)]
+    let i = (((v.len() - 1) as Real * p).round() as usize).min(v.len() - 1);
+    let (_, x, _) = v.select_nth_unstable_by(i, |a, b| {
+        a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal)
+    });
+    *x
 }
 
 /// Detects the contacts of both feet (heel and toe each) over a clip; `up` is the world up axis.
@@ -200,16 +201,33 @@ pub fn detect_contacts(
             .filter(|&k| frames[k].1 == point)
             .collect();
         let mut buf = Vec::new();
-        floor_of_kind[kind] = (0..n)
-            .map(|f| {
-                let (lo, hi) = (f.saturating_sub(half), (f + half + 1).min(n));
-                buf.clear();
-                for &k in &members {
-                    buf.extend_from_slice(&heights[k][lo..hi]);
-                }
-                quantile(&buf, 0.05)
-            })
-            .collect();
+        // The quantile on every `stride`-th frame (and the last), linear in between.
+        let stride = ((0.05 / dt).round() as usize).max(1);
+        let mut at = |f: usize| {
+            let (lo, hi) = (f.saturating_sub(half), (f + half + 1).min(n));
+            buf.clear();
+            for &k in &members {
+                buf.extend_from_slice(&heights[k][lo..hi]);
+            }
+            quantile(&mut buf, 0.05)
+        };
+        let mut floor = vec![0.0; n];
+        let mut f0 = 0;
+        let mut v0 = if n > 0 { at(0) } else { 0.0 };
+        while f0 + 1 < n {
+            let f1 = (f0 + stride).min(n - 1);
+            let v1 = at(f1);
+            for f in f0..=f1 {
+                let t = (f - f0) as Real / (f1 - f0) as Real;
+                floor[f] = v0 + (v1 - v0) * t;
+            }
+            f0 = f1;
+            v0 = v1;
+        }
+        if n == 1 {
+            floor[0] = v0;
+        }
+        floor_of_kind[kind] = floor;
     }
     // Speeds over a short window (central differences), which keeps noise of rounded or jittery
     // capture data from reading as motion.

@@ -7,8 +7,10 @@
 //!   offset in the hips' heading frame and an absolute height ([`PinTarget::Relative`]). A pin on a
 //!   hand or foot (or a joint or End Site below one) is served by that limb's two-bone stage and
 //!   may drag the hips when out of reach (pull 1); a pin on the hips moves the root; any other
-//!   joint is served by the whole-body pass. Pins ease in and out over [`EditSpec::blend`]
-//!   seconds outside their frames, so nothing pops.
+//!   joint is served by the whole-body pass. Pins ease in and out outside their frames over
+//!   [`EditSpec::blend`] seconds, or longer when the target is far from where the clip has the
+//!   joint (easing then moves it at most [`EditSpec::correction_speed`] faster), so nothing
+//!   pops.
 //! - **Foot locking** ([`EditSpec::lock_feet`]): contacts are detected on the clip
 //!   ([`super::contacts`]). While a foot rests, it is held by the point that landed first (heel
 //!   or toe) where that point landed — horizontally; its height follows the clip's, so a heel that
@@ -321,41 +323,36 @@ struct ResolvedPin {
     pinned: Vec<bool>,
 }
 
-/// Ease weight per frame for a set of "on" frames: 1 on them, a smoothstep falloff over
-/// `blend_frames` frames on either side.
-fn ease_weights(on: &[bool], blend_frames: usize) -> Vec<Real> {
+/// Ease weight per frame for a set of "on" frames: 1 on them, a smoothstep falloff on either
+/// side of each run of them, over `len(first frame)` frames before the run and `len(last frame)`
+/// after it.
+fn ease_runs(on: &[bool], len: impl Fn(usize) -> usize) -> Vec<Real> {
     let n = on.len();
-    let mut dist = vec![usize::MAX; n];
-    let mut last: Option<usize> = None;
-    for f in 0..n {
-        if on[f] {
-            last = Some(f);
+    let mut w = vec![0.0 as Real; n];
+    let ramp = |d: usize, l: usize| -> Real {
+        let t = 1.0 - d as Real / (l + 1) as Real;
+        t * t * (3.0 - 2.0 * t)
+    };
+    let mut f = 0;
+    while f < n {
+        if !on[f] {
+            f += 1;
+            continue;
         }
-        if let Some(l) = last {
-            dist[f] = f - l;
+        let s = f;
+        while f < n && on[f] {
+            w[f] = 1.0;
+            f += 1;
+        }
+        let (lb, la) = (len(s), len(f - 1));
+        for g in s.saturating_sub(lb)..s {
+            w[g] = w[g].max(ramp(s - g, lb));
+        }
+        for g in f..(f + la).min(n) {
+            w[g] = w[g].max(ramp(g + 1 - f, la));
         }
     }
-    last = None;
-    for f in (0..n).rev() {
-        if on[f] {
-            last = Some(f);
-        }
-        if let Some(l) = last {
-            dist[f] = dist[f].min(l - f);
-        }
-    }
-    dist.iter()
-        .map(|&d| {
-            if d == 0 {
-                1.0
-            } else if d == usize::MAX || d > blend_frames {
-                0.0
-            } else {
-                let t = 1.0 - d as Real / (blend_frames + 1) as Real;
-                t * t * (3.0 - 2.0 * t)
-            }
-        })
-        .collect()
+    w
 }
 
 /// The rig's default description adapted to an edit: whole-body pass when a pin needs it, the
@@ -478,7 +475,7 @@ pub fn edit_clip(
             frame,
             kind,
             target: p.target,
-            weight: ease_weights(&pinned, blend_frames),
+            weight: ease_runs(&pinned, |_| blend_frames),
             pinned,
         });
     }
@@ -528,15 +525,37 @@ pub fn edit_clip(
     let mut foot_rot = vec![Vec::with_capacity(n); feet.len()];
     let mut foot_pos = vec![Vec::with_capacity(n); feet.len()];
     let mut toe_pos = vec![Vec::with_capacity(n); feet.len()];
+    let mut pin_clip_pos = vec![Vec::with_capacity(n); pins.len()];
     for q in &clip.frames {
         forward_kinematics(model, q, &mut ws);
         clip_heading.push(heading(model, map, &ws, &up));
+        for (i, p) in pins.iter().enumerate() {
+            pin_clip_pos[i].push(ws.frame_position(model, p.frame));
+        }
         for (k, (_, foot, toe)) in feet.iter().enumerate() {
             let x = ws.joint_pose(*foot);
             foot_rot[k].push(x.rotation);
             foot_pos[k].push(x.translation.vector);
             toe_pos[k].push(ws.frame_position(model, *toe));
         }
+    }
+    let pin_target = |p: &ResolvedPin, f: usize| match p.target {
+        PinTarget::World(t) => t,
+        PinTarget::Relative { dx, dz, height } => {
+            let (o, fwd, left) = clip_heading[f];
+            o + left * dx + fwd * dz + up * height
+        }
+    };
+    // A pin eases in and out over at least the blend time, longer when its target is far from
+    // where the clip has the joint (easing then adds at most the correction speed).
+    let max_step = spec.correction_speed * leg * dt;
+    for (i, p) in pins.iter_mut().enumerate() {
+        let len = |f: usize| {
+            let d = (pin_target(p, f) - pin_clip_pos[i][f]).norm();
+            let need = (1.5 * d / max_step.max(1e-300)).ceil();
+            blend_frames.max(if need.is_finite() { need as usize } else { 0 })
+        };
+        p.weight = ease_runs(&p.pinned, len);
     }
     // Toe offset in the foot joint's frame (rigid).
     let toe_offset: Vec<Vec3> = (0..feet.len())
@@ -617,13 +636,7 @@ pub fn edit_clip(
             if w <= 0.0 {
                 continue;
             }
-            let target = match p.target {
-                PinTarget::World(t) => t,
-                PinTarget::Relative { dx, dz, height } => {
-                    let (o, fwd, left) = clip_heading[f];
-                    o + left * dx + fwd * dz + up * height
-                }
-            };
+            let target = pin_target(p, f);
             match p.kind {
                 PinKind::Limb(tip) => {
                     if let Some(g) = rig.goal_mut(tip) {
@@ -689,13 +702,7 @@ pub fn edit_clip(
         }
         for (i, p) in pins.iter().enumerate() {
             if p.pinned[f] {
-                let target = match p.target {
-                    PinTarget::World(t) => t,
-                    PinTarget::Relative { dx, dz, height } => {
-                        let (o, fwd, left) = clip_heading[f];
-                        o + left * dx + fwd * dz + up * height
-                    }
-                };
+                let target = pin_target(p, f);
                 let e = (ws.frame_position(rig.model(), p.frame) - target).norm();
                 reports[i].errors.push((f, e));
             }
@@ -930,51 +937,133 @@ fn model_joints_of(model: &Model, doc: &BvhDocument, b: usize) -> Vec<JointId> {
     out
 }
 
+/// How one BVH joint's channels are written from a configuration.
+enum Writer {
+    /// A ball joint: rotation channels from the quaternion at `q`.
+    Ball { q: usize, axes: [usize; 3] },
+    /// A free joint: position channels from `q..q+3`, rotation from the quaternion at `q + 3`.
+    Free { q: usize, axes: [usize; 3] },
+    /// Anything else: taken from [`Bvh::q_to_row`].
+    General,
+}
+
 /// The BVH document of edited frames in the file's own layout: joints whose model coordinates
 /// equal the clip's on a frame keep the original file's values exactly; the others are written
-/// from the edited configuration, Euler angles continuous with the previous frame.
+/// from the edited configuration, Euler angles continuous with the previous frame (the first
+/// frame: closest to the original file's angles).
 pub fn document_preserving(
     bvh: &Bvh,
     original: &BvhDocument,
     clip: &Clip,
     edited: &[Vec<Real>],
 ) -> BvhDocument {
+    use crate::io::bvh::rotation_to_euler;
+    use crate::model::JointKind;
     let model = &bvh.model;
     let nc = original.num_channels();
-    let groups: Vec<(usize, usize, Vec<(usize, usize)>)> = (0..original.joints.len())
-        .map(|b| {
-            let o = original.channel_offset(b);
-            let len = original.joints[b].channels.len();
-            let qs = model_joints_of(model, original, b)
-                .into_iter()
-                .map(|j| {
-                    let jj = model.joint(j);
-                    (jj.q_index, jj.kind.nq())
-                })
-                .collect();
-            (o, len, qs)
-        })
-        .collect();
+    let deg = 180.0 / std::f64::consts::PI;
+    // Per BVH joint: channel offset, count, the model coordinates it owns, and its writer.
+    let groups: Vec<(usize, usize, Vec<(usize, usize)>, Writer, usize)> =
+        (0..original.joints.len())
+            .map(|b| {
+                let bj = &original.joints[b];
+                let o = original.channel_offset(b);
+                let len = bj.channels.len();
+                let joints = model_joints_of(model, original, b);
+                let qs = joints
+                    .iter()
+                    .map(|&j| {
+                        let jj = model.joint(j);
+                        (jj.q_index, jj.kind.nq())
+                    })
+                    .collect();
+                let rot: Vec<usize> = bj
+                    .channels
+                    .iter()
+                    .filter(|c| c.is_rotation())
+                    .map(|c| c.axis())
+                    .collect();
+                let writer = match (joints.as_slice(), rot.as_slice()) {
+                    ([j], &[a0, a1, a2]) => match model.joint(*j).kind {
+                        JointKind::Spherical if len == 3 => Writer::Ball {
+                            q: model.joint(*j).q_index,
+                            axes: [a0, a1, a2],
+                        },
+                        JointKind::Free if len == 6 => Writer::Free {
+                            q: model.joint(*j).q_index,
+                            axes: [a0, a1, a2],
+                        },
+                        _ => Writer::General,
+                    },
+                    _ => Writer::General,
+                };
+                (o, len, qs, writer, b)
+            })
+            .collect();
+    let needs_general = groups.iter().any(|g| matches!(g.3, Writer::General));
+    let mut general = vec![0.0; nc];
     let mut motion = vec![0.0; nc * edited.len()];
     for (f, q) in edited.iter().enumerate() {
         let (before, rest) = motion.split_at_mut(f * nc);
         let row = &mut rest[..nc];
-        let orig_row = if f < original.num_frames {
-            Some(original.frame(f))
-        } else {
-            None
-        };
-        let near: Option<&[Real]> = if f > 0 {
+        let orig_row = (f < original.num_frames).then(|| original.frame(f));
+        let near_row: Option<&[Real]> = if f > 0 {
             Some(&before[(f - 1) * nc..])
         } else {
             orig_row
         };
-        bvh.q_to_row(q, near, row);
-        if let (Some(orig), Some(cq)) = (orig_row, clip.frames.get(f)) {
-            for (o, len, qs) in &groups {
-                let same = qs.iter().all(|&(i, k)| q[i..i + k] == cq[i..i + k]);
-                if same {
-                    row[*o..o + len].copy_from_slice(&orig[*o..o + len]);
+        let cq = clip.frames.get(f);
+        let mut general_done = false;
+        for (o, len, qs, writer, b) in &groups {
+            let (o, len) = (*o, *len);
+            let same = cq.is_some_and(|cq| qs.iter().all(|&(i, k)| q[i..i + k] == cq[i..i + k]));
+            if same && let Some(orig) = orig_row {
+                row[o..o + len].copy_from_slice(&orig[o..o + len]);
+                continue;
+            }
+            let bj_channels = &original.joints[*b].channels;
+            let near_angles = |start: usize| -> Option<[Real; 3]> {
+                near_row.map(|r| {
+                    let mut a = [0.0; 3];
+                    let mut k = 0;
+                    for (c, v) in bj_channels.iter().zip(&r[start..start + len]) {
+                        if c.is_rotation() && k < 3 {
+                            a[k] = v / deg;
+                            k += 1;
+                        }
+                    }
+                    a
+                })
+            };
+            let write_rot = |row: &mut [Real], angles: [Real; 3]| {
+                let mut k = 0;
+                for (c, slot) in bj_channels.iter().zip(row[o..o + len].iter_mut()) {
+                    if c.is_rotation() {
+                        *slot = angles[k] * deg;
+                        k += 1;
+                    }
+                }
+            };
+            match writer {
+                Writer::Ball { q: i, axes } => {
+                    let r = crate::config::quat_at(q, *i);
+                    write_rot(row, rotation_to_euler(*axes, &r, near_angles(o)));
+                }
+                Writer::Free { q: i, axes } => {
+                    for (c, slot) in bj_channels.iter().zip(row[o..o + len].iter_mut()) {
+                        if !c.is_rotation() {
+                            *slot = q[i + c.axis()] / bvh.scale;
+                        }
+                    }
+                    let r = crate::config::quat_at(q, i + 3);
+                    write_rot(row, rotation_to_euler(*axes, &r, near_angles(o)));
+                }
+                Writer::General => {
+                    if !general_done && needs_general {
+                        bvh.q_to_row(q, near_row, &mut general);
+                        general_done = true;
+                    }
+                    row[o..o + len].copy_from_slice(&general[o..o + len]);
                 }
             }
         }

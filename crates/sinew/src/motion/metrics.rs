@@ -317,8 +317,9 @@ pub fn tracking_path(model: &Model, map: &HumanoidMap, frames: usize) -> Vec<Vec
 
 /// Tracks a moving left-hand target (see [`tracking_path`]) over `frames` frames, solved frame
 /// by frame from the previous frame's pose, with CCD, FABRIK, DLS and LM on the chain from the
-/// chest to the left wrist, and with the rig's two-bone arm. Measures the chain joints' largest
-/// frame-to-frame change and jerk, and the tracking error where the target is reachable.
+/// chest to the left wrist, and with the rig's two-bone arm (without softening, and with
+/// softening 0.95). Measures the chain joints' largest frame-to-frame change and jerk, and the
+/// tracking error where the target is reachable.
 pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRow>, RigError> {
     let map = HumanoidMap::detect(model)?;
     let path = tracking_path(model, &map, frames);
@@ -399,12 +400,101 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
     iterative("fabrik", &mut Fabrik::new(), &mut rows);
     iterative("dls", &mut Differential::dls(0.1), &mut rows);
     iterative("lm", &mut Differential::lm(), &mut rows);
-    let mut rig = Rig::humanoid(model)?;
-    rows.push(run("rig", &mut |p, ws, q| {
-        if let Some(g) = rig.goal_mut(Role::Hand(Side::Left)) {
-            g.position = Some(*p);
-        }
-        let _ = rig.solve(ws, q);
-    }));
+    for (name, soften) in [("rig", 1.0), ("rig-soften-0.95", 0.95)] {
+        let mut rig = Rig::humanoid(model)?;
+        rig.set_soften(Role::Hand(Side::Left), soften)?;
+        rows.push(run(name, &mut |p, ws, q| {
+            if let Some(g) = rig.goal_mut(Role::Hand(Side::Left)) {
+                g.position = Some(*p);
+            }
+            let _ = rig.solve(ws, q);
+        }));
+    }
     Ok(rows)
+}
+
+/// The quality measures of one edit (see [`edit_report`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EditReport {
+    /// Frames in the clip.
+    pub frames: usize,
+    /// Seconds per frame.
+    pub frame_time: Real,
+    /// Metres per model unit, when the layout documents it.
+    pub unit_m: Option<Real>,
+    /// Foot skate of the clip over the detected contacts.
+    pub skate_before: Skate,
+    /// Foot skate of the edit over the same contacts.
+    pub skate_after: Skate,
+    /// Per pin: joint, pinned frames, mean and largest error [model units].
+    pub pins: Vec<(String, usize, Real, Real)>,
+    /// Largest joint speed, acceleration and jerk of the clip [rad/frame, /frame², /frame³].
+    pub original: JointMotion,
+    /// The same of the edit.
+    pub edited: JointMotion,
+    /// Joints the edit turns faster than the clip's own maximum for that joint plus the margin:
+    /// `(joint, edited, original)` [rad/frame].
+    pub pops: Vec<(String, Real, Real)>,
+    /// The pop margin used [rad/frame].
+    pub pop_margin: Real,
+    /// Knee and elbow bend sides: `(limb, clip, edit)`.
+    pub bends: Vec<(String, BendSide, BendSide)>,
+    /// Largest hips offset from pulling goals [model units].
+    pub max_hips_offset: Real,
+}
+
+impl EditReport {
+    /// A length in centimetres when the unit is known, else `None`.
+    pub fn cm(&self, x: Real) -> Option<Real> {
+        self.unit_m.map(|u| x * u * 100.0)
+    }
+}
+
+/// Measures an edit against its clip: foot skate before and after over the contacts the edit
+/// found, pin errors, joint speeds with the pops the edit added (a joint turning faster than the
+/// clip's own fastest frame for it plus `pop_margin` [rad/s]), and knee / elbow bend sides.
+pub fn edit_report(
+    model: &Model,
+    map: &HumanoidMap,
+    clip: &crate::io::bvh::Clip,
+    edit: &super::edit::Edit,
+    pop_margin: Real,
+) -> EditReport {
+    let so = smoothness(model, &clip.frames, None);
+    let se = smoothness(model, &edit.frames, None);
+    let margin = pop_margin * clip.frame_time;
+    let bo = limb_bend_sides(model, map, &clip.frames);
+    let be = limb_bend_sides(model, map, &edit.frames);
+    EditReport {
+        frames: clip.len(),
+        frame_time: clip.frame_time,
+        unit_m: map.length_unit(),
+        skate_before: foot_skate(model, &clip.frames, &edit.contacts, &edit.up),
+        skate_after: foot_skate(model, &edit.frames, &edit.contacts, &edit.up),
+        pins: edit
+            .pins
+            .iter()
+            .map(|p| {
+                (
+                    p.joint.clone(),
+                    p.errors.len(),
+                    p.mean_error(),
+                    p.max_error(),
+                )
+            })
+            .collect(),
+        original: so.max,
+        edited: se.max,
+        pops: added_pops(&so, &se, margin)
+            .into_iter()
+            .map(|(j, e, o)| (model.joint(j).name.clone(), e, o))
+            .collect(),
+        pop_margin: margin,
+        bends: bo
+            .into_iter()
+            .zip(be)
+            .map(|((n, o), (_, e))| (n, o, e))
+            .collect(),
+        max_hips_offset: edit.max_hips_offset,
+    }
 }

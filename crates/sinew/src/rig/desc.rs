@@ -19,8 +19,8 @@
 //! }
 //! ```
 //!
-//! - `root`: `"floating"` (default; the hips may be moved by a goal's pull and the whole-body
-//!   pass) or `"fixed"` (the hips never move; a goal with pull > 0 is then an error).
+//! - `root`: `"floating"` (default; the hips may be moved by a goal's pull) or `"fixed"` (the
+//!   hips never move; a goal with pull > 0 is then an error).
 //! - `pull_axes`: `"all"` (default; a pulling goal drags the hips toward it) or `"vertical"` (the
 //!   hips only rise or sink along the up axis, e.g. to lower the hips when a leg cannot reach).
 //! - `pull_keep_flex` [deg] (default 15): a pulling limb moves the hips before it straightens
@@ -43,7 +43,7 @@
 //!     the chest's forward direction; `eyes` (default true) also aims the eye joints when the map
 //!     has them, within `eye_max_angle` [deg] (default 30) of the head's forward direction.
 //!   - `whole_body`: a damped-least-squares pass over every goal at once (all joints from the
-//!     root to each effector), `lambda` the damping (default 0.05, in the residual's units),
+//!     hips out to each effector; the hips themselves move only by the pull), `lambda` the damping (default 0.05, in the residual's units),
 //!     `iterations` (default 20); `prior` (default false) adds the pose prior as an extra task
 //!     when one is given to the rig. It must be the last stage.
 //!
@@ -53,7 +53,7 @@
 
 use crate::math::Real;
 
-/// Whether the hips may move.
+/// Whether the hips may move (by the pull stage).
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
 #[cfg_attr(
     feature = "serde",
@@ -61,7 +61,7 @@ use crate::math::Real;
     serde(rename_all = "snake_case")
 )]
 pub enum RootMode {
-    /// The hips may be dragged by pulling goals and moved by the whole-body pass.
+    /// The hips may be dragged by pulling goals.
     #[default]
     Floating,
     /// The hips stay where the input pose has them.

@@ -283,6 +283,8 @@ pub enum HumanoidError {
 /// derived by `mirror`.
 struct Layout {
     name: &'static str,
+    /// Metres per file unit, when the source documents it.
+    unit: Option<Real>,
     centre: &'static [(Role, &'static str)],
     left: &'static [(Role, &'static str)],
     mirror: fn(&str) -> String,
@@ -311,9 +313,14 @@ fn mirror_daz(s: &str) -> String {
 
 const S: Side = Side::Left;
 
+/// The CMU database's length unit: `(1 / 0.45) · 2.54 cm` (the ASF files' `length 0.45` inch
+/// scale, kept by the BVH conversions).
+const CMU_UNIT: Real = 2.54 / 100.0 / 0.45;
+
 const LAYOUTS: &[Layout] = &[
     Layout {
         name: "G105",
+        unit: Some(1.0),
         centre: &[
             (Role::Hips, "RootJoint"),
             (Role::Spine, "pelvis_lowerback"),
@@ -334,6 +341,7 @@ const LAYOUTS: &[Layout] = &[
     },
     Layout {
         name: "CMU-MB",
+        unit: Some(CMU_UNIT),
         centre: &[
             (Role::Hips, "Hips"),
             (Role::Spine, "LowerBack"),
@@ -355,6 +363,7 @@ const LAYOUTS: &[Layout] = &[
     },
     Layout {
         name: "CMU-MAX",
+        unit: Some(CMU_UNIT),
         centre: &[
             (Role::Hips, "Hips"),
             (Role::Spine, "lowerback"),
@@ -376,6 +385,7 @@ const LAYOUTS: &[Layout] = &[
     },
     Layout {
         name: "CMU-DAZ",
+        unit: Some(0.01),
         centre: &[
             (Role::Hips, "hip"),
             (Role::Spine, "abdomen"),
@@ -397,6 +407,7 @@ const LAYOUTS: &[Layout] = &[
     },
     Layout {
         name: "MH163",
+        unit: Some(0.1),
         centre: &[
             (Role::Hips, "root"),
             (Role::Spine, "spine05"),
@@ -419,6 +430,7 @@ const LAYOUTS: &[Layout] = &[
     },
     Layout {
         name: "BVH18",
+        unit: None,
         centre: &[
             (Role::Hips, "Hips"),
             (Role::Spine, "Chest"),
@@ -438,6 +450,16 @@ const LAYOUTS: &[Layout] = &[
         mirror: mirror_left_word,
     },
 ];
+
+/// The length unit of a known layout in metres per file unit, when its source documents one:
+/// G105 metres, CMU-MB and CMU-MAX the CMU database's `(1 / 0.45) · 2.54 cm`, CMU-DAZ
+/// centimetres, MH163 decimetres (MakeHuman's unit); `None` for BVH18 and unknown layouts.
+pub fn layout_unit(layout: &str) -> Option<Real> {
+    LAYOUTS
+        .iter()
+        .find(|l| l.name == layout)
+        .and_then(|l| l.unit)
+}
 
 /// The names of the known layouts, in detection order.
 pub fn known_layouts() -> Vec<&'static str> {
@@ -595,6 +617,11 @@ impl HumanoidMap {
     /// The layout name (`G105`, `CMU-MB`, ..., or the name given in a map file).
     pub fn layout(&self) -> &str {
         &self.layout
+    }
+
+    /// Metres per model unit for the known layouts that document it ([`layout_unit`]).
+    pub fn length_unit(&self) -> Option<Real> {
+        layout_unit(&self.layout)
     }
 
     /// The joint of a role, if mapped.

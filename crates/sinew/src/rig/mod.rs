@@ -11,8 +11,9 @@
 //!    anatomical hinge (the knee and elbow bend one way only, within their flexion range);
 //! 4. **look-at**: the neck and head turn so that the head faces a point, within an angle of the
 //!    chest's forward direction, and the eyes follow within their own angle;
-//! 5. an optional **whole-body** damped-least-squares pass over every goal at once (with the
-//!    pose prior as an extra task when one is given).
+//! 5. an optional **whole-body** damped-least-squares pass over every goal at once, turning the
+//!    joints from the hips out (the hips move only by the pull), with the pose prior as an extra
+//!    task when one is given.
 //!
 //! Each goal ([`EffectorGoal`]) has a position and/or a rotation, each with a weight in [0, 1]
 //! that blends the stage's correction with the input pose (0: untouched, 1: full), and a `pull`
@@ -49,7 +50,7 @@ pub use desc::{PoleDesc, PullAxes, RigDesc, RootMode, SpineSolver, StageDesc};
 use crate::config::{quat_at, set_quat};
 use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
 use crate::math::{Quat, Real, Vec3, angle_of, is_finite3};
-use crate::model::{Frame, FrameId, JointId, JointKind, Model};
+use crate::model::{FrameId, JointId, JointKind, Model};
 use crate::solver::analytic::{
     any_perpendicular, rotation_between, scale_rotation, soften_distance,
 };
@@ -431,6 +432,39 @@ fn solve_limb(
     }
 }
 
+/// Warm start of an iterative stage: the correction it made on the last solve (local rotation
+/// of each of its joints relative to its input), applied to the next input before solving.
+#[derive(Clone, Debug, Default)]
+struct Warm {
+    corr: Vec<Quat>,
+    valid: bool,
+}
+
+impl Warm {
+    fn new(n: usize) -> Self {
+        Warm {
+            corr: vec![Quat::identity(); n],
+            valid: false,
+        }
+    }
+    /// Starts from the last correction (when there is one and warm starts are on).
+    fn apply(&self, model: &Model, q: &mut [Real], joints: &[JointId], before: &[Quat], on: bool) {
+        if !(on && self.valid) {
+            return;
+        }
+        for (k, &j) in joints.iter().enumerate() {
+            write_rotation(model, q, j, &(before[k] * self.corr[k]));
+        }
+    }
+    /// Records the correction of this solve.
+    fn record(&mut self, model: &Model, q: &[Real], joints: &[JointId], before: &[Quat]) {
+        for (k, &j) in joints.iter().enumerate() {
+            self.corr[k] = before[k].inverse() * local_rotation(model, q, j);
+        }
+        self.valid = true;
+    }
+}
+
 #[derive(Debug)]
 enum SpineImpl {
     Dls(Differential),
@@ -447,6 +481,7 @@ struct Spine {
     goal: EffectorGoal,
     length: Real,
     before: Vec<Quat>,
+    warm: Warm,
     error: (Real, Real),
 }
 
@@ -480,6 +515,7 @@ struct WholeBody {
     slots: Vec<Slot>,
     joints: Vec<JointId>,
     before: Vec<Quat>,
+    warm: Warm,
     use_prior: bool,
     length: Real,
 }
@@ -504,7 +540,6 @@ enum StageRef {
 /// A full-body rig on one model. See the [module docs](self).
 pub struct Rig {
     model: Model,
-    world: FrameId,
     map: HumanoidMap,
     limits: AnatomicalLimits,
     desc: RigDesc,
@@ -518,6 +553,7 @@ pub struct Rig {
     pins: Vec<(FrameId, EffectorGoal)>,
     prior: Option<Box<dyn Task>>,
     scale: Real,
+    warm_start: bool,
 }
 
 impl std::fmt::Debug for Rig {
@@ -532,26 +568,6 @@ impl std::fmt::Debug for Rig {
             .field("pins", &self.pins.len())
             .finish()
     }
-}
-
-/// A copy of `model` with a frame fixed in the world (reusing one when it has it).
-fn with_world_frame(model: &Model) -> (Model, FrameId) {
-    if let Some(i) = model.frames().iter().position(|f| f.joint.is_none()) {
-        return (model.clone(), FrameId(i));
-    }
-    let mut m = model.clone();
-    let mut name = "world".to_string();
-    while m.by_name.contains_key(&name) {
-        name.push('_');
-    }
-    let id = FrameId(m.frames.len());
-    m.frames.push(Frame {
-        name: name.clone(),
-        joint: None,
-        joint_from_frame: crate::math::Iso3::identity(),
-    });
-    m.by_name.insert(name, id);
-    (m, id)
 }
 
 impl Rig {
@@ -572,7 +588,7 @@ impl Rig {
         desc: RigDesc,
     ) -> Result<Rig, RigError> {
         map.validate(model)?;
-        let (model, world) = with_world_frame(model);
+        let model = model.clone();
         let body = map.body_frame(&model);
         let hips = map.require(Role::Hips)?;
         let mut ws = Workspace::new(&model);
@@ -588,7 +604,6 @@ impl Rig {
                 .unwrap_or(1.0)
         };
         let mut rig = Rig {
-            world,
             up: humanoid::nearest_axis(&body.up),
             hips,
             order: Vec::new(),
@@ -599,6 +614,7 @@ impl Rig {
             pins: Vec::new(),
             prior: None,
             scale,
+            warm_start: true,
             map,
             limits,
             desc: desc.clone(),
@@ -844,6 +860,7 @@ impl Rig {
         };
         Ok(Spine {
             before: vec![Quat::identity(); joints.len()],
+            warm: Warm::new(joints.len()),
             joints,
             chest,
             solver,
@@ -964,10 +981,9 @@ impl Rig {
         prior: bool,
     ) -> Result<WholeBody, RigError> {
         let model = &self.model;
-        let base = match self.desc.root {
-            RootMode::Floating => self.world,
-            RootMode::Fixed => model.joint_frame(self.hips),
-        };
+        // The hips move only by the pull stage: the whole-body pass turns the joints from the
+        // hips out, so the body's core does not swing to serve a goal the limbs can reach.
+        let base = model.joint_frame(self.hips);
         let mut ws = Workspace::new(model);
         forward_kinematics(model, &model.neutral(), &mut ws);
         let mut goals = Vec::new();
@@ -1022,14 +1038,14 @@ impl Rig {
             problem,
             slots,
             before: vec![Quat::identity(); joints.len()],
+            warm: Warm::new(joints.len()),
             joints,
             use_prior: prior,
             length: self.scale,
         })
     }
 
-    /// The rig's model: the input model with a frame fixed in the world added (same joints and
-    /// configuration layout, so configurations and workspaces of the input model fit it).
+    /// The rig's model (a copy of the input model).
     pub fn model(&self) -> &Model {
         &self.model
     }
@@ -1126,6 +1142,23 @@ impl Rig {
         self.limbs[i].effector = frame;
         self.rebuild_whole_body()
     }
+    /// Sets a limb's softening ratio in [0, 1] (1: off; see the limb stage's `soften` in
+    /// [`desc`]).
+    pub fn set_soften(&mut self, tip: Role, soften: Real) -> Result<(), RigError> {
+        if !(0.0..=1.0).contains(&soften) {
+            return Err(RigError::BadGoal(format!(
+                "soften must be in [0, 1], got {soften}"
+            )));
+        }
+        match self.limbs.iter_mut().find(|l| l.tip_role == tip) {
+            Some(l) => {
+                l.soften = soften;
+                Ok(())
+            }
+            None => Err(RigError::BadGoal(format!("no limb ends at '{tip}'"))),
+        }
+    }
+
     /// The effector frame of a limb.
     pub fn effector(&self, tip: Role) -> Option<FrameId> {
         self.limbs
@@ -1173,6 +1206,23 @@ impl Rig {
     /// has `prior: true`.
     pub fn set_prior(&mut self, task: Box<dyn Task>) {
         self.prior = Some(task);
+    }
+
+    /// Turns warm starts of the iterative stages (spine, whole-body) on or off (default on): each
+    /// starts from its input with the correction it made on the previous solve, which suits
+    /// consecutive frames of a clip.
+    pub fn set_warm_start(&mut self, on: bool) {
+        self.warm_start = on;
+        self.reset_warm_start();
+    }
+    /// Forgets the previous corrections (call when the next solve is not the next frame).
+    pub fn reset_warm_start(&mut self) {
+        if let Some(s) = &mut self.spine {
+            s.warm.valid = false;
+        }
+        if let Some(w) = &mut self.whole_body {
+            w.warm.valid = false;
+        }
     }
 
     /// Sets the look-at target (a world point) and its weight in [0, 1]; `None` turns it off.
@@ -1537,6 +1587,7 @@ impl Rig {
         };
         let g = s.goal;
         if !g.active() {
+            s.warm.valid = false;
             return Ok(());
         }
         let x = *ws.joint_pose(s.chest);
@@ -1552,6 +1603,8 @@ impl Rig {
         for (k, &j) in s.joints.iter().enumerate() {
             s.before[k] = local_rotation(model, q, j);
         }
+        s.warm
+            .apply(model, q, &s.joints, &s.before, self.warm_start);
         let (hp, hr) = (g.has_position(), g.has_rotation());
         match &mut s.solver {
             SpineImpl::Dls(_) => {
@@ -1594,6 +1647,7 @@ impl Rig {
         if changed {
             forward_kinematics_subtree(model, q, ws, s.joints[0]);
         }
+        s.warm.record(model, q, &s.joints, &s.before);
         Ok(())
     }
 
@@ -1697,6 +1751,7 @@ impl Rig {
             || self.spine.as_ref().is_some_and(|s| s.goal.active())
             || self.pins.iter().any(|p| p.1.active());
         if !any {
+            wb.warm.valid = false;
             return Ok(());
         }
         for (i, slot) in wb.slots.iter().enumerate() {
@@ -1758,6 +1813,8 @@ impl Rig {
         for (k, &j) in wb.joints.iter().enumerate() {
             wb.before[k] = local_rotation(model, q, j);
         }
+        wb.warm
+            .apply(model, q, &wb.joints, &wb.before, self.warm_start);
         let prior = if wb.use_prior {
             self.prior.take()
         } else {
@@ -1787,6 +1844,7 @@ impl Rig {
         if changed {
             forward_kinematics(model, q, ws);
         }
+        wb.warm.record(model, q, &wb.joints, &wb.before);
         Ok(())
     }
 }

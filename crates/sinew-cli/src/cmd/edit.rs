@@ -1,0 +1,652 @@
+//! `sinew edit`: edit BVH clips with the full-body rig — world pins, the GAMES-105 relative hand
+//! pin, foot locking, ground planes — and write them in their own channel layout.
+
+use crate::output::write_json;
+use crate::{CliError, CmdResult, Outcome};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use rayon::prelude::*;
+use serde::Serialize;
+use sinew::io::bvh::{Bvh, BvhDocument, BvhOptions, from_document, parse};
+use sinew::math::{Real, Vec3};
+use sinew::motion::edit::{
+    Edit, EditError, EditSpec, Ground, PinSpec, document_preserving, edit_clip,
+};
+use sinew::motion::metrics::{EditReport, edit_report};
+use sinew::rig::RigDesc;
+use sinew::rig::humanoid::HumanoidMap;
+use sinew::rig::limits::LimitPreset;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// Edit BVH clips: pin joints, hold a hand relative to the walking body, lock the feet, put
+/// contacts on a ground. Frames are solved in order; a folder of clips is edited in parallel.
+/// The written clips keep their channel layout and frame time; joints outside every edited chain
+/// keep their values exactly.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A BVH clip, or a folder of them (then OUTPUT is a folder).
+    pub input: PathBuf,
+    /// Where to write: a .bvh file, or a folder (created when missing) for a folder input.
+    #[arg(short, long, value_name = "OUTPUT")]
+    pub output: PathBuf,
+    /// Hold a joint (or End Site) at a world point [model units] on some frames (0-based, ranges
+    /// inclusive: 10-50 or 10,12,20-30; default all). Repeatable.
+    #[arg(
+        long = "pin",
+        value_name = "JOINT=x,y,z[@FRAMES]",
+        allow_hyphen_values = true
+    )]
+    pub pins: Vec<String>,
+    /// Hold a joint at `dx` to the character's left and `dz` forward in the hips' heading frame, at
+    /// the absolute height `height` [model units] (the GAMES-105 lab task). Repeatable.
+    #[arg(
+        long = "pin-relative",
+        value_name = "JOINT=dx,dz,height[@FRAMES]",
+        allow_hyphen_values = true
+    )]
+    pub pins_relative: Vec<String>,
+    /// Lock the feet during their contacts with the ground (no sliding).
+    #[arg(long)]
+    pub lock_feet: bool,
+    /// Put the foot contacts on the horizontal ground at this height [model units] (implies
+    /// --lock-feet).
+    #[arg(
+        long,
+        value_name = "HEIGHT",
+        allow_negative_numbers = true,
+        conflicts_with = "ground_plane"
+    )]
+    pub ground: Option<Real>,
+    /// Put the foot contacts on the plane a x + b y + c z + d = 0 (implies --lock-feet).
+    #[arg(long, value_name = "a,b,c,d", allow_hyphen_values = true)]
+    pub ground_plane: Option<String>,
+    /// Ease-in and ease-out time of pins and foot locks [s].
+    #[arg(long, default_value_t = 0.1, value_name = "SECONDS")]
+    pub blend: Real,
+    /// A humanoid map file (JSON) overriding the detected roles.
+    #[arg(long = "map", value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// A rig description file (JSON).
+    #[arg(long = "rig", value_name = "FILE")]
+    pub rig: Option<PathBuf>,
+    /// A limit preset file (JSON, degrees).
+    #[arg(long = "limits", value_name = "FILE")]
+    pub limits: Option<PathBuf>,
+    /// Number of threads for a folder of clips (default: one per core).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Overwrite existing output files, including the input itself.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// One clip to edit.
+struct Job {
+    input: PathBuf,
+    output: PathBuf,
+}
+
+/// A clip read and ready.
+struct Loaded {
+    job: Job,
+    bvh: Bvh,
+    doc: BvhDocument,
+    map: HumanoidMap,
+}
+
+/// The per-clip record of the report.
+#[derive(Serialize, Debug)]
+pub struct ClipRecord {
+    /// Input file.
+    pub input: String,
+    /// Output file.
+    pub output: String,
+    /// Detected (or given) humanoid layout.
+    pub layout: String,
+    /// Frames.
+    pub frames: usize,
+    /// Time to solve and write the clip [s].
+    pub seconds: Real,
+    /// Metres per model unit, when the layout documents it.
+    pub unit_m: Option<Real>,
+    /// Foot contacts found (intervals over all heels and toes).
+    pub contacts: usize,
+    /// Mean and largest horizontal foot slide during contacts, before and after [model units].
+    pub skate: Option<SkateRecord>,
+    /// Pin errors.
+    pub pins: Vec<PinRecord>,
+    /// Largest joint speed of the clip and of the edit [deg/frame].
+    pub max_joint_speed: [Real; 2],
+    /// Largest joint acceleration of the clip and of the edit [deg/frame²].
+    pub max_joint_accel: [Real; 2],
+    /// Joints the edit turns faster than the clip's own maximum plus the margin.
+    pub pops: Vec<PopRecord>,
+    /// Frames with a knee or elbow bent the wrong way, clip and edit, per limb.
+    pub wrong_bends: Vec<BendRecord>,
+    /// Largest hips offset from pulling goals [model units].
+    pub max_hips_offset: Real,
+}
+
+/// Foot skate before and after.
+#[derive(Serialize, Debug)]
+pub struct SkateRecord {
+    /// Mean before [model units].
+    pub mean_before: Real,
+    /// Largest before.
+    pub max_before: Real,
+    /// Mean after.
+    pub mean_after: Real,
+    /// Largest after.
+    pub max_after: Real,
+    /// Contact frames measured.
+    pub samples: usize,
+}
+
+/// One pin's errors.
+#[derive(Serialize, Debug)]
+pub struct PinRecord {
+    /// Joint.
+    pub joint: String,
+    /// Pinned frames.
+    pub frames: usize,
+    /// Mean error [model units].
+    pub mean: Real,
+    /// Largest error [model units].
+    pub max: Real,
+}
+
+/// A joint the edit turns faster than the clip does.
+#[derive(Serialize, Debug)]
+pub struct PopRecord {
+    /// Joint.
+    pub joint: String,
+    /// Edited speed [deg/frame].
+    pub edited: Real,
+    /// The clip's own largest speed for the joint [deg/frame].
+    pub original: Real,
+}
+
+/// Wrong-way bends of one limb.
+#[derive(Serialize, Debug)]
+pub struct BendRecord {
+    /// Limb.
+    pub limb: String,
+    /// Frames bent the wrong way in the clip.
+    pub clip: usize,
+    /// Frames bent the wrong way in the edit.
+    pub edit: usize,
+    /// Side changes between frames in the edit.
+    pub flips: usize,
+}
+
+/// The whole report.
+#[derive(Serialize, Debug)]
+pub struct Report {
+    /// Per clip.
+    pub clips: Vec<ClipRecord>,
+    /// Frames over all clips.
+    pub frames: usize,
+    /// Wall time of loading, solving and writing [s].
+    pub seconds: Real,
+    /// Frames per second over that time.
+    pub fps: Real,
+    /// Threads used.
+    pub threads: usize,
+}
+
+/// Joint speeds above the clip's own maximum by more than this count as pops [deg/s].
+pub const POP_MARGIN_DEG_PER_S: Real = 90.0;
+
+fn edit_error(e: EditError) -> CliError {
+    match e {
+        EditError::Rig(sinew::rig::RigError::Solve(_)) => CliError::other(e.to_string()),
+        _ => CliError::input(e.to_string()),
+    }
+}
+
+/// The clips to edit and where each goes; refuses an output that is the input or exists,
+/// unless `force`.
+fn jobs(args: &Args) -> Result<Vec<Job>, CliError> {
+    let input = &args.input;
+    if !input.exists() {
+        return Err(CliError::input(format!(
+            "input '{}' does not exist",
+            input.display()
+        )));
+    }
+    let mut jobs = Vec::new();
+    if input.is_dir() {
+        if args.output.exists() && !args.output.is_dir() {
+            return Err(CliError::input(format!(
+                "the input is a folder, so the output must be a folder; '{}' is a file",
+                args.output.display()
+            )));
+        }
+        let mut files: Vec<PathBuf> = std::fs::read_dir(input)
+            .map_err(|e| CliError::input(format!("cannot read folder '{}': {e}", input.display())))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| {
+                p.is_file()
+                    && p.extension()
+                        .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("bvh"))
+            })
+            .collect();
+        files.sort();
+        if files.is_empty() {
+            return Err(CliError::input(format!(
+                "folder '{}' has no .bvh files",
+                input.display()
+            )));
+        }
+        for f in files {
+            let name = f.file_name().expect("a file has a name").to_owned();
+            jobs.push(Job {
+                output: args.output.join(name),
+                input: f,
+            });
+        }
+    } else {
+        let output = if args.output.is_dir() {
+            args.output
+                .join(input.file_name().expect("a file has a name"))
+        } else {
+            args.output.clone()
+        };
+        jobs.push(Job {
+            input: input.clone(),
+            output,
+        });
+    }
+    for j in &jobs {
+        if same_file(&j.input, &j.output) && !args.force {
+            return Err(CliError::input(format!(
+                "refusing to overwrite the input '{}' with the edit (give another -o, or --force)",
+                j.input.display()
+            )));
+        }
+        if j.output.exists() && !args.force {
+            return Err(CliError::input(format!(
+                "output '{}' exists; refusing to overwrite it (use --force)",
+                j.output.display()
+            )));
+        }
+        if j.output.is_dir() {
+            return Err(CliError::input(format!(
+                "output '{}' is a folder",
+                j.output.display()
+            )));
+        }
+    }
+    Ok(jobs)
+}
+
+/// True when both paths name the same file (the output may not exist yet).
+fn same_file(a: &Path, b: &Path) -> bool {
+    let canon = |p: &Path| -> Option<PathBuf> {
+        if let Ok(c) = p.canonicalize() {
+            return Some(c);
+        }
+        let parent = match p.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d.canonicalize().ok()?,
+            _ => std::env::current_dir().ok()?,
+        };
+        Some(parent.join(p.file_name()?))
+    };
+    match (canon(a), canon(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => false,
+    }
+}
+
+/// The edit operations from the arguments (the parts that do not depend on a clip).
+pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
+    let mut spec = EditSpec {
+        lock_feet: args.lock_feet,
+        blend: args.blend,
+        ..EditSpec::default()
+    };
+    for p in &args.pins {
+        spec.pins.push(PinSpec::parse_world(p).map_err(edit_error)?);
+    }
+    for p in &args.pins_relative {
+        spec.pins
+            .push(PinSpec::parse_relative(p).map_err(edit_error)?);
+    }
+    if let Some(h) = args.ground {
+        spec.ground = Some(Ground::Height(h));
+    }
+    if let Some(text) = &args.ground_plane {
+        let v = sinew::motion::parse_numbers(text, 4)
+            .map_err(|e| CliError::input(format!("--ground-plane '{text}': {e}")))?;
+        spec.ground = Some(Ground::Plane([v[0], v[1], v[2], v[3]]));
+    }
+    if !spec.lock_feet && spec.ground.is_none() && spec.pins.is_empty() {
+        return Err(CliError::input(
+            "nothing to do: give --pin, --pin-relative, --lock-feet, --ground or --ground-plane",
+        ));
+    }
+    if let Some(path) = &args.rig {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            CliError::input(format!("cannot read rig file '{}': {e}", path.display()))
+        })?;
+        spec.rig = Some(
+            RigDesc::from_json(&text)
+                .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?,
+        );
+    }
+    if let Some(path) = &args.limits {
+        spec.limits = Some(LimitPreset::load(path).map_err(|e| CliError::input(e.to_string()))?);
+    }
+    Ok(spec)
+}
+
+fn load(job: Job, map_file: Option<&str>) -> Result<Loaded, CliError> {
+    let label = job.input.display().to_string();
+    let bytes = std::fs::read(&job.input)
+        .map_err(|e| CliError::input(format!("cannot read '{label}': {e}")))?;
+    let text = String::from_utf8_lossy(&bytes);
+    let doc = parse(&text)
+        .map_err(|e| CliError::input(format!("{label}: line {}: {}", e.line, e.message)))?;
+    let name = job
+        .input
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "clip".into());
+    let bvh = from_document(doc.clone(), &name, &BvhOptions::default())
+        .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    let map = match map_file {
+        Some(t) => HumanoidMap::from_json(&bvh.model, t),
+        None => HumanoidMap::detect(&bvh.model),
+    }
+    .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    Ok(Loaded { job, bvh, doc, map })
+}
+
+/// Edits one loaded clip and writes it; returns the edit and the time spent.
+fn edit_and_write(
+    c: &Loaded,
+    spec: &EditSpec,
+    bar: &ProgressBar,
+) -> Result<(Edit, Duration), CliError> {
+    let start = Instant::now();
+    let label = c.job.input.display().to_string();
+    let mut last = 0;
+    let edit = edit_clip(&c.bvh.model, &c.map, &c.bvh.clip, spec, &mut |done| {
+        bar.inc((done - last) as u64);
+        last = done;
+    })
+    .map_err(|e| match edit_error(e) {
+        CliError::Input(m) => CliError::input(format!("{label}: {m}")),
+        CliError::Other(m) => CliError::other(format!("{label}: {m}")),
+        x => x,
+    })?;
+    let doc = document_preserving(&c.bvh, &c.doc, &c.bvh.clip, &edit.frames);
+    write_atomically(&c.job.output, &doc)?;
+    Ok((edit, start.elapsed()))
+}
+
+/// Writes to a temporary file next to `path`, then renames it into place.
+fn write_atomically(path: &Path, doc: &BvhDocument) -> Result<(), CliError> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            CliError::input(format!("cannot create folder '{}': {e}", dir.display()))
+        })?;
+    }
+    let tmp = path.with_extension(format!("bvh.tmp{}", std::process::id()));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        sinew::io::bvh::write(doc, &mut f)?;
+        f.flush()?;
+        drop(f);
+        std::fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        CliError::input(format!("cannot write '{}': {e}", path.display()))
+    })
+}
+
+fn record(c: &Loaded, edit: &Edit, r: &EditReport, seconds: Real) -> ClipRecord {
+    let deg = |x: Real| x.to_degrees();
+    ClipRecord {
+        input: c.job.input.display().to_string(),
+        output: c.job.output.display().to_string(),
+        layout: c.map.layout().to_string(),
+        frames: r.frames,
+        seconds,
+        unit_m: r.unit_m,
+        contacts: edit.contacts.iter().map(|p| p.intervals.len()).sum(),
+        skate: (!edit.contacts.is_empty()).then(|| SkateRecord {
+            mean_before: r.skate_before.mean,
+            max_before: r.skate_before.max,
+            mean_after: r.skate_after.mean,
+            max_after: r.skate_after.max,
+            samples: r.skate_after.samples,
+        }),
+        pins: r
+            .pins
+            .iter()
+            .map(|(j, n, mean, max)| PinRecord {
+                joint: j.clone(),
+                frames: *n,
+                mean: *mean,
+                max: *max,
+            })
+            .collect(),
+        max_joint_speed: [deg(r.original.speed), deg(r.edited.speed)],
+        max_joint_accel: [deg(r.original.accel), deg(r.edited.accel)],
+        pops: r
+            .pops
+            .iter()
+            .map(|(j, e, o)| PopRecord {
+                joint: j.clone(),
+                edited: deg(*e),
+                original: deg(*o),
+            })
+            .collect(),
+        wrong_bends: r
+            .bends
+            .iter()
+            .map(|(l, o, e)| BendRecord {
+                limb: l.clone(),
+                clip: o.wrong_side,
+                edit: e.wrong_side,
+                flips: e.flips,
+            })
+            .collect(),
+        max_hips_offset: r.max_hips_offset,
+    }
+}
+
+/// Runs an edit over `args` and returns the report (shared with `sinew demo`).
+pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
+    let spec = spec_of(args)?;
+    let jobs = jobs(args)?;
+    let map_text = match &args.map {
+        Some(p) => Some(std::fs::read_to_string(p).map_err(|e| {
+            CliError::input(format!("cannot read map file '{}': {e}", p.display()))
+        })?),
+        None => None,
+    };
+    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    if threads == 0 {
+        return Err(CliError::input("--threads must be at least 1"));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| CliError::other(format!("cannot start {threads} threads: {e}")))?;
+    let start = Instant::now();
+    let loaded: Vec<Loaded> = pool.install(|| {
+        jobs.into_par_iter()
+            .map(|j| load(j, map_text.as_deref()))
+            .collect::<Result<Vec<_>, _>>()
+    })?;
+    let total: usize = loaded.iter().map(|c| c.bvh.clip.len()).sum();
+    let bar = ProgressBar::with_draw_target(
+        Some(total as u64),
+        if show_progress {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} editing {pos}/{len} frames [{bar:40}] {per_sec} {eta}",
+        )
+        .expect("a valid progress template")
+        .progress_chars("=> "),
+    );
+    let edits: Vec<(Edit, Duration)> = pool.install(|| {
+        loaded
+            .par_iter()
+            .map(|c| edit_and_write(c, &spec, &bar))
+            .collect::<Result<Vec<_>, _>>()
+    })?;
+    bar.finish_and_clear();
+    let seconds = start.elapsed().as_secs_f64();
+    let margin = POP_MARGIN_DEG_PER_S.to_radians();
+    let clips: Vec<ClipRecord> = pool.install(|| {
+        loaded
+            .par_iter()
+            .zip(edits.par_iter())
+            .map(|(c, (e, t))| {
+                let r = edit_report(&c.bvh.model, &c.map, &c.bvh.clip, e, margin);
+                record(c, e, &r, t.as_secs_f64())
+            })
+            .collect()
+    });
+    Ok(Report {
+        clips,
+        frames: total,
+        fps: total as Real / seconds.max(1e-12),
+        seconds,
+        threads,
+    })
+}
+
+fn fmt_len(x: Real, unit: Option<Real>) -> String {
+    match unit {
+        Some(u) => format!("{:.3} cm", x * u * 100.0),
+        None => format!("{x:.4} u"),
+    }
+}
+
+/// Writes the human-readable report.
+pub fn write_report(out: &mut dyn Write, r: &Report) -> Result<(), CliError> {
+    for c in &r.clips {
+        writeln!(
+            out,
+            "{} -> {} ({}, {} frames, {:.3} s)",
+            c.input, c.output, c.layout, c.frames, c.seconds
+        )?;
+        if let Some(s) = &c.skate {
+            writeln!(
+                out,
+                "  foot skate [mean / max]: before {} / {}, after {} / {} ({} contacts, {} contact frames)",
+                fmt_len(s.mean_before, c.unit_m),
+                fmt_len(s.max_before, c.unit_m),
+                fmt_len(s.mean_after, c.unit_m),
+                fmt_len(s.max_after, c.unit_m),
+                c.contacts,
+                s.samples
+            )?;
+        }
+        for p in &c.pins {
+            writeln!(
+                out,
+                "  pin {}: {} frames, error mean {} max {}",
+                p.joint,
+                p.frames,
+                fmt_len(p.mean, c.unit_m),
+                fmt_len(p.max, c.unit_m)
+            )?;
+        }
+        writeln!(
+            out,
+            "  largest joint turn per frame: clip {:.2}°, edit {:.2}°; acceleration {:.2} -> {:.2} °/frame²; hips moved up to {}",
+            c.max_joint_speed[0],
+            c.max_joint_speed[1],
+            c.max_joint_accel[0],
+            c.max_joint_accel[1],
+            fmt_len(c.max_hips_offset, c.unit_m)
+        )?;
+        if c.pops.is_empty() {
+            writeln!(
+                out,
+                "  no joint turns faster than in the clip (+{POP_MARGIN_DEG_PER_S:.0}°/s)"
+            )?;
+        }
+        for p in &c.pops {
+            writeln!(
+                out,
+                "  faster than the clip: {} {:.2}°/frame (clip {:.2})",
+                p.joint, p.edited, p.original
+            )?;
+        }
+        let worse: Vec<String> = c
+            .wrong_bends
+            .iter()
+            .filter(|b| b.edit > b.clip || b.flips > 0)
+            .map(|b| {
+                format!(
+                    "{} {} frames (clip {}), {} flips",
+                    b.limb, b.edit, b.clip, b.flips
+                )
+            })
+            .collect();
+        let in_clip: Vec<String> = c
+            .wrong_bends
+            .iter()
+            .filter(|b| b.clip > 0)
+            .map(|b| format!("{} {} frames", b.limb, b.clip))
+            .collect();
+        if worse.is_empty() {
+            write!(
+                out,
+                "  no knee or elbow flips or bends the wrong way more than in the clip"
+            )?;
+            if in_clip.is_empty() {
+                writeln!(out)?;
+            } else {
+                writeln!(out, " (the clip itself: {})", in_clip.join(", "))?;
+            }
+        } else {
+            writeln!(out, "  bent the wrong way: {}", worse.join("; "))?;
+        }
+    }
+    writeln!(
+        out,
+        "{} frames in {:.3} s: {:.0} frames/s on {} thread{}",
+        r.frames,
+        r.seconds,
+        r.fps,
+        r.threads,
+        if r.threads == 1 { "" } else { "s" }
+    )?;
+    Ok(())
+}
+
+/// Runs `sinew edit`.
+pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
+    let report = run_edit(&args, !args.quiet && !args.json)?;
+    if args.json {
+        write_json(out, &report)?;
+    } else {
+        write_report(out, &report)?;
+    }
+    Ok(Outcome::Done)
+}
+
+/// The world point `p` as `x,y,z` for a `--pin` argument.
+pub fn point_arg(p: &Vec3) -> String {
+    format!("{},{},{}", p.x, p.y, p.z)
+}

@@ -10,7 +10,7 @@ use sinew::model::{FrameId, Model};
 use std::path::Path;
 
 /// The GAMES-105 character with its walk clip.
-const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
+pub const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
 /// The Franka Emika Panda arm and hand.
 const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
 

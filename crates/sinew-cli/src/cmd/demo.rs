@@ -93,6 +93,7 @@ pub fn run(_args: Args, out: &mut dyn Write) -> CmdResult {
         out,
         "\nmax error: the largest distance of a goal frame from its target; µs: solve time on this machine."
     )?;
+    crate::cmd::edit::demo(out)?;
     Ok(Outcome::Done)
 }
 

@@ -201,8 +201,9 @@ pub struct Report {
     pub threads: usize,
 }
 
-/// Joint speeds above the clip's own maximum by more than this count as pops [deg/s].
-pub const POP_MARGIN_DEG_PER_S: Real = 90.0;
+/// Joint speeds above the clip's own maximum for that joint by more than this count as pops
+/// [deg/s] (2°/frame at 60 fps, 1°/frame at 120 fps).
+pub const POP_MARGIN_DEG_PER_S: Real = 120.0;
 
 fn edit_error(e: EditError) -> CliError {
     match e {
@@ -646,7 +647,64 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     Ok(Outcome::Done)
 }
 
-/// The world point `p` as `x,y,z` for a `--pin` argument.
-pub fn point_arg(p: &Vec3) -> String {
-    format!("{},{},{}", p.x, p.y, p.z)
+/// A new folder under the system's temporary folder (never an existing one).
+fn fresh_temp_dir(stem: &str) -> Result<PathBuf, CliError> {
+    let base = std::env::temp_dir();
+    for k in 0..1000 {
+        let dir = base.join(format!("{stem}-{}-{k}", std::process::id()));
+        match std::fs::create_dir(&dir) {
+            Ok(()) => return Ok(dir),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => {
+                return Err(CliError::other(format!(
+                    "cannot create a folder in '{}': {e}",
+                    base.display()
+                )));
+            }
+        }
+    }
+    Err(CliError::other(format!(
+        "cannot find a free folder name in '{}'",
+        base.display()
+    )))
+}
+
+/// The clip-editing part of `sinew demo`: the built-in walk with its feet locked and the left
+/// hand held in front of the body at a fixed height (the GAMES-105 lab task), written to a new
+/// temporary folder.
+pub fn demo(out: &mut dyn Write) -> Result<(), CliError> {
+    writeln!(
+        out,
+        "\n== Clip editing: the built-in walk, feet locked, left hand held 0.25 m left and 0.35 m ahead of the hips at 1.0 m height =="
+    )?;
+    let dir = fresh_temp_dir("sinew-demo")?;
+    let input = dir.join("games105_walk60.bvh");
+    std::fs::write(&input, crate::models::HUMANOID_BVH)
+        .map_err(|e| CliError::other(format!("cannot write '{}': {e}", input.display())))?;
+    let hand = Vec3::new(0.25, 0.35, 1.0);
+    let args = Args {
+        input,
+        output: dir.join("games105_walk60_edited.bvh"),
+        pins: Vec::new(),
+        pins_relative: vec![format!("lWrist={},{},{}", hand.x, hand.y, hand.z)],
+        lock_feet: true,
+        ground: None,
+        ground_plane: None,
+        blend: 0.1,
+        map: None,
+        rig: None,
+        limits: None,
+        threads: Some(1),
+        force: false,
+        json: false,
+        quiet: true,
+    };
+    let report = run_edit(&args, false)?;
+    write_report(out, &report)?;
+    writeln!(
+        out,
+        "wrote the edited clip to {} (a new temporary folder; the original is next to it)",
+        args.output.display()
+    )?;
+    Ok(())
 }

@@ -25,7 +25,8 @@
 //!   hips only rise or sink along the up axis, e.g. to lower the hips when a leg cannot reach).
 //! - `pull_keep_flex` [deg] (default 15): a pulling limb moves the hips before it straightens
 //!   past this flexion, or past its input flexion when that is smaller;
-//!   `pull_max_extension` [deg] (default 10): nor by more than this beyond its input flexion.
+//!   `pull_max_extension` [deg] (default 3): nor by more than this beyond its input flexion;
+//!   `pull_min_flex` [deg] (default 3): nor past this flexion even when its input is straighter.
 //! - `stages`, run in the listed order; each moves only its own joints and updates only their
 //!   sub-trees:
 //!   - `spine`: the chain from the `spine` role up to the `chest` role, driven by the chest goal;
@@ -209,7 +210,11 @@ fn default_keep_flex() -> Real {
 }
 #[cfg(feature = "serde")]
 fn default_max_extension() -> Real {
-    10.0
+    3.0
+}
+#[cfg(feature = "serde")]
+fn default_min_flex() -> Real {
+    3.0
 }
 #[cfg(feature = "serde")]
 fn default_lambda() -> Real {
@@ -237,10 +242,15 @@ pub struct RigDesc {
     #[cfg_attr(feature = "serde", serde(default = "default_keep_flex"))]
     pub pull_keep_flex: Real,
     /// A pulling limb also moves the hips before it straightens more than this beyond its input
-    /// flexion [deg]. Default 10. Together with `pull_keep_flex`, the middle joint stays within
+    /// flexion [deg]. Default 3. Together with `pull_keep_flex`, the middle joint stays within
     /// this much of the input pose's bend, so it never has to catch up quickly.
     #[cfg_attr(feature = "serde", serde(default = "default_max_extension"))]
     pub pull_max_extension: Real,
+    /// A pulling limb moves the hips before it straightens past this flexion, even when its
+    /// input is straighter [deg]. Default 3. Near straight the flexion needed for a distance
+    /// changes without bound (the singular pose); keeping this bend keeps it smooth.
+    #[cfg_attr(feature = "serde", serde(default = "default_min_flex"))]
+    pub pull_min_flex: Real,
     /// The stages, in order.
     pub stages: Vec<StageDesc>,
 }
@@ -261,7 +271,8 @@ impl RigDesc {
             root: RootMode::Floating,
             pull_axes: PullAxes::All,
             pull_keep_flex: 15.0,
-            pull_max_extension: 10.0,
+            pull_max_extension: 3.0,
+            pull_min_flex: 3.0,
             stages: vec![
                 StageDesc::Spine {
                     solver: SpineSolver::Dls,

@@ -432,6 +432,26 @@ impl AnatomicalLimits {
         self.per_joint.get(j.0).and_then(|l| l.as_ref())
     }
 
+    /// True when the local rotation `r` of joint `j` satisfies its cone limit (to `tol` [rad]);
+    /// joints without a cone always do.
+    pub fn within(&self, j: JointId, r: &Quat, tol: Real) -> bool {
+        match self.get(j) {
+            Some(JointAnatomy::Cone {
+                bone,
+                centre,
+                swing,
+                twist_min,
+                twist_max,
+            }) => {
+                let (_, t) = swing_twist(r, bone);
+                (r * bone).angle(centre) <= swing + tol
+                    && t >= twist_min - tol
+                    && t <= twist_max + tol
+            }
+            _ => true,
+        }
+    }
+
     /// Number of limited joints.
     pub fn count(&self) -> usize {
         self.per_joint.iter().filter(|l| l.is_some()).count()

@@ -138,7 +138,8 @@ impl EffectorGoal {
     fn has_rotation(&self) -> bool {
         self.rotation.is_some() && self.rotation_weight > 0.0
     }
-    fn check(&self, what: &str) -> Result<(), RigError> {
+    /// Checks the numbers; `what` names the goal in the error (built only on an error).
+    fn check(&self, what: impl Fn() -> String) -> Result<(), RigError> {
         for (name, w) in [
             ("position_weight", self.position_weight),
             ("rotation_weight", self.rotation_weight),
@@ -146,7 +147,8 @@ impl EffectorGoal {
         ] {
             if !(0.0..=1.0).contains(&w) {
                 return Err(RigError::BadGoal(format!(
-                    "{what}: {name} must be in [0, 1], got {w}"
+                    "{}: {name} must be in [0, 1], got {w}",
+                    what()
                 )));
             }
         }
@@ -154,14 +156,16 @@ impl EffectorGoal {
             && !is_finite3(p)
         {
             return Err(RigError::BadGoal(format!(
-                "{what}: the position has a NaN or infinite number"
+                "{}: the position has a NaN or infinite number",
+                what()
             )));
         }
         if let Some(r) = &self.rotation
             && !r.coords.iter().all(|c| c.is_finite())
         {
             return Err(RigError::BadGoal(format!(
-                "{what}: the rotation has a NaN or infinite number"
+                "{}: the rotation has a NaN or infinite number",
+                what()
             )));
         }
         Ok(())
@@ -282,10 +286,12 @@ struct LimbSolution {
     reached: bool,
 }
 
-/// Largest and smallest root–tip distance a limb can take with flexion in `[lo, hi]`.
-fn flex_distance_range(l1: Real, l2: Real, lo: Real, hi: Real) -> (Real, Real) {
+/// Smallest and largest root–tip distance of a limb with flexion in `[lo, hi]`: upper bone `l1`,
+/// the lower bone's in-plane length `l2p` (turning with the flexion) and its fixed off-plane
+/// length `l2o`.
+fn flex_distance_range(l1: Real, l2p: Real, lo: Real, hi: Real, l2o: Real) -> (Real, Real) {
     let d = |phi: Real| {
-        (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * phi.cos())
+        (l1 * l1 + l2p * l2p + l2o * l2o + 2.0 * l1 * l2p * phi.cos())
             .max(0.0)
             .sqrt()
     };
@@ -295,6 +301,41 @@ fn flex_distance_range(l1: Real, l2: Real, lo: Real, hi: Real) -> (Real, Real) {
         d(far.clamp(-std::f64::consts::PI, std::f64::consts::PI)),
         d(nearest_zero),
     )
+}
+
+/// A limb's lower bone against its hinge: the flexion axis made normal to the upper bone (`kp`),
+/// the in-plane flexion direction `e1 = kp × u`, the lower bone's off-plane sine `s` and in-plane
+/// cosine `cs`, and its in-plane flexion angle `theta` [rad].
+struct HingeGeometry {
+    kp: Vec3,
+    e1: Vec3,
+    s: Real,
+    cs: Real,
+    theta: Real,
+}
+
+impl HingeGeometry {
+    fn new(uh: &Vec3, wh: &Vec3, k: &Vec3) -> Self {
+        let kp = k - uh * uh.dot(k);
+        let kp = if kp.norm() > 1e-9 {
+            kp.normalize()
+        } else {
+            any_perpendicular(uh)
+        };
+        let e1 = kp.cross(uh);
+        let s = wh.dot(&kp).clamp(-1.0, 1.0);
+        HingeGeometry {
+            kp,
+            e1,
+            s,
+            cs: (1.0 - s * s).max(0.0).sqrt(),
+            theta: wh.dot(&e1).atan2(wh.dot(uh)),
+        }
+    }
+    /// The lower bone's direction at in-plane flexion `theta`, its off-plane part kept.
+    fn lower(&self, uh: &Vec3, theta: Real) -> Vec3 {
+        (uh * theta.cos() + self.e1 * theta.sin()) * self.cs + self.kp * self.s
+    }
 }
 
 /// The two-bone solve. `a`, `b`, `c`: root, middle, tip pivots; `t`: tip target; `hinge`: world
@@ -331,36 +372,27 @@ fn solve_limb(
         };
     }
     let (uh, wh) = (u / l1, w / l2);
-    let cos_cur = uh.dot(&wh).clamp(-1.0, 1.0);
     let m = uh.cross(&wh);
     let mn = m.norm();
-    // Bend axis n (rotating the lower bone about n by +phi flexes the limb) and flexion range.
-    let (n, lo, hi, phi_cur) = match hinge {
+    let at = t - a;
+    let d_raw = at.norm();
+    // The flexion with cosine `c`, on the anatomical (positive) side, within [lo, hi]. (Taking
+    // the negative root when the input is bent backward would flip the bend from frame to frame
+    // as the input crosses straight.)
+    let pick = |c: Real, lo: Real, hi: Real| -> Real { c.clamp(-1.0, 1.0).acos().clamp(lo, hi) };
+    let wh_new = match hinge {
         Some((k, lo, hi)) => {
-            let kp = k - uh * uh.dot(&k);
-            let kp = if kp.norm() > 1e-9 {
-                kp.normalize()
-            } else {
-                any_perpendicular(&uh)
-            };
-            let phi_cur = m.dot(&kp).atan2(cos_cur);
-            // Follow the input pose's own bend plane when it is clearly bent on the flexion side;
-            // fall back smoothly to the anatomical axis when straight or bent the wrong way.
-            let agree = if mn > 0.0 { m.dot(&kp) / mn } else { -1.0 };
-            let alpha = smoothstep(2f64.to_radians().sin(), 10f64.to_radians().sin(), mn)
-                * smoothstep(80f64.to_radians().cos(), 50f64.to_radians().cos(), agree);
-            let nb = if mn > 0.0 {
-                m * (alpha / mn) + kp * (1.0 - alpha)
-            } else {
-                kp
-            };
-            let n = if nb.norm() > 1e-12 {
-                nb.normalize()
-            } else {
-                kp
-            };
-            // Soft range: never forced farther than the input already is.
-            (n, lo.min(phi_cur), hi.max(phi_cur), phi_cur)
+            // The flexion is the lower bone's angle from the upper bone within the hinge plane
+            // (normal to the flexion axis); the part of the lower bone off that plane (a knee's
+            // slight sideways give in the capture) is kept as it is, so only the flexion changes
+            // and a nearly straight limb does not wobble.
+            let g = HingeGeometry::new(&uh, &wh, &k);
+            let (lo, hi) = (lo.min(g.theta), hi.max(g.theta));
+            let (d_min, d_max) = flex_distance_range(l1, l2 * g.cs, lo, hi, l2 * g.s);
+            let d = soften_distance(d_raw, d_max, soften).clamp(d_min, d_max);
+            let c = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2 * g.cs.max(1e-12));
+            let theta = pick(c, lo, hi);
+            g.lower(&uh, theta)
         }
         None => {
             let n = if mn > 1e-9 {
@@ -373,30 +405,13 @@ fn solve_limb(
                     any_perpendicular(&uh)
                 }
             };
-            (n, 0.0, std::f64::consts::PI, cos_cur.acos())
+            let (d_min, d_max) = flex_distance_range(l1, l2, 0.0, std::f64::consts::PI, 0.0);
+            let d = soften_distance(d_raw, d_max, soften).clamp(d_min, d_max);
+            let c = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+            let phi = pick(c, 0.0, std::f64::consts::PI);
+            uh * phi.cos() + n.cross(&uh) * phi.sin()
         }
     };
-    let at = t - a;
-    let d_raw = at.norm();
-    let (d_min, d_max) = flex_distance_range(l1, l2, lo, hi);
-    let d_soft = soften_distance(d_raw, d_max, soften);
-    let d = d_soft.clamp(d_min, d_max);
-    let cos_phi = ((d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)).clamp(-1.0, 1.0);
-    let phi_req = cos_phi.acos();
-    // The flexion in range closest to the input's, of the two that give the distance.
-    let mut phi_new = Real::NAN;
-    for cand in [phi_req, -phi_req] {
-        if cand >= lo - 1e-12
-            && cand <= hi + 1e-12
-            && (phi_new.is_nan() || (cand - phi_cur).abs() < (phi_new - phi_cur).abs())
-        {
-            phi_new = cand;
-        }
-    }
-    if phi_new.is_nan() {
-        phi_new = phi_req.clamp(lo, hi);
-    }
-    let wh_new = uh * phi_new.cos() + n.cross(&uh) * phi_new.sin();
     let r_mid = rotation_between(&wh, &wh_new);
     let c1 = b + wh_new * l2;
     let d_new = (c1 - a).norm();
@@ -482,6 +497,7 @@ struct Spine {
     length: Real,
     before: Vec<Quat>,
     warm: Warm,
+    keep: Vec<Real>,
     error: (Real, Real),
 }
 
@@ -516,6 +532,7 @@ struct WholeBody {
     joints: Vec<JointId>,
     before: Vec<Quat>,
     warm: Warm,
+    keep: Vec<Real>,
     use_prior: bool,
     length: Real,
 }
@@ -588,6 +605,17 @@ impl Rig {
         desc: RigDesc,
     ) -> Result<Rig, RigError> {
         map.validate(model)?;
+        for (name, v) in [
+            ("pull_keep_flex", desc.pull_keep_flex),
+            ("pull_max_extension", desc.pull_max_extension),
+            ("pull_min_flex", desc.pull_min_flex),
+        ] {
+            if !(0.0..=180.0).contains(&v) {
+                return Err(RigError::File(format!(
+                    "{name} must be in [0, 180] degrees, got {v}"
+                )));
+            }
+        }
         let model = model.clone();
         let body = map.body_frame(&model);
         let hips = map.require(Role::Hips)?;
@@ -861,6 +889,7 @@ impl Rig {
         Ok(Spine {
             before: vec![Quat::identity(); joints.len()],
             warm: Warm::new(joints.len()),
+            keep: Vec::with_capacity(model.nq()),
             joints,
             chest,
             solver,
@@ -1039,6 +1068,7 @@ impl Rig {
             slots,
             before: vec![Quat::identity(); joints.len()],
             warm: Warm::new(joints.len()),
+            keep: Vec::with_capacity(model.nq()),
             joints,
             use_prior: prior,
             length: self.scale,
@@ -1122,8 +1152,10 @@ impl Rig {
     }
     /// Sets the frame whose origin a limb's position goal moves (default: the tip joint's own
     /// frame). The frame must move rigidly with the tip joint or one of its descendants (an End
-    /// Site, a finger, a toe); the rig keeps those joints as they are. Rebuilds the whole-body
-    /// pass when there is one (allocates; call outside the per-frame loop).
+    /// Site, a finger, a toe); the rig keeps those joints as they are. Without a rotation goal
+    /// the limb is then solved out to that point (its flexion measured on the line from the
+    /// middle joint to it). Rebuilds the whole-body pass when there is one (allocates; call
+    /// outside the per-frame loop).
     pub fn set_effector(&mut self, tip: Role, frame: FrameId) -> Result<(), RigError> {
         let model = &self.model;
         let Some(i) = self.limbs.iter().position(|l| l.tip_role == tip) else {
@@ -1261,7 +1293,7 @@ impl Rig {
     fn check_goals(&self) -> Result<(), RigError> {
         let fixed = self.desc.root == RootMode::Fixed;
         for l in &self.limbs {
-            l.goal.check(&format!("goal of '{}'", l.tip_role))?;
+            l.goal.check(|| format!("goal of '{}'", l.tip_role))?;
             if fixed && l.goal.pull > 0.0 {
                 return Err(RigError::Contradiction(format!(
                     "the goal of '{}' has pull {} but the rig's root is fixed",
@@ -1270,10 +1302,10 @@ impl Rig {
             }
         }
         if let Some(s) = &self.spine {
-            s.goal.check("goal of 'chest'")?;
+            s.goal.check(|| "goal of 'chest'".to_string())?;
         }
         for (i, p) in self.pins.iter().enumerate() {
-            p.1.check(&format!("pin {i}"))?;
+            p.1.check(|| format!("pin {i}"))?;
         }
         if let Some(la) = &self.look_at {
             if la.target.is_some_and(|t| !is_finite3(&t)) {
@@ -1305,7 +1337,7 @@ impl Rig {
     pub fn solve(&mut self, ws: &mut Workspace, q: &mut [Real]) -> Result<RigReport, RigError> {
         let start = Instant::now();
         self.check_goals()?;
-        self.model.check_config(q)?;
+        check_config_exact(&self.model, q)?;
         if ws.world_from_joint.len() != self.model.joints().len() {
             return Err(RigError::BadGoal(format!(
                 "the workspace is sized for {} joints, the model has {}",
@@ -1384,7 +1416,7 @@ impl Rig {
     }
 
     /// The root–tip distance a pulling limb may extend to before the hips move [model units]: the
-    /// distance at the input flexion or at `pull_keep_flex`, whichever is smaller, but not more
+    /// distance at the input flexion clamped to `[pull_min_flex, pull_keep_flex]`, but not more
     /// than `pull_max_extension` below the input flexion (and within the flexion range).
     fn limb_reach(&self, l: &Limb, ws: &Workspace) -> Real {
         let a = ws.joint_pose(l.upper).translation.vector;
@@ -1394,15 +1426,17 @@ impl Rig {
         let keep = self.desc.pull_keep_flex.to_radians();
         let ext = self.desc.pull_max_extension.to_radians();
         let (u, w) = ((b - a).normalize(), (c - b).normalize());
-        let (phi, lo) = match l.hinge {
+        let (phi, lo, l2p, l2o) = match l.hinge {
             Some((k, lo, _)) => {
                 let kw = placement_world(&self.model, ws, l.mid) * k;
-                (u.cross(&w).dot(&kw).atan2(u.dot(&w).clamp(-1.0, 1.0)), lo)
+                let g = HingeGeometry::new(&u, &w, &kw);
+                (g.theta, lo, l2 * g.cs, l2 * g.s)
             }
-            None => (u.dot(&w).clamp(-1.0, 1.0).acos(), 0.0),
+            None => (u.dot(&w).clamp(-1.0, 1.0).acos(), 0.0, l2, 0.0),
         };
-        let phi = phi.min(keep).max(phi - ext).max(lo);
-        (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * phi.cos())
+        let min_flex = self.desc.pull_min_flex.to_radians();
+        let phi = phi.clamp(min_flex.min(keep), keep).max(phi - ext).max(lo);
+        (l1 * l1 + l2p * l2p + l2o * l2o + 2.0 * l1 * l2p * phi.cos())
             .max(0.0)
             .sqrt()
     }
@@ -1544,10 +1578,28 @@ impl Rig {
         let mut reached = true;
         if let Some(t) = g.position.filter(|_| wp > 0.0) {
             let offset_effector = l.effector != model.joint_frame(l.tip);
+            // An effector off the tip joint whose rotation follows the limb is rigid on the lower
+            // bone: solve the limb out to the effector point directly. With a rotation goal the
+            // offset turns with the goal's blend: iterate to the fixed point.
+            let rigid = offset_effector && wr == 0.0;
+            let c_eff = if rigid {
+                ws.frame_position(model, l.effector)
+            } else {
+                c
+            };
             let mut predicted = final_tip(&wt);
-            for _ in 0..if offset_effector { 3 } else { 1 } {
-                let t_tip = self.tip_target(l, ws, &t, &predicted);
-                let s = solve_limb(&a, &b, &c, &t_tip, hinge, &pole, pole_scale, l.soften);
+            let mut last = Vec3::repeat(Real::INFINITY);
+            for _ in 0..if offset_effector && !rigid { 12 } else { 1 } {
+                let t_tip = if rigid {
+                    t
+                } else {
+                    self.tip_target(l, ws, &t, &predicted)
+                };
+                if (t_tip - last).norm() <= 1e-12 * self.scale {
+                    break;
+                }
+                last = t_tip;
+                let s = solve_limb(&a, &b, &c_eff, &t_tip, hinge, &pole, pole_scale, l.soften);
                 reached = s.reached;
                 r_up = scale_rotation(&s.r_upper, wp);
                 r_mid = scale_rotation(&s.r_mid, wp);
@@ -1561,6 +1613,10 @@ impl Rig {
             lu = project_cone_soft(lim, &lu, &lu_old);
         }
         let applied_up = pu * lu * wu.inverse();
+        // A limit that changed the upper joint's turn leaves the target unreached.
+        if angle_of(&(applied_up * r_up.inverse())) > 1e-9 {
+            reached = false;
+        }
         // Middle joint: its placement turns with the upper joint.
         let pm_new = applied_up * pm;
         let lm = pm_new.inverse() * (applied_up * r_mid * wm);
@@ -1628,25 +1684,29 @@ impl Rig {
                 s.problem.set_weights(0, 1.0 / s.length, 1.0);
             }
         }
+        let problem = &s.problem;
         match &mut s.solver {
-            SpineImpl::Dls(d) => d.solve(model, &s.problem, ws, q)?,
-            SpineImpl::Ccd(c) => c.solve(model, &s.problem, ws, q)?,
-            SpineImpl::Fabrik(f) => f.solve(model, &s.problem, ws, q)?,
+            SpineImpl::Dls(d) => solve_keeping_others(model, &s.joints, &mut s.keep, q, |q| {
+                d.solve(model, problem, ws, q)
+            })?,
+            SpineImpl::Ccd(c) => solve_keeping_others(model, &s.joints, &mut s.keep, q, |q| {
+                c.solve(model, problem, ws, q)
+            })?,
+            SpineImpl::Fabrik(f) => solve_keeping_others(model, &s.joints, &mut s.keep, q, |q| {
+                f.solve(model, problem, ws, q)
+            })?,
         };
-        let mut changed = false;
         for (k, &j) in s.joints.iter().enumerate() {
             if let Some(lim) = self.limits.get(j) {
                 let r = local_rotation(model, q, j);
                 let c = project_cone_soft(lim, &r, &s.before[k]);
                 if angle_of(&(c * r.inverse())) > 1e-12 {
                     write_rotation(model, q, j, &c);
-                    changed = true;
                 }
             }
         }
-        if changed {
-            forward_kinematics_subtree(model, q, ws, s.joints[0]);
-        }
+        // After the restored coordinates and the limits: bring the sub-tree up to date.
+        forward_kinematics_subtree(model, q, ws, s.joints[0]);
         s.warm.record(model, q, &s.joints, &s.before);
         Ok(())
     }
@@ -1823,30 +1883,99 @@ impl Rig {
         if let Some(p) = prior {
             wb.solver.tasks.push(p);
         }
-        let result = wb.solver.solve(model, &wb.problem, ws, q);
+        let (solver, problem) = (&mut wb.solver, &wb.problem);
+        let result = solve_keeping_others(model, &wb.joints, &mut wb.keep, q, |q| {
+            solver.solve(model, problem, ws, q)
+        });
         if wb.use_prior
             && let Some(p) = wb.solver.tasks.pop()
         {
             self.prior = Some(p);
         }
         result?;
-        let mut changed = false;
         for (k, &j) in wb.joints.iter().enumerate() {
             if let Some(lim @ JointAnatomy::Cone { .. }) = self.limits.get(j) {
                 let r = local_rotation(model, q, j);
                 let c = project_cone_soft(lim, &r, &wb.before[k]);
                 if angle_of(&(c * r.inverse())) > 1e-12 {
                     write_rotation(model, q, j, &c);
-                    changed = true;
                 }
             }
         }
-        if changed {
-            forward_kinematics(model, q, ws);
-        }
+        forward_kinematics(model, q, ws);
         wb.warm.record(model, q, &wb.joints, &wb.before);
         Ok(())
     }
+}
+
+/// Checks a configuration like [`Model::check_config`] (length, finite values, unit
+/// quaternions to 1e-6) without renormalising it, so joints the rig does not move keep their
+/// values bit for bit.
+fn check_config_exact(model: &Model, q: &[Real]) -> Result<(), crate::config::ConfigError> {
+    use crate::config::ConfigError;
+    if q.len() != model.nq() {
+        return Err(ConfigError::Length {
+            expected: model.nq(),
+            found: q.len(),
+        });
+    }
+    for j in model.joints() {
+        for index in j.q_index..j.q_index + j.kind.nq() {
+            if !q[index].is_finite() {
+                return Err(ConfigError::NotFinite {
+                    index,
+                    joint: j.name.clone(),
+                });
+            }
+        }
+        let qi = match j.kind {
+            JointKind::Spherical => j.q_index,
+            JointKind::Free => j.q_index + 3,
+            _ => continue,
+        };
+        let norm = q[qi..qi + 4].iter().map(|x| x * x).sum::<Real>().sqrt();
+        if (norm - 1.0).abs() > 1e-6 {
+            return Err(ConfigError::NotUnit {
+                joint: j.name.clone(),
+                norm,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Runs a library solver on `q` and puts back every coordinate outside `joints` exactly as it
+/// was (the solvers renormalise every quaternion of the configuration they check).
+fn solve_keeping_others(
+    model: &Model,
+    joints: &[JointId],
+    keep: &mut Vec<Real>,
+    q: &mut [Real],
+    solve: impl FnOnce(&mut [Real]) -> Result<crate::solver::SolveReport, SolveError>,
+) -> Result<(), SolveError> {
+    keep.clear();
+    keep.extend_from_slice(q);
+    solve(q)?;
+    let mut next = 0;
+    let mut sorted = true;
+    for w in joints.windows(2) {
+        sorted &= w[0].0 < w[1].0;
+    }
+    for (i, j) in model.joints().iter().enumerate() {
+        let inside = if sorted {
+            while next < joints.len() && joints[next].0 < i {
+                next += 1;
+            }
+            next < joints.len() && joints[next].0 == i
+        } else {
+            joints.contains(&JointId(i))
+        };
+        if !inside {
+            let r = j.q_index..j.q_index + j.kind.nq();
+            q[r.clone()].copy_from_slice(&keep[r]);
+        }
+    }
+    Ok(())
 }
 
 /// Position and rotation error of a goal on `frame` (rotation of `joint`).

@@ -304,6 +304,33 @@ impl Model {
         }
         None
     }
+    /// A copy of the model with one more named frame, attached to `joint` (or to the world when
+    /// `None`) at `joint_from_frame`; e.g. a world frame to hold as the base of a full-body solve
+    /// on a BVH model, whose frames all move with joints. Joint and frame ids stay the same.
+    pub fn with_frame(
+        &self,
+        name: &str,
+        joint: Option<JointId>,
+        joint_from_frame: Iso3,
+    ) -> Result<Model, ModelError> {
+        if self.by_name.contains_key(name) {
+            return Err(ModelError::DuplicateName(name.to_string()));
+        }
+        if joint.is_some_and(|j| j.0 >= self.joints.len()) {
+            return Err(ModelError::BadValue {
+                name: name.to_string(),
+                what: "joint id out of range".into(),
+            });
+        }
+        let mut m = self.clone();
+        m.by_name.insert(name.to_string(), FrameId(m.frames.len()));
+        m.frames.push(Frame {
+            name: name.to_string(),
+            joint,
+            joint_from_frame,
+        });
+        Ok(m)
+    }
     /// The roots of the tree (joints without parent).
     pub fn roots(&self) -> impl Iterator<Item = JointId> + '_ {
         self.joints

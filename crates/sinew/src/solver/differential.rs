@@ -132,6 +132,13 @@ pub struct Differential {
     pub secondary: Secondary,
     /// Largest change of any joint coordinate in one step [rad or model units] (default 0.5).
     pub max_step: Real,
+    /// With extra [`tasks`](Self::tasks), a solve converges only once the goals are within
+    /// tolerance *and* the last step lowered the whole cost (goals and tasks) by at most this
+    /// fraction of it, so that a pose prior is also minimised in the goals' null space rather than
+    /// left wherever the goals happened to be met. A rejected step counts as settled
+    /// (Levenberg-Marquardt: four rejections in a row). Default
+    /// 1e-3; `INFINITY` stops as soon as the goals are met. No effect without tasks.
+    pub task_tolerance: Real,
     s: Scratch,
 }
 
@@ -169,6 +176,7 @@ impl Differential {
             secondary: Secondary::default(),
             tasks: Vec::new(),
             max_step: 0.5,
+            task_tolerance: 1e-3,
             s: Scratch::default(),
         }
     }
@@ -621,8 +629,13 @@ impl Solver for Differential {
         };
         let mut status = None;
         let mut iterations = 0;
+        // Relative cost decrease of the last step (tasks only); none yet.
+        let mut last_decrease = Real::INFINITY;
+        let mut rejections = 0;
         while iterations < opts.max_iterations {
-            if problem.converged(pe, oe) {
+            if problem.converged(pe, oe)
+                && (self.tasks.is_empty() || last_decrease <= self.task_tolerance)
+            {
                 status = Some(Status::Converged);
                 break;
             }
@@ -685,13 +698,22 @@ impl Solver for Differential {
             };
             let s = &mut self.s;
             if accepted {
+                rejections = 0;
                 q.copy_from_slice(&s.q_trial);
-                cost = cost_of(&s.e, &s.rows_of_level);
+                let new_cost = cost_of(&s.e, &s.rows_of_level);
+                last_decrease = (cost - new_cost) / cost.max(Real::MIN_POSITIVE);
+                cost = new_cost;
                 let errs = problem.errors(model, ws);
                 pe = errs.0;
                 oe = errs.1;
                 s.best.offer(q, cost);
             } else {
+                // Levenberg-Marquardt retries with more damping; after four rejections in a row
+                // (damping up 10^4) the cost is taken as settled, like any other rule's rejection.
+                rejections += 1;
+                if !matches!(self.rule, StepRule::LevenbergMarquardt { .. }) || rejections >= 4 {
+                    last_decrease = 0.0;
+                }
                 // Restore FK and stack of the current q.
                 forward_kinematics(model, q, ws);
                 anchor_base_all(model, problem, q, ws, &world_from_base);

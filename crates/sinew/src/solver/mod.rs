@@ -324,6 +324,27 @@ impl Problem {
         Problem::new(model, base, goals, SolveOptions::default())
     }
 
+    /// Lets the solvers also move these joints' DOFs, beyond those of the goals' chains: for
+    /// tasks other than the goals (a pose prior) that shape joints no goal reaches, such as the
+    /// legs when only the hands have targets. The anchor joint (when the problem has one) is left
+    /// out, since it is placed to hold the base.
+    pub fn move_joints(&mut self, model: &Model, joints: &[crate::model::JointId]) {
+        let mut moving = vec![false; model.nv()];
+        for &v in &self.dofs {
+            moving[v] = true;
+        }
+        for &j in joints {
+            if Some(j) == self.anchor || j.0 >= model.joints().len() {
+                continue;
+            }
+            let joint = model.joint(j);
+            for k in 0..joint.kind.nv() {
+                moving[joint.v_index + k] = true;
+            }
+        }
+        self.dofs = (0..model.nv()).filter(|&i| moving[i]).collect();
+    }
+
     /// The base frame.
     pub fn base(&self) -> FrameId {
         self.base
@@ -477,7 +498,7 @@ fn check_options(o: &SolveOptions) -> Result<(), SolveError> {
 }
 
 /// Sum of link lengths along a chain: base origin -> each joint pivot -> effector origin, with
-/// prismatic joints at their farthest.
+/// prismatic joints at their farthest (infinite through a free joint).
 fn chain_reach(model: &Model, ws: &Workspace, c: &Chain) -> Real {
     let mut prev = ws.frame_position(model, c.base);
     let mut total = 0.0;
@@ -487,11 +508,18 @@ fn chain_reach(model: &Model, ws: &Workspace, c: &Chain) -> Real {
         total += (p - prev).norm();
         prev = p;
         let j = model.joint(cj.joint);
-        if let JointKind::Prismatic { .. } = j.kind {
-            total += match j.limit {
-                crate::model::JointLimit::Range { lower, upper } => lower.abs().max(upper.abs()),
-                _ => Real::INFINITY,
-            };
+        match j.kind {
+            JointKind::Prismatic { .. } => {
+                total += match j.limit {
+                    crate::model::JointLimit::Range { lower, upper } => {
+                        lower.abs().max(upper.abs())
+                    }
+                    _ => Real::INFINITY,
+                };
+            }
+            // A floating joint translates without bound.
+            JointKind::Free => total = Real::INFINITY,
+            _ => {}
         }
     }
     total + (ws.frame_position(model, c.effector) - prev).norm()

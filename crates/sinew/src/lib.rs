@@ -10,6 +10,7 @@ pub mod kinematics;
 pub mod linalg;
 pub mod math;
 pub mod model;
+pub mod prior;
 pub mod solver;
 pub mod task;
 

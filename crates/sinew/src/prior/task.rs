@@ -1,0 +1,368 @@
+//! The pose prior as a residual task for the differential solvers.
+//!
+//! The task adds `w_D (-log p(x(q)) - C)` to the solver's cost `0.5 |e|^2`, where `x(q)` are the
+//! pose features, `p` the prior's density and `C` its [`Mixture::nll_floor`] (a constant, so the
+//! added cost is never negative). It has `d + 1` rows (`d` features):
+//!
+//! `e = sqrt(w_D) [U (x - m); s]`, Jacobian `sqrt(w_D) [U F; 0]`,
+//!
+//! with `F = dx/dv` the feature Jacobian, responsibilities `r_k` taken at the current pose,
+//! `H = sum_k r_k Sigma_k^-1`, `U^T U = H`, `m = H^-1 sum_k r_k Sigma_k^-1 mu_k`, and `s >= 0` the
+//! value that makes `0.5 |e|^2 = w_D (-log p(x) - C)` exactly. This is the Gauss-Newton model of
+//! the responsibility-weighted stack `sqrt(w_D r_k) L_k^-1 (x - mu_k)` over all components,
+//! compressed to `d` rows: it has the same `J^T J = w_D F^T H F`, and
+//! `J^T e = w_D F^T sum_k r_k Sigma_k^-1 (x - mu_k) = w_D grad(-log p)`, the exact gradient of
+//! the log-sum-exp objective. So the cost the solver sees is the true objective and its step uses
+//! the true gradient.
+//!
+//! When one component holds all the responsibility (every other `r_k < 1e-14`, the usual case
+//! in feature spaces of 50+ dimensions), `U = L_k^-1`, `m = mu_k`, and `s` is a constant: the
+//! rows are `sqrt(w_D) L_k^-1 (x - mu_k)` and the Jacobian is their exact derivative. A single
+//! Gaussian is always in this case. Otherwise `U = L_H^T` from a Cholesky factorisation of `H`,
+//! and only the last row's Jacobian is approximate (taken as zero).
+//!
+//! # Weight
+//!
+//! `w_D` is in [(goal residual unit)^2 per nat]: with goal weights 1, model units squared per nat
+//! (the evaluation sets goal weights so that residuals are metres, making `w_D` [m^2/nat]).
+//!
+//! # Chains through the root
+//!
+//! When the problem's base is not above the root (a planted foot), the solver re-places the root
+//! after every step to keep the base fixed ([`Problem::anchor`]): moving a joint between the base
+//! and the root by `+a` then turns the root by `-a` in the world. The root's tilt depends on
+//! those joints; [`PriorTask::anchored`] records them so that the tilt rows carry these columns
+//! too.
+
+use super::PosePrior;
+use super::PriorError;
+use super::features::BoundFeatures;
+use super::mixture::Mixture;
+use crate::kinematics::{Workspace, joint_columns};
+use crate::math::{Mat3, Real, Vec3};
+use crate::model::{JointId, Model};
+use crate::solver::Problem;
+use crate::task::{NO_COLUMN, Task};
+use nalgebra as na;
+use std::sync::{Arc, Mutex};
+
+/// Responsibilities below this are left out of `H` and the gradient.
+const ACTIVE: Real = 1e-14;
+
+/// A pose prior as a solver task (see the [module docs](self)).
+pub struct PriorTask {
+    features: BoundFeatures,
+    mixture: Arc<Mixture>,
+    weight: Real,
+    priority: u8,
+    /// DOFs whose motion turns the anchored root: (joint, tangent index, DOF of the joint).
+    up: Vec<(JointId, usize, usize)>,
+    scratch: Mutex<Scratch>,
+}
+
+#[derive(Default)]
+struct Scratch {
+    x: Vec<Real>,
+    z: Vec<Real>,
+    logs: Vec<Real>,
+    r: Vec<Real>,
+    fj: Vec<Mat3>,
+    u: Vec<Real>,
+    e: Vec<Real>,
+    g: Vec<Real>,
+}
+
+impl std::fmt::Debug for PriorTask {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PriorTask")
+            .field("dim", &self.features.dim())
+            .field("components", &self.mixture.len())
+            .field("weight", &self.weight)
+            .field("priority", &self.priority)
+            .finish()
+    }
+}
+
+impl PriorTask {
+    /// The prior as a task on `model` with weight `weight` [(residual unit)^2 / nat], priority 0.
+    /// Fails when the prior was fitted on another skeleton ([`PriorError::Skeleton`]) or the
+    /// weight is not a positive number.
+    pub fn new(prior: &PosePrior, model: &Model, weight: Real) -> Result<PriorTask, PriorError> {
+        let features = prior.bind(model)?;
+        Self::from_parts(features, Arc::new(prior.mixture().clone()), weight)
+    }
+
+    /// A task from bound features and a mixture of the same dimension.
+    pub fn from_parts(
+        features: BoundFeatures,
+        mixture: Arc<Mixture>,
+        weight: Real,
+    ) -> Result<PriorTask, PriorError> {
+        if features.dim() != mixture.dim() {
+            return Err(PriorError::Format(format!(
+                "features have {} values, the mixture {}",
+                features.dim(),
+                mixture.dim()
+            )));
+        }
+        check_weight(weight)?;
+        let d = features.dim();
+        let k = mixture.len();
+        let scratch = Scratch {
+            x: vec![0.0; d],
+            z: vec![0.0; k * d],
+            logs: vec![0.0; k],
+            r: vec![0.0; k],
+            fj: vec![Mat3::zeros(); features.num_blocks()],
+            u: vec![0.0; d * d],
+            e: vec![0.0; d],
+            g: vec![0.0; d],
+        };
+        Ok(PriorTask {
+            features,
+            mixture,
+            weight,
+            priority: 0,
+            up: Vec::new(),
+            scratch: Mutex::new(scratch),
+        })
+    }
+
+    /// The same task at another priority level (0: with the goals, weighted; 1 and up: in the
+    /// null space of the lower levels).
+    pub fn with_priority(mut self, priority: u8) -> Self {
+        self.priority = priority;
+        self
+    }
+
+    /// Records which joints turn the root when `problem` re-places it to keep its base fixed
+    /// (see the [module docs](self)); a problem without an anchor clears them.
+    pub fn anchored(mut self, model: &Model, problem: &Problem) -> Self {
+        self.up.clear();
+        let (Some(anchor), Some(rb)) = (problem.anchor(), self.features.root_block()) else {
+            return self;
+        };
+        if self.features.joint(rb) != anchor {
+            return self;
+        }
+        let mut j = model.frame_joint(problem.base());
+        while let Some(id) = j {
+            if id == anchor {
+                break;
+            }
+            let joint = model.joint(id);
+            for k in 0..joint.kind.nv() {
+                self.up.push((id, joint.v_index + k, k));
+            }
+            j = joint.parent;
+        }
+        self
+    }
+
+    /// The weight `w_D` [(residual unit)^2 / nat].
+    pub fn weight(&self) -> Real {
+        self.weight
+    }
+    /// Changes the weight.
+    pub fn set_weight(&mut self, weight: Real) -> Result<(), PriorError> {
+        check_weight(weight)?;
+        self.weight = weight;
+        Ok(())
+    }
+    /// The bound features.
+    pub fn features(&self) -> &BoundFeatures {
+        &self.features
+    }
+    /// The mixture.
+    pub fn mixture(&self) -> &Mixture {
+        &self.mixture
+    }
+    /// The scalar objective the task adds, `w_D (-log p(x(q)) - C)` (equal to `0.5 |e|^2`).
+    pub fn objective(&self, q: &[Real]) -> Real {
+        let mut x = vec![0.0; self.features.dim()];
+        self.features.features(q, &mut x);
+        self.weight * (self.mixture.nll(&x) - self.mixture.nll_floor())
+    }
+}
+
+fn check_weight(w: Real) -> Result<(), PriorError> {
+    if w.is_finite() && w > 0.0 {
+        Ok(())
+    } else {
+        Err(PriorError::BadOption {
+            name: "prior weight",
+            what: format!("must be a positive number, got {w}"),
+        })
+    }
+}
+
+impl Task for PriorTask {
+    fn rows(&self) -> usize {
+        self.features.dim() + 1
+    }
+
+    fn priority(&self) -> u8 {
+        self.priority
+    }
+
+    fn evaluate(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        q: &[Real],
+        col_of: &[usize],
+        e: &mut [Real],
+        jac: &mut na::DMatrixViewMut<Real>,
+    ) {
+        let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
+        let s = &mut *guard;
+        let d = self.features.dim();
+        let mix = &*self.mixture;
+        let sw = self.weight.sqrt();
+        self.features.features_and_jacobian(q, &mut s.x, &mut s.fj);
+        mix.component_logs(&s.x, &mut s.z, &mut s.logs);
+        let lse = super::mixture::log_sum_exp(&s.logs);
+        let nll = -lse;
+        let mut active = 0;
+        let mut best = 0;
+        for k in 0..mix.len() {
+            s.r[k] = (s.logs[k] - lse).exp();
+            if s.r[k] > ACTIVE {
+                active += 1;
+            }
+            if s.r[k] > s.r[best] {
+                best = k;
+            }
+        }
+        // u: the column-major d x d matrix U; e_head: U (x - m).
+        let u: &[Real] = if active <= 1 {
+            let zk = &s.z[best * d..(best + 1) * d];
+            s.e.copy_from_slice(zk);
+            mix.components()[best].chol_inv().as_slice()
+        } else {
+            blended(mix, &s.r, &s.z, &mut s.u, &mut s.g, &mut s.e);
+            &s.u
+        };
+        let head: Real = s.e.iter().map(|v| v * v).sum();
+        let tail = (2.0 * (nll - mix.nll_floor()) - head).max(0.0).sqrt();
+        for i in 0..d {
+            e[i] = sw * s.e[i];
+        }
+        e[d] = sw * tail;
+        // Jacobian: column c of J = sqrt(w) sum_i U[:, i] F[i, c].
+        let mut add_column = |c: usize, o: usize, f: &[Real]| {
+            for (i, fi) in f.iter().enumerate() {
+                if *fi == 0.0 {
+                    continue;
+                }
+                let ucol = &u[(o + i) * d..(o + i + 1) * d];
+                let a = sw * fi;
+                for r in 0..d {
+                    jac[(r, c)] += a * ucol[r];
+                }
+            }
+        };
+        for (bi, b) in self.features.blocks.iter().enumerate() {
+            let dim = b.kind.dim();
+            let nv = if dim == 1 { 1 } else { 3 };
+            for a in 0..nv {
+                let c = col_of[b.v + a];
+                if c == NO_COLUMN {
+                    continue;
+                }
+                let f = s.fj[bi].column(a);
+                add_column(c, b.offset, &f.as_slice()[..dim]);
+            }
+        }
+        if !self.up.is_empty()
+            && let Some(rb) = self.features.root_block()
+        {
+            let b = self.features.blocks[rb];
+            let r_root = ws.joint_pose(b.joint).rotation;
+            let ft = s.fj[rb];
+            for &(j, vi, k) in &self.up {
+                let c = col_of[vi];
+                if c == NO_COLUMN {
+                    continue;
+                }
+                let mut axis = Vec3::zeros();
+                joint_columns(model, ws, q, j, &Vec3::zeros(), |kk, _, ang| {
+                    if kk == k {
+                        axis = ang;
+                    }
+                });
+                let v_root = -(r_root.inverse_transform_vector(&axis));
+                let f = ft * v_root;
+                add_column(c, b.offset, &[f[0], f[1]]);
+            }
+        }
+    }
+}
+
+/// The blended case: `H = sum_k r_k P_k` factorised as `L L^T`, `u = L^T` (column-major into
+/// `u_out`), `e = L^-1 g` with `g = sum_k r_k P_k (x - mu_k)`.
+fn blended(
+    mix: &Mixture,
+    r: &[Real],
+    z: &[Real],
+    u_out: &mut [Real],
+    g: &mut [Real],
+    e: &mut [Real],
+) {
+    let d = mix.dim();
+    let h = u_out;
+    h.iter_mut().for_each(|v| *v = 0.0);
+    g.iter_mut().for_each(|v| *v = 0.0);
+    for (k, c) in mix.components().iter().enumerate() {
+        let rk = r[k];
+        if rk <= ACTIVE {
+            continue;
+        }
+        let p = c.precision().as_slice();
+        for (hv, pv) in h.iter_mut().zip(p) {
+            *hv += rk * pv;
+        }
+        // P (x - mu) = L^-T z.
+        let li = c.chol_inv().as_slice();
+        let zk = &z[k * d..(k + 1) * d];
+        for j in 0..d {
+            let col = &li[j * d..(j + 1) * d];
+            let mut acc = 0.0;
+            for i in j..d {
+                acc += col[i] * zk[i];
+            }
+            g[j] += rk * acc;
+        }
+    }
+    // In-place lower Cholesky of h (column-major).
+    for j in 0..d {
+        let mut dj = h[j + j * d];
+        for k in 0..j {
+            dj -= h[j + k * d] * h[j + k * d];
+        }
+        let dj = dj.max(1e-300).sqrt();
+        h[j + j * d] = dj;
+        for i in j + 1..d {
+            let mut sum = h[i + j * d];
+            for k in 0..j {
+                sum -= h[i + k * d] * h[j + k * d];
+            }
+            h[i + j * d] = sum / dj;
+        }
+    }
+    // e = L^-1 g.
+    for i in 0..d {
+        let mut sum = g[i];
+        for k in 0..i {
+            sum -= h[i + k * d] * e[k];
+        }
+        e[i] = sum / h[i + i * d];
+    }
+    // U = L^T in place: move the lower triangle to the upper one, zero the lower.
+    for c in 0..d {
+        for rr in c + 1..d {
+            h[c + rr * d] = h[rr + c * d];
+            h[rr + c * d] = 0.0;
+        }
+    }
+}

@@ -1,2 +1,4 @@
 //! File formats.
 pub mod bvh;
+#[cfg(feature = "urdf")]
+pub mod urdf;

@@ -45,6 +45,7 @@ commands! {
     Fk => fk,
     Solve => solve,
     Demo => demo,
+    Bench => bench,
 }
 
 /// How a command that did not fail ended.

@@ -1,5 +1,6 @@
 //! The subcommands, one module each: an `Args` type (clap) and `run`.
 
+pub mod bench;
 pub mod demo;
 pub mod fk;
 pub mod info;

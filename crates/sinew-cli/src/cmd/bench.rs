@@ -1,0 +1,681 @@
+//! `sinew bench`: the benchmark tables, and the robot-arm pose IK protocol on any target file.
+//!
+//! Times are wall-clock around each solve call only (models, problems and targets are made
+//! before the clock starts), on the calling thread. Medians and means are over all targets of a
+//! row; a success is checked independently with the model's own forward kinematics.
+
+use crate::{CliError, CmdResult, Outcome};
+use indicatif::{ProgressBar, ProgressStyle};
+use sinew::io::bvh::{BvhOptions, from_text};
+use sinew::io::urdf::{UrdfOptions, parse_urdf};
+use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
+use sinew::math::{Iso3, Quat, Real, Rng, Vec3};
+use sinew::model::{Chain, JointKind, Model, ModelBuilder};
+use sinew::solver::arm::ArmIk;
+use sinew::solver::ccd::Ccd;
+use sinew::solver::fabrik::Fabrik;
+use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, StepRule, Target};
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// Benchmark solvers: `sinew bench` prints the table of methods x problems; `sinew bench arm`
+/// runs the robot-arm pose IK protocol on a target file.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    what: Option<What>,
+    /// Targets per row of the table (arm rows use up to 1000 from the shared sets).
+    #[arg(long, default_value_t = 200)]
+    targets: usize,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum What {
+    /// The robot-arm pose IK protocol (../shared/bench): success %, median and mean µs.
+    Arm(ArmArgs),
+}
+
+/// Where the solve starts.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Start {
+    /// The mid-point of the joint limits.
+    Mid,
+    /// The file's `qstart` columns.
+    Random,
+}
+
+#[derive(clap::Args, Debug)]
+struct ArmArgs {
+    /// The robot: a .urdf file, or a built-in arm (panda, ur5, iiwa).
+    urdf: String,
+    /// The chain's base link.
+    #[arg(long)]
+    base: String,
+    /// The chain's tip link.
+    #[arg(long)]
+    tip: String,
+    /// Target file: columns q0..q{n-1}, px,py,pz, qx,qy,qz,qw (tip pose in the base frame), qstart0..
+    #[arg(long)]
+    targets: PathBuf,
+    /// Start configuration.
+    #[arg(long, value_enum, default_value_t = Start::Mid)]
+    start: Start,
+    /// Time budget per target [ms].
+    #[arg(long, default_value_t = 5.0)]
+    budget_ms: f64,
+    /// Write one row per target: index,status,time_us,q0,...
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Overwrite --out if it exists.
+    #[arg(long)]
+    force: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
+}
+
+const PANDA: &str = include_str!("../../../../data/urdf/franka_panda.urdf");
+const UR5: &str = include_str!("../../../../data/urdf/ur5.urdf");
+const IIWA: &str = include_str!("../../../../data/urdf/kuka_iiwa14.urdf");
+const PANDA_CSV: &str = include_str!("../../../../data/bench/panda.csv");
+const UR5_CSV: &str = include_str!("../../../../data/bench/ur5.csv");
+const IIWA_CSV: &str = include_str!("../../../../data/bench/iiwa.csv");
+const HUMANOID: &str = include_str!("../../../../data/bvh/games105_walk60.bvh");
+
+/// The built-in arms: name, URDF, base, tip, target set.
+const ARMS: [(&str, &str, &str, &str, &str); 3] = [
+    ("panda", PANDA, "panda_link0", "panda_link8", PANDA_CSV),
+    ("ur5", UR5, "base_link", "tool0", UR5_CSV),
+    ("iiwa", IIWA, "lbr_iiwa_link_0", "lbr_iiwa_link_7", IIWA_CSV),
+];
+
+/// One target of an arm set.
+struct ArmTarget {
+    pose: Iso3,
+    qstart: Vec<Real>,
+}
+
+fn parse_targets(text: &str, dof: usize, name: &str) -> Result<Vec<ArmTarget>, CliError> {
+    let mut lines = text.lines();
+    let header = lines
+        .next()
+        .ok_or_else(|| CliError::input(format!("{name}: empty target file")))?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    let idx = |c: &str| {
+        cols.iter().position(|h| *h == c).ok_or_else(|| {
+            CliError::input(format!(
+                "{name}: no column '{c}' in the header (the chain has {dof} joints)"
+            ))
+        })
+    };
+    let p = [idx("px")?, idx("py")?, idx("pz")?];
+    let r = [idx("qx")?, idx("qy")?, idx("qz")?, idx("qw")?];
+    let qs: Vec<usize> = (0..dof)
+        .map(|k| idx(&format!("qstart{k}")))
+        .collect::<Result<_, _>>()?;
+    let mut out = Vec::new();
+    for (i, line) in lines.enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let v: Vec<Real> = line
+            .split(',')
+            .map(|x| x.trim().parse::<Real>())
+            .collect::<Result<_, _>>()
+            .map_err(|e| CliError::input(format!("{name}: line {}: {e}", i + 2)))?;
+        if v.len() != cols.len() || v.iter().any(|x| !x.is_finite()) {
+            return Err(CliError::input(format!(
+                "{name}: line {}: expected {} finite numbers",
+                i + 2,
+                cols.len()
+            )));
+        }
+        let quat = nalgebra::Quaternion::new(v[r[3]], v[r[0]], v[r[1]], v[r[2]]);
+        if quat.norm() < 1e-9 {
+            return Err(CliError::input(format!(
+                "{name}: line {}: zero quaternion",
+                i + 2
+            )));
+        }
+        out.push(ArmTarget {
+            pose: Iso3::from_parts(
+                Vec3::new(v[p[0]], v[p[1]], v[p[2]]).into(),
+                Quat::new_normalize(quat),
+            ),
+            qstart: qs.iter().map(|&c| v[c]).collect(),
+        });
+    }
+    Ok(out)
+}
+
+/// Results of one row.
+#[derive(Clone, Debug, Default)]
+struct Row {
+    problem: String,
+    method: String,
+    n: usize,
+    success: usize,
+    iterations: Vec<usize>,
+    times_us: Vec<f64>,
+}
+
+impl Row {
+    fn new(problem: &str, method: &str) -> Self {
+        Row {
+            problem: problem.into(),
+            method: method.into(),
+            ..Default::default()
+        }
+    }
+    fn add(&mut self, ok: bool, iterations: usize, t: Duration) {
+        self.n += 1;
+        self.success += usize::from(ok);
+        self.iterations.push(iterations);
+        self.times_us.push(t.as_secs_f64() * 1e6);
+    }
+    fn success_pct(&self) -> f64 {
+        100.0 * self.success as f64 / self.n.max(1) as f64
+    }
+    fn median_us(&self) -> f64 {
+        let mut t = self.times_us.clone();
+        t.sort_by(|a, b| a.total_cmp(b));
+        if t.is_empty() {
+            return 0.0;
+        }
+        let m = t.len() / 2;
+        if t.len().is_multiple_of(2) {
+            0.5 * (t[m - 1] + t[m])
+        } else {
+            t[m]
+        }
+    }
+    fn mean_us(&self) -> f64 {
+        self.times_us.iter().sum::<f64>() / self.times_us.len().max(1) as f64
+    }
+    fn mean_iterations(&self) -> f64 {
+        self.iterations.iter().sum::<usize>() as f64 / self.iterations.len().max(1) as f64
+    }
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "problem": self.problem, "method": self.method, "n": self.n,
+            "success_pct": self.success_pct(), "mean_iterations": self.mean_iterations(),
+            "median_us": self.median_us(), "mean_us": self.mean_us(),
+        })
+    }
+}
+
+fn progress(total: u64, json: bool) -> ProgressBar {
+    if json {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix:>24} [{bar:30}] {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// The arm protocol check: position and orientation error of `q` by the model's own FK, and
+/// every joint within its limits.
+fn arm_success(
+    model: &Model,
+    chain: &Chain,
+    qfull: &[Real],
+    target: &Iso3,
+    ws: &mut Workspace,
+) -> bool {
+    forward_kinematics(model, qfull, ws);
+    let x = ws.frame_pose(model, chain.base).inverse() * ws.frame_pose(model, chain.effector);
+    let pe = (x.translation.vector - target.translation.vector).norm();
+    let oe = x.rotation.angle_to(&target.rotation);
+    pe < 1e-5 && oe < 1e-4 && model.within_limits(qfull, 0.0)
+}
+
+fn urdf_model(xml: &str, name: &str) -> Result<Model, CliError> {
+    parse_urdf(xml, &UrdfOptions::default())
+        .map(|l| l.model)
+        .map_err(|e| CliError::input(format!("{name}: {e}")))
+}
+
+/// One target's result: status, time [µs], chain configuration.
+type Solution = (Status, f64, Vec<Real>);
+
+/// Runs the protocol with the arm fast path; returns the row and the solutions.
+fn run_arm(
+    model: &Model,
+    chain: &Chain,
+    targets: &[ArmTarget],
+    start: Start,
+    budget: Duration,
+    label: &str,
+    bar: &ProgressBar,
+) -> Result<(Row, Vec<Solution>), CliError> {
+    let mut ik = ArmIk::new(model, chain).map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    ik.options.time_budget = budget;
+    let n = ik.dof();
+    let mut mid = vec![0.0; n];
+    ik.mid_configuration(&mut mid);
+    let mut out = vec![0.0; n];
+    let mut ws = Workspace::new(model);
+    let mut qfull = model.neutral();
+    let mut row = Row::new(label, "sinew arm (LM + restarts)");
+    let mut sols = Vec::with_capacity(targets.len());
+    for t in targets {
+        let seed = if start == Start::Mid { &mid } else { &t.qstart };
+        if seed.len() != n {
+            return Err(CliError::input(format!(
+                "{label}: the target file has {} start values, the chain {n} joints",
+                seed.len()
+            )));
+        }
+        let clock = Instant::now();
+        let r = ik.solve(&t.pose, seed, &mut out);
+        let dt = clock.elapsed();
+        for (k, cj) in chain.joints.iter().enumerate() {
+            qfull[model.joint(cj.joint).q_index] = out[k];
+        }
+        let ok = dt <= budget && arm_success(model, chain, &qfull, &t.pose, &mut ws);
+        row.add(ok, r.iterations, dt);
+        sols.push((r.status, dt.as_secs_f64() * 1e6, out.clone()));
+        bar.inc(1);
+    }
+    Ok((row, sols))
+}
+
+/// The same protocol with the generic Levenberg-Marquardt of the shared loop plus restarts
+/// until the budget: the baseline measured in the same run.
+fn run_arm_generic(
+    model: &Model,
+    chain: &Chain,
+    targets: &[ArmTarget],
+    budget: Duration,
+    label: &str,
+    bar: &ProgressBar,
+) -> Result<Row, CliError> {
+    let mut ws = Workspace::new(model);
+    let mut row = Row::new(label, "generic LM + restarts");
+    let mut solver = Differential::lm();
+    solver.restarts = 1000;
+    let opts = SolveOptions {
+        position_tolerance: 1e-5,
+        orientation_tolerance: 1e-4,
+        max_iterations: 60,
+        time_budget: Some(budget),
+        ..Default::default()
+    };
+    let mut ik = ArmIk::new(model, chain).map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    ik.options.time_budget = budget;
+    let mut mid = vec![0.0; ik.dof()];
+    ik.mid_configuration(&mut mid);
+    let mut q0 = model.neutral();
+    for (k, cj) in chain.joints.iter().enumerate() {
+        q0[model.joint(cj.joint).q_index] = mid[k];
+    }
+    forward_kinematics(model, &q0, &mut ws);
+    let world_from_base = ws.frame_pose(model, chain.base);
+    let mut problem = Problem::new(
+        model,
+        chain.base,
+        vec![Goal::new(
+            chain.effector,
+            Target::Pose(world_from_base * targets[0].pose),
+        )],
+        opts,
+    )
+    .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    let mut q = q0.clone();
+    for t in targets {
+        problem
+            .set_target(0, Target::Pose(world_from_base * t.pose))
+            .map_err(|e| CliError::input(e.to_string()))?;
+        q.copy_from_slice(&q0);
+        let clock = Instant::now();
+        let r = solver
+            .solve(model, &problem, &mut ws, &mut q)
+            .map_err(|e| CliError::other(e.to_string()))?;
+        let dt = clock.elapsed();
+        let ok = dt <= budget && arm_success(model, chain, &q, &t.pose, &mut ws);
+        row.add(ok, r.iterations, dt);
+        bar.inc(1);
+    }
+    Ok(row)
+}
+
+fn run_arm_cmd(a: ArmArgs, out: &mut dyn Write) -> CmdResult {
+    if !(a.budget_ms.is_finite() && a.budget_ms > 0.0) {
+        return Err(CliError::input(format!(
+            "--budget-ms must be a positive number, got {}",
+            a.budget_ms
+        )));
+    }
+    if let Some(p) = &a.out
+        && p.exists()
+        && !a.force
+    {
+        return Err(CliError::input(format!(
+            "{} exists; pass --force to overwrite it",
+            p.display()
+        )));
+    }
+    let model = match ARMS.iter().find(|x| x.0 == a.urdf) {
+        Some(arm) => urdf_model(arm.1, arm.0)?,
+        None => {
+            let text = std::fs::read_to_string(&a.urdf)
+                .map_err(|e| CliError::input(format!("cannot read '{}': {e}", a.urdf)))?;
+            urdf_model(&text, &a.urdf)?
+        }
+    };
+    let chain =
+        Chain::by_name(&model, &a.base, &a.tip).map_err(|e| CliError::input(e.to_string()))?;
+    let text = std::fs::read_to_string(&a.targets)
+        .map_err(|e| CliError::input(format!("cannot read '{}': {e}", a.targets.display())))?;
+    let targets = parse_targets(&text, chain.joints.len(), &a.targets.display().to_string())?;
+    if targets.is_empty() {
+        return Err(CliError::input("the target file has no rows"));
+    }
+    let budget = Duration::from_secs_f64(a.budget_ms * 1e-3);
+    let bar = progress(targets.len() as u64, a.json);
+    bar.set_prefix("arm");
+    let (row, sols) = run_arm(&model, &chain, &targets, a.start, budget, &a.urdf, &bar)?;
+    bar.finish_and_clear();
+    if let Some(p) = &a.out {
+        let mut s = String::from("index,status,time_us");
+        for k in 0..chain.joints.len() {
+            s.push_str(&format!(",q{k}"));
+        }
+        s.push('\n');
+        for (i, (st, t, q)) in sols.iter().enumerate() {
+            s.push_str(&format!("{i},{},{t:.3}", st.as_str()));
+            for x in q {
+                s.push_str(&format!(",{x}"));
+            }
+            s.push('\n');
+        }
+        std::fs::write(p, s)
+            .map_err(|e| CliError::other(format!("cannot write {}: {e}", p.display())))?;
+    }
+    if a.json {
+        let mut j = row.json();
+        j["start"] = serde_json::json!(if a.start == Start::Mid {
+            "mid"
+        } else {
+            "random"
+        });
+        writeln!(out, "{j}")?;
+    } else {
+        writeln!(
+            out,
+            "{} {} -> {}: {} targets, start {:?}, budget {} ms",
+            a.urdf, a.base, a.tip, row.n, a.start, a.budget_ms
+        )?;
+        writeln!(
+            out,
+            "success {:.1} %  median {:.1} µs  mean {:.1} µs  mean iterations {:.1}",
+            row.success_pct(),
+            row.median_us(),
+            row.mean_us(),
+            row.mean_iterations()
+        )?;
+    }
+    Ok(Outcome::Done)
+}
+
+/// A serial chain of `n` ball joints with random bone lengths (the FABRIK paper's setting).
+fn ball_chain(n: usize, seed: u64) -> Model {
+    let mut rng = Rng::new(seed);
+    let mut b = ModelBuilder::new(format!("chain{n}"));
+    b.frame("base", None, Iso3::identity());
+    let mut parent: Option<String> = None;
+    for i in 0..n {
+        let name = format!("j{i}");
+        let len = if i == 0 { 0.0 } else { rng.range(0.5, 1.5) };
+        b.joint(
+            &name,
+            parent.as_deref(),
+            JointKind::Spherical,
+            Iso3::translation(0.0, len, 0.0),
+        );
+        parent = Some(name);
+    }
+    b.frame("tip", parent.as_deref(), Iso3::translation(0.0, 1.0, 0.0));
+    b.finish().expect("a valid chain")
+}
+
+/// The character and chain solvers of the table.
+fn solver_for(name: &str) -> Box<dyn Solver> {
+    match name {
+        "ccd" => Box::new(Ccd::new()),
+        "fabrik" => Box::new(Fabrik::new()),
+        rule => Box::new(Differential::new(
+            StepRule::from_name(rule).expect("a known rule"),
+        )),
+    }
+}
+
+const CHAIN_METHODS: [&str; 7] = ["ccd", "fabrik", "jt", "pinv", "dls", "sdls", "lm"];
+
+/// Runs `problems` (each a problem and its start) with `method`.
+fn run_rows(
+    model: &Model,
+    problems: &[(Problem, Vec<Real>)],
+    method: &str,
+    label: &str,
+    bar: &ProgressBar,
+) -> Row {
+    let mut ws = Workspace::new(model);
+    let mut solver = solver_for(method);
+    let mut row = Row::new(label, method);
+    let mut q = model.neutral();
+    for (p, start) in problems {
+        q.copy_from_slice(start);
+        let clock = Instant::now();
+        let r = solver.solve(model, p, &mut ws, &mut q);
+        let dt = clock.elapsed();
+        match r {
+            Ok(r) => row.add(r.status == Status::Converged, r.iterations, dt),
+            Err(_) => row.add(false, 0, dt),
+        }
+        bar.inc(1);
+    }
+    row
+}
+
+fn chain_problems(n: usize, count: usize) -> (Model, Vec<(Problem, Vec<Real>)>) {
+    let m = ball_chain(n, 1000 + n as u64);
+    let mut ws = Workspace::new(&m);
+    let tip = m.frame("tip").expect("tip");
+    let base = m.frame("base").expect("base");
+    let mut rng = Rng::new(7 + n as u64);
+    let opts = SolveOptions {
+        max_iterations: 1000,
+        ..Default::default()
+    };
+    let problems = (0..count)
+        .map(|_| {
+            let q = m.random_with(&mut rng);
+            forward_kinematics(&m, &q, &mut ws);
+            let t = ws.frame_position(&m, tip);
+            let p = Problem::new(
+                &m,
+                base,
+                vec![Goal::new(tip, Target::Position(t))],
+                opts.clone(),
+            )
+            .expect("valid problem");
+            (p, m.neutral())
+        })
+        .collect();
+    (m, problems)
+}
+
+/// Humanoid reach targets: effector positions of clip frames, moved so that the base frame sits
+/// where it is in the rest pose (so every target is reachable from the rest pose's base).
+fn humanoid_problems(
+    model: &Model,
+    frames: &[Vec<Real>],
+    base: &str,
+    effectors: &[&str],
+    count: usize,
+) -> Result<Vec<(Problem, Vec<Real>)>, CliError> {
+    let err = |e: String| CliError::other(e);
+    let bf = model.frame(base).map_err(|e| err(e.to_string()))?;
+    let rest = model.neutral();
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, &rest, &mut ws);
+    let base_rest = ws.frame_pose(model, bf);
+    let effs: Vec<_> = effectors
+        .iter()
+        .map(|e| model.frame(e))
+        .collect::<Result<_, _>>()
+        .map_err(|e| err(e.to_string()))?;
+    let anchor_chain = Chain::new(model, bf, effs[0]).map_err(|e| err(e.to_string()))?;
+    let root = model.roots().next().expect("a root");
+    let opts = SolveOptions {
+        max_iterations: 1000,
+        ..Default::default()
+    };
+    let step = (frames.len() / count.max(1)).max(1);
+    let mut out = Vec::new();
+    for q in frames.iter().step_by(step).take(count) {
+        let mut q = q.clone();
+        // Hold the root where the rest pose has it when the base is the root; otherwise re-anchor.
+        if anchor_chain.anchor.is_none() {
+            let j = model.joint(root);
+            q[j.q_index..j.q_index + j.kind.nq()]
+                .copy_from_slice(&rest[j.q_index..j.q_index + j.kind.nq()]);
+            forward_kinematics(model, &q, &mut ws);
+        } else {
+            forward_kinematics(model, &q, &mut ws);
+            anchor_base(model, &mut q, &mut ws, &anchor_chain, &base_rest);
+        }
+        let goals = effs
+            .iter()
+            .map(|&f| Goal::new(f, Target::Position(ws.frame_position(model, f))))
+            .collect();
+        out.push((
+            Problem::new(model, bf, goals, opts.clone()).map_err(|e| err(e.to_string()))?,
+            rest.clone(),
+        ));
+    }
+    Ok(out)
+}
+
+fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
+    let n = args.targets.max(1);
+    let humanoid = from_text(HUMANOID, "games105_walk60", &BvhOptions::default())
+        .map_err(|e| CliError::other(e.to_string()))?;
+    let hm = &humanoid.model;
+    let reach: [(&str, &str, &[&str]); 3] = [
+        ("humanoid reach, 1 effector", "RootJoint", &["lWrist_end"]),
+        (
+            "humanoid reach, 2 effectors",
+            "lToeJoint_end",
+            &["lWrist_end", "rWrist_end"],
+        ),
+        (
+            "humanoid reach, 4 effectors",
+            "lToeJoint_end",
+            &[
+                "lWrist_end",
+                "rWrist_end",
+                "torso_head_end",
+                "rToeJoint_end",
+            ],
+        ),
+    ];
+    // The arm rows always run the whole shared target sets.
+    let arm_n = 1000;
+    let total = (ARMS.len() * 2 * arm_n
+        + reach.len() * CHAIN_METHODS.len() * n
+        + 3 * CHAIN_METHODS.len() * n) as u64;
+    let bar = progress(total, args.json);
+    let mut rows = Vec::new();
+    let budget = Duration::from_millis(5);
+    for (name, xml, base, tip, csv) in ARMS {
+        let model = urdf_model(xml, name)?;
+        let chain =
+            Chain::by_name(&model, base, tip).map_err(|e| CliError::other(e.to_string()))?;
+        let targets = parse_targets(csv, chain.joints.len(), name)?;
+        let targets = &targets[..arm_n.min(targets.len())];
+        let label = format!("arm pose, {name} (start mid)");
+        bar.set_prefix(format!("arm {name}"));
+        rows.push(run_arm(&model, &chain, targets, Start::Mid, budget, &label, &bar)?.0);
+        rows.push(run_arm_generic(
+            &model, &chain, targets, budget, &label, &bar,
+        )?);
+    }
+    for (label, base, effs) in reach {
+        let problems = humanoid_problems(hm, &humanoid.clip.frames, base, effs, n)?;
+        bar.set_prefix(label.to_string());
+        for m in CHAIN_METHODS {
+            rows.push(run_rows(hm, &problems, m, label, &bar));
+        }
+    }
+    for len in [5, 10, 30] {
+        let (m, problems) = chain_problems(len, n);
+        let label = format!("chain of {len} ball joints");
+        bar.set_prefix(label.clone());
+        for meth in CHAIN_METHODS {
+            rows.push(run_rows(&m, &problems, meth, &label, &bar));
+        }
+    }
+    bar.finish_and_clear();
+    if args.json {
+        let j = serde_json::json!({ "rows": rows.iter().map(Row::json).collect::<Vec<_>>() });
+        writeln!(out, "{j}")?;
+        return Ok(Outcome::Done);
+    }
+    writeln!(
+        out,
+        "sinew bench: tolerance 1e-4 (arms: 1e-5 m and 1e-4 rad within 5 ms); times per solve on one thread"
+    )?;
+    let mut last = String::new();
+    for r in &rows {
+        if r.problem != last {
+            writeln!(out, "\n{}  ({} targets)", r.problem, r.n)?;
+            writeln!(
+                out,
+                "  {:<28} {:>9} {:>10} {:>11} {:>10}",
+                "method", "success %", "mean iter", "median µs", "mean µs"
+            )?;
+            last = r.problem.clone();
+        }
+        writeln!(
+            out,
+            "  {:<28} {:>9.1} {:>10.1} {:>11.1} {:>10.1}",
+            r.method,
+            r.success_pct(),
+            r.mean_iterations(),
+            r.median_us(),
+            r.mean_us()
+        )?;
+    }
+    // Ratios of the arm path against the baseline measured in the same run.
+    writeln!(out)?;
+    for pair in rows.chunks(2).take(ARMS.len()) {
+        if let [a, b] = pair {
+            writeln!(
+                out,
+                "{}: sinew arm median is {:.1}x faster than the generic LM baseline of this run (means {:.1}x)",
+                a.problem,
+                b.median_us() / a.median_us().max(1e-9),
+                b.mean_us() / a.mean_us().max(1e-9)
+            )?;
+        }
+    }
+    Ok(Outcome::Done)
+}
+
+/// Runs `sinew bench`.
+pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
+    match args.what {
+        Some(What::Arm(a)) => run_arm_cmd(a, out),
+        None => run_table(&args, out),
+    }
+}

@@ -298,7 +298,7 @@ fn write_table(out: &mut dyn Write, rows: &[Row], orientation: bool) -> Result<(
 fn table_methods() -> Vec<Method> {
     Method::ALL
         .into_iter()
-        .filter(|m| *m != Method::TwoBone && m.available())
+        .filter(|m| *m != Method::TwoBone)
         .chain([Method::Auto])
         .collect()
 }

@@ -10,6 +10,9 @@ use serde::Serialize;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
 use sinew::model::{FrameId, Model};
+use sinew::solver::analytic::TwoBone;
+use sinew::solver::ccd::Ccd;
+use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{
     Differential, Goal, Problem, Secondary, SolveError, SolveOptions, SolveReport, Solver, Status,
     StepRule, Target,
@@ -119,10 +122,6 @@ impl Method {
         }
     }
 
-    /// True when this build has the solver.
-    pub fn available(self) -> bool {
-        !matches!(self, Method::TwoBone | Method::Ccd | Method::Fabrik)
-    }
 
     /// The iteration limit used when none is given: the first-order methods crawl, so they get
     /// more iterations.
@@ -244,12 +243,9 @@ pub fn make_solver(
         Method::Auto => {
             return Err(CliError::other("the auto method must be resolved first"));
         }
-        Method::TwoBone | Method::Ccd | Method::Fabrik => {
-            return Err(CliError::input(format!(
-                "method '{}' is not available in this build",
-                method.name()
-            )));
-        }
+        Method::TwoBone => return Ok(Box::new(TwoBone::new())),
+        Method::Ccd => return Ok(Box::new(Ccd::new())),
+        Method::Fabrik => return Ok(Box::new(Fabrik::new())),
         m => StepRule::from_name(m.name())
             .ok_or_else(|| CliError::other(format!("no step rule named '{}'", m.name())))?,
     };
@@ -263,16 +259,42 @@ pub fn make_solver(
     Ok(Box::new(d))
 }
 
-/// What `auto` picks for this problem: the method, and whether to add the rest-pose bias.
-pub fn auto_method(loaded: &Loaded, problem: &Problem) -> (Method, bool) {
+/// True when the problem is one position goal on a limb of two bones: a chain of exactly two
+/// moving joints, or three whose last one sits at the effector's origin (a wrist turning the end
+/// only), with `q` the starting pose.
+fn is_two_bone_problem(model: &Model, problem: &Problem, q: &[Real]) -> bool {
     let goals = problem.goals();
-    if Method::TwoBone.available()
-        && goals.len() == 1
-        && matches!(goals[0].target, Target::Position(_))
-        && problem.chains()[0].joints.len() == 2
-    {
+    if goals.len() != 1 || !matches!(goals[0].target, Target::Position(_)) {
+        return false;
+    }
+    let joints = &problem.chains()[0].joints;
+    match joints.len() {
+        2 => true,
+        3 => {
+            let mut ws = Workspace::new(model);
+            forward_kinematics(model, q, &mut ws);
+            let e = ws.frame_position(model, goals[0].frame);
+            let p = ws.joint_pose(joints[2].joint).translation.vector;
+            (p - e).norm() <= 1e-12 * (1.0 + e.norm())
+        }
+        _ => false,
+    }
+}
+
+/// What `auto` picks for this problem from the pose `q`: the method, and whether to add the
+/// rest-pose bias. When two-bone is picked but refuses the limb, [`run_method`] falls back to
+/// the choice for the model kind.
+pub fn auto_method(loaded: &Loaded, problem: &Problem, q: &[Real]) -> (Method, bool) {
+    if is_two_bone_problem(loaded.model(), problem, q) {
         (Method::TwoBone, false)
-    } else if loaded.is_robot() {
+    } else {
+        auto_for_model(loaded)
+    }
+}
+
+/// LM for robots, DLS with the rest-pose bias for characters.
+fn auto_for_model(loaded: &Loaded) -> (Method, bool) {
+    if loaded.is_robot() {
         (Method::Lm, false)
     } else {
         (Method::Dls, true)
@@ -437,16 +459,27 @@ pub fn run_method(
     q: &mut [Real],
 ) -> Result<(Method, bool, SolveReport), CliError> {
     let model = loaded.model();
+    let auto = method == Method::Auto;
     let (method, bias) = match method {
-        Method::Auto => auto_method(loaded, problem),
+        Method::Auto => auto_method(loaded, problem, q),
         m => (m, false),
     };
-    let mut solver = make_solver(method, model, bias)?;
     let mut ws = Workspace::new(model);
-    let report = solver
-        .solve(model, problem, &mut ws, q)
-        .map_err(solve_error)?;
-    Ok((method, bias, report))
+    let start = q.to_vec();
+    let mut solver = make_solver(method, model, bias)?;
+    match solver.solve(model, problem, &mut ws, q) {
+        Ok(report) => Ok((method, bias, report)),
+        Err(SolveError::Unsupported(_)) if auto && method == Method::TwoBone => {
+            q.copy_from_slice(&start);
+            let (method, bias) = auto_for_model(loaded);
+            let mut solver = make_solver(method, model, bias)?;
+            let report = solver
+                .solve(model, problem, &mut ws, q)
+                .map_err(solve_error)?;
+            Ok((method, bias, report))
+        }
+        Err(e) => Err(solve_error(e)),
+    }
 }
 
 /// Runs `sinew solve`.

@@ -1,6 +1,4 @@
-//! # sinew
-//!
-//! Inverse kinematics for characters (BVH motion capture) and robot arms (URDF).
+#![doc = include_str!("../../../README.md")]
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 

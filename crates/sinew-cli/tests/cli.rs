@@ -414,8 +414,10 @@ fn solve_a_pose_goal_from_a_clip_frame() {
 }
 
 #[test]
-fn solve_every_differential_method_runs() {
-    for m in ["jt", "pinv", "dls", "sdls", "lm", "gd", "auto"] {
+fn solve_every_method_runs() {
+    for m in [
+        "ccd", "fabrik", "jt", "pinv", "dls", "sdls", "lm", "gd", "auto",
+    ] {
         let o = sinew(&[
             "solve",
             "humanoid",
@@ -429,11 +431,65 @@ fn solve_every_differential_method_runs() {
         ]);
         assert_eq!(code(&o), 0, "{m}: {}", stderr(&o));
         let v = json(&o);
+        let error = v["goals"][0]["error"].as_f64().unwrap();
+        assert!(error < 1e-2, "{m}: error {error}");
+        assert_eq!(v["joints"].as_array().unwrap().len(), 25);
+        if m == "ccd" {
+            // CCD crawls along a long chain; it only has to get close here.
+            continue;
+        }
         assert_eq!(v["status"], "converged", "{m}");
+        assert!(error <= 1e-4, "{m}: error {error}");
         if m != "auto" {
             assert_eq!(v["method"], m);
         }
     }
+}
+
+#[test]
+fn auto_picks_two_bone_for_a_two_bone_limb() {
+    // Clavicle held: shoulder, elbow and the wrist at the effector make a two-bone limb.
+    let o = sinew(&[
+        "solve",
+        "humanoid",
+        "--base",
+        "lTorso_Clavicle",
+        "--goal",
+        "lWrist=0.3,0.2,0.3",
+        "--json",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["method"], "two-bone");
+    assert_eq!(v["status"], "converged");
+    assert!(v["goals"][0]["error"].as_f64().unwrap() < 1e-9);
+    // To the End Site the wrist is a third bone: auto takes DLS instead.
+    let o = sinew(&[
+        "solve",
+        "humanoid",
+        "--base",
+        "lTorso_Clavicle",
+        "--goal",
+        "lWrist_end=0.3,0.2,0.3",
+        "--json",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(json(&o)["method"], "dls");
+}
+
+#[test]
+fn two_bone_on_a_longer_chain_is_bad_input() {
+    assert_input_error(
+        &sinew(&[
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0.5,0.75,0.5",
+            "--method",
+            "two-bone",
+        ]),
+        &["two-bone", "exactly two"],
+    );
 }
 
 #[test]

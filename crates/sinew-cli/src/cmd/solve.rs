@@ -122,7 +122,6 @@ impl Method {
         }
     }
 
-
     /// The iteration limit used when none is given: the first-order methods crawl, so they get
     /// more iterations.
     pub fn default_max_iterations(self) -> usize {

@@ -838,3 +838,122 @@ fn closed_stdout_is_not_an_error() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(status.code(), Some(0), "{err}");
 }
+
+#[test]
+fn odd_inputs_never_panic() {
+    let long = "x".repeat(10_000);
+    let long_goal = format!("{long}=1,2,3");
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["info", ""],
+        vec!["info", "."],
+        vec!["info", "/"],
+        vec!["fk", "humanoid", "--frame", "18446744073709551616"],
+        vec!["fk", &long],
+        vec!["solve", "humanoid", "--goal", "="],
+        vec!["solve", "humanoid", "--goal", "lWrist_end=,,"],
+        vec!["solve", "humanoid", "--goal", "lWrist_end= 1 , 2 , 3 "],
+        vec!["solve", "humanoid", "--goal", "lWrist_end=1e9,1e9,-1e9"],
+        vec!["solve", "humanoid", "--goal", "lWrist_end=1e10,0,0"],
+        vec!["solve", "humanoid", "--goal", "a=b=1,2,3"],
+        vec!["solve", "humanoid", "--goal", "händ=1,2,3"],
+        vec!["solve", "humanoid", "--goal", &long_goal],
+        vec!["solve", "humanoid", "--orient", "lWrist_end=0,0,0,1"],
+        vec!["solve", "humanoid", "--orient", "lWrist_end=1e-300,0,0,0"],
+        vec![
+            "solve",
+            "humanoid",
+            "--orient",
+            "lWrist_end=1e9,1e9,1e9,1e9",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--base",
+            "",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--base",
+            "lWrist_end",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--max-iters",
+            "99999999999",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--tol",
+            "1e308",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--out",
+            "/nonexistent-dir/x.bvh",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--out",
+            "",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "rWrist_end=0,0,0",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--goal",
+            "lToeJoint_end=0,0,0",
+            "--base",
+            "rToeJoint_end",
+            "--method",
+            "fabrik",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--method",
+            "two-bone",
+            "--base",
+            "lWrist",
+        ],
+        vec!["demo", "extra"],
+    ];
+    for args in cases {
+        let o = sinew(&args);
+        let err = stderr(&o);
+        let c = code(&o);
+        assert!(
+            [0, 2, 3].contains(&c),
+            "{args:?}: exit {c}, stderr: {}",
+            &err[..err.len().min(400)]
+        );
+        assert!(
+            !err.contains("panicked") && !err.contains("internal error"),
+            "{args:?}: {err}"
+        );
+        if c == 2 {
+            assert!(err.starts_with("sinew: error: "), "{args:?}: {err}");
+        }
+    }
+}

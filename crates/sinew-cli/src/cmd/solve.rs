@@ -159,6 +159,10 @@ pub enum StartPose {
     Frame(usize),
 }
 
+/// Largest magnitude of a number in a vector argument: far beyond any model, and small enough
+/// that squared distances stay finite.
+const MAX_COORDINATE: Real = 1e9;
+
 /// Splits `JOINT=a,b,c` and reads exactly `N` finite numbers.
 fn parse_named<const N: usize>(s: &str, what: &str) -> Result<(String, [Real; N]), String> {
     let Some((name, values)) = s.rsplit_once('=') else {
@@ -185,6 +189,12 @@ fn parse_named<const N: usize>(s: &str, what: &str) -> Result<(String, [Real; N]
         if !v.is_finite() {
             return Err(format!(
                 "number {} of {what} is '{p}': NaN and infinity are not allowed",
+                i + 1
+            ));
+        }
+        if v.abs() > MAX_COORDINATE {
+            return Err(format!(
+                "number {} of {what} is '{p}': larger than {MAX_COORDINATE:e} in magnitude",
                 i + 1
             ));
         }

@@ -414,8 +414,10 @@ fn solve_a_pose_goal_from_a_clip_frame() {
 }
 
 #[test]
-fn solve_every_differential_method_runs() {
-    for m in ["jt", "pinv", "dls", "sdls", "lm", "gd", "auto"] {
+fn solve_every_method_runs() {
+    for m in [
+        "ccd", "fabrik", "jt", "pinv", "dls", "sdls", "lm", "gd", "auto",
+    ] {
         let o = sinew(&[
             "solve",
             "humanoid",
@@ -429,11 +431,65 @@ fn solve_every_differential_method_runs() {
         ]);
         assert_eq!(code(&o), 0, "{m}: {}", stderr(&o));
         let v = json(&o);
+        let error = v["goals"][0]["error"].as_f64().unwrap();
+        assert!(error < 1e-2, "{m}: error {error}");
+        assert_eq!(v["joints"].as_array().unwrap().len(), 25);
+        if m == "ccd" {
+            // CCD crawls along a long chain; it only has to get close here.
+            continue;
+        }
         assert_eq!(v["status"], "converged", "{m}");
+        assert!(error <= 1e-4, "{m}: error {error}");
         if m != "auto" {
             assert_eq!(v["method"], m);
         }
     }
+}
+
+#[test]
+fn auto_picks_two_bone_for_a_two_bone_limb() {
+    // Clavicle held: shoulder, elbow and the wrist at the effector make a two-bone limb.
+    let o = sinew(&[
+        "solve",
+        "humanoid",
+        "--base",
+        "lTorso_Clavicle",
+        "--goal",
+        "lWrist=0.3,0.2,0.3",
+        "--json",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["method"], "two-bone");
+    assert_eq!(v["status"], "converged");
+    assert!(v["goals"][0]["error"].as_f64().unwrap() < 1e-9);
+    // To the End Site the wrist is a third bone: auto takes DLS instead.
+    let o = sinew(&[
+        "solve",
+        "humanoid",
+        "--base",
+        "lTorso_Clavicle",
+        "--goal",
+        "lWrist_end=0.3,0.2,0.3",
+        "--json",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    assert_eq!(json(&o)["method"], "dls");
+}
+
+#[test]
+fn two_bone_on_a_longer_chain_is_bad_input() {
+    assert_input_error(
+        &sinew(&[
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0.5,0.75,0.5",
+            "--method",
+            "two-bone",
+        ]),
+        &["two-bone", "exactly two"],
+    );
 }
 
 #[test]
@@ -781,4 +837,123 @@ fn closed_stdout_is_not_an_error() {
         .unwrap();
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(status.code(), Some(0), "{err}");
+}
+
+#[test]
+fn odd_inputs_never_panic() {
+    let long = "x".repeat(10_000);
+    let long_goal = format!("{long}=1,2,3");
+    let cases: Vec<Vec<&str>> = vec![
+        vec!["info", ""],
+        vec!["info", "."],
+        vec!["info", "/"],
+        vec!["fk", "humanoid", "--frame", "18446744073709551616"],
+        vec!["fk", &long],
+        vec!["solve", "humanoid", "--goal", "="],
+        vec!["solve", "humanoid", "--goal", "lWrist_end=,,"],
+        vec!["solve", "humanoid", "--goal", "lWrist_end= 1 , 2 , 3 "],
+        vec!["solve", "humanoid", "--goal", "lWrist_end=1e9,1e9,-1e9"],
+        vec!["solve", "humanoid", "--goal", "lWrist_end=1e10,0,0"],
+        vec!["solve", "humanoid", "--goal", "a=b=1,2,3"],
+        vec!["solve", "humanoid", "--goal", "händ=1,2,3"],
+        vec!["solve", "humanoid", "--goal", &long_goal],
+        vec!["solve", "humanoid", "--orient", "lWrist_end=0,0,0,1"],
+        vec!["solve", "humanoid", "--orient", "lWrist_end=1e-300,0,0,0"],
+        vec![
+            "solve",
+            "humanoid",
+            "--orient",
+            "lWrist_end=1e9,1e9,1e9,1e9",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--base",
+            "",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--base",
+            "lWrist_end",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--max-iters",
+            "99999999999",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--tol",
+            "1e308",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--out",
+            "/nonexistent-dir/x.bvh",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--out",
+            "",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "rWrist_end=0,0,0",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--goal",
+            "lToeJoint_end=0,0,0",
+            "--base",
+            "rToeJoint_end",
+            "--method",
+            "fabrik",
+        ],
+        vec![
+            "solve",
+            "humanoid",
+            "--goal",
+            "lWrist_end=0,0,0",
+            "--method",
+            "two-bone",
+            "--base",
+            "lWrist",
+        ],
+        vec!["demo", "extra"],
+    ];
+    for args in cases {
+        let o = sinew(&args);
+        let err = stderr(&o);
+        let c = code(&o);
+        assert!(
+            [0, 2, 3].contains(&c),
+            "{args:?}: exit {c}, stderr: {}",
+            &err[..err.len().min(400)]
+        );
+        assert!(
+            !err.contains("panicked") && !err.contains("internal error"),
+            "{args:?}: {err}"
+        );
+        if c == 2 {
+            assert!(err.starts_with("sinew: error: "), "{args:?}: {err}");
+        }
+    }
 }

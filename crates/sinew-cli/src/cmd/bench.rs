@@ -11,6 +11,7 @@ use sinew::io::urdf::{UrdfOptions, parse_urdf};
 use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Rng, Vec3};
 use sinew::model::{Chain, JointKind, Model, ModelBuilder};
+use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmIk;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
@@ -452,6 +453,7 @@ fn solver_for(name: &str) -> Box<dyn Solver> {
     match name {
         "ccd" => Box::new(Ccd::new()),
         "fabrik" => Box::new(Fabrik::new()),
+        "two-bone" => Box::new(TwoBone::new()),
         rule => Box::new(Differential::new(
             StepRule::from_name(rule).expect("a known rule"),
         )),
@@ -459,6 +461,31 @@ fn solver_for(name: &str) -> Box<dyn Solver> {
 }
 
 const CHAIN_METHODS: [&str; 7] = ["ccd", "fabrik", "jt", "pinv", "dls", "sdls", "lm"];
+
+/// The GAMES-105 course tasks on the humanoid in its rest pose (root at the origin).
+const COURSE: [(&str, &str, &[(&str, [Real; 3])]); 3] = [
+    (
+        "course task (a): base RootJoint, left hand",
+        "RootJoint",
+        &[("lWrist_end", [0.5, 0.75, 0.5])],
+    ),
+    (
+        "course task (b): base left toe, left hand",
+        "lToeJoint_end",
+        &[("lWrist_end", [0.5, 0.5, 0.5])],
+    ),
+    (
+        "course task (c): base left toe, both hands",
+        "lToeJoint_end",
+        &[
+            ("lWrist_end", [0.5, 0.5, 0.5]),
+            ("rWrist_end", [0.0, 0.5, 0.5]),
+        ],
+    ),
+];
+
+/// Each course task is solved this many times (from the rest pose) for its timing.
+const COURSE_REPEATS: usize = 20;
 
 /// Runs `problems` (each a problem and its start) with `method`.
 fn run_rows(
@@ -535,25 +562,30 @@ fn humanoid_problems(
         .collect::<Result<_, _>>()
         .map_err(|e| err(e.to_string()))?;
     let anchor_chain = Chain::new(model, bf, effs[0]).map_err(|e| err(e.to_string()))?;
-    let root = model.roots().next().expect("a root");
     let opts = SolveOptions {
         max_iterations: 1000,
         ..Default::default()
     };
+    let chains: Vec<Chain> = effs
+        .iter()
+        .map(|&f| Chain::new(model, bf, f))
+        .collect::<Result<_, _>>()
+        .map_err(|e| err(e.to_string()))?;
     let step = (frames.len() / count.max(1)).max(1);
     let mut out = Vec::new();
-    for q in frames.iter().step_by(step).take(count) {
-        let mut q = q.clone();
-        // Hold the root where the rest pose has it when the base is the root; otherwise re-anchor.
-        if anchor_chain.anchor.is_none() {
-            let j = model.joint(root);
-            q[j.q_index..j.q_index + j.kind.nq()]
-                .copy_from_slice(&rest[j.q_index..j.q_index + j.kind.nq()]);
-            forward_kinematics(model, &q, &mut ws);
-        } else {
-            forward_kinematics(model, &q, &mut ws);
-            anchor_base(model, &mut q, &mut ws, &anchor_chain, &base_rest);
+    for clip_q in frames.iter().step_by(step).take(count) {
+        // The rest pose with the chains' joints as in the clip frame, re-anchored so that the
+        // base stays where the rest pose has it.
+        let mut q = rest.clone();
+        for c in &chains {
+            for cj in &c.joints {
+                let j = model.joint(cj.joint);
+                q[j.q_index..j.q_index + j.kind.nq()]
+                    .copy_from_slice(&clip_q[j.q_index..j.q_index + j.kind.nq()]);
+            }
         }
+        forward_kinematics(model, &q, &mut ws);
+        anchor_base(model, &mut q, &mut ws, &anchor_chain, &base_rest);
         let goals = effs
             .iter()
             .map(|&f| Goal::new(f, Target::Position(ws.frame_position(model, f))))
@@ -571,7 +603,12 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
     let humanoid = from_text(HUMANOID, "games105_walk60", &BvhOptions::default())
         .map_err(|e| CliError::other(e.to_string()))?;
     let hm = &humanoid.model;
-    let reach: [(&str, &str, &[&str]); 3] = [
+    let reach: [(&str, &str, &[&str]); 4] = [
+        (
+            "humanoid arm limb (shoulder-elbow-wrist)",
+            "lTorso_Clavicle",
+            &["lWrist"],
+        ),
         ("humanoid reach, 1 effector", "RootJoint", &["lWrist_end"]),
         (
             "humanoid reach, 2 effectors",
@@ -612,6 +649,36 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
     }
     for (label, base, effs) in reach {
         let problems = humanoid_problems(hm, &humanoid.clip.frames, base, effs, n)?;
+        bar.set_prefix(label.to_string());
+        if effs.len() == 1 && base == "lTorso_Clavicle" {
+            rows.push(run_rows(hm, &problems, "two-bone", label, &bar));
+        } else {
+            bar.inc(n as u64);
+        }
+        for m in CHAIN_METHODS {
+            rows.push(run_rows(hm, &problems, m, label, &bar));
+        }
+    }
+    for (label, base, goals) in COURSE {
+        let bf = hm.frame(base).map_err(|e| CliError::other(e.to_string()))?;
+        let goals = goals
+            .iter()
+            .map(|(f, p)| {
+                Ok(Goal::new(
+                    hm.frame(f)?,
+                    Target::Position(Vec3::new(p[0], p[1], p[2])),
+                ))
+            })
+            .collect::<Result<Vec<_>, sinew::model::ModelError>>()
+            .map_err(|e| CliError::other(e.to_string()))?;
+        let opts = SolveOptions {
+            max_iterations: 1000,
+            ..Default::default()
+        };
+        let p = Problem::new(hm, bf, goals, opts).map_err(|e| CliError::other(e.to_string()))?;
+        let problems: Vec<(Problem, Vec<Real>)> = (0..COURSE_REPEATS)
+            .map(|_| (p.clone(), hm.neutral()))
+            .collect();
         bar.set_prefix(label.to_string());
         for m in CHAIN_METHODS {
             rows.push(run_rows(hm, &problems, m, label, &bar));

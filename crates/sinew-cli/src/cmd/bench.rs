@@ -463,7 +463,14 @@ fn solver_for(name: &str) -> Box<dyn Solver> {
 const CHAIN_METHODS: [&str; 7] = ["ccd", "fabrik", "jt", "pinv", "dls", "sdls", "lm"];
 
 /// The GAMES-105 course tasks on the humanoid in its rest pose (root at the origin).
-const COURSE: [(&str, &str, &[(&str, [Real; 3])]); 3] = [
+/// A course task: label, base frame, position goals.
+type CourseTask = (
+    &'static str,
+    &'static str,
+    &'static [(&'static str, [Real; 3])],
+);
+
+const COURSE: [CourseTask; 3] = [
     (
         "course task (a): base RootJoint, left hand",
         "RootJoint",

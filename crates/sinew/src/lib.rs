@@ -4,6 +4,7 @@
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod autodiff;
 pub mod config;
 pub mod io;
 pub mod kinematics;

@@ -10,7 +10,7 @@ use sinew::autodiff::{
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
-use sinew::model::{FrameId, JointKind, Model, ModelBuilder};
+use sinew::model::{Chain, ChainError, FrameId, JointKind, Model, ModelBuilder};
 use sinew::solver::{Goal, Problem, SolveOptions, Target};
 use sinew::task::goal_residual;
 use std::path::PathBuf;
@@ -504,4 +504,117 @@ fn generic_kinematics_match_the_library() {
             }
         }
     }
+}
+
+fn urdf_model(file: &str) -> Model {
+    sinew::io::urdf::load_urdf(
+        &data(&format!("urdf/{file}")),
+        &sinew::io::urdf::UrdfOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{file}: {e}"))
+    .model
+}
+
+/// A pose goal on `tool` and an aim of its local z axis, from `base`, three ways on random
+/// configurations within the limits.
+fn arm_three_ways(file: &str, base: &str, tool: &str, dofs: usize, seed0: u64) {
+    let m = urdf_model(file);
+    let tool_id = m.frame(tool).unwrap();
+    let mut rng = Rng::new(seed0);
+    let mut seen = Seen::default();
+    for seed in seed0..seed0 + 24 {
+        let q = m.random(seed);
+        let mut pose = Goal::new(
+            tool_id,
+            Target::Pose(Iso3::from_parts(
+                random_point(&mut rng, 0.5).into(),
+                rng.rotation(),
+            )),
+        );
+        pose.orientation_weight = 0.5;
+        let aim = Goal::new(
+            tool_id,
+            Target::Aim {
+                axis: Vec3::z(),
+                point: world_position(&m, &q, tool_id) + random_unit(&mut rng) * 1.5,
+            },
+        );
+        let p = Problem::new(
+            &m,
+            m.frame(base).unwrap(),
+            vec![pose, aim],
+            SolveOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(p.dofs().len(), dofs, "{file}: {base} -> {tool}");
+        check(&m, &p, &q, &format!("{file} seed {seed}"), &mut seen);
+    }
+    println!("{file} {base} -> {tool}: {seen:?}");
+}
+
+#[test]
+fn panda_link0_to_link8() {
+    arm_three_ways("franka_panda.urdf", "panda_link0", "panda_link8", 7, 200);
+}
+
+#[test]
+fn ur5_base_link_to_tool0() {
+    arm_three_ways("ur5.urdf", "base_link", "tool0", 6, 300);
+}
+
+#[test]
+fn iiwa_link0_to_link7() {
+    arm_three_ways(
+        "kuka_iiwa14.urdf",
+        "lbr_iiwa_link_0",
+        "lbr_iiwa_link_7",
+        7,
+        400,
+    );
+}
+
+/// The G1's URDF has its floating base joint commented out and the loader adds none, so the
+/// pelvis is fixed in the world: the chains run down from the pelvis (to the left hand: waist
+/// and left arm; to the right ankle: the right leg), and a chain from the foot up through the
+/// pelvis is refused for want of an anchor.
+#[test]
+fn unitree_g1_from_the_pelvis() {
+    let m = urdf_model("unitree_g1_29dof.urdf");
+    assert!(m.joints().iter().all(|j| j.kind != JointKind::Free));
+    assert!(matches!(
+        Chain::by_name(&m, "right_ankle_roll_link", "left_rubber_hand"),
+        Err(ChainError::NoAnchor { .. })
+    ));
+    let f = |n: &str| m.frame(n).unwrap();
+    let (hand, ankle) = (f("left_rubber_hand"), f("right_ankle_roll_link"));
+    let mut rng = Rng::new(500);
+    let mut seen = Seen::default();
+    for seed in 500..524 {
+        let q = m.random(seed);
+        let mut goals = vec![
+            Goal::new(
+                hand,
+                Target::Pose(Iso3::from_parts(
+                    random_point(&mut rng, 0.5).into(),
+                    rng.rotation(),
+                )),
+            ),
+            Goal::new(ankle, Target::Position(random_point(&mut rng, 0.5))),
+            Goal::new(ankle, Target::Orientation(rng.rotation())),
+            Goal::new(
+                hand,
+                Target::Aim {
+                    axis: Vec3::x(),
+                    point: world_position(&m, &q, hand) + random_unit(&mut rng) * 1.5,
+                },
+            ),
+        ];
+        goals[0].orientation_weight = 0.5;
+        let p = Problem::new(&m, f("pelvis"), goals, SolveOptions::default()).unwrap();
+        // Waist (3) and left arm (7) to the hand, right leg (6) to the ankle.
+        assert_eq!(p.dofs().len(), 16);
+        assert!(p.chains().iter().all(|c| c.anchor.is_none()));
+        check(&m, &p, &q, &format!("g1 seed {seed}"), &mut seen);
+    }
+    println!("unitree_g1_29dof pelvis -> left hand, right ankle: {seen:?}");
 }

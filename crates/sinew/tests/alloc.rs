@@ -9,15 +9,21 @@ use sinew::solver::{
     Differential, Goal, Problem, Secondary, SolveOptions, Solver, StepRule, Target,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
+/// Counts the allocations of the current thread only (tests run in parallel threads).
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+fn allocs_here() -> usize {
+    ALLOCS.with(|c| c.get())
+}
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -28,9 +34,9 @@ unsafe impl GlobalAlloc for Counting {
 static GLOBAL: Counting = Counting;
 
 fn allocations<R>(f: impl FnOnce() -> R) -> usize {
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs_here();
     std::hint::black_box(f());
-    ALLOCS.load(Ordering::SeqCst) - before
+    allocs_here() - before
 }
 
 #[test]

@@ -6,14 +6,20 @@ use sinew::model::{Chain, JointKind, JointLimit, Model, ModelBuilder};
 use sinew::solver::arm::{ArmIk, ArmSolver};
 use sinew::solver::{Goal, Problem, SolveOptions, Solver, Status, Target};
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
+/// Counts the allocations of the current thread only (tests run in parallel threads).
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+fn allocs_here() -> usize {
+    ALLOCS.with(|c| c.get())
+}
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
@@ -184,6 +190,8 @@ fn arm_solver_on_the_common_interface_and_rejections() {
         SolveOptions {
             position_tolerance: 1e-6,
             orientation_tolerance: 1e-6,
+            // Success is asserted, not speed: a budget independent of the machine's load.
+            time_budget: Some(std::time::Duration::from_millis(200)),
             ..Default::default()
         },
     )
@@ -231,10 +239,10 @@ fn solving_allocates_nothing() {
     let mut out = vec![0.0; 7];
     let seed = vec![0.1; 7];
     ik.solve(&targets[0], &seed, &mut out);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    let before = allocs_here();
     for t in &targets {
         ik.solve(t, &seed, &mut out);
     }
-    let after = ALLOCS.load(Ordering::SeqCst);
+    let after = allocs_here();
     assert_eq!(after - before, 0, "allocations during solves");
 }

@@ -178,7 +178,11 @@ fn every_data_file_loads_with_the_documented_counts() {
 
 #[test]
 fn anymal_link_names_clash_with_joint_names() {
-    let err = load_urdf(&data("anymal_c.urdf"), &UrdfOptions::default())
+    let refuse = UrdfOptions {
+        link_name_clash: LinkNameClash::Refuse,
+        ..UrdfOptions::default()
+    };
+    let err = load_urdf(&data("anymal_c.urdf"), &refuse)
         .unwrap_err()
         .to_string();
     assert!(err.contains("anymal_c.urdf"), "{err}");
@@ -830,7 +834,11 @@ fn floating_and_planar_joints_are_refused() {
 fn link_named_like_a_joint() {
     let xml =
         two_links(r#"<joint name="b" type="fixed"><parent link="a"/><child link="b"/></joint>"#);
-    let err = parse_err(&xml);
+    let refuse = UrdfOptions {
+        link_name_clash: LinkNameClash::Refuse,
+        ..UrdfOptions::default()
+    };
+    let err = parse_urdf(&xml, &refuse).unwrap_err().to_string();
     assert!(
         err.contains("link 'b' has the same name as a joint"),
         "{err}"

@@ -80,15 +80,16 @@ pub enum MimicPolicy {
 #[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
 pub enum LinkNameClash {
     /// Refuse the file with an error naming the clashing links.
-    #[default]
     Refuse,
     /// Keep the joint's name and give the link's frame the name `<link>_link` (with more
     /// `_link` suffixes until the name is free). Listed in [`UrdfLoad::renamed_links`].
+    /// The default, so that files like ANYmal C's load as they are.
+    #[default]
     RenameLink,
 }
 
 /// Options for [`load_urdf`] and [`parse_urdf`]. `UrdfOptions::default()` freezes mimic joints
-/// and refuses link names that clash with joint names.
+/// and renames links whose names clash with joint names (reported in the load).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct UrdfOptions {
     /// Mimic joints: frozen (the default) or refused.

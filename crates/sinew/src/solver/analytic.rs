@@ -835,6 +835,7 @@ impl Solver for TwoBone {
         });
         let (_, _, cost0) = problem.errors(model, ws);
         self.best.reset(q, cost0);
+        self.best.reserve_window(opts.stall_window);
         let clamped = self.analytic(model, problem, ws, q, &limb);
         let (mut pe, mut oe, cost) = problem.errors(model, ws);
         self.best.offer(q, cost);

@@ -161,9 +161,29 @@ impl<'a> StepContext<'a> {
         match (cj.dir, self.chain.anchor) {
             (Direction::Up, Some(a)) => {
                 forward_kinematics_subtree(model, q, ws, a);
-                anchor_base(model, q, ws, self.chain, &self.world_from_base);
+                reanchor(model, q, ws, self.chain, &self.world_from_base);
             }
             _ => forward_kinematics_subtree(model, q, ws, cj.joint),
+        }
+    }
+}
+
+/// [`anchor_base`], then the anchor's quaternion renormalised in `q`. Without it, the rounding in
+/// the quaternion's length doubles with every re-anchoring (the correction is computed from a pose
+/// that carries it), and a solve that re-anchors a few hundred times moves the base visibly.
+pub(crate) fn reanchor(
+    model: &Model,
+    q: &mut [Real],
+    ws: &mut Workspace,
+    chain: &Chain,
+    world_from_base: &Iso3,
+) {
+    anchor_base(model, q, ws, chain, world_from_base);
+    if let Some(a) = chain.anchor {
+        let i = model.joint(a).q_index + 3;
+        let n = q[i..i + 4].iter().map(|x| x * x).sum::<Real>().sqrt();
+        if n > 0.0 {
+            q[i..i + 4].iter_mut().for_each(|x| *x /= n);
         }
     }
 }
@@ -180,7 +200,7 @@ pub(crate) fn start_within_limits(
     model.clamp_to_limits(q);
     forward_kinematics(model, q, ws);
     if let Some(c) = problem.chains().iter().find(|c| c.anchor.is_some()) {
-        anchor_base(model, q, ws, c, world_from_base);
+        reanchor(model, q, ws, c, world_from_base);
     }
 }
 
@@ -209,6 +229,7 @@ impl Solver for Ccd {
         let unreachable = problem.any_unreachable(model, ws);
         let (mut pe, mut oe, cost) = problem.errors(model, ws);
         self.best.reset(q, cost);
+        self.best.reserve_window(opts.stall_window);
         let mut iterations = 0;
         let mut stop = Status::MaxIterations;
         if !problem.converged(pe, oe) {

@@ -28,9 +28,9 @@
 //! [`SolveError::Unsupported`].
 
 use super::analytic::{RotationFit, placement_rotation, rotation_between};
-use super::ccd::start_within_limits;
+use super::ccd::{reanchor, start_within_limits};
 use super::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target};
-use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
+use crate::kinematics::{Workspace, forward_kinematics};
 use crate::limit::{clamp_ball, local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{ChainJoint, Direction, JointId, JointKind, Model};
@@ -367,20 +367,7 @@ impl Fabrik {
         }
         let g = g / gl;
         let want = axis.dot(&(u0 / ul));
-        let a = sb * axis.into_inner();
-        // g · rot(d, γ) a = C + P cos γ + Q sin γ.
-        let c = g.dot(d) * a.dot(d);
-        let p = g.dot(&a) - c;
-        let qq = g.dot(&d.cross(&a));
-        let rho = p.hypot(qq);
-        if rho < 1e-9 {
-            return Quat::identity();
-        }
-        let phi = qq.atan2(p);
-        let off = ((want - c) / rho).clamp(-1.0, 1.0).acos();
-        let g1 = crate::limit::wrap_angle(phi + off);
-        let g2 = crate::limit::wrap_angle(phi - off);
-        let gamma = if g1.abs() <= g2.abs() { g1 } else { g2 };
+        let gamma = cone_twist(d, &(sb * axis.into_inner()), &g, want);
         Quat::from_axis_angle(&na::Unit::new_unchecked(*d), gamma)
     }
 
@@ -392,7 +379,7 @@ impl Fabrik {
         let dir = direction_or(&(n.p - child.pb), &(-cur));
         let p0 = child.pb + dir * len;
         let joint = model.joint(child.cj.joint);
-        let s = match child.axis.filter(|_| std::env::var("FAB_A").is_err()) {
+        let s = match child.axis {
             Some(axis) => {
                 // S = S_child · rot(a, ψ) · pre⁻¹ with ψ = −θ (down) or θ (up).
                 let mut fit = RotationFit::new();
@@ -507,10 +494,10 @@ impl Fabrik {
                 e = eff.next;
             }
             let joint = model.joint(n.cj.joint);
-            let node = &mut self.nodes[i];
-            node.p = p;
+            self.nodes[i].p = p;
             match n.axis {
                 Some(axis) => {
+                    let node = &mut self.nodes[i];
                     let phi = fit.hinge_angle(&(frame * axis.into_inner()));
                     let sign = if n.cj.dir == Direction::Down {
                         1.0
@@ -527,6 +514,7 @@ impl Fabrik {
                     } else {
                         mean.rotation().unwrap_or(s_cur)
                     };
+                    let node = &mut self.nodes[i];
                     let rm = Self::g(n.cj.dir, &(frame.inverse() * s_new));
                     let rm = set_ball_rotation(joint, q, &rm);
                     node.rm = rm;
@@ -541,6 +529,24 @@ impl Fabrik {
         self.points
             .extend(self.nodes.iter().map(|n| (n.cj.joint, n.p)));
     }
+}
+
+/// The smallest turn `γ` about the unit axis `b` that puts the rotated vector `rot(b, γ) a` at the
+/// angle with the unit direction `d` whose cosine is `want` (or as close as it gets).
+fn cone_twist(b: &Vec3, a: &Vec3, d: &Vec3, want: Real) -> Real {
+    // d · rot(b, γ) a = C + P cos γ + Q sin γ.
+    let c = d.dot(b) * a.dot(b);
+    let p = d.dot(a) - c;
+    let q = d.dot(&b.cross(a));
+    let rho = p.hypot(q);
+    if rho < 1e-9 {
+        return 0.0;
+    }
+    let phi = q.atan2(p);
+    let off = ((want - c) / rho).clamp(-1.0, 1.0).acos();
+    let g1 = crate::limit::wrap_angle(phi + off);
+    let g2 = crate::limit::wrap_angle(phi - off);
+    if g1.abs() <= g2.abs() { g1 } else { g2 }
 }
 
 /// Angle of a revolute joint within its limit (ranges clamped, unlimited angles wrapped).
@@ -590,6 +596,7 @@ impl Solver for Fabrik {
         };
         let (mut pe, mut oe, cost) = problem.errors(model, ws);
         self.best.reset(q, cost);
+        self.best.reserve_window(opts.stall_window);
         self.record_points();
         let mut iterations = 0;
         let mut stop = Status::MaxIterations;
@@ -602,7 +609,7 @@ impl Solver for Fabrik {
                 self.forward(model, problem, q, stretch);
                 forward_kinematics(model, q, ws);
                 if let Some(c) = anchor_chain {
-                    anchor_base(model, q, ws, c, &world_from_base);
+                    reanchor(model, q, ws, c, &world_from_base);
                 }
                 let (p, o, cost) = problem.errors(model, ws);
                 if cost < self.best.cost {

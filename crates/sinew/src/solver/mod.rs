@@ -518,6 +518,11 @@ impl BestTracker {
         self.history.clear();
         self.count = 0;
     }
+    /// Makes room for a stall window of `window` iterations, so that [`BestTracker::stalled`]
+    /// allocates nothing during a solve. Call after [`BestTracker::reset`].
+    pub fn reserve_window(&mut self, window: usize) {
+        self.history.reserve(window.saturating_add(1));
+    }
     /// Records an iterate; keeps it if it is the best.
     pub fn offer(&mut self, q: &[Real], cost: Real) {
         if cost < self.cost {

@@ -1,0 +1,215 @@
+//! The GAMES-105 lab-1 inverse-kinematics tasks on the course's humanoid
+//! (`data/bvh/games105_walk60.bvh`) in its rest pose: every channel zero, the root at the origin.
+//!
+//! (a) base `RootJoint`, `lWrist_end` to (0.5, 0.75, 0.5);
+//! (b) base `lToeJoint_end`, `lWrist_end` to (0.5, 0.5, 0.5): the body leans, the toe stays;
+//! (c) base `lToeJoint_end`, `lWrist_end` to (0.5, 0.5, 0.5) and `rWrist_end` to (0, 0.5, 0.5).
+//!
+//! Each is solved with CCD and with FABRIK: both hands within 1e-4, the base frame unmoved
+//! (1e-9), every limit respected.
+
+use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::math::{Iso3, Real, Vec3, angle_of};
+use sinew::model::{JointKind, Model, ModelBuilder};
+use sinew::solver::ccd::Ccd;
+use sinew::solver::fabrik::Fabrik;
+use sinew::solver::{Goal, Problem, SolveOptions, SolveReport, Solver, Status, Target};
+
+/// The skeleton of a BVH file's HIERARCHY section: a free root, spherical 3-channel joints placed
+/// at their offsets, End Sites as frames named `<parent>_end`.
+fn load_skeleton(path: &str) -> Model {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut tokens = text.split_whitespace().peekable();
+    let mut b = ModelBuilder::new("games105");
+    let mut stack: Vec<String> = Vec::new();
+    let mut pending: Option<(String, bool)> = None; // (name, is_end_site)
+    let mut offset = Vec3::zeros();
+    let mut end_stack: Vec<bool> = Vec::new();
+    while let Some(tok) = tokens.next() {
+        match tok {
+            "HIERARCHY" => {}
+            "ROOT" | "JOINT" => pending = Some((tokens.next().unwrap().to_string(), false)),
+            "End" => {
+                tokens.next();
+                let parent = stack.last().unwrap().clone();
+                pending = Some((format!("{parent}_end"), true));
+            }
+            "{" => {
+                let (name, end) = pending.clone().unwrap();
+                end_stack.push(end);
+                stack.push(name);
+            }
+            "OFFSET" => {
+                for k in 0..3 {
+                    offset[k] = tokens.next().unwrap().parse::<Real>().unwrap();
+                }
+                let (name, end) = pending.clone().unwrap();
+                let parent = stack.iter().rev().nth(1).cloned();
+                if end {
+                    b.frame(
+                        &name,
+                        parent.as_deref(),
+                        Iso3::translation(offset.x, offset.y, offset.z),
+                    );
+                }
+            }
+            "CHANNELS" => {
+                let n: usize = tokens.next().unwrap().parse().unwrap();
+                for _ in 0..n {
+                    tokens.next();
+                }
+                let name = stack.last().unwrap().clone();
+                let parent = stack.iter().rev().nth(1).cloned();
+                let kind = if n == 6 {
+                    JointKind::Free
+                } else {
+                    JointKind::Spherical
+                };
+                b.joint(
+                    &name,
+                    parent.as_deref(),
+                    kind,
+                    Iso3::translation(offset.x, offset.y, offset.z),
+                );
+            }
+            "}" => {
+                stack.pop();
+                end_stack.pop();
+                if stack.is_empty() {
+                    break;
+                }
+            }
+            _ => {}
+        }
+    }
+    b.finish().unwrap()
+}
+
+fn humanoid() -> Model {
+    load_skeleton(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/bvh/games105_walk60.bvh"
+    ))
+}
+
+fn run(
+    solver: &mut dyn Solver,
+    m: &Model,
+    base: &str,
+    goals: &[(&str, Vec3)],
+) -> (SolveReport, Vec<Real>) {
+    let goals: Vec<Goal> = goals
+        .iter()
+        .map(|(f, t)| Goal::new(m.frame(f).unwrap(), Target::Position(*t)))
+        .collect();
+    // CCD closes in slowly on targets near full reach (task a: 1.3 cm short of the arm and spine
+    // stretched straight): it gets up to 2000 iterations, and is judged stalled only when an
+    // iteration gains nothing at all.
+    let opts = SolveOptions {
+        max_iterations: 2000,
+        stall_ratio: 0.0,
+        ..SolveOptions::default()
+    };
+    let p = Problem::new(m, m.frame(base).unwrap(), goals.clone(), opts).unwrap();
+    {
+        let mut ws = Workspace::new(m);
+        forward_kinematics(m, &m.neutral(), &mut ws);
+        let b = ws.frame_position(m, p.base());
+        for (i, g) in goals.iter().enumerate() {
+            let d = (g.target.position().unwrap() - b).norm();
+            println!(
+                "{base} -> {}: target {d:.4} from the base, chain reach {:.4}",
+                m.frame_info(g.frame).name,
+                p.reach(i)
+            );
+        }
+    }
+    let mut ws = Workspace::new(m);
+    let mut q = m.neutral();
+    forward_kinematics(m, &q, &mut ws);
+    let base_before = ws.frame_pose(m, p.base());
+    let r = solver.solve(m, &p, &mut ws, &mut q).unwrap();
+    let mut ws2 = Workspace::new(m);
+    forward_kinematics(m, &q, &mut ws2);
+    let base_after = ws2.frame_pose(m, p.base());
+    assert!(
+        (base_after.translation.vector - base_before.translation.vector).norm() < 1e-9
+            && angle_of(&(base_after.rotation * base_before.rotation.inverse())) < 1e-9,
+        "the base moved"
+    );
+    for g in &goals {
+        let e = (ws2.frame_position(m, g.frame) - g.target.position().unwrap()).norm();
+        assert!(e < 1e-4, "{}: {e}", m.frame_info(g.frame).name);
+    }
+    assert!(m.within_limits(&q, 1e-9));
+    assert_eq!(r.status, Status::Converged);
+    (r, q)
+}
+
+#[test]
+fn task_a_left_hand_from_the_root() {
+    let m = humanoid();
+    for (name, solver) in [
+        ("fabrik", &mut Fabrik::new() as &mut dyn Solver),
+        ("ccd", &mut Ccd::new()),
+    ] {
+        let (r, _) = run(
+            solver,
+            &m,
+            "RootJoint",
+            &[("lWrist_end", Vec3::new(0.5, 0.75, 0.5))],
+        );
+        println!(
+            "task a {name}: {} iterations, error {:.2e}",
+            r.iterations, r.position_error
+        );
+    }
+}
+
+#[test]
+fn task_b_left_hand_from_the_left_toe() {
+    let m = humanoid();
+    for (name, solver) in [
+        ("fabrik", &mut Fabrik::new() as &mut dyn Solver),
+        ("ccd", &mut Ccd::new()),
+    ] {
+        let (r, q) = run(
+            solver,
+            &m,
+            "lToeJoint_end",
+            &[("lWrist_end", Vec3::new(0.5, 0.5, 0.5))],
+        );
+        println!(
+            "task b {name}: {} iterations, error {:.2e}",
+            r.iterations, r.position_error
+        );
+        // The body leans: the root has moved.
+        // The body leans: the root has moved, the toe has not.
+        let root_shift = q[..3].iter().map(|x| x * x).sum::<Real>().sqrt();
+        println!("task b {name}: root moved {root_shift:.3}");
+        assert!(root_shift > 0.01, "{root_shift}");
+    }
+}
+
+#[test]
+fn task_c_both_hands_from_the_left_toe() {
+    let m = humanoid();
+    for (name, solver) in [
+        ("fabrik", &mut Fabrik::new() as &mut dyn Solver),
+        ("ccd", &mut Ccd::new()),
+    ] {
+        let (r, _) = run(
+            solver,
+            &m,
+            "lToeJoint_end",
+            &[
+                ("lWrist_end", Vec3::new(0.5, 0.5, 0.5)),
+                ("rWrist_end", Vec3::new(0.0, 0.5, 0.5)),
+            ],
+        );
+        println!(
+            "task c {name}: {} iterations, error {:.2e}",
+            r.iterations, r.position_error
+        );
+    }
+}

@@ -1,0 +1,280 @@
+//! FABRIK on built models: convergence rates on random reachable targets, the passes' positions
+//! reproduced by forward kinematics, unreachable targets, hinge and cone constraints, chains
+//! through the root, several effectors on a tree, orientation goals, bad input.
+
+mod heuristic_common;
+
+use heuristic_common::{Kinds, body, on_ray, random_chain, solve_body, success_rate};
+use proptest::prelude::*;
+use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::math::{Iso3, Real, Rng, Vec3, angle_of};
+use sinew::model::{JointKind, ModelBuilder};
+use sinew::solver::fabrik::Fabrik;
+use sinew::solver::{Problem, SolveError, Solver, Status, Target};
+use std::time::Duration;
+
+#[test]
+fn random_reachable_targets_converge() {
+    // Hinges with random axes (some nearly along their bone) leave FABRIK at a fixed point of
+    // its passes now and then: 98.99% measured, held at 98% here.
+    for (kinds, floor) in [
+        (Kinds::Ball, 0.99),
+        (Kinds::Limb, 0.99),
+        (Kinds::Mixed, 0.98),
+    ] {
+        let (rate, mean, n) = success_rate(&mut Fabrik::new(), kinds);
+        println!(
+            "FABRIK, {kinds:?} chains of 3-30 joints: {:.2}% of {n} converged to 1e-4 within 100 iterations, mean {mean:.1} iterations",
+            100.0 * rate
+        );
+        assert!(rate >= floor, "{kinds:?}: {rate}");
+    }
+}
+
+#[test]
+fn random_reachable_targets_revolute_only() {
+    // Hinge-only chains with random axes: every segment's rotation is tied to the next through a
+    // hinge, and the passes mostly stop at a fixed point short of the target. FABRIK is not the
+    // solver for these (CCD or a Jacobian solver is); measured so that it does not get worse.
+    let (rate, mean, n) = success_rate(&mut Fabrik::new(), Kinds::Revolute);
+    println!(
+        "FABRIK, revolute chains of 3-30 joints: {:.2}% of {n} converged, mean {mean:.1} iterations",
+        100.0 * rate
+    );
+    assert!(rate >= 0.04, "{rate}");
+}
+
+#[test]
+fn forward_kinematics_reproduces_the_pass_positions() {
+    let check = |m: &sinew::model::Model, p: &Problem, solver: &Fabrik, q: &[Real]| {
+        let mut ws = Workspace::new(m);
+        forward_kinematics(m, q, &mut ws);
+        assert!(!solver.joint_positions().is_empty());
+        for (j, pos) in solver.joint_positions() {
+            let fk = ws.joint_pose(*j).translation.vector;
+            assert!(
+                (fk - pos).norm() < 1e-9,
+                "{}: {}",
+                m.joint(*j).name,
+                (fk - pos).norm()
+            );
+        }
+        let _ = p;
+    };
+    for max in [1, 2, 5, 100] {
+        for kinds in [Kinds::Ball, Kinds::Mixed] {
+            let m = random_chain(9, 21, kinds, true);
+            let p = {
+                let mut p = Problem::from_names(
+                    &m,
+                    "base",
+                    &[("tip", Target::Position(Vec3::new(1.0, 2.0, 0.5)))],
+                )
+                .unwrap();
+                p.options.max_iterations = max;
+                p
+            };
+            let mut ws = Workspace::new(&m);
+            let mut q = m.neutral();
+            let mut solver = Fabrik::new();
+            solver.solve(&m, &p, &mut ws, &mut q).unwrap();
+            check(&m, &p, &solver, &q);
+        }
+        // Through the root, two hands.
+        let m = body(true);
+        let mut p = Problem::from_names(
+            &m,
+            "ltoe",
+            &[
+                ("lhand", Target::Position(Vec3::new(0.4, 1.2, 0.5))),
+                ("rhand", Target::Position(Vec3::new(-0.3, 1.0, 0.4))),
+            ],
+        )
+        .unwrap();
+        p.options.max_iterations = max;
+        let mut ws = Workspace::new(&m);
+        let mut q = m.neutral();
+        let mut solver = Fabrik::new();
+        solver.solve(&m, &p, &mut ws, &mut q).unwrap();
+        check(&m, &p, &solver, &q);
+    }
+}
+
+#[test]
+fn unreachable_target_stretches_the_chain_toward_it() {
+    let mut rng = Rng::new(4);
+    for seed in 0..10 {
+        let kinds = if seed % 2 == 0 {
+            Kinds::Ball
+        } else {
+            Kinds::Mixed
+        };
+        let m = random_chain(3 + seed as usize, seed, kinds, false);
+        let target = Vec3::new(rng.normal(), rng.normal(), rng.normal()).normalize() * 20.0;
+        let p = Problem::from_names(&m, "base", &[("tip", Target::Position(target))]).unwrap();
+        let mut ws = Workspace::new(&m);
+        let mut q = m.random(seed);
+        let r = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap();
+        assert_eq!(r.status, Status::Unreachable);
+        if let Kinds::Ball = kinds {
+            assert!(on_ray(&m, &ws, &target, 1e-6), "seed {seed}: {r:?}");
+            assert!((r.position_error - (20.0 - p.reach(0))).abs() < 1e-9);
+        } else {
+            // Hinges can only turn about their axes: stretched as far as they allow, and closer
+            // than where the solve started.
+            let mut ws0 = Workspace::new(&m);
+            forward_kinematics(&m, &m.random(seed), &mut ws0);
+            let start = (ws0.frame_position(&m, m.frame("tip").unwrap()) - target).norm();
+            assert!(r.position_error < start);
+        }
+    }
+}
+
+#[test]
+fn orientation_goals_are_met() {
+    let (mut ok, mut total) = (0, 0);
+    for seed in 0..20 {
+        let m = random_chain(7, 500 + seed, Kinds::Ball, false);
+        let tip = m.frame("tip").unwrap();
+        let mut ws = Workspace::new(&m);
+        forward_kinematics(&m, &m.random(seed), &mut ws);
+        let pose = ws.frame_pose(&m, tip);
+        for target in [Target::Pose(pose), Target::Orientation(pose.rotation)] {
+            let p = Problem::from_names(&m, "base", &[("tip", target)]).unwrap();
+            let mut q = m.neutral();
+            let r = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap();
+            total += 1;
+            if r.status == Status::Converged {
+                ok += 1;
+                let x = ws.frame_pose(&m, tip);
+                assert!(angle_of(&(x.rotation * pose.rotation.inverse())) <= 1e-4);
+                assert!(r.iterations <= 100);
+            }
+        }
+    }
+    println!("FABRIK orientation goals: {ok}/{total} converged within 100 iterations");
+    assert!(ok as f64 >= 0.95 * total as f64, "{ok}/{total}");
+}
+
+#[test]
+fn chain_through_the_root_keeps_the_base_fixed() {
+    let (ok, total) = solve_body(&mut Fabrik::new(), false, &["lhand"], 0..100, 200);
+    println!("FABRIK toe -> hand: {ok}/{total} converged");
+    assert!(ok >= 97, "{ok}/{total}");
+}
+
+#[test]
+fn several_effectors_with_a_sub_base() {
+    let (ok, total) = solve_body(&mut Fabrik::new(), false, &["lhand", "rhand"], 0..100, 300);
+    println!("FABRIK toe -> both hands: {ok}/{total} converged");
+    assert!(ok >= 90, "{ok}/{total}");
+}
+
+#[test]
+fn limited_body_stays_within_limits_and_keeps_the_toe() {
+    let (ok, total) = solve_body(&mut Fabrik::new(), true, &["lhand", "rhand"], 0..50, 200);
+    println!("FABRIK toe -> both hands with limits: {ok}/{total} converged");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    #[test]
+    fn hinge_and_cone_limits_are_never_violated(
+        seed in 0u64..1_000_000,
+        n in 2usize..12,
+        x in -3.0f64..3.0, y in -3.0f64..3.0, z in -3.0f64..3.0,
+        mixed in proptest::bool::ANY,
+    ) {
+        let kinds = if mixed { Kinds::Mixed } else { Kinds::Ball };
+        let m = random_chain(n, seed, kinds, true);
+        let p = Problem::from_names(&m, "base", &[("tip", Target::Position(Vec3::new(x, y, z)))]).unwrap();
+        let mut ws = Workspace::new(&m);
+        let mut q = m.random(seed + 1);
+        let r = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap();
+        prop_assert!(m.within_limits(&q, 1e-9));
+        prop_assert!(q.iter().all(|v| v.is_finite()));
+        prop_assert!(r.position_error.is_finite());
+    }
+}
+
+#[test]
+fn unsupported_problems_are_refused() {
+    let mut b = ModelBuilder::new("slider");
+    b.frame("base", None, Iso3::identity());
+    b.joint("a", None, JointKind::Spherical, Iso3::identity());
+    b.joint(
+        "s",
+        Some("a"),
+        JointKind::Prismatic {
+            axis: Vec3::x_axis(),
+        },
+        Iso3::translation(0.5, 0.0, 0.0),
+    );
+    b.frame("tip", Some("s"), Iso3::translation(0.2, 0.0, 0.0));
+    let m = b.finish().unwrap();
+    let p = Problem::from_names(&m, "base", &[("tip", Target::Position(Vec3::y()))]).unwrap();
+    let mut ws = Workspace::new(&m);
+    let mut q = m.neutral();
+    let err = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap_err();
+    assert!(
+        err.to_string().contains("prismatic") && err.to_string().contains("'s'"),
+        "{err}"
+    );
+    let aim = Target::Aim {
+        axis: Vec3::x(),
+        point: Vec3::y(),
+    };
+    let p = Problem::from_names(&m, "base", &[("tip", aim)]).unwrap();
+    assert!(matches!(
+        Fabrik::new().solve(&m, &p, &mut ws, &mut q),
+        Err(SolveError::Unsupported(_))
+    ));
+}
+
+#[test]
+fn bad_input_is_refused() {
+    let m = random_chain(4, 1, Kinds::Ball, false);
+    let nan = Target::Position(Vec3::new(0.0, Real::INFINITY, 0.0));
+    assert!(matches!(
+        Problem::from_names(&m, "base", &[("tip", nan)]),
+        Err(SolveError::BadTarget { .. })
+    ));
+    let mut p = Problem::from_names(&m, "base", &[("tip", Target::Position(Vec3::x()))]).unwrap();
+    assert!(p.set_target(0, nan).is_err());
+    let mut ws = Workspace::new(&m);
+    let mut q = m.neutral();
+    q[5] = Real::NAN;
+    assert!(matches!(
+        Fabrik::new().solve(&m, &p, &mut ws, &mut q),
+        Err(SolveError::Config(_))
+    ));
+}
+
+#[test]
+fn iteration_limit_and_time_budget_are_respected() {
+    let m = random_chain(30, 9, Kinds::Mixed, false);
+    let mut ws = Workspace::new(&m);
+    forward_kinematics(&m, &m.random(3), &mut ws);
+    let t = ws.frame_position(&m, m.frame("tip").unwrap());
+    let mut p = Problem::from_names(&m, "base", &[("tip", Target::Position(t))]).unwrap();
+    p.options.position_tolerance = 1e-300;
+    p.options.stall_window = 0;
+    for max in [1, 2, 7] {
+        p.options.max_iterations = max;
+        let mut q = m.neutral();
+        let r = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap();
+        assert_eq!((r.status, r.iterations), (Status::MaxIterations, max));
+    }
+    p.options.max_iterations = 10_000_000;
+    let budget = Duration::from_millis(20);
+    p.options.time_budget = Some(budget);
+    let mut q = m.neutral();
+    let r = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap();
+    assert_eq!(r.status, Status::TimedOut);
+    assert!(
+        r.time >= budget && r.time < budget + Duration::from_millis(200),
+        "{:?}",
+        r.time
+    );
+    assert!(m.within_limits(&q, 1e-9) && q.iter().all(|x| x.is_finite()));
+}

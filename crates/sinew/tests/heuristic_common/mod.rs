@@ -1,0 +1,287 @@
+//! Models and measurements shared by the CCD, FABRIK and allocation tests.
+#![allow(dead_code)]
+
+use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
+use sinew::math::{Iso3, Quat, Real, Rng, Vec3, angle_of};
+use sinew::model::{Chain, JointKind, JointLimit, Model, ModelBuilder};
+use sinew::solver::{Goal, Problem, SolveOptions, Solver, Status, Target};
+
+#[derive(Clone, Copy, Debug)]
+pub enum Kinds {
+    Ball,
+    /// Ball and hinge joints alternating (a ball first), hinge axes random.
+    Mixed,
+    /// Ball and hinge joints alternating (a ball first), hinge axes random but perpendicular to
+    /// the bone they turn, as elbows and knees are.
+    Limb,
+    Revolute,
+}
+
+/// A serial chain of `n` joints from the world frame `base` to the frame `tip`: bone lengths in
+/// [0.2, 1), placements tilted at random so the neutral pose is bent.
+pub fn random_chain(n: usize, seed: u64, kinds: Kinds, limits: bool) -> Model {
+    let mut rng = Rng::new(seed);
+    let mut b = ModelBuilder::new("chain");
+    b.frame("base", None, Iso3::identity());
+    let mut prev_len = 0.0;
+    for i in 0..n {
+        let parent = (i > 0).then(|| format!("j{}", i - 1));
+        let tilt = Vec3::new(rng.normal(), rng.normal(), rng.normal()) * 0.3;
+        let place = if i == 0 {
+            Iso3::identity()
+        } else {
+            Iso3::from_parts(
+                nalgebra::Translation3::new(prev_len, 0.0, 0.0),
+                Quat::from_scaled_axis(tilt),
+            )
+        };
+        let ball = match kinds {
+            Kinds::Ball => true,
+            Kinds::Mixed | Kinds::Limb => i % 2 == 0,
+            Kinds::Revolute => false,
+        };
+        let (kind, limit) = if ball {
+            let limit = if limits {
+                JointLimit::SwingTwist {
+                    axis: Vec3::x_axis(),
+                    swing: rng.range(0.3, 1.2),
+                    twist_min: -rng.range(0.1, 0.8),
+                    twist_max: rng.range(0.1, 0.8),
+                }
+            } else {
+                JointLimit::None
+            };
+            (JointKind::Spherical, limit)
+        } else {
+            let mut a = Vec3::new(rng.normal(), rng.normal(), rng.normal());
+            if let Kinds::Limb = kinds {
+                a.x = 0.0;
+            }
+            let limit = if limits {
+                JointLimit::Range {
+                    lower: -rng.range(0.2, 2.0),
+                    upper: rng.range(0.2, 2.0),
+                }
+            } else {
+                JointLimit::None
+            };
+            (
+                JointKind::Revolute {
+                    axis: nalgebra::Unit::new_normalize(a),
+                },
+                limit,
+            )
+        };
+        b.joint_with_limit(&format!("j{i}"), parent.as_deref(), kind, place, limit);
+        prev_len = rng.range(0.2, 1.0);
+    }
+    b.frame(
+        "tip",
+        Some(&format!("j{}", n - 1)),
+        Iso3::translation(prev_len, 0.0, 0.0),
+    );
+    b.finish().unwrap()
+}
+
+/// Success rate and mean iterations (of the successes) on FK targets of random configurations,
+/// each solve starting from the neutral configuration.
+pub fn success_rate(solver: &mut dyn Solver, kinds: Kinds) -> (f64, f64, usize) {
+    let sizes = [3usize, 4, 5, 6, 8, 10, 12, 15, 20, 25, 30];
+    let (mut ok, mut total, mut iters) = (0, 0, 0usize);
+    for (si, &n) in sizes.iter().enumerate() {
+        for c in 0..3u64 {
+            let m = random_chain(n, 1000 * si as u64 + c, kinds, false);
+            let mut ws = Workspace::new(&m);
+            let tip = m.frame("tip").unwrap();
+            let mut p =
+                Problem::from_names(&m, "base", &[("tip", Target::Position(Vec3::x()))]).unwrap();
+            for t in 0..30u64 {
+                forward_kinematics(&m, &m.random(77 + 100 * c + t), &mut ws);
+                p.set_target(0, Target::Position(ws.frame_position(&m, tip)))
+                    .unwrap();
+                let mut q = m.neutral();
+                let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
+                total += 1;
+                if r.status == Status::Converged {
+                    assert!(r.position_error <= 1e-4 && r.iterations <= 100);
+                    ok += 1;
+                    iters += r.iterations;
+                }
+            }
+        }
+    }
+    (
+        ok as f64 / total as f64,
+        iters as f64 / ok.max(1) as f64,
+        total,
+    )
+}
+
+/// Every chain pivot on the ray from the base toward `target`, within `tol`.
+pub fn on_ray(m: &Model, ws: &Workspace, target: &Vec3, tol: Real) -> bool {
+    let dir = target.normalize();
+    m.joints().iter().enumerate().all(|(i, _)| {
+        let p = ws.world_from_joint[i].translation.vector;
+        (p - dir * p.dot(&dir)).norm() < tol && p.dot(&dir) >= -tol
+    })
+}
+
+/// A small body: free root, left leg (ball hip, hinge knee, ball ankle, `ltoe`), spine (two balls)
+/// and two arms (ball shoulder, hinge elbow, ball wrist, `lhand` / `rhand`).
+pub fn body(limits: bool) -> Model {
+    let mut b = ModelBuilder::new("body");
+    let lim = |l: JointLimit| if limits { l } else { JointLimit::None };
+    let cone = |s: Real| JointLimit::SwingTwist {
+        axis: Vec3::y_axis(),
+        swing: s,
+        twist_min: -0.5,
+        twist_max: 0.5,
+    };
+    b.joint(
+        "root",
+        None,
+        JointKind::Free,
+        Iso3::translation(0.0, 1.0, 0.0),
+    );
+    b.joint_with_limit(
+        "lhip",
+        Some("root"),
+        JointKind::Spherical,
+        Iso3::translation(0.1, -0.05, 0.0),
+        lim(cone(1.5)),
+    );
+    b.joint_with_limit(
+        "lknee",
+        Some("lhip"),
+        JointKind::Revolute {
+            axis: Vec3::x_axis(),
+        },
+        Iso3::translation(0.0, -0.42, 0.0),
+        lim(JointLimit::Range {
+            lower: 0.0,
+            upper: 2.5,
+        }),
+    );
+    b.joint_with_limit(
+        "lankle",
+        Some("lknee"),
+        JointKind::Spherical,
+        Iso3::translation(0.0, -0.4, 0.0),
+        lim(cone(0.8)),
+    );
+    b.frame("ltoe", Some("lankle"), Iso3::translation(0.0, -0.06, 0.14));
+    b.joint_with_limit(
+        "spine",
+        Some("root"),
+        JointKind::Spherical,
+        Iso3::translation(0.0, 0.1, 0.0),
+        lim(cone(0.6)),
+    );
+    b.joint_with_limit(
+        "chest",
+        Some("spine"),
+        JointKind::Spherical,
+        Iso3::translation(0.0, 0.25, 0.0),
+        lim(cone(0.6)),
+    );
+    for (side, x) in [("l", 1.0), ("r", -1.0)] {
+        b.joint_with_limit(
+            &format!("{side}shoulder"),
+            Some("chest"),
+            JointKind::Spherical,
+            Iso3::translation(0.17 * x, 0.15, 0.0),
+            lim(cone(2.0)),
+        );
+        b.joint_with_limit(
+            &format!("{side}elbow"),
+            Some(&format!("{side}shoulder")),
+            JointKind::Revolute {
+                axis: Vec3::z_axis(),
+            },
+            Iso3::translation(0.27 * x, 0.0, 0.0),
+            lim(JointLimit::Range {
+                lower: -2.5 * x.max(0.0),
+                upper: 2.5 * (-x).max(0.0),
+            }),
+        );
+        b.joint_with_limit(
+            &format!("{side}wrist"),
+            Some(&format!("{side}elbow")),
+            JointKind::Spherical,
+            Iso3::translation(0.25 * x, 0.0, 0.0),
+            lim(cone(1.0)),
+        );
+        b.frame(
+            &format!("{side}hand"),
+            Some(&format!("{side}wrist")),
+            Iso3::translation(0.08 * x, 0.0, 0.0),
+        );
+    }
+    b.finish().unwrap()
+}
+
+/// A configuration `q` of the body with the base frame where it is in `q_base`, and the world
+/// positions of `effectors` in it.
+pub fn anchored_targets(
+    m: &Model,
+    base: &str,
+    effectors: &[&str],
+    q_base: &[Real],
+    seed: u64,
+) -> Vec<Vec3> {
+    let mut ws = Workspace::new(m);
+    forward_kinematics(m, q_base, &mut ws);
+    let base_pose = ws.frame_pose(m, m.frame(base).unwrap());
+    let mut q = m.random(seed);
+    forward_kinematics(m, &q, &mut ws);
+    let c = Chain::by_name(m, base, effectors[0]).unwrap();
+    anchor_base(m, &mut q, &mut ws, &c, &base_pose);
+    effectors
+        .iter()
+        .map(|e| ws.frame_position(m, m.frame(e).unwrap()))
+        .collect()
+}
+
+pub fn solve_body(
+    solver: &mut dyn Solver,
+    limits: bool,
+    goals: &[&str],
+    seeds: std::ops::Range<u64>,
+    max_iterations: usize,
+) -> (usize, usize) {
+    let m = body(limits);
+    let mut ws = Workspace::new(&m);
+    let q0 = m.neutral();
+    forward_kinematics(&m, &q0, &mut ws);
+    let toe = m.frame("ltoe").unwrap();
+    let toe_pose = ws.frame_pose(&m, toe);
+    let gs: Vec<Goal> = goals
+        .iter()
+        .map(|g| Goal::new(m.frame(g).unwrap(), Target::Position(Vec3::zeros())))
+        .collect();
+    let mut p = Problem::new(&m, toe, gs, SolveOptions::default()).unwrap();
+    p.options.max_iterations = max_iterations;
+    let (mut ok, mut total) = (0, 0);
+    for seed in seeds {
+        for (i, t) in anchored_targets(&m, "ltoe", goals, &q0, seed)
+            .into_iter()
+            .enumerate()
+        {
+            p.set_target(i, Target::Position(t)).unwrap();
+        }
+        let mut q = q0.clone();
+        let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
+        let mut fresh = Workspace::new(&m);
+        forward_kinematics(&m, &q, &mut fresh);
+        let after = fresh.frame_pose(&m, toe);
+        assert!(
+            (after.translation.vector - toe_pose.translation.vector).norm() < 1e-9
+                && angle_of(&(after.rotation * toe_pose.rotation.inverse())) < 1e-9,
+            "seed {seed}: the toe moved"
+        );
+        assert!(m.within_limits(&q, 1e-9), "seed {seed}");
+        total += 1;
+        ok += usize::from(r.status == Status::Converged);
+    }
+    (ok, total)
+}

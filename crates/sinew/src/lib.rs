@@ -5,11 +5,14 @@
 #![deny(unsafe_code)]
 
 pub mod config;
+pub mod io;
 pub mod kinematics;
 pub mod limit;
+pub mod linalg;
 pub mod math;
 pub mod model;
 pub mod solver;
+pub mod task;
 
 /// The names most programs need.
 pub mod prelude {

@@ -8,88 +8,23 @@
 //! Each is solved with CCD and with FABRIK: both hands within 1e-4, the base frame unmoved
 //! (1e-9), every limit respected.
 
+use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
-use sinew::math::{Iso3, Real, Vec3, angle_of};
-use sinew::model::{JointKind, Model, ModelBuilder};
+use sinew::math::{Real, Vec3, angle_of};
+use sinew::model::{JointKind, Model};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{Goal, Problem, SolveOptions, SolveReport, Solver, Status, Target};
-
-/// The skeleton of a BVH file's HIERARCHY section: a free root, spherical 3-channel joints placed
-/// at their offsets, End Sites as frames named `<parent>_end`.
-fn load_skeleton(path: &str) -> Model {
-    let text = std::fs::read_to_string(path).unwrap();
-    let mut tokens = text.split_whitespace().peekable();
-    let mut b = ModelBuilder::new("games105");
-    let mut stack: Vec<String> = Vec::new();
-    let mut pending: Option<(String, bool)> = None; // (name, is_end_site)
-    let mut offset = Vec3::zeros();
-    let mut end_stack: Vec<bool> = Vec::new();
-    while let Some(tok) = tokens.next() {
-        match tok {
-            "HIERARCHY" => {}
-            "ROOT" | "JOINT" => pending = Some((tokens.next().unwrap().to_string(), false)),
-            "End" => {
-                tokens.next();
-                let parent = stack.last().unwrap().clone();
-                pending = Some((format!("{parent}_end"), true));
-            }
-            "{" => {
-                let (name, end) = pending.clone().unwrap();
-                end_stack.push(end);
-                stack.push(name);
-            }
-            "OFFSET" => {
-                for k in 0..3 {
-                    offset[k] = tokens.next().unwrap().parse::<Real>().unwrap();
-                }
-                let (name, end) = pending.clone().unwrap();
-                let parent = stack.iter().rev().nth(1).cloned();
-                if end {
-                    b.frame(
-                        &name,
-                        parent.as_deref(),
-                        Iso3::translation(offset.x, offset.y, offset.z),
-                    );
-                }
-            }
-            "CHANNELS" => {
-                let n: usize = tokens.next().unwrap().parse().unwrap();
-                for _ in 0..n {
-                    tokens.next();
-                }
-                let name = stack.last().unwrap().clone();
-                let parent = stack.iter().rev().nth(1).cloned();
-                let kind = if n == 6 {
-                    JointKind::Free
-                } else {
-                    JointKind::Spherical
-                };
-                b.joint(
-                    &name,
-                    parent.as_deref(),
-                    kind,
-                    Iso3::translation(offset.x, offset.y, offset.z),
-                );
-            }
-            "}" => {
-                stack.pop();
-                end_stack.pop();
-                if stack.is_empty() {
-                    break;
-                }
-            }
-            _ => {}
-        }
-    }
-    b.finish().unwrap()
-}
+use std::path::Path;
 
 fn humanoid() -> Model {
-    load_skeleton(concat!(
+    let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../data/bvh/games105_walk60.bvh"
-    ))
+    );
+    load_bvh(Path::new(path), &BvhOptions::default())
+        .unwrap()
+        .model
 }
 
 fn run(
@@ -185,7 +120,10 @@ fn task_b_left_hand_from_the_left_toe() {
         );
         // The body leans: the root has moved.
         // The body leans: the root has moved, the toe has not.
-        let root_shift = q[..3].iter().map(|x| x * x).sum::<Real>().sqrt();
+        let root = m.joint(m.joint_id("RootJoint").unwrap());
+        assert_eq!(root.kind, JointKind::Free);
+        let i = root.q_index;
+        let root_shift = q[i..i + 3].iter().map(|x| x * x).sum::<Real>().sqrt();
         println!("task b {name}: root moved {root_shift:.3}");
         assert!(root_shift > 0.01, "{root_shift}");
     }

@@ -98,6 +98,9 @@ fn several_effectors_through_the_root() {
 fn limited_body_stays_within_limits_and_keeps_the_toe() {
     let (ok, total) = solve_body(&mut Ccd::new(), true, &["lhand", "rhand"], 0..50, 200);
     println!("CCD toe -> both hands with limits: {ok}/{total} converged");
+    // Measured: CCD 43/50, FABRIK 18/50 (FABRIK with limits is slower and often judged stalled
+    // by the default 10-iteration window; 32/50 with the stall test off).
+    assert!(ok >= 40, "{ok}/{total}");
 }
 
 proptest! {

@@ -174,6 +174,9 @@ fn several_effectors_with_a_sub_base() {
 fn limited_body_stays_within_limits_and_keeps_the_toe() {
     let (ok, total) = solve_body(&mut Fabrik::new(), true, &["lhand", "rhand"], 0..50, 200);
     println!("FABRIK toe -> both hands with limits: {ok}/{total} converged");
+    // Measured: CCD 43/50, FABRIK 18/50 (FABRIK with limits is slower and often judged stalled
+    // by the default 10-iteration window; 32/50 with the stall test off).
+    assert!(ok >= 15, "{ok}/{total}");
 }
 
 proptest! {

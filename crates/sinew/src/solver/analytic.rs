@@ -845,12 +845,14 @@ impl Solver for TwoBone {
             // Limits cost accuracy: refine the clamped limb with joint-by-joint steps.
             let chain = &problem.chains()[0];
             let anchor_pose = ws.frame_pose(model, chain.base);
-            let ctx = super::ccd::StepContext::new(chain, anchor_pose, None);
+            let mut ctx = super::ccd::StepContext::new(chain, anchor_pose, None);
             while iterations < opts.max_iterations {
                 iterations += 1;
+                ctx.begin(model, ws, chain, &goal);
                 for cj in chain.joints.iter().rev() {
                     ctx.step(model, ws, q, cj, &goal);
                 }
+                ctx.end(model, ws, q);
                 let (p, o, cost) = problem.errors(model, ws);
                 self.best.offer(q, cost);
                 if problem.converged(p, o) {

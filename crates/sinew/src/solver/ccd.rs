@@ -20,12 +20,13 @@
 //! rotation becomes `P⁻¹ R⁻¹ W` — and re-anchors the root after each of them, so the base frame
 //! stays where it was.
 
-use super::analytic::{RotationFit, placement_rotation, scale_rotation};
+use super::analytic::{RotationFit, scale_rotation};
 use super::{BestTracker, Goal, Problem, SolveError, SolveReport, Solver, Status, Target};
-use crate::kinematics::{Workspace, anchor_base, forward_kinematics, forward_kinematics_subtree};
-use crate::limit::{set_ball_rotation, set_coordinate};
-use crate::math::{Iso3, Real, Vec3, angle_of};
+use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
+use crate::limit::{local_rotation, set_ball_rotation, set_coordinate};
+use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
 use crate::model::{Chain, ChainJoint, Direction, JointKind, Model};
+use nalgebra as na;
 use std::time::Instant;
 
 /// The CCD solver. Reusable: after the first solve of a problem of a given size, solving
@@ -52,11 +53,19 @@ impl Ccd {
     }
 }
 
-/// One CCD joint step, shared with the other solvers that refine with it.
+/// CCD joint steps along one goal's chain, shared with the other solvers that refine with them.
+///
+/// A pass ([`StepContext::begin`], [`StepContext::step`] for each joint from the effector toward
+/// the base, [`StepContext::end`]) does not run forward kinematics after each joint: turning a
+/// joint moves only the effector side of the chain, and the joints still to be visited lie on the
+/// base side, whose world poses in the workspace stay right (the base is held). So each step
+/// updates the effector's pose by the rigid motion it applied, and `end` runs forward kinematics
+/// once (and re-anchors the root).
 pub(crate) struct StepContext<'a> {
     chain: &'a Chain,
     world_from_base: Iso3,
     max_step: Option<Real>,
+    effector: Iso3,
 }
 
 impl<'a> StepContext<'a> {
@@ -65,20 +74,30 @@ impl<'a> StepContext<'a> {
             chain,
             world_from_base,
             max_step,
+            effector: Iso3::identity(),
         }
     }
 
-    /// Uses `chain` (same base and anchor) for the following steps.
-    pub(crate) fn set_chain(&mut self, chain: &'a Chain) {
+    /// Starts a pass along `chain` (same base and anchor) toward `goal`; `ws` must be current.
+    pub(crate) fn begin(&mut self, model: &Model, ws: &Workspace, chain: &'a Chain, goal: &Goal) {
         self.chain = chain;
+        self.effector = ws.frame_pose(model, goal.frame);
     }
 
-    /// Turns (or slides) one chain joint toward `goal`, within limits; keeps `ws` current and the
-    /// base where it was.
+    /// Ends a pass: forward kinematics of the changed `q`, the base put back where it was.
+    pub(crate) fn end(&self, model: &Model, ws: &mut Workspace, q: &mut [Real]) {
+        forward_kinematics(model, q, ws);
+        if self.chain.anchor.is_some() {
+            reanchor(model, q, ws, self.chain, &self.world_from_base);
+        }
+    }
+
+    /// Turns (or slides) one chain joint toward `goal`, within limits. Reads the joint's pose from
+    /// `ws` (valid for the joints not yet visited in this pass) and moves the tracked effector.
     pub(crate) fn step(
-        &self,
+        &mut self,
         model: &Model,
-        ws: &mut Workspace,
+        ws: &Workspace,
         q: &mut [Real],
         cj: &ChainJoint,
         goal: &Goal,
@@ -86,7 +105,7 @@ impl<'a> StepContext<'a> {
         let joint = model.joint(cj.joint);
         let x = ws.world_from_joint[cj.joint.0];
         let o = x.translation.vector;
-        let xe = ws.frame_pose(model, goal.frame);
+        let xe = self.effector;
         let e = xe.translation.vector;
         let up = cj.dir == Direction::Up;
         let mut fit = RotationFit::new();
@@ -110,7 +129,9 @@ impl<'a> StepContext<'a> {
         if fit.is_empty() {
             return;
         }
-        match &joint.kind {
+        let s = if up { -1.0 } else { 1.0 };
+        // The rigid motion of the effector side: a turn about the pivot, or a slide.
+        let moved = match &joint.kind {
             JointKind::Fixed => return,
             JointKind::Revolute { axis } => {
                 let a = x.rotation * axis.into_inner();
@@ -118,17 +139,22 @@ impl<'a> StepContext<'a> {
                 if let Some(cap) = self.max_step {
                     phi = phi.clamp(-cap, cap);
                 }
-                let s = if up { -1.0 } else { 1.0 };
-                set_coordinate(joint, q, q[joint.q_index] + s * phi);
+                let old = q[joint.q_index];
+                let new = set_coordinate(joint, q, old + s * phi);
+                let turn = Quat::from_axis_angle(&na::Unit::new_unchecked(a), s * (new - old));
+                about(&o, &turn)
             }
             JointKind::Prismatic { axis } => {
                 let Some(t) = goal.target.position() else {
                     return;
                 };
                 let a = x.rotation * axis.into_inner();
-                let d = a.dot(&(t - e));
-                let s = if up { -1.0 } else { 1.0 };
-                set_coordinate(joint, q, q[joint.q_index] + s * d);
+                let old = q[joint.q_index];
+                let new = set_coordinate(joint, q, old + s * a.dot(&(t - e)));
+                Iso3::from_parts(
+                    na::Translation3::from(a * (s * (new - old))),
+                    Quat::identity(),
+                )
             }
             JointKind::Spherical | JointKind::Free => {
                 let mut r = fit.rotation();
@@ -138,34 +164,31 @@ impl<'a> StepContext<'a> {
                         r = scale_rotation(&r, cap / angle);
                     }
                 }
-                let p = placement_rotation(model, ws, cj.joint);
+                let rm_old = local_rotation(joint, q);
+                // P = W · Rm⁻¹: the placement frame's world rotation.
+                let p = x.rotation * rm_old.inverse();
                 let wanted = if up {
                     p.inverse() * r.inverse() * x.rotation
                 } else {
                     p.inverse() * r * x.rotation
                 };
-                set_ball_rotation(joint, q, &wanted);
+                let rm_new = set_ball_rotation(joint, q, &wanted);
+                // The turn actually applied (after limits) to the effector side.
+                let turn = if up {
+                    p * rm_old * rm_new.inverse() * p.inverse()
+                } else {
+                    p * rm_new * rm_old.inverse() * p.inverse()
+                };
+                about(&o, &turn)
             }
-        }
-        self.update(model, ws, q, cj);
+        };
+        self.effector = moved * self.effector;
     }
+}
 
-    /// Brings `ws` up to date after joint `cj` changed in `q` (re-anchoring for `Up` joints).
-    pub(crate) fn update(
-        &self,
-        model: &Model,
-        ws: &mut Workspace,
-        q: &mut [Real],
-        cj: &ChainJoint,
-    ) {
-        match (cj.dir, self.chain.anchor) {
-            (Direction::Up, Some(a)) => {
-                forward_kinematics_subtree(model, q, ws, a);
-                reanchor(model, q, ws, self.chain, &self.world_from_base);
-            }
-            _ => forward_kinematics_subtree(model, q, ws, cj.joint),
-        }
-    }
+/// The rigid motion turning by `r` about the world point `o`.
+fn about(o: &Vec3, r: &Quat) -> Iso3 {
+    Iso3::from_parts(na::Translation3::from(o - r * o), *r)
 }
 
 /// [`anchor_base`], then the anchor's quaternion renormalised in `q`. Without it, the rounding in
@@ -238,10 +261,11 @@ impl Solver for Ccd {
             while iterations < opts.max_iterations {
                 iterations += 1;
                 for (goal, chain) in problem.goals().iter().zip(chains) {
-                    ctx.set_chain(chain);
+                    ctx.begin(model, ws, chain, goal);
                     for cj in chain.joints.iter().rev() {
                         ctx.step(model, ws, q, cj, goal);
                     }
+                    ctx.end(model, ws, q);
                 }
                 let (p, o, cost) = problem.errors(model, ws);
                 self.best.offer(q, cost);

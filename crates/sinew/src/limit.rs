@@ -1,15 +1,15 @@
 //! Joint-limit helpers shared by the analytic and heuristic solvers: projecting a joint's local
 //! motion onto what its [`JointLimit`] allows, and writing a local rotation into `q` within limits.
 //!
-//! The projections agree with [`Model::clamp_to_limits`] (ranges clamped; swing and twist clamped
-//! separately), so a configuration built from them passes [`Model::within_limits`].
+//! The projections agree with [`Model::clamp_to_limits`](crate::model::Model::clamp_to_limits) (ranges clamped; swing and twist clamped
+//! separately), so a configuration built from them passes [`Model::within_limits`](crate::model::Model::within_limits).
 
 use crate::config::{quat_at, set_quat, swing_twist};
 use crate::math::{Quat, Real, exp_so3};
 use crate::model::{Joint, JointKind, JointLimit};
 use std::f64::consts::{PI, TAU};
 
-/// Wraps an angle [rad] into `(-pi, pi]`.
+/// Wraps an angle \[rad\] into `(-pi, pi]`.
 #[inline]
 pub fn wrap_angle(a: Real) -> Real {
     if a > -PI && a <= PI {
@@ -19,7 +19,7 @@ pub fn wrap_angle(a: Real) -> Real {
     if w <= -PI { w + TAU } else { w }
 }
 
-/// Clamps a one-DOF coordinate (angle [rad] or displacement [model units]) to a
+/// Clamps a one-DOF coordinate (angle \[rad\] or displacement [model units]) to a
 /// [`JointLimit::Range`]; other limits leave it unchanged.
 #[inline]
 pub fn clamp_coordinate(limit: &JointLimit, x: Real) -> Real {
@@ -30,8 +30,8 @@ pub fn clamp_coordinate(limit: &JointLimit, x: Real) -> Real {
 }
 
 /// Projects a ball joint's local rotation onto a [`JointLimit::SwingTwist`] limit: the rotation is
-/// split as `swing * twist` about the limit's axis, the swing angle clamped to `swing` [rad] and
-/// the twist angle to `[twist_min, twist_max]` [rad]. Other limits return `r` unchanged.
+/// split as `swing * twist` about the limit's axis, the swing angle clamped to `swing` \[rad\] and
+/// the twist angle to `[twist_min, twist_max]` \[rad\]. Other limits return `r` unchanged.
 pub fn clamp_ball(limit: &JointLimit, r: &Quat) -> Quat {
     match limit {
         JointLimit::SwingTwist {

@@ -4,7 +4,9 @@
 
 mod heuristic_common;
 
-use heuristic_common::{Kinds, body, on_ray, random_chain, solve_body, success_rate};
+use heuristic_common::{
+    Kinds, body, degenerate_chain_cases, on_ray, random_chain, solve_body, success_rate,
+};
 use proptest::prelude::*;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3, angle_of};
@@ -280,4 +282,11 @@ fn iteration_limit_and_time_budget_are_respected() {
         r.time
     );
     assert!(m.within_limits(&q, 1e-9) && q.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn zero_length_bones_and_degenerate_targets_stay_finite() {
+    let (ok, total) = degenerate_chain_cases(&mut Fabrik::new());
+    println!("FABRIK with zero-length bones: {ok}/{total} reachable targets converged");
+    assert!(ok as f64 >= 0.95 * total as f64, "{ok}/{total}");
 }

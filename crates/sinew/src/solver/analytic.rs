@@ -5,7 +5,7 @@
 //!
 //! # Conventions
 //!
-//! Positions are world points [model units], angles are [rad]. A *world correction* `R` for a
+//! Positions are world points [model units], angles are \[rad\]. A *world correction* `R` for a
 //! joint with world rotation `W` and parent world rotation `P` (the parent's world rotation times
 //! the joint's placement rotation) is applied to its local rotation as `local' = P⁻¹ · R · W`,
 //! with `P` and `W` taken from the input pose. Applied that way to the upper and the middle joint,
@@ -110,7 +110,7 @@ impl RotationFit {
     pub fn is_empty(&self) -> bool {
         self.count == 0
     }
-    /// The angle `phi` [rad] of the rotation about the unit world axis `a` that best turns the
+    /// The angle `phi` \[rad\] of the rotation about the unit world axis `a` that best turns the
     /// `u`s onto the `v`s: `atan2(Σ w a·(u×v), Σ w u⊥·v⊥)`. Zero when the pairs do not depend on
     /// the angle.
     pub fn hinge_angle(&self, a: &Vec3) -> Real {
@@ -188,7 +188,7 @@ fn horn(m: &Mat3) -> Quat {
 // Planar two-bone
 // ---------------------------------------------------------------------------------------------
 
-/// The two solutions of the planar two-bone problem, as `(theta1, theta2)` [rad]: the upper bone's
+/// The two solutions of the planar two-bone problem, as `(theta1, theta2)` \[rad\]: the upper bone's
 /// angle from the x axis and the lower bone's angle relative to the upper bone (counter-clockwise
 /// positive), so that the tip is at `l1 (cos θ1, sin θ1) + l2 (cos(θ1+θ2), sin(θ1+θ2))`.
 #[derive(Clone, Copy, Debug, PartialEq)]

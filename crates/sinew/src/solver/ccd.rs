@@ -33,7 +33,7 @@ use std::time::Instant;
 /// allocates nothing.
 #[derive(Clone, Debug, Default)]
 pub struct Ccd {
-    /// Largest rotation of one joint in one step [rad] (`None`: no cap). A cap spreads the motion
+    /// Largest rotation of one joint in one step \[rad\] (`None`: no cap). A cap spreads the motion
     /// over the chain instead of letting the joints nearest the effector take it all.
     pub max_step: Option<Real>,
     best: BestTracker,
@@ -44,7 +44,7 @@ impl Ccd {
     pub fn new() -> Self {
         Self::default()
     }
-    /// A CCD solver turning each joint by at most `max_step` [rad] per step.
+    /// A CCD solver turning each joint by at most `max_step` \[rad\] per step.
     pub fn with_max_step(max_step: Real) -> Self {
         Ccd {
             max_step: Some(max_step),

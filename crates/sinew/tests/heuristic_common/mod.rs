@@ -285,3 +285,56 @@ pub fn solve_body(
     }
     (ok, total)
 }
+
+/// A chain of ball joints with zero-length bones in it (joints placed at their parent's origin,
+/// as BVH files have), from the world frame `base` to `tip`.
+pub fn chain_with_zero_bones() -> Model {
+    let mut b = ModelBuilder::new("zero");
+    b.frame("base", None, Iso3::identity());
+    let offsets = [0.0, 0.4, 0.0, 0.0, 0.35, 0.0, 0.3];
+    for (i, &l) in offsets.iter().enumerate() {
+        let parent = (i > 0).then(|| format!("j{}", i - 1));
+        b.joint(
+            &format!("j{i}"),
+            parent.as_deref(),
+            JointKind::Spherical,
+            Iso3::translation(0.0, l, 0.0),
+        );
+    }
+    b.frame("tip", Some("j6"), Iso3::translation(0.0, 0.0, 0.0));
+    b.finish().unwrap()
+}
+
+/// Solves degenerate problems on the zero-bone chain: reachable FK targets (must converge),
+/// targets at the base, at a pivot and beyond reach (must stay finite); returns how many of the
+/// reachable ones converged.
+pub fn degenerate_chain_cases(solver: &mut dyn Solver) -> (usize, usize) {
+    let m = chain_with_zero_bones();
+    let tip = m.frame("tip").unwrap();
+    let mut ws = Workspace::new(&m);
+    let mut p = Problem::from_names(&m, "base", &[("tip", Target::Position(Vec3::x()))]).unwrap();
+    let (mut ok, mut total) = (0, 0);
+    for seed in 0..50 {
+        forward_kinematics(&m, &m.random(seed), &mut ws);
+        let t = ws.frame_position(&m, tip);
+        for (target, reachable) in [
+            (t, true),
+            (Vec3::zeros(), false),
+            (Vec3::new(0.0, 0.4, 0.0), false),
+            (t * 10.0, false),
+        ] {
+            p.set_target(0, Target::Position(target)).unwrap();
+            for start in [m.neutral(), m.random(seed + 100)] {
+                let mut q = start;
+                let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
+                assert!(q.iter().all(|x| x.is_finite()), "seed {seed}: {q:?}");
+                assert!(r.position_error.is_finite());
+                if reachable {
+                    total += 1;
+                    ok += usize::from(r.status == Status::Converged);
+                }
+            }
+        }
+    }
+    (ok, total)
+}

@@ -616,3 +616,47 @@ fn solver_refuses_a_nan_configuration() {
         Err(SolveError::Config(_))
     ));
 }
+
+#[test]
+fn solver_bends_toward_its_pole() {
+    let m = arm(None, JointLimit::None);
+    let mut ws = Workspace::new(&m);
+    let shoulder = m.joint_id("shoulder").unwrap();
+    let elbow = m.joint_id("elbow").unwrap();
+    let mut rng = Rng::new(12);
+    for _ in 0..200 {
+        let pole = rand_vec(&mut rng);
+        let a = Vec3::new(0.2, 1.4, 0.0);
+        let t = a + rand_vec(&mut rng).normalize() * rng.range(0.1, 0.5);
+        let p = problem(&m, "hand", Target::Position(t));
+        let mut q = m.random(rng.next_u64());
+        let r = TwoBone::with_pole(pole)
+            .solve(&m, &p, &mut ws, &mut q)
+            .unwrap();
+        assert_eq!(r.status, Status::Converged);
+        let s = ws.joint_pose(shoulder).translation.vector;
+        let e = ws.joint_pose(elbow).translation.vector;
+        let dir = (t - s).normalize();
+        let pole_perp = pole - dir * dir.dot(&pole);
+        let n = dir.cross(&pole_perp).normalize();
+        assert!((e - s).dot(&n).abs() < 1e-9 && (e - s).dot(&pole_perp) >= -1e-9);
+    }
+}
+
+#[test]
+fn solver_target_inside_the_folded_reach_is_unreachable() {
+    let m = arm(Some(JointLimit::None), JointLimit::None);
+    let mut ws = Workspace::new(&m);
+    // 0.3 and 0.25 bones: nothing nearer than 0.05 to the shoulder can be reached.
+    let p = problem(&m, "hand", Target::Position(Vec3::new(0.21, 1.41, 0.0)));
+    let mut q = m.random(4);
+    let r = TwoBone::new().solve(&m, &p, &mut ws, &mut q).unwrap();
+    assert_eq!(r.status, Status::Unreachable);
+    let s = ws
+        .joint_pose(m.joint_id("shoulder").unwrap())
+        .translation
+        .vector;
+    let h = ws.frame_position(&m, m.frame("hand").unwrap());
+    assert!(((h - s).norm() - 0.05).abs() < 1e-9, "{}", (h - s).norm());
+    assert!(q.iter().all(|x| x.is_finite()));
+}

@@ -24,7 +24,8 @@
 //! continues from there; the forward pass then runs every branch out from it. A single target
 //! beyond the chain's reach stretches the chain straight toward it in one forward pass.
 //!
-//! Prismatic joints and aim goals are not supported (use [`Ccd`](super::ccd::Ccd)): they give
+//! A free joint inside a chain (a chain from a world frame through a floating root) turns as a
+//! ball joint about its current position. Prismatic joints and aim goals are not supported (use [`Ccd`](super::ccd::Ccd)): they give
 //! [`SolveError::Unsupported`].
 
 use super::analytic::{RotationFit, placement_rotation, rotation_between};

@@ -5,6 +5,7 @@
 
 use crate::CliError;
 use sinew::io::bvh::{Bvh, BvhOptions, Clip, from_text, load_bvh};
+use sinew::io::urdf::{UrdfLoad, UrdfOptions, load_urdf, parse_urdf};
 use sinew::math::Real;
 use sinew::model::{FrameId, Model};
 use std::path::Path;
@@ -128,7 +129,11 @@ pub fn builtin(name: &str) -> Result<Loaded, CliError> {
                 notes: Vec::new(),
             })
         }
-        "panda" => urdf_from_text(PANDA_URDF, name, None),
+        "panda" => {
+            let load = parse_urdf(PANDA_URDF, &UrdfOptions::default())
+                .map_err(|e| CliError::other(format!("built-in panda: {e}")))?;
+            Ok(from_urdf(load, name))
+        }
         _ => Err(unknown(name)),
     }
 }
@@ -171,12 +176,9 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
             })
         }
         Some("urdf") => {
-            let text = std::fs::read(path)
-                .map_err(|e| CliError::input(format!("cannot read URDF model '{arg}': {e}")))?;
-            let text = String::from_utf8(text).map_err(|_| {
-                CliError::input(format!("cannot load URDF model '{arg}': not UTF-8 text"))
-            })?;
-            urdf_from_text(&text, arg, Some(path))
+            let load = load_urdf(path, &UrdfOptions::default())
+                .map_err(|e| CliError::input(format!("cannot load URDF model: {e}")))?;
+            Ok(from_urdf(load, arg))
         }
         Some(other) => Err(CliError::input(format!(
             "unsupported model file '{arg}' (.{other}): expected a .bvh or .urdf file, or a built-in ({})",
@@ -189,8 +191,24 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
     }
 }
 
-fn urdf_from_text(_xml: &str, label: &str, _path: Option<&Path>) -> Result<Loaded, CliError> {
-    Err(CliError::other(format!(
-        "'{label}': URDF models are not supported by this build yet"
-    )))
+/// A loaded URDF with the loader's report as notes.
+fn from_urdf(load: UrdfLoad, label: &str) -> Loaded {
+    let mut notes = Vec::new();
+    if !load.frozen_mimic.is_empty() {
+        notes.push(format!(
+            "mimic joints made fixed: {}",
+            load.frozen_mimic.join(", ")
+        ));
+    }
+    for (link, frame) in &load.renamed_links {
+        notes.push(format!("link '{link}' is the frame '{frame}'"));
+    }
+    for i in &load.ignored {
+        notes.push(format!("ignored: {i}"));
+    }
+    Loaded {
+        label: label.to_string(),
+        source: Source::Urdf(Box::new(load.model)),
+        notes,
+    }
 }

@@ -957,3 +957,177 @@ fn odd_inputs_never_panic() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// the Panda (URDF)
+
+fn panda() -> Model {
+    let path = repo_root().join("data/urdf/franka_panda.urdf");
+    sinew::io::urdf::load_urdf(&path, &Default::default())
+        .unwrap()
+        .model
+}
+
+#[test]
+fn info_of_the_panda() {
+    let v = json(&sinew(&["info", "panda", "--json"]));
+    assert_eq!(v["name"], "panda");
+    assert_eq!(v["format"], "urdf");
+    assert_eq!(v["nv"], 8);
+    assert!(v["clip"].is_null());
+    let j4 = find(&v["joints"], "panda_joint4");
+    assert_eq!(j4["kind"], "revolute");
+    assert_eq!(j4["dof"], 1);
+    let lower = j4["limit"]["lower"].as_f64().unwrap();
+    assert!((lower - -3.0718).abs() < 1e-4, "{lower}");
+    assert_eq!(find(&v["joints"], "panda_finger_joint2")["kind"], "fixed");
+    let frames = v["frames"].as_array().unwrap();
+    assert!(
+        frames
+            .iter()
+            .any(|f| f["name"] == "panda_link0" && f["joint"].is_null())
+    );
+    assert!(frames.iter().any(|f| f["name"] == "panda_hand_tcp"));
+
+    let o = sinew(&["info", "panda"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let s = stdout(&o);
+    for needle in [
+        "URDF",
+        "[-176.0°, -4.0°]",
+        "panda_hand_tcp",
+        "mimic",
+        "clip    none",
+    ] {
+        assert!(s.contains(needle), "missing '{needle}' in:\n{s}");
+    }
+}
+
+#[test]
+fn fk_of_the_panda_equals_library_fk() {
+    let model = panda();
+    let v = json(&sinew(&["fk", "panda", "--json"]));
+    assert_eq!(v["joints"].as_array().unwrap().len(), model.frames().len());
+    let q = model.neutral();
+    for name in ["panda_hand_tcp", "panda_link7", "panda_joint4"] {
+        assert_close(
+            &arr(&find(&v["joints"], name)["position"]),
+            &library_position(&model, &q, name),
+            1e-9,
+            name,
+        );
+    }
+    // Without a clip the default is the rest pose, and there are no frames to pick.
+    assert_eq!(v, json(&sinew(&["fk", "panda", "--rest", "--json"])));
+    assert_input_error(&sinew(&["fk", "panda", "--frame", "0"]), &["panda", "rest"]);
+}
+
+#[test]
+fn solve_a_panda_pose_goal() {
+    // The tool pose of a configuration inside the limits as the target.
+    let model = panda();
+    let mut q = model.neutral();
+    for (j, x) in model
+        .joints()
+        .iter()
+        .filter(|j| matches!(j.kind, JointKind::Revolute { .. }))
+        .zip([0.4, -0.3, 0.2, -1.9, 0.3, 1.6, 0.5])
+    {
+        q[j.q_index] = x;
+    }
+    let mut ws = Workspace::new(&model);
+    forward_kinematics(&model, &q, &mut ws);
+    let x = ws.frame_pose(&model, model.frame("panda_hand_tcp").unwrap());
+    let p = x.translation.vector;
+    let r = x.rotation;
+    let goal = format!("panda_hand_tcp={},{},{}", p.x, p.y, p.z);
+    let orient = format!("panda_hand_tcp={},{},{},{}", r.w, r.i, r.j, r.k);
+    let o = sinew(&[
+        "solve", "panda", "--goal", &goal, "--orient", &orient, "--json",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(
+        v["method"], "arm",
+        "auto takes the arm solver for a robot pose goal"
+    );
+    assert_eq!(v["base"], "panda_link0");
+    assert_eq!(v["status"], "converged", "{v}");
+    assert!(v["goals"][0]["error"].as_f64().unwrap() < 1e-4);
+    assert!(v["goals"][1]["error_rad"].as_f64().unwrap() < 1e-4);
+    assert_close(
+        &arr(&v["goals"][0]["reached"]),
+        &arr(&find(&v["joints"], "panda_hand_tcp")["position"]),
+        0.0,
+        "reached is the printed tool position",
+    );
+    // Position only: auto takes LM for a robot.
+    let o = sinew(&["solve", "panda", "--goal", &goal, "--json"]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["method"], "lm");
+    assert_eq!(v["status"], "converged", "{v}");
+    // Far away: unreachable, exit 3.
+    let o = sinew(&["solve", "panda", "--goal", "panda_hand_tcp=3,0,0", "--json"]);
+    assert_eq!(code(&o), 3, "{}", stderr(&o));
+    assert_eq!(json(&o)["status"], "unreachable");
+}
+
+#[test]
+fn panda_refusals() {
+    let dir = scratch("panda");
+    let out = dir.join("pose.bvh");
+    assert_input_error(
+        &sinew(&[
+            "solve",
+            "panda",
+            "--goal",
+            "panda_hand_tcp=0.5,0,0.5",
+            "--out",
+            out.to_str().unwrap(),
+        ]),
+        &["--out", "not a BVH"],
+    );
+    assert!(!out.exists());
+    assert_input_error(
+        &sinew(&[
+            "solve",
+            "panda",
+            "--goal",
+            "panda_hand_tcp=0.5,0,0.5",
+            "--from",
+            "2",
+        ]),
+        &["panda", "frame 2"],
+    );
+    assert_input_error(
+        &sinew(&[
+            "solve",
+            "panda",
+            "--goal",
+            "panda_hand=0.5,0,0.5",
+            "--method",
+            "two-bone",
+        ]),
+        &["two-bone"],
+    );
+    assert_input_error(
+        &sinew(&["solve", "panda", "--goal", "panda_hnd_tcp=0.5,0,0.5"]),
+        &["did you mean", "panda_hand_tcp"],
+    );
+    for (name, text) in [
+        ("empty.urdf", ""),
+        ("broken.urdf", "<robot name=\"r\"><link name=\"a\"/><joint"),
+        (
+            "cycle.urdf",
+            "<robot name=\"r\"><link name=\"a\"/><link name=\"b\"/>\
+             <joint name=\"j1\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>\
+             <joint name=\"j2\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint></robot>",
+        ),
+    ] {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        assert_input_error(&sinew(&["info", p.to_str().unwrap()]), &[name]);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -293,12 +293,12 @@ fn write_table(out: &mut dyn Write, rows: &[Row], orientation: bool) -> Result<(
     Ok(())
 }
 
-/// The methods a table compares: every available one but two-bone (the course chains have more
-/// than two joints), then what `auto` picks.
+/// The methods a course table compares: every one but two-bone (the course chains have more
+/// than two bones) and the arm solver (robots only), then what `auto` picks.
 fn table_methods() -> Vec<Method> {
     Method::ALL
         .into_iter()
-        .filter(|m| *m != Method::TwoBone)
+        .filter(|m| !matches!(m, Method::TwoBone | Method::Arm))
         .chain([Method::Auto])
         .collect()
 }
@@ -353,7 +353,7 @@ fn panda_task(p: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
     )
     .map_err(|e| CliError::other(format!("panda task: {e}")))?;
     let q0 = mid_limits(m);
-    let rows: Vec<Row> = [Method::Lm, Method::Dls]
+    let rows: Vec<Row> = [Method::Lm, Method::Dls, Method::Arm]
         .into_iter()
         .map(|method| solve_row(p, &problem, method, &q0))
         .collect();

@@ -281,7 +281,7 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
     let frame_row = |f: FrameId, d: usize| {
         let fr = m.frame_info(f);
         let kind = if loaded.is_robot() {
-            "frame"
+            "link"
         } else {
             "end site"
         };

@@ -11,6 +11,7 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
 use sinew::model::{FrameId, Model};
 use sinew::solver::analytic::TwoBone;
+use sinew::solver::arm::ArmSolver;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{
@@ -43,8 +44,9 @@ pub struct Args {
     /// URDF robot).
     #[arg(long, value_name = "JOINT")]
     pub base: Option<String>,
-    /// The solver. `auto`: two-bone for one position goal on a chain of two moving joints, LM
-    /// for robots, DLS with a pull toward the rest pose for characters.
+    /// The solver. `auto`: two-bone for one position goal on a two-bone limb; for a robot, the
+    /// arm solver for one pose goal, else LM; for a character, DLS with a pull toward the rest
+    /// pose.
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
     /// The starting pose: `rest` (every channel zero) or a clip frame number.
@@ -53,7 +55,8 @@ pub struct Args {
     /// Position tolerance [file units; metres for the built-ins] (default 1e-4).
     #[arg(long, value_name = "METRES", value_parser = parse_tol)]
     pub tol: Option<Real>,
-    /// Most iterations (default 100; 1000 for jt and gd).
+    /// Most iterations (default 100; 1000 for jt and gd; the arm solver runs on a 5 ms budget
+    /// instead).
     #[arg(long = "max-iters", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
     pub max_iters: Option<u32>,
     /// Print one JSON object instead of the report.
@@ -90,11 +93,14 @@ pub enum Method {
     Lm,
     /// Gradient descent.
     Gd,
+    /// Levenberg-Marquardt for robot arms with random restarts in a time budget (one pose goal
+    /// on a chain of one-DOF joints).
+    Arm,
 }
 
 impl Method {
     /// Every method but `auto`, in the order of the demo tables.
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 10] = [
         Method::TwoBone,
         Method::Ccd,
         Method::Fabrik,
@@ -104,6 +110,7 @@ impl Method {
         Method::Sdls,
         Method::Lm,
         Method::Gd,
+        Method::Arm,
     ];
 
     /// The name used on the command line and in JSON.
@@ -119,6 +126,7 @@ impl Method {
             Method::Sdls => "sdls",
             Method::Lm => "lm",
             Method::Gd => "gd",
+            Method::Arm => "arm",
         }
     }
 
@@ -214,9 +222,11 @@ fn parse_orient(s: &str) -> Result<OrientArg, String> {
     if !(n > 1e-9 && n.is_finite()) {
         return Err("the quaternion w,x,y,z has zero length".to_string());
     }
+    // The same rotation with w >= 0, the form every printed quaternion takes.
+    let s = if q[0] < 0.0 { -1.0 / n } else { 1.0 / n };
     Ok(OrientArg {
         joint,
-        target: q.map(|x| x / n),
+        target: q.map(|x| x * s),
     })
 }
 
@@ -255,6 +265,7 @@ pub fn make_solver(
         Method::TwoBone => return Ok(Box::new(TwoBone::new())),
         Method::Ccd => return Ok(Box::new(Ccd::new())),
         Method::Fabrik => return Ok(Box::new(Fabrik::new())),
+        Method::Arm => return Ok(Box::new(ArmSolver::default())),
         m => StepRule::from_name(m.name())
             .ok_or_else(|| CliError::other(format!("no step rule named '{}'", m.name())))?,
     };
@@ -291,11 +302,15 @@ fn is_two_bone_problem(model: &Model, problem: &Problem, q: &[Real]) -> bool {
 }
 
 /// What `auto` picks for this problem from the pose `q`: the method, and whether to add the
-/// rest-pose bias. When two-bone is picked but refuses the limb, [`run_method`] falls back to
-/// the choice for the model kind.
+/// rest-pose bias. Two-bone for a two-bone limb; for a robot with one pose goal, the arm solver
+/// (Levenberg-Marquardt with restarts). When either refuses the problem, [`run_method`] falls
+/// back to the choice for the model kind.
 pub fn auto_method(loaded: &Loaded, problem: &Problem, q: &[Real]) -> (Method, bool) {
+    let goals = problem.goals();
     if is_two_bone_problem(loaded.model(), problem, q) {
         (Method::TwoBone, false)
+    } else if loaded.is_robot() && goals.len() == 1 && matches!(goals[0].target, Target::Pose(_)) {
+        (Method::Arm, false)
     } else {
         auto_for_model(loaded)
     }
@@ -478,7 +493,9 @@ pub fn run_method(
     let mut solver = make_solver(method, model, bias)?;
     match solver.solve(model, problem, &mut ws, q) {
         Ok(report) => Ok((method, bias, report)),
-        Err(SolveError::Unsupported(_)) if auto && method == Method::TwoBone => {
+        Err(SolveError::Unsupported(_))
+            if auto && matches!(method, Method::TwoBone | Method::Arm) =>
+        {
             q.copy_from_slice(&start);
             let (method, bias) = auto_for_model(loaded);
             let mut solver = make_solver(method, model, bias)?;

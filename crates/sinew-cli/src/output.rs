@@ -30,10 +30,18 @@ pub fn vec3(v: &Vec3) -> [Real; 3] {
     [v.x, v.y, v.z]
 }
 
-/// `[w, x, y, z]` with `w >= 0` (the same rotation either way).
+/// `[w, x, y, z]` of `r` or `-r` (the same rotation): the one whose first non-zero component
+/// is positive, so `w >= 0`.
 pub fn quat_wxyz(r: &Quat) -> [Real; 4] {
-    let s = if r.w < 0.0 { -1.0 } else { 1.0 };
-    [s * r.w, s * r.i, s * r.j, s * r.k]
+    canonical_wxyz([r.w, r.i, r.j, r.k])
+}
+
+/// `q` or `-q`, whichever has its first non-zero component positive.
+pub fn canonical_wxyz(q: [Real; 4]) -> [Real; 4] {
+    let first = q.iter().copied().find(|c| *c != 0.0).unwrap_or(0.0);
+    let s = if first < 0.0 { -1.0 } else { 1.0 };
+    // Adding 0.0 turns -0.0 into 0.0.
+    q.map(|c| s * c + 0.0)
 }
 
 /// Forward kinematics of `q`, then the world pose of every frame of the model (each joint's own

@@ -2,8 +2,8 @@
 
 use crate::models::{self, Loaded};
 use crate::output::{
-    FramePose, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3, write_json,
-    write_pose_table,
+    FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3,
+    write_json, write_pose_table,
 };
 use crate::{CliError, CmdResult, Outcome};
 use serde::Serialize;
@@ -222,11 +222,10 @@ fn parse_orient(s: &str) -> Result<OrientArg, String> {
     if !(n > 1e-9 && n.is_finite()) {
         return Err("the quaternion w,x,y,z has zero length".to_string());
     }
-    // The same rotation with w >= 0, the form every printed quaternion takes.
-    let s = if q[0] < 0.0 { -1.0 / n } else { 1.0 / n };
+    // The same rotation in the form every printed quaternion takes.
     Ok(OrientArg {
         joint,
-        target: q.map(|x| x * s),
+        target: canonical_wxyz(q.map(|x| x / n)),
     })
 }
 

@@ -1,12 +1,12 @@
-//! # sinew
-//!
-//! Inverse kinematics for characters (BVH motion capture) and robot arms (URDF).
+#![doc = include_str!("../../../README.md")]
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod autodiff;
 pub mod config;
 pub mod io;
 pub mod kinematics;
+pub mod limit;
 pub mod linalg;
 pub mod math;
 pub mod model;

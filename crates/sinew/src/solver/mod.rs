@@ -7,11 +7,16 @@
 //! [`SolveReport`]: `Err` only for misuse (NaN target, size mismatch); not converging is a
 //! [`Status`], and `q` always holds the best pose found, finite and within limits.
 
+pub mod analytic;
+pub mod ccd;
+pub mod fabrik;
+
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Iso3, Quat, Real, Vec3, is_finite3, log_so3};
 use crate::model::{Chain, ChainError, FrameId, JointKind, Model, ModelError};
 use std::time::Duration;
 
+pub mod arm;
 pub mod differential;
 pub use differential::{Differential, Secondary, StepRule};
 
@@ -544,6 +549,11 @@ impl BestTracker {
         self.cost = cost;
         self.history.clear();
         self.count = 0;
+    }
+    /// Makes room for a stall window of `window` iterations, so that [`BestTracker::stalled`]
+    /// allocates nothing during a solve. Call after [`BestTracker::reset`].
+    pub fn reserve_window(&mut self, window: usize) {
+        self.history.reserve(window.saturating_add(1));
     }
     /// Records an iterate; keeps it if it is the best.
     pub fn offer(&mut self, q: &[Real], cost: Real) {

@@ -46,6 +46,7 @@ commands! {
     Solve => solve,
     Demo => demo,
     Bench => bench,
+    Prior => prior,
 }
 
 /// How a command that did not fail ended.

@@ -83,6 +83,7 @@ pub fn run(_args: Args, out: &mut dyn Write) -> CmdResult {
         writeln!(out, "\n{}", task.label)?;
         course_task(&humanoid, task, out)?;
     }
+    crate::cmd::prior::demo(&humanoid, out)?;
 
     writeln!(out, "\n== Panda pose target ==")?;
     match &panda {

@@ -4,4 +4,5 @@ pub mod bench;
 pub mod demo;
 pub mod fk;
 pub mod info;
+pub mod prior;
 pub mod solve;

@@ -68,6 +68,13 @@ pub struct Args {
     /// Let --out overwrite an existing file.
     #[arg(long, requires = "out")]
     pub force: bool,
+    /// Add a pose prior (a file from `sinew prior fit`, or `humanoid` for the built-in one); it
+    /// shapes every joint it covers. A prior of another skeleton is refused (exit 2).
+    #[arg(long, value_name = "PRIOR.json")]
+    pub prior: Option<String>,
+    /// Weight of the prior [m^2 per nat] (default 1e-6; file units converted by the guessed unit).
+    #[arg(long = "prior-weight", value_name = "W", requires = "prior", value_parser = parse_tol)]
+    pub prior_weight: Option<Real>,
 }
 
 /// The solvers `--method` can name.
@@ -548,7 +555,17 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         StartPose::Rest => model.neutral(),
         StartPose::Frame(n) => loaded.clip_frame(n)?,
     };
-    let (method, bias, report) = run_method(&loaded, &problem, args.method, &mut q)?;
+    let (method, bias, report) = match &args.prior {
+        Some(p) => crate::cmd::prior::solve_with_prior(
+            &loaded,
+            problem.clone(),
+            args.method,
+            p,
+            args.prior_weight,
+            &mut q,
+        )?,
+        None => run_method(&loaded, &problem, args.method, &mut q)?,
+    };
 
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &q, &mut ws);

@@ -1,3 +1,4 @@
+#![allow(missing_docs)] // the criterion macros generate undocumented items
 //! Full-body solves with the mixture prior: the GAMES-105 walk (not seen in fitting), five
 //! effectors (head, hands, feet), each frame warm-started from the previous frame's solution,
 //! Levenberg-Marquardt with the 8-component prior of `data/priors/humanoid_gmm.json` (weight

@@ -636,9 +636,9 @@ fn held_out_evaluation_on_the_cmu_climb_when_present() {
 fn mixture_refuses_bad_parameters() {
     let m = nalgebra::DVector::zeros(2);
     let not_pd = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
-    assert!(Mixture::new(&[1.0], &[m.clone()], &[not_pd]).is_err());
+    assert!(Mixture::new(&[1.0], std::slice::from_ref(&m), &[not_pd]).is_err());
     let id = nalgebra::DMatrix::identity(2, 2);
-    assert!(Mixture::new(&[0.5], &[m.clone()], &[id.clone()]).is_err());
+    assert!(Mixture::new(&[0.5], std::slice::from_ref(&m), std::slice::from_ref(&id)).is_err());
     assert!(PriorTask::new(gaussian(), &walk60().model, -1.0).is_err());
     let _ = Mixture::new(&[1.0], &[m], &[id]).unwrap();
 }

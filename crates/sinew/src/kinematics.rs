@@ -186,7 +186,8 @@ pub fn anchor_base(
     let i = joint.q_index;
     let t = motion.translation.vector;
     q[i..i + 3].copy_from_slice(t.as_slice());
-    let c = motion.rotation.coords;
+    // Renormalise: repeated re-anchoring would otherwise let rounding errors grow.
+    let c = Quat::new_normalize(motion.rotation.into_inner()).coords;
     q[i + 3..i + 7].copy_from_slice(&[c[0], c[1], c[2], c[3]]);
     forward_kinematics_subtree(model, q, ws, a);
 }

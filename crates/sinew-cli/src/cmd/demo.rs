@@ -91,7 +91,7 @@ pub fn run(_args: Args, out: &mut dyn Write) -> CmdResult {
     }
     writeln!(
         out,
-        "\nmax error: the largest distance of a goal frame from its target; µs: solve time on this machine."
+        "\nmax error: the largest distance (angle) of a goal frame from its target; µs: the median solve time of {TIMED_RUNS} runs on this machine."
     )?;
     Ok(Outcome::Done)
 }
@@ -228,7 +228,7 @@ fn solve_row(loaded: &Loaded, problem: &Problem, method: Method, q0: &[Real]) ->
             position_error: Some(r.position_error),
             orientation_error: Some(r.orientation_error),
             iterations: Some(r.iterations),
-            time_us: Some(r.time.as_secs_f64() * 1e6),
+            time_us: Some(median_time_us(loaded, &problem, method, q0, r.time)),
         },
         Err(e) => Row {
             method: label,
@@ -239,6 +239,29 @@ fn solve_row(loaded: &Loaded, problem: &Problem, method: Method, q0: &[Real]) ->
             time_us: None,
         },
     }
+}
+
+/// Solves timed per table row: the median of this many solves (the first one's included) is
+/// printed, which keeps a busy machine's odd slow run out of the table.
+const TIMED_RUNS: usize = 5;
+
+/// The median solve time [µs] of `TIMED_RUNS` solves from `q0`, `first` being the first one's.
+fn median_time_us(
+    loaded: &Loaded,
+    problem: &Problem,
+    method: Method,
+    q0: &[Real],
+    first: std::time::Duration,
+) -> Real {
+    let mut times = vec![first.as_secs_f64() * 1e6];
+    for _ in 1..TIMED_RUNS {
+        let mut q = q0.to_vec();
+        if let Ok((_, _, r)) = run_method(loaded, problem, method, &mut q) {
+            times.push(r.time.as_secs_f64() * 1e6);
+        }
+    }
+    times.sort_by(Real::total_cmp);
+    times[times.len() / 2]
 }
 
 fn write_table(out: &mut dyn Write, rows: &[Row], orientation: bool) -> Result<(), CliError> {

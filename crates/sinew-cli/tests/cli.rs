@@ -1131,3 +1131,43 @@ fn panda_refusals() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn check_jacobian_reports_agreement_of_the_three_jacobians() {
+    let o = sinew(&[
+        "solve",
+        "humanoid",
+        "--base",
+        "lToeJoint_end",
+        "--goal",
+        "lWrist_end=0.5,0.5,0.5",
+        "--orient",
+        "rWrist_end=1,0,0,0",
+        "--check-jacobian",
+        "--json",
+    ]);
+    assert_eq!(code(&o), 0, "{}", stderr(&o));
+    let v = json(&o);
+    let d = v["jacobian_max_diff"]
+        .as_f64()
+        .expect("jacobian_max_diff present");
+    assert!(d.is_finite() && d < 1e-6, "{d}");
+    // Without the flag the field is absent.
+    let o = sinew(&[
+        "solve",
+        "humanoid",
+        "--goal",
+        "lWrist_end=0.5,0.75,0.5",
+        "--json",
+    ]);
+    assert!(json(&o).get("jacobian_max_diff").is_none());
+    // Human-readable output says it too.
+    let o = sinew(&[
+        "solve",
+        "panda",
+        "--goal",
+        "panda_hand_tcp=0.4,0.2,0.5",
+        "--check-jacobian",
+    ]);
+    assert!(stdout(&o).contains("dual numbers agree"), "{}", stdout(&o));
+}

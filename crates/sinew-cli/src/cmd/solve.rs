@@ -75,6 +75,10 @@ pub struct Args {
     /// Weight of the prior [m^2 per nat] (default 1e-6; file units converted by the guessed unit).
     #[arg(long = "prior-weight", value_name = "W", requires = "prior", value_parser = parse_tol)]
     pub prior_weight: Option<Real>,
+    /// Before solving, compare the goals' Jacobians at the start pose three ways (analytic,
+    /// central finite differences, dual numbers) and print the largest difference.
+    #[arg(long = "check-jacobian")]
+    pub check_jacobian: bool,
 }
 
 /// The solvers `--method` can name.
@@ -408,6 +412,9 @@ pub struct SolveJson {
     pub goals: Vec<GoalJson>,
     /// The solved pose, as in `fk --json`.
     pub joints: Vec<FramePose>,
+    /// With `--check-jacobian`: the largest difference among the three Jacobians at the start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jacobian_max_diff: Option<Real>,
 }
 
 /// One goal's result in `solve --json`.
@@ -555,6 +562,9 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         StartPose::Rest => model.neutral(),
         StartPose::Frame(n) => loaded.clip_frame(n)?,
     };
+    let jacobian_max_diff = args
+        .check_jacobian
+        .then(|| sinew::autodiff::max_jacobian_difference(model, &problem, &q));
     let (method, bias, report) = match &args.prior {
         Some(p) => crate::cmd::prior::solve_with_prior(
             &loaded,
@@ -589,6 +599,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 time_us,
                 goals,
                 joints,
+                jacobian_max_diff,
             },
         )?;
     } else {
@@ -603,6 +614,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         writeln!(out, "base        {base_name}")?;
         writeln!(out, "iterations  {}", report.iterations)?;
         writeln!(out, "time        {}", fmt_us(time_us))?;
+        if let Some(d) = jacobian_max_diff {
+            writeln!(
+                out,
+                "jacobian    analytic, finite differences and dual numbers agree to {d:.1e}"
+            )?;
+        }
         for g in &goals {
             match g {
                 GoalJson::Position {

@@ -355,14 +355,9 @@ fn edit_distance(a: &str, b: &str) -> usize {
         }
         std::mem::swap(&mut prev, &mut cur);
     }
-    // Prefer names that contain the query as a substring.
-    let contains = b
-        .iter()
-        .collect::<String>()
-        .contains(&a.iter().collect::<String>());
-    if contains && !a.is_empty() {
-        prev[b.len()].min(b.len() - a.len())
-    } else {
-        prev[b.len()]
-    }
+    // Names that contain the query (or are contained in it) come first: "Root" finds
+    // "RootJoint" before "rHip".
+    let (sa, sb): (String, String) = (a.iter().collect(), b.iter().collect());
+    let related = !a.is_empty() && (sb.contains(&sa) || sa.contains(&sb));
+    prev[b.len()] + if related { 0 } else { 1000 }
 }

@@ -1,0 +1,151 @@
+//! # sinew-view
+//!
+//! An interactive viewer for sinew: a local web server whose page draws the model with three.js
+//! (bones, joints, frames, a ground grid, an orbit camera, joint-limit arcs and cones), lets you
+//! drag any number of targets with a gizmo, pick the base joint and the method and its options,
+//! plays BVH clips with their foot contacts, and moves robot joints with sliders.
+//!
+//! ```no_run
+//! let opts = sinew_view::ViewOptions::default(); // the built-in humanoid on 127.0.0.1
+//! sinew_view::serve(&opts)?; // prints http://127.0.0.1:PORT/ and serves until killed
+//! # Ok::<(), sinew_view::ViewError>(())
+//! ```
+//!
+//! ## Where the solving runs, and why
+//!
+//! Every solve runs in sinew itself, in this process: the page sends the target state over a
+//! WebSocket ([`protocol`]) and draws the pose that comes back. The alternative, sinew compiled
+//! to WebAssembly inside the page, was not taken because:
+//!
+//! - the server already owns what a solve needs: the model files, the clips and the pose priors
+//!   are read from disk by the same loaders as the `sinew` command, with no upload step;
+//! - the protocol is testable without a browser: the tests connect with a WebSocket client from
+//!   Rust and send targets, hostile messages and floods of drag updates;
+//! - a fresh machine needs no wasm toolchain (no extra target, no wasm-bindgen): only Node.js
+//!   and npm, to bundle the page's JavaScript.
+//!
+//! The cost is a round trip per solve, which on the loopback interface is far below a frame.
+//! A drag sends updates faster than they can be answered; the server reads everything that is
+//! waiting before each solve and solves only the latest target state.
+//!
+//! ## The page
+//!
+//! The page (`web/`: `index.html`, `style.css`, `src/main.js`) is bundled by `build.rs` with
+//! esbuild from the npm packages pinned in `web/package-lock.json` (three.js and esbuild,
+//! installed by `npm ci` when `web/node_modules` is missing) and embedded in the binary. Without
+//! Node.js and npm the crate still builds; [`serve`] then fails with [`ViewError::PageMissing`].
+//!
+//! The server answers only with its own embedded files, found by exact path (`/`, `/app.js`,
+//! `/style.css`); no URL is ever turned into a file system path. It listens on 127.0.0.1 unless
+//! another host is given, and refuses WebSocket connections from pages of other origins.
+#![warn(missing_docs)]
+#![deny(unsafe_code)]
+
+mod assets;
+mod methods;
+pub mod protocol;
+mod scene;
+mod server;
+mod session;
+
+pub use scene::{BUILTINS, LoadError, Scene};
+pub use server::Server;
+
+use std::io::Write;
+use std::path::PathBuf;
+
+/// What to show and where to listen.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewOptions {
+    /// A built-in model name (`humanoid`, `panda`) or a `.bvh` / `.urdf` path. Default: the clip's
+    /// own skeleton when `clip` is given, else the built-in humanoid.
+    pub model: Option<String>,
+    /// A BVH clip to play (default: the model's own clip, if it is a BVH file).
+    pub clip: Option<PathBuf>,
+    /// A second BVH clip to show beside or over the first (e.g. an edited version).
+    pub compare: Option<PathBuf>,
+    /// Host to listen on. Default `127.0.0.1` (this machine only).
+    pub host: String,
+    /// Port; 0 picks a free one. Default 0.
+    pub port: u16,
+}
+
+impl Default for ViewOptions {
+    fn default() -> Self {
+        ViewOptions {
+            model: None,
+            clip: None,
+            compare: None,
+            host: "127.0.0.1".into(),
+            port: 0,
+        }
+    }
+}
+
+/// Why the viewer could not start.
+#[derive(Debug)]
+pub enum ViewError {
+    /// The page was not built into this binary (no Node.js or npm at build time, or the bundling
+    /// failed); the message says what is missing.
+    PageMissing(String),
+    /// The model or a clip could not be loaded.
+    Load(LoadError),
+    /// The address could not be bound.
+    Bind {
+        /// `host:port` asked for.
+        addr: String,
+        /// The system's error.
+        source: std::io::Error,
+    },
+    /// Serving failed.
+    Io(std::io::Error),
+}
+
+impl std::fmt::Display for ViewError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ViewError::PageMissing(why) => f.write_str(why),
+            ViewError::Load(e) => write!(f, "{e}"),
+            ViewError::Bind { addr, source } => write!(f, "cannot listen on {addr}: {source}"),
+            ViewError::Io(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ViewError {}
+
+/// `Ok` when this binary has the page, else what is missing (for example "Node.js and npm are
+/// needed to build the viewer's page; install them and rebuild").
+pub fn page_available() -> Result<(), String> {
+    assets::page_status().map_err(str::to_string)
+}
+
+/// Loads the model and clips, binds the address, prints the page's URL
+/// (`http://127.0.0.1:PORT/`) on its own line to standard output, and serves until the process
+/// ends.
+pub fn serve(opts: &ViewOptions) -> Result<(), ViewError> {
+    page_available().map_err(ViewError::PageMissing)?;
+    let scene = Scene::load(
+        opts.model.as_deref(),
+        opts.clip.as_deref(),
+        opts.compare.as_deref(),
+    )
+    .map_err(ViewError::Load)?;
+    let label = scene.label().to_string();
+    let joints = scene.model().joints().len();
+    let clips = scene.clip_count();
+    let server = Server::bind(scene, &opts.host, opts.port).map_err(|source| ViewError::Bind {
+        addr: format!("{}:{}", opts.host, opts.port),
+        source,
+    })?;
+    let url = server.url().map_err(ViewError::Io)?;
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{url}").map_err(ViewError::Io)?;
+    out.flush().map_err(ViewError::Io)?;
+    drop(out);
+    eprintln!(
+        "sinew view: {label} ({joints} joints, {clips} clip{}); open {url} in a browser, Ctrl-C stops",
+        if clips == 1 { "" } else { "s" }
+    );
+    server.run().map_err(ViewError::Io)
+}

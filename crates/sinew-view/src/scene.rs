@@ -1,0 +1,531 @@
+//! What the server shows: the model being solved, and the clips played beside it, each with
+//! its foot contacts found once at load time.
+
+use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Skeleton};
+use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
+use sinew::kinematics::{Workspace, forward_kinematics, joint_motion};
+use sinew::math::{Iso3, Real, Vec3};
+use sinew::model::{FrameId, JointKind, JointLimit, Model};
+use std::path::Path;
+
+/// The GAMES-105 character with its walk clip.
+const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
+
+/// The built-in models: name and what it is.
+pub const BUILTINS: &[(&str, &str)] = &[
+    (
+        "humanoid",
+        "the GAMES-105 character with its walk clip (data/bvh/games105_walk60.bvh)",
+    ),
+    (
+        "panda",
+        "the Franka Emika Panda arm and hand (data/urdf/franka_panda.urdf)",
+    ),
+];
+
+/// A contact: below this fraction of the figure's size above the floor ...
+const CONTACT_HEIGHT: Real = 0.04;
+/// ... and slower than this fraction of the figure's size per second.
+const CONTACT_SPEED: Real = 0.3;
+
+/// An error loading what the viewer shows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadError(pub String);
+
+impl std::fmt::Display for LoadError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for LoadError {}
+
+/// Which kind of file a model came from.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub(crate) enum Kind {
+    /// A BVH character (Y up).
+    Bvh,
+    /// A URDF robot (Z up).
+    Urdf,
+}
+
+/// A loaded model with the pose to start from.
+#[derive(Clone, Debug)]
+pub(crate) struct Character {
+    pub label: String,
+    pub kind: Kind,
+    pub model: Model,
+    /// The pose a session starts from (the clip's first frame, or the neutral pose).
+    pub start: Vec<Real>,
+    /// The frame held fixed by default.
+    pub base: FrameId,
+    /// Size of the start pose (largest extent of its joints) [model units].
+    pub size: Real,
+}
+
+/// A clip with the model it animates and its contacts.
+#[derive(Clone, Debug)]
+pub(crate) struct ClipTrack {
+    pub role: &'static str,
+    pub character: Character,
+    pub frames: Vec<Vec<Real>>,
+    pub frame_time: Real,
+    pub same_model: bool,
+    pub feet: Vec<FrameId>,
+    /// `contacts[frame][k]`: foot `feet[k]` in contact.
+    pub contacts: Vec<Vec<bool>>,
+}
+
+/// The model being solved and the clips shown with it.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub(crate) main: Character,
+    pub(crate) clips: Vec<ClipTrack>,
+}
+
+/// Where a model or clip comes from: a built-in name or a file.
+fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
+    if spec == "humanoid" {
+        let bvh = from_text(HUMANOID_BVH, "games105_walk60", &BvhOptions::default())
+            .map_err(|e| LoadError(format!("built-in humanoid: {e}")))?;
+        return Ok((character_of_bvh("humanoid", &bvh), Some(bvh)));
+    }
+    if spec == "panda" {
+        return Err(LoadError(
+            "the built-in 'panda' is a URDF robot, and this build has no URDF loader \
+             (sinew::io::urdf)"
+                .into(),
+        ));
+    }
+    let path = Path::new(spec);
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    if !path.exists() {
+        let names: Vec<&str> = BUILTINS.iter().map(|(n, _)| *n).collect();
+        return Err(LoadError(format!(
+            "unknown model '{spec}': no such file, and not a built-in (built-ins: {})",
+            names.join(", ")
+        )));
+    }
+    match ext.as_str() {
+        "bvh" => {
+            let bvh =
+                load_bvh(path, &BvhOptions::default()).map_err(|e| LoadError(e.to_string()))?;
+            Ok((character_of_bvh(spec, &bvh), Some(bvh)))
+        }
+        "urdf" => Err(LoadError(format!(
+            "{spec}: this build has no URDF loader (sinew::io::urdf)"
+        ))),
+        _ => Err(LoadError(format!(
+            "{spec}: not a .bvh or .urdf file (the extension decides the format)"
+        ))),
+    }
+}
+
+fn character_of_bvh(label: &str, bvh: &Bvh) -> Character {
+    let model = bvh.model.clone();
+    let start = bvh
+        .clip
+        .frames
+        .first()
+        .cloned()
+        .unwrap_or_else(|| model.neutral());
+    let base = model
+        .roots()
+        .next()
+        .map(|r| model.joint_frame(r))
+        .unwrap_or(FrameId(0));
+    let size = pose_size(&model, &start);
+    Character {
+        label: label.to_string(),
+        kind: Kind::Bvh,
+        model,
+        start,
+        base,
+        size,
+    }
+}
+
+/// A URDF robot as a character: neutral pose (clamped into the limits), base at the root link.
+#[allow(dead_code)]
+pub(crate) fn character_of_robot(label: &str, model: Model) -> Character {
+    let mut start = model.neutral();
+    model.clamp_to_limits(&mut start);
+    let base = model
+        .frames()
+        .iter()
+        .position(|f| f.joint.is_none())
+        .map(FrameId)
+        .or_else(|| model.roots().next().map(|r| model.joint_frame(r)))
+        .unwrap_or(FrameId(0));
+    let size = pose_size(&model, &start);
+    Character {
+        label: label.to_string(),
+        kind: Kind::Urdf,
+        model,
+        start,
+        base,
+        size,
+    }
+}
+
+/// Largest extent of the joints and frames of a pose, at least 1e-3.
+fn pose_size(model: &Model, q: &[Real]) -> Real {
+    let mut ws = Workspace::new(model);
+    forward_kinematics(model, q, &mut ws);
+    let mut lo = Vec3::repeat(Real::INFINITY);
+    let mut hi = Vec3::repeat(Real::NEG_INFINITY);
+    for f in 0..model.frames().len() {
+        let p = ws.frame_position(model, FrameId(f));
+        lo = lo.inf(&p);
+        hi = hi.sup(&p);
+    }
+    let d = hi - lo;
+    let s = d.x.max(d.y).max(d.z);
+    if s.is_finite() { s.max(1e-3) } else { 1.0 }
+}
+
+fn same_skeleton(a: &Model, b: &Model) -> bool {
+    a.nq() == b.nq()
+        && a.joints().len() == b.joints().len()
+        && a.joints()
+            .iter()
+            .zip(b.joints())
+            .all(|(x, y)| x.name == y.name && x.kind.nq() == y.kind.nq())
+}
+
+/// The frames whose contacts are detected: toe or foot end sites, else toe or foot joints.
+fn foot_frames(model: &Model) -> Vec<FrameId> {
+    let footish = |name: &str| {
+        let n = name.to_lowercase();
+        n.contains("toe") || n.contains("foot")
+    };
+    let nj = model.joints().len();
+    let sites: Vec<FrameId> = (nj..model.frames().len())
+        .filter(|&f| {
+            let fr = model.frame_info(FrameId(f));
+            footish(&fr.name) || fr.joint.is_some_and(|j| footish(&model.joint(j).name))
+        })
+        .map(FrameId)
+        .collect();
+    if !sites.is_empty() {
+        return sites;
+    }
+    // Joints named like feet that have no child named like feet (the lowest ones).
+    (0..nj)
+        .filter(|&j| footish(&model.joints()[j].name))
+        .filter(|&j| {
+            !model.joints()[j + 1..model.subtree_end(sinew::model::JointId(j))]
+                .iter()
+                .any(|c| footish(&c.name))
+        })
+        .map(FrameId)
+        .collect()
+}
+
+/// `contacts[frame][k]` of each foot `k`: below the height threshold above the clip's lowest
+/// foot point, and slower than the speed threshold (central differences).
+fn detect_contacts(
+    model: &Model,
+    frames: &[Vec<Real>],
+    frame_time: Real,
+    feet: &[FrameId],
+    rule: &ContactRule,
+    up: usize,
+) -> Vec<Vec<bool>> {
+    let mut ws = Workspace::new(model);
+    let pos: Vec<Vec<Vec3>> = frames
+        .iter()
+        .map(|q| {
+            forward_kinematics(model, q, &mut ws);
+            feet.iter().map(|&f| ws.frame_position(model, f)).collect()
+        })
+        .collect();
+    let floor = pos
+        .iter()
+        .flatten()
+        .map(|p| p[up])
+        .fold(Real::INFINITY, Real::min);
+    let dt = if frame_time > 0.0 { frame_time } else { 1.0 };
+    let n = pos.len();
+    (0..n)
+        .map(|t| {
+            (0..feet.len())
+                .map(|k| {
+                    let (a, b) = (t.saturating_sub(1), (t + 1).min(n - 1));
+                    let speed = if b > a {
+                        (pos[b][k] - pos[a][k]).norm() / ((b - a) as Real * dt)
+                    } else {
+                        0.0
+                    };
+                    pos[t][k][up] - floor <= rule.height && speed <= rule.speed
+                })
+                .collect()
+        })
+        .collect()
+}
+
+impl Scene {
+    /// Loads the model to solve (`model`: a built-in name or a `.bvh` / `.urdf` path; default
+    /// the built-in humanoid, or the clip's own skeleton when only `clip` is given), the clip to
+    /// play (default: the model's own clip) and a clip to compare with it.
+    pub fn load(
+        model: Option<&str>,
+        clip: Option<&Path>,
+        compare: Option<&Path>,
+    ) -> Result<Scene, LoadError> {
+        let clip_src = match clip {
+            Some(p) => Some(load_clip_file(p)?),
+            None => None,
+        };
+        let (main, own) = match (model, &clip_src) {
+            (Some(spec), _) => load_source(spec)?,
+            (None, Some((c, _))) => (c.clone(), None),
+            (None, None) => load_source("humanoid")?,
+        };
+        let mut clips = Vec::new();
+        let first = match (clip_src, own) {
+            (Some((c, bvh)), _) => Some((c, bvh)),
+            (None, Some(bvh)) if !bvh.clip.frames.is_empty() => Some((main.clone(), bvh)),
+            _ => None,
+        };
+        if let Some((c, bvh)) = first {
+            clips.push(track("clip", &main, c, bvh));
+        }
+        if let Some(p) = compare {
+            let (c, bvh) = load_clip_file(p)?;
+            clips.push(track("compare", &main, c, bvh));
+        }
+        Ok(Scene { main, clips })
+    }
+
+    /// Like [`Scene::load`], with an already loaded robot model as the model to solve.
+    pub fn with_robot(label: &str, model: Model) -> Scene {
+        Scene {
+            main: character_of_robot(label, model),
+            clips: Vec::new(),
+        }
+    }
+
+    /// The model being solved.
+    pub fn model(&self) -> &Model {
+        &self.main.model
+    }
+
+    /// What the user named: the built-in name or the path.
+    pub fn label(&self) -> &str {
+        &self.main.label
+    }
+
+    /// Number of clips (the main clip, then a compared one).
+    pub fn clip_count(&self) -> usize {
+        self.clips.len()
+    }
+
+    /// The contact rule for a figure of `size`.
+    pub(crate) fn contact_rule(size: Real) -> ContactRule {
+        ContactRule {
+            height: CONTACT_HEIGHT * size,
+            speed: CONTACT_SPEED * size,
+        }
+    }
+
+    /// The up axis of the main model: `y` for BVH, `z` for URDF.
+    pub(crate) fn up(&self) -> &'static str {
+        match self.main.kind {
+            Kind::Bvh => "y",
+            Kind::Urdf => "z",
+        }
+    }
+
+    /// The clip descriptions of the `model` reply.
+    pub(crate) fn clip_infos(&self) -> Vec<ClipInfo> {
+        self.clips
+            .iter()
+            .map(|c| ClipInfo {
+                role: c.role.to_string(),
+                label: c.character.label.clone(),
+                frames: c.frames.len(),
+                frame_time: c.frame_time,
+                skeleton: skeleton(&c.character.model),
+                same_model: c.same_model,
+                feet: c
+                    .feet
+                    .iter()
+                    .map(|&f| c.character.model.frame_info(f).name.clone())
+                    .collect(),
+            })
+            .collect()
+    }
+}
+
+fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {
+    let is_bvh = p
+        .extension()
+        .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("bvh"));
+    if !is_bvh {
+        return Err(LoadError(format!(
+            "{}: a clip must be a .bvh file",
+            p.display()
+        )));
+    }
+    let bvh = load_bvh(p, &BvhOptions::default()).map_err(|e| LoadError(e.to_string()))?;
+    if bvh.clip.frames.is_empty() {
+        return Err(LoadError(format!(
+            "{}: the clip has no frames",
+            p.display()
+        )));
+    }
+    let label = p
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| p.display().to_string());
+    Ok((character_of_bvh(&label, &bvh), bvh))
+}
+
+fn track(role: &'static str, main: &Character, c: Character, bvh: Bvh) -> ClipTrack {
+    let feet = foot_frames(&c.model);
+    let rule = Scene::contact_rule(c.size);
+    let contacts = detect_contacts(
+        &c.model,
+        &bvh.clip.frames,
+        bvh.clip.frame_time,
+        &feet,
+        &rule,
+        1,
+    );
+    ClipTrack {
+        role,
+        same_model: same_skeleton(&main.model, &c.model),
+        frames: bvh.clip.frames,
+        frame_time: bvh.clip.frame_time,
+        feet,
+        contacts,
+        character: c,
+    }
+}
+
+fn v3(v: &Vec3) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+fn iso7(x: &Iso3) -> [f64; 7] {
+    let t = x.translation.vector;
+    let r = x.rotation.coords;
+    [t.x, t.y, t.z, r[0], r[1], r[2], r[3]]
+}
+
+/// The skeleton description of a model.
+pub(crate) fn skeleton(model: &Model) -> Skeleton {
+    let joints = model
+        .joints()
+        .iter()
+        .map(|j| JointInfo {
+            name: j.name.clone(),
+            parent: j.parent.map(|p| p.0),
+            kind: j.kind.name().to_string(),
+            axis: match &j.kind {
+                JointKind::Revolute { axis } | JointKind::Prismatic { axis } => {
+                    Some(v3(&axis.into_inner()))
+                }
+                _ => None,
+            },
+            q_index: j.q_index,
+            limit: match &j.limit {
+                JointLimit::None => None,
+                JointLimit::Range { lower, upper } => Some(LimitInfo::Range {
+                    lower: *lower,
+                    upper: *upper,
+                }),
+                JointLimit::SwingTwist {
+                    axis,
+                    swing,
+                    twist_min,
+                    twist_max,
+                } => Some(LimitInfo::SwingTwist {
+                    axis: v3(&axis.into_inner()),
+                    swing: *swing,
+                    twist_min: *twist_min,
+                    twist_max: *twist_max,
+                }),
+            },
+        })
+        .collect();
+    let nj = model.joints().len();
+    let frames = model.frames()[nj..]
+        .iter()
+        .map(|f| FrameInfo {
+            name: f.name.clone(),
+            joint: f.joint.map(|j| j.0),
+        })
+        .collect();
+    Skeleton {
+        name: model.name().to_string(),
+        joints,
+        frames,
+    }
+}
+
+/// The pose of `q` (forward kinematics into `ws`).
+pub(crate) fn pose(model: &Model, q: &[Real], ws: &mut Workspace) -> Pose {
+    forward_kinematics(model, q, ws);
+    let nj = model.joints().len();
+    let joints = ws.world_from_joint.iter().map(iso7).collect();
+    let frames = (nj..model.frames().len())
+        .map(|f| iso7(&ws.frame_pose(model, FrameId(f))))
+        .collect();
+    let placements = model
+        .joints()
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            if j.limit == JointLimit::None {
+                return None;
+            }
+            let motion = joint_motion(&j.kind, &q[j.q_index..]);
+            Some(iso7(&(ws.world_from_joint[i] * motion.inverse())))
+        })
+        .collect();
+    Pose {
+        joints,
+        frames,
+        placements,
+        q: q.to_vec(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn humanoid_has_feet_with_contacts_in_its_walk() {
+        let scene = Scene::load(None, None, None).unwrap();
+        assert_eq!(scene.clips.len(), 1);
+        let c = &scene.clips[0];
+        assert!(c.same_model);
+        let names: Vec<&str> = c
+            .feet
+            .iter()
+            .map(|&f| c.character.model.frame_info(f).name.as_str())
+            .collect();
+        assert_eq!(names, ["lToeJoint_end", "rToeJoint_end"], "{names:?}");
+        // A walk plants each foot for a good part of the clip, and not always.
+        for k in 0..2 {
+            let n = c.contacts.iter().filter(|f| f[k]).count();
+            assert!(
+                n > c.frames.len() / 5 && n < c.frames.len() * 4 / 5,
+                "{k}: {n}"
+            );
+        }
+        assert!((scene.main.size - 1.7).abs() < 0.5, "{}", scene.main.size);
+    }
+
+    #[test]
+    fn unknown_model_lists_builtins() {
+        let e = Scene::load(Some("nope"), None, None).unwrap_err();
+        assert!(e.0.contains("humanoid"), "{e}");
+    }
+}

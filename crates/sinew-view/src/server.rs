@@ -1,0 +1,365 @@
+//! The HTTP server on `std::net`: one thread per connection, the embedded page, and the
+//! WebSocket at `/ws`.
+
+use crate::assets;
+use crate::protocol::{MAX_MESSAGE_BYTES, Refusal, parse_request};
+use crate::scene::Scene;
+use crate::session::{Batch, Session};
+use std::io::{self, Read, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream, ToSocketAddrs};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+use tungstenite::protocol::frame::coding::CloseCode;
+use tungstenite::protocol::{CloseFrame, Role, WebSocketConfig};
+use tungstenite::{Message, WebSocket};
+
+/// Largest request head (request line and headers) read [bytes].
+const MAX_HEAD_BYTES: usize = 16 * 1024;
+/// Most connections served at once; more are answered 503.
+const MAX_CONNECTIONS: usize = 64;
+/// Most messages read in one batch before the batch is answered.
+const MAX_BATCH: usize = 4096;
+/// How long a client may take to send its request head.
+const HEAD_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long a write to a client may block.
+const WRITE_TIMEOUT: Duration = Duration::from_secs(10);
+
+/// A bound server, ready to run.
+pub struct Server {
+    listener: TcpListener,
+    scene: Arc<Scene>,
+    active: Arc<AtomicUsize>,
+}
+
+impl Server {
+    /// Binds `host:port` (port 0 picks a free port) for `scene`.
+    pub fn bind(scene: Scene, host: &str, port: u16) -> io::Result<Server> {
+        let addrs: Vec<SocketAddr> = (host, port).to_socket_addrs()?.collect();
+        let listener = TcpListener::bind(&addrs[..])?;
+        Ok(Server {
+            listener,
+            scene: Arc::new(scene),
+            active: Arc::new(AtomicUsize::new(0)),
+        })
+    }
+
+    /// The address it listens on.
+    pub fn local_addr(&self) -> io::Result<SocketAddr> {
+        self.listener.local_addr()
+    }
+
+    /// The page's URL, `http://HOST:PORT/`.
+    pub fn url(&self) -> io::Result<String> {
+        Ok(format!("http://{}/", self.local_addr()?))
+    }
+
+    /// Serves until the process ends: each connection on its own thread.
+    pub fn run(self) -> io::Result<()> {
+        for stream in self.listener.incoming() {
+            let stream = match stream {
+                Ok(s) => s,
+                // A connection that failed before it was accepted: keep serving.
+                Err(_) => continue,
+            };
+            let scene = Arc::clone(&self.scene);
+            let active = Arc::clone(&self.active);
+            if active.fetch_add(1, Ordering::SeqCst) >= MAX_CONNECTIONS {
+                active.fetch_sub(1, Ordering::SeqCst);
+                let mut stream = stream;
+                let _ = respond(
+                    &mut stream,
+                    503,
+                    "text/plain",
+                    b"too many connections\n",
+                    false,
+                );
+                continue;
+            }
+            let spawned = std::thread::Builder::new()
+                .name("sinew-view-conn".into())
+                .spawn(move || {
+                    let _ = connection(stream, scene);
+                    active.fetch_sub(1, Ordering::SeqCst);
+                });
+            if spawned.is_err() {
+                self.active.fetch_sub(1, Ordering::SeqCst);
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs the server on a thread of its own.
+    pub fn spawn(self) -> std::thread::JoinHandle<io::Result<()>> {
+        std::thread::spawn(move || self.run())
+    }
+}
+
+fn status_text(code: u16) -> &'static str {
+    match code {
+        200 => "OK",
+        400 => "Bad Request",
+        403 => "Forbidden",
+        404 => "Not Found",
+        405 => "Method Not Allowed",
+        426 => "Upgrade Required",
+        431 => "Request Header Fields Too Large",
+        503 => "Service Unavailable",
+        _ => "Error",
+    }
+}
+
+fn respond(
+    stream: &mut TcpStream,
+    code: u16,
+    mime: &str,
+    body: &[u8],
+    head_only: bool,
+) -> io::Result<()> {
+    let head = format!(
+        "HTTP/1.1 {code} {}\r\nContent-Type: {mime}\r\nContent-Length: {}\r\n\
+         Cache-Control: no-store\r\nX-Content-Type-Options: nosniff\r\n\
+         Referrer-Policy: no-referrer\r\nConnection: close\r\n\r\n",
+        status_text(code),
+        body.len()
+    );
+    stream.write_all(head.as_bytes())?;
+    if !head_only {
+        stream.write_all(body)?;
+    }
+    stream.flush()
+}
+
+/// Reads the request head; returns it and any bytes read past it.
+fn read_head(stream: &mut TcpStream) -> io::Result<Option<(Vec<u8>, Vec<u8>)>> {
+    let mut buf = Vec::with_capacity(1024);
+    let mut chunk = [0u8; 1024];
+    loop {
+        let n = stream.read(&mut chunk)?;
+        if n == 0 {
+            return Ok(None);
+        }
+        let start = buf.len().saturating_sub(3);
+        buf.extend_from_slice(&chunk[..n]);
+        if let Some(i) = buf[start..].windows(4).position(|w| w == b"\r\n\r\n") {
+            let end = start + i + 4;
+            let rest = buf.split_off(end);
+            return Ok(Some((buf, rest)));
+        }
+        if buf.len() > MAX_HEAD_BYTES {
+            return Err(io::Error::new(io::ErrorKind::InvalidData, "head too large"));
+        }
+    }
+}
+
+fn header<'a>(req: &'a httparse::Request, name: &str) -> Option<&'a str> {
+    req.headers
+        .iter()
+        .find(|h| h.name.eq_ignore_ascii_case(name))
+        .and_then(|h| std::str::from_utf8(h.value).ok())
+        .map(str::trim)
+}
+
+fn has_token(value: Option<&str>, token: &str) -> bool {
+    value.is_some_and(|v| v.split(',').any(|t| t.trim().eq_ignore_ascii_case(token)))
+}
+
+fn connection(mut stream: TcpStream, scene: Arc<Scene>) -> io::Result<()> {
+    stream.set_read_timeout(Some(HEAD_TIMEOUT))?;
+    stream.set_write_timeout(Some(WRITE_TIMEOUT))?;
+    let (head, rest) = match read_head(&mut stream) {
+        Ok(Some(x)) => x,
+        Ok(None) => return Ok(()),
+        Err(e) if e.kind() == io::ErrorKind::InvalidData => {
+            return respond(
+                &mut stream,
+                431,
+                "text/plain",
+                b"request head too large\n",
+                false,
+            );
+        }
+        Err(e) => return Err(e),
+    };
+    let mut headers = [httparse::EMPTY_HEADER; 64];
+    let mut req = httparse::Request::new(&mut headers);
+    match req.parse(&head) {
+        Ok(httparse::Status::Complete(_)) => {}
+        _ => return respond(&mut stream, 400, "text/plain", b"bad request\n", false),
+    }
+    let method = req.method.unwrap_or("");
+    let target = req.path.unwrap_or("");
+    let path = target.split(['?', '#']).next().unwrap_or("");
+    let head_only = method == "HEAD";
+    if method != "GET" && !head_only {
+        return respond(
+            &mut stream,
+            405,
+            "text/plain",
+            b"method not allowed\n",
+            false,
+        );
+    }
+    if path == "/ws" {
+        return websocket(stream, &req, rest, scene);
+    }
+    match assets::find(path) {
+        Some(a) => {
+            if a.path == "/" || a.path == "/index.html" {
+                if let Err(why) = assets::page_status() {
+                    let body = format!(
+                        "<!doctype html><meta charset=utf-8><title>sinew view</title><p>{}</p>\n",
+                        html_escape(why)
+                    );
+                    return respond(
+                        &mut stream,
+                        503,
+                        "text/html; charset=utf-8",
+                        body.as_bytes(),
+                        head_only,
+                    );
+                }
+            }
+            respond(&mut stream, 200, a.mime, a.body, head_only)
+        }
+        None => respond(&mut stream, 404, "text/plain", b"not found\n", head_only),
+    }
+}
+
+fn html_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+/// Completes the WebSocket handshake and runs the session.
+fn websocket(
+    mut stream: TcpStream,
+    req: &httparse::Request,
+    rest: Vec<u8>,
+    scene: Arc<Scene>,
+) -> io::Result<()> {
+    let upgrade = header(req, "Upgrade").is_some_and(|u| u.eq_ignore_ascii_case("websocket"));
+    let connection = has_token(header(req, "Connection"), "upgrade");
+    let version = header(req, "Sec-WebSocket-Version") == Some("13");
+    let key = header(req, "Sec-WebSocket-Key").filter(|k| !k.is_empty());
+    let (true, true, true, Some(key)) = (upgrade, connection, version, key) else {
+        return respond(
+            &mut stream,
+            426,
+            "text/plain",
+            b"a WebSocket upgrade is needed here\n",
+            false,
+        );
+    };
+    // A page from another site must not drive this server: a browser always sends Origin,
+    // and it must name this host.
+    if let Some(origin) = header(req, "Origin") {
+        let host = header(req, "Host").unwrap_or("");
+        if origin != format!("http://{host}") {
+            return respond(
+                &mut stream,
+                403,
+                "text/plain",
+                b"cross-origin WebSocket refused\n",
+                false,
+            );
+        }
+    }
+    let accept = tungstenite::handshake::derive_accept_key(key.as_bytes());
+    let head = format!(
+        "HTTP/1.1 101 Switching Protocols\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
+         Sec-WebSocket-Accept: {accept}\r\n\r\n"
+    );
+    stream.write_all(head.as_bytes())?;
+    stream.flush()?;
+    stream.set_read_timeout(None)?;
+    stream.set_nodelay(true)?;
+    let config = WebSocketConfig::default()
+        .max_message_size(Some(MAX_MESSAGE_BYTES))
+        .max_frame_size(Some(MAX_MESSAGE_BYTES));
+    let mut ws = WebSocket::from_partially_read(stream, rest, Role::Server, Some(config));
+    run_session(&mut ws, Session::new(scene));
+    Ok(())
+}
+
+/// What a read gave.
+enum Got {
+    /// A message to answer was added to the batch, or a control frame was handled.
+    Some,
+    /// Nothing more is waiting.
+    Empty,
+    /// The connection is over.
+    Closed,
+}
+
+fn read_into(ws: &mut WebSocket<TcpStream>, session: &mut Session, batch: &mut Batch) -> Got {
+    match ws.read() {
+        Ok(Message::Text(t)) => {
+            session.push(batch, parse_request(t.as_str()));
+            Got::Some
+        }
+        Ok(Message::Binary(_)) => {
+            session.push(
+                batch,
+                Err((
+                    None,
+                    Refusal::new("binary messages are not accepted; send JSON text"),
+                )),
+            );
+            Got::Some
+        }
+        Ok(Message::Close(_)) => Got::Closed,
+        Ok(_) => Got::Some,
+        Err(tungstenite::Error::Io(e)) if e.kind() == io::ErrorKind::WouldBlock => Got::Empty,
+        Err(tungstenite::Error::Capacity(_)) => {
+            let _ = ws.close(Some(CloseFrame {
+                code: CloseCode::Size,
+                reason: format!("messages are limited to {MAX_MESSAGE_BYTES} bytes").into(),
+            }));
+            let _ = ws.flush();
+            Got::Closed
+        }
+        Err(_) => Got::Closed,
+    }
+}
+
+/// Reads a message (waiting for it), then every message already waiting, answers the batch,
+/// and repeats.
+fn run_session(ws: &mut WebSocket<TcpStream>, mut session: Session) {
+    loop {
+        let mut batch = Batch::default();
+        let mut closed = match read_into(ws, &mut session, &mut batch) {
+            Got::Closed => true,
+            Got::Some | Got::Empty => false,
+        };
+        if !closed && ws.get_ref().set_nonblocking(true).is_ok() {
+            for _ in 1..MAX_BATCH {
+                match read_into(ws, &mut session, &mut batch) {
+                    Got::Some => {}
+                    Got::Empty => break,
+                    Got::Closed => {
+                        closed = true;
+                        break;
+                    }
+                }
+            }
+            if ws.get_ref().set_nonblocking(false).is_err() {
+                return;
+            }
+        }
+        for reply in session.finish(batch) {
+            let text = match serde_json::to_string(&reply) {
+                Ok(t) => t,
+                Err(_) => continue,
+            };
+            if ws.send(Message::text(text)).is_err() {
+                return;
+            }
+        }
+        if closed {
+            let _ = ws.flush();
+            return;
+        }
+    }
+}

@@ -1,0 +1,3 @@
+//! The subcommands, one module each: an `Args` type (clap) and `run`.
+
+pub mod view;

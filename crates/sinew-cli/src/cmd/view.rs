@@ -1,0 +1,44 @@
+//! `sinew view [MODEL]`: the interactive viewer in a browser (see the `sinew-view` crate).
+
+use crate::{CliError, CmdResult, Outcome};
+use sinew_view::{ViewError, ViewOptions};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Open the interactive viewer: a local web page that solves in sinew as you drag targets.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A built-in model (humanoid, panda) or a path to a .bvh or .urdf file [default: humanoid,
+    /// or the clip's skeleton].
+    #[arg(value_name = "MODEL")]
+    pub model: Option<String>,
+    /// A BVH clip to play (default: the model's own clip).
+    #[arg(long, value_name = "FILE.bvh")]
+    pub clip: Option<PathBuf>,
+    /// A second BVH clip to show beside or over the first (e.g. after an edit).
+    #[arg(long, value_name = "FILE.bvh")]
+    pub compare: Option<PathBuf>,
+    /// Port to listen on; 0 picks a free one (the URL is printed).
+    #[arg(long, default_value_t = 8088)]
+    pub port: u16,
+    /// Host to listen on. Only 127.0.0.1 (this machine) unless given.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub host: String,
+}
+
+/// Starts the server and serves until the process is stopped.
+pub fn run(args: Args, _out: &mut dyn Write) -> CmdResult {
+    let opts = ViewOptions {
+        model: args.model,
+        clip: args.clip,
+        compare: args.compare,
+        host: args.host,
+        port: args.port,
+    };
+    match sinew_view::serve(&opts) {
+        Ok(()) => Ok(Outcome::Done),
+        Err(ViewError::PageMissing(why)) => Err(CliError::input(why)),
+        Err(ViewError::Load(e)) => Err(CliError::input(e.to_string())),
+        Err(e) => Err(CliError::other(e.to_string())),
+    }
+}

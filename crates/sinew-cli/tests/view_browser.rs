@@ -1,0 +1,145 @@
+//! `sinew view` in a real browser: starts the built `sinew view humanoid --port 0`, then runs
+//! `crates/sinew-view/web/test/browser.mjs` (Playwright driving Debian's headless Chromium),
+//! which drags a target with the mouse, checks the solve, switches the method, checks for
+//! console errors and saves `docs/viewer.png`.
+//!
+//! Installs what it needs when missing: Debian's `chromium` (`apt-get`, as root) and the page's
+//! npm packages (`npm ci`). Without them it fails with a message saying what is missing, unless
+//! `SINEW_SKIP_BROWSER=1` is set.
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+/// Kills the server when the test ends, however it ends.
+struct Server(Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn runs(program: &str, args: &[&str]) -> bool {
+    Command::new(program)
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success())
+}
+
+fn skip_hint() -> &'static str {
+    "set SINEW_SKIP_BROWSER=1 to skip this test"
+}
+
+fn ensure_chromium() {
+    if Path::new(CHROMIUM).exists() {
+        return;
+    }
+    if !runs("apt-get", &["--version"]) {
+        panic!(
+            "{CHROMIUM} is missing and apt-get is not available to install Debian's chromium; \
+             install Chromium at {CHROMIUM}, or {}",
+            skip_hint()
+        );
+    }
+    eprintln!("installing Debian's chromium (apt-get update && apt-get install -y chromium)");
+    let ok = runs("apt-get", &["update", "-qq"])
+        && Command::new("apt-get")
+            .args(["install", "-y", "-qq", "chromium"])
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .status()
+            .is_ok_and(|s| s.success());
+    if !ok || !Path::new(CHROMIUM).exists() {
+        panic!(
+            "could not install Debian's chromium with apt-get (root is needed); install it, or {}",
+            skip_hint()
+        );
+    }
+}
+
+fn ensure_node_modules(web: &Path) {
+    if !runs("node", &["--version"]) || !runs("npm", &["--version"]) {
+        panic!(
+            "Node.js and npm are needed for the browser test (and to build the viewer's page); \
+             install them, or {}",
+            skip_hint()
+        );
+    }
+    if web.join("node_modules").join("playwright-core").is_dir() {
+        return;
+    }
+    eprintln!("running npm ci in {}", web.display());
+    let ok = Command::new("npm")
+        .args(["ci", "--no-audit", "--no-fund", "--loglevel=error"])
+        .current_dir(web)
+        .status()
+        .is_ok_and(|s| s.success());
+    assert!(ok, "npm ci failed in {}; {}", web.display(), skip_hint());
+}
+
+#[test]
+fn the_viewer_works_in_a_real_browser() {
+    if std::env::var("SINEW_SKIP_BROWSER").as_deref() == Ok("1") {
+        eprintln!("browser test skipped: SINEW_SKIP_BROWSER=1");
+        return;
+    }
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let repo = manifest.join("../..");
+    let web = repo.join("crates/sinew-view/web");
+    ensure_chromium();
+    ensure_node_modules(&web);
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(["view", "humanoid", "--port", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start sinew view");
+    let stdout = child.stdout.take().expect("stdout");
+    let mut stderr = child.stderr.take().expect("stderr");
+    let server = Server(child);
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = BufReader::new(stdout).read_line(&mut line);
+        let _ = tx.send(line);
+    });
+    let url = rx
+        .recv_timeout(Duration::from_secs(60))
+        .unwrap_or_default()
+        .trim()
+        .to_string();
+    if !url.starts_with("http://127.0.0.1:") {
+        drop(server);
+        let mut err = String::new();
+        let _ = stderr.read_to_string(&mut err);
+        panic!("`sinew view humanoid --port 0` printed no URL (got '{url}'): {err}");
+    }
+
+    let docs = repo.join("docs");
+    std::fs::create_dir_all(&docs).expect("create docs/");
+    let shot = docs.join("viewer.png");
+    let out = Command::new("node")
+        .arg("test/browser.mjs")
+        .arg(&url)
+        .arg(&shot)
+        .current_dir(&web)
+        .output()
+        .expect("run node");
+    drop(server);
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    eprintln!("{text}");
+    assert!(out.status.success(), "the browser test failed:\n{text}");
+    assert!(shot.exists(), "no screenshot at {}", shot.display());
+}

@@ -1,0 +1,144 @@
+// End-to-end test of the viewer's page in headless Chromium.
+//
+// Usage: node test/browser.mjs URL SCREENSHOT.png
+//
+// Opens the page served by `sinew view humanoid`, clicks a joint, adds a target on it, drags
+// the target's gizmo with synthetic mouse events, checks that the server's solve moved the
+// effector onto the target, switches the method and checks that it still converges, checks
+// that the page logged no console errors, and saves a screenshot. Exits non-zero on failure.
+import { chromium } from 'playwright-core';
+import { mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+
+const [url, shot] = process.argv.slice(2);
+if (!url || !shot) {
+  console.error('usage: node test/browser.mjs URL SCREENSHOT.png');
+  process.exit(2);
+}
+const executablePath = process.env.CHROMIUM ?? '/usr/bin/chromium';
+const profile = mkdtempSync(join(tmpdir(), 'sinew-view-chromium-'));
+const consoleErrors = [];
+let browser;
+
+function fail(msg) {
+  throw new Error(msg);
+}
+
+function dist(a, b) {
+  return Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+}
+
+async function waitSettled(page, what) {
+  await page.waitForFunction(() => window.__sinew && window.__sinew.settled(), null, { timeout: 15000 })
+    .catch(() => fail(`no solve reply after ${what}`));
+  return page.evaluate(() => window.__sinew.state.last);
+}
+
+async function drag(page, from, dx, dy, steps) {
+  await page.mouse.move(from.x, from.y);
+  await page.mouse.move(from.x + 1, from.y + 1);
+  await page.mouse.down();
+  for (let i = 1; i <= steps; i++) {
+    await page.mouse.move(from.x + (dx * i) / steps, from.y + (dy * i) / steps);
+    await page.waitForTimeout(16);
+  }
+  await page.mouse.up();
+}
+
+async function main() {
+  // A fresh profile directory (Playwright passes it as --user-data-dir).
+  browser = await chromium.launchPersistentContext(profile, {
+    executablePath,
+    headless: true,
+    viewport: { width: 1360, height: 900 },
+    args: [
+      '--headless',
+      '--no-sandbox',
+      '--disable-gpu',
+      '--use-gl=angle',
+      '--use-angle=swiftshader',
+      '--enable-unsafe-swiftshader',
+      '--disable-background-networking',
+      '--disable-component-update',
+      '--disable-sync',
+      '--no-first-run',
+      '--disable-quic',
+    ],
+  });
+  const page = browser.pages()[0] ?? (await browser.newPage());
+  page.on('console', (m) => {
+    if (m.type() === 'error') consoleErrors.push(m.text());
+  });
+  page.on('pageerror', (e) => consoleErrors.push(`page error: ${e.message}`));
+  await page.goto(url);
+  await page.waitForFunction(() => window.__sinew && window.__sinew.state.ready, null, { timeout: 20000 })
+    .catch(() => fail('the page did not load the model'));
+
+  // Click the left wrist to select it, then add a target on it with the button.
+  const joint = 'lWrist';
+  const p = await page.evaluate((n) => window.__sinew.screenOf(n), joint);
+  if (!p) fail(`no joint ${joint} on the page`);
+  await page.mouse.click(p.x, p.y);
+  const picked = await page.$eval('#target-frame', (s) => s.value);
+  if (picked !== joint) fail(`clicking the joint selected '${picked}', not '${joint}'`);
+  await page.click('#add-target');
+  let last = await waitSettled(page, 'adding a target');
+  if (last.status !== 'converged') fail(`a target on the effector itself did not converge: ${last.status}`);
+  const start = await page.evaluate(() => window.__sinew.targetPosition(0));
+
+  // Drag the gizmo's centre handle (it moves in the view plane).
+  const t = await page.evaluate(() => window.__sinew.targetScreen(0));
+  await drag(page, t, 70, -50, 25);
+  last = await waitSettled(page, 'the drag');
+  const target = await page.evaluate(() => window.__sinew.targetPosition(0));
+  const moved = dist(start, target);
+  if (moved < 0.05) fail(`the drag moved the target by only ${moved.toFixed(4)} (start ${start}, now ${target})`);
+  const tol = await page.evaluate(() => window.__sinew.state.model.options.tolerance);
+  const reached = last.targets[0];
+  const off = dist(reached.position, target);
+  if (last.status !== 'converged' || off > 2 * tol) {
+    fail(`after the drag: status ${last.status}, effector ${reached.position} is ${off} from the target ${target}`);
+  }
+  const solves = last.stats.solves;
+  console.log(`drag: target moved ${moved.toFixed(3)}, ${last.method} ${last.status} in ${last.iterations} iterations, error ${last.position_error.toExponential(2)}, ${solves} solves for ${last.stats.messages} messages`);
+
+  // Switch the method: the reply says the new method and still converges.
+  await page.selectOption('#method', 'lm');
+  last = await waitSettled(page, 'switching the method');
+  if (last.method !== 'lm') fail(`the reply's method is ${last.method}, not lm`);
+  if (last.status !== 'converged') fail(`lm: ${last.status}`);
+  // Drag once more with the new method.
+  const t2 = await page.evaluate(() => window.__sinew.targetScreen(0));
+  await drag(page, t2, -40, 30, 15);
+  last = await waitSettled(page, 'the second drag');
+  const target2 = await page.evaluate(() => window.__sinew.targetPosition(0));
+  const off2 = dist(last.targets[0].position, target2);
+  if (last.method !== 'lm' || last.status !== 'converged' || off2 > 2 * tol) {
+    fail(`after the second drag: ${last.method} ${last.status}, effector ${off2} from the target`);
+  }
+  console.log(`lm: ${last.status} in ${last.iterations} iterations, error ${last.position_error.toExponential(2)}`);
+
+  // The plot has the replayed trace of the last solve.
+  await page.waitForFunction(() => window.__sinew.state.last.trace.length > 1, null, { timeout: 5000 })
+    .catch(() => {});
+  await page.evaluate(() => document.querySelector('#show-limits').click());
+  await page.waitForTimeout(300);
+  await page.screenshot({ path: shot });
+
+  if (consoleErrors.length) fail(`console errors:\n  ${consoleErrors.join('\n  ')}`);
+  const serverErrors = await page.evaluate(() => window.__sinew.state.errors);
+  if (serverErrors.length) fail(`the server refused requests: ${JSON.stringify(serverErrors)}`);
+  console.log(`screenshot: ${shot}`);
+}
+
+try {
+  await main();
+  console.log('browser test passed');
+} catch (e) {
+  console.error(`browser test failed: ${e.message}`);
+  process.exitCode = 1;
+} finally {
+  if (browser) await browser.close().catch(() => {});
+  rmSync(profile, { recursive: true, force: true });
+}

@@ -2,7 +2,10 @@
 
 use crate::protocol::{MethodInfo, Refusal};
 use sinew::math::Real;
+use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmSolver;
+use sinew::solver::ccd::Ccd;
+use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{Differential, Solver, StepRule};
 
 /// Solver options after validation.
@@ -23,6 +26,12 @@ enum Make {
     Differential(&'static str),
     /// The robot-arm pose solver.
     Arm,
+    /// Analytic two-bone IK.
+    TwoBone,
+    /// Cyclic coordinate descent.
+    Ccd,
+    /// FABRIK.
+    Fabrik,
     /// Not in this build.
     Missing,
 }
@@ -42,23 +51,23 @@ const METHODS: &[Entry] = &[
     Entry {
         id: "two-bone",
         label: "Two-bone (analytic)",
-        make: Make::Missing,
-        note: "not in this build: needs sinew::solver::analytic",
-        options: &[],
+        make: Make::TwoBone,
+        note: "one position goal on a limb of two bones: put the base on the joint above the limb (clavicle, pelvis)",
+        options: &["tolerance"],
     },
     Entry {
         id: "ccd",
         label: "CCD",
-        make: Make::Missing,
-        note: "not in this build: needs sinew::solver::ccd",
-        options: &[],
+        make: Make::Ccd,
+        note: "position and pose goals; one joint at a time",
+        options: TOL,
     },
     Entry {
         id: "fabrik",
         label: "FABRIK",
-        make: Make::Missing,
-        note: "not in this build: needs sinew::solver::fabrik",
-        options: &[],
+        make: Make::Fabrik,
+        note: "position goals; joint positions moved along the chain, then turned into angles",
+        options: TOL,
     },
     Entry {
         id: "jt",
@@ -156,9 +165,13 @@ pub(crate) fn list() -> Vec<MethodInfo> {
 /// True when the method's iterations can be replayed one count at a time (it honours
 /// `max_iterations` exactly and restarts nothing on a clock).
 pub(crate) fn replayable(id: &str) -> bool {
-    METHODS
-        .iter()
-        .any(|m| m.id == id && matches!(m.make, Make::Differential(_)))
+    METHODS.iter().any(|m| {
+        m.id == id
+            && matches!(
+                m.make,
+                Make::Differential(_) | Make::TwoBone | Make::Ccd | Make::Fabrik
+            )
+    })
 }
 
 /// A fresh solver for `id` with the options applied.
@@ -182,6 +195,9 @@ pub(crate) fn make(id: &str, opts: &Resolved) -> Result<Box<dyn Solver>, Refusal
             m.note
         ))),
         Make::Arm => Ok(Box::new(ArmSolver::default())),
+        Make::TwoBone => Ok(Box::new(TwoBone::new())),
+        Make::Ccd => Ok(Box::new(Ccd::new())),
+        Make::Fabrik => Ok(Box::new(Fabrik::new())),
         Make::Differential(name) => {
             let rule = match StepRule::from_name(name) {
                 Some(StepRule::Dls { .. }) => StepRule::Dls {

@@ -3,6 +3,7 @@
 
 use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Skeleton};
 use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
+use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics, joint_motion};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{FrameId, JointKind, JointLimit, Model};
@@ -10,6 +11,8 @@ use std::path::Path;
 
 /// The GAMES-105 character with its walk clip.
 const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
+/// The Franka Emika Panda arm and hand.
+const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
 
 /// The built-in models: name and what it is.
 pub const BUILTINS: &[(&str, &str)] = &[
@@ -91,11 +94,9 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
         return Ok((character_of_bvh("humanoid", &bvh), Some(bvh)));
     }
     if spec == "panda" {
-        return Err(LoadError(
-            "the built-in 'panda' is a URDF robot, and this build has no URDF loader \
-             (sinew::io::urdf)"
-                .into(),
-        ));
+        let load = parse_urdf(PANDA_URDF, &UrdfOptions::default())
+            .map_err(|e| LoadError(format!("built-in panda: {e}")))?;
+        return Ok((character_of_robot("panda", load.model), None));
     }
     let path = Path::new(spec);
     let ext = path
@@ -115,9 +116,11 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
                 load_bvh(path, &BvhOptions::default()).map_err(|e| LoadError(e.to_string()))?;
             Ok((character_of_bvh(spec, &bvh), Some(bvh)))
         }
-        "urdf" => Err(LoadError(format!(
-            "{spec}: this build has no URDF loader (sinew::io::urdf)"
-        ))),
+        "urdf" => {
+            let load =
+                load_urdf(path, &UrdfOptions::default()).map_err(|e| LoadError(e.to_string()))?;
+            Ok((character_of_robot(spec, load.model), None))
+        }
         _ => Err(LoadError(format!(
             "{spec}: not a .bvh or .urdf file (the extension decides the format)"
         ))),
@@ -148,10 +151,15 @@ fn character_of_bvh(label: &str, bvh: &Bvh) -> Character {
     }
 }
 
-/// A URDF robot as a character: neutral pose (clamped into the limits), base at the root link.
-#[allow(dead_code)]
+/// A URDF robot as a character: every limited joint at the middle of its range (away from the
+/// limits and, for most arms, from the stretched-out singularity), base at the root link.
 pub(crate) fn character_of_robot(label: &str, model: Model) -> Character {
     let mut start = model.neutral();
+    for j in model.joints() {
+        if let JointLimit::Range { lower, upper } = j.limit {
+            start[j.q_index] = 0.5 * (lower + upper);
+        }
+    }
     model.clamp_to_limits(&mut start);
     let base = model
         .frames()

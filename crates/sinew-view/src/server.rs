@@ -205,20 +205,20 @@ fn connection(mut stream: TcpStream, scene: Arc<Scene>) -> io::Result<()> {
     }
     match assets::find(path) {
         Some(a) => {
-            if a.path == "/" || a.path == "/index.html" {
-                if let Err(why) = assets::page_status() {
-                    let body = format!(
-                        "<!doctype html><meta charset=utf-8><title>sinew view</title><p>{}</p>\n",
-                        html_escape(why)
-                    );
-                    return respond(
-                        &mut stream,
-                        503,
-                        "text/html; charset=utf-8",
-                        body.as_bytes(),
-                        head_only,
-                    );
-                }
+            if (a.path == "/" || a.path == "/index.html")
+                && let Err(why) = assets::page_status()
+            {
+                let body = format!(
+                    "<!doctype html><meta charset=utf-8><title>sinew view</title><p>{}</p>\n",
+                    html_escape(why)
+                );
+                return respond(
+                    &mut stream,
+                    503,
+                    "text/html; charset=utf-8",
+                    body.as_bytes(),
+                    head_only,
+                );
             }
             respond(&mut stream, 200, a.mime, a.body, head_only)
         }

@@ -20,7 +20,7 @@ const MAX_ERRORS_PER_BATCH: usize = 32;
 /// Longest a differential solve may run.
 const SOLVE_BUDGET: Duration = Duration::from_millis(100);
 /// Longest the arm solver may spend on restarts.
-const ARM_BUDGET: Duration = Duration::from_millis(10);
+const ARM_BUDGET: Duration = Duration::from_millis(20);
 
 /// A connection's state.
 pub(crate) struct Session {
@@ -368,7 +368,8 @@ impl Session {
                     }
                     let quat = nalgebra::Quaternion::new(r[3], r[0], r[1], r[2]);
                     let norm = quat.norm();
-                    if !(norm > 1e-9) {
+                    // Finite components (checked above) give a finite norm.
+                    if norm <= 1e-9 {
                         return Err(Refusal::new(format!(
                             "targets[{i}].orientation is not a rotation (length {norm})"
                         )));

@@ -549,3 +549,101 @@ fn a_dropped_connection_does_not_stop_the_server() {
     let mut ws = connect(addr);
     load(&mut ws);
 }
+
+fn start_with(model: &str) -> SocketAddr {
+    let scene = Scene::load(Some(model), None, None).expect("the model loads");
+    let server = Server::bind(scene, "127.0.0.1", 0).expect("bind");
+    let addr = server.local_addr().unwrap();
+    server.spawn();
+    addr
+}
+
+fn frame_pose(model: &Value, pose: &Value, name: &str) -> Value {
+    let nj = model["skeleton"]["joints"].as_array().unwrap().len();
+    let f = model["skeleton"]["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .position(|f| f["name"] == name)
+        .unwrap_or_else(|| panic!("no frame {name}"));
+    let _ = nj;
+    pose["frames"][f].clone()
+}
+
+#[test]
+fn the_analytic_and_geometric_methods_solve_a_limb() {
+    let addr = start();
+    let mut ws = connect(addr);
+    let (model, pose) = load(&mut ws);
+    let w = joint_index(&model, "lWrist");
+    let p = position_of(&pose["pose"], w);
+    let target = [p[0] + 0.05, p[1] + 0.1, p[2] + 0.05];
+    for method in ["two-bone", "ccd", "fabrik"] {
+        send(&mut ws, &json!({"type": "reset"}));
+        recv_type(&mut ws, "pose");
+        send(
+            &mut ws,
+            &json!({"type": "solve", "method": method, "base": "lTorso_Clavicle",
+                    "targets": [{"frame": "lWrist", "position": target}], "trace": true,
+                    "options": {"max_iterations": 500}}),
+        );
+        let r = recv(&mut ws);
+        assert_eq!(r["type"], "solved", "{method}: {r}");
+        assert_eq!(r["method"], method);
+        assert_eq!(r["status"], "converged", "{method}: {r}");
+        assert!(r["trace"].as_array().unwrap().len() >= 2, "{method}");
+    }
+}
+
+#[test]
+fn a_robot_arm_with_sliders_and_the_arm_solver() {
+    let addr = start_with("panda");
+    let mut ws = connect(addr);
+    let (model, pose) = load(&mut ws);
+    assert_eq!(model["kind"], "urdf");
+    assert_eq!(model["up"], "z");
+    assert_eq!(model["base"], "panda_link0");
+    // Limited joints come with the placement pose that their arcs are drawn in.
+    let j1 = joint_index(&model, "panda_joint1");
+    assert!(model["skeleton"]["joints"][j1]["limit"]["kind"] == "range");
+    assert!(pose["pose"]["placements"][j1].is_array());
+    // A slider value beyond the limit is clamped to it.
+    let upper = model["skeleton"]["joints"][j1]["limit"]["upper"]
+        .as_f64()
+        .unwrap();
+    send(
+        &mut ws,
+        &json!({"type": "set_joint", "joint": "panda_joint1", "value": 100.0}),
+    );
+    let r = recv_type(&mut ws, "pose");
+    let qi = model["skeleton"]["joints"][j1]["q_index"].as_u64().unwrap() as usize;
+    assert_eq!(r["pose"]["q"][qi].as_f64().unwrap(), upper);
+    send(
+        &mut ws,
+        &json!({"type": "set_joint", "joint": "panda_joint1", "value": 0.2}),
+    );
+    let r = recv_type(&mut ws, "pose");
+    // A pose target a little away from the tool frame: the arm solver and DLS reach it.
+    let tcp = frame_pose(&model, &r["pose"], "panda_hand_tcp");
+    let t = |k: usize| tcp[k].as_f64().unwrap();
+    for method in ["arm", "dls", "lm"] {
+        send(
+            &mut ws,
+            &json!({"type": "solve", "method": method,
+                    "targets": [{"frame": "panda_hand_tcp", "position": [t(0) + 0.05, t(1) - 0.05, t(2) + 0.03],
+                                 "orientation": [t(3), t(4), t(5), t(6)]}]}),
+        );
+        let r = recv(&mut ws);
+        assert_eq!(r["type"], "solved", "{method}: {r}");
+        assert_eq!(r["status"], "converged", "{method}: {r}");
+    }
+    // The arm solver takes pose goals only, and says so.
+    send(
+        &mut ws,
+        &json!({"type": "solve", "method": "arm",
+                "targets": [{"frame": "panda_hand_tcp", "position": [0.3, 0.0, 0.5]}]}),
+    );
+    let r = recv(&mut ws);
+    assert_eq!(r["type"], "error");
+    assert!(r["message"].as_str().unwrap().contains("pose"), "{r}");
+}

@@ -1,3 +1,8 @@
 //! The subcommands, one module each: an `Args` type (clap) and `run`.
 
+pub mod bench;
+pub mod demo;
+pub mod fk;
+pub mod info;
+pub mod solve;
 pub mod view;

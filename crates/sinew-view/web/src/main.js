@@ -34,7 +34,7 @@ const state = {
 
 // ---- three.js scene ----------------------------------------------------------------------
 const viewport = $('viewport');
-const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+const renderer = new THREE.WebGLRenderer({ antialias: true });
 renderer.setPixelRatio(Math.min(window.devicePixelRatio, 2));
 viewport.appendChild(renderer.domElement);
 const scene = new THREE.Scene();
@@ -173,7 +173,8 @@ function onModel(m) {
   state.model = m;
   $('model-name').textContent = `${m.skeleton.name} (${m.kind})`;
   if (m.up === 'z') root.rotation.x = -Math.PI / 2;
-  main = new SkeletonView(m.skeleton, m.size, { joint: 0xdde1e8, site: 0xa0a8b8, bone: 0x8f99ad });
+  // A URDF root link is fixed in the world with the root joints on it: draw those segments too.
+  main = new SkeletonView(m.skeleton, m.size, { joint: 0xdde1e8, site: 0xa0a8b8, bone: 0x8f99ad }, { worldFrameBones: m.kind === 'urdf' });
   root.add(main.group);
   // Grid on the floor (y = 0 for BVH, z = 0 for URDF), sized to the model.
   const gsize = Math.max(m.size * 4, 1e-3);
@@ -556,8 +557,20 @@ function requestClipFrame(i) {
 const contactGeom = new THREE.CircleGeometry(1, 24).rotateX(-Math.PI / 2);
 const contactMat = new THREE.MeshBasicMaterial({ color: 0xff9e3d, transparent: true, opacity: 0.7, side: THREE.DoubleSide });
 
+let followAt = null;
 function onClipFrame(msg) {
   contactGroup.clear();
+  // The camera follows the clip's root while it plays, so a walk stays in view.
+  const r = msg.clips[0] && msg.clips[0].pose.joints[0];
+  if (r) {
+    const at = new THREE.Vector3(r[0], 0, r[2]).applyMatrix4(root.matrixWorld);
+    if (followAt && $('follow-clip').checked && clipGroup.visible) {
+      const d = at.clone().sub(followAt);
+      orbit.target.add(d);
+      camera.position.add(d);
+    }
+    followAt = at;
+  }
   msg.clips.forEach((c, i) => {
     const v = clipViews[i];
     if (!v) return;

@@ -14,7 +14,9 @@ function poseOf(a) {
 export class SkeletonView {
   // skeleton: {name, joints: [{name, parent, kind, axis, limit}], frames: [{name, joint}]}
   // size: the model's size [model units], for the radii.
-  constructor(skeleton, size, colors) {
+  // options.worldFrameBones: also join frames fixed in the world to the root joints (a URDF
+  // robot's root link carries its first joints).
+  constructor(skeleton, size, colors, options = {}) {
     this.skeleton = skeleton;
     this.size = size;
     this.group = new THREE.Group();
@@ -50,6 +52,11 @@ export class SkeletonView {
     });
     skeleton.frames.forEach((f, i) => {
       if (f.joint !== null && f.joint !== undefined) this.bones.push({ from: ['j', f.joint], to: ['f', i] });
+      else if (options.worldFrameBones) {
+        skeleton.joints.forEach((j, k) => {
+          if (j.parent === null || j.parent === undefined) this.bones.push({ from: ['f', i], to: ['j', k] });
+        });
+      }
     });
     for (const b of this.bones) {
       b.mesh = new THREE.Mesh(cyl, this.boneMat);

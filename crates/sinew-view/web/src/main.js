@@ -30,6 +30,7 @@ const state = {
   dragging: false,
   clip: { playing: false, frame: 0, time: 0, requested: -1, inflight: false },
   sliders: new Map(), // joint name -> pending value
+  fps: 0, // frames drawn per second, over the last 60 frames
 };
 
 // ---- three.js scene ----------------------------------------------------------------------
@@ -460,6 +461,7 @@ function showResult(r) {
   $('r-angle').textContent = fmtNum(r.orientation_error);
   $('r-time').textContent = r.time_us >= 1000 ? `${(r.time_us / 1000).toFixed(2)} ms` : `${r.time_us.toFixed(0)} µs`;
   $('r-stats').textContent = `${r.stats.solves} / ${r.stats.messages}`;
+  $('r-fps').textContent = `${state.fps.toFixed(0)} Hz`;
   colourTargets(r);
   renderTargets();
   // Keep the last solve that took iterations (a solve from a converged pose takes none).
@@ -623,9 +625,13 @@ $('show-grid').addEventListener('change', (e) => { if (grid) grid.visible = e.ta
 
 // ---- the frame loop ----------------------------------------------------------------------
 let prev = performance.now();
+const frameTimes = [];
 function frame(now) {
   const dt = Math.min((now - prev) / 1000, 0.1);
+  frameTimes.push(now - prev);
+  if (frameTimes.length > 60) frameTimes.shift();
   prev = now;
+  state.fps = 1000 / (frameTimes.reduce((a, b) => a + b, 0) / frameTimes.length);
   if (state.model) {
     flushSliders();
     // One solve in flight at a time: the limb follows every frame, and a stale request

@@ -88,9 +88,14 @@ async function main() {
   const start = await page.evaluate(() => window.__sinew.targetPosition(0));
 
   // Drag the gizmo's centre handle (it moves in the view plane).
+  const before = last.stats.solves;
   const t = await page.evaluate(() => window.__sinew.targetScreen(0));
-  await drag(page, t, 70, -50, 25);
+  const steps = 25;
+  await drag(page, t, 70, -50, steps);
   last = await waitSettled(page, 'the drag');
+  // The limb follows the mouse: about one solve per mouse move, not one at the end.
+  const during = last.stats.solves - before;
+  if (during < steps / 2) fail(`only ${during} solves during a drag of ${steps} mouse moves`);
   const target = await page.evaluate(() => window.__sinew.targetPosition(0));
   const moved = dist(start, target);
   if (moved < 0.05) fail(`the drag moved the target by only ${moved.toFixed(4)} (start ${start}, now ${target})`);
@@ -101,7 +106,8 @@ async function main() {
     fail(`after the drag: status ${last.status}, effector ${reached.position} is ${off} from the target ${target}`);
   }
   const solves = last.stats.solves;
-  console.log(`drag: target moved ${moved.toFixed(3)}, ${last.method} ${last.status} in ${last.iterations} iterations, error ${last.position_error.toExponential(2)}, ${solves} solves for ${last.stats.messages} messages`);
+  const fps = await page.evaluate(() => window.__sinew.state.fps);
+  console.log(`drag: target moved ${moved.toFixed(3)}, ${during} solves during ${steps} mouse moves, ${last.method} ${last.status}, error ${last.position_error.toExponential(2)}, ${solves} solves for ${last.stats.messages} messages, page at ${fps.toFixed(0)} frames/s`);
 
   // Switch the method: the reply says the new method and still converges.
   await page.selectOption('#method', 'lm');

@@ -143,3 +143,39 @@ fn the_viewer_works_in_a_real_browser() {
     assert!(out.status.success(), "the browser test failed:\n{text}");
     assert!(shot.exists(), "no screenshot at {}", shot.display());
 }
+
+/// Without a browser: `sinew view --port 0` listens on 127.0.0.1 only, prints its URL and serves
+/// the page, or, in a build without the page, exits 2 saying what is missing.
+#[test]
+fn view_prints_its_url_and_serves_the_page() {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .args(["view", "--port", "0"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start sinew view");
+    if let Err(why) = sinew_view::page_available() {
+        let out = child.wait_with_output().expect("wait");
+        assert_eq!(out.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&out.stderr).contains(&why));
+        return;
+    }
+    let stdout = child.stdout.take().expect("stdout");
+    let server = Server(child);
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line).expect("a URL");
+    let url = line.trim();
+    let addr = url
+        .strip_prefix("http://")
+        .and_then(|s| s.strip_suffix('/'))
+        .unwrap_or_else(|| panic!("not a URL: {url}"));
+    assert!(addr.starts_with("127.0.0.1:"), "{url}");
+    let mut s = std::net::TcpStream::connect(addr).expect("connect");
+    write!(s, "GET / HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+    let mut page = String::new();
+    s.read_to_string(&mut page).unwrap();
+    assert!(page.starts_with("HTTP/1.1 200"), "{page}");
+    assert!(page.contains("<script type=\"module\" src=\"/app.js\">"));
+    drop(server);
+}

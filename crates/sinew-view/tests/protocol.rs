@@ -647,3 +647,29 @@ fn a_robot_arm_with_sliders_and_the_arm_solver() {
     assert_eq!(r["type"], "error");
     assert!(r["message"].as_str().unwrap().contains("pose"), "{r}");
 }
+
+#[test]
+fn a_run_of_slider_moves_is_answered_by_one_pose() {
+    let addr = start_with("panda");
+    let mut ws = connect(addr);
+    let (model, _) = load(&mut ws);
+    let j = joint_index(&model, "panda_joint2");
+    let qi = model["skeleton"]["joints"][j]["q_index"].as_u64().unwrap() as usize;
+    let n = 300;
+    for i in 0..n {
+        let m = json!({"type": "set_joint", "seq": i, "joint": "panda_joint2", "value": i as f64 * 1e-3});
+        ws.write(Message::text(m.to_string())).unwrap();
+    }
+    ws.flush().unwrap();
+    let mut poses = 0;
+    loop {
+        let r = recv_type(&mut ws, "pose");
+        poses += 1;
+        if r["seq"] == n - 1 {
+            // Every move was applied, in order: the last value stands.
+            assert!((r["pose"]["q"][qi].as_f64().unwrap() - (n - 1) as f64 * 1e-3).abs() < 1e-12);
+            break;
+        }
+    }
+    assert!(poses * 5 < n, "{poses} pose replies for {n} slider moves");
+}

@@ -37,7 +37,9 @@
 //!
 //! The server answers only with its own embedded files, found by exact path (`/`, `/app.js`,
 //! `/style.css`); no URL is ever turned into a file system path. It listens on 127.0.0.1 unless
-//! another host is given, and refuses WebSocket connections from pages of other origins.
+//! another host is given, refuses WebSocket connections from pages of other origins, and, on
+//! loopback, requests addressed to any host name but `localhost` or a loopback address (so a
+//! site whose name was re-pointed at 127.0.0.1 cannot reach it).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 

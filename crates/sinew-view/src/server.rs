@@ -64,6 +64,10 @@ impl Server {
             };
             let scene = Arc::clone(&self.scene);
             let active = Arc::clone(&self.active);
+            let loopback = self
+                .listener
+                .local_addr()
+                .map_or(true, |a| a.ip().is_loopback());
             if active.fetch_add(1, Ordering::SeqCst) >= MAX_CONNECTIONS {
                 active.fetch_sub(1, Ordering::SeqCst);
                 let mut stream = stream;
@@ -79,7 +83,7 @@ impl Server {
             let spawned = std::thread::Builder::new()
                 .name("sinew-view-conn".into())
                 .spawn(move || {
-                    let _ = connection(stream, scene);
+                    let _ = connection(stream, scene, loopback);
                     active.fetch_sub(1, Ordering::SeqCst);
                 });
             if spawned.is_err() {
@@ -164,7 +168,20 @@ fn has_token(value: Option<&str>, token: &str) -> bool {
     value.is_some_and(|v| v.split(',').any(|t| t.trim().eq_ignore_ascii_case(token)))
 }
 
-fn connection(mut stream: TcpStream, scene: Arc<Scene>) -> io::Result<()> {
+/// True for a `Host` header naming this machine: `localhost` or a loopback address, with or
+/// without a port.
+fn is_loopback_host(host: &str) -> bool {
+    let name = match host.strip_prefix('[') {
+        Some(rest) => rest.split(']').next().unwrap_or(""),
+        None => host.split(':').next().unwrap_or(""),
+    };
+    name.eq_ignore_ascii_case("localhost")
+        || name
+            .parse::<std::net::IpAddr>()
+            .is_ok_and(|ip| ip.is_loopback())
+}
+
+fn connection(mut stream: TcpStream, scene: Arc<Scene>, loopback: bool) -> io::Result<()> {
     stream.set_read_timeout(Some(HEAD_TIMEOUT))?;
     stream.set_write_timeout(Some(WRITE_TIMEOUT))?;
     let (head, rest) = match read_head(&mut stream) {
@@ -186,6 +203,29 @@ fn connection(mut stream: TcpStream, scene: Arc<Scene>) -> io::Result<()> {
     match req.parse(&head) {
         Ok(httparse::Status::Complete(_)) => {}
         _ => return respond(&mut stream, 400, "text/plain", b"bad request\n", false),
+    }
+    // Listening on loopback, answer only requests addressed to this machine by name: a page
+    // whose own host name was made to point here (DNS rebinding) is refused.
+    match header(&req, "Host") {
+        None => {
+            return respond(
+                &mut stream,
+                400,
+                "text/plain",
+                b"a Host header is needed\n",
+                false,
+            );
+        }
+        Some(h) if loopback && !is_loopback_host(h) => {
+            return respond(
+                &mut stream,
+                403,
+                "text/plain",
+                b"this server answers only to localhost and 127.0.0.1\n",
+                false,
+            );
+        }
+        Some(_) => {}
     }
     let method = req.method.unwrap_or("");
     let target = req.path.unwrap_or("");

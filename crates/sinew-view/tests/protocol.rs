@@ -508,6 +508,36 @@ fn serves_only_its_own_assets() {
         "a".repeat(40_000)
     );
     assert_eq!(http(addr, &huge).0, 431);
+    // Requests for another host name (DNS rebinding) and without a Host are refused.
+    assert_eq!(
+        http(addr, "GET / HTTP/1.1\r\nHost: evil.example\r\n\r\n").0,
+        403
+    );
+    let port = addr.port();
+    assert_eq!(
+        http(
+            addr,
+            &format!("GET / HTTP/1.1\r\nHost: evil.example:{port}\r\n\r\n")
+        )
+        .0,
+        403
+    );
+    assert_eq!(http(addr, "GET / HTTP/1.1\r\n\r\n").0, 400);
+    for host in [
+        format!("localhost:{port}"),
+        format!("127.0.0.1:{port}"),
+        "localhost".into(),
+    ] {
+        assert_ne!(
+            http(
+                addr,
+                &format!("GET /style.css HTTP/1.1\r\nHost: {host}\r\n\r\n")
+            )
+            .0,
+            403,
+            "{host}"
+        );
+    }
     // A page of another origin may not open the WebSocket.
     let (code, _) = http(
         addr,

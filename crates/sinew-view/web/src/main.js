@@ -683,6 +683,11 @@ window.__sinew = {
     const t = state.targets[i];
     return t ? toScreen(t.object.position) : null;
   },
+  // Colour of target i's marker (red: out of reach, green: reached, yellow: otherwise).
+  targetColor(i) {
+    const t = state.targets[i];
+    return t ? t.object.userData.mesh.material.color.getHex() : null;
+  },
   // Target i's position in model coordinates.
   targetPosition(i) {
     const t = state.targets[i];

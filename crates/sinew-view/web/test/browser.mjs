@@ -132,6 +132,18 @@ async function main() {
   await page.waitForTimeout(300);
   await page.screenshot({ path: shot });
 
+  // Held at the shoulder, a target far beyond the arm is out of reach, and drawn red.
+  await page.selectOption('#base', 'lShoulder');
+  last = await waitSettled(page, 'choosing the shoulder as the base');
+  if (last.base !== 'lShoulder') fail(`the reply's base is ${last.base}`);
+  const t3 = await page.evaluate(() => window.__sinew.targetScreen(0));
+  await drag(page, t3, -Math.min(600, t3.x - 20), 80, 20);
+  last = await waitSettled(page, 'dragging out of reach');
+  if (last.status !== 'unreachable' || !last.targets[0].unreachable) fail(`a far target: ${last.status}`);
+  const colour = await page.evaluate(() => window.__sinew.targetColor(0));
+  if (colour !== 0xff4a3d) fail(`an unreachable target is drawn in #${colour.toString(16)}, not red`);
+  console.log(`out of reach: ${last.status}, ${last.position_error.toFixed(3)} short, drawn red`);
+
   if (consoleErrors.length) fail(`console errors:\n  ${consoleErrors.join('\n  ')}`);
   const serverErrors = await page.evaluate(() => window.__sinew.state.errors);
   if (serverErrors.length) fail(`the server refused requests: ${JSON.stringify(serverErrors)}`);

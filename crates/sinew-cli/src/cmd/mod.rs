@@ -4,5 +4,6 @@ pub mod bench;
 pub mod demo;
 pub mod fk;
 pub mod info;
+pub mod prior;
 pub mod solve;
 pub mod view;

@@ -68,6 +68,17 @@ pub struct Args {
     /// Let --out overwrite an existing file.
     #[arg(long, requires = "out")]
     pub force: bool,
+    /// Add a pose prior (a file from `sinew prior fit`, or `humanoid` for the built-in one); it
+    /// shapes every joint it covers. A prior of another skeleton is refused (exit 2).
+    #[arg(long, value_name = "PRIOR.json")]
+    pub prior: Option<String>,
+    /// Weight of the prior [m^2 per nat] (default 1e-6; file units converted by the guessed unit).
+    #[arg(long = "prior-weight", value_name = "W", requires = "prior", value_parser = parse_tol)]
+    pub prior_weight: Option<Real>,
+    /// Before solving, compare the goals' Jacobians at the start pose three ways (analytic,
+    /// central finite differences, dual numbers) and print the largest difference.
+    #[arg(long = "check-jacobian")]
+    pub check_jacobian: bool,
 }
 
 /// The solvers `--method` can name.
@@ -401,6 +412,9 @@ pub struct SolveJson {
     pub goals: Vec<GoalJson>,
     /// The solved pose, as in `fk --json`.
     pub joints: Vec<FramePose>,
+    /// With `--check-jacobian`: the largest difference among the three Jacobians at the start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jacobian_max_diff: Option<Real>,
 }
 
 /// One goal's result in `solve --json`.
@@ -548,7 +562,20 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         StartPose::Rest => model.neutral(),
         StartPose::Frame(n) => loaded.clip_frame(n)?,
     };
-    let (method, bias, report) = run_method(&loaded, &problem, args.method, &mut q)?;
+    let jacobian_max_diff = args
+        .check_jacobian
+        .then(|| sinew::autodiff::max_jacobian_difference(model, &problem, &q));
+    let (method, bias, report) = match &args.prior {
+        Some(p) => crate::cmd::prior::solve_with_prior(
+            &loaded,
+            problem.clone(),
+            args.method,
+            p,
+            args.prior_weight,
+            &mut q,
+        )?,
+        None => run_method(&loaded, &problem, args.method, &mut q)?,
+    };
 
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &q, &mut ws);
@@ -572,6 +599,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 time_us,
                 goals,
                 joints,
+                jacobian_max_diff,
             },
         )?;
     } else {
@@ -586,6 +614,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         writeln!(out, "base        {base_name}")?;
         writeln!(out, "iterations  {}", report.iterations)?;
         writeln!(out, "time        {}", fmt_us(time_us))?;
+        if let Some(d) = jacobian_max_diff {
+            writeln!(
+                out,
+                "jacobian    analytic, finite differences and dual numbers agree to {d:.1e}"
+            )?;
+        }
         for g in &goals {
             match g {
                 GoalJson::Position {

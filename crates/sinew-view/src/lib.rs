@@ -66,6 +66,9 @@ pub struct ViewOptions {
     pub clip: Option<PathBuf>,
     /// A second BVH clip to show beside or over the first (e.g. an edited version).
     pub compare: Option<PathBuf>,
+    /// The pose prior of the `prior` method: `humanoid` (the built-in one) or a prior file from
+    /// `sinew prior fit`. Default: the built-in one, when it fits the model.
+    pub prior: Option<String>,
     /// Host to listen on. Default `127.0.0.1` (this machine only).
     pub host: String,
     /// Port; 0 picks a free one. Default 0.
@@ -78,6 +81,7 @@ impl Default for ViewOptions {
             model: None,
             clip: None,
             compare: None,
+            prior: None,
             host: "127.0.0.1".into(),
             port: 0,
         }
@@ -133,6 +137,10 @@ pub fn serve(opts: &ViewOptions) -> Result<(), ViewError> {
         opts.compare.as_deref(),
     )
     .map_err(ViewError::Load)?;
+    let scene = match &opts.prior {
+        Some(p) => scene.with_prior(p).map_err(ViewError::Load)?,
+        None => scene,
+    };
     let label = scene.label().to_string();
     let joints = scene.model().joints().len();
     let clips = scene.clip_count();

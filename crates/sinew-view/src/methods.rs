@@ -1,12 +1,17 @@
 //! The solve methods the page can choose, and which of them this build of sinew has.
 
 use crate::protocol::{MethodInfo, Refusal};
+use crate::scene::{PriorSetup, Scene};
+use sinew::kinematics::Workspace;
 use sinew::math::Real;
+use sinew::model::Model;
+use sinew::prior::PriorTask;
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmSolver;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{Differential, Solver, StepRule};
+use sinew::solver::{Problem, SolveError, SolveReport, Status};
 
 /// Solver options after validation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -15,7 +20,6 @@ pub(crate) struct Resolved {
     pub angle_tolerance: Real,
     pub max_iterations: usize,
     pub damping: Real,
-    #[allow(dead_code)]
     pub prior_weight: Real,
 }
 
@@ -26,6 +30,8 @@ enum Make {
     Differential(&'static str),
     /// The robot-arm pose solver.
     Arm,
+    /// Levenberg-Marquardt with the pose prior as an extra task.
+    Prior,
     /// Analytic two-bone IK.
     TwoBone,
     /// Cyclic coordinate descent.
@@ -134,10 +140,19 @@ const METHODS: &[Entry] = &[
     },
     Entry {
         id: "prior",
-        label: "DLS with pose prior",
-        make: Make::Missing,
-        note: "not in this build: needs sinew::prior",
-        options: &[],
+        label: "LM with pose prior",
+        make: Make::Prior,
+        note: "Levenberg-Marquardt plus the pose prior's negative log-likelihood, weighted by the \
+               prior weight [model units^2 per nat], on every joint the prior covers, for 3/4 of \
+               the iterations; then, if a goal is still missed, Levenberg-Marquardt without the \
+               prior from that pose (goals first, as `sinew solve --prior` does)",
+        options: &[
+            "tolerance",
+            "angle_tolerance",
+            "max_iterations",
+            "damping",
+            "prior_weight",
+        ],
     },
     Entry {
         id: "rig",
@@ -148,18 +163,36 @@ const METHODS: &[Entry] = &[
     },
 ];
 
+/// Whether `m` can run on `scene`, and what the page should say about it.
+fn availability(m: &Entry, scene: &Scene) -> (bool, String) {
+    match (m.make, &scene.prior) {
+        (Make::Missing, _) => (false, m.note.to_string()),
+        (Make::Prior, Err(why)) => (false, format!("no pose prior: {why}")),
+        (Make::Prior, Ok(p)) => (true, format!("{}; prior: {}", m.note, p.label)),
+        _ => (true, m.note.to_string()),
+    }
+}
+
 /// The method list for the `model` reply.
-pub(crate) fn list() -> Vec<MethodInfo> {
+pub(crate) fn list(scene: &Scene) -> Vec<MethodInfo> {
     METHODS
         .iter()
-        .map(|m| MethodInfo {
-            id: m.id.to_string(),
-            label: m.label.to_string(),
-            available: m.make != Make::Missing,
-            note: m.note.to_string(),
-            options: m.options.iter().map(|s| s.to_string()).collect(),
+        .map(|m| {
+            let (available, note) = availability(m, scene);
+            MethodInfo {
+                id: m.id.to_string(),
+                label: m.label.to_string(),
+                available,
+                note,
+                options: m.options.iter().map(|s| s.to_string()).collect(),
+            }
         })
         .collect()
+}
+
+/// True for the method that uses the pose prior.
+pub(crate) fn uses_prior(id: &str) -> bool {
+    METHODS.iter().any(|m| m.id == id && m.make == Make::Prior)
 }
 
 /// True when the method's iterations can be replayed one count at a time (it honours
@@ -169,13 +202,13 @@ pub(crate) fn replayable(id: &str) -> bool {
         m.id == id
             && matches!(
                 m.make,
-                Make::Differential(_) | Make::TwoBone | Make::Ccd | Make::Fabrik
+                Make::Differential(_) | Make::Prior | Make::TwoBone | Make::Ccd | Make::Fabrik
             )
     })
 }
 
-/// A fresh solver for `id` with the options applied.
-pub(crate) fn make(id: &str, opts: &Resolved) -> Result<Box<dyn Solver>, Refusal> {
+/// The method `id`, if it exists and can run on `scene`.
+fn entry(id: &str, scene: &Scene) -> Result<&'static Entry, Refusal> {
     let Some(m) = METHODS.iter().find(|m| m.id == id) else {
         let mut near: Vec<(usize, &str)> =
             METHODS.iter().map(|m| (distance(id, m.id), m.id)).collect();
@@ -189,6 +222,28 @@ pub(crate) fn make(id: &str, opts: &Resolved) -> Result<Box<dyn Solver>, Refusal
                 .collect(),
         });
     };
+    match availability(m, scene) {
+        (true, _) => Ok(m),
+        (false, why) => Err(Refusal::new(format!(
+            "method '{id}' is not available: {why}"
+        ))),
+    }
+}
+
+/// Checks that `id` exists and can run on `scene`.
+pub(crate) fn check(id: &str, scene: &Scene) -> Result<(), Refusal> {
+    entry(id, scene).map(|_| ())
+}
+
+/// A fresh solver for `id` with the options applied, for `problem` on `model`.
+pub(crate) fn make(
+    id: &str,
+    opts: &Resolved,
+    scene: &Scene,
+    model: &Model,
+    problem: &Problem,
+) -> Result<Box<dyn Solver>, Refusal> {
+    let m = entry(id, scene)?;
     match m.make {
         Make::Missing => Err(Refusal::new(format!(
             "method '{id}' is not available: {}",
@@ -198,6 +253,28 @@ pub(crate) fn make(id: &str, opts: &Resolved) -> Result<Box<dyn Solver>, Refusal
         Make::TwoBone => Ok(Box::new(TwoBone::new())),
         Make::Ccd => Ok(Box::new(Ccd::new())),
         Make::Fabrik => Ok(Box::new(Fabrik::new())),
+        Make::Prior => {
+            let p: &PriorSetup = scene
+                .prior
+                .as_ref()
+                .map_err(|why| Refusal::new(format!("no pose prior: {why}")))?;
+            let task = PriorTask::from_parts(
+                p.features.clone(),
+                std::sync::Arc::clone(&p.mixture),
+                opts.prior_weight,
+            )
+            .map_err(|e| Refusal::new(e.to_string()))?
+            .anchored(model, problem);
+            let rule = StepRule::LevenbergMarquardt {
+                lambda0: opts.damping,
+            };
+            let mut with_prior = Differential::new(rule);
+            with_prior.tasks.push(Box::new(task));
+            Ok(Box::new(PriorThenGoals {
+                with_prior,
+                plain: Differential::new(rule),
+            }))
+        }
         Make::Differential(name) => {
             let rule = match StepRule::from_name(name) {
                 Some(StepRule::Dls { .. }) => StepRule::Dls {
@@ -216,6 +293,39 @@ pub(crate) fn make(id: &str, opts: &Resolved) -> Result<Box<dyn Solver>, Refusal
             };
             Ok(Box::new(Differential::new(rule)))
         }
+    }
+}
+
+/// The `prior` method: a solve with the prior for 3/4 of the iterations, then, when the goals
+/// are not met, one without it for the rest, from the pose the first reached.
+struct PriorThenGoals {
+    with_prior: Differential,
+    plain: Differential,
+}
+
+impl Solver for PriorThenGoals {
+    fn solve(
+        &mut self,
+        model: &Model,
+        problem: &Problem,
+        ws: &mut Workspace,
+        q: &mut [Real],
+    ) -> Result<SolveReport, SolveError> {
+        let k = problem.options.max_iterations;
+        let mut first = problem.clone();
+        first.options.max_iterations = (k * 3 / 4).max(1);
+        let r1 = self.with_prior.solve(model, &first, ws, q)?;
+        if r1.status == Status::Converged || r1.iterations >= k {
+            return Ok(r1);
+        }
+        let mut second = problem.clone();
+        second.options.max_iterations = k - r1.iterations;
+        let r2 = self.plain.solve(model, &second, ws, q)?;
+        Ok(SolveReport {
+            iterations: r1.iterations + r2.iterations,
+            time: r1.time + r2.time,
+            ..r2
+        })
     }
 }
 

@@ -382,7 +382,8 @@ pub enum Reply {
         targets: Vec<TargetResult>,
         /// Largest position error before the solve (iteration 0), then after each iteration
         /// `1..=k`, from replays of the same solve from the same start with `max_iterations = k`
-        /// (`k` up to [`MAX_TRACE`]); empty unless asked for.
+        /// (`k` up to [`MAX_TRACE`], fewer when the replays would take more than 150 ms); empty
+        /// unless asked for.
         trace: Vec<f64>,
         /// Largest orientation error, as `trace`.
         trace_orientation: Vec<f64>,

@@ -6,11 +6,16 @@ use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics, joint_motion};
 use sinew::math::{Iso3, Real, Vec3};
-use sinew::model::{FrameId, JointKind, JointLimit, Model};
+use sinew::model::{FrameId, JointId, JointKind, JointLimit, Model};
+use sinew::prior::mixture::Mixture;
+use sinew::prior::{BoundFeatures, PosePrior};
 use std::path::Path;
+use std::sync::Arc;
 
 /// The GAMES-105 character with its walk clip.
 const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
+/// The pose prior of the built-in humanoid (fitted on the GAMES-105 clips).
+const HUMANOID_PRIOR: &str = include_str!("../../../data/priors/humanoid_gmm.json");
 /// The Franka Emika Panda arm and hand.
 const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
 
@@ -79,11 +84,35 @@ pub(crate) struct ClipTrack {
     pub contacts: Vec<Vec<bool>>,
 }
 
+/// A pose prior bound to the model being solved.
+#[derive(Clone, Debug)]
+pub(crate) struct PriorSetup {
+    /// Where it came from (`humanoid` for the built-in one, or the file) and its kind.
+    pub label: String,
+    pub features: BoundFeatures,
+    pub mixture: Arc<Mixture>,
+    /// The joints it shapes.
+    pub joints: Vec<JointId>,
+}
+
 /// The model being solved and the clips shown with it.
 #[derive(Clone, Debug)]
 pub struct Scene {
     pub(crate) main: Character,
     pub(crate) clips: Vec<ClipTrack>,
+    /// The pose prior for the `prior` method, or why there is none.
+    pub(crate) prior: Result<PriorSetup, String>,
+}
+
+fn bind_prior(label: &str, prior: &PosePrior, model: &Model) -> Result<PriorSetup, String> {
+    let features = prior.bind(model).map_err(|e| e.to_string())?;
+    let joints = features.joints().collect();
+    Ok(PriorSetup {
+        label: format!("{label} ({})", prior.name()),
+        features,
+        mixture: Arc::new(prior.mixture().clone()),
+        joints,
+    })
 }
 
 /// Where a model or clip comes from: a built-in name or a file.
@@ -306,7 +335,28 @@ impl Scene {
             let (c, bvh) = load_clip_file(p)?;
             clips.push(track("compare", &main, c, bvh));
         }
-        Ok(Scene { main, clips })
+        let prior = match PosePrior::from_json(HUMANOID_PRIOR) {
+            Ok(p) => bind_prior("humanoid", &p, &main.model).map_err(|e| {
+                format!("the built-in prior does not fit this model ({e}); give one with --prior")
+            }),
+            Err(e) => Err(format!("the built-in prior could not be read: {e}")),
+        };
+        Ok(Scene { main, clips, prior })
+    }
+
+    /// Uses the pose prior `spec` (`humanoid` for the built-in one, or a prior file from
+    /// `sinew prior fit`) for the `prior` method; fails when it cannot be read or was fitted on
+    /// another skeleton.
+    pub fn with_prior(mut self, spec: &str) -> Result<Scene, LoadError> {
+        let prior = if spec == "humanoid" {
+            PosePrior::from_json(HUMANOID_PRIOR)
+        } else {
+            PosePrior::load(Path::new(spec))
+        }
+        .map_err(|e| LoadError(format!("prior {spec}: {e}")))?;
+        self.prior = Ok(bind_prior(spec, &prior, &self.main.model)
+            .map_err(|e| LoadError(format!("prior {spec}: {e}")))?);
+        Ok(self)
     }
 
     /// Like [`Scene::load`], with an already loaded robot model as the model to solve.
@@ -314,6 +364,7 @@ impl Scene {
         Scene {
             main: character_of_robot(label, model),
             clips: Vec::new(),
+            prior: Err("no pose prior is loaded for this robot".into()),
         }
     }
 

@@ -19,6 +19,8 @@ use std::time::Duration;
 const MAX_ERRORS_PER_BATCH: usize = 32;
 /// Longest a differential solve may run.
 const SOLVE_BUDGET: Duration = Duration::from_millis(100);
+/// Longest the replays of one error trace may take in all; the trace stops there.
+const TRACE_BUDGET: Duration = Duration::from_millis(150);
 /// Longest the arm solver may spend on restarts.
 const ARM_BUDGET: Duration = Duration::from_millis(20);
 
@@ -81,7 +83,8 @@ impl Session {
             angle_tolerance: 1e-3,
             max_iterations: 100,
             damping: 0.05 * size,
-            prior_weight: 1.0,
+            // The command's default for metres: 1e-6 m^2 per nat.
+            prior_weight: 1e-6,
         }
     }
 
@@ -186,7 +189,7 @@ impl Session {
                     size,
                     skeleton: scene::skeleton(&main.model),
                     base: main.model.frame_info(main.base).name.clone(),
-                    methods: methods::list(),
+                    methods: methods::list(scene),
                     default_method: "dls".into(),
                     options: self.defaults(),
                     clips: scene.clip_infos(),
@@ -338,7 +341,7 @@ impl Session {
         check_name("method", &s.method)?;
         let opts = self.resolve_options(s)?;
         // Fails early for an unknown or missing method, before any work.
-        methods::make(&s.method, &opts)?;
+        methods::check(&s.method, &scene)?;
         let base = match &s.base {
             Some(b) => frame_by_name(model, b)?,
             None => scene.main.base,
@@ -389,9 +392,15 @@ impl Session {
         };
         let mut problem =
             Problem::new(model, base, goals, options).map_err(|e| Refusal::new(e.to_string()))?;
+        if methods::uses_prior(&s.method)
+            && let Ok(p) = &scene.prior
+        {
+            // The prior shapes every joint it covers, not only the goals' chains.
+            problem.move_joints(model, &p.joints);
+        }
 
         let q0 = self.q.clone();
-        let (report, q) = run(model, &problem, &s.method, &opts, &q0, &mut self.ws)?;
+        let (report, q) = run(&scene, &problem, &s.method, &opts, &q0, &mut self.ws)?;
         self.q = q;
         self.stats.solves += 1;
 
@@ -401,9 +410,13 @@ impl Session {
             let (p, o, _) = problem.errors(model, &self.ws);
             trace.push(p);
             trace_orientation.push(o);
+            let started = std::time::Instant::now();
             for k in 1..=report.iterations.min(MAX_TRACE) {
+                if started.elapsed() > TRACE_BUDGET {
+                    break;
+                }
                 problem.options.max_iterations = k;
-                let (r, _) = run(model, &problem, &s.method, &opts, &q0, &mut self.ws)?;
+                let (r, _) = run(&scene, &problem, &s.method, &opts, &q0, &mut self.ws)?;
                 trace.push(r.position_error);
                 trace_orientation.push(r.orientation_error);
             }
@@ -451,16 +464,17 @@ impl Session {
 /// One solve from `q0` with a fresh solver; a panic or a non-finite result is refused and
 /// leaves the caller's pose as it was.
 fn run(
-    model: &Model,
+    scene: &Scene,
     problem: &Problem,
     method: &str,
     opts: &Resolved,
     q0: &[Real],
     ws: &mut Workspace,
 ) -> Result<(sinew::solver::SolveReport, Vec<Real>), Refusal> {
+    let model = &scene.main.model;
     let mut q = q0.to_vec();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        let mut solver = methods::make(method, opts)?;
+        let mut solver = methods::make(method, opts, scene, model, problem)?;
         solver
             .solve(model, problem, ws, &mut q)
             .map_err(|e| Refusal::new(e.to_string()))

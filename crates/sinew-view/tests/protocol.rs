@@ -703,3 +703,60 @@ fn a_run_of_slider_moves_is_answered_by_one_pose() {
     }
     assert!(poses * 5 < n, "{poses} pose replies for {n} slider moves");
 }
+
+#[test]
+fn the_pose_prior_method_pulls_toward_trained_poses() {
+    let addr = start();
+    let mut ws = connect(addr);
+    let (model, pose) = load(&mut ws);
+    let prior = model["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["id"] == "prior")
+        .unwrap()
+        .clone();
+    assert_eq!(prior["available"], true, "{prior}");
+    let w = joint_index(&model, "lWrist");
+    let p = position_of(&pose["pose"], w);
+    let target = [p[0] + 0.1, p[1] + 0.15, p[2] + 0.1];
+    send(
+        &mut ws,
+        &json!({"type": "solve", "method": "prior", "trace": true,
+                "options": {"prior_weight": 1e-6, "max_iterations": 200},
+                "targets": [{"frame": "lWrist", "position": target}]}),
+    );
+    let r = recv_type(&mut ws, "solved");
+    assert_eq!(r["method"], "prior");
+    assert_eq!(r["status"], "converged", "{r}");
+    assert!(r["trace"].as_array().unwrap().len() >= 2);
+    // A weight that is not positive is refused.
+    send(
+        &mut ws,
+        &json!({"type": "solve", "method": "prior", "options": {"prior_weight": 0},
+                "targets": [{"frame": "lWrist", "position": target}]}),
+    );
+    assert_eq!(recv(&mut ws)["type"], "error");
+    // The robot has no prior: the method is listed as unavailable and refused.
+    let addr = start_with("panda");
+    let mut ws = connect(addr);
+    let (model, _) = load(&mut ws);
+    let prior = model["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["id"] == "prior")
+        .unwrap()
+        .clone();
+    assert_eq!(prior["available"], false, "{prior}");
+    send(
+        &mut ws,
+        &json!({"type": "solve", "method": "prior",
+                "targets": [{"frame": "panda_hand_tcp", "position": [0.3, 0.0, 0.5]}]}),
+    );
+    let e = recv(&mut ws);
+    assert!(
+        e["message"].as_str().unwrap().contains("not available"),
+        "{e}"
+    );
+}

@@ -18,6 +18,10 @@ pub struct Args {
     /// A second BVH clip to show beside or over the first (e.g. after an edit).
     #[arg(long, value_name = "FILE.bvh")]
     pub compare: Option<PathBuf>,
+    /// The pose prior of the `prior` method: `humanoid` (the built-in one) or a file from
+    /// `sinew prior fit` [default: the built-in one, when it fits the model].
+    #[arg(long, value_name = "FILE|humanoid")]
+    pub prior: Option<String>,
     /// Port to listen on; 0 picks a free one (the URL is printed).
     #[arg(long, default_value_t = 8088)]
     pub port: u16,
@@ -32,6 +36,7 @@ pub fn run(args: Args, _out: &mut dyn Write) -> CmdResult {
         model: args.model,
         clip: args.clip,
         compare: args.compare,
+        prior: args.prior,
         host: args.host,
         port: args.port,
     };

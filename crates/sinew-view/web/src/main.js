@@ -432,7 +432,9 @@ function sendSolve(now) {
   });
   // The trace replays the solve up to 50 times: ask for it when a drag ends or an option
   // changes, and a few times a second while dragging.
-  const trace = state.wantTrace || now - lastTraceAt > 250;
+  // A slow method (a pose prior) is replayed only when the drag ends.
+  const slow = state.last && state.last.time_us > 2000;
+  const trace = state.wantTrace || (!slow && now - lastTraceAt > 250);
   if (trace) lastTraceAt = now;
   const seq = ++state.seq;
   const ok = send({ type: 'solve', seq, method: state.method, base: state.base, targets, options: solveOptions(), trace });

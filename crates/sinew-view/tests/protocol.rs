@@ -729,6 +729,11 @@ fn the_pose_prior_method_pulls_toward_trained_poses() {
     let r = recv_type(&mut ws, "solved");
     assert_eq!(r["method"], "prior");
     assert_eq!(r["status"], "converged", "{r}");
+    eprintln!(
+        "prior: {} iterations, {:.0} us",
+        r["iterations"],
+        r["time_us"].as_f64().unwrap()
+    );
     assert!(r["trace"].as_array().unwrap().len() >= 2);
     // A weight that is not positive is refused.
     send(

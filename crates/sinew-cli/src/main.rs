@@ -47,6 +47,7 @@ commands! {
     Demo => demo,
     Bench => bench,
     Prior => prior,
+    View => view,
 }
 
 /// How a command that did not fail ended.

@@ -6,3 +6,4 @@ pub mod fk;
 pub mod info;
 pub mod prior;
 pub mod solve;
+pub mod view;

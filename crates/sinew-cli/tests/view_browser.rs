@@ -1,7 +1,7 @@
 //! `sinew view` in a real browser: starts the built `sinew view humanoid --port 0`, then runs
 //! `crates/sinew-view/web/test/browser.mjs` (Playwright driving Debian's headless Chromium),
 //! which drags a target with the mouse, checks the solve, switches the method, checks for
-//! console errors and saves `docs/viewer.png`.
+//! console errors and saves a screenshot (to `docs/viewer.png` with `UPDATE_SCREENSHOT=1`).
 //!
 //! Installs what it needs when missing: Debian's `chromium` (`apt-get`, as root) and the page's
 //! npm packages (`npm ci`). Without them it fails with a message saying what is missing, unless
@@ -123,9 +123,17 @@ fn the_viewer_works_in_a_real_browser() {
         panic!("`sinew view humanoid --port 0` printed no URL (got '{url}'): {err}");
     }
 
-    let docs = repo.join("docs");
-    std::fs::create_dir_all(&docs).expect("create docs/");
-    let shot = docs.join("viewer.png");
+    // The screenshot goes to the build directory; UPDATE_SCREENSHOT=1 refreshes the README's
+    // docs/viewer.png instead (the test never overwrites a committed file unasked).
+    let shot = if std::env::var("UPDATE_SCREENSHOT").as_deref() == Ok("1") {
+        let docs = repo.join("docs");
+        std::fs::create_dir_all(&docs).expect("create docs/");
+        docs.join("viewer.png")
+    } else {
+        let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+        std::fs::create_dir_all(&dir).expect("create the test's temporary directory");
+        dir.join("viewer.png")
+    };
     let out = Command::new("node")
         .arg("test/browser.mjs")
         .arg(&url)

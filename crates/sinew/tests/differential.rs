@@ -319,9 +319,71 @@ fn strict_priority_keeps_primary_goal() {
         .unwrap();
     forward_kinematics(&m, &q1, &mut ws);
     let e_mid_alone = (ws.frame_position(&m, mid) - t_mid).norm();
-    assert!(e_tip < 1e-3, "primary error {e_tip}");
+    let e_tip_alone = (ws.frame_position(&m, tip) - t_tip).norm();
+    eprintln!(
+        "primary {e_tip:.2e} (alone {e_tip_alone:.2e}); secondary {e_mid:.3} (alone {e_mid_alone:.3})"
+    );
+    // The primary goal is met with the secondary level as without it.
+    assert!(
+        e_tip <= 1e-4 && e_tip_alone <= 1e-4,
+        "primary error {e_tip} (alone {e_tip_alone})"
+    );
     assert!(
         e_mid < e_mid_alone,
         "secondary improved: {e_mid} vs {e_mid_alone}"
     );
+}
+
+#[test]
+fn swing_twist_limits_hold_for_every_rule() {
+    // A chain of ball joints with swing-twist cones: targets from unlimited configurations are
+    // often out of the cones' reach, so the limits are pushed.
+    let mut b = ModelBuilder::new("cones");
+    b.frame("base", None, Iso3::identity());
+    let mut parent: Option<String> = None;
+    for i in 0..6 {
+        let name = format!("b{i}");
+        let lim = JointLimit::SwingTwist {
+            axis: Vec3::y_axis(),
+            swing: 0.5,
+            twist_min: -0.3,
+            twist_max: 0.3,
+        };
+        let len = if i == 0 { 0.0 } else { 0.3 };
+        b.joint_with_limit(
+            &name,
+            parent.as_deref(),
+            JointKind::Spherical,
+            Iso3::translation(0.0, len, 0.0),
+            lim,
+        );
+        parent = Some(name);
+    }
+    b.frame("tip", parent.as_deref(), Iso3::translation(0.0, 0.3, 0.0));
+    let m = b.finish().unwrap();
+    let tip = m.frame("tip").unwrap();
+    let mut ws = Workspace::new(&m);
+    let mut rng = Rng::new(4);
+    for rule in all_rules() {
+        for _ in 0..20 {
+            let t = Vec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(0.0, 1.8),
+                rng.range(-1.0, 1.0),
+            );
+            let p = Problem::new(
+                &m,
+                m.frame("base").unwrap(),
+                vec![Goal::new(tip, Target::Position(t))],
+                SolveOptions::default(),
+            )
+            .unwrap();
+            let mut q = m.neutral();
+            Differential::new(rule)
+                .solve(&m, &p, &mut ws, &mut q)
+                .unwrap();
+            assert!(m.within_limits(&q, 1e-9), "{}: {q:?}", rule.name());
+            assert!(q.iter().all(|x| x.is_finite()));
+        }
+    }
 }

@@ -303,3 +303,30 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn subtree_update_equals_full_forward_kinematics() {
+    use sinew::kinematics::forward_kinematics_subtree;
+    let m = mixed_tree();
+    let mut full = Workspace::new(&m);
+    let mut part = Workspace::new(&m);
+    for seed in 0..20 {
+        let q0 = m.random(seed);
+        forward_kinematics(&m, &q0, &mut part);
+        // Change only the joints of the shoulder's sub-tree, then update that sub-tree alone.
+        let shoulder = m.joint_id("shoulder").unwrap();
+        let q1 = m.random(seed + 100);
+        let mut q = q0.clone();
+        for j in shoulder.0..m.subtree_end(shoulder) {
+            let jt = &m.joints()[j];
+            q[jt.q_index..jt.q_index + jt.kind.nq()]
+                .copy_from_slice(&q1[jt.q_index..jt.q_index + jt.kind.nq()]);
+        }
+        forward_kinematics_subtree(&m, &q, &mut part, shoulder);
+        forward_kinematics(&m, &q, &mut full);
+        for (a, b) in full.world_from_joint.iter().zip(&part.world_from_joint) {
+            assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
+            assert!(a.rotation.angle_to(&b.rotation) < 1e-12);
+        }
+    }
+}

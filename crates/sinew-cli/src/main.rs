@@ -45,6 +45,9 @@ commands! {
     Fk => fk,
     Solve => solve,
     Demo => demo,
+    Bench => bench,
+    Prior => prior,
+    View => view,
     Edit => edit,
 }
 

@@ -1,9 +1,8 @@
-//! # sinew
-//!
-//! Inverse kinematics for characters (BVH motion capture) and robot arms (URDF).
+#![doc = include_str!("../../../README.md")]
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
+pub mod autodiff;
 pub mod config;
 pub mod io;
 pub mod kinematics;
@@ -12,6 +11,7 @@ pub mod linalg;
 pub mod math;
 pub mod model;
 pub mod motion;
+pub mod prior;
 pub mod rig;
 pub mod solver;
 pub mod task;

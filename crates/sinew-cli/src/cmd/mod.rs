@@ -1,7 +1,10 @@
 //! The subcommands, one module each: an `Args` type (clap) and `run`.
 
+pub mod bench;
 pub mod demo;
 pub mod edit;
 pub mod fk;
 pub mod info;
+pub mod prior;
 pub mod solve;
+pub mod view;

@@ -2,14 +2,18 @@
 
 use crate::models::{self, Loaded};
 use crate::output::{
-    FramePose, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3, write_json,
-    write_pose_table,
+    FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3,
+    write_json, write_pose_table,
 };
 use crate::{CliError, CmdResult, Outcome};
 use serde::Serialize;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
 use sinew::model::{FrameId, Model};
+use sinew::solver::analytic::TwoBone;
+use sinew::solver::arm::ArmSolver;
+use sinew::solver::ccd::Ccd;
+use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{
     Differential, Goal, Problem, Secondary, SolveError, SolveOptions, SolveReport, Solver, Status,
     StepRule, Target,
@@ -40,8 +44,9 @@ pub struct Args {
     /// URDF robot).
     #[arg(long, value_name = "JOINT")]
     pub base: Option<String>,
-    /// The solver. `auto`: two-bone for one position goal on a chain of two moving joints, LM
-    /// for robots, DLS with a pull toward the rest pose for characters.
+    /// The solver. `auto`: two-bone for one position goal on a two-bone limb; for a robot, the
+    /// arm solver for one pose goal, else LM; for a character, DLS with a pull toward the rest
+    /// pose.
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
     /// The starting pose: `rest` (every channel zero) or a clip frame number.
@@ -50,7 +55,8 @@ pub struct Args {
     /// Position tolerance [file units; metres for the built-ins] (default 1e-4).
     #[arg(long, value_name = "METRES", value_parser = parse_tol)]
     pub tol: Option<Real>,
-    /// Most iterations (default 100; 1000 for jt and gd).
+    /// Most iterations (default 100; 1000 for jt and gd; the arm solver runs on a 5 ms budget
+    /// instead).
     #[arg(long = "max-iters", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
     pub max_iters: Option<u32>,
     /// Print one JSON object instead of the report.
@@ -62,6 +68,17 @@ pub struct Args {
     /// Let --out overwrite an existing file.
     #[arg(long, requires = "out")]
     pub force: bool,
+    /// Add a pose prior (a file from `sinew prior fit`, or `humanoid` for the built-in one); it
+    /// shapes every joint it covers. A prior of another skeleton is refused (exit 2).
+    #[arg(long, value_name = "PRIOR.json")]
+    pub prior: Option<String>,
+    /// Weight of the prior [m^2 per nat] (default 1e-6; file units converted by the guessed unit).
+    #[arg(long = "prior-weight", value_name = "W", requires = "prior", value_parser = parse_tol)]
+    pub prior_weight: Option<Real>,
+    /// Before solving, compare the goals' Jacobians at the start pose three ways (analytic,
+    /// central finite differences, dual numbers) and print the largest difference.
+    #[arg(long = "check-jacobian")]
+    pub check_jacobian: bool,
 }
 
 /// The solvers `--method` can name.
@@ -87,11 +104,14 @@ pub enum Method {
     Lm,
     /// Gradient descent.
     Gd,
+    /// Levenberg-Marquardt for robot arms with random restarts in a time budget (one pose goal
+    /// on a chain of one-DOF joints).
+    Arm,
 }
 
 impl Method {
     /// Every method but `auto`, in the order of the demo tables.
-    pub const ALL: [Method; 9] = [
+    pub const ALL: [Method; 10] = [
         Method::TwoBone,
         Method::Ccd,
         Method::Fabrik,
@@ -101,6 +121,7 @@ impl Method {
         Method::Sdls,
         Method::Lm,
         Method::Gd,
+        Method::Arm,
     ];
 
     /// The name used on the command line and in JSON.
@@ -116,12 +137,8 @@ impl Method {
             Method::Sdls => "sdls",
             Method::Lm => "lm",
             Method::Gd => "gd",
+            Method::Arm => "arm",
         }
-    }
-
-    /// True when this build has the solver.
-    pub fn available(self) -> bool {
-        !matches!(self, Method::TwoBone | Method::Ccd | Method::Fabrik)
     }
 
     /// The iteration limit used when none is given: the first-order methods crawl, so they get
@@ -161,6 +178,10 @@ pub enum StartPose {
     Frame(usize),
 }
 
+/// Largest magnitude of a number in a vector argument: far beyond any model, and small enough
+/// that squared distances stay finite.
+const MAX_COORDINATE: Real = 1e9;
+
 /// Splits `JOINT=a,b,c` and reads exactly `N` finite numbers.
 fn parse_named<const N: usize>(s: &str, what: &str) -> Result<(String, [Real; N]), String> {
     let Some((name, values)) = s.rsplit_once('=') else {
@@ -190,6 +211,12 @@ fn parse_named<const N: usize>(s: &str, what: &str) -> Result<(String, [Real; N]
                 i + 1
             ));
         }
+        if v.abs() > MAX_COORDINATE {
+            return Err(format!(
+                "number {} of {what} is '{p}': larger than {MAX_COORDINATE:e} in magnitude",
+                i + 1
+            ));
+        }
         *slot = v;
     }
     Ok((name.to_string(), out))
@@ -206,9 +233,10 @@ fn parse_orient(s: &str) -> Result<OrientArg, String> {
     if !(n > 1e-9 && n.is_finite()) {
         return Err("the quaternion w,x,y,z has zero length".to_string());
     }
+    // The same rotation in the form every printed quaternion takes.
     Ok(OrientArg {
         joint,
-        target: q.map(|x| x / n),
+        target: canonical_wxyz(q.map(|x| x / n)),
     })
 }
 
@@ -244,12 +272,10 @@ pub fn make_solver(
         Method::Auto => {
             return Err(CliError::other("the auto method must be resolved first"));
         }
-        Method::TwoBone | Method::Ccd | Method::Fabrik => {
-            return Err(CliError::input(format!(
-                "method '{}' is not available in this build",
-                method.name()
-            )));
-        }
+        Method::TwoBone => return Ok(Box::new(TwoBone::new())),
+        Method::Ccd => return Ok(Box::new(Ccd::new())),
+        Method::Fabrik => return Ok(Box::new(Fabrik::new())),
+        Method::Arm => return Ok(Box::new(ArmSolver::default())),
         m => StepRule::from_name(m.name())
             .ok_or_else(|| CliError::other(format!("no step rule named '{}'", m.name())))?,
     };
@@ -263,16 +289,46 @@ pub fn make_solver(
     Ok(Box::new(d))
 }
 
-/// What `auto` picks for this problem: the method, and whether to add the rest-pose bias.
-pub fn auto_method(loaded: &Loaded, problem: &Problem) -> (Method, bool) {
+/// True when the problem is one position goal on a limb of two bones: a chain of exactly two
+/// moving joints, or three whose last one sits at the effector's origin (a wrist turning the end
+/// only), with `q` the starting pose.
+fn is_two_bone_problem(model: &Model, problem: &Problem, q: &[Real]) -> bool {
     let goals = problem.goals();
-    if Method::TwoBone.available()
-        && goals.len() == 1
-        && matches!(goals[0].target, Target::Position(_))
-        && problem.chains()[0].joints.len() == 2
-    {
+    if goals.len() != 1 || !matches!(goals[0].target, Target::Position(_)) {
+        return false;
+    }
+    let joints = &problem.chains()[0].joints;
+    match joints.len() {
+        2 => true,
+        3 => {
+            let mut ws = Workspace::new(model);
+            forward_kinematics(model, q, &mut ws);
+            let e = ws.frame_position(model, goals[0].frame);
+            let p = ws.joint_pose(joints[2].joint).translation.vector;
+            (p - e).norm() <= 1e-12 * (1.0 + e.norm())
+        }
+        _ => false,
+    }
+}
+
+/// What `auto` picks for this problem from the pose `q`: the method, and whether to add the
+/// rest-pose bias. Two-bone for a two-bone limb; for a robot with one pose goal, the arm solver
+/// (Levenberg-Marquardt with restarts). When either refuses the problem, [`run_method`] falls
+/// back to the choice for the model kind.
+pub fn auto_method(loaded: &Loaded, problem: &Problem, q: &[Real]) -> (Method, bool) {
+    let goals = problem.goals();
+    if is_two_bone_problem(loaded.model(), problem, q) {
         (Method::TwoBone, false)
-    } else if loaded.is_robot() {
+    } else if loaded.is_robot() && goals.len() == 1 && matches!(goals[0].target, Target::Pose(_)) {
+        (Method::Arm, false)
+    } else {
+        auto_for_model(loaded)
+    }
+}
+
+/// LM for robots, DLS with the rest-pose bias for characters.
+fn auto_for_model(loaded: &Loaded) -> (Method, bool) {
+    if loaded.is_robot() {
         (Method::Lm, false)
     } else {
         (Method::Dls, true)
@@ -356,6 +412,9 @@ pub struct SolveJson {
     pub goals: Vec<GoalJson>,
     /// The solved pose, as in `fk --json`.
     pub joints: Vec<FramePose>,
+    /// With `--check-jacobian`: the largest difference among the three Jacobians at the start.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub jacobian_max_diff: Option<Real>,
 }
 
 /// One goal's result in `solve --json`.
@@ -437,16 +496,29 @@ pub fn run_method(
     q: &mut [Real],
 ) -> Result<(Method, bool, SolveReport), CliError> {
     let model = loaded.model();
+    let auto = method == Method::Auto;
     let (method, bias) = match method {
-        Method::Auto => auto_method(loaded, problem),
+        Method::Auto => auto_method(loaded, problem, q),
         m => (m, false),
     };
-    let mut solver = make_solver(method, model, bias)?;
     let mut ws = Workspace::new(model);
-    let report = solver
-        .solve(model, problem, &mut ws, q)
-        .map_err(solve_error)?;
-    Ok((method, bias, report))
+    let start = q.to_vec();
+    let mut solver = make_solver(method, model, bias)?;
+    match solver.solve(model, problem, &mut ws, q) {
+        Ok(report) => Ok((method, bias, report)),
+        Err(SolveError::Unsupported(_))
+            if auto && matches!(method, Method::TwoBone | Method::Arm) =>
+        {
+            q.copy_from_slice(&start);
+            let (method, bias) = auto_for_model(loaded);
+            let mut solver = make_solver(method, model, bias)?;
+            let report = solver
+                .solve(model, problem, &mut ws, q)
+                .map_err(solve_error)?;
+            Ok((method, bias, report))
+        }
+        Err(e) => Err(solve_error(e)),
+    }
 }
 
 /// Runs `sinew solve`.
@@ -490,7 +562,20 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         StartPose::Rest => model.neutral(),
         StartPose::Frame(n) => loaded.clip_frame(n)?,
     };
-    let (method, bias, report) = run_method(&loaded, &problem, args.method, &mut q)?;
+    let jacobian_max_diff = args
+        .check_jacobian
+        .then(|| sinew::autodiff::max_jacobian_difference(model, &problem, &q));
+    let (method, bias, report) = match &args.prior {
+        Some(p) => crate::cmd::prior::solve_with_prior(
+            &loaded,
+            problem.clone(),
+            args.method,
+            p,
+            args.prior_weight,
+            &mut q,
+        )?,
+        None => run_method(&loaded, &problem, args.method, &mut q)?,
+    };
 
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &q, &mut ws);
@@ -514,6 +599,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 time_us,
                 goals,
                 joints,
+                jacobian_max_diff,
             },
         )?;
     } else {
@@ -528,6 +614,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         writeln!(out, "base        {base_name}")?;
         writeln!(out, "iterations  {}", report.iterations)?;
         writeln!(out, "time        {}", fmt_us(time_us))?;
+        if let Some(d) = jacobian_max_diff {
+            writeln!(
+                out,
+                "jacobian    analytic, finite differences and dual numbers agree to {d:.1e}"
+            )?;
+        }
         for g in &goals {
             match g {
                 GoalJson::Position {

@@ -5,7 +5,7 @@
 //!
 //! # Conventions
 //!
-//! Positions are world points [model units], angles are [rad]. A *world correction* `R` for a
+//! Positions are world points [model units], angles are \[rad\]. A *world correction* `R` for a
 //! joint with world rotation `W` and parent world rotation `P` (the parent's world rotation times
 //! the joint's placement rotation) is applied to its local rotation as `local' = P⁻¹ · R · W`,
 //! with `P` and `W` taken from the input pose. Applied that way to the upper and the middle joint,
@@ -110,7 +110,7 @@ impl RotationFit {
     pub fn is_empty(&self) -> bool {
         self.count == 0
     }
-    /// The angle `phi` [rad] of the rotation about the unit world axis `a` that best turns the
+    /// The angle `phi` \[rad\] of the rotation about the unit world axis `a` that best turns the
     /// `u`s onto the `v`s: `atan2(Σ w a·(u×v), Σ w u⊥·v⊥)`. Zero when the pairs do not depend on
     /// the angle.
     pub fn hinge_angle(&self, a: &Vec3) -> Real {
@@ -188,7 +188,7 @@ fn horn(m: &Mat3) -> Quat {
 // Planar two-bone
 // ---------------------------------------------------------------------------------------------
 
-/// The two solutions of the planar two-bone problem, as `(theta1, theta2)` [rad]: the upper bone's
+/// The two solutions of the planar two-bone problem, as `(theta1, theta2)` \[rad\]: the upper bone's
 /// angle from the x axis and the lower bone's angle relative to the upper bone (counter-clockwise
 /// positive), so that the tip is at `l1 (cos θ1, sin θ1) + l2 (cos(θ1+θ2), sin(θ1+θ2))`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -835,6 +835,7 @@ impl Solver for TwoBone {
         });
         let (_, _, cost0) = problem.errors(model, ws);
         self.best.reset(q, cost0);
+        self.best.reserve_window(opts.stall_window);
         let clamped = self.analytic(model, problem, ws, q, &limb);
         let (mut pe, mut oe, cost) = problem.errors(model, ws);
         self.best.offer(q, cost);
@@ -844,12 +845,14 @@ impl Solver for TwoBone {
             // Limits cost accuracy: refine the clamped limb with joint-by-joint steps.
             let chain = &problem.chains()[0];
             let anchor_pose = ws.frame_pose(model, chain.base);
-            let ctx = super::ccd::StepContext::new(chain, anchor_pose, None);
+            let mut ctx = super::ccd::StepContext::new(chain, anchor_pose, None);
             while iterations < opts.max_iterations {
                 iterations += 1;
+                ctx.begin(model, ws, chain, &goal);
                 for cj in chain.joints.iter().rev() {
                     ctx.step(model, ws, q, cj, &goal);
                 }
+                ctx.end(model, ws, q);
                 let (p, o, cost) = problem.errors(model, ws);
                 self.best.offer(q, cost);
                 if problem.converged(p, o) {

@@ -1,0 +1,347 @@
+//! The solve methods the page can choose, and which of them this build of sinew has.
+
+use crate::protocol::{MethodInfo, Refusal};
+use crate::scene::{PriorSetup, Scene};
+use sinew::kinematics::Workspace;
+use sinew::math::Real;
+use sinew::model::Model;
+use sinew::prior::PriorTask;
+use sinew::solver::analytic::TwoBone;
+use sinew::solver::arm::ArmSolver;
+use sinew::solver::ccd::Ccd;
+use sinew::solver::fabrik::Fabrik;
+use sinew::solver::{Differential, Solver, StepRule};
+use sinew::solver::{Problem, SolveError, SolveReport, Status};
+
+/// Solver options after validation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Resolved {
+    pub tolerance: Real,
+    pub angle_tolerance: Real,
+    pub max_iterations: usize,
+    pub damping: Real,
+    pub prior_weight: Real,
+}
+
+/// How a method is made.
+#[derive(Copy, Clone, Debug, PartialEq)]
+enum Make {
+    /// A differential solver with this step rule name.
+    Differential(&'static str),
+    /// The robot-arm pose solver.
+    Arm,
+    /// Levenberg-Marquardt with the pose prior as an extra task.
+    Prior,
+    /// Analytic two-bone IK.
+    TwoBone,
+    /// Cyclic coordinate descent.
+    Ccd,
+    /// FABRIK.
+    Fabrik,
+    /// Not in this build.
+    Missing,
+}
+
+struct Entry {
+    id: &'static str,
+    label: &'static str,
+    make: Make,
+    note: &'static str,
+    options: &'static [&'static str],
+}
+
+const TOL: &[&str] = &["tolerance", "angle_tolerance", "max_iterations"];
+const TOL_DAMP: &[&str] = &["tolerance", "angle_tolerance", "max_iterations", "damping"];
+
+const METHODS: &[Entry] = &[
+    Entry {
+        id: "two-bone",
+        label: "Two-bone (analytic)",
+        make: Make::TwoBone,
+        note: "one position goal on a limb of two bones: put the base on the joint above the limb (clavicle, pelvis)",
+        options: &["tolerance"],
+    },
+    Entry {
+        id: "ccd",
+        label: "CCD",
+        make: Make::Ccd,
+        note: "position and pose goals; one joint at a time",
+        options: TOL,
+    },
+    Entry {
+        id: "fabrik",
+        label: "FABRIK",
+        make: Make::Fabrik,
+        note: "position goals; joint positions moved along the chain, then turned into angles",
+        options: TOL,
+    },
+    Entry {
+        id: "jt",
+        label: "Jacobian transpose",
+        make: Make::Differential("jt"),
+        note: "any goals; slow near the target",
+        options: TOL,
+    },
+    Entry {
+        id: "pinv",
+        label: "Pseudoinverse",
+        make: Make::Differential("pinv"),
+        note: "any goals; unstable near singularities",
+        options: TOL,
+    },
+    Entry {
+        id: "dls",
+        label: "Damped least squares",
+        make: Make::Differential("dls"),
+        note: "any goals; damping = lambda",
+        options: TOL_DAMP,
+    },
+    Entry {
+        id: "dls-adaptive",
+        label: "DLS, adaptive damping",
+        make: Make::Differential("dls-adaptive"),
+        note: "any goals; damping = largest lambda",
+        options: TOL_DAMP,
+    },
+    Entry {
+        id: "sdls",
+        label: "Selectively damped LS",
+        make: Make::Differential("sdls"),
+        note: "any goals",
+        options: TOL,
+    },
+    Entry {
+        id: "lm",
+        label: "Levenberg-Marquardt",
+        make: Make::Differential("lm"),
+        note: "any goals; damping = starting lambda",
+        options: TOL_DAMP,
+    },
+    Entry {
+        id: "gn",
+        label: "Gauss-Newton",
+        make: Make::Differential("gn"),
+        note: "any goals",
+        options: TOL,
+    },
+    Entry {
+        id: "gd",
+        label: "Gradient descent",
+        make: Make::Differential("gd"),
+        note: "any goals",
+        options: TOL,
+    },
+    Entry {
+        id: "arm",
+        label: "Arm (LM with restarts)",
+        make: Make::Arm,
+        note: "one pose goal (position and rotation) on a serial chain of one-DOF joints",
+        options: &["tolerance", "angle_tolerance"],
+    },
+    Entry {
+        id: "prior",
+        label: "LM with pose prior",
+        make: Make::Prior,
+        note: "Levenberg-Marquardt plus the pose prior's negative log-likelihood, weighted by the \
+               prior weight [model units^2 per nat], on every joint the prior covers, for 3/4 of \
+               the iterations; then, if a goal is still missed, Levenberg-Marquardt without the \
+               prior from that pose (goals first, as `sinew solve --prior` does)",
+        options: &[
+            "tolerance",
+            "angle_tolerance",
+            "max_iterations",
+            "damping",
+            "prior_weight",
+        ],
+    },
+    Entry {
+        id: "rig",
+        label: "Full-body rig",
+        make: Make::Missing,
+        note: "not in this build: needs sinew::rig",
+        options: &[],
+    },
+];
+
+/// Whether `m` can run on `scene`, and what the page should say about it.
+fn availability(m: &Entry, scene: &Scene) -> (bool, String) {
+    match (m.make, &scene.prior) {
+        (Make::Missing, _) => (false, m.note.to_string()),
+        (Make::Prior, Err(why)) => (false, format!("no pose prior: {why}")),
+        (Make::Prior, Ok(p)) => (true, format!("{}; prior: {}", m.note, p.label)),
+        _ => (true, m.note.to_string()),
+    }
+}
+
+/// The method list for the `model` reply.
+pub(crate) fn list(scene: &Scene) -> Vec<MethodInfo> {
+    METHODS
+        .iter()
+        .map(|m| {
+            let (available, note) = availability(m, scene);
+            MethodInfo {
+                id: m.id.to_string(),
+                label: m.label.to_string(),
+                available,
+                note,
+                options: m.options.iter().map(|s| s.to_string()).collect(),
+            }
+        })
+        .collect()
+}
+
+/// True for the method that uses the pose prior.
+pub(crate) fn uses_prior(id: &str) -> bool {
+    METHODS.iter().any(|m| m.id == id && m.make == Make::Prior)
+}
+
+/// True when the method's iterations can be replayed one count at a time (it honours
+/// `max_iterations` exactly and restarts nothing on a clock).
+pub(crate) fn replayable(id: &str) -> bool {
+    METHODS.iter().any(|m| {
+        m.id == id
+            && matches!(
+                m.make,
+                Make::Differential(_) | Make::Prior | Make::TwoBone | Make::Ccd | Make::Fabrik
+            )
+    })
+}
+
+/// The method `id`, if it exists and can run on `scene`.
+fn entry(id: &str, scene: &Scene) -> Result<&'static Entry, Refusal> {
+    let Some(m) = METHODS.iter().find(|m| m.id == id) else {
+        let mut near: Vec<(usize, &str)> =
+            METHODS.iter().map(|m| (distance(id, m.id), m.id)).collect();
+        near.sort();
+        return Err(Refusal {
+            message: format!("unknown method '{id}'"),
+            near: near
+                .into_iter()
+                .take(3)
+                .map(|(_, n)| n.to_string())
+                .collect(),
+        });
+    };
+    match availability(m, scene) {
+        (true, _) => Ok(m),
+        (false, why) => Err(Refusal::new(format!(
+            "method '{id}' is not available: {why}"
+        ))),
+    }
+}
+
+/// Checks that `id` exists and can run on `scene`.
+pub(crate) fn check(id: &str, scene: &Scene) -> Result<(), Refusal> {
+    entry(id, scene).map(|_| ())
+}
+
+/// A fresh solver for `id` with the options applied, for `problem` on `model`.
+pub(crate) fn make(
+    id: &str,
+    opts: &Resolved,
+    scene: &Scene,
+    model: &Model,
+    problem: &Problem,
+) -> Result<Box<dyn Solver>, Refusal> {
+    let m = entry(id, scene)?;
+    match m.make {
+        Make::Missing => Err(Refusal::new(format!(
+            "method '{id}' is not available: {}",
+            m.note
+        ))),
+        Make::Arm => Ok(Box::new(ArmSolver::default())),
+        Make::TwoBone => Ok(Box::new(TwoBone::new())),
+        Make::Ccd => Ok(Box::new(Ccd::new())),
+        Make::Fabrik => Ok(Box::new(Fabrik::new())),
+        Make::Prior => {
+            let p: &PriorSetup = scene
+                .prior
+                .as_ref()
+                .map_err(|why| Refusal::new(format!("no pose prior: {why}")))?;
+            let task = PriorTask::from_parts(
+                p.features.clone(),
+                std::sync::Arc::clone(&p.mixture),
+                opts.prior_weight,
+            )
+            .map_err(|e| Refusal::new(e.to_string()))?
+            .anchored(model, problem);
+            let rule = StepRule::LevenbergMarquardt {
+                lambda0: opts.damping,
+            };
+            let mut with_prior = Differential::new(rule);
+            with_prior.tasks.push(Box::new(task));
+            Ok(Box::new(PriorThenGoals {
+                with_prior,
+                plain: Differential::new(rule),
+            }))
+        }
+        Make::Differential(name) => {
+            let rule = match StepRule::from_name(name) {
+                Some(StepRule::Dls { .. }) => StepRule::Dls {
+                    lambda: opts.damping,
+                },
+                Some(StepRule::DlsAdaptive { gain, min, .. }) => StepRule::DlsAdaptive {
+                    gain,
+                    min: min.min(opts.damping),
+                    max: opts.damping,
+                },
+                Some(StepRule::LevenbergMarquardt { .. }) => StepRule::LevenbergMarquardt {
+                    lambda0: opts.damping,
+                },
+                Some(r) => r,
+                None => return Err(Refusal::new(format!("method '{id}' has no step rule"))),
+            };
+            Ok(Box::new(Differential::new(rule)))
+        }
+    }
+}
+
+/// The `prior` method: a solve with the prior for 3/4 of the iterations, then, when the goals
+/// are not met, one without it for the rest, from the pose the first reached.
+struct PriorThenGoals {
+    with_prior: Differential,
+    plain: Differential,
+}
+
+impl Solver for PriorThenGoals {
+    fn solve(
+        &mut self,
+        model: &Model,
+        problem: &Problem,
+        ws: &mut Workspace,
+        q: &mut [Real],
+    ) -> Result<SolveReport, SolveError> {
+        let k = problem.options.max_iterations;
+        let mut first = problem.clone();
+        first.options.max_iterations = (k * 3 / 4).max(1);
+        let r1 = self.with_prior.solve(model, &first, ws, q)?;
+        if r1.status == Status::Converged || r1.iterations >= k {
+            return Ok(r1);
+        }
+        let mut second = problem.clone();
+        second.options.max_iterations = k - r1.iterations;
+        let r2 = self.plain.solve(model, &second, ws, q)?;
+        Ok(SolveReport {
+            iterations: r1.iterations + r2.iterations,
+            time: r1.time + r2.time,
+            ..r2
+        })
+    }
+}
+
+/// Levenshtein distance, for near names.
+fn distance(a: &str, b: &str) -> usize {
+    let a: Vec<char> = a.chars().collect();
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for i in 1..=a.len() {
+        let mut cur = vec![i; b.len() + 1];
+        for j in 1..=b.len() {
+            cur[j] = (prev[j - 1] + usize::from(a[i - 1] != b[j - 1]))
+                .min(prev[j] + 1)
+                .min(cur[j - 1] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}

@@ -1,6 +1,7 @@
 //! The full-body rig per frame: both hands, both feet and a head look-at, solved frame after
 //! frame of a clip (warm-started), on the GAMES-105, CMU (3dsMax) and CMU-DAZ characters; and the
 //! same with a chest goal (spine stage) and with the whole-body pass.
+#![allow(missing_docs)] // the criterion macros generate undocumented items
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};

@@ -80,7 +80,7 @@ fn solving_frames_after_warm_up_allocates_nothing() {
                 v
             })
             .collect();
-        let mut frame = |f: usize, rig: &mut Rig, q: &mut Vec<f64>, ws: &mut Workspace| {
+        let frame = |f: usize, rig: &mut Rig, q: &mut Vec<f64>, ws: &mut Workspace| {
             q.copy_from_slice(&bvh.clip.frames[f]);
             let t = &targets[f];
             for (k, r) in [

@@ -73,6 +73,19 @@ pub struct Args {
     /// A limit preset file (JSON, degrees).
     #[arg(long = "limits", value_name = "FILE")]
     pub limits: Option<PathBuf>,
+    /// Add a whole-body pass with a pose prior on every frame with a goal (a file from `sinew
+    /// prior fit`, or `humanoid` for the built-in one). Slower; moves the spine and limbs toward
+    /// likely poses while keeping the goals.
+    #[arg(long, value_name = "FILE|humanoid")]
+    pub prior: Option<String>,
+    /// Weight of the pose prior [(leg length)^2 per nat].
+    #[arg(
+        long = "prior-weight",
+        value_name = "W",
+        default_value_t = 1e-6,
+        requires = "prior"
+    )]
+    pub prior_weight: Real,
     /// Number of threads for a folder of clips (default: one per core).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -345,6 +358,15 @@ pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
     if let Some(path) = &args.limits {
         spec.limits = Some(LimitPreset::load(path).map_err(|e| CliError::input(e.to_string()))?);
     }
+    if let Some(p) = &args.prior {
+        if !(args.prior_weight.is_finite() && args.prior_weight > 0.0) {
+            return Err(CliError::input(format!(
+                "--prior-weight must be a positive number, got {}",
+                args.prior_weight
+            )));
+        }
+        spec.prior = Some((crate::cmd::prior::load_prior(p)?, args.prior_weight));
+    }
     Ok(spec)
 }
 
@@ -424,7 +446,7 @@ fn record(c: &Loaded, edit: &Edit, r: &EditReport, seconds: Real) -> ClipRecord 
         seconds,
         unit_m: r.unit_m,
         contacts: edit.contacts.iter().map(|p| p.intervals.len()).sum(),
-        skate: (!edit.contacts.is_empty()).then(|| SkateRecord {
+        skate: (!edit.contacts.is_empty()).then_some(SkateRecord {
             mean_before: r.skate_before.mean,
             max_before: r.skate_before.max,
             mean_after: r.skate_after.mean,
@@ -694,6 +716,8 @@ pub fn demo(out: &mut dyn Write) -> Result<(), CliError> {
         map: None,
         rig: None,
         limits: None,
+        prior: None,
+        prior_weight: 1e-6,
         threads: Some(1),
         force: false,
         json: false,

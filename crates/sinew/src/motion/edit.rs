@@ -238,6 +238,10 @@ pub struct EditSpec {
     pub rig: Option<RigDesc>,
     /// A limit preset (`None`: [`LimitPreset::humanoid`]).
     pub limits: Option<LimitPreset>,
+    /// A pose prior for a whole-body pass on every frame with a goal, with its weight
+    /// [(leg length)^2 / nat] (`None`: no prior, and a whole-body pass only for pins that need
+    /// one).
+    pub prior: Option<(crate::prior::PosePrior, Real)>,
 }
 
 impl Default for EditSpec {
@@ -254,6 +258,7 @@ impl Default for EditSpec {
             pull: None,
             rig: None,
             limits: None,
+            prior: None,
         }
     }
 }
@@ -365,8 +370,15 @@ fn edit_rig(
     limb_pins: bool,
 ) -> Result<Rig, EditError> {
     let mut desc = spec.rig.clone().unwrap_or_else(RigDesc::humanoid);
-    if needs_whole_body {
+    if needs_whole_body || spec.prior.is_some() {
         desc = desc.with_whole_body(0.05, 20);
+    }
+    if spec.prior.is_some() {
+        for st in &mut desc.stages {
+            if let crate::rig::StageDesc::WholeBody { prior, .. } = st {
+                *prior = true;
+            }
+        }
     }
     desc.pull_axes = match spec.pull {
         Some(p) => p,
@@ -375,7 +387,13 @@ fn edit_rig(
     };
     let preset = spec.limits.clone().unwrap_or_else(LimitPreset::humanoid);
     let limits = AnatomicalLimits::new(model, map, &preset);
-    Ok(Rig::new(model, map.clone(), limits, desc)?)
+    let mut rig = Rig::new(model, map.clone(), limits, desc)?;
+    if let Some((prior, weight)) = &spec.prior {
+        let task = crate::prior::PriorTask::new(prior, model, *weight)
+            .map_err(|e| EditError::BadSpec(format!("pose prior: {e}")))?;
+        rig.set_prior(Box::new(task));
+    }
+    Ok(rig)
 }
 
 /// Edits a clip (see the [module docs](self)). `progress` is called after each frame with the
@@ -937,6 +955,10 @@ fn model_joints_of(model: &Model, doc: &BvhDocument, b: usize) -> Vec<JointId> {
     out
 }
 
+/// One BVH joint of [`document_preserving`]: channel offset and count, the model coordinates it
+/// owns (`(q index, count)`), how it is written, and its index in the document.
+type Group = (usize, usize, Vec<(usize, usize)>, Writer, usize);
+
 /// How one BVH joint's channels are written from a configuration.
 enum Writer {
     /// A ball joint: rotation channels from the quaternion at `q`.
@@ -963,43 +985,42 @@ pub fn document_preserving(
     let nc = original.num_channels();
     let deg = 180.0 / std::f64::consts::PI;
     // Per BVH joint: channel offset, count, the model coordinates it owns, and its writer.
-    let groups: Vec<(usize, usize, Vec<(usize, usize)>, Writer, usize)> =
-        (0..original.joints.len())
-            .map(|b| {
-                let bj = &original.joints[b];
-                let o = original.channel_offset(b);
-                let len = bj.channels.len();
-                let joints = model_joints_of(model, original, b);
-                let qs = joints
-                    .iter()
-                    .map(|&j| {
-                        let jj = model.joint(j);
-                        (jj.q_index, jj.kind.nq())
-                    })
-                    .collect();
-                let rot: Vec<usize> = bj
-                    .channels
-                    .iter()
-                    .filter(|c| c.is_rotation())
-                    .map(|c| c.axis())
-                    .collect();
-                let writer = match (joints.as_slice(), rot.as_slice()) {
-                    ([j], &[a0, a1, a2]) => match model.joint(*j).kind {
-                        JointKind::Spherical if len == 3 => Writer::Ball {
-                            q: model.joint(*j).q_index,
-                            axes: [a0, a1, a2],
-                        },
-                        JointKind::Free if len == 6 => Writer::Free {
-                            q: model.joint(*j).q_index,
-                            axes: [a0, a1, a2],
-                        },
-                        _ => Writer::General,
+    let groups: Vec<Group> = (0..original.joints.len())
+        .map(|b| {
+            let bj = &original.joints[b];
+            let o = original.channel_offset(b);
+            let len = bj.channels.len();
+            let joints = model_joints_of(model, original, b);
+            let qs = joints
+                .iter()
+                .map(|&j| {
+                    let jj = model.joint(j);
+                    (jj.q_index, jj.kind.nq())
+                })
+                .collect();
+            let rot: Vec<usize> = bj
+                .channels
+                .iter()
+                .filter(|c| c.is_rotation())
+                .map(|c| c.axis())
+                .collect();
+            let writer = match (joints.as_slice(), rot.as_slice()) {
+                ([j], &[a0, a1, a2]) => match model.joint(*j).kind {
+                    JointKind::Spherical if len == 3 => Writer::Ball {
+                        q: model.joint(*j).q_index,
+                        axes: [a0, a1, a2],
+                    },
+                    JointKind::Free if len == 6 => Writer::Free {
+                        q: model.joint(*j).q_index,
+                        axes: [a0, a1, a2],
                     },
                     _ => Writer::General,
-                };
-                (o, len, qs, writer, b)
-            })
-            .collect();
+                },
+                _ => Writer::General,
+            };
+            (o, len, qs, writer, b)
+        })
+        .collect();
     let needs_general = groups.iter().any(|g| matches!(g.3, Writer::General));
     let mut general = vec![0.0; nc];
     let mut motion = vec![0.0; nc * edited.len()];

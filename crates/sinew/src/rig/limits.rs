@@ -197,8 +197,9 @@ impl LimitPreset {
                     twist_max,
                     centre,
                 } => {
-                    if !(0.0..=180.0).contains(&swing)
-                        || !(twist_min.is_finite() && twist_max.is_finite())
+                    if !((0.0..=180.0).contains(&swing)
+                        && twist_min.is_finite()
+                        && twist_max.is_finite())
                         || twist_min > twist_max
                         || twist_min < -180.0
                         || twist_max > 180.0

@@ -187,6 +187,8 @@ pub struct RigReport {
     pub hips_offset: Vec3,
     /// Active goals whose target was out of reach.
     pub unreachable: usize,
+    /// Iterations of the whole-body pass (0 when it did not run).
+    pub whole_body_iterations: usize,
     /// Wall time of the solve.
     pub time: Duration,
 }
@@ -361,7 +363,7 @@ fn solve_limb(
         r_mid: Quat::identity(),
         reached: false,
     };
-    if !(total > 0.0) || l1 <= 1e-9 * total || l2 <= 1e-9 * total {
+    if total.is_nan() || total <= 0.0 || l1 <= 1e-9 * total || l2 <= 1e-9 * total {
         // A single bone: point it at the target.
         let r = rotation_between(&(c - a), &(t - a));
         let reached = ((t - a).norm() - (c - a).norm()).abs() <= 1e-9 * total.max(1e-300);
@@ -482,7 +484,7 @@ impl Warm {
 
 #[derive(Debug)]
 enum SpineImpl {
-    Dls(Differential),
+    Dls(Box<Differential>),
     Ccd(Ccd),
     Fabrik(Fabrik),
 }
@@ -571,6 +573,7 @@ pub struct Rig {
     prior: Option<Box<dyn Task>>,
     scale: Real,
     warm_start: bool,
+    last_whole_body_iterations: usize,
 }
 
 impl std::fmt::Debug for Rig {
@@ -643,6 +646,7 @@ impl Rig {
             prior: None,
             scale,
             warm_start: true,
+            last_whole_body_iterations: 0,
             map,
             limits,
             desc: desc.clone(),
@@ -882,7 +886,9 @@ impl Rig {
         };
         let problem = Problem::new(model, base, vec![goal], options)?;
         let solver = match solver {
-            SpineSolver::Dls => SpineImpl::Dls(Differential::new(StepRule::Dls { lambda: 0.05 })),
+            SpineSolver::Dls => {
+                SpineImpl::Dls(Box::new(Differential::new(StepRule::Dls { lambda: 0.05 })))
+            }
             SpineSolver::Ccd => SpineImpl::Ccd(Ccd::new()),
             SpineSolver::Fabrik => SpineImpl::Fabrik(Fabrik::new()),
         };
@@ -1042,9 +1048,12 @@ impl Rig {
             goals.push(pose_goal(*f));
             slots.push(Slot::Pin(k));
         }
+        // With a prior the pass is not done when the goals are met (they usually are, by the
+        // analytic stages): it runs until the prior's pull stalls.
+        let tolerance = if prior { 1e-300 } else { 1e-5 };
         let options = SolveOptions {
-            position_tolerance: 1e-5 * self.scale,
-            orientation_tolerance: 1e-5,
+            position_tolerance: tolerance * self.scale,
+            orientation_tolerance: tolerance,
             max_iterations: iterations,
             stall_window: 3,
             stall_ratio: 1e-4,
@@ -1346,6 +1355,7 @@ impl Rig {
             )));
         }
         forward_kinematics(&self.model, q, ws);
+        self.last_whole_body_iterations = 0;
         let hips_offset = self.pull(ws, q);
         for k in 0..self.order.len() {
             match self.order[k] {
@@ -1358,6 +1368,7 @@ impl Rig {
         // Errors of the final pose.
         let mut report = RigReport {
             hips_offset,
+            whole_body_iterations: self.last_whole_body_iterations,
             ..RigReport::default()
         };
         for l in &mut self.limbs {
@@ -1807,7 +1818,10 @@ impl Rig {
         let Some(wb) = self.whole_body.as_mut() else {
             return Ok(());
         };
-        let any = self.limbs.iter().any(|l| l.goal.active())
+        // With a prior the pass runs on every frame (switching it on and off with the goals would
+        // make the pose jump); without one, only when some goal is active.
+        let any = (wb.use_prior && self.prior.is_some())
+            || self.limbs.iter().any(|l| l.goal.active())
             || self.spine.as_ref().is_some_and(|s| s.goal.active())
             || self.pins.iter().any(|p| p.1.active());
         if !any {
@@ -1835,7 +1849,19 @@ impl Rig {
                             )?;
                             wb.problem.set_weights(i, 0.0, la.weight);
                         }
-                        None => wb.problem.set_weights(i, 0.0, 0.0),
+                        None => {
+                            // No look-at: aim where the head already looks (no error, no
+                            // weight).
+                            let x = ws.joint_pose(la.head);
+                            wb.problem.set_target(
+                                i,
+                                Target::Aim {
+                                    axis: la.head_forward,
+                                    point: x.translation.vector + x.rotation * la.head_forward,
+                                },
+                            )?;
+                            wb.problem.set_weights(i, 0.0, 0.0);
+                        }
                     }
                     continue;
                 }
@@ -1884,9 +1910,13 @@ impl Rig {
             wb.solver.tasks.push(p);
         }
         let (solver, problem) = (&mut wb.solver, &wb.problem);
+        let mut iterations = 0;
         let result = solve_keeping_others(model, &wb.joints, &mut wb.keep, q, |q| {
-            solver.solve(model, problem, ws, q)
+            let r = solver.solve(model, problem, ws, q)?;
+            iterations = r.iterations;
+            Ok(r)
         });
+        self.last_whole_body_iterations = iterations;
         if wb.use_prior
             && let Some(p) = wb.solver.tasks.pop()
         {

@@ -801,3 +801,23 @@ fn rig_files_round_trip_and_report_errors() {
         assert!(e.contains("rig description") && e.contains(needle), "{e}");
     }
 }
+
+#[test]
+fn the_shipped_rig_file_is_the_default_rig_and_the_documented_example_parses() {
+    let text = std::fs::read_to_string(repo().join("data/rig/rig_humanoid.json")).unwrap();
+    assert_eq!(RigDesc::from_json(&text).unwrap(), RigDesc::humanoid());
+    // The example of data/rig/README.md.
+    let readme = std::fs::read_to_string(repo().join("data/rig/README.md")).unwrap();
+    let start = readme
+        .find("```json\n{\n  \"root\"")
+        .expect("the rig example")
+        + 8;
+    let end = start + readme[start..].find("```").unwrap();
+    let desc = RigDesc::from_json(&readme[start..end]).unwrap();
+    assert_eq!(desc.stages.len(), 5);
+    // Its look-at turns the neck: a layout with a neck joint.
+    let bvh = load("data/bvh/cmu_daz_02_02.bvh");
+    let map = HumanoidMap::detect(&bvh.model).unwrap();
+    let limits = AnatomicalLimits::new(&bvh.model, &map, &LimitPreset::humanoid());
+    Rig::new(&bvh.model, map, limits, desc).unwrap();
+}

@@ -11,7 +11,7 @@
 //! with `P` and `W` taken from the input pose. Applied that way to the upper and the middle joint,
 //! the corrections of [`two_bone`] move the tip onto the target.
 
-use super::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target};
+use super::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, finish};
 use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
 use crate::limit::{set_ball_rotation, set_coordinate};
 use crate::math::{Mat3, Quat, Real, Vec3, exp_so3, is_finite3, log_so3};
@@ -837,7 +837,7 @@ impl Solver for TwoBone {
         self.best.reset(q, cost0);
         self.best.reserve_window(opts.stall_window);
         let clamped = self.analytic(model, problem, ws, q, &limb);
-        let (mut pe, mut oe, cost) = problem.errors(model, ws);
+        let (pe, oe, cost) = problem.errors(model, ws);
         self.best.offer(q, cost);
         let mut iterations = 1;
         let mut stop = Status::Stalled;
@@ -869,23 +869,17 @@ impl Solver for TwoBone {
                 stop = Status::MaxIterations;
             }
         }
-        q.copy_from_slice(&self.best.q);
-        forward_kinematics(model, q, ws);
-        (pe, oe, _) = problem.errors(model, ws);
-        let status = if problem.converged(pe, oe) {
-            Status::Converged
-        } else if unreachable {
-            Status::Unreachable
-        } else {
-            stop
-        };
-        Ok(SolveReport {
-            status,
+        Ok(finish(
+            model,
+            problem,
+            ws,
+            q,
+            &self.best,
+            unreachable,
+            stop,
             iterations,
-            position_error: pe,
-            orientation_error: oe,
-            time: start.elapsed(),
-        })
+            start,
+        ))
     }
 }
 

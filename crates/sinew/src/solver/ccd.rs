@@ -21,7 +21,7 @@
 //! stays where it was.
 
 use super::analytic::{RotationFit, scale_rotation};
-use super::{BestTracker, Goal, Problem, SolveError, SolveReport, Solver, Status, Target};
+use super::{BestTracker, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish};
 use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
 use crate::limit::{local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
@@ -250,7 +250,7 @@ impl Solver for Ccd {
         let world_from_base = ws.frame_pose(model, problem.base());
         start_within_limits(model, problem, ws, q, &world_from_base);
         let unreachable = problem.any_unreachable(model, ws);
-        let (mut pe, mut oe, cost) = problem.errors(model, ws);
+        let (pe, oe, cost) = problem.errors(model, ws);
         self.best.reset(q, cost);
         self.best.reserve_window(opts.stall_window);
         let mut iterations = 0;
@@ -282,22 +282,16 @@ impl Solver for Ccd {
                 }
             }
         }
-        q.copy_from_slice(&self.best.q);
-        forward_kinematics(model, q, ws);
-        (pe, oe, _) = problem.errors(model, ws);
-        let status = if problem.converged(pe, oe) {
-            Status::Converged
-        } else if unreachable {
-            Status::Unreachable
-        } else {
-            stop
-        };
-        Ok(SolveReport {
-            status,
+        Ok(finish(
+            model,
+            problem,
+            ws,
+            q,
+            &self.best,
+            unreachable,
+            stop,
             iterations,
-            position_error: pe,
-            orientation_error: oe,
-            time: start.elapsed(),
-        })
+            start,
+        ))
     }
 }

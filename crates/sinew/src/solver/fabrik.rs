@@ -30,7 +30,7 @@
 
 use super::analytic::{RotationFit, placement_rotation, rotation_between};
 use super::ccd::{reanchor, start_within_limits};
-use super::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target};
+use super::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, finish};
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::limit::{clamp_ball, local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::{Quat, Real, Vec3};
@@ -595,7 +595,7 @@ impl Solver for Fabrik {
             ([goal], true) => goal.target.position(),
             _ => None,
         };
-        let (mut pe, mut oe, cost) = problem.errors(model, ws);
+        let (pe, oe, cost) = problem.errors(model, ws);
         self.best.reset(q, cost);
         self.best.reserve_window(opts.stall_window);
         self.record_points();
@@ -630,22 +630,16 @@ impl Solver for Fabrik {
                 }
             }
         }
-        q.copy_from_slice(&self.best.q);
-        forward_kinematics(model, q, ws);
-        (pe, oe, _) = problem.errors(model, ws);
-        let status = if problem.converged(pe, oe) {
-            Status::Converged
-        } else if unreachable {
-            Status::Unreachable
-        } else {
-            stop
-        };
-        Ok(SolveReport {
-            status,
+        Ok(finish(
+            model,
+            problem,
+            ws,
+            q,
+            &self.best,
+            unreachable,
+            stop,
             iterations,
-            position_error: pe,
-            orientation_error: oe,
-            time: start.elapsed(),
-        })
+            start,
+        ))
     }
 }

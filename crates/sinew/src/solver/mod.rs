@@ -585,6 +585,40 @@ impl BestTracker {
     }
 }
 
+/// Ends a solve the way every solver does: `q` becomes the best pose found, and the status is
+/// converged when every goal is within tolerance there, else unreachable when a target was out of
+/// reach, else the reason the iterations stopped.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn finish(
+    model: &Model,
+    problem: &Problem,
+    ws: &mut Workspace,
+    q: &mut [Real],
+    best: &BestTracker,
+    unreachable: bool,
+    stop: Status,
+    iterations: usize,
+    start: std::time::Instant,
+) -> SolveReport {
+    q.copy_from_slice(&best.q);
+    forward_kinematics(model, q, ws);
+    let (pe, oe, _) = problem.errors(model, ws);
+    let status = if problem.converged(pe, oe) {
+        Status::Converged
+    } else if unreachable {
+        Status::Unreachable
+    } else {
+        stop
+    };
+    SolveReport {
+        status,
+        iterations,
+        position_error: pe,
+        orientation_error: oe,
+        time: start.elapsed(),
+    }
+}
+
 /// A solver on the common interface.
 pub trait Solver {
     /// Solves `problem` starting from `q`, which holds the best pose found on return (finite,

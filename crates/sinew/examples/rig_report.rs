@@ -162,13 +162,13 @@ fn main() {
             "{rel} (rest pose; chain chest → left wrist for CCD/FABRIK/DLS/LM, the two-bone arm for the rig):\n"
         );
         println!(
-            "| method | max joint change [°/frame] | max accel [°/frame²] | max jerk [°/frame³] | error on reachable frames mean / max [mm] | reachable frames | median time [µs] |"
+            "| method | max joint change [°/frame] | max accel [°/frame²] | max jerk [°/frame³] | error on reachable frames mean / max [mm] | reachable frames | elbow bent backward [frames] / flips | median time [µs] |"
         );
-        println!("|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|");
         for r in rows {
             let mm = |x: Real| unit.map_or(x, |u| x * u * 1000.0);
             println!(
-                "| {} | {:.2} | {:.2} | {:.2} | {:.3} / {:.3} | {} | {:.1} |",
+                "| {} | {:.2} | {:.2} | {:.2} | {:.3} / {:.3} | {} | {} / {} | {:.1} |",
                 r.method,
                 r.max_step.to_degrees(),
                 r.max_accel.to_degrees(),
@@ -176,6 +176,8 @@ fn main() {
                 mm(r.mean_error_reachable),
                 mm(r.max_error_reachable),
                 r.reachable_frames,
+                r.elbow.wrong_side,
+                r.elbow.flips,
                 r.median_time.as_secs_f64() * 1e6
             );
         }

@@ -285,6 +285,8 @@ pub struct TrackingRow {
     pub mean_error_reachable: Real,
     /// Frames whose target is within reach.
     pub reachable_frames: usize,
+    /// The elbow's bend side over the run (wrong-way frames, flips).
+    pub elbow: BendSide,
     /// Median solve time per frame.
     pub median_time: Duration,
 }
@@ -344,6 +346,11 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
         .collect();
     let base = model.joint_frame(chest);
     let eff = model.joint_frame(hand);
+    let limits = AnatomicalLimits::new(model, &map, &LimitPreset::humanoid());
+    let elbow_axis = match limits.get(elbow) {
+        Some(JointAnatomy::Hinge { axis, .. }) => *axis,
+        _ => Vec3::zeros(),
+    };
     let options = SolveOptions {
         max_iterations: 50,
         ..SolveOptions::default()
@@ -367,6 +374,7 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
                 out.push(q.clone());
             }
             let sm = smoothness(model, &out, Some(&chain_joints));
+            let elbow_side = bend_side(model, &out, shoulder, elbow, hand, &elbow_axis);
             times.sort();
             TrackingRow {
                 method: name.to_string(),
@@ -380,6 +388,7 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
                     errs.iter().sum::<Real>() / errs.len() as Real
                 },
                 reachable_frames: errs.len(),
+                elbow: elbow_side,
                 median_time: times.get(times.len() / 2).copied().unwrap_or_default(),
             }
         };

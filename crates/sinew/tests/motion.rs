@@ -235,6 +235,31 @@ fn the_games105_lab_task_holds_the_hand_relative_to_the_walking_body() {
 }
 
 #[test]
+fn the_relative_pin_alone_moves_only_the_arm() {
+    let c = clip("data/bvh/games105_walk60.bvh");
+    let m = &c.bvh.model;
+    let spec = EditSpec {
+        pins: vec![PinSpec::parse_relative("lWrist=0.25,0.35,1.0").unwrap()],
+        ..EditSpec::default()
+    };
+    let e = edit_clip(m, &c.map, &c.bvh.clip, &spec, &mut |_| {}).unwrap();
+    assert!(e.pins[0].max_error() < 1e-9);
+    assert_eq!(
+        e.max_hips_offset, 0.0,
+        "the target is within reach: no pull"
+    );
+    let arm = ["lShoulder", "lElbow", "lWrist"];
+    for (f, (q, q0)) in e.frames.iter().zip(&c.bvh.clip.frames).enumerate() {
+        for j in m.joints() {
+            let r = j.q_index..j.q_index + j.kind.nq();
+            if !arm.contains(&j.name.as_str()) {
+                assert_eq!(q[r.clone()], q0[r], "{} changed on frame {f}", j.name);
+            }
+        }
+    }
+}
+
+#[test]
 fn contacts_land_on_a_raised_or_tilted_ground() {
     let c = clip("data/bvh/games105_walk60.bvh");
     let m = &c.bvh.model;

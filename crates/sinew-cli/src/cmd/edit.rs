@@ -73,9 +73,9 @@ pub struct Args {
     /// A limit preset file (JSON, degrees).
     #[arg(long = "limits", value_name = "FILE")]
     pub limits: Option<PathBuf>,
-    /// Add a whole-body pass with a pose prior on every frame with a goal (a file from `sinew
-    /// prior fit`, or `humanoid` for the built-in one). Slower; moves the spine and limbs toward
-    /// likely poses while keeping the goals.
+    /// Add a whole-body pass with a pose prior on every frame (a file from `sinew prior fit`, or
+    /// `humanoid` for the built-in one, fitted on the GAMES-105 skeleton). Much slower; moves the
+    /// spine and limbs toward likely poses while keeping the goals.
     #[arg(long, value_name = "FILE|humanoid")]
     pub prior: Option<String>,
     /// Weight of the pose prior [(leg length)^2 per nat].

@@ -238,9 +238,8 @@ pub struct EditSpec {
     pub rig: Option<RigDesc>,
     /// A limit preset (`None`: [`LimitPreset::humanoid`]).
     pub limits: Option<LimitPreset>,
-    /// A pose prior for a whole-body pass on every frame with a goal, with its weight
-    /// [(leg length)^2 / nat] (`None`: no prior, and a whole-body pass only for pins that need
-    /// one).
+    /// A pose prior for a whole-body pass on every frame, with its weight [(leg length)^2 / nat]
+    /// (`None`: no prior, and a whole-body pass only for pins that need one).
     pub prior: Option<(crate::prior::PosePrior, Real)>,
 }
 

@@ -1,6 +1,6 @@
 //! Pose priors: EM monotone, parameters recovered, exact gradients and Jacobians, skeletons
 //! checked, goals kept, files round-tripped, no allocation per solve, and the held-out evaluation
-//! on the GAMES-105 clips (plus the CMU clips in /work/shared when present).
+//! on the GAMES-105 clips (plus the CMU climb clip in ../shared/data when present).
 
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
@@ -590,7 +590,9 @@ fn held_out_evaluation_on_games105() {
 /// on the last third.
 #[test]
 fn held_out_evaluation_on_the_cmu_climb_when_present() {
-    let path = Path::new("/work/shared/data/bvh/cmu_01_03_climb.bvh");
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/bvh/cmu_01_03_climb.bvh");
+    let path = path.as_path();
     if !path.exists() {
         eprintln!("skipped: {} is absent", path.display());
         return;

@@ -21,7 +21,10 @@
 //! stays where it was.
 
 use super::analytic::{RotationFit, scale_rotation};
-use super::{BestTracker, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish};
+use super::{
+    BestTracker, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish,
+    iteration_end,
+};
 use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
 use crate::limit::{local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
@@ -267,17 +270,9 @@ impl Solver for Ccd {
                     }
                     ctx.end(model, ws, q);
                 }
-                let (p, o, cost) = problem.errors(model, ws);
-                self.best.offer(q, cost);
-                if problem.converged(p, o) {
-                    break;
-                }
-                if self.best.stalled(opts.stall_window, opts.stall_ratio) {
-                    stop = Status::Stalled;
-                    break;
-                }
-                if opts.time_budget.is_some_and(|b| start.elapsed() >= b) {
-                    stop = Status::TimedOut;
+                let errors = problem.errors(model, ws);
+                if let Some(s) = iteration_end(&mut self.best, problem, q, errors, start) {
+                    stop = s;
                     break;
                 }
             }

@@ -30,7 +30,9 @@
 
 use super::analytic::{RotationFit, placement_rotation, rotation_between};
 use super::ccd::{reanchor, start_within_limits};
-use super::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, finish};
+use super::{
+    BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, finish, iteration_end,
+};
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::limit::{clamp_ball, local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::{Quat, Real, Vec3};
@@ -612,20 +614,12 @@ impl Solver for Fabrik {
                 if let Some(c) = anchor_chain {
                     reanchor(model, q, ws, c, &world_from_base);
                 }
-                let (p, o, cost) = problem.errors(model, ws);
-                if cost < self.best.cost {
+                let errors = problem.errors(model, ws);
+                if errors.2 < self.best.cost {
                     self.record_points();
                 }
-                self.best.offer(q, cost);
-                if problem.converged(p, o) {
-                    break;
-                }
-                if self.best.stalled(opts.stall_window, opts.stall_ratio) {
-                    stop = Status::Stalled;
-                    break;
-                }
-                if opts.time_budget.is_some_and(|b| start.elapsed() >= b) {
-                    stop = Status::TimedOut;
+                if let Some(s) = iteration_end(&mut self.best, problem, q, errors, start) {
+                    stop = s;
                     break;
                 }
             }

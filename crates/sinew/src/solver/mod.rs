@@ -585,6 +585,28 @@ impl BestTracker {
     }
 }
 
+/// The end of one iteration, shared by the iterative solvers: offers `q` to the best-pose
+/// tracker and says why to stop, if at all (converged, stalled, or out of time).
+pub(crate) fn iteration_end(
+    best: &mut BestTracker,
+    problem: &Problem,
+    q: &[Real],
+    (position_error, orientation_error, cost): (Real, Real, Real),
+    start: std::time::Instant,
+) -> Option<Status> {
+    let opts = &problem.options;
+    best.offer(q, cost);
+    if problem.converged(position_error, orientation_error) {
+        Some(Status::Converged)
+    } else if best.stalled(opts.stall_window, opts.stall_ratio) {
+        Some(Status::Stalled)
+    } else if opts.time_budget.is_some_and(|b| start.elapsed() >= b) {
+        Some(Status::TimedOut)
+    } else {
+        None
+    }
+}
+
 /// Ends a solve the way every solver does: `q` becomes the best pose found, and the status is
 /// converged when every goal is within tolerance there, else unreachable when a target was out of
 /// reach, else the reason the iterations stopped.

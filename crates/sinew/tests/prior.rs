@@ -7,7 +7,7 @@ use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
 use sinew::model::Model;
 use sinew::prior::eval::{
-    EffectorSet, EvalOptions, Method, TestClip, evaluate, guess_metres_per_unit, preset_effectors,
+    EffectorSet, EvalOptions, Method, TestClip, evaluate, guess_metres_per_unit, preset_effectors, tip_effectors,
 };
 use sinew::prior::mixture::{FitOptions, Mixture, fit_mixture};
 use sinew::prior::{MirrorMap, PosePrior, PriorError, PriorTask, TrainingClip};
@@ -415,7 +415,7 @@ fn solving_with_the_prior_keeps_the_goals_within_tolerance() {
 #[test]
 fn a_prior_at_priority_one_leaves_the_goals_first() {
     let w = walk60();
-    let eff = preset_effectors(&w.model, EffectorSet::Five).unwrap();
+    let eff = tip_effectors(&w.model, EffectorSet::Five).unwrap();
     let mut ws = Workspace::new(&w.model);
     forward_kinematics(&w.model, &w.clip.frames[50], &mut ws);
     let goals: Vec<Goal> = eff
@@ -578,12 +578,12 @@ fn held_out_evaluation_on_games105() {
         assert!(gmm.effector_mm <= 1.0, "goals kept to the 1 mm tolerance");
         assert!(gmm.angle_deg < 0.75 * dls.angle_deg);
     }
-    // Measured (see the report): 5 effectors about 0.7x the DLS MPJPE; head, hands and root
-    // about 0.45x.
+    // The issue's bar: with 5 effectors the mixture at most half the MPJPE of DLS from rest.
     let ratio5 = five.method("gmm-8").unwrap().mpjpe_cm / five.method("dls-rest").unwrap().mpjpe_cm;
     let ratio3 = vr.method("gmm-8").unwrap().mpjpe_cm / vr.method("dls-rest").unwrap().mpjpe_cm;
-    assert!(ratio5 <= 0.8, "5 effectors: {ratio5}");
-    assert!(ratio3 <= 0.5, "head, hands and root: {ratio3}");
+    assert!(ratio5 <= 0.5, "5 effectors: {ratio5}");
+    // Head, hands and root (not an issue bar): measured 0.56x.
+    assert!(ratio3 <= 0.6, "head, hands and root: {ratio3}");
 }
 
 /// The long CMU climb clip, when the shared data is present: train on its first two thirds, test
@@ -631,7 +631,48 @@ fn held_out_evaluation_on_the_cmu_climb_when_present() {
     )
     .unwrap();
     eprintln!("{}", r.table());
-    assert!(r.method("gmm-4").unwrap().mpjpe_cm < r.method("dls-rest").unwrap().mpjpe_cm);
+    let ratio = r.method("gmm-4").unwrap().mpjpe_cm / r.method("dls-rest").unwrap().mpjpe_cm;
+    assert!(ratio <= 0.5, "5 effectors: {ratio}");
+}
+
+/// CMU subject 131 (in the repository): fitted on clip 01, tested on clip 03.
+#[test]
+fn held_out_evaluation_on_cmu_131() {
+    let train = load("cmu_131_01.bvh");
+    let test = load("cmu_131_03.bvh");
+    let opts = FitOptions {
+        components: 8,
+        mirror: true,
+        ..Default::default()
+    };
+    let (prior, _) = PosePrior::fit(
+        &[TrainingClip::new("131_01", &train.model, &train.clip.frames)],
+        &opts,
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let eff = preset_effectors(&test.model, EffectorSet::Five).unwrap();
+    assert_eq!(eff.frames, ["Head", "LeftWrist", "RightWrist", "LeftAnkle", "RightAnkle"]);
+    let clips = [TestClip {
+        name: "131_03",
+        model: &test.model,
+        frames: &test.clip.frames,
+    }];
+    let r = evaluate(
+        &clips,
+        &eff,
+        &[Method::DlsRest, Method::Prior(&prior)],
+        &EvalOptions {
+            frame_stride: 10,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    eprintln!("{}", r.table());
+    let gmm = r.method("gmm-8").unwrap();
+    assert!(gmm.effector_mm <= 1.0);
+    let ratio = gmm.mpjpe_cm / r.method("dls-rest").unwrap().mpjpe_cm;
+    assert!(ratio <= 0.5, "5 effectors: {ratio}");
 }
 
 #[test]

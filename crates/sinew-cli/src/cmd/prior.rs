@@ -86,7 +86,8 @@ struct EvalArgs {
     #[arg(value_name = "CLIP.bvh", required = true)]
     clips: Vec<PathBuf>,
     /// Effector frames, comma-separated, or a preset: `5` (head, hands, feet), `vr` (head,
-    /// hands and the root position), `hands`.
+    /// hands and the root position), `hands`. The presets take the joints the humanoid map
+    /// gives those roles (GAMES-105: torso_head, lWrist, rWrist, lAnkle, rAnkle).
     #[arg(long, value_name = "NAME,NAME,...", default_value = "5")]
     effectors: String,
     /// Also give the root position (with named effectors).
@@ -304,7 +305,7 @@ fn eval(a: EvalArgs, out: &mut dyn Write) -> CmdResult {
             if a.warm {
                 "the previous frame's solution (the first frame from the placed rest pose)"
             } else {
-                "the rest pose placed by the yaw and translation fit of the effectors (priors: or the best-fitting component mean)"
+                "the rest pose placed by the yaw and translation fit of the effectors (priors: also the two best-placed component means, keeping the lowest objective)"
             }
         )?;
         write!(out, "{}", report.table())?;

@@ -4,7 +4,9 @@
 //! from the true pose (and, for the VR set, the root position), and reconstructs the whole pose.
 //! Each method starts from the rest pose, placed by the yaw-and-translation fit of its effectors
 //! onto the targets (only the given positions are used) — or, with
-//! [`EvalOptions::warm_start`], from its own solution of the previous frame. Reported per method:
+//! [`EvalOptions::warm_start`], from its own solution of the previous frame. The prior methods
+//! also solve from the best-placed component mean poses ([`EvalOptions::prior_starts`]) and keep
+//! the solution of lowest objective. Reported per method:
 //!
 //! - MPJPE: mean over frames and joints of the distance between the solved and true joint
 //!   origins [cm];
@@ -87,13 +89,46 @@ fn side(name: &str) -> Option<bool> {
     }
 }
 
-/// The effector frames of `set` on `model`, found by name: the head (end site of the joint named
-/// `*head*`, else that joint), the hands (end site of `*wrist*`, else the joint `*hand`, else
-/// `*wrist*`), the feet (end site of `*toe*`, else of `*foot*`, else the joint `*ankle*` /
-/// `*foot*`), left before right. GAMES-105: `torso_head_end`, `lWrist_end`, `rWrist_end`,
-/// `lToeJoint_end`, `rToeJoint_end`; CMU: `Head_end`, `lhand`/`LeftHand`, `LeftToe_end` /
-/// `LeftToeBase_end`; DAZ: `head`, `lHand`, `lFoot_end`.
+/// The effector frames of `set` on `model`: the origins of the joints that the
+/// [humanoid map](crate::rig::humanoid::HumanoidMap) detected on the model gives the roles head,
+/// left and right hand, and left and right foot (left before right), the same joints the rig's
+/// goals sit on. GAMES-105: `torso_head`, `lWrist`, `rWrist`, `lAnkle`, `rAnkle`; CMU (131):
+/// `Head`, `LeftWrist`, `LeftAnkle`; CMU (MotionBuilder): `Head`, `LeftHand`, `LeftFoot`; DAZ:
+/// `head`, `lHand`, `lFoot`. On a skeleton the map does not detect, falls back to
+/// [`tip_effectors`].
 pub fn preset_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, PriorError> {
+    use crate::rig::humanoid::{HumanoidMap, Role, Side};
+    let Ok(map) = HumanoidMap::detect(model) else {
+        return tip_effectors(model, set);
+    };
+    let mut roles = Vec::new();
+    if set != EffectorSet::Hands {
+        roles.push(Role::Head);
+    }
+    roles.extend([Role::Hand(Side::Left), Role::Hand(Side::Right)]);
+    if set == EffectorSet::Five {
+        roles.extend([Role::Foot(Side::Left), Role::Foot(Side::Right)]);
+    }
+    let mut frames = Vec::new();
+    for r in roles {
+        let j = map.require(r).map_err(|e| PriorError::Unsupported(e.to_string()))?;
+        frames.push(model.frames()[model.joint_frame(j).0].name.clone());
+    }
+    Ok(Effectors {
+        frames,
+        root_position: set == EffectorSet::Vr,
+    })
+}
+
+/// The effector frames of `set` on `model` at the tips of the body parts, found by name: the
+/// head (end site of the joint named `*head*`, else that joint), the hands (end site of
+/// `*wrist*`, else the joint `*hand`, else `*wrist*`), the feet (end site of `*toe*`, else of
+/// `*foot*`, else the joint `*ankle*` / `*foot*`), left before right. GAMES-105:
+/// `torso_head_end`, `lWrist_end`, `rWrist_end`, `lToeJoint_end`, `rToeJoint_end`; CMU:
+/// `Head_end`, `lhand`/`LeftHand`, `LeftToe_end` / `LeftToeBase_end`; DAZ: `head`, `lHand`,
+/// `lFoot_end`. A toe tip leaves the ankle free on a sphere about it, so these sets constrain
+/// the legs less than [`preset_effectors`].
+pub fn tip_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, PriorError> {
     let frames = model.frames();
     let joint_name = |f: &crate::model::Frame| f.joint.map(|j| model.joint(j).name.clone());
     let is_end = |f: &crate::model::Frame| {
@@ -231,9 +266,13 @@ pub struct EvalOptions {
     pub lm_lambda0: Real,
     /// [`Differential::task_tolerance`] of the solves with a prior. Default 1e-3.
     pub task_tolerance: Real,
-    /// Prior methods start from the rest pose or the prior's component mean pose that, placed by
-    /// the yaw-and-translation fit, lies closest to the targets. Default true.
-    pub prior_starts: bool,
+    /// Prior methods solve from the placed rest pose and from this many of the prior's component
+    /// mean poses (those that, placed by the yaw-and-translation fit, lie closest to the
+    /// targets), and keep the solution of lowest objective (goal cost plus prior term): the
+    /// objective has several local minima (an arm can reach round either side). Default 2; 0
+    /// solves from the rest pose only. Cold starts only (not with `warm_start` after the first
+    /// frame).
+    pub prior_starts: usize,
 }
 
 impl Default for EvalOptions {
@@ -250,7 +289,7 @@ impl Default for EvalOptions {
             prior_weight_m2: 1e-6,
             lm_lambda0: 1e-6,
             task_tolerance: 1e-3,
-            prior_starts: true,
+            prior_starts: 2,
         }
     }
 }
@@ -523,40 +562,68 @@ pub fn evaluate(
                     s
                 }
             };
-            // Prior methods may also start from the best-fitting component mean.
-            let starts: Vec<Vec<Real>> = match method {
-                Method::Prior(p) if opts.prior_starts => (0..p.mixture().len())
+            // Prior methods may also start from the best-fitting component means.
+            let means: Vec<Vec<Real>> = match method {
+                Method::Prior(p) if opts.prior_starts > 0 => (0..p.mixture().len())
                     .map(|k| p.mean_pose(model, k))
                     .collect::<Result<_, _>>()?,
                 _ => Vec::new(),
             };
+            let objective_task = match method {
+                Method::Prior(p) => Some(PriorTask::new(p, model, opts.prior_weight_m2)?),
+                _ => None,
+            };
             let res = &mut results[mi];
             let mut prev: Option<Vec<Real>> = None;
             let mut targets = vec![Vec3::zeros(); su.frames.len()];
+            let mut ranked: Vec<(Real, Vec<Real>)> = Vec::new();
             for q_true in &picked {
                 forward_kinematics(model, q_true, &mut ws_true);
                 for (i, f) in su.frames.iter().enumerate() {
                     targets[i] = ws_true.frame_position(model, *f);
                     problem.set_target(i, Target::Position(targets[i]))?;
                 }
-                let mut q = match (&prev, opts.warm_start) {
-                    (Some(p), true) => p.clone(),
+                let rest = place_pose(model, &mut ws, &model.neutral(), &su.frames, &targets).0;
+                let starts: Vec<Vec<Real>> = match (&prev, opts.warm_start) {
+                    (Some(p), true) => vec![p.clone()],
                     _ => {
-                        let (mut best, mut misfit) =
-                            place_pose(model, &mut ws, &model.neutral(), &su.frames, &targets);
-                        for start in &starts {
-                            let (qs, m) = place_pose(model, &mut ws, start, &su.frames, &targets);
-                            if m < misfit {
-                                (best, misfit) = (qs, m);
-                            }
+                        ranked.clear();
+                        for m in &means {
+                            let (qs, misfit) = place_pose(model, &mut ws, m, &su.frames, &targets);
+                            ranked.push((misfit, qs));
                         }
-                        best
+                        ranked.sort_by(|a, b| a.0.total_cmp(&b.0));
+                        std::iter::once(rest)
+                            .chain(ranked.drain(..).take(opts.prior_starts).map(|r| r.1))
+                            .collect()
                     }
                 };
-                if let Method::DlsNullspace = method {
-                    solver.secondary.rest = Some((q.clone(), opts.nullspace_gain));
+                let mut best: Option<(Real, Vec<Real>, crate::solver::SolveReport)> = None;
+                let mut time = std::time::Duration::ZERO;
+                for mut q in starts {
+                    if let Method::DlsNullspace = method {
+                        solver.secondary.rest = Some((q.clone(), opts.nullspace_gain));
+                    }
+                    let report = solver.solve(model, &problem, &mut ws, &mut q)?;
+                    time += report.time;
+                    let objective = match &objective_task {
+                        Some(t) => {
+                            forward_kinematics(model, &q, &mut ws);
+                            let goals: Real = (0..su.frames.len())
+                                .map(|i| problem.goal_error(model, &ws, i).position.powi(2))
+                                .sum();
+                            0.5 * goals * mpu * mpu + t.objective(&q)
+                        }
+                        None => 0.0,
+                    };
+                    if best.as_ref().is_none_or(|b| objective < b.0) {
+                        best = Some((objective, q, report));
+                    }
                 }
-                let report = solver.solve(model, &problem, &mut ws, &mut q)?;
+                let Some((_, q, mut report)) = best else {
+                    continue;
+                };
+                report.time = time;
                 res.time_us += report.time.as_secs_f64() * 1e6;
                 if report.status == Status::Converged {
                     res.converged += 1.0;

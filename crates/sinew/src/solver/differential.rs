@@ -1042,7 +1042,11 @@ fn prioritized_step(s: &mut Scratch, m: usize, n: usize, damping: Real, levels: 
         for c in 0..n {
             dq[c] += step[c];
         }
-        // null -= Jt^+ Jt (undamped pseudoinverse projector via SVD).
+        // null -= Jt^+ Jt (undamped pseudoinverse projector via SVD); the last level leaves no
+        // one to project for.
+        if level == levels.1 {
+            break;
+        }
         let r = thin_svd(&jt, ml, n, &mut s.u, &mut s.vt, &mut s.sv, &mut s.tmp);
         let smax = s.sv[..r].iter().cloned().fold(0.0, Real::max);
         for i in 0..r {

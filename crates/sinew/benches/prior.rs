@@ -2,15 +2,16 @@
 //! Full-body solves with the mixture prior: the GAMES-105 walk (not seen in fitting), five
 //! effectors (head, hands, feet), each frame warm-started from the previous frame's solution,
 //! Levenberg-Marquardt with the 8-component prior of `data/priors/humanoid_gmm.json` (weight
-//! 1e-6 m^2/nat, tolerance 1 mm). The same sequence without the prior is the baseline in the same
-//! run. One iteration of the benchmark = one frame's solve.
+//! 1e-6 m^2/nat, tolerance 1 mm): the generic `Differential` solver with the prior as a task, and
+//! `PriorSolver` (the normal-equation path). The same sequence without the prior is the baseline
+//! in the same run. One iteration of the benchmark = one frame's solve.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Iso3;
 use sinew::prior::eval::{EffectorSet, preset_effectors};
-use sinew::prior::{PosePrior, PriorTask};
+use sinew::prior::{PosePrior, PriorSolver, PriorTask};
 use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target};
 use std::path::Path;
 
@@ -58,21 +59,35 @@ fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("prior");
     // (prior, task tolerance): the default waits for the prior to settle; INFINITY stops as soon
     // as the goals are met (the warm start carries the prior's shaping from frame to frame).
-    for (with_prior, task_tolerance) in [(true, 1e-3), (true, f64::INFINITY), (false, 1e-3)] {
-        let mut solver = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });
-        solver.task_tolerance = task_tolerance;
-        if with_prior {
-            solver
-                .tasks
-                .push(Box::new(PriorTask::new(&prior, &model, 1e-6).unwrap()));
-        }
+    let runs = [
+        ("walk60_5_effectors_prior_solver_warm", 2, 1e-3),
+        (
+            "walk60_5_effectors_prior_solver_warm_stop_at_goals",
+            2,
+            f64::INFINITY,
+        ),
+        ("walk60_5_effectors_gmm8_differential_warm", 1, 1e-3),
+        ("walk60_5_effectors_lm_warm", 0, 1e-3),
+    ];
+    for (name, kind, task_tolerance) in runs {
+        let mut solver: Box<dyn Solver> = match kind {
+            2 => {
+                let mut s = PriorSolver::new(PriorTask::new(&prior, &model, 1e-6).unwrap());
+                s.task_tolerance = task_tolerance;
+                Box::new(s)
+            }
+            _ => {
+                let mut s = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });
+                s.task_tolerance = task_tolerance;
+                if kind == 1 {
+                    s.tasks
+                        .push(Box::new(PriorTask::new(&prior, &model, 1e-6).unwrap()));
+                }
+                Box::new(s)
+            }
+        };
         let mut q = bvh.clip.frames[0].clone();
         let mut i = 0;
-        let name = match (with_prior, task_tolerance.is_finite()) {
-            (true, true) => "walk60_5_effectors_gmm8_warm",
-            (true, false) => "walk60_5_effectors_gmm8_warm_stop_at_goals",
-            _ => "walk60_5_effectors_lm_warm",
-        };
         group.bench_function(name, |b| {
             b.iter(|| {
                 i = (i + 1) % targets.len();

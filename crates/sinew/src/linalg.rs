@@ -9,39 +9,50 @@ use crate::math::Real;
 /// positive definite to working precision.
 pub fn cholesky_solve(a: &mut [Real], n: usize, b: &mut [Real]) -> bool {
     debug_assert!(a.len() >= n * n && b.len() >= n);
+    // Left-looking, column by column, so that every inner loop runs down contiguous columns.
     for j in 0..n {
-        let mut d = a[j + j * n];
+        let (done, rest) = a.split_at_mut(j * n);
+        let col = &mut rest[j..n];
         for k in 0..j {
-            d -= a[j + k * n] * a[j + k * n];
+            let ck = &done[k * n + j..k * n + n];
+            let ajk = ck[0];
+            if ajk != 0.0 {
+                for (x, l) in col.iter_mut().zip(ck) {
+                    *x -= l * ajk;
+                }
+            }
         }
+        let d = col[0];
         if d.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) || !d.is_finite() {
             return false;
         }
         let d = d.sqrt();
-        a[j + j * n] = d;
-        for i in j + 1..n {
-            let mut s = a[i + j * n];
-            for k in 0..j {
-                s -= a[i + k * n] * a[j + k * n];
-            }
-            a[i + j * n] = s / d;
+        col[0] = d;
+        let inv = 1.0 / d;
+        for x in &mut col[1..] {
+            *x *= inv;
         }
     }
     // Forward: L y = b.
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[i + k * n] * b[k];
+    for k in 0..n {
+        let col = &a[k * n..(k + 1) * n];
+        let y = b[k] / col[k];
+        b[k] = y;
+        if y != 0.0 {
+            for (bi, l) in b[k + 1..n].iter_mut().zip(&col[k + 1..]) {
+                *bi -= l * y;
+            }
         }
-        b[i] = s / a[i + i * n];
     }
     // Back: L^T x = y.
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= a[k + i * n] * b[k];
-        }
-        b[i] = s / a[i + i * n];
+        let col = &a[i * n..(i + 1) * n];
+        let s: Real = col[i + 1..]
+            .iter()
+            .zip(&b[i + 1..n])
+            .map(|(l, x)| l * x)
+            .sum();
+        b[i] = (b[i] - s) / col[i];
     }
     true
 }
@@ -122,7 +133,7 @@ mod tests {
     #[test]
     fn cholesky_solves_spd_systems() {
         let mut rng = Rng::new(9);
-        for n in 1..10 {
+        for n in (1..10).chain([31, 64, 70]) {
             let b = DMatrix::from_fn(n + 3, n, |_, _| rng.normal());
             let a = b.transpose() * &b + DMatrix::identity(n, n) * 0.1;
             let x: Vec<Real> = (0..n).map(|_| rng.normal()).collect();

@@ -7,7 +7,8 @@ use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
 use sinew::model::Model;
 use sinew::prior::eval::{
-    EffectorSet, EvalOptions, Method, TestClip, evaluate, guess_metres_per_unit, preset_effectors, tip_effectors,
+    EffectorSet, EvalOptions, Method, TestClip, evaluate, guess_metres_per_unit, preset_effectors,
+    tip_effectors,
 };
 use sinew::prior::mixture::{FitOptions, Mixture, fit_mixture};
 use sinew::prior::{MirrorMap, PosePrior, PriorError, PriorTask, TrainingClip};
@@ -646,13 +647,20 @@ fn held_out_evaluation_on_cmu_131() {
         ..Default::default()
     };
     let (prior, _) = PosePrior::fit(
-        &[TrainingClip::new("131_01", &train.model, &train.clip.frames)],
+        &[TrainingClip::new(
+            "131_01",
+            &train.model,
+            &train.clip.frames,
+        )],
         &opts,
         &mut |_, _| {},
     )
     .unwrap();
     let eff = preset_effectors(&test.model, EffectorSet::Five).unwrap();
-    assert_eq!(eff.frames, ["Head", "LeftWrist", "RightWrist", "LeftAnkle", "RightAnkle"]);
+    assert_eq!(
+        eff.frames,
+        ["Head", "LeftWrist", "RightWrist", "LeftAnkle", "RightAnkle"]
+    );
     let clips = [TestClip {
         name: "131_03",
         model: &test.model,
@@ -684,4 +692,155 @@ fn mixture_refuses_bad_parameters() {
     assert!(Mixture::new(&[0.5], std::slice::from_ref(&m), std::slice::from_ref(&id)).is_err());
     assert!(PriorTask::new(gaussian(), &walk60().model, -1.0).is_err());
     let _ = Mixture::new(&[1.0], &[m], &[id]).unwrap();
+}
+
+/// The normal-equation form of the prior equals `J^T J` and `J^T e` of its rows, for a single
+/// Gaussian and the mixture (blended components included), with and without the root anchored.
+#[test]
+fn normal_equations_match_the_rows() {
+    let w = walk60();
+    let m = &w.model;
+    let toe = m.frame("lToeJoint_end").unwrap();
+    let hand = m.frame("rWrist_end").unwrap();
+    let anchored = Problem::new(
+        m,
+        toe,
+        vec![Goal::new(hand, Target::Position(Vec3::zeros()))],
+        SolveOptions::default(),
+    )
+    .unwrap();
+    let mut rng = Rng::new(11);
+    for prior in [gaussian(), gmm8()] {
+        for anchor in [false, true] {
+            let mut task = PriorTask::new(prior, m, 0.3).unwrap();
+            if anchor {
+                task = task.anchored(m, &anchored);
+            }
+            for f in [0, 40, 90, 150] {
+                let mut v = vec![0.0; m.nv()];
+                for x in &mut v {
+                    *x = 0.05 * rng.normal();
+                }
+                let mut q = vec![0.0; m.nq()];
+                m.integrate(&w.clip.frames[f], &v, &mut q);
+                let (e, jac) = task_eval(&task, m, &q);
+                let jtj = jac.transpose() * &jac;
+                let jte = jac.transpose() * nalgebra::DVector::from_column_slice(&e);
+                let mut ws = Workspace::new(m);
+                forward_kinematics(m, &q, &mut ws);
+                let n = m.nv();
+                let col_of: Vec<usize> = (0..n).collect();
+                let mut a = vec![0.0; n * n];
+                let mut b = vec![0.0; n];
+                let cost = task.add_normal_equations(m, &ws, &q, &col_of, n, &mut a, &mut b);
+                assert!((cost - task.objective(&q)).abs() < 1e-9 * (1.0 + cost));
+                assert!((cost - task.cost(&q)).abs() < 1e-12 * (1.0 + cost));
+                let scale = 1.0 + jtj.amax();
+                for c2 in 0..n {
+                    assert!((b[c2] - jte[c2]).abs() < 1e-9 * (1.0 + jte.amax()));
+                    for c1 in c2..n {
+                        let d = (a[c1 + c2 * n] - jtj[(c1, c2)]).abs();
+                        assert!(d < 1e-9 * scale, "{} ({c1}, {c2}): {d}", prior.name());
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The normal-equation solver meets the goals like the generic one, reaches an objective as low,
+/// and allocates nothing in warm solves.
+#[test]
+fn the_prior_solver_meets_the_goals_and_matches_the_generic_solver() {
+    use sinew::prior::PriorSolver;
+    let w = walk60();
+    let eff = preset_effectors(&w.model, EffectorSet::Five).unwrap();
+    let (m, mut problem) = world_problem(
+        &w.model,
+        eff.frames
+            .iter()
+            .map(|n| Goal::new(w.model.frame(n).unwrap(), Target::Position(Vec3::zeros())))
+            .collect(),
+    );
+    problem.options.position_tolerance = 1e-3;
+    let mut fast = PriorSolver::new(PriorTask::new(gmm8(), &m, 1e-6).unwrap());
+    let mut generic = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });
+    generic
+        .tasks
+        .push(Box::new(PriorTask::new(gmm8(), &m, 1e-6).unwrap()));
+    let objective = PriorTask::new(gmm8(), &m, 1e-6).unwrap();
+    let mut ws = Workspace::new(&m);
+    let (mut qf, mut qg) = (w.clip.frames[0].clone(), w.clip.frames[0].clone());
+    let (mut worse, mut total) = (0, 0);
+    for f in (1..w.clip.frames.len()).step_by(2) {
+        forward_kinematics(&m, &w.clip.frames[f], &mut ws);
+        for i in 0..eff.frames.len() {
+            let fr = problem.goals()[i].frame;
+            problem
+                .set_target(i, Target::Position(ws.frame_position(&m, fr)))
+                .unwrap();
+        }
+        let before = allocs_here();
+        let rf = fast.solve(&m, &problem, &mut ws, &mut qf).unwrap();
+        let allocated = allocs_here() - before;
+        if f > 5 {
+            total += allocated;
+        }
+        let rg = generic.solve(&m, &problem, &mut ws, &mut qg).unwrap();
+        assert_eq!(rf.status, Status::Converged, "frame {f}");
+        assert!(rf.position_error <= 1e-3);
+        assert!(m.within_limits(&qf, 1e-9));
+        assert_eq!(rg.status, Status::Converged);
+        let (of, og) = (objective.cost(&qf), objective.cost(&qg));
+        if of > og + 1e-3 * og.abs().max(1e-9) {
+            worse += 1;
+        }
+    }
+    assert_eq!(total, 0, "allocations in warm solves");
+    // Both stop on the same rule; on most frames the fast solver's objective is as low.
+    assert!(worse <= 5, "{worse} frames with a higher objective");
+}
+
+#[test]
+fn the_prior_solver_refuses_priorities_and_bad_targets() {
+    use sinew::prior::PriorSolver;
+    let w = walk60();
+    let hand = w.model.frame("lWrist").unwrap();
+    let mut g = Goal::new(hand, Target::Position(Vec3::new(0.3, 1.0, 0.2)));
+    g.priority = 1;
+    let (m, problem) = world_problem(&w.model, vec![g]);
+    let mut s = PriorSolver::new(PriorTask::new(gmm8(), &m, 1e-6).unwrap());
+    let mut ws = Workspace::new(&m);
+    let mut q = w.clip.frames[0].clone();
+    assert!(s.solve(&m, &problem, &mut ws, &mut q).is_err());
+    let (m, mut problem) = world_problem(
+        &w.model,
+        vec![Goal::new(hand, Target::Position(Vec3::new(0.3, 1.0, 0.2)))],
+    );
+    assert!(
+        problem
+            .set_target(0, Target::Position(Vec3::new(Real::NAN, 0.0, 0.0)))
+            .is_err()
+    );
+    // With the root free the body walks to a far target; from the root's frame, the arm and
+    // spine cannot: an explicit status, a finite pose within limits.
+    problem
+        .set_target(0, Target::Position(Vec3::new(30.0, 1.0, 0.0)))
+        .unwrap();
+    assert_eq!(
+        s.solve(&m, &problem, &mut ws, &mut q).unwrap().status,
+        Status::Converged
+    );
+    let root = m.frame("RootJoint").unwrap();
+    let problem = Problem::new(
+        &m,
+        root,
+        vec![Goal::new(hand, Target::Position(Vec3::new(30.0, 1.0, 0.0)))],
+        SolveOptions::default(),
+    )
+    .unwrap();
+    let mut q = w.clip.frames[0].clone();
+    let r = s.solve(&m, &problem, &mut ws, &mut q).unwrap();
+    assert_eq!(r.status, Status::Unreachable);
+    assert!(q.iter().all(|x| x.is_finite()) && m.within_limits(&q, 1e-9));
 }

@@ -18,16 +18,16 @@
 //! Methods: `dls-rest` (damped least squares, damping [`EvalOptions::dls_lambda_m`]),
 //! `dls-nullspace` (the same plus a null-space pull toward the start pose with gain
 //! [`EvalOptions::nullspace_gain`]), and a prior (`gaussian`, `gmm-K`: Levenberg-Marquardt with
-//! the [`PriorTask`] at priority 0, weight [`EvalOptions::prior_weight_m2`], and every joint the
-//! prior covers free to move). Goal residuals are in metres (goal weight = metres per model unit),
+//! the [`PriorTask`] at priority 0 ([`PriorSolver`]), weight [`EvalOptions::prior_weight_m2`],
+//! and every joint the prior covers free to move). Goal residuals are in metres (goal weight = metres per model unit),
 //! so damping is in metres and the prior weight in m^2 per nat.
 
-use super::{PosePrior, PriorError, PriorTask};
+use super::{PosePrior, PriorError, PriorSolver, PriorTask};
 use crate::config::{quat_at, set_quat};
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
 use crate::model::{FrameId, JointId, JointKind, Model};
-use crate::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, StepRule, Target};
+use crate::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, Target};
 
 /// A standard choice of effectors.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -111,7 +111,9 @@ pub fn preset_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, Pr
     }
     let mut frames = Vec::new();
     for r in roles {
-        let j = map.require(r).map_err(|e| PriorError::Unsupported(e.to_string()))?;
+        let j = map
+            .require(r)
+            .map_err(|e| PriorError::Unsupported(e.to_string()))?;
         frames.push(model.frames()[model.joint_frame(j).0].name.clone());
     }
     Ok(Effectors {
@@ -547,20 +549,18 @@ pub fn evaluate(
             .collect();
         for (mi, method) in methods.iter().enumerate() {
             let mut problem = base_problem.clone();
-            let mut solver = match method {
-                Method::DlsRest | Method::DlsNullspace => Differential::dls(opts.dls_lambda_m),
+            let mut dls = Differential::dls(opts.dls_lambda_m);
+            let mut fast = match method {
                 Method::Prior(p) => {
                     let task = PriorTask::new(p, model, opts.prior_weight_m2)?;
                     let joints: Vec<JointId> = task.features().joints().collect();
                     problem.move_joints(model, &joints);
-                    let task = task.anchored(model, &problem);
-                    let mut s = Differential::new(StepRule::LevenbergMarquardt {
-                        lambda0: opts.lm_lambda0,
-                    });
-                    s.tasks.push(Box::new(task));
+                    let mut s = PriorSolver::new(task.anchored(model, &problem));
+                    s.lambda0 = opts.lm_lambda0;
                     s.task_tolerance = opts.task_tolerance;
-                    s
+                    Some(s)
                 }
+                _ => None,
             };
             // Prior methods may also start from the best-fitting component means.
             let means: Vec<Vec<Real>> = match method {
@@ -602,9 +602,12 @@ pub fn evaluate(
                 let mut time = std::time::Duration::ZERO;
                 for mut q in starts {
                     if let Method::DlsNullspace = method {
-                        solver.secondary.rest = Some((q.clone(), opts.nullspace_gain));
+                        dls.secondary.rest = Some((q.clone(), opts.nullspace_gain));
                     }
-                    let report = solver.solve(model, &problem, &mut ws, &mut q)?;
+                    let report = match &mut fast {
+                        Some(f) => f.solve(model, &problem, &mut ws, &mut q)?,
+                        None => dls.solve(model, &problem, &mut ws, &mut q)?,
+                    };
                     time += report.time;
                     let objective = match &objective_task {
                         Some(t) => {

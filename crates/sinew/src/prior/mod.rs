@@ -16,6 +16,8 @@
 //!   update), implemented on nalgebra.
 //! - [`task`]: the negative log-likelihood as a [`Task`](crate::task::Task) for the differential
 //!   solvers, with its exact gradient.
+//! - [`solve`]: [`PriorSolver`], Levenberg-Marquardt on goals plus the prior formed as normal
+//!   equations (the fast path for full-body solves).
 //! - [`eval`]: the held-out evaluation (reconstruct whole poses from a few effectors).
 //!
 //! A [`PosePrior`] joins a mixture to the skeleton it was fitted on (joint names and parents,
@@ -45,11 +47,13 @@ pub mod features;
 mod io;
 pub mod mirror;
 pub mod mixture;
+pub mod solve;
 pub mod task;
 
 pub use features::{BoundFeatures, FeatureKind, FeatureLayout, FeatureSpec};
 pub use mirror::MirrorMap;
 pub use mixture::{EmIteration, FitOptions, FitReport, Mixture, Shrinkage};
+pub use solve::PriorSolver;
 pub use task::PriorTask;
 
 use crate::math::Real;

@@ -60,8 +60,22 @@ pub struct PriorTask {
     scratch: Mutex<Scratch>,
 }
 
+/// One column of the feature Jacobian `F` restricted to one block: `F[offset..offset + dim, col]`.
+#[derive(Clone, Copy, Debug, Default)]
+struct FColumn {
+    col: usize,
+    offset: usize,
+    dim: usize,
+    f: [Real; 3],
+}
+
 #[derive(Default)]
 struct Scratch {
+    fcols: Vec<FColumn>,
+    /// The configuration whose features and component logs `x`, `z`, `logs` hold, if any.
+    at: Vec<Real>,
+    h: Vec<Real>,
+    t: Vec<Real>,
     x: Vec<Real>,
     z: Vec<Real>,
     logs: Vec<Real>,
@@ -109,6 +123,10 @@ impl PriorTask {
         let d = features.dim();
         let k = mixture.len();
         let scratch = Scratch {
+            fcols: Vec::with_capacity(3 * features.num_blocks() + 16),
+            at: Vec::new(),
+            h: vec![0.0; d * d],
+            t: Vec::new(),
             x: vec![0.0; d],
             z: vec![0.0; k * d],
             logs: vec![0.0; k],
@@ -183,6 +201,151 @@ impl PriorTask {
         self.features.features(q, &mut x);
         self.weight * (self.mixture.nll(&x) - self.mixture.nll_floor())
     }
+
+    /// The same objective as [`objective`](Self::objective), `w_D (-log p(x(q)) - C)`, without
+    /// allocating.
+    pub fn cost(&self, q: &[Real]) -> Real {
+        let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
+        let s = &mut *guard;
+        self.features.features(q, &mut s.x);
+        self.mixture.component_logs(&s.x, &mut s.z, &mut s.logs);
+        s.at.clear();
+        s.at.extend_from_slice(q);
+        let nll = -super::mixture::log_sum_exp(&s.logs);
+        self.weight * (nll - self.mixture.nll_floor())
+    }
+
+    /// Adds the task's part of the Gauss-Newton normal equations to the lower triangle of `a`
+    /// (`n x n`, column-major; the upper triangle is left alone) and to `b` (`n`): `a += J^T J = w_D F^T H F` and `b += J^T e = w_D F^T sum_k r_k
+    /// Sigma_k^-1 (x - mu_k)`, the same model as the task's rows (see the [module docs](self)),
+    /// formed from the `d x d` matrix `H` and the block structure of `F` in `O(d^2 n)` instead of
+    /// the `O(d n^2)` of `J^T J` from rows. Columns as in [`Task::evaluate`] (`col_of`, `n`
+    /// columns). Returns the task's cost `w_D (-log p(x) - C)`. Allocates only when `n` grows.
+    #[allow(clippy::too_many_arguments)]
+    pub fn add_normal_equations(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        q: &[Real],
+        col_of: &[usize],
+        n: usize,
+        a: &mut [Real],
+        b: &mut [Real],
+    ) -> Real {
+        let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
+        let s = &mut *guard;
+        let d = self.features.dim();
+        let mix = &*self.mixture;
+        let w = self.weight;
+        self.features.features_and_jacobian(q, &mut s.x, &mut s.fj);
+        if s.at.as_slice() != q {
+            mix.component_logs(&s.x, &mut s.z, &mut s.logs);
+            s.at.clear();
+            s.at.extend_from_slice(q);
+        }
+        let lse = super::mixture::log_sum_exp(&s.logs);
+        let mut active = 0;
+        let mut best = 0;
+        for k in 0..mix.len() {
+            s.r[k] = (s.logs[k] - lse).exp();
+            if s.r[k] > ACTIVE {
+                active += 1;
+            }
+            if s.r[k] > s.r[best] {
+                best = k;
+            }
+        }
+        // H and g = sum_k r_k P_k (x - mu_k).
+        let h: &[Real] = if active <= 1 {
+            let li = mix.components()[best].chol_inv().as_slice();
+            let zk = &s.z[best * d..(best + 1) * d];
+            for j in 0..d {
+                let col = &li[j * d..(j + 1) * d];
+                s.g[j] = (j..d).map(|i| col[i] * zk[i]).sum();
+            }
+            mix.components()[best].precision().as_slice()
+        } else {
+            blend(mix, &s.r, &s.z, &mut s.h, &mut s.g);
+            &s.h
+        };
+        // The columns of F, block by block.
+        s.fcols.clear();
+        for (bi, blk) in self.features.blocks.iter().enumerate() {
+            let dim = blk.kind.dim();
+            let nv = if dim == 1 { 1 } else { 3 };
+            for k in 0..nv {
+                let c = col_of[blk.v + k];
+                if c == NO_COLUMN {
+                    continue;
+                }
+                let fc = s.fj[bi].column(k);
+                let mut f = [0.0; 3];
+                f[..dim].copy_from_slice(&fc.as_slice()[..dim]);
+                s.fcols.push(FColumn {
+                    col: c,
+                    offset: blk.offset,
+                    dim,
+                    f,
+                });
+            }
+        }
+        if !self.up.is_empty()
+            && let Some(rb) = self.features.root_block()
+        {
+            let blk = self.features.blocks[rb];
+            let r_root = ws.joint_pose(blk.joint).rotation;
+            let ft = s.fj[rb];
+            for &(j, vi, k) in &self.up {
+                let c = col_of[vi];
+                if c == NO_COLUMN {
+                    continue;
+                }
+                let mut axis = Vec3::zeros();
+                joint_columns(model, ws, q, j, &Vec3::zeros(), |kk, _, ang| {
+                    if kk == k {
+                        axis = ang;
+                    }
+                });
+                let f = ft * -(r_root.inverse_transform_vector(&axis));
+                s.fcols.push(FColumn {
+                    col: c,
+                    offset: blk.offset,
+                    dim: 2,
+                    f: [f[0], f[1], 0.0],
+                });
+            }
+        }
+        // T = H F (d x n), then a += w F^T T and b += w F^T g.
+        s.t.clear();
+        s.t.resize(d * n, 0.0);
+        for fc in &s.fcols {
+            let tc = &mut s.t[fc.col * d..(fc.col + 1) * d];
+            for i in 0..fc.dim {
+                let fi = fc.f[i];
+                let hc = &h[(fc.offset + i) * d..(fc.offset + i + 1) * d];
+                for (t, hv) in tc.iter_mut().zip(hc) {
+                    *t += fi * hv;
+                }
+            }
+        }
+        for fc in &s.fcols {
+            let o = fc.offset;
+            for c2 in 0..=fc.col {
+                let tc = &s.t[c2 * d + o..c2 * d + o + fc.dim];
+                let mut acc = 0.0;
+                for i in 0..fc.dim {
+                    acc += fc.f[i] * tc[i];
+                }
+                a[fc.col + c2 * n] += w * acc;
+            }
+            let mut acc = 0.0;
+            for i in 0..fc.dim {
+                acc += fc.f[i] * s.g[o + i];
+            }
+            b[fc.col] += w * acc;
+        }
+        w * (-lse - mix.nll_floor())
+    }
 }
 
 fn check_weight(w: Real) -> Result<(), PriorError> {
@@ -219,6 +382,7 @@ impl Task for PriorTask {
         let d = self.features.dim();
         let mix = &*self.mixture;
         let sw = self.weight.sqrt();
+        s.at.clear();
         self.features.features_and_jacobian(q, &mut s.x, &mut s.fj);
         mix.component_logs(&s.x, &mut s.z, &mut s.logs);
         let lse = super::mixture::log_sum_exp(&s.logs);
@@ -311,29 +475,7 @@ fn blended(
 ) {
     let d = mix.dim();
     let h = u_out;
-    h.iter_mut().for_each(|v| *v = 0.0);
-    g.iter_mut().for_each(|v| *v = 0.0);
-    for (k, c) in mix.components().iter().enumerate() {
-        let rk = r[k];
-        if rk <= ACTIVE {
-            continue;
-        }
-        let p = c.precision().as_slice();
-        for (hv, pv) in h.iter_mut().zip(p) {
-            *hv += rk * pv;
-        }
-        // P (x - mu) = L^-T z.
-        let li = c.chol_inv().as_slice();
-        let zk = &z[k * d..(k + 1) * d];
-        for j in 0..d {
-            let col = &li[j * d..(j + 1) * d];
-            let mut acc = 0.0;
-            for i in j..d {
-                acc += col[i] * zk[i];
-            }
-            g[j] += rk * acc;
-        }
-    }
+    blend(mix, r, z, h, g);
     // In-place lower Cholesky of h (column-major).
     for j in 0..d {
         let mut dj = h[j + j * d];
@@ -363,6 +505,35 @@ fn blended(
         for rr in c + 1..d {
             h[c + rr * d] = h[rr + c * d];
             h[rr + c * d] = 0.0;
+        }
+    }
+}
+
+/// `h = sum_k r_k P_k` (column-major `d x d`) and `g = sum_k r_k P_k (x - mu_k)` over the active
+/// components, from their whitened residuals `z`.
+fn blend(mix: &Mixture, r: &[Real], z: &[Real], h: &mut [Real], g: &mut [Real]) {
+    let d = mix.dim();
+    h.iter_mut().for_each(|v| *v = 0.0);
+    g.iter_mut().for_each(|v| *v = 0.0);
+    for (k, c) in mix.components().iter().enumerate() {
+        let rk = r[k];
+        if rk <= ACTIVE {
+            continue;
+        }
+        let p = c.precision().as_slice();
+        for (hv, pv) in h.iter_mut().zip(p) {
+            *hv += rk * pv;
+        }
+        // P (x - mu) = L^-T z.
+        let li = c.chol_inv().as_slice();
+        let zk = &z[k * d..(k + 1) * d];
+        for j in 0..d {
+            let col = &li[j * d..(j + 1) * d];
+            let mut acc = 0.0;
+            for i in j..d {
+                acc += col[i] * zk[i];
+            }
+            g[j] += rk * acc;
         }
     }
 }

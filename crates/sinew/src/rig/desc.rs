@@ -109,7 +109,9 @@ pub enum SpineSolver {
     serde(rename_all = "snake_case")
 )]
 pub enum PoleDesc {
-    /// From the input pose: the middle joint keeps its current bend direction.
+    /// From the input pose: the middle joint keeps its current bend direction (for a hinged knee
+    /// or elbow, the hinge's flexion axis keeps its direction about the root–target line, so a
+    /// limb already on its target stays as it is).
     #[default]
     Auto,
     /// A world point [model units].

@@ -340,19 +340,29 @@ impl HingeGeometry {
     }
 }
 
+/// What sets a limb's swivel about the root–target line.
+#[derive(Clone, Copy, Debug)]
+enum Swivel {
+    /// The middle joint lies toward the world direction `dir` from the root; the swivel fades out
+    /// when the direction's part off the root–target line is small against `scale` (its natural
+    /// length).
+    Pole { dir: Vec3, scale: Real },
+    /// The hinge's flexion axis keeps its direction about the root–target line: the limb keeps
+    /// bending the way the input pose bends it, and a limb already on its target is left as it
+    /// is (so solving from the last solution changes nothing). Needs a hinge; without one the
+    /// limb does not swivel.
+    KeepHinge,
+}
+
 /// The two-bone solve. `a`, `b`, `c`: root, middle, tip pivots; `t`: tip target; `hinge`: world
-/// flexion axis and range; `pole`: world direction from the root the middle joint should lie
-/// toward (already resolved), `pole_scale` its natural length (the swivel fades out when the
-/// pole's part off the root–target line is small against it).
-#[allow(clippy::too_many_arguments)]
+/// flexion axis and range; `swivel`: what turns the limb about the root–target line.
 fn solve_limb(
     a: &Vec3,
     b: &Vec3,
     c: &Vec3,
     t: &Vec3,
     hinge: Option<(Vec3, Real, Real)>,
-    pole: &Vec3,
-    pole_scale: Real,
+    swivel: &Swivel,
     soften: Real,
 ) -> LimbSolution {
     let (u, w) = (b - a, c - b);
@@ -387,11 +397,28 @@ fn solve_limb(
             // The flexion is the lower bone's angle from the upper bone within the hinge plane
             // (normal to the flexion axis); the part of the lower bone off that plane (a knee's
             // slight sideways give in the capture) is kept as it is, so only the flexion changes
-            // and a nearly straight limb does not wobble.
-            let g = HingeGeometry::new(&uh, &wh, &k);
+            // and a nearly straight limb does not wobble (unless the target needs the limb
+            // straighter than that part allows, below).
+            let mut g = HingeGeometry::new(&uh, &wh, &k);
             let (lo, hi) = (lo.min(g.theta), hi.max(g.theta));
             let (d_min, d_max) = flex_distance_range(l1, l2 * g.cs, lo, hi, l2 * g.s);
-            let d = soften_distance(d_raw, d_max, soften).clamp(d_min, d_max);
+            // The limb's full reach has the lower bone in the hinge plane. A target beyond the
+            // reach with the off-plane part kept, but within the full reach, takes just as much
+            // of the off-plane part away as it needs (continuously in the distance, none at
+            // `d_max`), at the flexion nearest to straight.
+            let c_straight = 0.0f64.clamp(lo, hi).cos();
+            let reach = if c_straight > 1e-9 {
+                flex_distance_range(l1, l2, lo, hi, 0.0).1
+            } else {
+                d_max
+            };
+            let d = soften_distance(d_raw, reach, soften).clamp(d_min, reach);
+            if d > d_max {
+                let cs =
+                    ((d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2 * c_straight)).clamp(g.cs, 1.0);
+                g.cs = cs;
+                g.s = g.s.signum() * (1.0 - cs * cs).max(0.0).sqrt();
+            }
             let c = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2 * g.cs.max(1e-12));
             let theta = pick(c, lo, hi);
             g.lower(&uh, theta)
@@ -400,7 +427,12 @@ fn solve_limb(
             let n = if mn > 1e-9 {
                 m / mn
             } else {
-                let pp = pole - uh * uh.dot(pole);
+                // A straight limb bends in the plane of the pole.
+                let pole = match swivel {
+                    Swivel::Pole { dir, .. } => *dir,
+                    Swivel::KeepHinge => Vec3::zeros(),
+                };
+                let pp = pole - uh * uh.dot(&pole);
                 if pp.norm() > 1e-12 {
                     pp.normalize().cross(&uh)
                 } else {
@@ -423,22 +455,37 @@ fn solve_limb(
         c1
     };
     let r1 = rotation_between(&(c1 - a), &(t_reach - a));
-    // Swivel about the root–target line so that the middle joint lies toward the pole. The swivel
-    // angle is ill-defined when the limb is nearly straight or the pole nearly on the line (the
-    // angle between two almost-zero vectors), and then hardly moves the tip: it fades out there,
-    // leaving the smallest rotation, so a nearly straight knee does not spin.
+    // Swivel about the root–target line so that the middle joint lies toward the pole (or the
+    // hinge axis keeps its direction). The swivel toward a pole is ill-defined when the limb is
+    // nearly straight or the pole nearly on the line (the angle between two almost-zero
+    // vectors), and then hardly moves the tip: it fades out there, leaving the smallest
+    // rotation, so a nearly straight knee does not spin.
     let e = t_reach - a;
     let en = e.norm();
     let mut r_upper = r1;
     if en > 1e-12 * total {
         let e = e / en;
-        let m1 = r1 * u;
-        let mp = m1 - e * e.dot(&m1);
-        let pp = pole - e * e.dot(pole);
-        let conditioning = smoothstep(0.02, 0.1, mp.norm() / l1)
-            * smoothstep(0.02, 0.1, pp.norm() / pole_scale.max(1e-300));
-        if conditioning > 0.0 {
-            let phi = e.dot(&mp.cross(&pp)).atan2(mp.dot(&pp)) * conditioning;
+        // The angle from `from` to `to` about `e`, both taken off the line.
+        let about_e = |from: &Vec3, to: &Vec3| {
+            let (fp, tp) = (from - e * e.dot(from), to - e * e.dot(to));
+            (e.dot(&fp.cross(&tp)).atan2(fp.dot(&tp)), fp, tp)
+        };
+        let phi = match (swivel, hinge) {
+            (Swivel::Pole { dir, scale }, _) => {
+                let (phi, mp, pp) = about_e(&(r1 * u), dir);
+                phi * smoothstep(0.02, 0.1, mp.norm() / l1)
+                    * smoothstep(0.02, 0.1, pp.norm() / scale.max(1e-300))
+            }
+            // The hinge axis turns with the upper joint; a unit vector normal to the upper bone
+            // and (but for the lower bone's off-plane part) to the root–tip line, it lies well
+            // off the line.
+            (Swivel::KeepHinge, Some((k, _, _))) => {
+                let (phi, kn, ko) = about_e(&(r1 * k), &k);
+                phi * smoothstep(0.02, 0.1, kn.norm().min(ko.norm()))
+            }
+            (Swivel::KeepHinge, None) => 0.0,
+        };
+        if phi != 0.0 {
             r_upper = Quat::from_axis_angle(&na::Unit::new_unchecked(e), phi) * r1;
         }
     }
@@ -1541,14 +1588,19 @@ impl Rig {
             placement_world(model, ws, l.tip),
         );
         let hinge = l.hinge.map(|(k, lo, hi)| (pm * k, lo, hi));
-        let pole_scale = match l.pole {
-            Pole::Auto => (b - a).norm(),
-            Pole::Point(p) => (p - a).norm(),
-            Pole::Direction(d) => d.norm(),
-        };
-        let pole = match l.pole {
-            Pole::Point(p) => p - a,
-            Pole::Direction(d) => d,
+        let swivel = match l.pole {
+            Pole::Point(p) => Swivel::Pole {
+                dir: p - a,
+                scale: (p - a).norm(),
+            },
+            Pole::Direction(d) => Swivel::Pole {
+                dir: d,
+                scale: d.norm(),
+            },
+            // With a hinge, the limb keeps bending the way it bends (measured on the hinge axis,
+            // which a straight limb has too); without one, its middle joint keeps lying off the
+            // root–tip line where it lies.
+            Pole::Auto if hinge.is_some() => Swivel::KeepHinge,
             Pole::Auto => {
                 let ac = c - a;
                 let n2 = ac.norm_squared();
@@ -1557,16 +1609,10 @@ impl Rig {
                 } else {
                     Vec3::zeros()
                 };
-                // A faint pull toward the anatomical bend direction, so a straight limb still
-                // has a pole.
-                let fallback = match hinge {
-                    Some((k, _, _)) => {
-                        let u = (b - a).normalize();
-                        u.cross(&k) * (0.05 * (b - a).norm())
-                    }
-                    None => Vec3::zeros(),
-                };
-                bend + fallback
+                Swivel::Pole {
+                    dir: bend,
+                    scale: (b - a).norm(),
+                }
             }
         };
         let wp = if g.has_position() {
@@ -1610,7 +1656,7 @@ impl Rig {
                     break;
                 }
                 last = t_tip;
-                let s = solve_limb(&a, &b, &c_eff, &t_tip, hinge, &pole, pole_scale, l.soften);
+                let s = solve_limb(&a, &b, &c_eff, &t_tip, hinge, &swivel, l.soften);
                 reached = s.reached;
                 r_up = scale_rotation(&s.r_upper, wp);
                 r_mid = scale_rotation(&s.r_mid, wp);
@@ -2042,7 +2088,11 @@ mod tests {
             Vec3::new(0.0, -0.3, -0.2),
             Vec3::new(0.2, -0.5, 0.3),
         ] {
-            let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &Vec3::z(), 1.0, 1.0);
+            let pole = Swivel::Pole {
+                dir: Vec3::z(),
+                scale: 1.0,
+            };
+            let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &pole, 1.0);
             let b1 = s.r_upper * b;
             let c1 = b1 + s.r_upper * s.r_mid * (c - b);
             assert!(s.reached);
@@ -2052,6 +2102,61 @@ mod tests {
             let off = b1 - ac * (b1.dot(&ac) / ac.norm_squared());
             assert!(off.z > 0.0, "knee at {b1} for {t}");
         }
+    }
+
+    /// A bent limb whose lower bone leans off the hinge plane (normal x): hip at the origin,
+    /// knee 0.4 below, ankle bent back and to the side.
+    fn leaning_limb() -> (Vec3, Vec3, Vec3, Vec3) {
+        let a = Vec3::zeros();
+        let b = Vec3::new(0.0, -0.4, 0.0);
+        let c = b + Vec3::new(0.03, -0.38, -0.1).normalize() * 0.4;
+        (a, b, c, Vec3::x())
+    }
+
+    #[test]
+    fn keeping_the_hinge_leaves_a_limb_on_its_target_as_it_is() {
+        let (a, b, c, k) = leaning_limb();
+        let s = solve_limb(&a, &b, &c, &c, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
+        assert!(s.reached);
+        assert!(angle_of(&s.r_upper) < 1e-12, "{:?}", s.r_upper);
+        assert!(angle_of(&s.r_mid) < 1e-12, "{:?}", s.r_mid);
+        // Solved again and again from its own result toward targets it reached, the limb stays:
+        // no swivel piles up.
+        let t = Vec3::new(0.05, -0.7, -0.2);
+        let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
+        let (b1, c1) = (s.r_upper * b, s.r_upper * b + s.r_upper * s.r_mid * (c - b));
+        assert!(s.reached && (c1 - t).norm() < 1e-9);
+        let k1 = s.r_upper * k;
+        let again = solve_limb(
+            &a,
+            &b1,
+            &c1,
+            &t,
+            Some((k1, 0.0, 2.7)),
+            &Swivel::KeepHinge,
+            1.0,
+        );
+        assert!(angle_of(&again.r_upper) < 1e-9 && angle_of(&again.r_mid) < 1e-9);
+    }
+
+    #[test]
+    fn a_target_needing_a_straighter_limb_than_its_sideways_lean_allows_is_reached() {
+        let (a, b, c, k) = leaning_limb();
+        // Beyond the reach with the lean kept, within the reach of a straight limb.
+        let lean = (c - b).normalize().x;
+        let kept = (0.16 + 0.16 + 2.0 * 0.16 * (1.0 - lean * lean).sqrt()).sqrt();
+        for d in [kept + 1e-4, 0.5 * (kept + 0.8), 0.8 - 1e-9] {
+            let t = Vec3::new(0.0, -d, 0.0);
+            let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
+            let c1 = s.r_upper * b + s.r_upper * s.r_mid * (c - b);
+            assert!(s.reached, "{d}");
+            assert!((c1 - t).norm() < 1e-9, "{d}: {c1}");
+        }
+        // Within the kept lean's reach the lean stays.
+        let t = Vec3::new(0.0, -(kept - 0.05), 0.0);
+        let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
+        let w = s.r_upper * s.r_mid * (c - b).normalize();
+        assert!(((s.r_upper * k).dot(&w) - lean).abs() < 1e-9);
     }
 
     #[test]
@@ -2066,8 +2171,10 @@ mod tests {
             &c,
             &t,
             Some((Vec3::x(), 0.0, 2.7)),
-            &Vec3::z(),
-            1.0,
+            &Swivel::Pole {
+                dir: Vec3::z(),
+                scale: 1.0,
+            },
             1.0,
         );
         assert!(!s.reached);

@@ -106,12 +106,16 @@ struct Job {
     output: PathBuf,
 }
 
-/// A clip read and ready.
-struct Loaded {
-    job: Job,
-    bvh: Bvh,
-    doc: BvhDocument,
-    map: HumanoidMap,
+/// A clip read and ready to edit (shared with `sinew bench`).
+pub(crate) struct Clip {
+    /// The file it was read from.
+    pub(crate) path: PathBuf,
+    /// The model and the motion.
+    pub(crate) bvh: Bvh,
+    /// The parsed text, for writing the edit in the clip's own channel layout.
+    pub(crate) doc: BvhDocument,
+    /// The humanoid roles.
+    pub(crate) map: HumanoidMap,
 }
 
 /// The per-clip record of the report.
@@ -243,23 +247,7 @@ fn jobs(args: &Args) -> Result<Vec<Job>, CliError> {
                 args.output.display()
             )));
         }
-        let mut files: Vec<PathBuf> = std::fs::read_dir(input)
-            .map_err(|e| CliError::input(format!("cannot read folder '{}': {e}", input.display())))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| {
-                p.is_file()
-                    && p.extension()
-                        .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("bvh"))
-            })
-            .collect();
-        files.sort();
-        if files.is_empty() {
-            return Err(CliError::input(format!(
-                "folder '{}' has no .bvh files",
-                input.display()
-            )));
-        }
-        for f in files {
+        for f in bvh_files(input)? {
             let name = f.file_name().expect("a file has a name").to_owned();
             jobs.push(Job {
                 output: args.output.join(name),
@@ -299,6 +287,27 @@ fn jobs(args: &Args) -> Result<Vec<Job>, CliError> {
         }
     }
     Ok(jobs)
+}
+
+/// The `.bvh` files of a folder (not its sub-folders), sorted; an error when it has none.
+pub(crate) fn bvh_files(dir: &Path) -> Result<Vec<PathBuf>, CliError> {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| CliError::input(format!("cannot read folder '{}': {e}", dir.display())))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.is_file()
+                && p.extension()
+                    .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("bvh"))
+        })
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(CliError::input(format!(
+            "folder '{}' has no .bvh files",
+            dir.display()
+        )));
+    }
+    Ok(files)
 }
 
 /// True when both paths name the same file (the output may not exist yet).
@@ -370,15 +379,15 @@ pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
     Ok(spec)
 }
 
-fn load(job: Job, map_file: Option<&str>) -> Result<Loaded, CliError> {
-    let label = job.input.display().to_string();
-    let bytes = std::fs::read(&job.input)
-        .map_err(|e| CliError::input(format!("cannot read '{label}': {e}")))?;
+/// Reads a clip and finds its humanoid roles (from the map file's text when given).
+pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError> {
+    let label = path.display().to_string();
+    let bytes =
+        std::fs::read(path).map_err(|e| CliError::input(format!("cannot read '{label}': {e}")))?;
     let text = String::from_utf8_lossy(&bytes);
     let doc = parse(&text)
         .map_err(|e| CliError::input(format!("{label}: line {}: {}", e.line, e.message)))?;
-    let name = job
-        .input
+    let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "clip".into());
@@ -389,17 +398,22 @@ fn load(job: Job, map_file: Option<&str>) -> Result<Loaded, CliError> {
         None => HumanoidMap::detect(&bvh.model),
     }
     .map_err(|e| CliError::input(format!("{label}: {e}")))?;
-    Ok(Loaded { job, bvh, doc, map })
+    Ok(Clip {
+        path: path.to_path_buf(),
+        bvh,
+        doc,
+        map,
+    })
 }
 
-/// Edits one loaded clip and writes it; returns the edit and the time spent.
-fn edit_and_write(
-    c: &Loaded,
+/// Edits one clip (counting its frames on `bar`) and returns the edit and the document to write,
+/// in the clip's own channel layout (shared with `sinew bench`).
+pub(crate) fn edit_document(
+    c: &Clip,
     spec: &EditSpec,
     bar: &ProgressBar,
-) -> Result<(Edit, Duration), CliError> {
-    let start = Instant::now();
-    let label = c.job.input.display().to_string();
+) -> Result<(Edit, BvhDocument), CliError> {
+    let label = c.path.display().to_string();
     let mut last = 0;
     let edit = edit_clip(&c.bvh.model, &c.map, &c.bvh.clip, spec, &mut |done| {
         bar.inc((done - last) as u64);
@@ -411,7 +425,19 @@ fn edit_and_write(
         x => x,
     })?;
     let doc = document_preserving(&c.bvh, &c.doc, &c.bvh.clip, &edit.frames);
-    write_atomically(&c.job.output, &doc)?;
+    Ok((edit, doc))
+}
+
+/// Edits one clip and writes it; returns the edit and the time spent.
+fn edit_and_write(
+    c: &Clip,
+    job: &Job,
+    spec: &EditSpec,
+    bar: &ProgressBar,
+) -> Result<(Edit, Duration), CliError> {
+    let start = Instant::now();
+    let (edit, doc) = edit_document(c, spec, bar)?;
+    write_atomically(&job.output, &doc)?;
     Ok((edit, start.elapsed()))
 }
 
@@ -436,11 +462,11 @@ fn write_atomically(path: &Path, doc: &BvhDocument) -> Result<(), CliError> {
     })
 }
 
-fn record(c: &Loaded, edit: &Edit, r: &EditReport, seconds: Real) -> ClipRecord {
+fn record(c: &Clip, job: &Job, edit: &Edit, r: &EditReport, seconds: Real) -> ClipRecord {
     let deg = |x: Real| x.to_degrees();
     ClipRecord {
-        input: c.job.input.display().to_string(),
-        output: c.job.output.display().to_string(),
+        input: job.input.display().to_string(),
+        output: job.output.display().to_string(),
         layout: c.map.layout().to_string(),
         frames: r.frames,
         seconds,
@@ -507,9 +533,9 @@ pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
         .build()
         .map_err(|e| CliError::other(format!("cannot start {threads} threads: {e}")))?;
     let start = Instant::now();
-    let loaded: Vec<Loaded> = pool.install(|| {
-        jobs.into_par_iter()
-            .map(|j| load(j, map_text.as_deref()))
+    let loaded: Vec<Clip> = pool.install(|| {
+        jobs.par_iter()
+            .map(|j| load_clip(&j.input, map_text.as_deref()))
             .collect::<Result<Vec<_>, _>>()
     })?;
     let total: usize = loaded.iter().map(|c| c.bvh.clip.len()).sum();
@@ -531,7 +557,8 @@ pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
     let edits: Vec<(Edit, Duration)> = pool.install(|| {
         loaded
             .par_iter()
-            .map(|c| edit_and_write(c, &spec, &bar))
+            .zip(jobs.par_iter())
+            .map(|(c, j)| edit_and_write(c, j, &spec, &bar))
             .collect::<Result<Vec<_>, _>>()
     })?;
     bar.finish_and_clear();
@@ -540,10 +567,11 @@ pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
     let clips: Vec<ClipRecord> = pool.install(|| {
         loaded
             .par_iter()
+            .zip(jobs.par_iter())
             .zip(edits.par_iter())
-            .map(|(c, (e, t))| {
+            .map(|((c, j), (e, t))| {
                 let r = edit_report(&c.bvh.model, &c.map, &c.bvh.clip, e, margin);
-                record(c, e, &r, t.as_secs_f64())
+                record(c, j, e, &r, t.as_secs_f64())
             })
             .collect()
     });

@@ -4,20 +4,24 @@
 //! before the clock starts), on the calling thread. Medians and means are over all targets of a
 //! row; a success is checked independently with the model's own forward kinematics.
 
+use crate::cmd::edit::{self, Clip};
 use crate::{CliError, CmdResult, Outcome};
 use indicatif::{ProgressBar, ProgressStyle};
-use sinew::io::bvh::{BvhOptions, from_text};
+use rayon::prelude::*;
+use sinew::io::bvh::{BvhOptions, from_document, from_text, parse, to_string};
 use sinew::io::urdf::{UrdfOptions, parse_urdf};
 use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Rng, Vec3};
 use sinew::model::{Chain, JointKind, Model, ModelBuilder};
+use sinew::motion::edit::EditSpec;
+use sinew::rig::humanoid::HumanoidMap;
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmIk;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, StepRule, Target};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 /// Benchmark solvers: `sinew bench` prints the table of methods x problems; `sinew bench arm`
@@ -32,6 +36,23 @@ pub struct Args {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
+    /// Run only one section of the table.
+    #[arg(long, value_enum, value_name = "SECTION")]
+    only: Option<Section>,
+    /// The folder of BVH clips for the clip-editing section (default: ../shared/data/bvh when it
+    /// exists, else data/bvh, else the built-in walk).
+    #[arg(long, value_name = "DIR")]
+    clips: Option<PathBuf>,
+}
+
+/// A section of the table.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum Section {
+    /// The full-body rig tracking the walk (limbs from the clip pose, and warm from the last
+    /// frame).
+    Rig,
+    /// `sinew edit --lock-feet` on every clip of a folder, on a pool of 1 thread and of 2.
+    Edit,
 }
 
 #[derive(clap::Subcommand, Debug)]
@@ -607,6 +628,15 @@ fn humanoid_problems(
 
 fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
     let n = args.targets.max(1);
+    // Everything, or one section.
+    let all = args.only.is_none();
+    let want = |s: Section| args.only.is_none_or(|o| o == s);
+    // The clips are read (and a bad --clips refused) before anything is timed.
+    let edit_clips = if want(Section::Edit) {
+        Some(edit_clips(args.clips.as_deref())?)
+    } else {
+        None
+    };
     let humanoid = from_text(HUMANOID, "games105_walk60", &BvhOptions::default())
         .map_err(|e| CliError::other(e.to_string()))?;
     let hm = &humanoid.model;
@@ -635,14 +665,23 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
     ];
     // The arm rows always run the whole shared target sets.
     let arm_n = 1000;
-    let total = (ARMS.len() * 2 * arm_n
-        + reach.len() * CHAIN_METHODS.len() * n
-        + 4 * humanoid.clip.len()
-        + 3 * CHAIN_METHODS.len() * n) as u64;
-    let bar = progress(total, args.json);
+    let mut total = 0;
+    if all {
+        total += ARMS.len() * 2 * arm_n
+            + reach.len() * (CHAIN_METHODS.len() + 1) * n
+            + COURSE.len() * CHAIN_METHODS.len() * COURSE_REPEATS
+            + 3 * CHAIN_METHODS.len() * n;
+    }
+    if want(Section::Rig) {
+        total += 4 * humanoid.clip.len();
+    }
+    if let Some((_, clips)) = &edit_clips {
+        total += EDIT_RUNS * clips.iter().map(|c| c.bvh.clip.len()).sum::<usize>();
+    }
+    let bar = progress(total as u64, args.json);
     let mut rows = Vec::new();
     let budget = Duration::from_millis(5);
-    for (name, xml, base, tip, csv) in ARMS {
+    for (name, xml, base, tip, csv) in ARMS.into_iter().filter(|_| all) {
         let model = urdf_model(xml, name)?;
         let chain =
             Chain::by_name(&model, base, tip).map_err(|e| CliError::other(e.to_string()))?;
@@ -655,7 +694,7 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
             &model, &chain, targets, budget, &label, &bar,
         )?);
     }
-    for (label, base, effs) in reach {
+    for (label, base, effs) in reach.into_iter().filter(|_| all) {
         let problems = humanoid_problems(hm, &humanoid.clip.frames, base, effs, n)?;
         bar.set_prefix(label.to_string());
         if effs.len() == 1 && base == "lTorso_Clavicle" {
@@ -667,7 +706,7 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
             rows.push(run_rows(hm, &problems, m, label, &bar));
         }
     }
-    for (label, base, goals) in COURSE {
+    for (label, base, goals) in COURSE.into_iter().filter(|_| all) {
         let bf = hm.frame(base).map_err(|e| CliError::other(e.to_string()))?;
         let goals = goals
             .iter()
@@ -692,10 +731,12 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
             rows.push(run_rows(hm, &problems, m, label, &bar));
         }
     }
-    bar.set_prefix("full-body rig");
-    rows.push(run_rig(&humanoid, false, &bar)?);
-    rows.push(run_rig(&humanoid, true, &bar)?);
-    for len in [5, 10, 30] {
+    if want(Section::Rig) {
+        bar.set_prefix("full-body rig");
+        rows.push(run_rig(&humanoid, false, &bar)?);
+        rows.push(run_rig(&humanoid, true, &bar)?);
+    }
+    for len in [5, 10, 30].into_iter().filter(|_| all) {
         let (m, problems) = chain_problems(len, n);
         let label = format!("chain of {len} ball joints");
         bar.set_prefix(label.clone());
@@ -703,16 +744,25 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
             rows.push(run_rows(&m, &problems, meth, &label, &bar));
         }
     }
+    let edit = match &edit_clips {
+        Some((source, clips)) => Some(run_edit_section(source, clips, &bar)?),
+        None => None,
+    };
     bar.finish_and_clear();
     if args.json {
-        let j = serde_json::json!({ "rows": rows.iter().map(Row::json).collect::<Vec<_>>() });
+        let mut j = serde_json::json!({ "rows": rows.iter().map(Row::json).collect::<Vec<_>>() });
+        if let Some(e) = &edit {
+            j["edit"] = e.json();
+        }
         writeln!(out, "{j}")?;
         return Ok(Outcome::Done);
     }
-    writeln!(
-        out,
-        "sinew bench: tolerance 1e-4 (arms: 1e-5 m and 1e-4 rad within 5 ms); times per solve on one thread"
-    )?;
+    if !rows.is_empty() {
+        writeln!(
+            out,
+            "sinew bench: tolerance 1e-4 (arms: 1e-5 m and 1e-4 rad within 5 ms); times per solve on one thread"
+        )?;
+    }
     let mut last = String::new();
     for r in &rows {
         if r.problem != last {
@@ -735,8 +785,10 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
         )?;
     }
     // Ratios of the arm path against the baseline measured in the same run.
-    writeln!(out)?;
-    for pair in rows.chunks(2).take(ARMS.len()) {
+    if all {
+        writeln!(out)?;
+    }
+    for pair in rows.chunks(2).take(ARMS.len()).filter(|_| all) {
         if let [a, b] = pair {
             writeln!(
                 out,
@@ -747,7 +799,181 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
             )?;
         }
     }
+    if let Some(e) = &edit {
+        e.write(out, !rows.is_empty())?;
+    }
     Ok(Outcome::Done)
+}
+
+/// Where the clip-editing section takes its clips from, and the clips (read and with their
+/// humanoid roles): the folder given, else `../shared/data/bvh` when it exists, else `data/bvh`,
+/// else the built-in walk.
+fn edit_clips(dir: Option<&Path>) -> Result<(String, Vec<Clip>), CliError> {
+    let dir = match dir {
+        Some(d) if !d.is_dir() => {
+            return Err(CliError::input(format!(
+                "--clips: '{}' is not a folder",
+                d.display()
+            )));
+        }
+        Some(d) => Some(d.to_path_buf()),
+        None => ["../shared/data/bvh", "data/bvh"]
+            .iter()
+            .map(PathBuf::from)
+            .find(|p| p.is_dir()),
+    };
+    match dir {
+        Some(d) => {
+            let clips = edit::bvh_files(&d)?
+                .iter()
+                .map(|p| edit::load_clip(p, None))
+                .collect::<Result<Vec<_>, _>>()?;
+            Ok((d.display().to_string(), clips))
+        }
+        None => {
+            let doc = parse(HUMANOID).map_err(|e| CliError::other(e.message))?;
+            let bvh = from_document(doc.clone(), "games105_walk60", &BvhOptions::default())
+                .map_err(|e| CliError::other(e.to_string()))?;
+            let map =
+                HumanoidMap::detect(&bvh.model).map_err(|e| CliError::other(e.to_string()))?;
+            let clip = Clip {
+                path: PathBuf::from("games105_walk60.bvh"),
+                bvh,
+                doc,
+                map,
+            };
+            Ok(("the built-in walk".into(), vec![clip]))
+        }
+    }
+}
+
+/// The clip-editing throughput: frames per second on a pool of 1 thread and of 2.
+struct EditBench {
+    source: String,
+    clips: usize,
+    frames: usize,
+    /// Threads and wall time [s].
+    runs: Vec<(usize, f64)>,
+}
+
+impl EditBench {
+    fn fps(&self, k: usize) -> f64 {
+        self.frames as f64 / self.runs[k].1.max(1e-12)
+    }
+    /// Frames per second on 2 threads over 1 thread.
+    fn ratio(&self) -> f64 {
+        self.fps(1) / self.fps(0).max(1e-12)
+    }
+    fn json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "command": "sinew edit --lock-feet", "source": self.source, "clips": self.clips,
+            "frames": self.frames, "repeats": EDIT_REPEATS,
+            "runs": self.runs.iter().enumerate().map(|(k, (t, secs))| serde_json::json!({
+                "threads": t, "seconds": secs, "frames_per_s": self.fps(k),
+            })).collect::<Vec<_>>(),
+            "ratio_2_over_1": self.ratio(),
+        })
+    }
+    fn write(&self, out: &mut dyn Write, gap: bool) -> Result<(), CliError> {
+        if gap {
+            writeln!(out)?;
+        }
+        writeln!(
+            out,
+            "clip editing: sinew edit --lock-feet on {} clip{} from {} ({} frames; solving and BVH text in memory, clips read before the clock; median of {EDIT_REPEATS} runs)",
+            self.clips,
+            if self.clips == 1 { "" } else { "s" },
+            self.source,
+            self.frames
+        )?;
+        writeln!(
+            out,
+            "  {:>7} {:>10} {:>10}",
+            "threads", "seconds", "frames/s"
+        )?;
+        for (k, (t, secs)) in self.runs.iter().enumerate() {
+            writeln!(out, "  {t:>7} {secs:>10.3} {:>10.0}", self.fps(k))?;
+        }
+        writeln!(
+            out,
+            "  frames/s on 2 threads / 1 thread: {:.2}x (clips are edited in parallel, each on one thread)",
+            self.ratio()
+        )?;
+        Ok(())
+    }
+}
+
+/// Timed runs of the clip-editing section per pool size (after one untimed warm-up run); the
+/// median is reported.
+const EDIT_REPEATS: usize = 3;
+
+/// Runs of the clip-editing section over all clips: the warm-up and the timed ones.
+const EDIT_RUNS: usize = 1 + 2 * EDIT_REPEATS;
+
+/// Runs the lock-feet edit of `sinew edit` on every clip, as `sinew edit` does on a folder (the
+/// clips in parallel), on a pool of 1 thread and one of 2: each clip solved, put back into its
+/// own channel layout and written as BVH text to memory. One untimed warm-up run on the 1-thread
+/// pool, then the two pools take turns, [`EDIT_REPEATS`] timed runs each; the median time counts.
+fn run_edit_section(
+    source: &str,
+    clips: &[Clip],
+    bar: &ProgressBar,
+) -> Result<EditBench, CliError> {
+    let spec = EditSpec {
+        lock_feet: true,
+        ..EditSpec::default()
+    };
+    let frames = clips.iter().map(|c| c.bvh.clip.len()).sum();
+    let pools = [1, 2]
+        .into_iter()
+        .map(|threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .map(|p| (threads, p))
+                .map_err(|e| CliError::other(format!("cannot start {threads} threads: {e}")))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let run = |pool: &rayon::ThreadPool| -> Result<f64, CliError> {
+        let clock = Instant::now();
+        let bytes: Vec<usize> = pool.install(|| {
+            clips
+                .par_iter()
+                .map(|c| {
+                    let (_, doc) = edit::edit_document(c, &spec, bar)?;
+                    Ok(to_string(&doc).len())
+                })
+                .collect::<Result<Vec<_>, CliError>>()
+        })?;
+        let seconds = clock.elapsed().as_secs_f64();
+        if bytes.contains(&0) {
+            return Err(CliError::other("an edited clip wrote no BVH text"));
+        }
+        Ok(seconds)
+    };
+    bar.set_prefix("clip editing, warm-up");
+    run(&pools[0].1)?;
+    let mut times = vec![Vec::with_capacity(EDIT_REPEATS); pools.len()];
+    for _ in 0..EDIT_REPEATS {
+        for (k, (threads, pool)) in pools.iter().enumerate() {
+            bar.set_prefix(format!("clip editing, {threads} thr"));
+            times[k].push(run(pool)?);
+        }
+    }
+    let runs = pools
+        .iter()
+        .zip(&mut times)
+        .map(|((threads, _), t)| {
+            t.sort_by(|a, b| a.total_cmp(b));
+            (*threads, t[t.len() / 2])
+        })
+        .collect();
+    Ok(EditBench {
+        source: source.into(),
+        clips: clips.len(),
+        frames,
+        runs,
+    })
 }
 
 /// The full-body rig (two-bone arms and legs with anatomical hinges, head look-at) tracking the

@@ -1,0 +1,141 @@
+//! `sinew bench` sections on their own: the clip-editing throughput on a folder of clips (1 and 2
+//! threads), the full-body rig rows, and a bad `--clips`.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_sinew");
+
+fn repo() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn sinew(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(std::env::temp_dir())
+        .output()
+        .expect("the sinew binary runs")
+}
+
+fn json_of(o: &Output) -> Value {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "stderr: {err}");
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+/// The `.bvh` files of a folder and their frame counts (from their `Frames:` lines).
+fn clips_of(dir: &Path) -> Vec<(PathBuf, u64)> {
+    let mut out: Vec<(PathBuf, u64)> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_file() && p.extension().is_some_and(|e| e == "bvh"))
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            let frames = text
+                .lines()
+                .find_map(|l| l.trim().strip_prefix("Frames:"))
+                .map(|n| n.trim().parse().unwrap())
+                .unwrap();
+            (p, frames)
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+#[test]
+fn the_edit_section_reports_frames_per_second_on_one_and_two_threads() {
+    let dir = repo().join("data/bvh");
+    let expected = clips_of(&dir);
+    assert!(expected.len() >= 2, "data/bvh has {} clips", expected.len());
+    let o = sinew(&[
+        "bench",
+        "--only",
+        "edit",
+        "--clips",
+        dir.to_str().unwrap(),
+        "--json",
+    ]);
+    let j = json_of(&o);
+    assert_eq!(j["rows"].as_array().map(Vec::len), Some(0), "{j}");
+    let e = &j["edit"];
+    assert_eq!(e["command"], "sinew edit --lock-feet", "{e}");
+    assert_eq!(e["clips"].as_u64(), Some(expected.len() as u64), "{e}");
+    let frames: u64 = expected.iter().map(|c| c.1).sum();
+    assert_eq!(e["frames"].as_u64(), Some(frames), "{e}");
+    let runs = e["runs"].as_array().expect("runs");
+    let threads: Vec<u64> = runs
+        .iter()
+        .map(|r| r["threads"].as_u64().unwrap())
+        .collect();
+    assert_eq!(threads, [1, 2], "{e}");
+    let mut fps = Vec::new();
+    for r in runs {
+        let f = r["frames_per_s"].as_f64().unwrap();
+        let s = r["seconds"].as_f64().unwrap();
+        assert!(f.is_finite() && f > 0.0, "{r}");
+        assert!(s.is_finite() && s > 0.0, "{r}");
+        // Frames per second are the frames over the time.
+        assert!((f * s - frames as f64).abs() <= 1e-6 * frames as f64, "{r}");
+        fps.push(f);
+    }
+    let ratio = e["ratio_2_over_1"].as_f64().unwrap();
+    assert!((ratio - fps[1] / fps[0]).abs() <= 1e-9 * ratio, "{e}");
+
+    // The table says the same in words.
+    let o = sinew(&["bench", "--only", "edit", "--clips", dir.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        out.contains(&format!(
+            "sinew edit --lock-feet on {} clips from",
+            expected.len()
+        )),
+        "{out}"
+    );
+    assert!(out.contains("frames/s on 2 threads / 1 thread"), "{out}");
+    assert!(!out.contains("sinew arm median"), "{out}");
+}
+
+#[test]
+fn the_rig_section_reaches_every_walk_target_from_the_clip_pose_and_warm() {
+    let j = json_of(&sinew(&["bench", "--only", "rig", "--json"]));
+    assert!(j.get("edit").is_none(), "{j}");
+    let rows = j["rows"].as_array().expect("rows");
+    let methods: Vec<&str> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
+    assert_eq!(
+        methods,
+        [
+            "rig, limbs from the clip pose",
+            "rig, limbs warm from last frame"
+        ],
+        "{j}"
+    );
+    for r in rows {
+        assert!(r["n"].as_u64().unwrap() > 100, "{r}");
+        assert_eq!(r["success_pct"].as_f64(), Some(100.0), "{r}");
+        assert!(r["median_us"].as_f64().unwrap() > 0.0, "{r}");
+    }
+}
+
+#[test]
+fn a_clips_folder_that_is_not_there_is_refused_before_anything_runs() {
+    let missing = std::env::temp_dir().join(format!("sinew-bench-no-such-{}", std::process::id()));
+    let o = sinew(&[
+        "bench",
+        "--only",
+        "edit",
+        "--clips",
+        missing.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--clips") && err.contains("not a folder"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(o.stdout.is_empty());
+}

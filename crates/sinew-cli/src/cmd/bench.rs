@@ -2,7 +2,9 @@
 //!
 //! Times are wall-clock around each solve call only (models, problems and targets are made
 //! before the clock starts), on the calling thread. Medians and means are over all targets of a
-//! row; a success is checked independently with the model's own forward kinematics.
+//! row; a success is checked independently with the model's own forward kinematics. The
+//! clip-editing section times whole edits of a folder of clips (read before the clock) on rayon
+//! pools of 1 and 2 threads.
 
 use crate::cmd::edit::{self, Clip};
 use crate::{CliError, CmdResult, Outcome};
@@ -24,7 +26,8 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-/// Benchmark solvers: `sinew bench` prints the table of methods x problems; `sinew bench arm`
+/// Benchmark solvers: `sinew bench` prints the table of methods x problems and the clip-editing
+/// throughput (`sinew edit --lock-feet` on a folder of clips, 1 and 2 threads); `sinew bench arm`
 /// runs the robot-arm pose IK protocol on a target file.
 #[derive(clap::Args, Debug)]
 pub struct Args {

@@ -1,5 +1,5 @@
 //! `sinew bench` sections on their own: the clip-editing throughput on a folder of clips (1 and 2
-//! threads), the full-body rig rows, and a bad `--clips`.
+//! threads), the full-body rig rows, the full-body prior rows, and a bad `--clips`.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -138,4 +138,27 @@ fn a_clips_folder_that_is_not_there_is_refused_before_anything_runs() {
     );
     assert!(!err.contains("panicked"), "{err}");
     assert!(o.stdout.is_empty());
+}
+
+#[test]
+fn the_prior_section_reports_the_prior_solver_and_its_baselines() {
+    let o = sinew(&["bench", "--only", "prior", "--json"]);
+    let j = json_of(&o);
+    let rows = j["rows"].as_array().unwrap();
+    let methods: Vec<&str> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
+    assert_eq!(
+        methods,
+        [
+            "prior solver",
+            "differential lm + prior task",
+            "lm, no prior"
+        ]
+    );
+    for r in rows {
+        assert!(r["problem"].as_str().unwrap().contains("5 effectors"));
+        // Every walk frame, twice.
+        assert!(r["n"].as_u64().unwrap() >= 2 * 60);
+        assert_eq!(r["success_pct"].as_f64().unwrap(), 100.0, "{r}");
+        assert!(r["median_us"].as_f64().unwrap() > 0.0);
+    }
 }

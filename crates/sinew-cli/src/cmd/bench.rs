@@ -56,6 +56,9 @@ enum Section {
     Rig,
     /// `sinew edit --lock-feet` on every clip of a folder, on a pool of 1 thread and of 2.
     Edit,
+    /// Full-body solves with the built-in mixture pose prior (5 effectors, warm from the last
+    /// frame), the prior solver against the generic solver with the prior as a task.
+    Prior,
 }
 
 #[derive(clap::Subcommand, Debug)]
@@ -678,6 +681,9 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
     if want(Section::Rig) {
         total += 4 * humanoid.clip.len();
     }
+    if want(Section::Prior) {
+        total += 3 * PRIOR_PASSES * humanoid.clip.len();
+    }
     if let Some((_, clips)) = &edit_clips {
         total += EDIT_RUNS * clips.iter().map(|c| c.bvh.clip.len()).sum::<usize>();
     }
@@ -738,6 +744,10 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
         bar.set_prefix("full-body rig");
         rows.push(run_rig(&humanoid, false, &bar)?);
         rows.push(run_rig(&humanoid, true, &bar)?);
+    }
+    if want(Section::Prior) {
+        bar.set_prefix("full-body prior");
+        rows.extend(run_prior(&humanoid, &bar)?);
     }
     for len in [5, 10, 30].into_iter().filter(|_| all) {
         let (m, problems) = chain_problems(len, n);
@@ -801,6 +811,19 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
                 b.mean_us() / a.mean_us().max(1e-9)
             )?;
         }
+    }
+    // The prior solver against the generic solver with the prior task, same run.
+    let prior_rows: Vec<&Row> = rows
+        .iter()
+        .filter(|r| r.problem.starts_with("full-body solve with the gmm-8"))
+        .collect();
+    if let [fast, generic, ..] = prior_rows.as_slice() {
+        writeln!(
+            out,
+            "full-body prior: the prior solver's median is {:.1}x faster than the generic solver with the prior task of this run (means {:.1}x)",
+            generic.median_us() / fast.median_us().max(1e-9),
+            generic.mean_us() / fast.mean_us().max(1e-9)
+        )?;
     }
     if let Some(e) = &edit {
         e.write(out, !rows.is_empty())?;
@@ -1078,6 +1101,107 @@ fn run_rig(bvh: &sinew::io::bvh::Bvh, warm: bool, bar: &ProgressBar) -> Result<R
         bar.inc(1);
     }
     Ok(row)
+}
+
+/// Passes over the clip in the prior section (each after an untimed one).
+const PRIOR_PASSES: usize = 2;
+
+/// Full-body solves with the built-in 8-component pose prior on the humanoid's walk: five
+/// effectors (the humanoid map's head, hands and feet) at the clip's positions, each frame
+/// warm-started from the previous frame's solution, weight 1e-6 m^2/nat, tolerance 1 mm,
+/// stopping once the goals are met and the last step lowered the cost by at most 1e-3 of it.
+/// Rows: [`PriorSolver`](sinew::prior::PriorSolver), the generic Levenberg-Marquardt
+/// `Differential` with the prior as a task (the baseline of the same run), and the same without
+/// the prior. A success is a converged solve.
+fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, CliError> {
+    use sinew::prior::eval::{EffectorSet, preset_effectors};
+    use sinew::prior::{PriorSolver, PriorTask};
+    let err = |e: String| CliError::other(e);
+    let prior = crate::cmd::prior::load_prior("humanoid")?;
+    let model = bvh
+        .model
+        .with_frame("bench_world", None, Iso3::identity())
+        .map_err(|e| err(e.to_string()))?;
+    let eff = preset_effectors(&model, EffectorSet::Five).map_err(|e| err(e.to_string()))?;
+    let frames = eff
+        .frames
+        .iter()
+        .map(|f| model.frame(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| err(e.to_string()))?;
+    let mut ws = Workspace::new(&model);
+    let targets: Vec<Vec<Vec3>> = bvh
+        .clip
+        .frames
+        .iter()
+        .map(|q| {
+            forward_kinematics(&model, q, &mut ws);
+            frames
+                .iter()
+                .map(|f| ws.frame_position(&model, *f))
+                .collect()
+        })
+        .collect();
+    let goals = frames
+        .iter()
+        .map(|f| Goal::new(*f, Target::Position(Vec3::zeros())))
+        .collect();
+    let options = SolveOptions {
+        position_tolerance: 1e-3,
+        ..Default::default()
+    };
+    let world = model.frame("bench_world").map_err(|e| err(e.to_string()))?;
+    let mut problem =
+        Problem::new(&model, world, goals, options).map_err(|e| err(e.to_string()))?;
+    let task = || PriorTask::new(&prior, &model, 1e-6).map_err(|e| err(e.to_string()));
+    let joints: Vec<_> = task()?.features().joints().collect();
+    problem.move_joints(&model, &joints);
+    let label = format!(
+        "full-body solve with the gmm-8 pose prior: walk, {} effectors, warm from the last frame, 1 mm",
+        frames.len()
+    );
+    let mut rows = Vec::new();
+    for kind in 0..3 {
+        let mut solver: Box<dyn Solver> = match kind {
+            0 => Box::new(PriorSolver::new(task()?)),
+            _ => {
+                let mut s = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });
+                if kind == 1 {
+                    s.tasks.push(Box::new(task()?));
+                }
+                Box::new(s)
+            }
+        };
+        let mut row = Row::new(
+            &label,
+            [
+                "prior solver",
+                "differential lm + prior task",
+                "lm, no prior",
+            ][kind],
+        );
+        let mut q = bvh.clip.frames[0].clone();
+        for pass in 0..=PRIOR_PASSES {
+            for t in &targets {
+                for (i, p) in t.iter().enumerate() {
+                    problem
+                        .set_target(i, Target::Position(*p))
+                        .map_err(|e| err(e.to_string()))?;
+                }
+                let clock = Instant::now();
+                let r = solver
+                    .solve(&model, &problem, &mut ws, &mut q)
+                    .map_err(|e| err(e.to_string()))?;
+                let dt = clock.elapsed();
+                if pass > 0 {
+                    row.add(r.status == Status::Converged, r.iterations, dt);
+                    bar.inc(1);
+                }
+            }
+        }
+        rows.push(row);
+    }
+    Ok(rows)
 }
 
 /// Runs `sinew bench`.

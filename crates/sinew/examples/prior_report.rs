@@ -121,10 +121,22 @@ fn main() {
         methods.extend(priors.iter().map(Method::Prior));
         let m = set.test.model;
         let effector_sets: Vec<(&str, Effectors)> = vec![
-            ("5", preset_effectors(m, EffectorSet::Five).expect("effectors")),
-            ("3 + root", preset_effectors(m, EffectorSet::Vr).expect("effectors")),
-            ("2", preset_effectors(m, EffectorSet::Hands).expect("effectors")),
-            ("5 at the tips", tip_effectors(m, EffectorSet::Five).expect("effectors")),
+            (
+                "5",
+                preset_effectors(m, EffectorSet::Five).expect("effectors"),
+            ),
+            (
+                "3 + root",
+                preset_effectors(m, EffectorSet::Vr).expect("effectors"),
+            ),
+            (
+                "2",
+                preset_effectors(m, EffectorSet::Hands).expect("effectors"),
+            ),
+            (
+                "5 at the tips",
+                tip_effectors(m, EffectorSet::Five).expect("effectors"),
+            ),
         ];
         for (label, eff) in effector_sets {
             let opts = EvalOptions {

@@ -18,7 +18,7 @@ use sinew::prior::eval::{
     EffectorSet, Effectors, EvalOptions, EvalReport, Method as EvalMethod, TestClip, evaluate,
     guess_metres_per_unit, preset_effectors,
 };
-use sinew::prior::{FitOptions, PosePrior, PriorError, PriorTask, TrainingClip};
+use sinew::prior::{FitOptions, PosePrior, PriorError, PriorSolver, PriorTask, TrainingClip};
 use sinew::solver::{Differential, Problem, SolveReport, Solver, StepRule};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -366,8 +366,22 @@ pub fn solve_with_prior(
             }
         },
     };
-    let mut solver = Differential::new(rule);
-    solver.tasks.push(Box::new(task));
+    // Levenberg-Marquardt on one priority level: the prior solver (normal equations); other
+    // rules and priority levels: the generic solver with the prior as a task.
+    let mut solver: Box<dyn Solver> = match rule {
+        StepRule::LevenbergMarquardt { lambda0 }
+            if problem.goals().iter().all(|g| g.priority == 0) =>
+        {
+            let mut s = PriorSolver::new(task);
+            s.lambda0 = lambda0;
+            Box::new(s)
+        }
+        _ => {
+            let mut s = Differential::new(rule);
+            s.tasks.push(Box::new(task));
+            Box::new(s)
+        }
+    };
     let mut ws = Workspace::new(model);
     let report = solver
         .solve(model, &problem, &mut ws, q)
@@ -407,7 +421,7 @@ pub fn demo(humanoid: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
     )?;
     writeln!(
         out,
-        "every 20th frame of the humanoid's walk: only {} given, each solved from the rest pose",
+        "every 20th frame of the humanoid's walk: only {} given, each solved from the rest pose (with the prior also from its two best-placed component means)",
         effectors.frames.join(", ")
     )?;
     let tests = [TestClip {

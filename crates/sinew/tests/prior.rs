@@ -416,33 +416,39 @@ fn solving_with_the_prior_keeps_the_goals_within_tolerance() {
 #[test]
 fn a_prior_at_priority_one_leaves_the_goals_first() {
     let w = walk60();
-    let eff = tip_effectors(&w.model, EffectorSet::Five).unwrap();
-    let mut ws = Workspace::new(&w.model);
-    forward_kinematics(&w.model, &w.clip.frames[50], &mut ws);
-    let goals: Vec<Goal> = eff
-        .frames
-        .iter()
-        .map(|n| {
-            let fr = w.model.frame(n).unwrap();
-            Goal::new(fr, Target::Position(ws.frame_position(&w.model, fr)))
-        })
-        .collect();
-    let (m, mut problem) = world_problem(&w.model, goals);
-    problem.options.max_iterations = 200;
-    problem.options.position_tolerance = 1e-4;
-    let mut s = Differential::new(StepRule::Dls { lambda: 0.05 });
-    // A weight far too strong for priority 0 does not matter in the null space.
-    s.tasks.push(Box::new(
-        PriorTask::new(gaussian(), &m, 1.0)
-            .unwrap()
-            .with_priority(1),
-    ));
-    let mut q = m.neutral();
-    q[1] = 0.9;
-    let mut ws2 = Workspace::new(&m);
-    let report = s.solve(&m, &problem, &mut ws2, &mut q).unwrap();
-    assert_eq!(report.status, Status::Converged);
-    assert!(report.position_error <= 1e-4);
+    for (eff, f) in [
+        (preset_effectors(&w.model, EffectorSet::Five).unwrap(), 10),
+        (preset_effectors(&w.model, EffectorSet::Five).unwrap(), 50),
+        (preset_effectors(&w.model, EffectorSet::Five).unwrap(), 150),
+        (tip_effectors(&w.model, EffectorSet::Five).unwrap(), 50),
+    ] {
+        let mut ws = Workspace::new(&w.model);
+        forward_kinematics(&w.model, &w.clip.frames[f], &mut ws);
+        let goals: Vec<Goal> = eff
+            .frames
+            .iter()
+            .map(|n| {
+                let fr = w.model.frame(n).unwrap();
+                Goal::new(fr, Target::Position(ws.frame_position(&w.model, fr)))
+            })
+            .collect();
+        let (m, mut problem) = world_problem(&w.model, goals);
+        problem.options.max_iterations = 200;
+        problem.options.position_tolerance = 1e-4;
+        let mut s = Differential::new(StepRule::Dls { lambda: 0.05 });
+        // A weight far too strong for priority 0 does not matter in the null space.
+        s.tasks.push(Box::new(
+            PriorTask::new(gaussian(), &m, 1.0)
+                .unwrap()
+                .with_priority(1),
+        ));
+        let mut q = m.neutral();
+        q[1] = 0.9;
+        let mut ws2 = Workspace::new(&m);
+        let report = s.solve(&m, &problem, &mut ws2, &mut q).unwrap();
+        assert_eq!(report.status, Status::Converged, "frame {f}: {report:?}");
+        assert!(report.position_error <= 1e-4);
+    }
 }
 
 #[test]

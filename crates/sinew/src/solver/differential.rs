@@ -800,7 +800,11 @@ impl Differential {
             }
         }
         let s = &mut self.s;
-        q.copy_from_slice(&s.best.q);
+        // The goals come first: a pose that meets them is kept over the lowest weighted cost seen
+        // (with priority levels, a lower level's large cost can outweigh a goal missed earlier).
+        if status != Some(Status::Converged) {
+            q.copy_from_slice(&s.best.q);
+        }
         forward_kinematics(model, q, ws);
         let (pe, oe, _) = problem.errors(model, ws);
         let status = if problem.converged(pe, oe) {

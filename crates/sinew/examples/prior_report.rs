@@ -4,7 +4,8 @@
 //! effectors (head, hands, feet), 3 (head and hands, root position given) and 2 (hands), plus 5
 //! at the limb tips (end sites) for comparison.
 //!
-//! - GAMES-105: trained on idle, run and walk-and-turn; tested on walk60.
+//! - GAMES-105: trained on idle, run and walk-and-turn; tested on walk60. Then each other
+//!   GAMES-105 clip held out in turn (trained on the other three; 5 effectors only).
 //! - CMU 131: trained on 131_01, tested on 131_03.
 //! - CMU 01_03 (climb) and the DAZ conversion 02_02 (one clip each, when present): trained on the
 //!   first two thirds, tested on the last third.
@@ -25,10 +26,12 @@ use sinew::prior::{FitOptions, PosePrior, TrainingClip};
 use std::path::Path;
 
 struct Set<'a> {
-    name: &'static str,
+    name: String,
     train: Vec<TrainingClip<'a>>,
     test: TestClip<'a>,
     stride: usize,
+    /// All effector sets, or only the two sets of five.
+    all_sets: bool,
 }
 
 fn main() {
@@ -55,23 +58,27 @@ fn main() {
     let mut sets = Vec::new();
     if games.iter().all(|g| g.is_some()) {
         let g: Vec<&Bvh> = games.iter().flatten().collect();
-        sets.push(Set {
-            name: "GAMES-105 (test: walk60)",
-            train: g[..3]
-                .iter()
-                .map(|b| TrainingClip::new("train", &b.model, &b.clip.frames))
-                .collect(),
-            test: TestClip {
-                name: "walk60",
-                model: &g[3].model,
-                frames: &g[3].clip.frames,
-            },
-            stride: 3,
-        });
+        let names = ["idle", "run_forward", "walk_and_turn_right", "walk60"];
+        for t in [3, 0, 1, 2] {
+            sets.push(Set {
+                name: format!("GAMES-105 (test: {})", names[t]),
+                train: (0..4)
+                    .filter(|&i| i != t)
+                    .map(|i| TrainingClip::new(names[i], &g[i].model, &g[i].clip.frames))
+                    .collect(),
+                test: TestClip {
+                    name: names[t],
+                    model: &g[t].model,
+                    frames: &g[t].clip.frames,
+                },
+                stride: 3,
+                all_sets: t == 3,
+            });
+        }
     }
     if let (Some(a), Some(b)) = (&c131.0, &c131.1) {
         sets.push(Set {
-            name: "CMU 131 (test: 131_03)",
+            name: "CMU 131 (test: 131_03)".into(),
             train: vec![TrainingClip::new("131_01", &a.model, &a.clip.frames)],
             test: TestClip {
                 name: "131_03",
@@ -79,6 +86,7 @@ fn main() {
                 frames: &b.clip.frames,
             },
             stride: 5,
+            all_sets: true,
         });
     }
     for (name, clip, stride) in [
@@ -88,7 +96,7 @@ fn main() {
         if let Some(b) = clip {
             let split = 2 * b.clip.frames.len() / 3;
             sets.push(Set {
-                name,
+                name: name.into(),
                 train: vec![TrainingClip::new(
                     "first two thirds",
                     &b.model,
@@ -100,6 +108,7 @@ fn main() {
                     frames: &b.clip.frames[split..],
                 },
                 stride,
+                all_sets: true,
             });
         }
     }
@@ -138,7 +147,10 @@ fn main() {
                 tip_effectors(m, EffectorSet::Five).expect("effectors"),
             ),
         ];
-        for (label, eff) in effector_sets {
+        for (label, eff) in effector_sets
+            .into_iter()
+            .filter(|(l, _)| set.all_sets || l.starts_with('5'))
+        {
             let opts = EvalOptions {
                 frame_stride: set.stride,
                 ..Default::default()

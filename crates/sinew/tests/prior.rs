@@ -850,3 +850,44 @@ fn the_prior_solver_refuses_priorities_and_bad_targets() {
     assert_eq!(r.status, Status::Unreachable);
     assert!(q.iter().all(|x| x.is_finite()) && m.within_limits(&q, 1e-9));
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(48))]
+    /// Whatever the targets (near, far, on the body) and the start pose, the prior solver ends
+    /// with an explicit status and a finite pose; when it converges, every goal is within
+    /// tolerance.
+    #[test]
+    fn the_prior_solver_always_ends_with_a_finite_pose(
+        seed in 0u64..1_000_000,
+        spread in 0.0f64..3.0,
+        frame in 0usize..182,
+    ) {
+        use sinew::prior::PriorSolver;
+        let w = walk60();
+        let eff = preset_effectors(&w.model, EffectorSet::Five).unwrap();
+        let mut rng = Rng::new(seed);
+        let mut ws = Workspace::new(&w.model);
+        forward_kinematics(&w.model, &w.clip.frames[frame % w.clip.frames.len()], &mut ws);
+        let goals: Vec<Goal> = eff
+            .frames
+            .iter()
+            .map(|n| {
+                let fr = w.model.frame(n).unwrap();
+                let p = ws.frame_position(&w.model, fr);
+                let d = Vec3::new(rng.normal(), rng.normal(), rng.normal()) * spread;
+                Goal::new(fr, Target::Position(p + d))
+            })
+            .collect();
+        let (m, mut problem) = world_problem(&w.model, goals);
+        problem.options.max_iterations = 60;
+        let mut s = PriorSolver::new(PriorTask::new(gmm8(), &m, 1e-6).unwrap());
+        let mut q = m.random(seed);
+        let mut ws2 = Workspace::new(&m);
+        let r = s.solve(&m, &problem, &mut ws2, &mut q).unwrap();
+        proptest::prop_assert!(q.iter().all(|x| x.is_finite()));
+        proptest::prop_assert!(r.position_error.is_finite());
+        if r.status == Status::Converged {
+            proptest::prop_assert!(r.position_error <= problem.options.position_tolerance);
+        }
+    }
+}

@@ -8,9 +8,9 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sinew::io::bvh::{BvhOptions, load_bvh};
-use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::kinematics::Workspace;
 use sinew::math::Iso3;
-use sinew::prior::eval::{EffectorSet, preset_effectors};
+use sinew::prior::eval::{EffectorSet, frame_tracks, preset_effectors};
 use sinew::prior::{PosePrior, PriorSolver, PriorTask};
 use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target};
 use std::path::Path;
@@ -31,18 +31,7 @@ fn bench(c: &mut Criterion) {
     let frames: Vec<_> = eff.frames.iter().map(|n| model.frame(n).unwrap()).collect();
     // Targets of every frame, from the true poses.
     let mut ws = Workspace::new(&model);
-    let targets: Vec<Vec<_>> = bvh
-        .clip
-        .frames
-        .iter()
-        .map(|q| {
-            forward_kinematics(&model, q, &mut ws);
-            frames
-                .iter()
-                .map(|f| ws.frame_position(&model, *f))
-                .collect()
-        })
-        .collect();
+    let targets = frame_tracks(&model, &bvh.clip.frames, &frames);
     let goals = frames
         .iter()
         .zip(&targets[0])

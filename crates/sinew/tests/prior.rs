@@ -621,25 +621,33 @@ fn held_out_evaluation_on_the_cmu_climb_when_present() {
         &mut |_, _| {},
     )
     .unwrap();
-    let eff = preset_effectors(&b.model, EffectorSet::Five).unwrap();
-    let clips = [TestClip {
+    let test = TestClip {
         name: "climb",
         model: &b.model,
         frames: test,
-    }];
+    };
+    let gmm = held_out_five(test, &prior, 30);
+    assert!(gmm <= 0.5, "5 effectors: {gmm}");
+}
+
+/// The MPJPE ratio of `prior` to DLS from rest on `clip` with the 5 preset effectors (every
+/// `stride`-th frame); the prior keeps the goals within 1 mm.
+fn held_out_five(clip: TestClip, prior: &PosePrior, stride: usize) -> Real {
+    let eff = preset_effectors(clip.model, EffectorSet::Five).unwrap();
     let r = evaluate(
-        &clips,
+        &[clip],
         &eff,
-        &[Method::DlsRest, Method::Prior(&prior)],
+        &[Method::DlsRest, Method::Prior(prior)],
         &EvalOptions {
-            frame_stride: 30,
+            frame_stride: stride,
             ..Default::default()
         },
     )
     .unwrap();
     eprintln!("{}", r.table());
-    let ratio = r.method("gmm-4").unwrap().mpjpe_cm / r.method("dls-rest").unwrap().mpjpe_cm;
-    assert!(ratio <= 0.5, "5 effectors: {ratio}");
+    let p = r.method(&prior.name()).unwrap();
+    assert!(p.effector_mm <= 1.0);
+    p.mpjpe_cm / r.method("dls-rest").unwrap().mpjpe_cm
 }
 
 /// CMU subject 131 (in the repository): fitted on clip 01, tested on clip 03.
@@ -667,25 +675,12 @@ fn held_out_evaluation_on_cmu_131() {
         eff.frames,
         ["Head", "LeftWrist", "RightWrist", "LeftAnkle", "RightAnkle"]
     );
-    let clips = [TestClip {
+    let clip = TestClip {
         name: "131_03",
         model: &test.model,
         frames: &test.clip.frames,
-    }];
-    let r = evaluate(
-        &clips,
-        &eff,
-        &[Method::DlsRest, Method::Prior(&prior)],
-        &EvalOptions {
-            frame_stride: 10,
-            ..Default::default()
-        },
-    )
-    .unwrap();
-    eprintln!("{}", r.table());
-    let gmm = r.method("gmm-8").unwrap();
-    assert!(gmm.effector_mm <= 1.0);
-    let ratio = gmm.mpjpe_cm / r.method("dls-rest").unwrap().mpjpe_cm;
+    };
+    let ratio = held_out_five(clip, &prior, 10);
     assert!(ratio <= 0.5, "5 effectors: {ratio}");
 }
 

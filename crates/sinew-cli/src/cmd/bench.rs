@@ -1114,7 +1114,7 @@ const PRIOR_PASSES: usize = 2;
 /// `Differential` with the prior as a task (the baseline of the same run), and the same without
 /// the prior. A success is a converged solve.
 fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, CliError> {
-    use sinew::prior::eval::{EffectorSet, preset_effectors};
+    use sinew::prior::eval::{EffectorSet, frame_tracks, preset_effectors};
     use sinew::prior::{PriorSolver, PriorTask};
     let err = |e: String| CliError::other(e);
     let prior = crate::cmd::prior::load_prior("humanoid")?;
@@ -1130,18 +1130,7 @@ fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, C
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| err(e.to_string()))?;
     let mut ws = Workspace::new(&model);
-    let targets: Vec<Vec<Vec3>> = bvh
-        .clip
-        .frames
-        .iter()
-        .map(|q| {
-            forward_kinematics(&model, q, &mut ws);
-            frames
-                .iter()
-                .map(|f| ws.frame_position(&model, *f))
-                .collect()
-        })
-        .collect();
+    let targets = frame_tracks(&model, &bvh.clip.frames, &frames);
     let goals = frames
         .iter()
         .map(|f| Goal::new(*f, Target::Position(Vec3::zeros())))

@@ -194,6 +194,21 @@ pub fn tip_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, Prior
     })
 }
 
+/// The world positions of `frames` on every configuration of `clip`: `out[i][j]` is frame `j`
+/// on configuration `i` (the targets of a tracking run).
+pub fn frame_tracks(model: &Model, clip: &[Vec<Real>], frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+    let mut ws = Workspace::new(model);
+    clip.iter()
+        .map(|q| {
+            forward_kinematics(model, q, &mut ws);
+            frames
+                .iter()
+                .map(|f| ws.frame_position(model, *f))
+                .collect()
+        })
+        .collect()
+}
+
 /// A guess of the model's length unit [m per model unit] from its rest height (lowest to highest
 /// joint or frame at the neutral pose), taking the candidate unit (metre, centimetre, inch, or
 /// the CMU skeleton unit of 1/0.45 inch = 5.644 cm) that makes it closest to 1.7 m.

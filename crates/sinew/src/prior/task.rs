@@ -215,6 +215,64 @@ impl PriorTask {
         self.weight * (nll - self.mixture.nll_floor())
     }
 
+    /// The columns of the feature Jacobian `F` that the problem's columns (`col_of`) touch, block
+    /// by block, from the blocks' Jacobians `fj`; with an anchored root, the tilt block's columns
+    /// of the joints that turn it too (see the [module docs](self)).
+    fn feature_columns(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        q: &[Real],
+        col_of: &[usize],
+        fj: &[Mat3],
+        out: &mut Vec<FColumn>,
+    ) {
+        out.clear();
+        for (bi, blk) in self.features.blocks.iter().enumerate() {
+            let dim = blk.kind.dim();
+            let nv = if dim == 1 { 1 } else { 3 };
+            for k in 0..nv {
+                let c = col_of[blk.v + k];
+                if c == NO_COLUMN {
+                    continue;
+                }
+                let fc = fj[bi].column(k);
+                let mut f = [0.0; 3];
+                f[..dim].copy_from_slice(&fc.as_slice()[..dim]);
+                out.push(FColumn {
+                    col: c,
+                    offset: blk.offset,
+                    dim,
+                    f,
+                });
+            }
+        }
+        if let (false, Some(rb)) = (self.up.is_empty(), self.features.root_block()) {
+            let blk = self.features.blocks[rb];
+            let r_root = ws.joint_pose(blk.joint).rotation;
+            for &(j, vi, k) in &self.up {
+                let c = col_of[vi];
+                if c == NO_COLUMN {
+                    continue;
+                }
+                let mut axis = Vec3::zeros();
+                joint_columns(model, ws, q, j, &Vec3::zeros(), |kk, _, ang| {
+                    if kk == k {
+                        axis = ang;
+                    }
+                });
+                // Moving the joint by +a turns the re-placed root by -a.
+                let f = fj[rb] * -(r_root.inverse_transform_vector(&axis));
+                out.push(FColumn {
+                    col: c,
+                    offset: blk.offset,
+                    dim: 2,
+                    f: [f[0], f[1], 0.0],
+                });
+            }
+        }
+    }
+
     /// Adds the task's part of the Gauss-Newton normal equations to the lower triangle of `a`
     /// (`n x n`, column-major; the upper triangle is left alone) and to `b` (`n`): `a += J^T J = w_D F^T H F` and `b += J^T e = w_D F^T sum_k r_k
     /// Sigma_k^-1 (x - mu_k)`, the same model as the task's rows (see the [module docs](self)),
@@ -243,18 +301,7 @@ impl PriorTask {
             s.at.clear();
             s.at.extend_from_slice(q);
         }
-        let lse = super::mixture::log_sum_exp(&s.logs);
-        let mut active = 0;
-        let mut best = 0;
-        for k in 0..mix.len() {
-            s.r[k] = (s.logs[k] - lse).exp();
-            if s.r[k] > ACTIVE {
-                active += 1;
-            }
-            if s.r[k] > s.r[best] {
-                best = k;
-            }
-        }
+        let (lse, active, best) = responsibilities(&s.logs, &mut s.r);
         // H and g = sum_k r_k P_k (x - mu_k).
         let h: &[Real] = if active <= 1 {
             let li = mix.components()[best].chol_inv().as_slice();
@@ -268,53 +315,7 @@ impl PriorTask {
             blend(mix, &s.r, &s.z, &mut s.h, &mut s.g);
             &s.h
         };
-        // The columns of F, block by block.
-        s.fcols.clear();
-        for (bi, blk) in self.features.blocks.iter().enumerate() {
-            let dim = blk.kind.dim();
-            let nv = if dim == 1 { 1 } else { 3 };
-            for k in 0..nv {
-                let c = col_of[blk.v + k];
-                if c == NO_COLUMN {
-                    continue;
-                }
-                let fc = s.fj[bi].column(k);
-                let mut f = [0.0; 3];
-                f[..dim].copy_from_slice(&fc.as_slice()[..dim]);
-                s.fcols.push(FColumn {
-                    col: c,
-                    offset: blk.offset,
-                    dim,
-                    f,
-                });
-            }
-        }
-        if !self.up.is_empty()
-            && let Some(rb) = self.features.root_block()
-        {
-            let blk = self.features.blocks[rb];
-            let r_root = ws.joint_pose(blk.joint).rotation;
-            let ft = s.fj[rb];
-            for &(j, vi, k) in &self.up {
-                let c = col_of[vi];
-                if c == NO_COLUMN {
-                    continue;
-                }
-                let mut axis = Vec3::zeros();
-                joint_columns(model, ws, q, j, &Vec3::zeros(), |kk, _, ang| {
-                    if kk == k {
-                        axis = ang;
-                    }
-                });
-                let f = ft * -(r_root.inverse_transform_vector(&axis));
-                s.fcols.push(FColumn {
-                    col: c,
-                    offset: blk.offset,
-                    dim: 2,
-                    f: [f[0], f[1], 0.0],
-                });
-            }
-        }
+        self.feature_columns(model, ws, q, col_of, &s.fj, &mut s.fcols);
         // T = H F (d x n), then a += w F^T T and b += w F^T g.
         s.t.clear();
         s.t.resize(d * n, 0.0);
@@ -385,19 +386,8 @@ impl Task for PriorTask {
         s.at.clear();
         self.features.features_and_jacobian(q, &mut s.x, &mut s.fj);
         mix.component_logs(&s.x, &mut s.z, &mut s.logs);
-        let lse = super::mixture::log_sum_exp(&s.logs);
+        let (lse, active, best) = responsibilities(&s.logs, &mut s.r);
         let nll = -lse;
-        let mut active = 0;
-        let mut best = 0;
-        for k in 0..mix.len() {
-            s.r[k] = (s.logs[k] - lse).exp();
-            if s.r[k] > ACTIVE {
-                active += 1;
-            }
-            if s.r[k] > s.r[best] {
-                best = k;
-            }
-        }
         // u: the column-major d x d matrix U; e_head: U (x - m).
         let u: &[Real] = if active <= 1 {
             let zk = &s.z[best * d..(best + 1) * d];
@@ -426,41 +416,28 @@ impl Task for PriorTask {
                 }
             }
         };
-        for (bi, b) in self.features.blocks.iter().enumerate() {
-            let dim = b.kind.dim();
-            let nv = if dim == 1 { 1 } else { 3 };
-            for a in 0..nv {
-                let c = col_of[b.v + a];
-                if c == NO_COLUMN {
-                    continue;
-                }
-                let f = s.fj[bi].column(a);
-                add_column(c, b.offset, &f.as_slice()[..dim]);
-            }
-        }
-        if !self.up.is_empty()
-            && let Some(rb) = self.features.root_block()
-        {
-            let b = self.features.blocks[rb];
-            let r_root = ws.joint_pose(b.joint).rotation;
-            let ft = s.fj[rb];
-            for &(j, vi, k) in &self.up {
-                let c = col_of[vi];
-                if c == NO_COLUMN {
-                    continue;
-                }
-                let mut axis = Vec3::zeros();
-                joint_columns(model, ws, q, j, &Vec3::zeros(), |kk, _, ang| {
-                    if kk == k {
-                        axis = ang;
-                    }
-                });
-                let v_root = -(r_root.inverse_transform_vector(&axis));
-                let f = ft * v_root;
-                add_column(c, b.offset, &[f[0], f[1]]);
-            }
+        self.feature_columns(model, ws, q, col_of, &s.fj, &mut s.fcols);
+        for fc in &s.fcols {
+            add_column(fc.col, fc.offset, &fc.f[..fc.dim]);
         }
     }
+}
+
+/// Responsibilities `r_k` from the component logs; returns `log p(x)` (the log-sum-exp), how many
+/// components are active (above [`ACTIVE`]) and the most responsible one.
+fn responsibilities(logs: &[Real], r: &mut [Real]) -> (Real, usize, usize) {
+    let lse = super::mixture::log_sum_exp(logs);
+    let (mut active, mut best) = (0, 0);
+    for k in 0..logs.len() {
+        r[k] = (logs[k] - lse).exp();
+        if r[k] > ACTIVE {
+            active += 1;
+        }
+        if r[k] > r[best] {
+            best = k;
+        }
+    }
+    (lse, active, best)
 }
 
 /// The blended case: `H = sum_k r_k P_k` factorised as `L L^T`, `u = L^T` (column-major into

@@ -5,7 +5,7 @@ use crate::scene::{PriorSetup, Scene};
 use sinew::kinematics::Workspace;
 use sinew::math::Real;
 use sinew::model::Model;
-use sinew::prior::PriorTask;
+use sinew::prior::{PriorSolver, PriorTask};
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmSolver;
 use sinew::solver::ccd::Ccd;
@@ -268,8 +268,16 @@ pub(crate) fn make(
             let rule = StepRule::LevenbergMarquardt {
                 lambda0: opts.damping,
             };
-            let mut with_prior = Differential::new(rule);
-            with_prior.tasks.push(Box::new(task));
+            // One priority level: the prior solver; several: the generic one with the task.
+            let with_prior: Box<dyn Solver> = if problem.goals().iter().all(|g| g.priority == 0) {
+                let mut s = PriorSolver::new(task);
+                s.lambda0 = opts.damping;
+                Box::new(s)
+            } else {
+                let mut s = Differential::new(rule);
+                s.tasks.push(Box::new(task));
+                Box::new(s)
+            };
             Ok(Box::new(PriorThenGoals {
                 with_prior,
                 plain: Differential::new(rule),
@@ -299,7 +307,7 @@ pub(crate) fn make(
 /// The `prior` method: a solve with the prior for 3/4 of the iterations, then, when the goals
 /// are not met, one without it for the rest, from the pose the first reached.
 struct PriorThenGoals {
-    with_prior: Differential,
+    with_prior: Box<dyn Solver>,
     plain: Differential,
 }
 

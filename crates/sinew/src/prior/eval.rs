@@ -269,7 +269,8 @@ pub struct EvalOptions {
     pub metres_per_unit: Option<Real>,
     /// Goals are met within this distance [m]. Default 1e-3.
     pub position_tolerance_m: Real,
-    /// Most iterations per solve. Default 100.
+    /// Most iterations per solve. Default 1000 (DLS from the rest pose needs several hundred on
+    /// the DAZ skeleton).
     pub max_iterations: usize,
     /// DLS damping [m]. Default 0.1 (the library's `dls` default).
     pub dls_lambda_m: Real,
@@ -300,7 +301,7 @@ impl Default for EvalOptions {
             warm_start: false,
             metres_per_unit: None,
             position_tolerance_m: 1e-3,
-            max_iterations: 100,
+            max_iterations: 1000,
             dls_lambda_m: 0.1,
             nullspace_gain: 0.1,
             prior_weight_m2: 1e-6,

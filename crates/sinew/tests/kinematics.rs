@@ -330,3 +330,32 @@ fn subtree_update_equals_full_forward_kinematics() {
         }
     }
 }
+
+/// A change of unit scales every position and keeps every rotation, on a tree with every joint
+/// kind; a bad factor is refused.
+#[test]
+fn a_scaled_model_is_the_same_motion_in_other_units() {
+    let m = mixed_tree();
+    for factor in [0.01, 2.54, 1.0] {
+        let s = m.scaled(factor).unwrap();
+        let (mut wa, mut wb) = (Workspace::new(&m), Workspace::new(&s));
+        for seed in 0..20 {
+            let q = m.random(seed);
+            let mut qs = q.clone();
+            s.scale_config(&mut qs, factor);
+            forward_kinematics(&m, &q, &mut wa);
+            forward_kinematics(&s, &qs, &mut wb);
+            for (i, f) in m.frames().iter().enumerate() {
+                let fid = m.frame(&f.name).unwrap();
+                assert_eq!(fid.0, i);
+                let (a, b) = (wa.frame_pose(&m, fid), wb.frame_pose(&s, fid));
+                let d = (a.translation.vector * factor - b.translation.vector).norm();
+                assert!(d < 1e-12 * (1.0 + factor), "{}: {d}", f.name);
+                assert!(a.rotation.angle_to(&b.rotation) < 1e-12);
+            }
+        }
+    }
+    for bad in [0.0, -1.0, Real::NAN, Real::INFINITY] {
+        assert!(m.scaled(bad).is_err());
+    }
+}

@@ -276,6 +276,47 @@ impl Model {
     pub fn joint_frame(&self, j: JointId) -> FrameId {
         FrameId(j.0)
     }
+    /// The same model with every length multiplied by `factor` (joint placements, frame
+    /// offsets, prismatic limits): a change of length unit, such as centimetres to metres with
+    /// `0.01`. Configurations convert with [`Model::scale_config`]. `factor` must be finite and
+    /// positive.
+    pub fn scaled(&self, factor: Real) -> Result<Model, ModelError> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(ModelError::BadValue {
+                name: self.name.clone(),
+                what: format!("a scale factor must be finite and positive, got {factor}"),
+            });
+        }
+        let mut m = self.clone();
+        for j in &mut m.joints {
+            j.parent_from_joint.translation.vector *= factor;
+            if let (JointKind::Prismatic { .. }, JointLimit::Range { lower, upper }) =
+                (&j.kind, &mut j.limit)
+            {
+                *lower *= factor;
+                *upper *= factor;
+            }
+        }
+        for f in &mut m.frames {
+            f.joint_from_frame.translation.vector *= factor;
+        }
+        Ok(m)
+    }
+
+    /// Multiplies the length coordinates of configuration `q` (free-joint translations and
+    /// prismatic positions) by `factor`, in place: the configuration of [`Model::scaled`].
+    pub fn scale_config(&self, q: &mut [Real], factor: Real) {
+        for j in &self.joints {
+            match j.kind {
+                JointKind::Free => q[j.q_index..j.q_index + 3]
+                    .iter_mut()
+                    .for_each(|x| *x *= factor),
+                JointKind::Prismatic { .. } => q[j.q_index] *= factor,
+                _ => {}
+            }
+        }
+    }
+
     /// Up to `n` existing frame names closest to `name` (edit distance, case-insensitive).
     pub fn near_names(&self, name: &str, n: usize) -> Vec<String> {
         let mut names: Vec<(usize, &str)> = self

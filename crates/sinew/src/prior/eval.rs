@@ -19,8 +19,10 @@
 //! `dls-nullspace` (the same plus a null-space pull toward the start pose with gain
 //! [`EvalOptions::nullspace_gain`]), and a prior (`gaussian`, `gmm-K`: Levenberg-Marquardt with
 //! the [`PriorTask`] at priority 0 ([`PriorSolver`]), weight [`EvalOptions::prior_weight_m2`],
-//! and every joint the prior covers free to move). Goal residuals are in metres (goal weight = metres per model unit),
-//! so damping is in metres and the prior weight in m^2 per nat.
+//! and every joint the prior covers free to move). Each clip is solved on its model scaled to metres
+//! ([`Model::scaled`](crate::model::Model::scaled), by [`EvalOptions::metres_per_unit`]), so
+//! damping is in metres, translations and rotations weigh alike on every skeleton, and the prior
+//! weight is in m^2 per nat.
 
 use super::{PosePrior, PriorError, PriorSolver, PriorTask};
 use crate::config::{quat_at, set_quat};
@@ -269,8 +271,7 @@ pub struct EvalOptions {
     pub metres_per_unit: Option<Real>,
     /// Goals are met within this distance [m]. Default 1e-3.
     pub position_tolerance_m: Real,
-    /// Most iterations per solve. Default 1000 (DLS from the rest pose needs several hundred on
-    /// the DAZ skeleton).
+    /// Most iterations per solve. Default 100.
     pub max_iterations: usize,
     /// DLS damping [m]. Default 0.1 (the library's `dls` default).
     pub dls_lambda_m: Real,
@@ -301,7 +302,7 @@ impl Default for EvalOptions {
             warm_start: false,
             metres_per_unit: None,
             position_tolerance_m: 1e-3,
-            max_iterations: 1000,
+            max_iterations: 100,
             dls_lambda_m: 0.1,
             nullspace_gain: 0.1,
             prior_weight_m2: 1e-6,
@@ -525,33 +526,37 @@ pub fn evaluate(
         .collect();
     let mut frames_total = 0;
     for clip in clips {
-        let su = setup(clip.model, effectors)?;
-        let model = &su.model;
+        // Everything in metres: the model scaled by its unit, so that damping and steps weigh
+        // translations and rotations the same on every skeleton.
         let mpu = opts
             .metres_per_unit
-            .unwrap_or_else(|| guess_metres_per_unit(model));
+            .unwrap_or_else(|| guess_metres_per_unit(clip.model));
+        let metric = clip.model.scaled(mpu)?;
+        let su = setup(&metric, effectors)?;
+        let model = &su.model;
         let mut ws = Workspace::new(model);
         let mut ws_true = Workspace::new(model);
         let options = SolveOptions {
-            position_tolerance: opts.position_tolerance_m / mpu,
+            position_tolerance: opts.position_tolerance_m,
             max_iterations: opts.max_iterations,
             ..Default::default()
         };
         let goals: Vec<Goal> = su
             .frames
             .iter()
-            .map(|f| {
-                let mut g = Goal::new(*f, Target::Position(Vec3::zeros()));
-                g.position_weight = mpu;
-                g
-            })
+            .map(|f| Goal::new(*f, Target::Position(Vec3::zeros())))
             .collect();
         let base_problem = Problem::new(model, su.world, goals, options)?;
-        let picked: Vec<&Vec<Real>> = clip
+        let picked: Vec<Vec<Real>> = clip
             .frames
             .iter()
             .step_by(opts.frame_stride)
             .take(opts.max_frames.unwrap_or(usize::MAX))
+            .map(|q| {
+                let mut q = q.clone();
+                model.scale_config(&mut q, mpu);
+                q
+            })
             .collect();
         frames_total += picked.len();
         let rotating: Vec<(usize, usize)> = model
@@ -631,7 +636,7 @@ pub fn evaluate(
                             let goals: Real = (0..su.frames.len())
                                 .map(|i| problem.goal_error(model, &ws, i).position.powi(2))
                                 .sum();
-                            0.5 * goals * mpu * mpu + t.objective(&q)
+                            0.5 * goals + t.objective(&q)
                         }
                         None => 0.0,
                     };
@@ -655,7 +660,7 @@ pub fn evaluate(
                     let b = ws_true.world_from_joint[j].translation.vector;
                     pe += (a - b).norm();
                 }
-                res.mpjpe_cm += pe / nj as Real * mpu * 100.0;
+                res.mpjpe_cm += pe / nj as Real * 100.0;
                 let mut ae = 0.0;
                 for &(qi, _) in &rotating {
                     ae += angle_of(&(quat_at(&q, qi).inverse() * quat_at(q_true, qi)));
@@ -665,7 +670,7 @@ pub fn evaluate(
                 for (i, f) in su.frames.iter().enumerate() {
                     ee += (ws.frame_position(model, *f) - targets[i]).norm();
                 }
-                res.effector_mm += ee / su.frames.len() as Real * mpu * 1000.0;
+                res.effector_mm += ee / su.frames.len() as Real * 1000.0;
                 res.frames += 1;
                 prev = Some(q);
             }

@@ -146,6 +146,11 @@ pub trait Task: Send + Sync {
     fn priority(&self) -> u8 {
         0
     }
+    /// Whether the task can be evaluated on `model` (a task bound to one model's joints says
+    /// no to another's); solvers refuse a problem with a task that does not fit. Default true.
+    fn fits(&self, _model: &Model) -> bool {
+        true
+    }
     /// Writes the residual into `e` (length `rows()`) and the Jacobian rows into `jac`
     /// (`rows()` x problem columns, zeroed before the call). Forward kinematics is current.
     fn evaluate(

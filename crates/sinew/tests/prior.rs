@@ -886,3 +886,33 @@ proptest::proptest! {
         }
     }
 }
+
+/// A prior task made for one model, used on another, is an error from either solver, not a
+/// panic.
+#[test]
+fn a_task_bound_to_another_model_is_refused_by_both_solvers() {
+    use sinew::prior::PriorSolver;
+    let w = walk60();
+    let cmu = load("cmu_131_01.bvh");
+    let hand = cmu.model.frame("LeftWrist").unwrap();
+    let problem = Problem::new(
+        &cmu.model,
+        cmu.model.frame("Hips").unwrap(),
+        vec![Goal::new(hand, Target::Position(Vec3::new(0.1, 0.2, 0.3)))],
+        SolveOptions::default(),
+    )
+    .unwrap();
+    let mut ws = Workspace::new(&cmu.model);
+    let mut q = cmu.model.neutral();
+    let mut fast = PriorSolver::new(PriorTask::new(gmm8(), &w.model, 1e-6).unwrap());
+    assert!(fast.solve(&cmu.model, &problem, &mut ws, &mut q).is_err());
+    let mut generic = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });
+    generic
+        .tasks
+        .push(Box::new(PriorTask::new(gmm8(), &w.model, 1e-6).unwrap()));
+    assert!(
+        generic
+            .solve(&cmu.model, &problem, &mut ws, &mut q)
+            .is_err()
+    );
+}

@@ -215,8 +215,13 @@ impl FeatureLayout {
             });
         }
         let root = blocks.iter().position(|b| b.kind == FeatureKind::RootTilt);
+        let names = blocks
+            .iter()
+            .map(|b| model.joint(b.joint).name.clone())
+            .collect();
         Ok(BoundFeatures {
             blocks,
+            names,
             dim: self.dim,
             root,
         })
@@ -250,6 +255,8 @@ pub(crate) struct Block {
 #[derive(Clone, Debug, PartialEq)]
 pub struct BoundFeatures {
     pub(crate) blocks: Vec<Block>,
+    /// The blocks' joint names in the model bound to.
+    names: Vec<String>,
     dim: usize,
     root: Option<usize>,
 }
@@ -274,6 +281,24 @@ impl BoundFeatures {
     /// Index of the root-tilt block, if the layout has one.
     pub fn root_block(&self) -> Option<usize> {
         self.root
+    }
+
+    /// Whether these features were bound to a model of `model`'s layout: every block's joint
+    /// exists there, with the same name and the same configuration and tangent indices.
+    pub fn fits(&self, model: &Model) -> bool {
+        self.blocks.iter().zip(&self.names).all(|(b, name)| {
+            if b.joint.0 >= model.joints().len() {
+                return false;
+            }
+            let j = model.joint(b.joint);
+            // A free joint's rotation follows its translation.
+            let off = if matches!(j.kind, JointKind::Free) {
+                3
+            } else {
+                0
+            };
+            j.name == *name && j.q_index + off == b.q && j.v_index + off == b.v
+        })
     }
 
     /// Writes the features of configuration `q` into `out` (length [`dim`](Self::dim)).

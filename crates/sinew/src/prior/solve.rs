@@ -21,7 +21,7 @@ use crate::linalg::cholesky_solve;
 use crate::math::{Iso3, Real};
 use crate::model::Model;
 use crate::solver::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, finish};
-use crate::task::{NO_COLUMN, goal_jacobian, goal_residual};
+use crate::task::{NO_COLUMN, Task, goal_jacobian, goal_residual};
 use nalgebra as na;
 use std::time::Instant;
 
@@ -110,11 +110,16 @@ impl Solver for PriorSolver {
     ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
         problem.validate(model, q)?;
+        if !self.task.fits(model) {
+            return Err(SolveError::Unsupported(format!(
+                "the prior task was bound to another model than '{}'",
+                model.name()
+            )));
+        }
         if problem.goals().iter().any(|g| g.priority != 0) {
-            return Err(SolveError::BadOption {
-                name: "goal priority",
-                what: "the prior solver has one priority level; use Differential".into(),
-            });
+            return Err(SolveError::Unsupported(
+                "the prior solver has one priority level; use Differential for priorities".into(),
+            ));
         }
         let opts = &problem.options;
         let s = &mut self.s;

@@ -365,6 +365,14 @@ impl Task for PriorTask {
         self.features.dim() + 1
     }
 
+    fn fits(&self, model: &Model) -> bool {
+        self.features.fits(model)
+            && self
+                .up
+                .iter()
+                .all(|&(j, vi, _)| j.0 < model.joints().len() && vi < model.nv())
+    }
+
     fn priority(&self) -> u8 {
         self.priority
     }

@@ -622,6 +622,13 @@ impl Differential {
         let start = Instant::now();
         problem.validate(model, q)?;
         check_rule(&self.rule)?;
+        if let Some(t) = self.tasks.iter().find(|t| !t.fits(model)) {
+            return Err(SolveError::Unsupported(format!(
+                "a task of {} rows was made for another model than '{}'",
+                t.rows(),
+                model.name()
+            )));
+        }
         if let Some((r, _)) = &self.secondary.rest
             && r.len() != model.nq()
         {

@@ -1112,7 +1112,8 @@ const PRIOR_PASSES: usize = 2;
 /// stopping once the goals are met and the last step lowered the cost by at most 1e-3 of it.
 /// Rows: [`PriorSolver`](sinew::prior::PriorSolver), the generic Levenberg-Marquardt
 /// `Differential` with the prior as a task (the baseline of the same run), and the same without
-/// the prior. A success is a converged solve.
+/// the prior, taking turns frame by frame (each tracking from its own last pose). A success is a
+/// converged solve.
 fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, CliError> {
     use sinew::prior::eval::{EffectorSet, frame_tracks, preset_effectors};
     use sinew::prior::{PriorSolver, PriorTask};
@@ -1149,9 +1150,11 @@ fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, C
         "full-body solve with the gmm-8 pose prior: walk, {} effectors, warm from the last frame, 1 mm",
         frames.len()
     );
-    let mut rows = Vec::new();
+    // The three solvers take turns frame by frame, each tracking the walk from its own last
+    // pose, so that they are timed under the same conditions.
+    let mut solvers: Vec<Box<dyn Solver>> = Vec::new();
     for kind in 0..3 {
-        let mut solver: Box<dyn Solver> = match kind {
+        solvers.push(match kind {
             0 => Box::new(PriorSolver::new(task()?)),
             _ => {
                 let mut s = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });
@@ -1160,26 +1163,28 @@ fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, C
                 }
                 Box::new(s)
             }
-        };
-        let mut row = Row::new(
-            &label,
-            [
-                "prior solver",
-                "differential lm + prior task",
-                "lm, no prior",
-            ][kind],
-        );
-        let mut q = bvh.clip.frames[0].clone();
-        for pass in 0..=PRIOR_PASSES {
-            for t in &targets {
-                for (i, p) in t.iter().enumerate() {
-                    problem
-                        .set_target(i, Target::Position(*p))
-                        .map_err(|e| err(e.to_string()))?;
-                }
+        });
+    }
+    let mut rows: Vec<Row> = [
+        "prior solver",
+        "differential lm + prior task",
+        "lm, no prior",
+    ]
+    .iter()
+    .map(|m| Row::new(&label, m))
+    .collect();
+    let mut qs = vec![bvh.clip.frames[0].clone(); solvers.len()];
+    for pass in 0..=PRIOR_PASSES {
+        for t in &targets {
+            for (i, p) in t.iter().enumerate() {
+                problem
+                    .set_target(i, Target::Position(*p))
+                    .map_err(|e| err(e.to_string()))?;
+            }
+            for ((solver, q), row) in solvers.iter_mut().zip(&mut qs).zip(&mut rows) {
                 let clock = Instant::now();
                 let r = solver
-                    .solve(&model, &problem, &mut ws, &mut q)
+                    .solve(&model, &problem, &mut ws, q)
                     .map_err(|e| err(e.to_string()))?;
                 let dt = clock.elapsed();
                 if pass > 0 {
@@ -1188,7 +1193,6 @@ fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, C
                 }
             }
         }
-        rows.push(row);
     }
     Ok(rows)
 }

@@ -195,6 +195,17 @@ fn world_problem(model: &Model, goals: Vec<Goal>) -> (Model, Problem) {
     (m, p)
 }
 
+/// Position goals on the named frames at their positions in `ws` (the targets of a clip frame).
+fn goals_at(model: &Model, ws: &Workspace, frames: &[String]) -> Vec<Goal> {
+    frames
+        .iter()
+        .map(|n| {
+            let fr = model.frame(n).unwrap();
+            Goal::new(fr, Target::Position(ws.frame_position(model, fr)))
+        })
+        .collect()
+}
+
 /// Residual and Jacobian of a task at `q`, all tangent coordinates as columns.
 fn task_eval(task: &PriorTask, m: &Model, q: &[Real]) -> (Vec<Real>, nalgebra::DMatrix<Real>) {
     let mut ws = Workspace::new(m);
@@ -380,14 +391,7 @@ fn solving_with_the_prior_keeps_the_goals_within_tolerance() {
         for f in [10, 70, 130] {
             let q_true = &w.clip.frames[f];
             forward_kinematics(&w.model, q_true, &mut ws);
-            let goals: Vec<Goal> = eff
-                .frames
-                .iter()
-                .map(|n| {
-                    let fr = w.model.frame(n).unwrap();
-                    Goal::new(fr, Target::Position(ws.frame_position(&w.model, fr)))
-                })
-                .collect();
+            let goals = goals_at(&w.model, &ws, &eff.frames);
             let (m, mut problem) = world_problem(&w.model, goals);
             problem.options.position_tolerance = tol;
             problem.options.max_iterations = 200;
@@ -424,14 +428,7 @@ fn a_prior_at_priority_one_leaves_the_goals_first() {
     ] {
         let mut ws = Workspace::new(&w.model);
         forward_kinematics(&w.model, &w.clip.frames[f], &mut ws);
-        let goals: Vec<Goal> = eff
-            .frames
-            .iter()
-            .map(|n| {
-                let fr = w.model.frame(n).unwrap();
-                Goal::new(fr, Target::Position(ws.frame_position(&w.model, fr)))
-            })
-            .collect();
+        let goals = goals_at(&w.model, &ws, &eff.frames);
         let (m, mut problem) = world_problem(&w.model, goals);
         problem.options.max_iterations = 200;
         problem.options.position_tolerance = 1e-4;
@@ -519,14 +516,7 @@ fn the_prior_task_allocates_nothing_per_solve() {
     let eff = preset_effectors(&w.model, EffectorSet::Five).unwrap();
     let mut ws = Workspace::new(&w.model);
     forward_kinematics(&w.model, &w.clip.frames[0], &mut ws);
-    let goals: Vec<Goal> = eff
-        .frames
-        .iter()
-        .map(|n| {
-            let fr = w.model.frame(n).unwrap();
-            Goal::new(fr, Target::Position(ws.frame_position(&w.model, fr)))
-        })
-        .collect();
+    let goals = goals_at(&w.model, &ws, &eff.frames);
     let (m, mut problem) = world_problem(&w.model, goals);
     problem.options.position_tolerance = 1e-3;
     let mut s = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });

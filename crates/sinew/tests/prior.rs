@@ -724,8 +724,7 @@ fn normal_equations_match_the_rows() {
                 let mut a = vec![0.0; n * n];
                 let mut b = vec![0.0; n];
                 let cost = task.add_normal_equations(m, &ws, &q, &col_of, n, &mut a, &mut b);
-                assert!((cost - task.objective(&q)).abs() < 1e-9 * (1.0 + cost));
-                assert!((cost - task.cost(&q)).abs() < 1e-12 * (1.0 + cost));
+                assert!((cost - task.objective(&q)).abs() < 1e-12 * (1.0 + cost));
                 let scale = 1.0 + jtj.amax();
                 for c2 in 0..n {
                     assert!((b[c2] - jte[c2]).abs() < 1e-9 * (1.0 + jte.amax()));
@@ -782,7 +781,7 @@ fn the_prior_solver_meets_the_goals_and_matches_the_generic_solver() {
         assert!(rf.position_error <= 1e-3);
         assert!(m.within_limits(&qf, 1e-9));
         assert_eq!(rg.status, Status::Converged);
-        let (of, og) = (objective.cost(&qf), objective.cost(&qg));
+        let (of, og) = (objective.objective(&qf), objective.objective(&qg));
         if of > og + 1e-3 * og.abs().max(1e-9) {
             worse += 1;
         }

@@ -590,10 +590,6 @@ pub fn evaluate(
                     .collect::<Result<_, _>>()?,
                 _ => Vec::new(),
             };
-            let objective_task = match method {
-                Method::Prior(p) => Some(PriorTask::new(p, model, opts.prior_weight_m2)?),
-                _ => None,
-            };
             let res = &mut results[mi];
             let mut prev: Option<Vec<Real>> = None;
             let mut targets = vec![Vec3::zeros(); su.frames.len()];
@@ -604,10 +600,11 @@ pub fn evaluate(
                     targets[i] = ws_true.frame_position(model, *f);
                     problem.set_target(i, Target::Position(targets[i]))?;
                 }
-                let rest = place_pose(model, &mut ws, &model.neutral(), &su.frames, &targets).0;
                 let starts: Vec<Vec<Real>> = match (&prev, opts.warm_start) {
                     (Some(p), true) => vec![p.clone()],
                     _ => {
+                        let rest =
+                            place_pose(model, &mut ws, &model.neutral(), &su.frames, &targets).0;
                         ranked.clear();
                         for m in &means {
                             let (qs, misfit) = place_pose(model, &mut ws, m, &su.frames, &targets);
@@ -630,14 +627,9 @@ pub fn evaluate(
                         None => dls.solve(model, &problem, &mut ws, &mut q)?,
                     };
                     time += report.time;
-                    let objective = match &objective_task {
-                        Some(t) => {
-                            forward_kinematics(model, &q, &mut ws);
-                            let goals: Real = (0..su.frames.len())
-                                .map(|i| problem.goal_error(model, &ws, i).position.powi(2))
-                                .sum();
-                            0.5 * goals + t.objective(&q)
-                        }
+                    // Goal cost plus the prior term (the solver leaves `ws` at `q`).
+                    let objective = match &fast {
+                        Some(f) => 0.5 * problem.errors(model, &ws).2 + f.task.objective(&q),
                         None => 0.0,
                     };
                     if best.as_ref().is_none_or(|b| objective < b.0) {

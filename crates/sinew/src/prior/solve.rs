@@ -16,9 +16,9 @@
 //! by at most [`PriorSolver::task_tolerance`] of it.
 
 use super::PriorTask;
-use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
+use crate::kinematics::{Workspace, forward_kinematics};
 use crate::linalg::cholesky_solve;
-use crate::math::{Iso3, Real};
+use crate::math::Real;
 use crate::model::Model;
 use crate::solver::{BestTracker, Problem, SolveError, SolveReport, Solver, Status, finish};
 use crate::task::{NO_COLUMN, Task, goal_jacobian, goal_residual};
@@ -63,14 +63,6 @@ impl PriorSolver {
             max_step: 0.5,
             s: Scratch::default(),
         }
-    }
-}
-
-fn anchor(model: &Model, problem: &Problem, q: &mut [Real], ws: &mut Workspace, base: &Iso3) {
-    if problem.anchor().is_some()
-        && let Some(c) = problem.chains().iter().find(|c| c.anchor.is_some())
-    {
-        anchor_base(model, q, ws, c, base);
     }
 }
 
@@ -151,10 +143,10 @@ impl Solver for PriorSolver {
         model.clamp_to_limits_dofs(q, cols);
         forward_kinematics(model, q, ws);
         let world_from_base = ws.frame_pose(model, problem.base());
-        anchor(model, problem, q, ws, &world_from_base);
+        problem.place_anchor(model, q, ws, &world_from_base);
         let unreachable = problem.any_unreachable(model, ws);
-        let mut cost =
-            goals(model, problem, ws, q, &s.col_of, &mut s.e, Some(&mut s.jac)) + self.task.cost(q);
+        let mut cost = goals(model, problem, ws, q, &s.col_of, &mut s.e, Some(&mut s.jac))
+            + self.task.objective(q);
         s.best.reset(q, cost);
         s.best.reserve_window(opts.stall_window);
         let (mut pe, mut oe, _) = problem.errors(model, ws);
@@ -219,9 +211,9 @@ impl Solver for PriorSolver {
                 model.integrate(q, &s.v, &mut s.q_trial);
                 model.clamp_to_limits_dofs(&mut s.q_trial, cols);
                 forward_kinematics(model, &s.q_trial, ws);
-                anchor(model, problem, &mut s.q_trial, ws, &world_from_base);
+                problem.place_anchor(model, &mut s.q_trial, ws, &world_from_base);
                 let trial_goals = goals(model, problem, ws, &s.q_trial, &s.col_of, &mut s.e, None);
-                let new_cost = trial_goals + self.task.cost(&s.q_trial);
+                let new_cost = trial_goals + self.task.objective(&s.q_trial);
                 if new_cost < cost {
                     lambda = (lambda / 10.0).max(1e-9);
                     q.copy_from_slice(&s.q_trial);
@@ -247,7 +239,7 @@ impl Solver for PriorSolver {
                 }
                 // Back to the current pose's kinematics and residuals.
                 forward_kinematics(model, q, ws);
-                anchor(model, problem, q, ws, &world_from_base);
+                problem.place_anchor(model, q, ws, &world_from_base);
                 goals(model, problem, ws, q, &s.col_of, &mut s.e, None);
                 if lambda >= 1e9 {
                     stop = Status::Stalled;

@@ -195,16 +195,9 @@ impl PriorTask {
     pub fn mixture(&self) -> &Mixture {
         &self.mixture
     }
-    /// The scalar objective the task adds, `w_D (-log p(x(q)) - C)` (equal to `0.5 |e|^2`).
+    /// The scalar objective the task adds, `w_D (-log p(x(q)) - C)` (equal to `0.5 |e|^2`);
+    /// allocates nothing.
     pub fn objective(&self, q: &[Real]) -> Real {
-        let mut x = vec![0.0; self.features.dim()];
-        self.features.features(q, &mut x);
-        self.weight * (self.mixture.nll(&x) - self.mixture.nll_floor())
-    }
-
-    /// The same objective as [`objective`](Self::objective), `w_D (-log p(x(q)) - C)`, without
-    /// allocating.
-    pub fn cost(&self, q: &[Real]) -> Real {
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
         self.features.features(q, &mut s.x);

@@ -8,7 +8,7 @@
 //! number act only in the null space of the lower levels.
 
 use super::{BestTracker, Problem, SolveError, SolveReport, Solver, Status};
-use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
+use crate::kinematics::{Workspace, forward_kinematics};
 use crate::linalg::{cholesky_solve, jacobi_svd};
 use crate::math::{Iso3, Real};
 use crate::model::{JointKind, JointLimit, Model};
@@ -695,7 +695,7 @@ impl Differential {
         model.clamp_to_limits_dofs(q, cols);
         forward_kinematics(model, q, ws);
         let world_from_base: Iso3 = ws.frame_pose(model, problem.base());
-        anchor_base_all(model, problem, q, ws, &world_from_base);
+        problem.place_anchor(model, q, ws, &world_from_base);
         let unreachable = problem.any_unreachable(model, ws);
         stack(model, problem, &self.tasks, ws, q, s);
         let mut cost = cost_of(&s.e, &s.rows_of_level);
@@ -740,7 +740,7 @@ impl Differential {
             let accepted = loop {
                 apply_step(model, q, &mut s.q_trial, &mut s.v, &s.dq, cols, scale);
                 forward_kinematics(model, &s.q_trial, ws);
-                anchor_base_all(model, problem, &mut s.q_trial, ws, &world_from_base);
+                problem.place_anchor(model, &mut s.q_trial, ws, &world_from_base);
                 stack_into(
                     model, problem, ws, &s.q_trial, &s.col_of, &mut s.jac, &mut s.e,
                 );
@@ -794,7 +794,7 @@ impl Differential {
                 }
                 // Restore FK and stack of the current q.
                 forward_kinematics(model, q, ws);
-                anchor_base_all(model, problem, q, ws, &world_from_base);
+                problem.place_anchor(model, q, ws, &world_from_base);
                 stack(model, problem, &self.tasks, ws, q, s);
             }
             // A rejected LM step is not progress lost: judge stalls on accepted steps only.
@@ -862,20 +862,6 @@ fn check_rule(rule: &StepRule) -> Result<(), SolveError> {
             bad("gd rate must be > 0")
         }
         _ => Ok(()),
-    }
-}
-
-fn anchor_base_all(
-    model: &Model,
-    problem: &Problem,
-    q: &mut [Real],
-    ws: &mut Workspace,
-    world_from_base: &Iso3,
-) {
-    if problem.anchor().is_some()
-        && let Some(c) = problem.chains().iter().find(|c| c.anchor.is_some())
-    {
-        anchor_base(model, q, ws, c, world_from_base);
     }
 }
 

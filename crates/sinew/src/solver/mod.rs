@@ -366,6 +366,22 @@ impl Problem {
     pub fn anchor(&self) -> Option<crate::model::JointId> {
         self.anchor
     }
+    /// Re-places the anchor joint so that the base frame stays at `world_from_base`, when a chain
+    /// runs up through the hierarchy ([`anchor_base`](crate::kinematics::anchor_base)); nothing
+    /// otherwise. `ws` holds the kinematics of `q` before and after.
+    pub fn place_anchor(
+        &self,
+        model: &Model,
+        q: &mut [Real],
+        ws: &mut Workspace,
+        world_from_base: &Iso3,
+    ) {
+        if self.anchor.is_some()
+            && let Some(c) = self.chains.iter().find(|c| c.anchor.is_some())
+        {
+            crate::kinematics::anchor_base(model, q, ws, c, world_from_base);
+        }
+    }
     /// Tangent indices of all DOFs moved by some goal.
     pub fn dofs(&self) -> &[usize] {
         &self.dofs

@@ -7,20 +7,27 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Vec3;
 use std::path::{Path, PathBuf};
 
-fn bvh_files() -> Vec<PathBuf> {
+/// Every BVH file of the repository's data folder.
+fn repo_files() -> Vec<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let mut out = Vec::new();
-    for dir in [root.join("data/bvh"), root.join("../shared/data/bvh")] {
-        collect(&dir, &mut out);
-    }
+    collect(&root.join("data/bvh"), &mut out);
     assert!(out.len() >= 10, "found {} BVH files", out.len());
     out
 }
 
+/// Every BVH file of the shared data folder beside the repository (for the ignored tests).
+fn shared_files() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/bvh");
+    assert!(dir.is_dir(), "{} is absent", dir.display());
+    let mut out = Vec::new();
+    collect(&dir, &mut out);
+    assert!(!out.is_empty(), "no BVH file in {}", dir.display());
+    out
+}
+
 fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return;
-    };
+    let rd = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
     let mut entries: Vec<_> = rd.flatten().map(|e| e.path()).collect();
     entries.sort();
     for p in entries {
@@ -89,7 +96,17 @@ fn frames_to_check(n: usize) -> Vec<usize> {
 
 #[test]
 fn fk_matches_an_independent_matrix_formulation() {
-    for path in bvh_files() {
+    fk_matches_an_independent_matrix_formulation_on(&repo_files());
+}
+
+#[test]
+#[ignore = "needs ../shared/data/bvh beside the repository (run by .ci/run when present)"]
+fn fk_matches_an_independent_matrix_formulation_on_the_shared_clips() {
+    fk_matches_an_independent_matrix_formulation_on(&shared_files());
+}
+
+fn fk_matches_an_independent_matrix_formulation_on(files: &[PathBuf]) {
+    for path in files {
         let doc = parse(&String::from_utf8_lossy(&std::fs::read(&path).unwrap())).unwrap();
         let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
         let m = &bvh.model;
@@ -118,7 +135,17 @@ fn fk_matches_an_independent_matrix_formulation() {
 
 #[test]
 fn read_write_read_reproduces_every_joint_on_every_frame() {
-    for path in bvh_files() {
+    read_write_read_reproduces_every_joint_on_every_frame_on(&repo_files());
+}
+
+#[test]
+#[ignore = "needs ../shared/data/bvh beside the repository (run by .ci/run when present)"]
+fn read_write_read_reproduces_every_joint_on_every_frame_on_the_shared_clips() {
+    read_write_read_reproduces_every_joint_on_every_frame_on(&shared_files());
+}
+
+fn read_write_read_reproduces_every_joint_on_every_frame_on(files: &[PathBuf]) {
+    for path in files {
         let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
         let mut text = Vec::new();
         bvh.write(&bvh.clip.frames, &mut text).unwrap();
@@ -153,7 +180,17 @@ fn read_write_read_reproduces_every_joint_on_every_frame() {
 
 #[test]
 fn rewritten_euler_angles_are_continuous() {
-    for path in bvh_files() {
+    rewritten_euler_angles_are_continuous_on(&repo_files());
+}
+
+#[test]
+#[ignore = "needs ../shared/data/bvh beside the repository (run by .ci/run when present)"]
+fn rewritten_euler_angles_are_continuous_on_the_shared_clips() {
+    rewritten_euler_angles_are_continuous_on(&shared_files());
+}
+
+fn rewritten_euler_angles_are_continuous_on(files: &[PathBuf]) {
+    for path in files {
         let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
         let doc = bvh.to_document(&bvh.clip.frames);
         let nc = doc.num_channels();
@@ -175,7 +212,17 @@ fn rewritten_euler_angles_are_continuous() {
 
 #[test]
 fn revolute_view_gives_identical_fk() {
-    for path in bvh_files().into_iter().take(12) {
+    revolute_view_gives_identical_fk_on(&repo_files());
+}
+
+#[test]
+#[ignore = "needs ../shared/data/bvh beside the repository (run by .ci/run when present)"]
+fn revolute_view_gives_identical_fk_on_the_shared_clips() {
+    revolute_view_gives_identical_fk_on(&shared_files());
+}
+
+fn revolute_view_gives_identical_fk_on(files: &[PathBuf]) {
+    for path in files {
         let ball = load_bvh(&path, &BvhOptions::default()).unwrap();
         let rev = load_bvh(
             &path,

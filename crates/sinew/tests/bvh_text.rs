@@ -106,11 +106,10 @@ fn every_repository_file_parses_with_the_documented_counts() {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/bvh beside the repository (run by .ci/run when present)"]
 fn every_shared_file_parses_with_the_documented_counts() {
     let dir = shared_data();
-    if !dir.is_dir() {
-        return;
-    }
+    assert!(dir.is_dir(), "{} is absent", dir.display());
     let mut files = Vec::new();
     bvh_files(&dir, &mut files);
     for path in &files {

@@ -38,21 +38,16 @@ fn clip(rel: &str) -> Clipped {
     open(&repo().join(rel))
 }
 
-/// Every clip of the repository's data folder, plus the shared folder's when present.
-fn all_clips() -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    for dir in [repo().join("data/bvh"), repo().join("../shared/data/bvh")] {
-        let Ok(rd) = std::fs::read_dir(&dir) else {
-            continue;
-        };
-        let mut v: Vec<PathBuf> = rd
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
-            .collect();
-        v.sort();
-        out.extend(v);
-    }
-    out
+/// Every clip in a folder, sorted; the folder must hold at least one.
+fn clips_in(dir: &Path) -> Vec<PathBuf> {
+    let rd = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|e| e == "bvh"))
+        .collect();
+    v.sort();
+    assert!(!v.is_empty(), "no clip in {}", dir.display());
+    v
 }
 
 /// Pops margin used by the tests and `sinew edit`: 120 degrees per second (2°/frame at 60 fps,
@@ -61,7 +56,17 @@ const MARGIN: Real = 120.0;
 
 #[test]
 fn locking_the_feet_stops_the_skate_without_pops_or_flips_on_every_clip() {
-    for path in all_clips() {
+    lock_feet_on(&clips_in(&repo().join("data/bvh")));
+}
+
+#[test]
+#[ignore = "needs ../shared/data/bvh beside the repository (run by .ci/run when present)"]
+fn locking_the_feet_stops_the_skate_without_pops_or_flips_on_the_shared_clips() {
+    lock_feet_on(&clips_in(&repo().join("../shared/data/bvh")));
+}
+
+fn lock_feet_on(clips: &[PathBuf]) {
+    for path in clips {
         let c = open(&path);
         let m = &c.bvh.model;
         let spec = EditSpec {

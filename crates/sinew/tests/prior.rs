@@ -1,6 +1,7 @@
 //! Pose priors: EM monotone, parameters recovered, exact gradients and Jacobians, skeletons
 //! checked, goals kept, files round-tripped, no allocation per solve, and the held-out evaluation
-//! on the GAMES-105 clips (plus the CMU climb clip in ../shared/data when present).
+//! on the GAMES-105 clips (and, as an ignored test that .ci/run runs when ../shared is present, the
+//! CMU climb clip of ../shared/data).
 
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
@@ -583,17 +584,15 @@ fn held_out_evaluation_on_games105() {
     assert!(ratio3 <= 0.6, "head, hands and root: {ratio3}");
 }
 
-/// The long CMU climb clip, when the shared data is present: train on its first two thirds, test
-/// on the last third.
+/// The long CMU climb clip of the shared data: train on its first two thirds, test on the last
+/// third.
 #[test]
-fn held_out_evaluation_on_the_cmu_climb_when_present() {
+#[ignore = "needs ../shared/data/bvh/cmu_01_03_climb.bvh beside the repository (run by .ci/run when present)"]
+fn held_out_evaluation_on_the_cmu_climb() {
     let path =
         Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/bvh/cmu_01_03_climb.bvh");
     let path = path.as_path();
-    if !path.exists() {
-        eprintln!("skipped: {} is absent", path.display());
-        return;
-    }
+    assert!(path.exists(), "{} is absent", path.display());
     let b = load_bvh(path, &BvhOptions::default()).unwrap();
     let n = b.clip.frames.len();
     let split = 2 * n / 3;

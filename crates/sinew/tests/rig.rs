@@ -21,12 +21,16 @@ fn load(rel: &str) -> Bvh {
     load_bvh(&repo().join(rel), &BvhOptions::default()).expect("repository clip loads")
 }
 
-/// A clip of the shared data folder, when it is there.
-fn shared(name: &str) -> Option<Bvh> {
+/// A clip of the shared data folder beside the repository (for the ignored tests).
+fn shared(name: &str) -> Bvh {
     let p = repo().join("../shared/data/bvh").join(name);
-    p.exists()
-        .then(|| load_bvh(&p, &BvhOptions::default()).expect("shared clip loads"))
+    assert!(p.exists(), "{} is absent", p.display());
+    load_bvh(&p, &BvhOptions::default()).expect("shared clip loads")
 }
+
+/// A clip, the layout it must be detected as, the names of its hips, chest, left hand, left
+/// shin, right foot and head, and of its left toe if it has one.
+type LayoutCase = (Bvh, &'static str, [&'static str; 6], Option<&'static str>);
 
 fn name(m: &Model, j: Option<JointId>) -> Option<&str> {
     j.map(|j| m.joint(j).name.as_str())
@@ -34,7 +38,7 @@ fn name(m: &Model, j: Option<JointId>) -> Option<&str> {
 
 #[test]
 fn every_layout_is_detected_with_its_roles() {
-    let mut cases: Vec<(Bvh, &str, [&str; 6], Option<&str>)> = vec![
+    let cases: Vec<LayoutCase> = vec![
         (
             load("data/bvh/games105_walk60.bvh"),
             "G105",
@@ -107,17 +111,23 @@ fn every_layout_is_detected_with_its_roles() {
             None,
         ),
     ];
-    if let Some(b) = shared("cmu_01_03_climb.bvh") {
-        cases.push((
-            b,
+    check_layouts(&cases);
+    assert_eq!(layout_unit("G105"), Some(1.0));
+    assert_eq!(layout_unit("BVH18"), None);
+}
+
+#[test]
+#[ignore = "needs ../shared/data/bvh beside the repository (run by .ci/run when present)"]
+fn the_shared_layouts_are_detected_with_their_roles() {
+    check_layouts(&[
+        (
+            shared("cmu_01_03_climb.bvh"),
             "CMU-MB",
             ["Hips", "Spine1", "LeftHand", "LeftLeg", "RightFoot", "Head"],
             Some("LeftToeBase"),
-        ));
-    }
-    if let Some(b) = shared("mh_face_poseunits.bvh") {
-        cases.push((
-            b,
+        ),
+        (
+            shared("mh_face_poseunits.bvh"),
             "MH163",
             [
                 "root",
@@ -128,9 +138,12 @@ fn every_layout_is_detected_with_its_roles() {
                 "head",
             ],
             Some("toe1-1.L"),
-        ));
-    }
-    for (bvh, layout, [hips, chest, lhand, lshin, rfoot, head], ltoe) in &cases {
+        ),
+    ]);
+}
+
+fn check_layouts(cases: &[LayoutCase]) {
+    for (bvh, layout, [hips, chest, lhand, lshin, rfoot, head], ltoe) in cases {
         let m = &bvh.model;
         let map = HumanoidMap::detect(m).unwrap_or_else(|e| panic!("{}: {e}", m.name()));
         assert_eq!(map.layout(), *layout, "{}", m.name());
@@ -147,8 +160,6 @@ fn every_layout_is_detected_with_its_roles() {
         let body = map.body_frame(m);
         assert!((body.up.cross(&body.forward) - body.left).norm() < 1e-9);
     }
-    assert_eq!(layout_unit("G105"), Some(1.0));
-    assert_eq!(layout_unit("BVH18"), None);
 }
 
 #[test]

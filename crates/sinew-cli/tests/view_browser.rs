@@ -187,3 +187,132 @@ fn view_prints_its_url_and_serves_the_page() {
     assert!(page.contains("<script type=\"module\" src=\"/app.js\">"));
     drop(server);
 }
+
+/// Runs `sinew view ARGS` until it exits, or for at most a minute; its exit code (None when it
+/// was still running) and standard error.
+fn view_exit(args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .arg("view")
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start sinew view");
+    let mut stderr = child.stderr.take().expect("stderr");
+    let mut server = Server(child);
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let mut err = String::new();
+        let _ = stderr.read_to_string(&mut err);
+        let _ = tx.send(err);
+    });
+    for _ in 0..600 {
+        if let Ok(Some(status)) = server.0.try_wait() {
+            let err = rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default();
+            return (status.code(), err);
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    drop(server);
+    (
+        None,
+        rx.recv_timeout(Duration::from_secs(10)).unwrap_or_default(),
+    )
+}
+
+#[test]
+fn a_host_that_is_not_usable_is_a_usage_error() {
+    // Does not resolve (the .invalid domain never does).
+    let (code, err) = view_exit(&["--host", "nonexistent.invalid", "--port", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.starts_with("sinew: error: --host: host 'nonexistent.invalid' does not resolve"),
+        "{err}"
+    );
+    // Resolves, but is no address of this machine (TEST-NET-1, RFC 5737).
+    let (code, err) = view_exit(&["--host", "192.0.2.1", "--port", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.starts_with("sinew: error: --host: host '192.0.2.1' is not an address of this machine"),
+        "{err}"
+    );
+}
+
+/// Starts `sinew view ARGS`; returns the server, its URL and the standard error lines printed
+/// up to the line that says where to open the page.
+fn view_started(args: &[&str]) -> (Server, String, Vec<String>) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
+        .arg("view")
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start sinew view");
+    let stdout = child.stdout.take().expect("stdout");
+    let stderr = child.stderr.take().expect("stderr");
+    let server = Server(child);
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let mut line = String::new();
+        let _ = BufReader::new(stdout).read_line(&mut line);
+        let _ = tx.send(line);
+    });
+    let (etx, erx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(stderr).lines() {
+            let Ok(line) = line else { break };
+            if etx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    let url = rx
+        .recv_timeout(Duration::from_secs(60))
+        .unwrap_or_default()
+        .trim()
+        .to_string();
+    let mut lines = Vec::new();
+    while let Ok(line) = erx.recv_timeout(Duration::from_secs(60)) {
+        let last = line.contains("Ctrl-C stops");
+        lines.push(line);
+        if last {
+            break;
+        }
+    }
+    assert!(
+        url.starts_with("http://"),
+        "`sinew view {}` printed no URL: {lines:?}",
+        args.join(" ")
+    );
+    (server, url, lines)
+}
+
+#[test]
+fn a_network_host_is_served_with_a_warning_and_loopback_without() {
+    let (server, url, lines) = view_started(&["--host", "0.0.0.0", "--port", "0"]);
+    assert!(url.starts_with("http://0.0.0.0:"), "{url}");
+    let text = lines.join("\n");
+    assert!(
+        lines[0].starts_with("sinew view: warning: listening on 0.0.0.0:"),
+        "{text}"
+    );
+    assert!(text.contains("reachable from the network"), "{text}");
+    assert!(text.contains("The Host check is off"), "{text}");
+    // The page is served to a request for any host name, as the warning says.
+    let port = url.rsplit(':').next().unwrap().trim_end_matches('/');
+    let mut s = std::net::TcpStream::connect(format!("127.0.0.1:{port}")).expect("connect");
+    std::io::Write::write_all(
+        &mut s,
+        b"GET /style.css HTTP/1.1\r\nHost: evil.example\r\n\r\n",
+    )
+    .unwrap();
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).unwrap();
+    assert!(reply.starts_with("HTTP/1.1 200"), "{reply}");
+    drop(server);
+
+    let (server, url, lines) = view_started(&["--port", "0"]);
+    assert!(url.starts_with("http://127.0.0.1:"), "{url}");
+    assert!(!lines.iter().any(|l| l.contains("warning")), "{lines:?}");
+    drop(server);
+}

@@ -39,7 +39,12 @@
 //! `/style.css`); no URL is ever turned into a file system path. It listens on 127.0.0.1 unless
 //! another host is given, refuses WebSocket connections from pages of other origins, and, on
 //! loopback, requests addressed to any host name but `localhost` or a loopback address (so a
-//! site whose name was re-pointed at 127.0.0.1 cannot reach it).
+//! site whose name was re-pointed at 127.0.0.1 cannot reach it). On any other address that Host
+//! check is off and [`serve`] says so on standard error ([`network_warning`]).
+//!
+//! Plain requests for the page and WebSocket sessions have separate limits ([`Limits`]), so open
+//! viewer tabs never lock the page out; a WebSocket silent for 30 s is closed (the page sends a
+//! heartbeat every 10 s).
 #![warn(missing_docs)]
 #![deny(unsafe_code)]
 
@@ -51,9 +56,10 @@ mod server;
 mod session;
 
 pub use scene::{BUILTINS, LoadError, Scene};
-pub use server::Server;
+pub use server::{HEAD_TIMEOUT, IDLE_CLOSE_CODE, Limits, Server};
 
 use std::io::Write;
+use std::net::{SocketAddr, ToSocketAddrs};
 use std::path::PathBuf;
 
 /// What to show and where to listen.
@@ -73,6 +79,8 @@ pub struct ViewOptions {
     pub host: String,
     /// Port; 0 picks a free one. Default 0.
     pub port: u16,
+    /// Connection limits and the idle timeout of WebSocket sessions.
+    pub limits: Limits,
 }
 
 impl Default for ViewOptions {
@@ -84,19 +92,32 @@ impl Default for ViewOptions {
             prior: None,
             host: "127.0.0.1".into(),
             port: 0,
+            limits: Limits::default(),
         }
     }
 }
 
 /// Why the viewer could not start.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum ViewError {
     /// The page was not built into this binary (no Node.js or npm at build time, or the bundling
     /// failed); the message says what is missing.
+    #[error("{0}")]
     PageMissing(String),
     /// The model or a clip could not be loaded.
+    #[error("{0}")]
     Load(LoadError),
-    /// The address could not be bound.
+    /// The host cannot be listened on: it does not resolve, or it is not an address of this
+    /// machine.
+    #[error("host '{host}' {reason}")]
+    Host {
+        /// The host asked for.
+        host: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The address could not be bound (for example the port is taken).
+    #[error("cannot listen on {addr}: {source}")]
     Bind {
         /// `host:port` asked for.
         addr: String,
@@ -104,21 +125,9 @@ pub enum ViewError {
         source: std::io::Error,
     },
     /// Serving failed.
+    #[error("{0}")]
     Io(std::io::Error),
 }
-
-impl std::fmt::Display for ViewError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            ViewError::PageMissing(why) => f.write_str(why),
-            ViewError::Load(e) => write!(f, "{e}"),
-            ViewError::Bind { addr, source } => write!(f, "cannot listen on {addr}: {source}"),
-            ViewError::Io(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for ViewError {}
 
 /// `Ok` when this binary has the page, else what is missing (for example "Node.js and npm are
 /// needed to build the viewer's page; install them and rebuild").
@@ -126,10 +135,49 @@ pub fn page_available() -> Result<(), String> {
     assets::page_status().map_err(str::to_string)
 }
 
+/// The addresses `host:port` names; an error when the name does not resolve.
+pub fn resolve(host: &str, port: u16) -> Result<Vec<SocketAddr>, ViewError> {
+    let bad = |reason: String| ViewError::Host {
+        host: host.to_string(),
+        reason,
+    };
+    let addrs: Vec<SocketAddr> = (host, port)
+        .to_socket_addrs()
+        .map_err(|e| bad(format!("does not resolve to an address: {e}")))?
+        .collect();
+    if addrs.is_empty() {
+        return Err(bad("does not resolve to an address".into()));
+    }
+    Ok(addrs)
+}
+
+/// What [`serve`] prints to standard error when it listens on `addr`: `None` on a loopback
+/// address, else a warning that the page is reachable from the network and that the Host check
+/// is off.
+pub fn network_warning(addr: SocketAddr) -> Option<String> {
+    if addr.ip().is_loopback() {
+        return None;
+    }
+    Some(format!(
+        "sinew view: warning: listening on {addr}, not on a loopback address: the page is \
+         reachable from the network.\n\
+         \x20 Anyone who can reach this machine on port {port} can open the page and run solves \
+         (there is no password).\n\
+         \x20 The Host check is off: requests for any host name are answered (on loopback only \
+         localhost and loopback addresses are, against DNS rebinding).\n\
+         \x20 WebSockets from pages whose Origin differs from the Host they asked for are still \
+         refused, but a site whose name is pointed at this address passes that check.\n\
+         \x20 Only the page's own files and the model and clips given at start are served.\n\
+         \x20 Use --host 127.0.0.1 (the default) to keep it on this machine.",
+        port = addr.port()
+    ))
+}
+
 /// Loads the model and clips, binds the address, prints the page's URL
 /// (`http://127.0.0.1:PORT/`) on its own line to standard output, and serves until the process
-/// ends.
+/// ends. On a non-loopback address it first prints [`network_warning`] to standard error.
 pub fn serve(opts: &ViewOptions) -> Result<(), ViewError> {
+    let addrs = resolve(&opts.host, opts.port)?;
     page_available().map_err(ViewError::PageMissing)?;
     let scene = Scene::load(
         opts.model.as_deref(),
@@ -144,10 +192,22 @@ pub fn serve(opts: &ViewOptions) -> Result<(), ViewError> {
     let label = scene.label().to_string();
     let joints = scene.model().joints().len();
     let clips = scene.clip_count();
-    let server = Server::bind(scene, &opts.host, opts.port).map_err(|source| ViewError::Bind {
-        addr: format!("{}:{}", opts.host, opts.port),
-        source,
-    })?;
+    let server = Server::bind_addrs(scene, &addrs)
+        .map_err(|source| match source.kind() {
+            std::io::ErrorKind::AddrNotAvailable => ViewError::Host {
+                host: opts.host.clone(),
+                reason: format!("is not an address of this machine: {source}"),
+            },
+            _ => ViewError::Bind {
+                addr: format!("{}:{}", opts.host, opts.port),
+                source,
+            },
+        })?
+        .with_limits(opts.limits);
+    let local = server.local_addr().map_err(ViewError::Io)?;
+    if let Some(warning) = network_warning(local) {
+        eprintln!("{warning}");
+    }
     let url = server.url().map_err(ViewError::Io)?;
     let mut out = std::io::stdout().lock();
     writeln!(out, "{url}").map_err(ViewError::Io)?;

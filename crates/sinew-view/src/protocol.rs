@@ -17,6 +17,14 @@
 //! | `reset` | | `pose` (the start pose) |
 //! | `clip_frame` | `frame` | `clip_frame` (every clip's pose at that frame, with foot contacts) |
 //! | `use_clip_frame` | `frame` | `pose` (the main clip's frame as the pose to solve from) |
+//! | `heartbeat` | | none: it only keeps the connection open |
+//!
+//! # Idle connections
+//!
+//! The server closes a connection that sends no message for 30 s (close code
+//! [`IDLE_CLOSE_CODE`](crate::IDLE_CLOSE_CODE); the library's [`Limits`](crate::Limits) set the
+//! time). The page sends a `heartbeat` every 10 s while it is open. A `heartbeat` does not
+//! interrupt coalescing: it does not run a pending solve early.
 //!
 //! # Replies (server to page)
 //!
@@ -63,13 +71,15 @@ pub enum Request {
     ClipFrame(FrameRequest),
     /// Takes a frame of the main clip as the pose to solve from.
     UseClipFrame(FrameRequest),
+    /// Keeps the connection from being closed as idle; not answered.
+    Heartbeat(Plain),
 }
 
 impl Request {
     /// The request's `seq`, if any.
     pub fn seq(&self) -> Option<u64> {
         match self {
-            Request::Load(p) | Request::Reset(p) => p.seq,
+            Request::Load(p) | Request::Reset(p) | Request::Heartbeat(p) => p.seq,
             Request::Solve(s) => s.seq,
             Request::SetJoint(s) => s.seq,
             Request::ClipFrame(f) | Request::UseClipFrame(f) => f.seq,

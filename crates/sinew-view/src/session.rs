@@ -94,6 +94,8 @@ impl Session {
         self.stats.messages += 1;
         match item {
             Err((seq, refusal)) => self.refuse(batch, seq, refusal),
+            // Only keeps the connection open (the server counts it as activity).
+            Ok(Request::Heartbeat(_)) => {}
             Ok(Request::Solve(s)) => {
                 if batch.pending_solve.replace(s).is_some() {
                     self.stats.coalesced += 1;
@@ -220,6 +222,7 @@ impl Session {
                 self.q.clone_from(&clip.frames[i]);
                 Ok(vec![self.pose_reply(f.seq)])
             }
+            Request::Heartbeat(_) => Ok(Vec::new()),
             Request::Solve(s) => Ok(vec![self.solve(&s)?]),
             Request::SetJoint(s) => {
                 self.set_joint(&s)?;
@@ -498,5 +501,46 @@ fn frame_index(frame: u64, len: usize) -> Result<usize, Refusal> {
             "frame {frame} is out of range: the clip has {len} frames (0..={})",
             len.saturating_sub(1)
         ))),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::protocol::parse_request;
+
+    #[test]
+    fn a_heartbeat_is_not_answered_and_does_not_run_a_pending_solve_early() {
+        let scene = Arc::new(Scene::load(None, None, None).expect("the built-in humanoid"));
+        let mut session = Session::new(scene);
+        let solve = |x: f64| {
+            parse_request(
+                &serde_json::json!({"type": "solve", "seq": 1, "method": "dls",
+                    "targets": [{"frame": "lWrist", "position": [x, 1.2, 0.2]}]})
+                .to_string(),
+            )
+        };
+        let mut batch = Batch::default();
+        session.push(&mut batch, solve(0.3));
+        session.push(&mut batch, parse_request(r#"{"type":"heartbeat","seq":2}"#));
+        session.push(&mut batch, solve(0.35));
+        let replies = session.finish(batch);
+        // One solve, for the later target; the heartbeat is counted but not answered.
+        assert_eq!(replies.len(), 1);
+        let Reply::Solved { stats, targets, .. } = &replies[0] else {
+            panic!("{:?}", replies[0]);
+        };
+        assert_eq!((stats.messages, stats.solves, stats.coalesced), (3, 1, 1));
+        // Its error is the distance from where the wrist ended to the later target.
+        let p = targets[0].position;
+        let d = ((p[0] - 0.35).powi(2) + (p[1] - 1.2).powi(2) + (p[2] - 0.2).powi(2)).sqrt();
+        assert!(
+            (d - targets[0].position_error).abs() < 1e-9,
+            "{d} vs {targets:?}"
+        );
+        // A heartbeat alone gets no reply.
+        let mut batch = Batch::default();
+        session.push(&mut batch, parse_request(r#"{"type":"heartbeat"}"#));
+        assert!(session.finish(batch).is_empty());
     }
 }

@@ -2,7 +2,7 @@
 
 use crate::{CliError, CmdResult, Outcome};
 use sinew_view::{ViewError, ViewOptions};
-use std::io::Write;
+use std::io::{ErrorKind, Write};
 use std::path::PathBuf;
 
 /// Open the interactive viewer: a local web page that solves in sinew as you drag targets.
@@ -25,7 +25,8 @@ pub struct Args {
     /// Port to listen on; 0 picks a free one (the URL is printed).
     #[arg(long, default_value_t = 8088)]
     pub port: u16,
-    /// Host to listen on. Only 127.0.0.1 (this machine) unless given.
+    /// Host to listen on. Only 127.0.0.1 (this machine) unless given; on any other address the
+    /// page is reachable from the network and a warning says so.
     #[arg(long, default_value = "127.0.0.1")]
     pub host: String,
 }
@@ -39,11 +40,18 @@ pub fn run(args: Args, _out: &mut dyn Write) -> CmdResult {
         prior: args.prior,
         host: args.host,
         port: args.port,
+        ..ViewOptions::default()
     };
     match sinew_view::serve(&opts) {
         Ok(()) => Ok(Outcome::Done),
         Err(ViewError::PageMissing(why)) => Err(CliError::input(why)),
         Err(ViewError::Load(e)) => Err(CliError::input(e.to_string())),
+        Err(e @ ViewError::Host { .. }) => Err(CliError::input(format!("--host: {e}"))),
+        Err(ViewError::Bind { addr, source }) if source.kind() == ErrorKind::AddrInUse => {
+            Err(CliError::other(format!(
+                "cannot listen on {addr}: {source} (--port 0 picks a free port)"
+            )))
+        }
         Err(e) => Err(CliError::other(e.to_string())),
     }
 }

@@ -103,13 +103,45 @@ function setConnection(text, cls) {
   el.className = `status ${cls || ''}`;
 }
 
+// The server closes a connection that sends nothing for 30 s (close code 4408); a heartbeat
+// every 10 s keeps this one open while the page is idle.
+const HEARTBEAT_MS = 10000;
+const IDLE_CLOSE_CODE = 4408;
+
+// The ticks come from a worker when one can be started: browsers throttle a hidden tab's own
+// timers (down to one a minute), not a worker's.
+function startHeartbeat() {
+  const beat = () => send({ type: 'heartbeat' });
+  try {
+    const code = `setInterval(() => postMessage(0), ${HEARTBEAT_MS});`;
+    const url = URL.createObjectURL(new Blob([code], { type: 'text/javascript' }));
+    const worker = new Worker(url);
+    URL.revokeObjectURL(url);
+    worker.onmessage = beat;
+    return () => worker.terminate();
+  } catch {
+    const timer = setInterval(beat, HEARTBEAT_MS);
+    return () => clearInterval(timer);
+  }
+}
+
 function connect() {
   ws = new WebSocket(wsUrl);
+  let stopHeartbeat = null;
   ws.addEventListener('open', () => {
     setConnection('connected', 'ok');
+    stopHeartbeat = startHeartbeat();
     send({ type: 'load', seq: ++state.seq });
   });
-  ws.addEventListener('close', () => setConnection('disconnected from the server (reload the page when it runs again)', 'bad'));
+  ws.addEventListener('close', (ev) => {
+    if (stopHeartbeat) stopHeartbeat();
+    setConnection(
+      ev.code === IDLE_CLOSE_CODE
+        ? 'disconnected: the server closed this idle connection (reload the page)'
+        : 'disconnected from the server (reload the page when it runs again)',
+      'bad',
+    );
+  });
   ws.addEventListener('message', (ev) => {
     let msg;
     try {

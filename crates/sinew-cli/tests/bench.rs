@@ -162,3 +162,75 @@ fn the_prior_section_reports_the_prior_solver_and_its_baselines() {
         assert!(r["median_us"].as_f64().unwrap() > 0.0);
     }
 }
+
+#[test]
+fn hostile_budgets_and_target_counts_are_refused_with_the_range() {
+    let targets = repo().join("data/bench/panda.csv");
+    let t = targets.to_str().unwrap();
+    for budget in ["1e9", "1000.5", "0", "-1", "nan", "inf", "fast"] {
+        let flag = format!("--budget-ms={budget}");
+        let o = sinew(&[
+            "bench",
+            "arm",
+            "panda",
+            "--base",
+            "panda_link0",
+            "--tip",
+            "panda_link8",
+            "--targets",
+            t,
+            &flag,
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{budget}: {err}");
+        assert!(err.starts_with("sinew: error: "), "{err}");
+        assert!(err.contains("--budget-ms"), "{budget}: {err}");
+        if budget.parse::<f64>().is_ok() {
+            assert!(err.contains("at most 1000 ms"), "{budget}: {err}");
+        }
+        assert!(o.stdout.is_empty());
+    }
+    for n in ["0", "100001"] {
+        let o = sinew(&["bench", "--targets", n]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{n}: {err}");
+        assert!(
+            err.contains("--targets") && err.contains("1..=100000"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn the_largest_budget_runs_a_small_target_file() {
+    // The first three targets of the shared Panda set, in a file of the test's own.
+    let text = std::fs::read_to_string(repo().join("data/bench/panda.csv")).unwrap();
+    let small: Vec<&str> = text.lines().take(4).collect();
+    let dir = std::env::temp_dir().join(format!("sinew-bench-budget-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("three.csv");
+    std::fs::write(&file, small.join("\n") + "\n").unwrap();
+    let o = sinew(&[
+        "bench",
+        "arm",
+        "panda",
+        "--base",
+        "panda_link0",
+        "--tip",
+        "panda_link8",
+        "--targets",
+        file.to_str().unwrap(),
+        "--budget-ms",
+        "1000",
+        "--json",
+    ]);
+    let v = json_of(&o);
+    assert_eq!(v["n"], 3, "{v}");
+    // Nothing but the JSON: no progress bar in --json mode.
+    assert!(
+        o.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

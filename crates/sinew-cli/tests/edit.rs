@@ -178,6 +178,22 @@ fn a_folder_of_clips_is_edited_in_parallel_into_a_folder() {
         assert_eq!(v["threads"].as_u64().unwrap().to_string(), threads);
         assert_eq!(v["frames"], 182 + 45 + 299);
     }
+    // More threads than clips: one per clip, at most (each clip is edited on one thread).
+    let o = sinew(&[
+        "edit",
+        src.to_str().unwrap(),
+        "-o",
+        dst.to_str().unwrap(),
+        "--lock-feet",
+        "--threads",
+        "1024",
+        "--force",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(v["clips"].as_array().unwrap().len(), 3);
+    assert_eq!(v["threads"], 3);
     let mut names: Vec<String> = std::fs::read_dir(&dst)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -251,7 +267,11 @@ fn bad_input_is_refused_with_clear_errors() {
         ),
         (
             vec!["edit", &w, "-o", o_, "--lock-feet", "--threads", "0"],
-            vec!["at least 1"],
+            vec!["--threads", "1..=1024"],
+        ),
+        (
+            vec!["edit", &w, "-o", o_, "--lock-feet", "--threads", "100000"],
+            vec!["--threads", "100000", "1..=1024"],
         ),
     ];
     for (args, needles) in cases {

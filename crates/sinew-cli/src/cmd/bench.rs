@@ -33,8 +33,12 @@ use std::time::{Duration, Instant};
 pub struct Args {
     #[command(subcommand)]
     what: Option<What>,
-    /// Targets per row of the table (arm rows use up to 1000 from the shared sets).
-    #[arg(long, default_value_t = 200)]
+    /// Targets per row of the table, 1 to 100000 (arm rows use up to 1000 from the shared sets).
+    #[arg(
+        long,
+        default_value_t = 200,
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_TABLE_TARGETS)
+    )]
     targets: usize,
     /// Print one JSON object instead of the table.
     #[arg(long)]
@@ -92,8 +96,9 @@ struct ArmArgs {
     /// Start configuration.
     #[arg(long, value_enum, default_value_t = Start::Mid)]
     start: Start,
-    /// Time budget per target [ms].
-    #[arg(long, default_value_t = 5.0)]
+    /// Time budget per target [ms], more than 0 and at most 1000: the run takes at most about
+    /// targets x budget.
+    #[arg(long, default_value_t = 5.0, value_parser = parse_budget_ms)]
     budget_ms: f64,
     /// Write one row per target: index,status,time_us,q0,...
     #[arg(long)]
@@ -104,6 +109,26 @@ struct ArmArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+}
+
+/// Most targets per row of the table.
+const MAX_TABLE_TARGETS: u64 = 100_000;
+/// Largest `bench arm --budget-ms`.
+const MAX_BUDGET_MS: f64 = 1000.0;
+
+/// `--budget-ms`: a number of milliseconds in (0, 1000].
+fn parse_budget_ms(s: &str) -> Result<f64, String> {
+    let ms: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a number of milliseconds, got '{s}'"))?;
+    if ms.is_finite() && ms > 0.0 && ms <= MAX_BUDGET_MS {
+        Ok(ms)
+    } else {
+        Err(format!(
+            "the budget per target must be more than 0 and at most {MAX_BUDGET_MS} ms, got {s}"
+        ))
+    }
 }
 
 const PANDA: &str = include_str!("../../../../data/urdf/franka_panda.urdf");
@@ -236,13 +261,16 @@ impl Row {
     }
 }
 
+/// A progress bar on standard error, drawn only when that is a terminal, and never in `--json`
+/// mode; the time shown goes on while a slow target runs.
 fn progress(total: u64, json: bool) -> ProgressBar {
     if json {
         return ProgressBar::hidden();
     }
     let bar = ProgressBar::new(total);
+    bar.enable_steady_tick(Duration::from_millis(500));
     bar.set_style(
-        ProgressStyle::with_template("{prefix:>24} [{bar:30}] {pos}/{len} {elapsed}")
+        ProgressStyle::with_template("{prefix:>24} [{bar:30}] {pos}/{len} {elapsed} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar())
             .progress_chars("=> "),
     );
@@ -376,12 +404,6 @@ fn run_arm_generic(
 }
 
 fn run_arm_cmd(a: ArmArgs, out: &mut dyn Write) -> CmdResult {
-    if !(a.budget_ms.is_finite() && a.budget_ms > 0.0) {
-        return Err(CliError::input(format!(
-            "--budget-ms must be a positive number, got {}",
-            a.budget_ms
-        )));
-    }
     if let Some(p) = &a.out
         && p.exists()
         && !a.force
@@ -410,6 +432,13 @@ fn run_arm_cmd(a: ArmArgs, out: &mut dyn Write) -> CmdResult {
     let budget = Duration::from_secs_f64(a.budget_ms * 1e-3);
     let bar = progress(targets.len() as u64, a.json);
     bar.set_prefix("arm");
+    // Each solve stops at its budget (checked every iteration), so this bounds the run.
+    bar.set_message(format!(
+        "at most about {:.0} s ({} targets x {} ms)",
+        (targets.len() as f64 * a.budget_ms * 1e-3).ceil(),
+        targets.len(),
+        a.budget_ms
+    ));
     let (row, sols) = run_arm(&model, &chain, &targets, a.start, budget, &a.urdf, &bar)?;
     bar.finish_and_clear();
     if let Some(p) = &a.out {
@@ -633,7 +662,7 @@ fn humanoid_problems(
 }
 
 fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
-    let n = args.targets.max(1);
+    let n = args.targets;
     // Everything, or one section.
     let all = args.only.is_none();
     let want = |s: Section| args.only.is_none_or(|o| o == s);

@@ -86,8 +86,13 @@ pub struct Args {
         requires = "prior"
     )]
     pub prior_weight: Real,
-    /// Number of threads for a folder of clips (default: one per core).
-    #[arg(long, value_name = "N")]
+    /// Number of threads for a folder of clips, 1 to 1024 (default: one per core); never more
+    /// than there are clips, as each clip is edited on one thread.
+    #[arg(
+        long,
+        value_name = "N",
+        value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=MAX_THREADS)
+    )]
     pub threads: Option<usize>,
     /// Overwrite existing output files, including the input itself.
     #[arg(long)]
@@ -98,6 +103,18 @@ pub struct Args {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// Most threads `--threads` takes.
+pub const MAX_THREADS: u64 = 1024;
+
+/// The threads an edit runs on: as asked (default one per core), but at least one and never
+/// more than the clips, since each clip is edited on one thread.
+fn thread_count(requested: Option<usize>, clips: usize) -> usize {
+    requested
+        .unwrap_or_else(rayon::current_num_threads)
+        .min(clips)
+        .max(1)
 }
 
 /// One clip to edit.
@@ -524,10 +541,7 @@ pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
         })?),
         None => None,
     };
-    let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
-    if threads == 0 {
-        return Err(CliError::input("--threads must be at least 1"));
-    }
+    let threads = thread_count(args.threads, jobs.len());
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -76,7 +76,7 @@ fn next_text(ws: &mut Ws, close: &mut Option<CloseCode>) -> Option<Value> {
 /// Reads until the server closes; returns the close code it sent.
 fn wait_closed(ws: &mut Ws) -> Option<CloseCode> {
     let mut close = None;
-    while let Some(v) = next_text(ws, &mut close) {
+    if let Some(v) = next_text(ws, &mut close) {
         panic!("a message on an idle connection: {v}");
     }
     close

@@ -16,6 +16,8 @@ const state = {
   last: null, // the last `solved` reply
   lastClip: null, // the last `clip_frame` reply
   errors: [], // `error` replies
+  heartbeats: 0, // heartbeats sent
+  heartbeatFrom: null, // 'worker' or 'timer': what ticks the heartbeat
   replies: 0,
   sent: 0,
   seq: 0,
@@ -111,16 +113,20 @@ const IDLE_CLOSE_CODE = 4408;
 // The ticks come from a worker when one can be started: browsers throttle a hidden tab's own
 // timers (down to one a minute), not a worker's.
 function startHeartbeat() {
-  const beat = () => send({ type: 'heartbeat' });
+  const beat = () => {
+    if (send({ type: 'heartbeat' })) state.heartbeats++;
+  };
   try {
     const code = `setInterval(() => postMessage(0), ${HEARTBEAT_MS});`;
     const url = URL.createObjectURL(new Blob([code], { type: 'text/javascript' }));
     const worker = new Worker(url);
     URL.revokeObjectURL(url);
     worker.onmessage = beat;
+    state.heartbeatFrom = 'worker';
     return () => worker.terminate();
   } catch {
     const timer = setInterval(beat, HEARTBEAT_MS);
+    state.heartbeatFrom = 'timer';
     return () => clearInterval(timer);
   }
 }

@@ -5,7 +5,8 @@
 // Opens the page served by `sinew view humanoid`, clicks a joint, adds a target on it, drags
 // the target's gizmo with synthetic mouse events, checks that the server's solve moved the
 // effector onto the target, switches the method and checks that it still converges, checks
-// that the page logged no console errors, and saves a screenshot. Exits non-zero on failure.
+// that the page logged no console errors, checks that it sends heartbeats, and saves a
+// screenshot. Exits non-zero on failure.
 import { chromium } from 'playwright-core';
 import { mkdtempSync, rmSync } from 'node:fs';
 import { tmpdir } from 'node:os';
@@ -143,6 +144,15 @@ async function main() {
   const colour = await page.evaluate(() => window.__sinew.targetColor(0));
   if (colour !== 0xff4a3d) fail(`an unreachable target is drawn in #${colour.toString(16)}, not red`);
   console.log(`out of reach: ${last.status}, ${last.position_error.toFixed(3)} short, drawn red`);
+
+  // The page keeps its connection open with heartbeats (one every 10 s, ticked by a worker).
+  await page.waitForFunction(() => window.__sinew.state.heartbeats > 0, null, { timeout: 25000 })
+    .catch(() => fail('the page sent no heartbeat in 25 s'));
+  const from = await page.evaluate(() => window.__sinew.state.heartbeatFrom);
+  if (from !== 'worker') fail(`the heartbeat is ticked by a ${from}, not a worker`);
+  const connection = await page.$eval('#connection', (e) => e.textContent);
+  if (connection !== 'connected') fail(`after a heartbeat the page says '${connection}'`);
+  console.log(`heartbeat: sent from a ${from}, still ${connection}`);
 
   if (consoleErrors.length) fail(`console errors:\n  ${consoleErrors.join('\n  ')}`);
   const serverErrors = await page.evaluate(() => window.__sinew.state.errors);

@@ -16,6 +16,8 @@ const state = {
   last: null, // the last `solved` reply
   lastClip: null, // the last `clip_frame` reply
   errors: [], // `error` replies
+  heartbeats: 0, // heartbeats sent
+  heartbeatFrom: null, // 'worker' or 'timer': what ticks the heartbeat
   replies: 0,
   sent: 0,
   seq: 0,
@@ -103,13 +105,49 @@ function setConnection(text, cls) {
   el.className = `status ${cls || ''}`;
 }
 
+// The server closes a connection that sends nothing for 30 s (close code 4408); a heartbeat
+// every 10 s keeps this one open while the page is idle.
+const HEARTBEAT_MS = 10000;
+const IDLE_CLOSE_CODE = 4408;
+
+// The ticks come from a worker when one can be started: browsers throttle a hidden tab's own
+// timers (down to one a minute), not a worker's.
+function startHeartbeat() {
+  const beat = () => {
+    if (send({ type: 'heartbeat' })) state.heartbeats++;
+  };
+  try {
+    const code = `setInterval(() => postMessage(0), ${HEARTBEAT_MS});`;
+    const url = URL.createObjectURL(new Blob([code], { type: 'text/javascript' }));
+    const worker = new Worker(url);
+    URL.revokeObjectURL(url);
+    worker.onmessage = beat;
+    state.heartbeatFrom = 'worker';
+    return () => worker.terminate();
+  } catch {
+    const timer = setInterval(beat, HEARTBEAT_MS);
+    state.heartbeatFrom = 'timer';
+    return () => clearInterval(timer);
+  }
+}
+
 function connect() {
   ws = new WebSocket(wsUrl);
+  let stopHeartbeat = null;
   ws.addEventListener('open', () => {
     setConnection('connected', 'ok');
+    stopHeartbeat = startHeartbeat();
     send({ type: 'load', seq: ++state.seq });
   });
-  ws.addEventListener('close', () => setConnection('disconnected from the server (reload the page when it runs again)', 'bad'));
+  ws.addEventListener('close', (ev) => {
+    if (stopHeartbeat) stopHeartbeat();
+    setConnection(
+      ev.code === IDLE_CLOSE_CODE
+        ? 'disconnected: the server closed this idle connection (reload the page)'
+        : 'disconnected from the server (reload the page when it runs again)',
+      'bad',
+    );
+  });
   ws.addEventListener('message', (ev) => {
     let msg;
     try {

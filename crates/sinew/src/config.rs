@@ -32,6 +32,65 @@ pub enum ConfigError {
         /// Its norm.
         norm: Real,
     },
+    /// A joint value given by a name that no moving joint of the model has.
+    #[error("no moving joint named '{name}'{}", near_list(.near))]
+    UnknownJoint {
+        /// The name given.
+        name: String,
+        /// The closest names of moving joints.
+        near: Vec<String>,
+    },
+    /// A joint given a number of values other than its kind takes.
+    #[error("joint '{joint}' takes {expected} ({layout}), got {found}")]
+    Arity {
+        /// Joint.
+        joint: String,
+        /// Values it takes.
+        expected: usize,
+        /// Values given.
+        found: usize,
+        /// What the values are.
+        layout: &'static str,
+    },
+    /// A joint value that is NaN or infinite.
+    #[error("joint '{joint}': value {index} is not a finite number")]
+    NotFiniteValue {
+        /// Joint.
+        joint: String,
+        /// Index among the joint's values (from 0).
+        index: usize,
+    },
+    /// A flat list of joint values of the wrong length.
+    #[error(
+        "expected {expected} numbers, one block per moving joint in model order ({order}), got {found}"
+    )]
+    ListLength {
+        /// Numbers expected (nq).
+        expected: usize,
+        /// Numbers given.
+        found: usize,
+        /// The joints in order, each with its count.
+        order: String,
+    },
+}
+
+fn near_list(near: &[String]) -> String {
+    if near.is_empty() {
+        String::new()
+    } else {
+        format!("; did you mean: {}?", near.join(", "))
+    }
+}
+
+/// What the values of a joint kind are, in [`Model::joint_values`] order.
+pub fn joint_value_layout(kind: &JointKind) -> &'static str {
+    match kind {
+        JointKind::Fixed => "no values: a fixed joint",
+        JointKind::Revolute { .. } => "one angle [rad]",
+        JointKind::Prismatic { .. } => "one displacement [model units]",
+        JointKind::Spherical => "a rotation w, x, y, z",
+        JointKind::Free => "a translation x, y, z, then a rotation w, x, y, z",
+    }
 }
 
 pub(crate) fn quat_at(q: &[Real], i: usize) -> Quat {
@@ -163,6 +222,109 @@ impl Model {
         }
     }
 
+    /// The values of every moving joint of `q` by name, in model order: one number for a
+    /// revolute or prismatic joint, `[w, x, y, z]` for a ball joint, `[x, y, z, w, x, y, z]` for a
+    /// free joint (translation, then rotation). Fixed joints are left out.
+    pub fn joint_values(&self, q: &[Real]) -> Vec<(String, Vec<Real>)> {
+        self.joints
+            .iter()
+            .filter(|j| j.kind.nq() > 0)
+            .map(|j| (j.name.clone(), joint_values_of(j, q)))
+            .collect()
+    }
+
+    /// The configuration with the given joints set from their values (the layout of
+    /// [`Model::joint_values`]); the joints not listed keep their value in `q`. Unknown names,
+    /// a wrong number of values, NaN or infinity, and rotations far from unit length (off by more
+    /// than 1e-3; nearer ones are renormalised) are errors naming the joint. Limits are not
+    /// applied (see [`Model::clamp_joints_reporting`]).
+    pub fn set_joint_values(
+        &self,
+        q: &mut [Real],
+        values: &[(String, Vec<Real>)],
+    ) -> Result<(), ConfigError> {
+        for (name, v) in values {
+            let Some(j) = self
+                .joints
+                .iter()
+                .find(|j| j.name == *name && j.kind.nq() > 0)
+            else {
+                return Err(ConfigError::UnknownJoint {
+                    name: name.clone(),
+                    near: self.near_moving_joints(name, 5),
+                });
+            };
+            set_joint_values_of(j, q, v)?;
+        }
+        Ok(())
+    }
+
+    /// A configuration from a flat list: the [`Model::joint_values`] of every moving joint, in
+    /// model order, one after the other (so `nq` numbers). A wrong length is an error listing the
+    /// joints and their counts.
+    pub fn config_from_list(&self, list: &[Real]) -> Result<Vec<Real>, ConfigError> {
+        let moving: Vec<&crate::model::Joint> =
+            self.joints.iter().filter(|j| j.kind.nq() > 0).collect();
+        if list.len() != self.nq {
+            let mut order: Vec<String> = moving
+                .iter()
+                .take(12)
+                .map(|j| match j.kind.nq() {
+                    1 => j.name.clone(),
+                    n => format!("{} x{n}", j.name),
+                })
+                .collect();
+            if moving.len() > 12 {
+                order.push(format!("... {} more; see `sinew info`", moving.len() - 12));
+            }
+            return Err(ConfigError::ListLength {
+                expected: self.nq,
+                found: list.len(),
+                order: order.join(", "),
+            });
+        }
+        let mut q = self.neutral();
+        let mut at = 0;
+        for j in moving {
+            let n = j.kind.nq();
+            set_joint_values_of(j, &mut q, &list[at..at + n])?;
+            at += n;
+        }
+        Ok(q)
+    }
+
+    /// Clamps `q` to the joint limits and returns the names of the joints that moved.
+    pub fn clamp_joints_reporting(&self, q: &mut [Real]) -> Vec<String> {
+        let mut moved = Vec::new();
+        for j in &self.joints {
+            let before: Vec<Real> = q[j.q_index..j.q_index + j.kind.nq()].to_vec();
+            self.clamp_joint(j, q);
+            if before
+                .iter()
+                .zip(&q[j.q_index..j.q_index + j.kind.nq()])
+                .any(|(a, b)| (a - b).abs() > 1e-12)
+            {
+                moved.push(j.name.clone());
+            }
+        }
+        moved
+    }
+
+    fn near_moving_joints(&self, name: &str, n: usize) -> Vec<String> {
+        let mut names: Vec<(usize, &str)> = self
+            .joints
+            .iter()
+            .filter(|j| j.kind.nq() > 0)
+            .map(|j| (crate::model::edit_distance(name, &j.name), j.name.as_str()))
+            .collect();
+        names.sort();
+        names
+            .into_iter()
+            .take(n)
+            .map(|(_, s)| s.to_string())
+            .collect()
+    }
+
     /// Checks length, finiteness and unit quaternions (to 1e-6, then renormalises them).
     pub fn check_config(&self, q: &mut [Real]) -> Result<(), ConfigError> {
         if q.len() != self.nq {
@@ -270,4 +432,71 @@ impl Renorm for Quat {
     fn renormalize_fast_copy(self) -> Self {
         Quat::new_normalize(self.into_inner())
     }
+}
+
+fn joint_values_of(j: &crate::model::Joint, q: &[Real]) -> Vec<Real> {
+    let i = j.q_index;
+    match j.kind {
+        JointKind::Fixed => Vec::new(),
+        JointKind::Revolute { .. } | JointKind::Prismatic { .. } => vec![q[i]],
+        JointKind::Spherical => vec![q[i + 3], q[i], q[i + 1], q[i + 2]],
+        JointKind::Free => vec![
+            q[i],
+            q[i + 1],
+            q[i + 2],
+            q[i + 6],
+            q[i + 3],
+            q[i + 4],
+            q[i + 5],
+        ],
+    }
+}
+
+fn set_joint_values_of(
+    j: &crate::model::Joint,
+    q: &mut [Real],
+    v: &[Real],
+) -> Result<(), ConfigError> {
+    let n = j.kind.nq();
+    if v.len() != n {
+        return Err(ConfigError::Arity {
+            joint: j.name.clone(),
+            expected: n,
+            found: v.len(),
+            layout: joint_value_layout(&j.kind),
+        });
+    }
+    if let Some(index) = v.iter().position(|x| !x.is_finite()) {
+        return Err(ConfigError::NotFiniteValue {
+            joint: j.name.clone(),
+            index,
+        });
+    }
+    let unit = |w: &[Real]| -> Result<Quat, ConfigError> {
+        let norm = w.iter().map(|x| x * x).sum::<Real>().sqrt();
+        if (norm - 1.0).abs() > 1e-3 {
+            return Err(ConfigError::NotUnit {
+                joint: j.name.clone(),
+                norm,
+            });
+        }
+        Ok(Quat::new_normalize(na::Quaternion::new(
+            w[0], w[1], w[2], w[3],
+        )))
+    };
+    let i = j.q_index;
+    match j.kind {
+        JointKind::Fixed => {}
+        JointKind::Revolute { .. } | JointKind::Prismatic { .. } => q[i] = v[0],
+        JointKind::Spherical => {
+            let r = unit(v)?;
+            set_quat(q, i, &r);
+        }
+        JointKind::Free => {
+            let r = unit(&v[3..7])?;
+            q[i..i + 3].copy_from_slice(&v[..3]);
+            set_quat(q, i + 3, &r);
+        }
+    }
+    Ok(())
 }

@@ -49,8 +49,11 @@ pub struct Args {
     /// pose.
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
-    /// The starting pose: `rest` (every channel zero) or a clip frame number.
-    #[arg(long, value_name = "rest|FRAME", default_value = "rest", value_parser = parse_from)]
+    /// The starting pose: `rest` (every channel zero), a clip frame number, joint values
+    /// `q0,q1,...` (nq numbers in model order, as `sinew info` lists the joints) or a JSON file
+    /// of joint values (`{"joint_values": {...}}`, as `--out FILE.json` writes; joints not listed
+    /// start at rest). Values beyond a joint's limits are clamped, with a warning.
+    #[arg(long, value_name = "rest|FRAME|Q0,Q1,...|FILE.json", default_value = "rest", value_parser = parse_from)]
     pub from: StartPose,
     /// Position tolerance [file units; metres for the built-ins] (default 1e-4).
     #[arg(long, value_name = "METRES", value_parser = parse_tol)]
@@ -62,8 +65,9 @@ pub struct Args {
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,
-    /// Also write the solved pose as a one-frame BVH file in the input's channel layout.
-    #[arg(long, value_name = "FILE.bvh")]
+    /// Also write the solved pose: FILE.json gets the joint values (any model), any other name a
+    /// one-frame BVH file in the input's channel layout (BVH models only).
+    #[arg(long, value_name = "FILE.bvh|FILE.json")]
     pub out: Option<PathBuf>,
     /// Let --out overwrite an existing file.
     #[arg(long, requires = "out")]
@@ -170,12 +174,16 @@ pub struct OrientArg {
 }
 
 /// The `--from` argument.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum StartPose {
     /// Every channel zero.
     Rest,
     /// A clip frame.
     Frame(usize),
+    /// Joint values in model order (the layout of `joint_values`, concatenated).
+    Values(Vec<Real>),
+    /// A JSON file of joint values.
+    File(PathBuf),
 }
 
 /// Largest magnitude of a number in a vector argument: far beyond any model, and small enough
@@ -241,12 +249,149 @@ fn parse_orient(s: &str) -> Result<OrientArg, String> {
 }
 
 fn parse_from(s: &str) -> Result<StartPose, String> {
-    if s == "rest" {
+    let t = s.trim();
+    if t == "rest" {
         return Ok(StartPose::Rest);
     }
-    s.parse::<usize>()
-        .map(StartPose::Frame)
-        .map_err(|_| "expected 'rest' or a clip frame number (0, 1, ...)".to_string())
+    if let Ok(n) = t.parse::<usize>() {
+        return Ok(StartPose::Frame(n));
+    }
+    if t.to_ascii_lowercase().ends_with(".json") {
+        return Ok(StartPose::File(PathBuf::from(s)));
+    }
+    if t.contains(',') || t.parse::<Real>().is_ok() {
+        let mut values = Vec::new();
+        for (i, p) in t.split(',').map(str::trim).enumerate() {
+            let v: Real = p
+                .parse()
+                .map_err(|_| format!("joint value {} is '{p}', which is not a number", i + 1))?;
+            if !v.is_finite() || v.abs() > MAX_COORDINATE {
+                return Err(format!(
+                    "joint value {} is '{p}': NaN, infinity and magnitudes over {MAX_COORDINATE:e} are not allowed",
+                    i + 1
+                ));
+            }
+            values.push(v);
+        }
+        return Ok(StartPose::Values(values));
+    }
+    Err("expected 'rest', a clip frame number (0, 1, ...), joint values q0,q1,... or a FILE.json of joint values".to_string())
+}
+
+/// Largest `--from` JSON file read [bytes].
+const MAX_FROM_FILE: u64 = 64 << 20;
+
+/// The joint values of a `--from` JSON file: `{"joint_values": {...}}` (other keys ignored, so
+/// `solve --json` output and `--out FILE.json` files both serve) or the bare map, each joint
+/// name to a number or an array of numbers.
+pub fn read_joint_values_file(
+    path: &std::path::Path,
+) -> Result<Vec<(String, Vec<Real>)>, CliError> {
+    let shown = path.display();
+    let meta = std::fs::metadata(path)
+        .map_err(|e| CliError::input(format!("--from: cannot read '{shown}': {e}")))?;
+    if meta.len() > MAX_FROM_FILE {
+        return Err(CliError::input(format!(
+            "--from: '{shown}' is {} bytes, more than the {MAX_FROM_FILE} a joint values file may have",
+            meta.len()
+        )));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::input(format!("--from: cannot read '{shown}': {e}")))?;
+    let value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| CliError::input(format!("--from: '{shown}' is not valid JSON: {e}")))?;
+    let map = match &value {
+        serde_json::Value::Object(o) => match o.get("joint_values") {
+            Some(serde_json::Value::Object(m)) => m,
+            Some(_) => {
+                return Err(CliError::input(format!(
+                    "--from: '{shown}': \"joint_values\" must be an object of joint names to values"
+                )));
+            }
+            None => o,
+        },
+        _ => {
+            return Err(CliError::input(format!(
+                "--from: '{shown}' must hold a JSON object of joint values ({{\"joint_values\": {{\"joint\": [numbers], ...}}}})"
+            )));
+        }
+    };
+    let mut out = Vec::with_capacity(map.len());
+    for (name, v) in map {
+        let bad = || {
+            CliError::input(format!(
+                "--from: '{shown}': joint '{name}' must have a number or an array of numbers"
+            ))
+        };
+        let values = match v {
+            serde_json::Value::Number(n) => vec![n.as_f64().ok_or_else(bad)?],
+            serde_json::Value::Array(a) => a
+                .iter()
+                .map(|x| x.as_f64().ok_or_else(bad))
+                .collect::<Result<Vec<_>, _>>()?,
+            _ => return Err(bad()),
+        };
+        out.push((name.clone(), values));
+    }
+    Ok(out)
+}
+
+/// The starting configuration of `--from`, clamped into the joint limits (a warning on standard
+/// error names each joint that was moved).
+fn start_configuration(loaded: &Loaded, from: &StartPose) -> Result<Vec<Real>, CliError> {
+    let model = loaded.model();
+    let mut q = match from {
+        StartPose::Rest => return Ok(model.neutral()),
+        StartPose::Frame(n) => return loaded.clip_frame(*n),
+        StartPose::Values(v) => model
+            .config_from_list(v)
+            .map_err(|e| CliError::input(format!("--from: {e}")))?,
+        StartPose::File(path) => {
+            let values = read_joint_values_file(path)?;
+            let mut q = model.neutral();
+            model
+                .set_joint_values(&mut q, &values)
+                .map_err(|e| CliError::input(format!("--from '{}': {e}", path.display())))?;
+            q
+        }
+    };
+    let moved = model.clamp_joints_reporting(&mut q);
+    if !moved.is_empty() {
+        let _ = writeln!(
+            std::io::stderr(),
+            "sinew: warning: --from: clamped into the joint limits: {}",
+            moved.join(", ")
+        );
+    }
+    Ok(q)
+}
+
+/// Joint values by name, serialised as one JSON object in model order.
+#[derive(Debug)]
+pub struct JointValues(pub Vec<(String, Vec<Real>)>);
+
+impl Serialize for JointValues {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = ser.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+/// The file `solve --out FILE.json` writes.
+#[derive(Serialize, Debug)]
+struct JointValuesFile<'a> {
+    model: &'a str,
+    joint_values: &'a JointValues,
+}
+
+/// True when `--out` names a joint values file (`.json`, any case).
+fn is_json_out(path: &std::path::Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("json"))
 }
 
 fn parse_tol(s: &str) -> Result<Real, String> {
@@ -412,6 +557,8 @@ pub struct SolveJson {
     pub goals: Vec<GoalJson>,
     /// The solved pose, as in `fk --json`.
     pub joints: Vec<FramePose>,
+    /// The solved configuration by joint name (the form `--from FILE.json` reads).
+    pub joint_values: JointValues,
     /// With `--check-jacobian`: the largest difference among the three Jacobians at the start.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub jacobian_max_diff: Option<Real>,
@@ -526,9 +673,9 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let loaded = models::resolve(&args.model)?;
     let model = loaded.model();
     if let Some(path) = &args.out {
-        if loaded.bvh().is_none() {
+        if loaded.bvh().is_none() && !is_json_out(path) {
             return Err(CliError::input(format!(
-                "--out writes a BVH file, but '{}' is not a BVH model",
+                "--out writes a BVH file, but '{}' is not a BVH model (name a FILE.json for its joint values)",
                 loaded.label
             )));
         }
@@ -558,10 +705,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         .max_iters
         .map_or(method_for_iters.default_max_iterations(), |n| n as usize);
     let problem = Problem::new(model, base, goals, options).map_err(solve_error)?;
-    let mut q = match args.from {
-        StartPose::Rest => model.neutral(),
-        StartPose::Frame(n) => loaded.clip_frame(n)?,
-    };
+    let mut q = start_configuration(&loaded, &args.from)?;
     let jacobian_max_diff = args
         .check_jacobian
         .then(|| sinew::autodiff::max_jacobian_difference(model, &problem, &q));
@@ -581,9 +725,21 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     forward_kinematics(model, &q, &mut ws);
     let goals = goal_results(model, &ws, &args.goals, &args.orients);
     let joints = frame_poses_of(model, &ws);
+    let joint_values = JointValues(model.joint_values(&q));
 
-    if let (Some(path), Some(bvh)) = (&args.out, loaded.bvh()) {
-        write_bvh(bvh, &q, path, args.force)?;
+    if let Some(path) = &args.out {
+        if is_json_out(path) {
+            let file = JointValuesFile {
+                model: model.name(),
+                joint_values: &joint_values,
+            };
+            write_out(path, args.force, |w| {
+                serde_json::to_writer_pretty(&mut *w, &file).map_err(std::io::Error::from)?;
+                writeln!(w)
+            })?;
+        } else if let Some(bvh) = loaded.bvh() {
+            write_out(path, args.force, |mut w| bvh.write(&[q.to_vec()], &mut w))?;
+        }
     }
 
     let base_name = model.frame_info(base).name.clone();
@@ -599,6 +755,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 time_us,
                 goals,
                 joints,
+                joint_values,
                 jacobian_max_diff,
             },
         )?;
@@ -666,13 +823,11 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     Ok(Outcome::Done)
 }
 
-/// Writes `q` as a one-frame BVH file in the input's layout; without `force`, never replaces an
-/// existing file.
-fn write_bvh(
-    bvh: &sinew::io::bvh::Bvh,
-    q: &[Real],
+/// Writes the `--out` file with `write`; without `force`, never replaces an existing file.
+fn write_out(
     path: &std::path::Path,
     force: bool,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), CliError> {
     let mut opts = std::fs::OpenOptions::new();
     opts.write(true);
@@ -692,7 +847,7 @@ fn write_bvh(
         }
     })?;
     let mut w = std::io::BufWriter::new(file);
-    bvh.write(&[q.to_vec()], &mut w)
+    write(&mut w)
         .and_then(|_| w.flush())
         .map_err(|e| CliError::other(format!("--out: cannot write '{}': {e}", path.display())))
 }

@@ -60,6 +60,13 @@ pub fn is_finite3(v: &Vec3) -> bool {
 #[derive(Clone, Debug)]
 pub struct Rng(u64);
 
+impl Default for Rng {
+    /// The generator of seed 1.
+    fn default() -> Self {
+        Rng::new(1)
+    }
+}
+
 impl Rng {
     /// A generator from a seed; equal seeds give equal sequences.
     pub fn new(seed: u64) -> Self {

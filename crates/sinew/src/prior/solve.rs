@@ -144,7 +144,7 @@ impl Solver for PriorSolver {
         forward_kinematics(model, q, ws);
         let world_from_base = ws.frame_pose(model, problem.base());
         problem.place_anchor(model, q, ws, &world_from_base);
-        let unreachable = problem.any_unreachable(model, ws);
+        problem.start_errors(model, ws)?;
         let mut cost = goals(model, problem, ws, q, &s.col_of, &mut s.e, Some(&mut s.jac))
             + self.task.objective(q);
         s.best.reset(q, cost);
@@ -255,15 +255,7 @@ impl Solver for PriorSolver {
             }
         }
         Ok(finish(
-            model,
-            problem,
-            ws,
-            q,
-            &s.best,
-            unreachable,
-            stop,
-            iterations,
-            start,
+            model, problem, ws, q, &s.best, stop, iterations, start,
         ))
     }
 }

@@ -823,17 +823,7 @@ impl Solver for TwoBone {
         let limb = classify(model, problem, ws)?;
         let opts = &problem.options;
         let goal = problem.goals()[0].clone();
-        // Reach of the limb (for the status).
-        let unreachable = goal.target.position().is_some_and(|t| {
-            let a = ws.joint_pose(limb.upper).translation.vector;
-            let b = ws.joint_pose(limb.mid).translation.vector;
-            let c = ws.frame_position(model, goal.frame);
-            let (l1, l2) = ((b - a).norm(), (c - b).norm());
-            let d = (t - a).norm();
-            d > (l1 + l2) * (1.0 + 1e-9) + opts.position_tolerance
-                || d + opts.position_tolerance < (l1 - l2).abs() * (1.0 - 1e-9)
-        });
-        let (_, _, cost0) = problem.errors(model, ws);
+        let (_, _, cost0) = problem.start_errors(model, ws)?;
         self.best.reset(q, cost0);
         self.best.reserve_window(opts.stall_window);
         let clamped = self.analytic(model, problem, ws, q, &limb);
@@ -870,15 +860,7 @@ impl Solver for TwoBone {
             }
         }
         Ok(finish(
-            model,
-            problem,
-            ws,
-            q,
-            &self.best,
-            unreachable,
-            stop,
-            iterations,
-            start,
+            model, problem, ws, q, &self.best, stop, iterations, start,
         ))
     }
 }

@@ -545,6 +545,7 @@ impl Solver for ArmSolver {
             ik.options.time_budget = b;
         }
         forward_kinematics(model, q, ws);
+        problem.start_errors(model, ws)?;
         let world_from_base = ws.frame_pose(model, chain.base);
         let target = world_from_base.inverse() * world_target;
         let n = ik.dof();
@@ -559,20 +560,14 @@ impl Solver for ArmSolver {
             q[model.joint(c.joint).q_index] = out[k];
         }
         forward_kinematics(model, q, ws);
-        let (pe, oe, _) = problem.errors(model, ws);
-        let status = if problem.converged(pe, oe) {
-            Status::Converged
-        } else if problem.any_unreachable(model, ws) {
-            Status::Unreachable
-        } else {
-            r.status
-        };
+        let (status, pe, oe) = problem.classify(model, ws, r.status);
         Ok(SolveReport {
             status,
             iterations: r.iterations,
             position_error: pe,
             orientation_error: oe,
             time: r.time,
+            escapes: 0,
         })
     }
 }

@@ -22,7 +22,7 @@
 
 use super::analytic::{RotationFit, scale_rotation};
 use super::{
-    BestTracker, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish,
+    BestTracker, Escaper, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish,
     iteration_end,
 };
 use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
@@ -34,12 +34,27 @@ use std::time::Instant;
 
 /// The CCD solver. Reusable: after the first solve of a problem of a given size, solving
 /// allocates nothing.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub struct Ccd {
     /// Largest rotation of one joint in one step \[rad\] (`None`: no cap). A cap spreads the motion
     /// over the chain instead of letting the joints nearest the effector take it all.
     pub max_step: Option<Real>,
+    /// Escapes from a stall within one solve (default 4; see [`Escaper`]): the chains of the
+    /// goals not met are bent a little and joints pinned at a stop moved back into their range.
+    pub escapes: usize,
     best: BestTracker,
+    escaper: Escaper,
+}
+
+impl Default for Ccd {
+    fn default() -> Self {
+        Ccd {
+            max_step: None,
+            escapes: 4,
+            best: BestTracker::default(),
+            escaper: Escaper::default(),
+        }
+    }
 }
 
 impl Ccd {
@@ -252,10 +267,10 @@ impl Solver for Ccd {
         forward_kinematics(model, q, ws);
         let world_from_base = ws.frame_pose(model, problem.base());
         start_within_limits(model, problem, ws, q, &world_from_base);
-        let unreachable = problem.any_unreachable(model, ws);
-        let (pe, oe, cost) = problem.errors(model, ws);
+        let (pe, oe, cost) = problem.start_errors(model, ws)?;
         self.best.reset(q, cost);
         self.best.reserve_window(opts.stall_window);
+        self.escaper.begin(model, 1);
         let mut iterations = 0;
         let mut stop = Status::MaxIterations;
         if !problem.converged(pe, oe) {
@@ -271,22 +286,33 @@ impl Solver for Ccd {
                     ctx.end(model, ws, q);
                 }
                 let errors = problem.errors(model, ws);
-                if let Some(s) = iteration_end(&mut self.best, problem, q, errors, start) {
+                let mut end = iteration_end(&mut self.best, problem, q, errors, start);
+                if end.is_none()
+                    && !problem.converged(errors.0, errors.1)
+                    && self.escaper.pinned_and_slow(model, problem, q, &self.best)
+                {
+                    end = Some(Status::Stalled);
+                }
+                if end == Some(Status::Stalled)
+                    && self.escaper.count < self.escapes
+                    && !problem.any_unreachable(model, ws)
+                {
+                    self.escaper.escape(model, problem, ws, q, &self.best);
+                    if let Some(c) = chains.iter().find(|c| c.anchor.is_some()) {
+                        reanchor(model, q, ws, c, &world_from_base);
+                    }
+                    self.best.offer(q, problem.errors(model, ws).2);
+                    self.best.clear_history();
+                    continue;
+                }
+                if let Some(s) = end {
                     stop = s;
                     break;
                 }
             }
         }
-        Ok(finish(
-            model,
-            problem,
-            ws,
-            q,
-            &self.best,
-            unreachable,
-            stop,
-            iterations,
-            start,
-        ))
+        let mut report = finish(model, problem, ws, q, &self.best, stop, iterations, start);
+        report.escapes = self.escaper.count;
+        Ok(report)
     }
 }

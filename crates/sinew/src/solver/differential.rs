@@ -143,8 +143,14 @@ pub struct Differential {
     /// (default 0). A restart re-draws, within limits, only the joints of the goals that were not
     /// met, so limbs that already reached stay put; the best result over all attempts is kept.
     pub restarts: usize,
-    /// Seed of the restart generator.
+    /// Seed of the restart generator (and of the escapes' perturbations).
     pub restart_seed: u64,
+    /// Escapes from a stall within one solve (default 4): when the error stops falling (or the
+    /// step vanishes) short of the goals and no target is out of reach, the solve goes on from
+    /// the best pose with the chains of the goals not met bent by a small random turn (growing
+    /// with each escape) and every joint pinned at a stop moved back into its range; the
+    /// iterations count against the same `max_iterations`. 0 turns escapes off.
+    pub escapes: usize,
     s: Scratch,
 }
 
@@ -169,6 +175,7 @@ struct Scratch {
     null: Vec<Real>,
     tmp: Vec<Real>,
     locked: Vec<bool>,
+    escaper: super::Escaper,
     /// (first row, row count, priority) of each goal, then of each extra task.
     rows_of_level: Vec<(usize, usize, u8)>,
     best: BestTracker,
@@ -185,6 +192,7 @@ impl Differential {
             task_tolerance: 1e-3,
             restarts: 0,
             restart_seed: 1,
+            escapes: 4,
             s: Scratch::default(),
         }
     }
@@ -696,11 +704,11 @@ impl Differential {
         forward_kinematics(model, q, ws);
         let world_from_base: Iso3 = ws.frame_pose(model, problem.base());
         problem.place_anchor(model, q, ws, &world_from_base);
-        let unreachable = problem.any_unreachable(model, ws);
+        let (mut pe, mut oe, _) = problem.start_errors(model, ws)?;
         stack(model, problem, &self.tasks, ws, q, s);
         let mut cost = cost_of(&s.e, &s.rows_of_level);
         s.best.reset(q, cost);
-        let (mut pe, mut oe, _) = problem.errors(model, ws);
+        s.escaper.begin(model, self.restart_seed);
         let mut lambda = match self.rule {
             StepRule::LevenbergMarquardt { lambda0 } => lambda0,
             _ => 0.0,
@@ -735,6 +743,10 @@ impl Differential {
             };
             self.compute_step(model, q, m, n, damping, levels);
             let s = &mut self.s;
+            // No step at all while the goals are not met: the gradient vanishes (a straight chain
+            // pulled along itself, joints pinned at their stops). Waiting for the stall window
+            // would only repeat the same pose.
+            let frozen = s.dq.iter().all(|x| x.abs() <= 1e-14) && !problem.converged(pe, oe);
             // Line search / acceptance.
             let mut scale = 1.0;
             let accepted = loop {
@@ -797,13 +809,36 @@ impl Differential {
                 problem.place_anchor(model, q, ws, &world_from_base);
                 stack(model, problem, &self.tasks, ws, q, s);
             }
-            // A rejected LM step is not progress lost: judge stalls on accepted steps only.
-            if (accepted || !matches!(self.rule, StepRule::LevenbergMarquardt { .. }))
-                && s.best.stalled(opts.stall_window, opts.stall_ratio)
-                && !problem.converged(pe, oe)
-            {
-                status = Some(Status::Stalled);
-                break;
+            // A rejected LM step is not progress lost: judge stalls on accepted steps only, but
+            // a run of rejections that raised the damping by 10^10 is a stall too.
+            let lm = matches!(self.rule, StepRule::LevenbergMarquardt { .. });
+            let judged = accepted || !lm;
+            let stalled = frozen
+                || (lm && rejections >= 10)
+                || (judged && s.best.stalled(opts.stall_window, opts.stall_ratio))
+                || (judged && s.escaper.pinned_and_slow(model, problem, q, &s.best));
+            if stalled && !problem.converged(pe, oe) {
+                if s.escaper.count >= self.escapes || problem.any_unreachable(model, ws) {
+                    status = Some(Status::Stalled);
+                    break;
+                }
+                // Escape: from the best pose, bend the chains of the goals not met a little and
+                // move the joints pinned at a stop back into their range, then go on.
+                s.escaper.escape(model, problem, ws, q, &s.best);
+                problem.place_anchor(model, q, ws, &world_from_base);
+                stack(model, problem, &self.tasks, ws, q, s);
+                cost = cost_of(&s.e, &s.rows_of_level);
+                s.best.offer(q, cost);
+                s.best.clear_history();
+                let errs = problem.errors(model, ws);
+                pe = errs.0;
+                oe = errs.1;
+                lambda = match self.rule {
+                    StepRule::LevenbergMarquardt { lambda0 } => lambda0,
+                    _ => 0.0,
+                };
+                rejections = 0;
+                last_decrease = Real::INFINITY;
             }
         }
         let s = &mut self.s;
@@ -813,22 +848,14 @@ impl Differential {
             q.copy_from_slice(&s.best.q);
         }
         forward_kinematics(model, q, ws);
-        let (pe, oe, _) = problem.errors(model, ws);
-        let status = if problem.converged(pe, oe) {
-            Status::Converged
-        } else if unreachable {
-            Status::Unreachable
-        } else {
-            status
-                .filter(|s| *s != Status::Converged)
-                .unwrap_or(Status::MaxIterations)
-        };
+        let (status, pe, oe) = problem.classify(model, ws, status.unwrap_or(Status::MaxIterations));
         Ok(SolveReport {
             status,
             iterations,
             position_error: pe,
             orientation_error: oe,
             time: start.elapsed(),
+            escapes: s.escaper.count,
         })
     }
 }

@@ -591,13 +591,12 @@ impl Solver for Fabrik {
         start_within_limits(model, problem, ws, q, &world_from_base);
         self.init(model, problem, ws, q);
         let anchor_chain = problem.chains().iter().find(|c| c.anchor.is_some());
-        let unreachable = problem.any_unreachable(model, ws);
-        // A single position target out of reach: stretch toward it.
-        let stretch = match (problem.goals(), unreachable) {
+        // A single position target beyond reach: stretch toward it.
+        let stretch = match (problem.goals(), problem.beyond_reach(model, ws)) {
             ([goal], true) => goal.target.position(),
             _ => None,
         };
-        let (pe, oe, cost) = problem.errors(model, ws);
+        let (pe, oe, cost) = problem.start_errors(model, ws)?;
         self.best.reset(q, cost);
         self.best.reserve_window(opts.stall_window);
         self.record_points();
@@ -625,15 +624,7 @@ impl Solver for Fabrik {
             }
         }
         Ok(finish(
-            model,
-            problem,
-            ws,
-            q,
-            &self.best,
-            unreachable,
-            stop,
-            iterations,
-            start,
+            model, problem, ws, q, &self.best, stop, iterations, start,
         ))
     }
 }

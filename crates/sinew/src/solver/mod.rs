@@ -195,6 +195,9 @@ pub struct SolveReport {
     pub orientation_error: Real,
     /// Wall time of the solve.
     pub time: Duration,
+    /// Escapes from a stall (a perturbation of the stuck chain, joints at a stop moved back
+    /// into their range) made during the solve; 0 for the solvers that make none.
+    pub escapes: usize,
 }
 
 /// Misuse of a solver: these are errors, not statuses.
@@ -231,6 +234,17 @@ pub enum SolveError {
     /// The solver cannot serve this problem (e.g. two-bone with a chain of other than two bones).
     #[error("{0}")]
     Unsupported(String),
+    /// Forward kinematics of the start pose gives a NaN or infinite pose for a goal's frame
+    /// (a model with numbers too large to compose).
+    #[error(
+        "goal {index} ('{frame}'): forward kinematics gives a NaN or infinite pose for this frame"
+    )]
+    NonFinite {
+        /// Goal index.
+        index: usize,
+        /// Frame name.
+        frame: String,
+    },
     /// An option out of range.
     #[error("option {name}: {what}")]
     BadOption {
@@ -248,6 +262,9 @@ pub struct Problem {
     goals: Vec<Goal>,
     chains: Vec<Chain>,
     reach: Vec<Real>,
+    /// Per goal: the first moving joint of its chain (its pivot is rigid with the base), and the
+    /// smallest and largest distance from that pivot the goal's frame can take.
+    span: Vec<(crate::model::JointId, Real, Real)>,
     /// Solve options.
     pub options: SolveOptions,
     /// Tangent indices of every DOF that some goal's chain moves, in model order.
@@ -269,6 +286,7 @@ impl Problem {
         }
         let mut chains = Vec::with_capacity(goals.len());
         let mut reach = Vec::with_capacity(goals.len());
+        let mut span = Vec::with_capacity(goals.len());
         let mut moving = vec![false; model.nv()];
         let mut anchor = None;
         let q0 = model.neutral();
@@ -301,6 +319,7 @@ impl Problem {
                 anchor = c.anchor;
             }
             reach.push(chain_reach(model, &ws, &c));
+            span.push(chain_span(model, &ws, &c));
             chains.push(c);
         }
         check_options(&options)?;
@@ -309,6 +328,7 @@ impl Problem {
             goals,
             chains,
             reach,
+            span,
             options,
             dofs: (0..model.nv()).filter(|&i| moving[i]).collect(),
             anchor,
@@ -419,20 +439,83 @@ impl Problem {
         Ok(())
     }
 
-    /// True when some position target lies beyond its chain's reach from the base (plus the
-    /// tolerance). Call after forward kinematics.
-    pub fn any_unreachable(&self, model: &Model, ws: &Workspace) -> bool {
-        let base = ws.frame_position(model, self.base);
+    /// True when some position target lies out of its chain's reach, the one test every solver
+    /// uses for [`Status::Unreachable`]: measured from the chain's first pivot (rigid with the
+    /// base), the target is farther than the links' summed lengths, or nearer than the longest
+    /// link less all the others (by more than the tolerance). Prismatic and free joints make
+    /// the span unbounded. Call after forward kinematics.
+    pub fn any_unreachable(&self, _model: &Model, ws: &Workspace) -> bool {
+        let tol = self.options.position_tolerance;
         self.goals
             .iter()
-            .enumerate()
-            .any(|(i, g)| match g.target.position() {
+            .zip(&self.span)
+            .any(|(g, &(first, inner, outer))| match g.target.position() {
                 Some(p) => {
-                    (p - base).norm()
-                        > self.reach[i] * (1.0 + 1e-9) + self.options.position_tolerance
+                    let d = (p - ws.joint_pose(first).translation.vector).norm();
+                    d > outer * (1.0 + 1e-9) + tol || d + tol < inner * (1.0 - 1e-9)
                 }
                 None => false,
             })
+    }
+
+    /// True when some position target lies farther from its chain's first pivot than the chain
+    /// reaches (the outer part of [`Problem::any_unreachable`]).
+    pub fn beyond_reach(&self, _model: &Model, ws: &Workspace) -> bool {
+        let tol = self.options.position_tolerance;
+        self.goals
+            .iter()
+            .zip(&self.span)
+            .any(|(g, &(first, _, outer))| {
+                g.target.position().is_some_and(|p| {
+                    (p - ws.joint_pose(first).translation.vector).norm()
+                        > outer * (1.0 + 1e-9) + tol
+                })
+            })
+    }
+
+    /// The errors at the start of a solve (after forward kinematics of the start pose): an error
+    /// when forward kinematics gives a NaN or infinite pose for some goal's frame, so that a solve
+    /// never ends on numbers it cannot compare.
+    pub fn start_errors(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+    ) -> Result<(Real, Real, Real), SolveError> {
+        let e = self.errors(model, ws);
+        if let Some(i) = (0..self.goals.len()).find(|&i| {
+            let x = ws.frame_pose(model, self.goals[i].frame);
+            !(is_finite3(&x.translation.vector) && x.rotation.coords.iter().all(|c| c.is_finite()))
+        }) {
+            return Err(SolveError::NonFinite {
+                index: i,
+                frame: model.frame_info(self.goals[i].frame).name.clone(),
+            });
+        }
+        if !(e.0.is_finite() && e.1.is_finite() && e.2.is_finite()) {
+            return Err(SolveError::NonFinite {
+                index: 0,
+                frame: model.frame_info(self.goals[0].frame).name.clone(),
+            });
+        }
+        Ok(e)
+    }
+
+    /// How a solve ends at the current forward kinematics, the one rule every solver applies:
+    /// converged when every goal's error is finite and within tolerance, else unreachable when a
+    /// target is out of reach ([`Problem::any_unreachable`]), else `stop` (why the iterations
+    /// ended). Returns the status and the largest position and orientation errors.
+    pub fn classify(&self, model: &Model, ws: &Workspace, stop: Status) -> (Status, Real, Real) {
+        let (pe, oe, _) = self.errors(model, ws);
+        let status = if self.converged(pe, oe) {
+            Status::Converged
+        } else if self.any_unreachable(model, ws) {
+            Status::Unreachable
+        } else if stop == Status::Converged {
+            Status::Stalled
+        } else {
+            stop
+        };
+        (status, pe, oe)
     }
 
     /// Error of goal `i` at the current FK.
@@ -483,9 +566,11 @@ impl Problem {
         (p, o, cost)
     }
 
-    /// True when every goal is within tolerance.
+    /// True when every goal is within tolerance (NaN never is).
     pub fn converged(&self, position_error: Real, orientation_error: Real) -> bool {
-        position_error <= self.options.position_tolerance
+        position_error.is_finite()
+            && orientation_error.is_finite()
+            && position_error <= self.options.position_tolerance
             && orientation_error <= self.options.orientation_tolerance
     }
 }
@@ -546,6 +631,40 @@ fn chain_reach(model: &Model, ws: &Workspace, c: &Chain) -> Real {
     total + (ws.frame_position(model, c.effector) - prev).norm()
 }
 
+/// The first moving joint of a chain and the smallest and largest distance from its pivot that
+/// the chain's effector can take: rigid links between successive pivots (and to the effector),
+/// so the largest is their sum and the smallest the longest link less the others (0 when
+/// negative); a prismatic or free joint makes the span `[0, inf)`.
+fn chain_span(model: &Model, ws: &Workspace, c: &Chain) -> (crate::model::JointId, Real, Real) {
+    let first = c.joints[0].joint;
+    let mut prev = ws.joint_pose(first).translation.vector;
+    let (mut sum, mut longest) = (0.0 as Real, 0.0 as Real);
+    let mut unbounded = false;
+    for (k, cj) in c.joints.iter().enumerate() {
+        let p = ws.joint_pose(cj.joint).translation.vector;
+        if k > 0 {
+            let l = (p - prev).norm();
+            sum += l;
+            longest = longest.max(l);
+        }
+        prev = p;
+        if matches!(
+            model.joint(cj.joint).kind,
+            JointKind::Prismatic { .. } | JointKind::Free
+        ) {
+            unbounded = true;
+        }
+    }
+    let l = (ws.frame_position(model, c.effector) - prev).norm();
+    sum += l;
+    longest = longest.max(l);
+    if unbounded {
+        (first, 0.0, Real::INFINITY)
+    } else {
+        (first, (2.0 * longest - sum).max(0.0), sum)
+    }
+}
+
 /// Tracks the best configuration seen during a solve and the stall test.
 #[derive(Clone, Debug, Default)]
 pub struct BestTracker {
@@ -570,6 +689,22 @@ impl BestTracker {
     /// allocates nothing during a solve. Call after [`BestTracker::reset`].
     pub fn reserve_window(&mut self, window: usize) {
         self.history.reserve(window.saturating_add(1));
+    }
+    /// Relative fall of the best cost over the last `window` recorded iterations (by
+    /// [`BestTracker::stalled`]), or `None` before there are that many.
+    pub fn improvement(&self, window: usize) -> Option<Real> {
+        let n = window + 1;
+        if window == 0 || self.history.len() < n {
+            return None;
+        }
+        let old = self.history[self.count];
+        Some((old - self.cost) / old.max(Real::MIN_POSITIVE))
+    }
+    /// Forgets the stall history (keeps the best pose): the stall test starts over, as after an
+    /// escape from a stall.
+    pub fn clear_history(&mut self) {
+        self.history.clear();
+        self.count = 0;
     }
     /// Records an iterate; keeps it if it is the best.
     pub fn offer(&mut self, q: &[Real], cost: Real) {
@@ -601,6 +736,131 @@ impl BestTracker {
     }
 }
 
+/// Escapes from a stall, shared by the iterative solvers: when the error stops falling short of
+/// the goals (or falls by less than 1% over the stall window while a joint of a chain sits at a
+/// stop), the solve goes on from the best pose with the chains of the goals not met bent by a
+/// small random turn and the joints pinned at a stop moved back into their range. Allocates
+/// nothing once sized for a model.
+#[derive(Clone, Debug, Default)]
+pub struct Escaper {
+    /// Escapes made in this solve.
+    pub count: usize,
+    rng: crate::math::Rng,
+    kick: Vec<bool>,
+    v: Vec<Real>,
+    q: Vec<Real>,
+    dofs: Vec<usize>,
+}
+
+impl Escaper {
+    /// Starts a solve on `model` (escape count 0, perturbations drawn from `seed`).
+    pub fn begin(&mut self, model: &Model, seed: u64) {
+        self.count = 0;
+        self.rng = crate::math::Rng::new(seed);
+        self.kick.clear();
+        self.kick.resize(model.nv(), false);
+        self.v.clear();
+        self.v.resize(model.nv(), 0.0);
+        self.q.clear();
+        self.q.resize(model.nq(), 0.0);
+    }
+
+    /// True when some one-DOF joint the problem moves sits at a stop in `q` and the best cost
+    /// fell by less than 1% over the stall window: a creep along a limit, not a convergence.
+    pub fn pinned_and_slow(
+        &self,
+        model: &Model,
+        problem: &Problem,
+        q: &[Real],
+        best: &BestTracker,
+    ) -> bool {
+        let window = problem.options.stall_window;
+        if !best.improvement(window).is_some_and(|r| r < 1e-2) {
+            return false;
+        }
+        problem.dofs().iter().any(|&v| {
+            model
+                .range_of_dof(q, v)
+                .is_some_and(|(lo, hi, x)| at_stop(lo, hi, x) != 0.0)
+        })
+    }
+
+    /// One escape: `q` becomes `best.q`, the DOFs of the goals not met there are perturbed (each
+    /// by a uniform turn in `[-a, a]`, `a = 0.25 rad` times the escape's number; free-joint
+    /// translations are left alone), the one-DOF joints pinned at a stop are moved back into
+    /// their range by `2a` (at most half the range), and limits applied. `ws` holds the
+    /// kinematics of the new `q` (the caller re-places an anchor).
+    pub fn escape(
+        &mut self,
+        model: &Model,
+        problem: &Problem,
+        ws: &mut Workspace,
+        q: &mut [Real],
+        best: &BestTracker,
+    ) {
+        self.count += 1;
+        q.copy_from_slice(&best.q);
+        forward_kinematics(model, q, ws);
+        self.kick.iter_mut().for_each(|k| *k = false);
+        let opts = &problem.options;
+        for (i, c) in problem.chains().iter().enumerate() {
+            let e = problem.goal_error(model, ws, i);
+            if e.position <= opts.position_tolerance && e.orientation <= opts.orientation_tolerance
+            {
+                continue;
+            }
+            for cj in &c.joints {
+                let j = model.joint(cj.joint);
+                let skip = if matches!(j.kind, JointKind::Free) {
+                    3
+                } else {
+                    0
+                };
+                for k in skip..j.kind.nv() {
+                    self.kick[j.v_index + k] = true;
+                }
+            }
+        }
+        let a = 0.25 * self.count as Real;
+        self.v.iter_mut().for_each(|x| *x = 0.0);
+        self.dofs.clear();
+        for &vi in problem.dofs() {
+            if !self.kick[vi] {
+                continue;
+            }
+            self.dofs.push(vi);
+            self.v[vi] = match model.range_of_dof(q, vi) {
+                Some((lo, hi, x)) => {
+                    let side = at_stop(lo, hi, x);
+                    if side != 0.0 {
+                        side * (2.0 * a).min(0.5 * (hi - lo))
+                    } else {
+                        self.rng.range(-a, a)
+                    }
+                }
+                None => self.rng.range(-a, a),
+            };
+        }
+        model.integrate(q, &self.v, &mut self.q);
+        model.clamp_to_limits_dofs(&mut self.q, &self.dofs);
+        q.copy_from_slice(&self.q);
+        forward_kinematics(model, q, ws);
+    }
+}
+
+/// +1 when `x` sits at the lower stop of `[lo, hi]`, -1 at the upper one (the way back into the
+/// range), 0 inside.
+fn at_stop(lo: Real, hi: Real, x: Real) -> Real {
+    let near = 1e-6 * (1.0 + (hi - lo));
+    if x - lo <= near {
+        1.0
+    } else if hi - x <= near {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
 /// The end of one iteration, shared by the iterative solvers: offers `q` to the best-pose
 /// tracker and says why to stop, if at all (converged, stalled, or out of time).
 pub(crate) fn iteration_end(
@@ -624,8 +884,7 @@ pub(crate) fn iteration_end(
 }
 
 /// Ends a solve the way every solver does: `q` becomes the best pose found, and the status is
-/// converged when every goal is within tolerance there, else unreachable when a target was out of
-/// reach, else the reason the iterations stopped.
+/// classified by [`Problem::classify`].
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn finish(
     model: &Model,
@@ -633,27 +892,20 @@ pub(crate) fn finish(
     ws: &mut Workspace,
     q: &mut [Real],
     best: &BestTracker,
-    unreachable: bool,
     stop: Status,
     iterations: usize,
     start: std::time::Instant,
 ) -> SolveReport {
     q.copy_from_slice(&best.q);
     forward_kinematics(model, q, ws);
-    let (pe, oe, _) = problem.errors(model, ws);
-    let status = if problem.converged(pe, oe) {
-        Status::Converged
-    } else if unreachable {
-        Status::Unreachable
-    } else {
-        stop
-    };
+    let (status, pe, oe) = problem.classify(model, ws, stop);
     SolveReport {
         status,
         iterations,
         position_error: pe,
         orientation_error: oe,
         time: start.elapsed(),
+        escapes: 0,
     }
 }
 

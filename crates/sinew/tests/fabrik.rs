@@ -34,16 +34,44 @@ fn random_reachable_targets_converge() {
 }
 
 #[test]
-fn random_reachable_targets_revolute_only() {
-    // Hinge-only chains with random axes: every segment's rotation is tied to the next through a
-    // hinge, and the passes mostly stop at a fixed point short of the target. FABRIK is not the
-    // solver for these (CCD or a Jacobian solver is); measured so that it does not get worse.
-    let (rate, mean, n) = success_rate(&mut Fabrik::new(), Kinds::Revolute);
-    println!(
-        "FABRIK, revolute chains of 3-30 joints: {:.2}% of {n} converged, mean {mean:.1} iterations",
-        100.0 * rate
+fn hinge_only_chains_are_refused() {
+    // Hinge-only chains (random axes, and the robot arms of data/urdf): every segment's rotation
+    // is tied to the next through a hinge and the passes stop at a fixed point short of the
+    // target, so FABRIK refuses them with a typed error naming the chain.
+    let m = random_chain(6, 3, Kinds::Revolute, false);
+    let p = Problem::from_names(
+        &m,
+        "base",
+        &[("tip", Target::Position(Vec3::new(0.1, 0.2, 0.3)))],
+    )
+    .unwrap();
+    let mut ws = Workspace::new(&m);
+    let mut q = m.neutral();
+    let err = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap_err();
+    assert!(
+        matches!(&err, SolveError::Unsupported(s) if s.contains("hinges")),
+        "{err}"
     );
-    assert!(rate >= 0.04, "{rate}");
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/urdf");
+    for (file, root, tip) in [
+        ("ur5.urdf", "base_link", "tool0"),
+        ("franka_panda.urdf", "panda_link0", "panda_hand_tcp"),
+    ] {
+        let opts = sinew::io::urdf::UrdfOptions::default();
+        let m = sinew::io::urdf::load_urdf(&dir.join(file), &opts)
+            .unwrap()
+            .model;
+        let p = Problem::from_names(
+            &m,
+            root,
+            &[(tip, Target::Position(Vec3::new(0.4, 0.2, 0.5)))],
+        )
+        .unwrap();
+        let mut ws = Workspace::new(&m);
+        let mut q = m.neutral();
+        let err = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap_err();
+        assert!(matches!(err, SolveError::Unsupported(_)), "{file}: {err}");
+    }
 }
 
 #[test]

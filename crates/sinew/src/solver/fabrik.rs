@@ -25,8 +25,10 @@
 //! beyond the chain's reach stretches the chain straight toward it in one forward pass.
 //!
 //! A free joint inside a chain (a chain from a world frame through a floating root) turns as a
-//! ball joint about its current position. Prismatic joints and aim goals are not supported (use [`Ccd`](super::ccd::Ccd)): they give
-//! [`SolveError::Unsupported`].
+//! ball joint about its current position. Prismatic joints, aim goals and chains made of hinges
+//! only (two or more revolute joints and no ball joint: a robot arm, where the passes stop short
+//! of the target) are not supported (use [`Ccd`](super::ccd::Ccd) or a Jacobian solver): they
+//! give [`SolveError::Unsupported`].
 
 use super::analytic::{RotationFit, placement_rotation, rotation_between};
 use super::ccd::{reanchor, start_within_limits};
@@ -161,6 +163,30 @@ impl Fabrik {
             if let Target::Aim { .. } = goal.target {
                 return Err(SolveError::Unsupported(format!(
                     "FABRIK does not take aim goals (goal {gi}); use CCD or a Jacobian solver"
+                )));
+            }
+            // Hinges only: each segment's rotation is tied to the next through a hinge, and the
+            // passes stop at a fixed point short of the target (on robot arms such as the UR5 or
+            // the Panda, 6-18 cm off); refused rather than left to stall.
+            let hinges = chain
+                .joints
+                .iter()
+                .filter(|cj| matches!(model.joint(cj.joint).kind, JointKind::Revolute { .. }))
+                .count();
+            let balls = chain
+                .joints
+                .iter()
+                .filter(|cj| {
+                    matches!(
+                        model.joint(cj.joint).kind,
+                        JointKind::Spherical | JointKind::Free
+                    )
+                })
+                .count();
+            if hinges >= 2 && balls == 0 {
+                return Err(SolveError::Unsupported(format!(
+                    "FABRIK needs ball joints: the chain to '{}' is made of {hinges} hinges (revolute joints) only, where its passes stop short of the target; use ccd, lm or another Jacobian solver",
+                    model.frame_info(goal.frame).name
                 )));
             }
             let mut parent = NONE;

@@ -352,14 +352,22 @@ impl Problem {
     /// Lets the solvers also move these joints' DOFs, beyond those of the goals' chains: for
     /// tasks other than the goals (a pose prior) that shape joints no goal reaches, such as the
     /// legs when only the hands have targets. The anchor joint (when the problem has one) is left
-    /// out, since it is placed to hold the base.
+    /// out, since it is placed to hold the base; without an anchor, so are the base's own joint
+    /// and its ancestors (moving them would move the base).
     pub fn move_joints(&mut self, model: &Model, joints: &[crate::model::JointId]) {
         let mut moving = vec![false; model.nv()];
         for &v in &self.dofs {
             moving[v] = true;
         }
+        // Without an anchor nothing re-places the base, so the joints it moves with (its own
+        // joint and every ancestor) stay as they are.
+        let base_joint = model.frame_joint(self.base);
         for &j in joints {
             if Some(j) == self.anchor || j.0 >= model.joints().len() {
+                continue;
+            }
+            if self.anchor.is_none() && base_joint.is_some_and(|b| model.is_ancestor_or_self(j, b))
+            {
                 continue;
             }
             let joint = model.joint(j);

@@ -62,7 +62,7 @@ pub enum ConfigError {
     },
     /// A flat list of joint values of the wrong length.
     #[error(
-        "expected {expected} numbers, one block per moving joint in model order ({order}), got {found}"
+        "expected {expected} numbers, one block per moving joint in model order ({order}; `sinew info` lists the joints), got {found}"
     )]
     ListLength {
         /// Numbers expected (nq).
@@ -275,7 +275,7 @@ impl Model {
                 })
                 .collect();
             if moving.len() > 12 {
-                order.push(format!("... {} more; see `sinew info`", moving.len() - 12));
+                order.push(format!("... {} more", moving.len() - 12));
             }
             return Err(ConfigError::ListLength {
                 expected: self.nq,

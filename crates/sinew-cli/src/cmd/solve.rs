@@ -53,7 +53,13 @@ pub struct Args {
     /// `q0,q1,...` (nq numbers in model order, as `sinew info` lists the joints) or a JSON file
     /// of joint values (`{"joint_values": {...}}`, as `--out FILE.json` writes; joints not listed
     /// start at rest). Values beyond a joint's limits are clamped, with a warning.
-    #[arg(long, value_name = "rest|FRAME|Q0,Q1,...|FILE.json", default_value = "rest", value_parser = parse_from)]
+    #[arg(
+        long,
+        value_name = "rest|FRAME|Q0,Q1,...|FILE.json",
+        default_value = "rest",
+        allow_hyphen_values = true,
+        value_parser = parse_from
+    )]
     pub from: StartPose,
     /// Position tolerance [file units; metres for the built-ins] (default 1e-4).
     #[arg(long, value_name = "METRES", value_parser = parse_tol)]
@@ -555,6 +561,8 @@ pub struct SolveJson {
     pub time_us: Real,
     /// One entry per --goal and per --orient, in command-line order.
     pub goals: Vec<GoalJson>,
+    /// Escapes from a stall made during the solve (bent chains, joints moved off their stops).
+    pub escapes: usize,
     /// The solved pose, as in `fk --json`.
     pub joints: Vec<FramePose>,
     /// The solved configuration by joint name (the form `--from FILE.json` reads).
@@ -754,6 +762,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 iterations: report.iterations,
                 time_us,
                 goals,
+                escapes: report.escapes,
                 joints,
                 joint_values,
                 jacobian_max_diff,
@@ -770,6 +779,13 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         writeln!(out, "method      {}{how}", method.name())?;
         writeln!(out, "base        {base_name}")?;
         writeln!(out, "iterations  {}", report.iterations)?;
+        if report.escapes > 0 {
+            writeln!(
+                out,
+                "escapes     {} (from a stall: chains bent, joints moved off their stops)",
+                report.escapes
+            )?;
+        }
         writeln!(out, "time        {}", fmt_us(time_us))?;
         if let Some(d) = jacobian_max_diff {
             writeln!(

@@ -49,3 +49,45 @@ fn overflowing_forward_kinematics_is_an_error_for_every_solver() {
         }
     }
 }
+
+#[test]
+fn a_solve_stuck_at_a_stop_says_stalled_and_an_escape_frees_it() {
+    // The Panda from rest (joints 4 and 6 clamped to a stop) to the README's point: without
+    // escapes Levenberg-Marquardt stays 2 cm off with joints pinned at their stops; it must say
+    // `stalled` well before the iteration limit, not `max_iterations`.
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/urdf/franka_panda.urdf");
+    let m = sinew::io::urdf::load_urdf(&path, &Default::default())
+        .unwrap()
+        .model;
+    let target = Vec3::new(0.4, 0.2, 0.5);
+    let mut p = Problem::from_names(
+        &m,
+        "panda_link0",
+        &[("panda_hand_tcp", Target::Position(target))],
+    )
+    .unwrap();
+    p.options.max_iterations = 1000;
+    let tip = m.frame("panda_hand_tcp").unwrap();
+    for name in ["lm", "dls"] {
+        let mut s = Differential::new(StepRule::from_name(name).unwrap());
+        s.escapes = 0;
+        let mut ws = Workspace::new(&m);
+        let mut q = m.neutral();
+        let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
+        // (DLS creeps along the stop and may get free on its own within 1000 iterations.)
+        if name == "lm" || r.status != sinew::solver::Status::Converged {
+            assert_eq!(r.status, sinew::solver::Status::Stalled, "{name}: {r:?}");
+            assert!(r.iterations < 1000, "{name}: {r:?}");
+        }
+        // With escapes (the default), the solve reaches the target: checked by forward kinematics.
+        let mut s = Differential::new(StepRule::from_name(name).unwrap());
+        let mut q = m.neutral();
+        let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
+        assert_eq!(r.status, sinew::solver::Status::Converged, "{name}: {r:?}");
+        sinew::kinematics::forward_kinematics(&m, &q, &mut ws);
+        let e = (ws.frame_position(&m, tip) - target).norm();
+        assert!(e <= p.options.position_tolerance, "{name}: {e}");
+        assert!(m.within_limits(&q, 1e-9));
+    }
+}

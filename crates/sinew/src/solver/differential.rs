@@ -708,6 +708,7 @@ impl Differential {
         stack(model, problem, &self.tasks, ws, q, s);
         let mut cost = cost_of(&s.e, &s.rows_of_level);
         s.best.reset(q, cost);
+        s.best.reserve_window(opts.stall_window);
         s.escaper.begin(model, self.restart_seed);
         let mut lambda = match self.rule {
             StepRule::LevenbergMarquardt { lambda0 } => lambda0,

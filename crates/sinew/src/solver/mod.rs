@@ -771,6 +771,8 @@ impl Escaper {
         self.v.resize(model.nv(), 0.0);
         self.q.clear();
         self.q.resize(model.nq(), 0.0);
+        self.dofs.clear();
+        self.dofs.reserve(model.nv());
     }
 
     /// True when some one-DOF joint the problem moves sits at a stop in `q` and the best cost

@@ -11,6 +11,7 @@ fuzz_target!(|data: &[u8]| {
         let opts = UrdfOptions {
             mimic,
             link_name_clash: LinkNameClash::RenameLink,
+            ..Default::default()
         };
         if let Ok(load) = parse_urdf(&text, &opts) {
             // A loaded model goes through forward kinematics.

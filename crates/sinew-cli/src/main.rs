@@ -1,11 +1,20 @@
 //! The `sinew` command: inverse kinematics on BVH characters and URDF robots from the terminal.
 //!
-//! Exit codes: 0 success, 1 internal or other errors, 2 bad input (usage errors, unknown models,
-//! joints or methods, malformed vectors, refused output files), 3 a solve that ended with the
-//! target out of reach (the best pose is still printed).
+//! Exit codes, one rule for every subcommand:
+//!
+//! - 0: success;
+//! - 1: a failure during the work: a write that fails after the work (the destination is left
+//!   as it was), a result that is not finite, an internal error;
+//! - 2: bad input, found before any work: usage errors and option values out of range, unknown
+//!   models, joints or methods, missing, unreadable, malformed or oversized input files,
+//!   refused output paths (existing without `--force`, a folder, a device, a FIFO, a missing or
+//!   read-only folder);
+//! - 3: a solve that ended with the target out of reach (the best pose is still printed).
 
 mod cmd;
+mod files;
 mod models;
+mod options;
 mod output;
 
 use clap::{Parser, Subcommand};
@@ -18,6 +27,15 @@ use std::process::ExitCode;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Largest input file read [MB] (default 256): larger files, and anything that is not a
+    /// regular file, are refused.
+    #[arg(
+        long = "max-file-size",
+        value_name = "MB",
+        global = true,
+        value_parser = options::megabytes
+    )]
+    max_file_size: Option<u64>,
 }
 
 /// Declares the subcommands, one line each: `Variant => module`, where `cmd::module` has an
@@ -63,9 +81,11 @@ pub enum Outcome {
 /// Why a command failed.
 #[derive(Debug)]
 pub enum CliError {
-    /// Bad input: an unknown model, joint or method, a malformed value, a refused file (exit 2).
+    /// Bad input found before the work: an unknown model, joint or method, a malformed value, an
+    /// unreadable input file, a refused output path (exit 2).
     Input(String),
-    /// Anything else (exit 1).
+    /// A failure during the work (a write that failed, a non-finite result) or an internal
+    /// error (exit 1).
     Other(String),
     /// Standard output was closed by the reader (e.g. `| head`): stop quietly.
     Closed,
@@ -104,8 +124,12 @@ fn real_main() -> u8 {
         Ok(cli) => cli,
         Err(e) => return clap_error(e),
     };
-    let stdout = io::stdout();
-    let mut out = io::BufWriter::new(stdout.lock());
+    if let Some(bytes) = cli.max_file_size {
+        files::set_max_file_size(bytes);
+    }
+    // Not locked for the whole run: a file written to standard output (`-o -`) is written from
+    // a worker thread.
+    let mut out = io::BufWriter::new(io::stdout());
     let result = cli.command.run(&mut out);
     let flushed = out.flush();
     match (result, flushed) {

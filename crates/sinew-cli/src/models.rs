@@ -1,5 +1,9 @@
 //! Resolving the MODEL argument: a built-in name or a path to a `.bvh` or `.urdf` file.
 //!
+//! One rule for every argument that takes a file or a built-in name (MODEL, `--prior`, the arm
+//! of `bench arm`): a path that exists is the file; a built-in name is used only when no file
+//! or folder of that name exists ([`is_builtin_name`]). `./humanoid` always names a file.
+//!
 //! The built-in files are compiled into the binary, so `sinew demo` and `sinew info humanoid`
 //! work from any directory.
 
@@ -153,13 +157,19 @@ fn unknown(name: &str) -> CliError {
     }
 }
 
-/// Resolves MODEL: a built-in name, else a path to a `.bvh` or `.urdf` file.
+/// True when `arg` is to be read as the built-in `name`: it is that name and no file or folder
+/// of that name exists (a path that exists wins over a built-in name).
+pub fn is_builtin_name(arg: &str, name: &str) -> bool {
+    arg == name && std::fs::symlink_metadata(arg).is_err()
+}
+
+/// Resolves MODEL: a path that exists, else a built-in name, else an error.
 pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
-    if BUILTINS.iter().any(|(n, _)| *n == arg) {
+    if BUILTINS.iter().any(|(n, _)| is_builtin_name(arg, n)) {
         return builtin(arg);
     }
     let path = Path::new(arg);
-    if !path.exists() {
+    if std::fs::symlink_metadata(path).is_err() {
         return Err(unknown(arg));
     }
     let ext = path
@@ -167,8 +177,12 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
     match ext.as_deref() {
         Some("bvh") => {
-            let bvh = load_bvh(path, &BvhOptions::default())
-                .map_err(|e| CliError::input(format!("cannot load BVH model: {e}")))?;
+            let opts = BvhOptions {
+                max_file_size: crate::files::max_file_size(),
+                ..BvhOptions::default()
+            };
+            let bvh = load_bvh(path, &opts)
+                .map_err(|e| crate::files::load_error("cannot load BVH model", &e))?;
             Ok(Loaded {
                 label: arg.to_string(),
                 source: Source::Bvh(Box::new(bvh)),
@@ -176,13 +190,20 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
             })
         }
         Some("urdf") => {
-            let load = load_urdf(path, &UrdfOptions::default())
-                .map_err(|e| CliError::input(format!("cannot load URDF model: {e}")))?;
+            let opts = UrdfOptions {
+                max_file_size: crate::files::max_file_size(),
+                ..UrdfOptions::default()
+            };
+            let load = load_urdf(path, &opts)
+                .map_err(|e| crate::files::load_error("cannot load URDF model", &e))?;
             Ok(from_urdf(load, arg))
         }
         Some(other) => Err(CliError::input(format!(
             "unsupported model file '{arg}' (.{other}): expected a .bvh or .urdf file, or a built-in ({})",
             builtin_list()
+        ))),
+        None if BUILTINS.iter().any(|(n, _)| *n == arg) => Err(CliError::input(format!(
+            "'{arg}' is a file here, and a path that exists is read as a file before a built-in name; it is not a .bvh or .urdf file (move it, or run from another folder to use the built-in '{arg}')"
         ))),
         None => Err(CliError::input(format!(
             "unsupported model file '{arg}': expected a .bvh or .urdf file, or a built-in ({})",

@@ -110,19 +110,53 @@ pub fn write_pose_table(out: &mut dyn Write, poses: &[FramePose]) -> Result<(), 
     Ok(())
 }
 
-/// `(x, y, z)` with `d` decimals.
-pub fn fmt3(v: &[Real; 3], d: usize) -> String {
-    format!("({:.d$}, {:.d$}, {:.d$})", v[0], v[1], v[2])
+/// A time in microseconds rounded to the nanosecond, for JSON (`108.043`, not
+/// `108.04299999999999`).
+pub fn tidy_us(us: Real) -> Real {
+    if us.is_finite() && us.abs() < 1e12 {
+        (us * 1e3).round() / 1e3
+    } else {
+        us
+    }
 }
 
-/// `(w, x, y, z)` with `d` decimals.
+/// `x` with `d` decimals, or in scientific notation when it is that large (|x| >= 1e6), or
+/// non-zero and too small to show with `d` decimals.
+pub fn fmt_num(x: Real, d: usize) -> String {
+    let a = x.abs();
+    if x.is_finite() && (a >= 1e6 || (a > 0.0 && a < 0.5 * 10f64.powi(-(d as i32)))) {
+        format!("{x:.3e}")
+    } else {
+        format!("{x:.d$}")
+    }
+}
+
+/// `(x, y, z)` with `d` decimals (extreme values in scientific notation).
+pub fn fmt3(v: &[Real; 3], d: usize) -> String {
+    format!(
+        "({}, {}, {})",
+        fmt_num(v[0], d),
+        fmt_num(v[1], d),
+        fmt_num(v[2], d)
+    )
+}
+
+/// `(w, x, y, z)` with `d` decimals (extreme values in scientific notation).
 pub fn fmt4(v: &[Real; 4], d: usize) -> String {
-    format!("({:.d$}, {:.d$}, {:.d$}, {:.d$})", v[0], v[1], v[2], v[3])
+    format!(
+        "({}, {}, {}, {})",
+        fmt_num(v[0], d),
+        fmt_num(v[1], d),
+        fmt_num(v[2], d),
+        fmt_num(v[3], d)
+    )
 }
 
 /// A duration in microseconds, e.g. `85.3 µs` or `1204 µs`.
 pub fn fmt_us(us: Real) -> String {
-    if us < 100.0 {
+    if !(us.abs() < 1e9) {
+        format!("{us:.3e} µs")
+    } else if us < 100.0 {
         format!("{us:.1} µs")
     } else {
         format!("{us:.0} µs")

@@ -76,6 +76,16 @@ enum Start {
     Random,
 }
 
+impl Start {
+    /// The name on the command line: `mid`, `random`.
+    fn name(self) -> &'static str {
+        match self {
+            Start::Mid => "mid",
+            Start::Random => "random",
+        }
+    }
+}
+
 #[derive(clap::Args, Debug)]
 struct ArmArgs {
     /// The robot: a .urdf file, or a built-in arm (panda, ur5, iiwa).
@@ -95,7 +105,8 @@ struct ArmArgs {
     /// Time budget per target [ms].
     #[arg(long, default_value_t = 5.0)]
     budget_ms: f64,
-    /// Write one row per target: index,status,time_us,q0,...
+    /// Write one row per target: index,status,time_us,q0,... (`-` for standard output, the
+    /// report then goes to standard error).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Overwrite --out if it exists.
@@ -382,27 +393,25 @@ fn run_arm_cmd(a: ArmArgs, out: &mut dyn Write) -> CmdResult {
             a.budget_ms
         )));
     }
-    if let Some(p) = &a.out
-        && p.exists()
-        && !a.force
+    let output = match &a.out {
+        Some(p) => Some(crate::files::Output::new("--out", p, a.force)?),
+        None => None,
+    };
+    let mut stderr = std::io::stderr();
+    let out = crate::files::report_writer(output.as_ref(), out, &mut stderr);
+    let model = match ARMS
+        .iter()
+        .find(|x| crate::models::is_builtin_name(&a.urdf, x.0))
     {
-        return Err(CliError::input(format!(
-            "{} exists; pass --force to overwrite it",
-            p.display()
-        )));
-    }
-    let model = match ARMS.iter().find(|x| x.0 == a.urdf) {
         Some(arm) => urdf_model(arm.1, arm.0)?,
         None => {
-            let text = std::fs::read_to_string(&a.urdf)
-                .map_err(|e| CliError::input(format!("cannot read '{}': {e}", a.urdf)))?;
+            let text = crate::files::read_text(Path::new(&a.urdf), "the robot")?;
             urdf_model(&text, &a.urdf)?
         }
     };
     let chain =
         Chain::by_name(&model, &a.base, &a.tip).map_err(|e| CliError::input(e.to_string()))?;
-    let text = std::fs::read_to_string(&a.targets)
-        .map_err(|e| CliError::input(format!("cannot read '{}': {e}", a.targets.display())))?;
+    let text = crate::files::read_text(&a.targets, "--targets")?;
     let targets = parse_targets(&text, chain.joints.len(), &a.targets.display().to_string())?;
     if targets.is_empty() {
         return Err(CliError::input("the target file has no rows"));
@@ -412,7 +421,7 @@ fn run_arm_cmd(a: ArmArgs, out: &mut dyn Write) -> CmdResult {
     bar.set_prefix("arm");
     let (row, sols) = run_arm(&model, &chain, &targets, a.start, budget, &a.urdf, &bar)?;
     bar.finish_and_clear();
-    if let Some(p) = &a.out {
+    if let Some(output) = &output {
         let mut s = String::from("index,status,time_us");
         for k in 0..chain.joints.len() {
             s.push_str(&format!(",q{k}"));
@@ -425,22 +434,22 @@ fn run_arm_cmd(a: ArmArgs, out: &mut dyn Write) -> CmdResult {
             }
             s.push('\n');
         }
-        std::fs::write(p, s)
-            .map_err(|e| CliError::other(format!("cannot write {}: {e}", p.display())))?;
+        output.write("--out", |w| w.write_all(s.as_bytes()))?;
     }
     if a.json {
         let mut j = row.json();
-        j["start"] = serde_json::json!(if a.start == Start::Mid {
-            "mid"
-        } else {
-            "random"
-        });
+        j["start"] = serde_json::json!(a.start.name());
         writeln!(out, "{j}")?;
     } else {
         writeln!(
             out,
-            "{} {} -> {}: {} targets, start {:?}, budget {} ms",
-            a.urdf, a.base, a.tip, row.n, a.start, a.budget_ms
+            "{} {} -> {}: {} targets, start {}, budget {} ms",
+            a.urdf,
+            a.base,
+            a.tip,
+            row.n,
+            a.start.name(),
+            a.budget_ms
         )?;
         writeln!(
             out,
@@ -1118,7 +1127,7 @@ fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, C
     use sinew::prior::eval::{EffectorSet, frame_tracks, preset_effectors};
     use sinew::prior::{PriorSolver, PriorTask};
     let err = |e: String| CliError::other(e);
-    let prior = crate::cmd::prior::load_prior("humanoid")?;
+    let prior = crate::cmd::prior::builtin_prior()?;
     let model = bvh
         .model
         .with_frame("bench_world", None, Iso3::identity())

@@ -1,6 +1,7 @@
 //! `sinew edit`: edit BVH clips with the full-body rig — world pins, the GAMES-105 relative hand
 //! pin, foot locking, ground planes — and write them in their own channel layout.
 
+use crate::files::Output;
 use crate::output::write_json;
 use crate::{CliError, CmdResult, Outcome};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -27,7 +28,9 @@ use std::time::{Duration, Instant};
 pub struct Args {
     /// A BVH clip, or a folder of them (then OUTPUT is a folder).
     pub input: PathBuf,
-    /// Where to write: a .bvh file, or a folder (created when missing) for a folder input.
+    /// Where to write: a .bvh file (`-`: standard output, the report then goes to standard
+    /// error), an existing folder (the clip keeps its file name), or for a folder input a folder
+    /// (created when missing, inside a folder that exists).
     #[arg(short, long, value_name = "OUTPUT")]
     pub output: PathBuf,
     /// Hold a joint (or End Site) at a world point [model units] on some frames (0-based, ranges
@@ -55,14 +58,16 @@ pub struct Args {
         long,
         value_name = "HEIGHT",
         allow_negative_numbers = true,
-        conflicts_with = "ground_plane"
+        conflicts_with = "ground_plane",
+        value_parser = |s: &str| crate::options::bounded(s, MAX_GROUND, "model units")
     )]
     pub ground: Option<Real>,
     /// Put the foot contacts on the plane a x + b y + c z + d = 0 (implies --lock-feet).
     #[arg(long, value_name = "a,b,c,d", allow_hyphen_values = true)]
     pub ground_plane: Option<String>,
-    /// Ease-in and ease-out time of pins and foot locks [s].
-    #[arg(long, default_value_t = 0.1, value_name = "SECONDS")]
+    /// Ease-in and ease-out time of pins and foot locks [s], 0 to 60.
+    #[arg(long, default_value_t = 0.1, value_name = "SECONDS", allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::non_negative_at_most(s, 60.0, "s"))]
     pub blend: Real,
     /// A humanoid map file (JSON) overriding the detected roles.
     #[arg(long = "map", value_name = "FILE")]
@@ -83,7 +88,9 @@ pub struct Args {
         long = "prior-weight",
         value_name = "W",
         default_value_t = 1e-6,
-        requires = "prior"
+        requires = "prior",
+        allow_negative_numbers = true,
+        value_parser = crate::cmd::prior::parse_weight
     )]
     pub prior_weight: Real,
     /// Number of threads for a folder of clips (default: one per core).
@@ -100,10 +107,19 @@ pub struct Args {
     pub quiet: bool,
 }
 
+/// Largest `--ground` height [model units]: far beyond any clip, small enough that the
+/// arithmetic on it stays finite.
+const MAX_GROUND: Real = 1e6;
+
+/// The frame times `edit` takes [s]: from 100 000 frames per second to one frame in 10 s. The
+/// speed limits of the report are per second, so a frame time far outside would hide any pop.
+const FRAME_TIME_RANGE: std::ops::RangeInclusive<Real> = 1e-5..=10.0;
+
 /// One clip to edit.
 struct Job {
     input: PathBuf,
-    output: PathBuf,
+    /// The checked destination.
+    dest: Output,
 }
 
 /// A clip read and ready to edit (shared with `sinew bench`).
@@ -229,64 +245,94 @@ fn edit_error(e: EditError) -> CliError {
     }
 }
 
-/// The clips to edit and where each goes; refuses an output that is the input or exists,
-/// unless `force`.
-fn jobs(args: &Args) -> Result<Vec<Job>, CliError> {
+/// The clips to edit and where each goes, every destination checked (see [`Output::new`]);
+/// refuses an output that is the input or exists, unless `force`. For a folder input, a missing
+/// output folder is created (inside a folder that exists); the second value says so, for
+/// removing it again when the edit fails.
+fn jobs(args: &Args) -> Result<(Vec<Job>, Option<PathBuf>), CliError> {
     let input = &args.input;
-    if !input.exists() {
-        return Err(CliError::input(format!(
-            "input '{}' does not exist",
-            input.display()
-        )));
-    }
-    let mut jobs = Vec::new();
-    if input.is_dir() {
-        if args.output.exists() && !args.output.is_dir() {
-            return Err(CliError::input(format!(
-                "the input is a folder, so the output must be a folder; '{}' is a file",
-                args.output.display()
-            )));
+    let input_meta = std::fs::metadata(input).map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            CliError::input(format!("input '{}' does not exist", input.display()))
+        } else {
+            CliError::input(format!("cannot read input '{}': {e}", input.display()))
+        }
+    })?;
+    let to_stdout = args.output.as_os_str() == "-";
+    let mut pairs = Vec::new();
+    let mut created = None;
+    if input_meta.is_dir() {
+        if to_stdout {
+            return Err(CliError::input(
+                "-o -: standard output takes one clip, but the input is a folder",
+            ));
+        }
+        match std::fs::metadata(&args.output) {
+            Ok(m) if m.is_dir() => {}
+            Ok(_) => {
+                return Err(CliError::input(format!(
+                    "the input is a folder, so the output must be a folder; '{}' is not one",
+                    args.output.display()
+                )));
+            }
+            Err(_) => {
+                let parent = match args.output.parent() {
+                    Some(p) if !p.as_os_str().is_empty() => p,
+                    _ => Path::new("."),
+                };
+                if !parent.is_dir() {
+                    return Err(CliError::input(format!(
+                        "-o: the folder '{}' does not exist (sinew creates only the output folder itself, inside a folder that exists)",
+                        parent.display()
+                    )));
+                }
+            }
         }
         for f in bvh_files(input)? {
             let name = f.file_name().expect("a file has a name").to_owned();
-            jobs.push(Job {
-                output: args.output.join(name),
-                input: f,
-            });
+            pairs.push((f, args.output.join(name)));
+        }
+        if !args.output.is_dir() {
+            std::fs::create_dir(&args.output).map_err(|e| {
+                CliError::input(format!(
+                    "-o: cannot create the folder '{}': {e}",
+                    args.output.display()
+                ))
+            })?;
+            created = Some(args.output.clone());
         }
     } else {
-        let output = if args.output.is_dir() {
+        let output = if !to_stdout && args.output.is_dir() {
             args.output
                 .join(input.file_name().expect("a file has a name"))
         } else {
             args.output.clone()
         };
-        jobs.push(Job {
-            input: input.clone(),
-            output,
-        });
+        pairs.push((input.clone(), output));
     }
-    for j in &jobs {
-        if same_file(&j.input, &j.output) && !args.force {
-            return Err(CliError::input(format!(
-                "refusing to overwrite the input '{}' with the edit (give another -o, or --force)",
-                j.input.display()
-            )));
+    let checked = (|| {
+        let mut jobs = Vec::new();
+        for (input, output) in pairs {
+            if same_file(&input, &output) && !args.force {
+                return Err(CliError::input(format!(
+                    "refusing to overwrite the input '{}' with the edit (give another -o, or --force)",
+                    input.display()
+                )));
+            }
+            let dest = Output::new("-o", &output, args.force)?;
+            jobs.push(Job { input, dest });
         }
-        if j.output.exists() && !args.force {
-            return Err(CliError::input(format!(
-                "output '{}' exists; refusing to overwrite it (use --force)",
-                j.output.display()
-            )));
-        }
-        if j.output.is_dir() {
-            return Err(CliError::input(format!(
-                "output '{}' is a folder",
-                j.output.display()
-            )));
+        Ok(jobs)
+    })();
+    match checked {
+        Ok(jobs) => Ok((jobs, created)),
+        Err(e) => {
+            if let Some(d) = &created {
+                let _ = std::fs::remove_dir(d);
+            }
+            Err(e)
         }
     }
-    Ok(jobs)
 }
 
 /// The `.bvh` files of a folder (not its sub-folders), sorted; an error when it has none.
@@ -356,16 +402,17 @@ pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
         ));
     }
     if let Some(path) = &args.rig {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            CliError::input(format!("cannot read rig file '{}': {e}", path.display()))
-        })?;
+        let text = crate::files::read_text(path, "--rig")?;
         spec.rig = Some(
             RigDesc::from_json(&text)
                 .map_err(|e| CliError::input(format!("{}: {e}", path.display())))?,
         );
     }
     if let Some(path) = &args.limits {
-        spec.limits = Some(LimitPreset::load(path).map_err(|e| CliError::input(e.to_string()))?);
+        spec.limits = Some(
+            LimitPreset::load_limited(path, crate::files::max_file_size())
+                .map_err(|e| crate::files::load_error("--limits", &e))?,
+        );
     }
     if let Some(p) = &args.prior {
         if !(args.prior_weight.is_finite() && args.prior_weight > 0.0) {
@@ -382,9 +429,7 @@ pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
 /// Reads a clip and finds its humanoid roles (from the map file's text when given).
 pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError> {
     let label = path.display().to_string();
-    let bytes =
-        std::fs::read(path).map_err(|e| CliError::input(format!("cannot read '{label}': {e}")))?;
-    let text = String::from_utf8_lossy(&bytes);
+    let text = crate::files::read_text(path, "cannot read the clip")?;
     let doc = parse(&text)
         .map_err(|e| CliError::input(format!("{label}: line {}: {}", e.line, e.message)))?;
     let name = path
@@ -393,6 +438,14 @@ pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, Cli
         .unwrap_or_else(|| "clip".into());
     let bvh = from_document(doc.clone(), &name, &BvhOptions::default())
         .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    if !FRAME_TIME_RANGE.contains(&bvh.clip.frame_time) {
+        return Err(CliError::input(format!(
+            "{label}: the frame time {:e} s is outside {:e} to {:e} s; the edit's speed limits and its report are per second, so such a clip cannot be edited faithfully (fix its 'Frame Time:' line)",
+            bvh.clip.frame_time,
+            FRAME_TIME_RANGE.start(),
+            FRAME_TIME_RANGE.end()
+        )));
+    }
     let map = match map_file {
         Some(t) => HumanoidMap::from_json(&bvh.model, t),
         None => HumanoidMap::detect(&bvh.model),
@@ -437,36 +490,24 @@ fn edit_and_write(
 ) -> Result<(Edit, Duration), CliError> {
     let start = Instant::now();
     let (edit, doc) = edit_document(c, spec, bar)?;
-    write_atomically(&job.output, &doc)?;
+    // Made (and checked: every number finite) before the destination is touched.
+    let mut text = Vec::new();
+    sinew::io::bvh::write(&doc, &mut text).map_err(|e| {
+        CliError::other(format!(
+            "{}: cannot write the edit as BVH: {e}; nothing was written to {}",
+            c.path.display(),
+            job.dest.display()
+        ))
+    })?;
+    job.dest.write("-o", |w| w.write_all(&text))?;
     Ok((edit, start.elapsed()))
-}
-
-/// Writes to a temporary file next to `path`, then renames it into place.
-fn write_atomically(path: &Path, doc: &BvhDocument) -> Result<(), CliError> {
-    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            CliError::input(format!("cannot create folder '{}': {e}", dir.display()))
-        })?;
-    }
-    let tmp = path.with_extension(format!("bvh.tmp{}", std::process::id()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-        sinew::io::bvh::write(doc, &mut f)?;
-        f.flush()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    result.map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        CliError::input(format!("cannot write '{}': {e}", path.display()))
-    })
 }
 
 fn record(c: &Clip, job: &Job, edit: &Edit, r: &EditReport, seconds: Real) -> ClipRecord {
     let deg = |x: Real| x.to_degrees();
     ClipRecord {
         input: job.input.display().to_string(),
-        output: job.output.display().to_string(),
+        output: job.dest.display(),
         layout: c.map.layout().to_string(),
         frames: r.frames,
         seconds,
@@ -517,13 +558,29 @@ fn record(c: &Clip, job: &Job, edit: &Edit, r: &EditReport, seconds: Real) -> Cl
 /// Runs an edit over `args` and returns the report (shared with `sinew demo`).
 pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
     let spec = spec_of(args)?;
-    let jobs = jobs(args)?;
     let map_text = match &args.map {
-        Some(p) => Some(std::fs::read_to_string(p).map_err(|e| {
-            CliError::input(format!("cannot read map file '{}': {e}", p.display()))
-        })?),
+        Some(p) => Some(crate::files::read_text(p, "--map")?),
         None => None,
     };
+    let (jobs, created) = jobs(args)?;
+    let result = edit_jobs(args, &spec, map_text.as_deref(), &jobs, show_progress);
+    if result.is_err()
+        && let Some(d) = &created
+    {
+        // Only an empty folder goes: clips written before the failure stay.
+        let _ = std::fs::remove_dir(d);
+    }
+    result
+}
+
+/// Loads, edits and writes every job.
+fn edit_jobs(
+    args: &Args,
+    spec: &EditSpec,
+    map_text: Option<&str>,
+    jobs: &[Job],
+    show_progress: bool,
+) -> Result<Report, CliError> {
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     if threads == 0 {
         return Err(CliError::input("--threads must be at least 1"));
@@ -535,7 +592,7 @@ pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
     let start = Instant::now();
     let loaded: Vec<Clip> = pool.install(|| {
         jobs.par_iter()
-            .map(|j| load_clip(&j.input, map_text.as_deref()))
+            .map(|j| load_clip(&j.input, map_text))
             .collect::<Result<Vec<_>, _>>()
     })?;
     let total: usize = loaded.iter().map(|c| c.bvh.clip.len()).sum();
@@ -558,7 +615,7 @@ pub fn run_edit(args: &Args, show_progress: bool) -> Result<Report, CliError> {
         loaded
             .par_iter()
             .zip(jobs.par_iter())
-            .map(|(c, j)| edit_and_write(c, j, &spec, &bar))
+            .map(|(c, j)| edit_and_write(c, j, spec, &bar))
             .collect::<Result<Vec<_>, _>>()
     })?;
     bar.finish_and_clear();
@@ -689,6 +746,13 @@ pub fn write_report(out: &mut dyn Write, r: &Report) -> Result<(), CliError> {
 /// Runs `sinew edit`.
 pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let report = run_edit(&args, !args.quiet && !args.json)?;
+    let mut stderr = std::io::stderr();
+    let to_stdout = Output::Stdout;
+    let out = crate::files::report_writer(
+        (args.output.as_os_str() == "-").then_some(&to_stdout),
+        out,
+        &mut stderr,
+    );
     if args.json {
         write_json(out, &report)?;
     } else {

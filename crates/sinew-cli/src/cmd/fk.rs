@@ -13,7 +13,8 @@ pub struct Args {
     #[arg(value_name = "MODEL")]
     pub model: String,
     /// The clip frame to pose (default 0 when the model has a clip, else the rest pose).
-    #[arg(long, value_name = "N", conflicts_with = "rest")]
+    #[arg(long, value_name = "N", conflicts_with = "rest", allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::whole(s, 0, u32::MAX.into()).map(|n| n as usize))]
     pub frame: Option<usize>,
     /// The rest pose: every channel zero (the neutral configuration; the root at the origin).
     #[arg(long)]

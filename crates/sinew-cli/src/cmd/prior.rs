@@ -6,6 +6,7 @@
 //! different joints (exit 2).
 
 use crate::cmd::solve::Method;
+use crate::files::Output;
 use crate::models::Loaded;
 use crate::output::write_json;
 use crate::{CliError, CmdResult, Outcome};
@@ -55,21 +56,22 @@ struct FitArgs {
     #[arg(value_name = "CLIP.bvh", required = true)]
     clips: Vec<PathBuf>,
     /// Mixture components (1: a single Gaussian with shrinkage).
-    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u32).range(1..=256))]
+    #[arg(long, default_value_t = 8, allow_negative_numbers = true, value_parser = |s: &str| whole_u32(s, 1, 256))]
     components: u32,
     /// Add each frame's left/right mirror image.
     #[arg(long)]
     mirror: bool,
     /// Use every N-th frame.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = |s: &str| whole_u32(s, 1, 1_000_000))]
     stride: u32,
     /// Most EM iterations.
-    #[arg(long = "max-iters", default_value_t = 200, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long = "max-iters", default_value_t = 200, allow_negative_numbers = true, value_parser = |s: &str| whole_u32(s, 1, 1_000_000))]
     max_iters: u32,
     /// Seed of the k-means++ start.
     #[arg(long, default_value_t = 1)]
     seed: u64,
-    /// Where to write the prior (JSON).
+    /// Where to write the prior (JSON; `-` for standard output, the report then goes to standard
+    /// error).
     #[arg(long, value_name = "PRIOR.json")]
     out: PathBuf,
     /// Overwrite an existing --out file.
@@ -94,16 +96,18 @@ struct EvalArgs {
     #[arg(long)]
     root: bool,
     /// Use every N-th frame.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = |s: &str| whole_u32(s, 1, 1_000_000))]
     stride: u32,
     /// Start each frame from the previous frame's solution instead of the placed rest pose.
     #[arg(long)]
     warm: bool,
     /// Prior weight [m^2 per nat].
-    #[arg(long = "prior-weight", value_name = "W", default_value_t = DEFAULT_WEIGHT_M2)]
+    #[arg(long = "prior-weight", value_name = "W", default_value_t = DEFAULT_WEIGHT_M2,
+          allow_negative_numbers = true, value_parser = parse_weight)]
     prior_weight: Real,
     /// Length unit [m per file unit] (default: guessed from the skeleton's height).
-    #[arg(long, value_name = "M")]
+    #[arg(long, value_name = "M", allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::positive_at_most(s, 1e3, "metres per file unit"))]
     unit: Option<Real>,
     /// Print JSON instead of the table.
     #[arg(long)]
@@ -119,8 +123,24 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
 }
 
 fn load_clip(path: &Path) -> Result<Bvh, CliError> {
-    load_bvh(path, &BvhOptions::default())
-        .map_err(|e| CliError::input(format!("cannot load BVH clip: {e}")))
+    let opts = BvhOptions {
+        max_file_size: crate::files::max_file_size(),
+        ..BvhOptions::default()
+    };
+    load_bvh(path, &opts).map_err(|e| crate::files::load_error("cannot load BVH clip", &e))
+}
+
+/// A whole number for a `u32` option (see [`crate::options::whole`]).
+fn whole_u32(s: &str, min: u32, max: u32) -> Result<u32, String> {
+    crate::options::whole(s, min.into(), max.into()).map(|v| v as u32)
+}
+
+/// Largest prior weight accepted [m^2 per nat].
+const MAX_WEIGHT_M2: Real = 1e6;
+
+/// A `--prior-weight` value: a number > 0 [m^2 per nat].
+pub fn parse_weight(s: &str) -> Result<Real, String> {
+    crate::options::positive_at_most(s, MAX_WEIGHT_M2, "m^2 per nat")
 }
 
 /// A prior error: a skeleton mismatch or a bad file is bad input (exit 2).
@@ -128,21 +148,25 @@ fn prior_error(e: PriorError) -> CliError {
     CliError::input(e.to_string())
 }
 
-/// Loads a prior file, or the built-in humanoid prior for `humanoid`.
+/// The built-in humanoid prior.
+pub fn builtin_prior() -> Result<PosePrior, CliError> {
+    PosePrior::from_json(HUMANOID_PRIOR).map_err(|e| CliError::other(e.to_string()))
+}
+
+/// Loads a prior file, or the built-in humanoid prior for `humanoid` when no file of that name
+/// exists (the rule of [`crate::models::is_builtin_name`]).
 pub fn load_prior(arg: &str) -> Result<PosePrior, CliError> {
-    if arg == "humanoid" {
-        return PosePrior::from_json(HUMANOID_PRIOR).map_err(|e| CliError::other(e.to_string()));
+    if crate::models::is_builtin_name(arg, "humanoid") {
+        return builtin_prior();
     }
-    PosePrior::load(Path::new(arg)).map_err(prior_error)
+    PosePrior::load_limited(Path::new(arg), crate::files::max_file_size())
+        .map_err(|e| crate::files::load_error("", &e))
 }
 
 fn fit(a: FitArgs, out: &mut dyn Write) -> CmdResult {
-    if !a.force && std::fs::symlink_metadata(&a.out).is_ok() {
-        return Err(CliError::input(format!(
-            "--out: '{}' already exists (add --force to overwrite it)",
-            a.out.display()
-        )));
-    }
+    let output = Output::new("--out", &a.out, a.force)?;
+    let mut stderr = std::io::stderr();
+    let out = crate::files::report_writer(Some(&output), out, &mut stderr);
     let clips: Vec<Bvh> = a
         .clips
         .iter()
@@ -183,7 +207,8 @@ fn fit(a: FitArgs, out: &mut dyn Write) -> CmdResult {
     })
     .map_err(prior_error)?;
     bar.finish_and_clear();
-    prior.save(&a.out).map_err(prior_error)?;
+    let json = prior.to_json();
+    output.write("--out", |w| w.write_all(json.as_bytes()))?;
     writeln!(
         out,
         "{}: {} features of {} joints, {} frames{}",
@@ -217,7 +242,7 @@ fn fit(a: FitArgs, out: &mut dyn Write) -> CmdResult {
         } else {
             "stopped at the iteration limit; written"
         },
-        a.out.display()
+        output.display()
     )?;
     Ok(Outcome::Done)
 }
@@ -235,10 +260,15 @@ struct EvalJson {
 #[derive(Serialize)]
 struct MethodJson {
     name: String,
+    /// The `--prior` argument of a prior's row.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    prior: Option<String>,
     mpjpe_cm: Real,
     angle_deg: Real,
     effector_mm: Real,
     time_us: Real,
+    /// Fraction of the solves that converged.
+    converged: Real,
 }
 
 fn eval(a: EvalArgs, out: &mut dyn Write) -> CmdResult {
@@ -295,9 +325,14 @@ fn eval(a: EvalArgs, out: &mut dyn Write) -> CmdResult {
         prior_weight_m2: a.prior_weight,
         ..Default::default()
     };
-    let report = evaluate(&tests, &effectors, &methods, &opts).map_err(prior_error)?;
+    let mut report = evaluate(&tests, &effectors, &methods, &opts).map_err(prior_error)?;
+    // Rows by file: two priors of the same kind would both be `gmm-8`.
+    let baselines = methods.len() - priors.len();
+    for (m, arg) in report.methods[baselines..].iter_mut().zip(&a.prior) {
+        m.name = format!("{} ({arg})", m.name);
+    }
     if a.json {
-        write_json(out, &eval_json(&report, a.warm))?;
+        write_json(out, &eval_json(&report, &a.prior, a.warm))?;
     } else {
         writeln!(
             out,
@@ -313,7 +348,8 @@ fn eval(a: EvalArgs, out: &mut dyn Write) -> CmdResult {
     Ok(Outcome::Done)
 }
 
-fn eval_json(r: &EvalReport, warm: bool) -> EvalJson {
+fn eval_json(r: &EvalReport, priors: &[String], warm: bool) -> EvalJson {
+    let baselines = r.methods.len() - priors.len();
     EvalJson {
         effectors: r.effectors.clone(),
         root_position: r.root_position,
@@ -322,12 +358,15 @@ fn eval_json(r: &EvalReport, warm: bool) -> EvalJson {
         methods: r
             .methods
             .iter()
-            .map(|m| MethodJson {
+            .enumerate()
+            .map(|(i, m)| MethodJson {
                 name: m.name.clone(),
+                prior: i.checked_sub(baselines).map(|k| priors[k].clone()),
                 mpjpe_cm: m.mpjpe_cm,
                 angle_deg: m.angle_deg,
                 effector_mm: m.effector_mm,
-                time_us: m.time_us,
+                time_us: crate::output::tidy_us(m.time_us),
+                converged: m.converged,
             })
             .collect(),
     }
@@ -412,7 +451,7 @@ pub fn demo(humanoid: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
     let (Some(clip), model) = (humanoid.clip(), humanoid.model()) else {
         return Ok(());
     };
-    let prior = load_prior("humanoid")?;
+    let prior = builtin_prior()?;
     let effectors = preset_effectors(model, EffectorSet::Five).map_err(prior_error)?;
     writeln!(
         out,

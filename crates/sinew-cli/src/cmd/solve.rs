@@ -1,5 +1,6 @@
 //! `sinew solve MODEL --goal JOINT=x,y,z ...`: inverse kinematics from the command line.
 
+use crate::files::Output;
 use crate::models::{self, Loaded};
 use crate::output::{
     FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3,
@@ -50,19 +51,22 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Method::Auto)]
     pub method: Method,
     /// The starting pose: `rest` (every channel zero) or a clip frame number.
-    #[arg(long, value_name = "rest|FRAME", default_value = "rest", value_parser = parse_from)]
+    #[arg(long, value_name = "rest|FRAME", default_value = "rest", allow_negative_numbers = true,
+          value_parser = parse_from)]
     pub from: StartPose,
     /// Position tolerance [file units; metres for the built-ins] (default 1e-4).
-    #[arg(long, value_name = "METRES", value_parser = parse_tol)]
+    #[arg(long, value_name = "METRES", allow_negative_numbers = true, value_parser = parse_tol)]
     pub tol: Option<Real>,
-    /// Most iterations (default 100; 1000 for jt and gd; the arm solver runs on a 5 ms budget
-    /// instead).
-    #[arg(long = "max-iters", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
-    pub max_iters: Option<u32>,
+    /// Most iterations, 1 to 10000000 (default 100; 1000 for jt and gd; the arm solver runs on a
+    /// 5 ms budget instead).
+    #[arg(long = "max-iters", value_name = "N", allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::whole(s, 1, MAX_ITERATIONS))]
+    pub max_iters: Option<u64>,
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,
-    /// Also write the solved pose as a one-frame BVH file in the input's channel layout.
+    /// Also write the solved pose as a one-frame BVH file in the input's channel layout (`-`:
+    /// to standard output, the report then goes to standard error).
     #[arg(long, value_name = "FILE.bvh")]
     pub out: Option<PathBuf>,
     /// Let --out overwrite an existing file.
@@ -73,7 +77,8 @@ pub struct Args {
     #[arg(long, value_name = "PRIOR.json")]
     pub prior: Option<String>,
     /// Weight of the prior [m^2 per nat] (default 1e-6; file units converted by the guessed unit).
-    #[arg(long = "prior-weight", value_name = "W", requires = "prior", value_parser = parse_tol)]
+    #[arg(long = "prior-weight", value_name = "W", requires = "prior", allow_negative_numbers = true,
+          value_parser = crate::cmd::prior::parse_weight)]
     pub prior_weight: Option<Real>,
     /// Before solving, compare the goals' Jacobians at the start pose three ways (analytic,
     /// central finite differences, dual numbers) and print the largest difference.
@@ -240,20 +245,23 @@ fn parse_orient(s: &str) -> Result<OrientArg, String> {
     })
 }
 
+/// Most iterations `--max-iters` takes.
+const MAX_ITERATIONS: u64 = 10_000_000;
+
+/// Largest `--tol` [file units].
+const MAX_TOLERANCE: Real = 1e6;
+
 fn parse_from(s: &str) -> Result<StartPose, String> {
     if s == "rest" {
         return Ok(StartPose::Rest);
     }
-    s.parse::<usize>()
-        .map(StartPose::Frame)
-        .map_err(|_| "expected 'rest' or a clip frame number (0, 1, ...)".to_string())
+    crate::options::whole(s, 0, u32::MAX.into())
+        .map(|n| StartPose::Frame(n as usize))
+        .map_err(|_| format!("expected 'rest' or a clip frame number 0, 1, ... (got {s})"))
 }
 
 fn parse_tol(s: &str) -> Result<Real, String> {
-    match s.parse::<Real>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        _ => Err("expected a positive number of file units (metres for the built-ins)".into()),
-    }
+    crate::options::positive_at_most(s, MAX_TOLERANCE, "file units (metres for the built-ins)")
 }
 
 /// `[w, x, y, z]` as a rotation.
@@ -525,20 +533,20 @@ pub fn run_method(
 pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let loaded = models::resolve(&args.model)?;
     let model = loaded.model();
-    if let Some(path) = &args.out {
-        if loaded.bvh().is_none() {
-            return Err(CliError::input(format!(
-                "--out writes a BVH file, but '{}' is not a BVH model",
-                loaded.label
-            )));
+    let output = match &args.out {
+        Some(path) => {
+            if loaded.bvh().is_none() {
+                return Err(CliError::input(format!(
+                    "--out writes a BVH file, but '{}' is not a BVH model",
+                    loaded.label
+                )));
+            }
+            Some(Output::new("--out", path, args.force)?)
         }
-        if !args.force && std::fs::symlink_metadata(path).is_ok() {
-            return Err(CliError::input(format!(
-                "--out: '{}' already exists (add --force to overwrite it)",
-                path.display()
-            )));
-        }
-    }
+        None => None,
+    };
+    let mut stderr = std::io::stderr();
+    let out = crate::files::report_writer(output.as_ref(), out, &mut stderr);
     let goals = build_goals(model, &args.goals, &args.orients)?;
     let base = match &args.base {
         Some(name) => model
@@ -556,7 +564,9 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     };
     options.max_iterations = args
         .max_iters
-        .map_or(method_for_iters.default_max_iterations(), |n| n as usize);
+        .map_or(method_for_iters.default_max_iterations(), |n| {
+            usize::try_from(n).unwrap_or(usize::MAX)
+        });
     let problem = Problem::new(model, base, goals, options).map_err(solve_error)?;
     let mut q = match args.from {
         StartPose::Rest => model.neutral(),
@@ -582,12 +592,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let goals = goal_results(model, &ws, &args.goals, &args.orients);
     let joints = frame_poses_of(model, &ws);
 
-    if let (Some(path), Some(bvh)) = (&args.out, loaded.bvh()) {
-        write_bvh(bvh, &q, path, args.force)?;
+    if let (Some(output), Some(bvh)) = (&output, loaded.bvh()) {
+        write_bvh(bvh, &q, output)?;
     }
 
     let base_name = model.frame_info(base).name.clone();
-    let time_us = report.time.as_secs_f64() * 1e6;
+    let time_us = crate::output::tidy_us(report.time.as_secs_f64() * 1e6);
     if args.json {
         write_json(
             out,
@@ -650,8 +660,8 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 )?,
             }
         }
-        if let Some(path) = &args.out {
-            writeln!(out, "written     {}", path.display())?;
+        if let Some(output) = &output {
+            writeln!(out, "written     {}", output.display())?;
         }
         writeln!(out, "pose (world, file units):")?;
         write_pose_table(out, &joints)?;
@@ -666,33 +676,15 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     Ok(Outcome::Done)
 }
 
-/// Writes `q` as a one-frame BVH file in the input's layout; without `force`, never replaces an
-/// existing file.
-fn write_bvh(
-    bvh: &sinew::io::bvh::Bvh,
-    q: &[Real],
-    path: &std::path::Path,
-    force: bool,
-) -> Result<(), CliError> {
-    let mut opts = std::fs::OpenOptions::new();
-    opts.write(true);
-    if force {
-        opts.create(true).truncate(true);
-    } else {
-        opts.create_new(true);
-    }
-    let file = opts.open(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::AlreadyExists {
-            CliError::input(format!(
-                "--out: '{}' already exists (add --force to overwrite it)",
-                path.display()
-            ))
-        } else {
-            CliError::input(format!("--out: cannot create '{}': {e}", path.display()))
-        }
+/// Writes `q` as a one-frame BVH file in the input's layout. The text is made (and checked:
+/// every number finite) before the destination is touched.
+fn write_bvh(bvh: &sinew::io::bvh::Bvh, q: &[Real], output: &Output) -> Result<(), CliError> {
+    let mut text = Vec::new();
+    bvh.write(&[q.to_vec()], &mut text).map_err(|e| {
+        CliError::other(format!(
+            "--out: cannot write the solved pose as BVH: {e}; nothing was written to {}",
+            output.display()
+        ))
     })?;
-    let mut w = std::io::BufWriter::new(file);
-    bvh.write(&[q.to_vec()], &mut w)
-        .and_then(|_| w.flush())
-        .map_err(|e| CliError::other(format!("--out: cannot write '{}': {e}", path.display())))
+    output.write("--out", |w| w.write_all(&text))
 }

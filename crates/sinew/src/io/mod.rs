@@ -1,4 +1,7 @@
-//! File formats.
+//! File formats, and the file reading and writing every loader and writer goes through.
 pub mod bvh;
+pub mod file;
 #[cfg(feature = "urdf")]
 pub mod urdf;
+
+pub use file::{DEFAULT_MAX_FILE_SIZE, FileError, read_file, read_text, write_atomic};

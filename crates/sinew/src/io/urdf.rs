@@ -48,7 +48,8 @@
 //! # Errors
 //!
 //! Nothing in a file makes the loader panic. [`UrdfError`] tells which file and which joint or
-//! link: a file that cannot be read ([`UrdfError::Io`]), text that is not XML or not URDF, or
+//! link: a file that cannot be read ([`UrdfError::Io`]), a path that is not a regular file or a file
+//! larger than [`UrdfOptions::max_file_size`] ([`UrdfError::File`]), text that is not XML or not URDF, or
 //! elements nested more than [`MAX_NESTING`] deep ([`UrdfError::Parse`]), a description that is not a tree of known joint types with finite
 //! numbers ([`UrdfError::Structure`]: several root links, a cycle, a joint naming a link that
 //! does not exist, a link with two parent joints, a name used twice, a floating or planar joint,
@@ -90,12 +91,26 @@ pub enum LinkNameClash {
 
 /// Options for [`load_urdf`] and [`parse_urdf`]. `UrdfOptions::default()` freezes mimic joints
 /// and renames links whose names clash with joint names (reported in the load).
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct UrdfOptions {
     /// Mimic joints: frozen (the default) or refused.
     pub mimic: MimicPolicy,
     /// Links named like a joint: refused (the default) or renamed.
     pub link_name_clash: LinkNameClash,
+    /// Largest file [`load_urdf`] reads [bytes]; larger files are refused with
+    /// [`UrdfError::File`]. Default [`DEFAULT_MAX_FILE_SIZE`](crate::io::DEFAULT_MAX_FILE_SIZE)
+    /// (256 MB).
+    pub max_file_size: u64,
+}
+
+impl Default for UrdfOptions {
+    fn default() -> Self {
+        UrdfOptions {
+            mimic: MimicPolicy::default(),
+            link_name_clash: LinkNameClash::default(),
+            max_file_size: crate::io::DEFAULT_MAX_FILE_SIZE,
+        }
+    }
 }
 
 /// A loaded URDF: the model and what was changed or left out on the way.
@@ -126,6 +141,10 @@ pub enum UrdfError {
         #[source]
         source: std::io::Error,
     },
+    /// The path is not a regular file, or the file is larger than
+    /// [`UrdfOptions::max_file_size`].
+    #[error("cannot read URDF file: {0}")]
+    File(#[source] crate::io::FileError),
     /// The text is not valid UTF-8, not XML, or not URDF (a required element or attribute is
     /// missing, a number does not parse).
     #[error("{}: not a valid URDF document: {message}", origin(.path))]
@@ -162,7 +181,8 @@ fn origin(path: &Option<PathBuf>) -> String {
     }
 }
 
-/// Loads the URDF file at `path`. See the [module docs](self) for what is supported.
+/// Loads the URDF file at `path` (a regular file, links followed, of at most
+/// [`UrdfOptions::max_file_size`] bytes). See the [module docs](self) for what is supported.
 ///
 /// ```no_run
 /// use sinew::io::urdf::{UrdfOptions, load_urdf};
@@ -173,9 +193,12 @@ fn origin(path: &Option<PathBuf>) -> String {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn load_urdf(path: &Path, opts: &UrdfOptions) -> Result<UrdfLoad, UrdfError> {
-    let bytes = std::fs::read(path).map_err(|source| UrdfError::Io {
-        path: path.to_path_buf(),
-        source,
+    let bytes = crate::io::read_file(path, opts.max_file_size).map_err(|e| match e {
+        crate::io::FileError::Io { path, message } => UrdfError::Io {
+            path,
+            source: std::io::Error::other(message),
+        },
+        e => UrdfError::File(e),
     })?;
     let text = String::from_utf8(bytes).map_err(|e| UrdfError::Parse {
         path: Some(path.to_path_buf()),

@@ -374,13 +374,20 @@ impl EvalReport {
             },
             self.frames
         );
+        let w = self
+            .methods
+            .iter()
+            .map(|m| m.name.chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(15);
         s.push_str(&format!(
-            "{:<15} {:>10} {:>10} {:>12} {:>10} {:>10}\n",
+            "{:<w$} {:>10} {:>10} {:>12} {:>10} {:>10}\n",
             "method", "MPJPE cm", "angle deg", "effector mm", "time us", "converged"
         ));
         for m in &self.methods {
             s.push_str(&format!(
-                "{:<15} {:>10.2} {:>10.2} {:>12.2} {:>10.0} {:>9.0}%\n",
+                "{:<w$} {:>10.2} {:>10.2} {:>12.2} {:>10.0} {:>9.0}%\n",
                 m.name,
                 m.mpjpe_cm,
                 m.angle_deg,

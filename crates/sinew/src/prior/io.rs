@@ -211,23 +211,40 @@ impl PosePrior {
         PosePrior::from_parts(skeleton, layout, mixture, info)
     }
 
-    /// Writes the prior to `path` as JSON.
+    /// Writes the prior to `path` as JSON, atomically (see
+    /// [`write_atomic`](crate::io::write_atomic)): an existing regular file is replaced only once
+    /// the new one is complete.
     pub fn save(&self, path: &Path) -> Result<(), PriorError> {
-        std::fs::write(path, self.to_json()).map_err(|e| PriorError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })
+        let json = self.to_json();
+        crate::io::write_atomic(path, true, |w| w.write_all(json.as_bytes()))
+            .map_err(PriorError::from)
     }
 
-    /// Reads a prior from a JSON file.
+    /// Reads a prior from a JSON file (a regular file of at most
+    /// [`DEFAULT_MAX_FILE_SIZE`](crate::io::DEFAULT_MAX_FILE_SIZE) bytes).
     pub fn load(path: &Path) -> Result<PosePrior, PriorError> {
-        let text = std::fs::read_to_string(path).map_err(|e| PriorError::Io {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        PosePrior::load_limited(path, crate::io::DEFAULT_MAX_FILE_SIZE)
+    }
+
+    /// Reads a prior from a JSON file of at most `max_file_size` bytes (a regular file, links
+    /// followed).
+    pub fn load_limited(path: &Path, max_file_size: u64) -> Result<PosePrior, PriorError> {
+        let text = crate::io::read_text(path, max_file_size)?;
         PosePrior::from_json(&text).map_err(|e| match e {
             PriorError::Format(m) => PriorError::Format(format!("{}: {m}", path.display())),
             e => e,
         })
+    }
+}
+
+impl From<crate::io::FileError> for PriorError {
+    fn from(e: crate::io::FileError) -> Self {
+        match e {
+            crate::io::FileError::Io { path, message } => PriorError::Io {
+                path: path.display().to_string(),
+                message,
+            },
+            e => PriorError::File(e),
+        }
     }
 }

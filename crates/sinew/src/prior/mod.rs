@@ -101,6 +101,9 @@ pub enum PriorError {
         /// The system's message.
         message: String,
     },
+    /// The path is not a regular file, or the file is larger than the size limit.
+    #[error("{0}")]
+    File(#[source] crate::io::FileError),
     /// An option out of range.
     #[error("option {name}: {what}")]
     BadOption {

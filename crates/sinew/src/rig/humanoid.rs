@@ -277,6 +277,9 @@ pub enum HumanoidError {
     /// A malformed map or limit file.
     #[error("{0}")]
     File(String),
+    /// A map or limit file that cannot be read: not a regular file, too large, unreadable.
+    #[error("{0}")]
+    Read(#[from] crate::io::FileError),
 }
 
 /// One known layout: (role, joint name) for the left side and the centre; the right side is

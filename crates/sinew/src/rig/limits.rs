@@ -227,11 +227,20 @@ impl LimitPreset {
         Ok(LimitPreset { parts })
     }
 
-    /// Reads a preset file.
+    /// Reads a preset file (a regular file of at most
+    /// [`DEFAULT_MAX_FILE_SIZE`](crate::io::DEFAULT_MAX_FILE_SIZE) bytes).
     #[cfg(feature = "serde")]
     pub fn load(path: &std::path::Path) -> Result<LimitPreset, HumanoidError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| HumanoidError::File(format!("{}: {e}", path.display())))?;
+        LimitPreset::load_limited(path, crate::io::DEFAULT_MAX_FILE_SIZE)
+    }
+
+    /// Reads a preset file of at most `max_file_size` bytes (a regular file, links followed).
+    #[cfg(feature = "serde")]
+    pub fn load_limited(
+        path: &std::path::Path,
+        max_file_size: u64,
+    ) -> Result<LimitPreset, HumanoidError> {
+        let text = crate::io::read_text(path, max_file_size)?;
         LimitPreset::from_json(&text)
             .map_err(|e| HumanoidError::File(format!("{}: {e}", path.display())))
     }

@@ -39,6 +39,10 @@ pub struct BvhOptions {
     /// Model every rotation channel as its own revolute joint (the lecture's Euler view)
     /// instead of ball and free joints. Default false.
     pub euler_as_revolute: bool,
+    /// Largest file [`load_bvh`] reads [bytes]; larger files are refused with
+    /// [`BvhLoadError::File`]. Default [`DEFAULT_MAX_FILE_SIZE`](crate::io::DEFAULT_MAX_FILE_SIZE)
+    /// (256 MB).
+    pub max_file_size: u64,
 }
 
 impl Default for BvhOptions {
@@ -46,6 +50,7 @@ impl Default for BvhOptions {
         BvhOptions {
             scale: 1.0,
             euler_as_revolute: false,
+            max_file_size: crate::io::DEFAULT_MAX_FILE_SIZE,
         }
     }
 }
@@ -80,6 +85,18 @@ pub enum BvhLoadError {
     /// Options out of range.
     #[error("bad BVH option: {0}")]
     Option(String),
+    /// The path is not a regular file, or the file is larger than [`BvhOptions::max_file_size`].
+    #[error("{0}")]
+    File(#[source] crate::io::FileError),
+}
+
+impl From<crate::io::FileError> for BvhLoadError {
+    fn from(e: crate::io::FileError) -> Self {
+        match e {
+            crate::io::FileError::Io { path, message } => BvhLoadError::Io { path, message },
+            e => BvhLoadError::File(e),
+        }
+    }
 }
 
 fn file_prefix(p: &Option<PathBuf>) -> String {
@@ -150,13 +167,10 @@ impl Clip {
     }
 }
 
-/// Reads a BVH file into a model and clip.
+/// Reads a BVH file into a model and clip. Only a regular file (links followed) of at most
+/// [`BvhOptions::max_file_size`] bytes is read.
 pub fn load_bvh(path: &Path, opts: &BvhOptions) -> Result<Bvh, BvhLoadError> {
-    let text = std::fs::read(path).map_err(|e| BvhLoadError::Io {
-        path: path.to_path_buf(),
-        message: e.to_string(),
-    })?;
-    let text = String::from_utf8_lossy(&text);
+    let text = crate::io::read_text(path, opts.max_file_size)?;
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

@@ -645,7 +645,7 @@ fn solve_malformed_vectors_say_which_argument() {
             value,
         ])
     };
-    assert_input_error(&opt("--tol", "0"), &["--tol", "positive"]);
+    assert_input_error(&opt("--tol", "0"), &["--tol", "> 0"]);
     assert_input_error(&opt("--tol", "nan"), &["--tol"]);
     assert_input_error(&opt("--tol=-1", "--json"), &["--tol"]);
     assert_input_error(&opt("--max-iters", "0"), &["--max-iters"]);

@@ -438,6 +438,7 @@ pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, Cli
         .unwrap_or_else(|| "clip".into());
     let bvh = from_document(doc.clone(), &name, &BvhOptions::default())
         .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    check_magnitudes(&label, &doc)?;
     if !FRAME_TIME_RANGE.contains(&bvh.clip.frame_time) {
         return Err(CliError::input(format!(
             "{label}: the frame time {:e} s is outside {:e} to {:e} s; the edit's speed limits and its report are per second, so such a clip cannot be edited faithfully (fix its 'Frame Time:' line)",
@@ -457,6 +458,33 @@ pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, Cli
         doc,
         map,
     })
+}
+
+/// Largest offset or motion value `edit` takes [model units, degrees]: far beyond any skeleton,
+/// small enough that the rig's lengths, tolerances and squared distances stay finite.
+const MAX_MAGNITUDE: Real = 1e9;
+
+/// Refuses a clip whose offsets or motion values exceed [`MAX_MAGNITUDE`] (naming the joint or
+/// the frame), before the rig derives tolerances from them.
+fn check_magnitudes(label: &str, doc: &BvhDocument) -> Result<(), CliError> {
+    for j in &doc.joints {
+        let values = j.offset.iter().chain(j.end_sites.iter().flatten());
+        if let Some(v) = values.copied().find(|v| !(v.abs() <= MAX_MAGNITUDE)) {
+            return Err(CliError::input(format!(
+                "{label}: joint '{}' has an OFFSET value of {v:e}; edit takes offsets up to {MAX_MAGNITUDE:e} model units",
+                j.name
+            )));
+        }
+    }
+    let width = doc.motion.len() / doc.num_frames.max(1);
+    if let Some(i) = doc.motion.iter().position(|v| !(v.abs() <= MAX_MAGNITUDE)) {
+        return Err(CliError::input(format!(
+            "{label}: frame {} has a motion value of {:e}; edit takes values up to {MAX_MAGNITUDE:e} (model units, degrees)",
+            i / width.max(1),
+            doc.motion[i]
+        )));
+    }
+    Ok(())
 }
 
 /// Edits one clip (counting its frames on `bar`) and returns the edit and the document to write,

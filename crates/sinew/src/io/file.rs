@@ -330,3 +330,90 @@ fn sync_folder(folder: &Path) {
     #[cfg(not(unix))]
     let _ = folder;
 }
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("sinew-file-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn names(dir: &Path) -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_write_that_fails_midway_leaves_the_destination_and_no_temporary_file() {
+        let dir = scratch("fail");
+        let dest = dir.join("keep.txt");
+        std::fs::write(&dest, "the original").unwrap();
+        let err = write_atomic(&dest, true, |w| {
+            w.write_all(b"half of the new")?;
+            Err(io::Error::other("disk full"))
+        })
+        .unwrap_err();
+        assert!(err.to_string().contains("disk full"), "{err}");
+        assert_eq!(std::fs::read_to_string(&dest).unwrap(), "the original");
+        assert_eq!(names(&dir), ["keep.txt"]);
+        // A write that completes replaces it, and keeps no temporary file either.
+        write_atomic(&dest, true, |w| w.write_all(b"new")).unwrap();
+        assert_eq!(std::fs::read_to_string(&dest).unwrap(), "new");
+        assert_eq!(names(&dir), ["keep.txt"]);
+        // Without overwrite, an existing file is refused before anything is created.
+        let err = write_atomic(&dest, false, |w| w.write_all(b"x")).unwrap_err();
+        assert!(matches!(err, FileError::Exists { .. }), "{err:?}");
+        assert_eq!(names(&dir), ["keep.txt"]);
+    }
+
+    #[test]
+    fn destinations_that_are_not_regular_files_are_never_replaced() {
+        let dir = scratch("special");
+        let link = dir.join("link");
+        std::os::unix::fs::symlink("/dev/null", &link).unwrap();
+        let sub = dir.join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        for p in [&link, &sub] {
+            let err = write_atomic(p, true, |w| w.write_all(b"x")).unwrap_err();
+            assert!(matches!(err, FileError::NotRegular { .. }), "{err:?}");
+        }
+        assert!(std::fs::symlink_metadata(&link).unwrap().is_symlink());
+        assert!(sub.is_dir());
+        let err = check_destination(&dir.join("no/file"), true).unwrap_err();
+        assert!(matches!(err, FileError::MissingFolder { .. }), "{err:?}");
+    }
+
+    #[test]
+    fn reads_are_bounded_and_only_of_regular_files() {
+        let dir = scratch("read");
+        let f = dir.join("ten");
+        std::fs::write(&f, b"0123456789").unwrap();
+        assert_eq!(read_file(&f, 10).unwrap(), b"0123456789");
+        let err = read_file(&f, 9).unwrap_err();
+        assert_eq!(
+            err,
+            FileError::TooLarge {
+                path: f.clone(),
+                limit: 9
+            }
+        );
+        assert!(err.to_string().contains("9 bytes"), "{err}");
+        let zero = dir.join("zero");
+        std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+        let err = read_file(&zero, 1 << 20).unwrap_err();
+        assert!(matches!(err, FileError::NotRegular { .. }), "{err:?}");
+        assert!(matches!(
+            read_file(&dir, 100).unwrap_err(),
+            FileError::NotRegular { .. }
+        ));
+        assert_eq!(fmt_size(256_000_000), "256 MB");
+    }
+}

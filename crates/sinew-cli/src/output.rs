@@ -120,11 +120,9 @@ pub fn tidy_us(us: Real) -> Real {
     }
 }
 
-/// `x` with `d` decimals, or in scientific notation when it is that large (|x| >= 1e6), or
-/// non-zero and too small to show with `d` decimals.
+/// `x` with `d` decimals, or in scientific notation when it is that large (|x| >= 1e6).
 pub fn fmt_num(x: Real, d: usize) -> String {
-    let a = x.abs();
-    if x.is_finite() && (a >= 1e6 || (a > 0.0 && a < 0.5 * 10f64.powi(-(d as i32)))) {
+    if x.is_finite() && x.abs() >= 1e6 {
         format!("{x:.3e}")
     } else {
         format!("{x:.d$}")

@@ -29,7 +29,12 @@ fn scratch(name: &str) -> PathBuf {
 /// Runs the binary in `dir`, killed after 60 s (a read of /dev/zero or a FIFO must not hang
 /// the suite when the refusal is missing).
 fn sinew_in(dir: &Path, args: &[&str]) -> Output {
-    let mut child = Command::new(BIN)
+    // Address space bounded to 4 GB, so that a missing refusal of /dev/zero fails the test
+    // instead of exhausting the machine's memory.
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4000000 && exec \"$0\" \"$@\"")
+        .arg(BIN)
         .args(args)
         .current_dir(dir)
         .stdin(Stdio::null())

@@ -152,7 +152,7 @@ pub fn fmt4(v: &[Real; 4], d: usize) -> String {
 
 /// A duration in microseconds, e.g. `85.3 µs` or `1204 µs`.
 pub fn fmt_us(us: Real) -> String {
-    if !(us.abs() < 1e9) {
+    if !us.is_finite() || us.abs() >= 1e9 {
         format!("{us:.3e} µs")
     } else if us < 100.0 {
         format!("{us:.1} µs")

@@ -469,7 +469,10 @@ const MAX_MAGNITUDE: Real = 1e9;
 fn check_magnitudes(label: &str, doc: &BvhDocument) -> Result<(), CliError> {
     for j in &doc.joints {
         let values = j.offset.iter().chain(j.end_sites.iter().flatten());
-        if let Some(v) = values.copied().find(|v| !(v.abs() <= MAX_MAGNITUDE)) {
+        if let Some(v) = values
+            .copied()
+            .find(|v| !v.is_finite() || v.abs() > MAX_MAGNITUDE)
+        {
             return Err(CliError::input(format!(
                 "{label}: joint '{}' has an OFFSET value of {v:e}; edit takes offsets up to {MAX_MAGNITUDE:e} model units",
                 j.name
@@ -477,7 +480,11 @@ fn check_magnitudes(label: &str, doc: &BvhDocument) -> Result<(), CliError> {
         }
     }
     let width = doc.motion.len() / doc.num_frames.max(1);
-    if let Some(i) = doc.motion.iter().position(|v| !(v.abs() <= MAX_MAGNITUDE)) {
+    if let Some(i) = doc
+        .motion
+        .iter()
+        .position(|v| !v.is_finite() || v.abs() > MAX_MAGNITUDE)
+    {
         return Err(CliError::input(format!(
             "{label}: frame {} has a motion value of {:e}; edit takes values up to {MAX_MAGNITUDE:e} (model units, degrees)",
             i / width.max(1),

@@ -828,8 +828,10 @@ pub fn demo(out: &mut dyn Write) -> Result<(), CliError> {
     )?;
     let dir = fresh_temp_dir("sinew-demo")?;
     let input = dir.join("games105_walk60.bvh");
-    std::fs::write(&input, crate::models::HUMANOID_BVH)
-        .map_err(|e| CliError::other(format!("cannot write '{}': {e}", input.display())))?;
+    sinew::io::write_atomic(&input, false, |w| {
+        w.write_all(crate::models::HUMANOID_BVH.as_bytes())
+    })
+    .map_err(|e| CliError::other(e.to_string()))?;
     let hand = Vec3::new(0.25, 0.35, 1.0);
     let args = Args {
         input,

@@ -458,6 +458,18 @@ fn option_values_out_of_range_name_the_option_and_the_range() {
     ]);
     assert_error(&o, 2, &["--unit", "> 0"]);
     assert!(!stderr(&o).contains("joint"), "{}", stderr(&o));
+    let o = sinew(&["bench", "--targets", "-5"]);
+    assert_error(&o, 2, &["--targets", "from 1 to", "-5"]);
+    let o = sinew(&[
+        "prior",
+        "fit",
+        s(&walk()),
+        "--out",
+        "x.json",
+        "--seed",
+        "-1",
+    ]);
+    assert_error(&o, 2, &["--seed", "from 0 to", "-1"]);
 }
 
 #[test]

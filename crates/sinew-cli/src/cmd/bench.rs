@@ -34,7 +34,8 @@ pub struct Args {
     #[command(subcommand)]
     what: Option<What>,
     /// Targets per row of the table (arm rows use up to 1000 from the shared sets).
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, default_value_t = 200, allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::whole(s, 1, 1_000_000).map(|n| n as usize))]
     targets: usize,
     /// Print one JSON object instead of the table.
     #[arg(long)]
@@ -102,8 +103,9 @@ struct ArmArgs {
     /// Start configuration.
     #[arg(long, value_enum, default_value_t = Start::Mid)]
     start: Start,
-    /// Time budget per target [ms].
-    #[arg(long, default_value_t = 5.0)]
+    /// Time budget per target [ms], > 0 and at most 60000.
+    #[arg(long, default_value_t = 5.0, allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::positive_at_most(s, 6e4, "ms"))]
     budget_ms: f64,
     /// Write one row per target: index,status,time_us,q0,... (`-` for standard output, the
     /// report then goes to standard error).

@@ -67,8 +67,9 @@ struct FitArgs {
     /// Most EM iterations.
     #[arg(long = "max-iters", default_value_t = 200, allow_negative_numbers = true, value_parser = |s: &str| whole_u32(s, 1, 1_000_000))]
     max_iters: u32,
-    /// Seed of the k-means++ start.
-    #[arg(long, default_value_t = 1)]
+    /// Seed of the k-means++ start (a whole number >= 0).
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::whole(s, 0, u64::MAX))]
     seed: u64,
     /// Where to write the prior (JSON; `-` for standard output, the report then goes to standard
     /// error).

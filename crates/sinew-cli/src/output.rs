@@ -14,7 +14,7 @@ pub struct FramePose {
     pub name: String,
     /// World position `[x, y, z]` [model units].
     pub position: [Real; 3],
-    /// World rotation as a unit quaternion `[w, x, y, z]`, with `w >= 0`.
+    /// World rotation as a unit quaternion `[w, x, y, z]`, in the sign convention of [`canonical_wxyz`].
     pub rotation: [Real; 4],
 }
 
@@ -30,15 +30,25 @@ pub fn vec3(v: &Vec3) -> [Real; 3] {
     [v.x, v.y, v.z]
 }
 
-/// `[w, x, y, z]` of `r` or `-r` (the same rotation): the one whose first non-zero component
-/// is positive, so `w >= 0`.
+/// `[w, x, y, z]` of `r` or `-r` (the same rotation), in the sign convention of
+/// [`canonical_wxyz`].
 pub fn quat_wxyz(r: &Quat) -> [Real; 4] {
     canonical_wxyz([r.w, r.i, r.j, r.k])
 }
 
-/// `q` or `-q`, whichever has its first non-zero component positive.
+/// Components of a unit quaternion at most this large do not choose its sign: they are
+/// rounding noise of a zero (a half-turn's `w` of 1e-8 must not flip the axis).
+pub const SIGN_NOISE: Real = 1e-6;
+
+/// `q` or `-q`, whichever has its first component larger than [`SIGN_NOISE`] in magnitude
+/// positive (so `w >= 0` unless `|w| <= 1e-6`), so that equal rotations print equal.
 pub fn canonical_wxyz(q: [Real; 4]) -> [Real; 4] {
-    let first = q.iter().copied().find(|c| *c != 0.0).unwrap_or(0.0);
+    let first = q
+        .iter()
+        .copied()
+        .find(|c| c.abs() > SIGN_NOISE)
+        .or_else(|| q.iter().copied().find(|c| *c != 0.0))
+        .unwrap_or(0.0);
     let s = if first < 0.0 { -1.0 } else { 1.0 };
     // Adding 0.0 turns -0.0 into 0.0.
     q.map(|c| s * c + 0.0)
@@ -125,7 +135,12 @@ pub fn fmt_num(x: Real, d: usize) -> String {
     if x.is_finite() && x.abs() >= 1e6 {
         format!("{x:.3e}")
     } else {
-        format!("{x:.d$}")
+        let s = format!("{x:.d$}");
+        // A value that rounds to zero prints without a sign ("0.000000", not "-0.000000").
+        match s.strip_prefix('-') {
+            Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+            _ => s,
+        }
     }
 }
 

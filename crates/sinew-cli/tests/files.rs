@@ -665,3 +665,49 @@ fn bench_arm_names_its_start_as_on_the_command_line_and_writes_atomically() {
     assert_eq!(rows.lines().count(), 4, "{rows}");
     assert!(temp_files(&dir).is_empty());
 }
+
+#[test]
+fn a_reached_half_turn_prints_with_the_sign_of_its_target() {
+    // Tool pointing down: a half-turn about x, whose reached w is rounding noise around zero.
+    let args = [
+        "solve",
+        "panda",
+        "--goal",
+        "panda_hand_tcp=0.4,0.2,0.5",
+        "--orient",
+        "panda_hand_tcp=0,1,0,0",
+    ];
+    let o = sinew(&[&args[..], &["--json"]].concat());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let g = v["goals"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["kind"] == "orientation")
+        .unwrap();
+    let q = |k: &str| -> Vec<f64> {
+        g[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (t, r) = (q("target"), q("reached"));
+    let err = g["error_rad"].as_f64().unwrap();
+    assert!(err < 1e-4, "{g}");
+    // The same rotation to within the error: the same sign, not its negative.
+    let dot: f64 = t.iter().zip(&r).map(|(a, b)| a * b).sum();
+    assert!(dot > 1.0 - 1e-6, "target {t:?} reached {r:?}");
+    let first = r.iter().find(|c| c.abs() > 1e-6).unwrap();
+    assert!(*first > 0.0, "{r:?}");
+    // The table: no "-0.000000", and the reached axis as the target's.
+    let o = sinew(&args);
+    let line = stdout(&o)
+        .lines()
+        .find(|l| l.contains("orientation"))
+        .unwrap()
+        .to_string();
+    assert!(!line.contains("-0.000000"), "{line}");
+    assert!(line.contains("reached (0.000000, 1.000000"), "{line}");
+}

@@ -195,7 +195,7 @@ fn hostile_budgets_and_target_counts_are_refused_with_the_range() {
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{n}: {err}");
         assert!(
-            err.contains("--targets") && err.contains("1..=100000"),
+            err.contains("--targets") && err.contains("1 to 100000"),
             "{err}"
         );
     }

@@ -1,5 +1,6 @@
 //! `sinew solve MODEL --goal JOINT=x,y,z ...`: inverse kinematics from the command line.
 
+use crate::files::Output;
 use crate::models::{self, Loaded};
 use crate::output::{
     FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3,
@@ -62,17 +63,19 @@ pub struct Args {
     )]
     pub from: StartPose,
     /// Position tolerance [file units; metres for the built-ins] (default 1e-4).
-    #[arg(long, value_name = "METRES", value_parser = parse_tol)]
+    #[arg(long, value_name = "METRES", allow_negative_numbers = true, value_parser = parse_tol)]
     pub tol: Option<Real>,
-    /// Most iterations (default 100; 1000 for jt and gd; the arm solver runs on a 5 ms budget
-    /// instead).
-    #[arg(long = "max-iters", value_name = "N", value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
-    pub max_iters: Option<u32>,
+    /// Most iterations, 1 to 10000000 (default 100; 1000 for jt and gd; the arm solver runs on a
+    /// 5 ms budget instead).
+    #[arg(long = "max-iters", value_name = "N", allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::whole(s, 1, MAX_ITERATIONS))]
+    pub max_iters: Option<u64>,
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,
     /// Also write the solved pose: FILE.json gets the joint values (any model), any other name a
-    /// one-frame BVH file in the input's channel layout (BVH models only).
+    /// one-frame BVH file in the input's channel layout (BVH models only; `-`: the BVH to standard
+    /// output, the report then goes to standard error).
     #[arg(long, value_name = "FILE.bvh|FILE.json")]
     pub out: Option<PathBuf>,
     /// Let --out overwrite an existing file.
@@ -83,7 +86,8 @@ pub struct Args {
     #[arg(long, value_name = "PRIOR.json")]
     pub prior: Option<String>,
     /// Weight of the prior [m^2 per nat] (default 1e-6; file units converted by the guessed unit).
-    #[arg(long = "prior-weight", value_name = "W", requires = "prior", value_parser = parse_tol)]
+    #[arg(long = "prior-weight", value_name = "W", requires = "prior", allow_negative_numbers = true,
+          value_parser = crate::cmd::prior::parse_weight)]
     pub prior_weight: Option<Real>,
     /// Before solving, compare the goals' Jacobians at the start pose three ways (analytic,
     /// central finite differences, dual numbers) and print the largest difference.
@@ -254,6 +258,12 @@ fn parse_orient(s: &str) -> Result<OrientArg, String> {
     })
 }
 
+/// Most iterations `--max-iters` takes.
+const MAX_ITERATIONS: u64 = 10_000_000;
+
+/// Largest `--tol` [file units].
+const MAX_TOLERANCE: Real = 1e6;
+
 fn parse_from(s: &str) -> Result<StartPose, String> {
     let t = s.trim();
     if t == "rest" {
@@ -284,9 +294,6 @@ fn parse_from(s: &str) -> Result<StartPose, String> {
     Err("expected 'rest', a clip frame number (0, 1, ...), joint values q0,q1,... or a FILE.json of joint values".to_string())
 }
 
-/// Largest `--from` JSON file read [bytes].
-const MAX_FROM_FILE: u64 = 64 << 20;
-
 /// The joint values of a `--from` JSON file: `{"joint_values": {...}}` (other keys ignored, so
 /// `solve --json` output and `--out FILE.json` files both serve) or the bare map, each joint
 /// name to a number or an array of numbers.
@@ -294,16 +301,7 @@ pub fn read_joint_values_file(
     path: &std::path::Path,
 ) -> Result<Vec<(String, Vec<Real>)>, CliError> {
     let shown = path.display();
-    let meta = std::fs::metadata(path)
-        .map_err(|e| CliError::input(format!("--from: cannot read '{shown}': {e}")))?;
-    if meta.len() > MAX_FROM_FILE {
-        return Err(CliError::input(format!(
-            "--from: '{shown}' is {} bytes, more than the {MAX_FROM_FILE} a joint values file may have",
-            meta.len()
-        )));
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::input(format!("--from: cannot read '{shown}': {e}")))?;
+    let text = crate::files::read_text(path, "--from")?;
     let value: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| CliError::input(format!("--from: '{shown}' is not valid JSON: {e}")))?;
     let map = match &value {
@@ -401,10 +399,7 @@ fn is_json_out(path: &std::path::Path) -> bool {
 }
 
 fn parse_tol(s: &str) -> Result<Real, String> {
-    match s.parse::<Real>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        _ => Err("expected a positive number of file units (metres for the built-ins)".into()),
-    }
+    crate::options::positive_at_most(s, MAX_TOLERANCE, "file units (metres for the built-ins)")
 }
 
 /// `[w, x, y, z]` as a rotation.
@@ -680,20 +675,20 @@ pub fn run_method(
 pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let loaded = models::resolve(&args.model)?;
     let model = loaded.model();
-    if let Some(path) = &args.out {
-        if loaded.bvh().is_none() && !is_json_out(path) {
-            return Err(CliError::input(format!(
-                "--out writes a BVH file, but '{}' is not a BVH model (name a FILE.json for its joint values)",
-                loaded.label
-            )));
+    let output = match &args.out {
+        Some(path) => {
+            if loaded.bvh().is_none() && !is_json_out(path) {
+                return Err(CliError::input(format!(
+                    "--out writes a BVH file, but '{}' is not a BVH model (name a FILE.json for its joint values)",
+                    loaded.label
+                )));
+            }
+            Some(Output::new("--out", path, args.force)?)
         }
-        if !args.force && std::fs::symlink_metadata(path).is_ok() {
-            return Err(CliError::input(format!(
-                "--out: '{}' already exists (add --force to overwrite it)",
-                path.display()
-            )));
-        }
-    }
+        None => None,
+    };
+    let mut stderr = std::io::stderr();
+    let out = crate::files::report_writer(output.as_ref(), out, &mut stderr);
     let goals = build_goals(model, &args.goals, &args.orients)?;
     let base = match &args.base {
         Some(name) => model
@@ -711,7 +706,9 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     };
     options.max_iterations = args
         .max_iters
-        .map_or(method_for_iters.default_max_iterations(), |n| n as usize);
+        .map_or(method_for_iters.default_max_iterations(), |n| {
+            usize::try_from(n).unwrap_or(usize::MAX)
+        });
     let problem = Problem::new(model, base, goals, options).map_err(solve_error)?;
     let mut q = start_configuration(&loaded, &args.from)?;
     let jacobian_max_diff = args
@@ -735,23 +732,16 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let joints = frame_poses_of(model, &ws);
     let joint_values = JointValues(model.joint_values(&q));
 
-    if let Some(path) = &args.out {
+    if let (Some(output), Some(path)) = (&output, &args.out) {
         if is_json_out(path) {
-            let file = JointValuesFile {
-                model: model.name(),
-                joint_values: &joint_values,
-            };
-            write_out(path, args.force, |w| {
-                serde_json::to_writer_pretty(&mut *w, &file).map_err(std::io::Error::from)?;
-                writeln!(w)
-            })?;
+            write_joint_values(model.name(), &joint_values, output)?;
         } else if let Some(bvh) = loaded.bvh() {
-            write_out(path, args.force, |mut w| bvh.write(&[q.to_vec()], &mut w))?;
+            write_bvh(bvh, &q, output)?;
         }
     }
 
     let base_name = model.frame_info(base).name.clone();
-    let time_us = report.time.as_secs_f64() * 1e6;
+    let time_us = crate::output::tidy_us(report.time.as_secs_f64() * 1e6);
     if args.json {
         write_json(
             out,
@@ -823,8 +813,8 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 )?,
             }
         }
-        if let Some(path) = &args.out {
-            writeln!(out, "written     {}", path.display())?;
+        if let Some(output) = &output {
+            writeln!(out, "written     {}", output.display())?;
         }
         writeln!(out, "pose (world, file units):")?;
         write_pose_table(out, &joints)?;
@@ -839,31 +829,42 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     Ok(Outcome::Done)
 }
 
-/// Writes the `--out` file with `write`; without `force`, never replaces an existing file.
-fn write_out(
-    path: &std::path::Path,
-    force: bool,
-    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<(), CliError> {
-    let mut opts = std::fs::OpenOptions::new();
-    opts.write(true);
-    if force {
-        opts.create(true).truncate(true);
-    } else {
-        opts.create_new(true);
-    }
-    let file = opts.open(path).map_err(|e| {
-        if e.kind() == std::io::ErrorKind::AlreadyExists {
-            CliError::input(format!(
-                "--out: '{}' already exists (add --force to overwrite it)",
-                path.display()
-            ))
-        } else {
-            CliError::input(format!("--out: cannot create '{}': {e}", path.display()))
-        }
+/// Writes `q` as a one-frame BVH file in the input's layout. The text is made (and checked:
+/// every number finite) before the destination is touched.
+fn write_bvh(bvh: &sinew::io::bvh::Bvh, q: &[Real], output: &Output) -> Result<(), CliError> {
+    let mut text = Vec::new();
+    bvh.write(&[q.to_vec()], &mut text).map_err(|e| {
+        CliError::other(format!(
+            "--out: cannot write the solved pose as BVH: {e}; nothing was written to {}",
+            output.display()
+        ))
     })?;
-    let mut w = std::io::BufWriter::new(file);
-    write(&mut w)
-        .and_then(|_| w.flush())
-        .map_err(|e| CliError::other(format!("--out: cannot write '{}': {e}", path.display())))
+    output.write("--out", |w| w.write_all(&text))
+}
+
+/// Writes the joint values as `{"model": ..., "joint_values": {...}}`. The text is made (and
+/// checked: every number finite) before the destination is touched.
+fn write_joint_values(
+    model: &str,
+    joint_values: &JointValues,
+    output: &Output,
+) -> Result<(), CliError> {
+    if let Some((name, _)) = joint_values
+        .0
+        .iter()
+        .find(|(_, v)| v.iter().any(|x| !x.is_finite()))
+    {
+        return Err(CliError::other(format!(
+            "--out: joint '{name}' has a value that is not finite; nothing was written to {}",
+            output.display()
+        )));
+    }
+    let file = JointValuesFile {
+        model,
+        joint_values,
+    };
+    let mut text = serde_json::to_vec_pretty(&file)
+        .map_err(|e| CliError::other(format!("cannot encode JSON: {e}")))?;
+    text.push(b'\n');
+    output.write("--out", |w| w.write_all(&text))
 }

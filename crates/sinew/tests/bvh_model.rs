@@ -107,8 +107,8 @@ fn fk_matches_an_independent_matrix_formulation_on_the_shared_clips() {
 
 fn fk_matches_an_independent_matrix_formulation_on(files: &[PathBuf]) {
     for path in files {
-        let doc = parse(&String::from_utf8_lossy(&std::fs::read(&path).unwrap())).unwrap();
-        let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
+        let doc = parse(&String::from_utf8_lossy(&std::fs::read(path).unwrap())).unwrap();
+        let bvh = load_bvh(path, &BvhOptions::default()).unwrap();
         let m = &bvh.model;
         let mut ws = Workspace::new(m);
         let scale = doc
@@ -146,7 +146,7 @@ fn read_write_read_reproduces_every_joint_on_every_frame_on_the_shared_clips() {
 
 fn read_write_read_reproduces_every_joint_on_every_frame_on(files: &[PathBuf]) {
     for path in files {
-        let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
+        let bvh = load_bvh(path, &BvhOptions::default()).unwrap();
         let mut text = Vec::new();
         bvh.write(&bvh.clip.frames, &mut text).unwrap();
         let back = sinew::io::bvh::from_text(
@@ -191,10 +191,10 @@ fn rewritten_euler_angles_are_continuous_on_the_shared_clips() {
 
 fn rewritten_euler_angles_are_continuous_on(files: &[PathBuf]) {
     for path in files {
-        let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
+        let bvh = load_bvh(path, &BvhOptions::default()).unwrap();
         let doc = bvh.to_document(&bvh.clip.frames);
         let nc = doc.num_channels();
-        let original = parse(&String::from_utf8_lossy(&std::fs::read(&path).unwrap())).unwrap();
+        let original = parse(&String::from_utf8_lossy(&std::fs::read(path).unwrap())).unwrap();
         for f in 1..doc.num_frames {
             for c in 0..nc {
                 let d_new = (doc.motion[f * nc + c] - doc.motion[(f - 1) * nc + c]).abs();
@@ -223,9 +223,9 @@ fn revolute_view_gives_identical_fk_on_the_shared_clips() {
 
 fn revolute_view_gives_identical_fk_on(files: &[PathBuf]) {
     for path in files {
-        let ball = load_bvh(&path, &BvhOptions::default()).unwrap();
+        let ball = load_bvh(path, &BvhOptions::default()).unwrap();
         let rev = load_bvh(
-            &path,
+            path,
             &BvhOptions {
                 euler_as_revolute: true,
                 ..Default::default()

@@ -67,7 +67,7 @@ fn locking_the_feet_stops_the_skate_without_pops_or_flips_on_the_shared_clips() 
 
 fn lock_feet_on(clips: &[PathBuf]) {
     for path in clips {
-        let c = open(&path);
+        let c = open(path);
         let m = &c.bvh.model;
         let spec = EditSpec {
             lock_feet: true,

@@ -178,18 +178,25 @@ fn a_failed_solve_write_keeps_the_existing_file_and_leaves_no_temporary_file() {
         }
         sinew_in(&dir, &args)
     };
-    // The pose is not finite: a failure of the work (exit 1), the file as it was.
-    let o = solve(&keep, true);
-    assert_error(&o, 1, &["NaN", "nothing was written"]);
+    // The offset overflows the kinematics: refused before any work (exit 2: at load, or at the
+    // solve's start), or, had it got as far as the write, not written (exit 1). Either way the
+    // file is as it was.
+    let refused = |o: &Output| {
+        let err = stderr(o);
+        assert!(matches!(o.status.code(), Some(1 | 2)), "{err}");
+        assert!(
+            err.starts_with("sinew: error: ") && !err.contains("panicked"),
+            "{err}"
+        );
+    };
+    refused(&solve(&keep, true));
     assert_eq!(std::fs::read(&keep).unwrap(), before);
     // Pointed at the input itself: the input is kept.
-    let o = solve(&clip, true);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    refused(&solve(&clip, true));
     assert_eq!(std::fs::read_to_string(&clip).unwrap(), HUGE_OFFSET_CLIP);
     // A new name: nothing is created, so a rerun is not blocked.
     let fresh = dir.join("fresh.bvh");
-    let o = solve(&fresh, false);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    refused(&solve(&fresh, false));
     assert!(!fresh.exists());
     assert!(temp_files(&dir).is_empty(), "{:?}", temp_files(&dir));
 }

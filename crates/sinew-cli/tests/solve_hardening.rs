@@ -337,7 +337,7 @@ fn bad_from_inputs_are_refused() {
         ("0.1,nan".to_string(), vec!["joint value 2"]),
         (
             dir.join("missing.json").to_str().unwrap().to_string(),
-            vec!["cannot read"],
+            vec!["missing.json", "No such file"],
         ),
     ];
     for (from, needles) in cases {

@@ -294,50 +294,20 @@ fn parse_from(s: &str) -> Result<StartPose, String> {
     Err("expected 'rest', a clip frame number (0, 1, ...), joint values q0,q1,... or a FILE.json of joint values".to_string())
 }
 
-/// The joint values of a `--from` JSON file: `{"joint_values": {...}}` (other keys ignored, so
-/// `solve --json` output and `--out FILE.json` files both serve) or the bare map, each joint
-/// name to a number or an array of numbers.
+/// The joint values of a `--from` JSON file (the layout of `sinew::io::joint_values`), read under
+/// `--max-file-size`.
 pub fn read_joint_values_file(
     path: &std::path::Path,
 ) -> Result<Vec<(String, Vec<Real>)>, CliError> {
-    let shown = path.display();
-    let text = crate::files::read_text(path, "--from")?;
-    let value: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| CliError::input(format!("--from: '{shown}' is not valid JSON: {e}")))?;
-    let map = match &value {
-        serde_json::Value::Object(o) => match o.get("joint_values") {
-            Some(serde_json::Value::Object(m)) => m,
-            Some(_) => {
-                return Err(CliError::input(format!(
-                    "--from: '{shown}': \"joint_values\" must be an object of joint names to values"
-                )));
+    sinew::io::joint_values::load_joint_values(path, crate::files::max_file_size()).map_err(|e| {
+        match e {
+            // A file error names the path already.
+            sinew::io::joint_values::JointValuesError::File(_) => {
+                crate::files::load_error("--from", &e)
             }
-            None => o,
-        },
-        _ => {
-            return Err(CliError::input(format!(
-                "--from: '{shown}' must hold a JSON object of joint values ({{\"joint_values\": {{\"joint\": [numbers], ...}}}})"
-            )));
+            _ => crate::files::load_error(&format!("--from '{}'", path.display()), &e),
         }
-    };
-    let mut out = Vec::with_capacity(map.len());
-    for (name, v) in map {
-        let bad = || {
-            CliError::input(format!(
-                "--from: '{shown}': joint '{name}' must have a number or an array of numbers"
-            ))
-        };
-        let values = match v {
-            serde_json::Value::Number(n) => vec![n.as_f64().ok_or_else(bad)?],
-            serde_json::Value::Array(a) => a
-                .iter()
-                .map(|x| x.as_f64().ok_or_else(bad))
-                .collect::<Result<Vec<_>, _>>()?,
-            _ => return Err(bad()),
-        };
-        out.push((name.clone(), values));
-    }
-    Ok(out)
+    })
 }
 
 /// The starting configuration of `--from`, clamped into the joint limits (a warning on standard
@@ -347,9 +317,16 @@ fn start_configuration(loaded: &Loaded, from: &StartPose) -> Result<Vec<Real>, C
     let mut q = match from {
         StartPose::Rest => return Ok(model.neutral()),
         StartPose::Frame(n) => return loaded.clip_frame(*n),
-        StartPose::Values(v) => model
-            .config_from_list(v)
-            .map_err(|e| CliError::input(format!("--from: {e}")))?,
+        StartPose::Values(v) => model.config_from_list(v).map_err(|e| {
+            if let [x] = v.as_slice() {
+                // One number: most likely meant as a clip frame.
+                CliError::input(format!(
+                    "--from {x}: neither 'rest' nor a clip frame number (0, 1, ...); read as joint values: {e}"
+                ))
+            } else {
+                CliError::input(format!("--from: {e}"))
+            }
+        })?,
         StartPose::File(path) => {
             let values = read_joint_values_file(path)?;
             let mut q = model.neutral();

@@ -318,10 +318,15 @@ fn zero_channels_and_any_channel_subset() {
         doc.motion,
         [1., 2., 3., 4., 5., 6., 10., 11., 12., 13., 14., 15.]
     );
-    // A missing CHANNELS line means no channels.
+    // A missing CHANNELS line is refused at the line after the OFFSET: `CHANNELS 0` says that
+    // a joint does not move.
     let text = edit(9, "");
-    let doc = bvh::parse(&text.replace("7 8 9\n", "\n").replace("16 17 18", "")).unwrap();
-    assert!(doc.joints[1].channels.is_empty());
+    assert_error(
+        &text.replace("7 8 9\n", "\n").replace("16 17 18", ""),
+        9,
+        "expected CHANNELS after the OFFSET of joint \"Chest\" (CHANNELS 0 for a joint that does \
+         not move), found \"End\"",
+    );
 
     let text = edit(
         9,
@@ -691,11 +696,10 @@ fn error_huge_frame_count() {
         "expected a frame count (a whole number) after Frames:, found \"99999999999999999999999\"",
     );
     // No channels at all: frames would be empty rows, refused unless there are none.
-    let bare =
-        "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\n}\nMOTION\nFrames: 10000000000\nFrame Time: 1\n";
+    let bare = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 0\n}\nMOTION\nFrames: 10000000000\nFrame Time: 1\n";
     assert_error(
         bare,
-        7,
+        8,
         "expected Frames: 0 for a hierarchy without channels",
     );
     let doc = bvh::parse(&bare.replace("10000000000", "0")).unwrap();
@@ -1037,10 +1041,13 @@ proptest! {
 // Random documents and random damage
 
 /// Any finite number, including zeros, subnormals and extremes.
+/// Finite numbers of every kind (subnormal, tiny, with many digits) up to 1e9 in magnitude, so
+/// that 25 joints' offsets and positions stay within the readers' 1e12 bound on reach.
 fn finite() -> impl Strategy<Value = f64> {
     use prop::num::f64::{NEGATIVE, NORMAL, POSITIVE, SUBNORMAL, ZERO};
     prop_oneof![
-        POSITIVE | NEGATIVE | NORMAL | SUBNORMAL | ZERO,
+        (POSITIVE | NEGATIVE | NORMAL | SUBNORMAL | ZERO)
+            .prop_filter("within 1e9", |v| v.abs() <= 1e9),
         -1000.0..1000.0f64,
         (-100i32..100).prop_map(f64::from),
     ]
@@ -1066,7 +1073,8 @@ fn document() -> impl Strategy<Value = BvhDocument> {
         0usize..5,
         prop_oneof![
             1e-6..1.0f64,
-            prop::num::f64::POSITIVE | prop::num::f64::NORMAL
+            (prop::num::f64::POSITIVE | prop::num::f64::NORMAL)
+                .prop_filter("positive, within 1e12", |v| *v > 0.0 && *v <= 1e12)
         ],
     )
         .prop_flat_map(|(specs, frames, frame_time)| {

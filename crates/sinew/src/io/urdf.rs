@@ -47,17 +47,30 @@
 //!
 //! # Errors
 //!
-//! Nothing in a file makes the loader panic. [`UrdfError`] tells which file and which joint or
-//! link: a file that cannot be read ([`UrdfError::Io`]), text that is not XML or not URDF, or
-//! elements nested more than [`MAX_NESTING`] deep ([`UrdfError::Parse`]), a description that is not a tree of known joint types with finite
-//! numbers ([`UrdfError::Structure`]: several root links, a cycle, a joint naming a link that
-//! does not exist, a link with two parent joints, a name used twice, a floating or planar joint,
-//! NaN or infinity in an origin, axis, limit or mimic, a zero axis), and anything the
-//! [`ModelBuilder`] refuses ([`UrdfError::Model`], for example a limit with `lower > upper`).
+//! Nothing in a file makes the loader panic. [`UrdfError`] tells which file and, where it can,
+//! the line and the joint or link:
+//!
+//! - [`UrdfError::Io`]: a file that cannot be read;
+//! - [`UrdfError::Parse`]: text that is not UTF-8 (UTF-16 is named as such), not well-formed XML
+//!   (a syntax error, an end tag that does not match, a second root element such as two
+//!   `<robot>`s, text outside the root, a document that ends inside an element), elements nested
+//!   more than [`MAX_NESTING`] deep, a root element other than `<robot>` (an `<sdf>`, `<model>`
+//!   or `<world>` root is named an SDF file, `<mujoco>` an MJCF file), or not URDF (a required
+//!   element or attribute is missing, a number does not parse); the XML is scanned before
+//!   `urdf-rs` reads it, so these errors give the line;
+//! - [`UrdfError::Structure`]: a description that is not a tree of known joint types with finite
+//!   numbers (several root links, a cycle, a joint naming a link that does not exist, a link with
+//!   two parent joints, a name used twice, a floating or planar joint, NaN or infinity in an
+//!   origin, axis, limit or mimic, a zero axis), or a chain of joints more than
+//!   [`MAX_DEPTH`](crate::model::MAX_DEPTH) deep from the root link;
+//! - [`UrdfError::Model`]: anything the [`ModelBuilder`] refuses, for example a limit with
+//!   `lower > upper`, or origins (and prismatic travel) that add up along a chain to more than
+//!   [`MAX_REACH`](crate::model::MAX_REACH) (1e12) from the root link, such as an origin of
+//!   `1e308` whose forward kinematics would overflow.
 
 use crate::kinematics::joint_motion;
 use crate::math::{Iso3, Quat, Real, UnitVec3, Vec3};
-use crate::model::{JointKind, JointLimit, Model, ModelBuilder, ModelError};
+use crate::model::{JointKind, JointLimit, MAX_DEPTH, Model, ModelBuilder, ModelError};
 use nalgebra as na;
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
@@ -145,10 +158,12 @@ pub enum UrdfError {
         message: String,
     },
     /// The model builder refused the result.
-    #[error("{}: {source}", origin(.path))]
+    #[error("{}: {line}{source}", origin(.path))]
     Model {
         /// The file, `None` for [`parse_urdf`].
         path: Option<PathBuf>,
+        /// `"line N: "`, the line of the joint or link the error names, or empty.
+        line: String,
         /// The builder's error.
         #[source]
         source: ModelError,
@@ -177,6 +192,14 @@ pub fn load_urdf(path: &Path, opts: &UrdfOptions) -> Result<UrdfLoad, UrdfError>
         path: path.to_path_buf(),
         source,
     })?;
+    if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
+        return Err(UrdfError::Parse {
+            path: Some(path.to_path_buf()),
+            message: "line 1: the file is UTF-16 text (it starts with a UTF-16 byte order mark); \
+                      save it as UTF-8"
+                .to_string(),
+        });
+    }
     let text = String::from_utf8(bytes).map_err(|e| UrdfError::Parse {
         path: Some(path.to_path_buf()),
         message: format!(
@@ -213,7 +236,8 @@ pub fn parse_urdf(xml: &str, opts: &UrdfOptions) -> Result<UrdfLoad, UrdfError> 
 enum Fail {
     Parse(String),
     Structure(String),
-    Model(ModelError),
+    /// With `"line N: "` or nothing.
+    Model(String, ModelError),
 }
 
 impl Fail {
@@ -222,7 +246,7 @@ impl Fail {
         match self {
             Fail::Parse(message) => UrdfError::Parse { path, message },
             Fail::Structure(message) => UrdfError::Structure { path, message },
-            Fail::Model(source) => UrdfError::Model { path, source },
+            Fail::Model(line, source) => UrdfError::Model { path, line, source },
         }
     }
 }
@@ -236,41 +260,168 @@ fn structure<T>(message: impl Into<String>) -> Result<T, Fail> {
 /// URDF itself needs 5 levels (`robot`, `link`, `visual`, `geometry`, `mesh`).
 pub const MAX_NESTING: usize = 100;
 
-/// True when elements in `xml` are nested more than `limit` deep, read with the same XML reader
-/// `urdf-rs` uses (without building a tree, so without recursion). Reading stops at the first
-/// syntax error, which `urdf-rs` then reports itself, and as soon as the limit is passed (the
-/// reader looks namespaces up through every open element, so deep input is also slow).
-fn nested_deeper_than(xml: &str, limit: usize) -> bool {
-    let mut parser = ::xml::Parser::new();
-    parser.feed_str(xml);
-    let mut depth = 0usize;
-    for event in parser {
-        match event {
-            Ok(::xml::Event::ElementStart(_)) => {
-                depth += 1;
-                if depth > limit {
-                    return true;
-                }
-            }
-            Ok(::xml::Event::ElementEnd(_)) => depth = depth.saturating_sub(1),
-            Ok(_) => {}
-            Err(_) => break,
+/// What the XML scan before `urdf-rs` found: the line of each `<joint>` and `<link>` of the
+/// root, by name (the first one of each name).
+#[derive(Default)]
+struct Lines {
+    joints: HashMap<String, usize>,
+    links: HashMap<String, usize>,
+}
+
+impl Lines {
+    /// `"line N: "` for the joint (else link) of that name, or nothing.
+    fn of(&self, name: &str) -> String {
+        match self.joints.get(name).or_else(|| self.links.get(name)) {
+            Some(line) => format!("line {line}: "),
+            None => String::new(),
         }
     }
-    false
+    /// `"line N: "` for the joint of that name, or nothing.
+    fn joint(&self, name: &str) -> String {
+        match self.joints.get(name) {
+            Some(line) => format!("line {line}: "),
+            None => String::new(),
+        }
+    }
+}
+
+/// Reads `xml` with the XML reader `urdf-rs` uses, without building a tree (so without
+/// recursion), before `urdf-rs` sees it, and refuses what `urdf-rs` would accept wrongly or could
+/// not survive, naming the line: XML syntax errors, end tags that do not match, elements nested
+/// more than [`MAX_NESTING`] deep (the reader looks namespaces up through every open element, so
+/// the scan stops there), a root element other than `<robot>` (an SDF or MJCF file says so),
+/// a second root element or text outside the root, and a document that ends inside an element.
+/// The text is fed a line at a time, so each element is known by the line its start tag ends on.
+fn scan(xml: &str) -> Result<Lines, Fail> {
+    let mut parser = ::xml::Parser::new();
+    let mut lines = Lines::default();
+    // Open elements: name and line.
+    let mut open: Vec<(String, usize)> = Vec::new();
+    let mut root_seen = false;
+    let fail = |line: usize, message: String| Fail::Parse(format!("line {line}: {message}"));
+    for (i, text) in xml.split_inclusive('\n').enumerate() {
+        let line = i + 1;
+        parser.feed_str(text);
+        for event in parser.by_ref() {
+            match event {
+                Ok(::xml::Event::ElementStart(tag)) => {
+                    if open.is_empty() {
+                        if root_seen {
+                            return Err(fail(
+                                line,
+                                format!(
+                                    "a second root element <{}>: an XML document has one root \
+                                     element, a URDF file one <robot>",
+                                    tag.name
+                                ),
+                            ));
+                        }
+                        root_seen = true;
+                        let kind = match tag.name.as_str() {
+                            "robot" => None,
+                            "sdf" | "model" | "world" => Some("an SDF file"),
+                            "mujoco" => Some("an MJCF (MuJoCo) file"),
+                            _ => Some(""),
+                        };
+                        match kind {
+                            None => {}
+                            Some("") => {
+                                return Err(fail(
+                                    line,
+                                    format!(
+                                        "expected the root element <robot>, found <{}>",
+                                        tag.name
+                                    ),
+                                ));
+                            }
+                            Some(what) => {
+                                return Err(fail(
+                                    line,
+                                    format!(
+                                        "the root element is <{}>: this is {what}, not URDF \
+                                         (sinew reads URDF files, whose root is <robot>; \
+                                         convert the file to URDF first)",
+                                        tag.name
+                                    ),
+                                ));
+                            }
+                        }
+                    }
+                    if open.len() == 1 && (tag.name == "joint" || tag.name == "link") {
+                        let name = tag.attributes.get(&("name".to_string(), None));
+                        if let Some(name) = name {
+                            let map = if tag.name == "joint" {
+                                &mut lines.joints
+                            } else {
+                                &mut lines.links
+                            };
+                            map.entry(name.clone()).or_insert(line);
+                        }
+                    }
+                    open.push((tag.name, line));
+                    if open.len() > MAX_NESTING {
+                        return Err(fail(
+                            line,
+                            format!("elements are nested more than {MAX_NESTING} deep"),
+                        ));
+                    }
+                }
+                Ok(::xml::Event::ElementEnd(tag)) => match open.pop() {
+                    Some((name, _)) if name == tag.name => {}
+                    Some((name, at)) => {
+                        return Err(fail(
+                            line,
+                            format!(
+                                "expected </{name}> (closing the element opened on line {at}), \
+                                 found </{}>",
+                                tag.name
+                            ),
+                        ));
+                    }
+                    None => {
+                        return Err(fail(line, format!("</{}> closes no element", tag.name)));
+                    }
+                },
+                Ok(::xml::Event::Characters(t) | ::xml::Event::CDATA(t))
+                    if open.is_empty() && !t.trim().is_empty() =>
+                {
+                    let shown: String = t.trim().chars().take(40).collect();
+                    return Err(fail(
+                        line,
+                        format!("text outside the root element: {shown:?}"),
+                    ));
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    return Err(fail(
+                        e.line as usize,
+                        format!("column {}: ill-formed XML: {}", e.col, e.msg),
+                    ));
+                }
+            }
+        }
+    }
+    let last = xml.split_inclusive('\n').count().max(1);
+    if let Some((name, at)) = open.last() {
+        return Err(fail(
+            last,
+            format!("the document ends inside <{name}> (opened on line {at})"),
+        ));
+    }
+    if !root_seen {
+        return Err(fail(last, "no root element <robot>".to_string()));
+    }
+    Ok(lines)
 }
 
 fn load(xml: &str, opts: &UrdfOptions, stem: Option<&str>) -> Result<UrdfLoad, Fail> {
+    let xml = xml.strip_prefix('\u{feff}').unwrap_or(xml);
     if xml.trim().is_empty() {
         return Err(Fail::Parse("the document is empty".to_string()));
     }
-    if nested_deeper_than(xml, MAX_NESTING) {
-        return Err(Fail::Parse(format!(
-            "elements are nested more than {MAX_NESTING} deep"
-        )));
-    }
+    let lines = scan(xml)?;
     let robot = urdf_rs::read_from_string(xml).map_err(|e| Fail::Parse(e.to_string()))?;
-    convert(&robot, opts, stem)
+    convert(&robot, opts, stem, &lines)
 }
 
 /// Quotes and joins names: `'a', 'b', 'c'`.
@@ -490,6 +641,7 @@ fn convert(
     robot: &urdf_rs::Robot,
     opts: &UrdfOptions,
     stem: Option<&str>,
+    lines: &Lines,
 ) -> Result<UrdfLoad, Fail> {
     use urdf_rs::JointType as T;
     let rname = &robot.name;
@@ -567,7 +719,10 @@ fn convert(
     let mut child_joints: Vec<Vec<usize>> = vec![Vec::new(); links.len()];
     let mut child_link: Vec<usize> = Vec::with_capacity(joints.len());
     for (ji, j) in joints.iter().enumerate() {
-        check_joint(j)?;
+        check_joint(j).map_err(|e| match e {
+            Fail::Structure(m) => Fail::Structure(format!("{}{m}", lines.joint(&j.name))),
+            e => e,
+        })?;
         let find = |which: &str, link: &str| -> Result<usize, Fail> {
             link_index.get(link).copied().ok_or_else(|| {
                 Fail::Structure(format!(
@@ -622,12 +777,21 @@ fn convert(
     let mut order: Vec<usize> = Vec::with_capacity(joints.len());
     let mut reached = vec![false; links.len()];
     reached[root] = true;
-    let mut stack: Vec<usize> = child_joints[root].iter().rev().copied().collect();
-    while let Some(ji) = stack.pop() {
+    // Joints with their depth (the root link's joints are at depth 1).
+    let mut stack: Vec<(usize, usize)> = child_joints[root].iter().rev().map(|&j| (j, 1)).collect();
+    while let Some((ji, depth)) = stack.pop() {
+        if depth > MAX_DEPTH {
+            let name = &joints[ji].name;
+            return structure(format!(
+                "{}joint '{name}' is {depth} joints deep from the root link; at most {MAX_DEPTH} \
+                 levels of joints are supported",
+                lines.joint(name)
+            ));
+        }
         order.push(ji);
         let c = child_link[ji];
         reached[c] = true;
-        stack.extend(child_joints[c].iter().rev().copied());
+        stack.extend(child_joints[c].iter().rev().map(|&j| (j, depth + 1)));
     }
     if let Some(l) = reached.iter().position(|&r| !r) {
         return structure(describe_cycle(robot, &link_index, &parent_joint, l));
@@ -769,7 +933,14 @@ fn convert(
         let c = child_link[ji];
         b.frame(&frame_name[c], Some(&joints[ji].name), Iso3::identity());
     }
-    let model = b.finish().map_err(Fail::Model)?;
+    let model = b.finish().map_err(|e| {
+        let line = match &e {
+            ModelError::BadValue { name, .. } | ModelError::DuplicateName(name) => lines.of(name),
+            ModelError::BadParent { joint, .. } => lines.of(joint),
+            _ => String::new(),
+        };
+        Fail::Model(line, e)
+    })?;
     Ok(UrdfLoad {
         model,
         frozen_mimic,

@@ -2,7 +2,7 @@
 
 use super::{Frame, FrameId, Joint, JointId, JointKind, JointLimit, Model, ModelError};
 use crate::math::{Iso3, Real};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 
 struct JointSpec {
     name: String,
@@ -36,6 +36,8 @@ pub struct ModelBuilder {
     joints: Vec<JointSpec>,
     frames: Vec<FrameSpec>,
     index: HashMap<String, usize>,
+    /// Names of the frames added (a set, so that adding a frame is not linear in the frames).
+    frame_names: HashSet<String>,
     error: Option<ModelError>,
 }
 
@@ -47,6 +49,7 @@ impl ModelBuilder {
             joints: Vec::new(),
             frames: Vec::new(),
             index: HashMap::new(),
+            frame_names: HashSet::new(),
             error: None,
         }
     }
@@ -85,7 +88,7 @@ impl ModelBuilder {
                 }
             },
         };
-        if self.index.contains_key(name) || self.frames.iter().any(|f| f.name == name) {
+        if self.index.contains_key(name) || self.frame_names.contains(name) {
             self.fail(ModelError::DuplicateName(name.to_string()));
             return self;
         }
@@ -132,10 +135,11 @@ impl ModelBuilder {
                 }
             },
         };
-        if self.index.contains_key(name) || self.frames.iter().any(|f| f.name == name) {
+        if self.index.contains_key(name) || self.frame_names.contains(name) {
             self.fail(ModelError::DuplicateName(name.to_string()));
             return self;
         }
+        self.frame_names.insert(name.to_string());
         self.frames.push(FrameSpec {
             name: name.to_string(),
             joint: joint_index,
@@ -151,7 +155,8 @@ impl ModelBuilder {
     }
 
     /// Validates and builds the model: joints reordered depth-first (children in the order added),
-    /// axes normalised, every number checked finite, limits checked ordered.
+    /// axes normalised, every number checked finite, limits checked ordered, and every joint and
+    /// frame within [`MAX_REACH`](super::MAX_REACH) of the root.
     pub fn finish(self) -> Result<Model, ModelError> {
         if let Some(e) = self.error {
             return Err(e);
@@ -223,6 +228,7 @@ impl ModelBuilder {
                 joint_from_frame: f.joint_from_frame,
             });
         }
+        check_reach(&joints, &frames)?;
         let by_name = frames
             .iter()
             .enumerate()
@@ -258,6 +264,47 @@ fn check_iso(name: &str, x: &Iso3) -> Result<(), ModelError> {
             "placement has a non-finite number or a non-unit rotation",
         ))
     }
+}
+
+/// Refuses a joint or frame placed further than [`MAX_REACH`](super::MAX_REACH) from the root.
+fn check_within(name: &str, reach: Real) -> Result<(), ModelError> {
+    if reach <= super::MAX_REACH {
+        Ok(())
+    } else {
+        Err(bad(
+            name,
+            format!(
+                "lies {reach:.3e} model units from the root along its chain (the lengths of the \
+                 placements and prismatic travel summed), more than the {:e} supported",
+                super::MAX_REACH
+            ),
+        ))
+    }
+}
+
+/// Checks that no joint or frame lies further than [`MAX_REACH`](super::MAX_REACH) from the root:
+/// a joint's reach is its parent's plus the length of its placement, plus the largest travel of
+/// a limited prismatic joint; a frame's is its joint's plus the length of its offset.
+pub(super) fn check_reach(joints: &[Joint], frames: &[Frame]) -> Result<(), ModelError> {
+    let mut reach = Vec::with_capacity(joints.len());
+    for j in joints {
+        let travel = match (&j.kind, &j.limit) {
+            (JointKind::Prismatic { .. }, JointLimit::Range { lower, upper }) => {
+                lower.abs().max(upper.abs())
+            }
+            _ => 0.0,
+        };
+        let r = j.parent.map_or(0.0, |p| reach[p.0])
+            + j.parent_from_joint.translation.vector.norm()
+            + travel;
+        check_within(&j.name, r)?;
+        reach.push(r);
+    }
+    for f in frames {
+        let base = f.joint.map_or(0.0, |j| reach[j.0]);
+        check_within(&f.name, base + f.joint_from_frame.translation.vector.norm())?;
+    }
+    Ok(())
 }
 
 fn validate_kind(name: &str, kind: JointKind) -> Result<JointKind, ModelError> {

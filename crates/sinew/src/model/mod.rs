@@ -23,6 +23,20 @@
 mod builder;
 mod chain;
 
+/// Largest distance, in model units, that a model may place any joint or frame from the root of
+/// its tree at rest: the sum along the chain of the lengths of the placements (and of the largest
+/// travel of each limited prismatic joint). Forward kinematics multiplies and adds these lengths,
+/// and the solvers square differences of positions; with every length within 1e12, squared
+/// distances stay within 1e24 and sums of many of them far from the f64 overflow near 1.8e308
+/// (squares overflow for values above about 1.3e154), while a length of 1e12 still keeps
+/// sixteen significant digits. [`ModelBuilder::finish`] refuses models that go further; the BVH
+/// and URDF readers refuse such files first, naming the joint and the line.
+pub const MAX_REACH: Real = 1e12;
+
+/// Deepest joint nesting the file readers accept (BVH `JOINT` blocks, URDF joint chains); the
+/// root is at depth 1. Deeper trees are refused with an error naming the limit.
+pub const MAX_DEPTH: usize = 512;
+
 pub use builder::ModelBuilder;
 pub use chain::{Chain, ChainError, ChainJoint, Direction};
 
@@ -256,19 +270,7 @@ impl Model {
             Some(&f) if f.0 < self.joints.len() => Ok(JointId(f.0)),
             _ => Err(ModelError::UnknownName {
                 name: name.to_string(),
-                near: {
-                    let mut names: Vec<(usize, &str)> = self
-                        .joints
-                        .iter()
-                        .map(|j| (edit_distance(name, &j.name), j.name.as_str()))
-                        .collect();
-                    names.sort();
-                    names
-                        .into_iter()
-                        .take(5)
-                        .map(|(_, n)| n.to_string())
-                        .collect()
-                },
+                near: nearest_names(name, self.joints.iter().map(|j| j.name.as_str()), 5),
             }),
         }
     }
@@ -279,7 +281,7 @@ impl Model {
     /// The same model with every length multiplied by `factor` (joint placements, frame
     /// offsets, prismatic limits): a change of length unit, such as centimetres to metres with
     /// `0.01`. Configurations convert with [`Model::scale_config`]. `factor` must be finite and
-    /// positive.
+    /// positive, and the scaled model must stay within [`MAX_REACH`].
     pub fn scaled(&self, factor: Real) -> Result<Model, ModelError> {
         if !(factor.is_finite() && factor > 0.0) {
             return Err(ModelError::BadValue {
@@ -300,6 +302,7 @@ impl Model {
         for f in &mut m.frames {
             f.joint_from_frame.translation.vector *= factor;
         }
+        builder::check_reach(&m.joints, &m.frames)?;
         Ok(m)
     }
 
@@ -319,17 +322,7 @@ impl Model {
 
     /// Up to `n` existing frame names closest to `name` (edit distance, case-insensitive).
     pub fn near_names(&self, name: &str, n: usize) -> Vec<String> {
-        let mut names: Vec<(usize, &str)> = self
-            .frames
-            .iter()
-            .map(|f| (edit_distance(name, &f.name), f.name.as_str()))
-            .collect();
-        names.sort();
-        names
-            .into_iter()
-            .take(n)
-            .map(|(_, s)| s.to_string())
-            .collect()
+        nearest_names(name, self.frames.iter().map(|f| f.name.as_str()), n)
     }
     /// The joint a frame moves with (`None`: fixed in the world).
     pub fn frame_joint(&self, f: FrameId) -> Option<JointId> {
@@ -382,23 +375,59 @@ impl Model {
     }
 }
 
-/// Case-insensitive Levenshtein distance, for "did you mean" lists.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.to_lowercase().chars().collect();
-    let b: Vec<char> = b.to_lowercase().chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    let mut cur = vec![0; b.len() + 1];
-    for i in 1..=a.len() {
-        cur[0] = i;
-        for j in 1..=b.len() {
-            let sub = prev[j - 1] + usize::from(a[i - 1] != b[j - 1]);
-            cur[j] = sub.min(prev[j] + 1).min(cur[j - 1] + 1);
+/// How many characters of a name the "did you mean" search compares: longer names are compared
+/// by their first `NEAR_CHARS` characters, so the search costs at most `NEAR_CHARS²` steps per
+/// candidate whatever the lengths of the names.
+const NEAR_CHARS: usize = 64;
+
+/// Up to `n` of `candidates` closest to `query`, closest first (ties in name order): names that
+/// contain the query or are contained in it first ("Root" finds "RootJoint" before "rHip"), then
+/// by case-insensitive Levenshtein distance. Both are measured on the first [`NEAR_CHARS`]
+/// characters of each name, so the search is linear in the number of candidates.
+fn nearest_names<'a>(
+    query: &str,
+    candidates: impl Iterator<Item = &'a str>,
+    n: usize,
+) -> Vec<String> {
+    let prefix = |s: &str| -> Vec<char> {
+        s.chars()
+            .take(NEAR_CHARS)
+            .flat_map(char::to_lowercase)
+            .take(NEAR_CHARS)
+            .collect()
+    };
+    let q = prefix(query);
+    let q_text: String = q.iter().collect();
+    let mut row = Vec::with_capacity(NEAR_CHARS + 1);
+    let mut scored: Vec<(usize, &str)> = candidates
+        .map(|name| {
+            let c = prefix(name);
+            let c_text: String = c.iter().collect();
+            let related = !q.is_empty() && (c_text.contains(&q_text) || q_text.contains(&c_text));
+            let d = edit_distance(&q, &c, &mut row);
+            (d + if related { 0 } else { 1000 }, name)
+        })
+        .collect();
+    scored.sort_unstable();
+    scored
+        .into_iter()
+        .take(n)
+        .map(|(_, s)| s.to_string())
+        .collect()
+}
+
+/// Levenshtein distance of two character strings, with one reusable row of scratch space.
+fn edit_distance(a: &[char], b: &[char], prev: &mut Vec<usize>) -> usize {
+    prev.clear();
+    prev.extend(0..=b.len());
+    for (i, ca) in a.iter().enumerate() {
+        let mut diag = prev[0];
+        prev[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let sub = diag + usize::from(ca != cb);
+            diag = prev[j + 1];
+            prev[j + 1] = sub.min(prev[j + 1] + 1).min(prev[j] + 1);
         }
-        std::mem::swap(&mut prev, &mut cur);
     }
-    // Names that contain the query (or are contained in it) come first: "Root" finds
-    // "RootJoint" before "rHip".
-    let (sa, sb): (String, String) = (a.iter().collect(), b.iter().collect());
-    let related = !a.is_empty() && (sb.contains(&sa) || sa.contains(&sb));
-    prev[b.len()] + if related { 0 } else { 1000 }
+    prev[b.len()]
 }

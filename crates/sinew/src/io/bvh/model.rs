@@ -22,7 +22,11 @@
 //! Lengths stay in the file's units unless [`BvhOptions::scale`] is set (0.01 turns centimetres
 //! into metres); rotation channels are degrees in the file and radians in the model.
 //!
-//! Not supported, refused with an error: files with several `ROOT`s (refused by the parser).
+//! Not supported, refused with an error: files with several `ROOT`s (refused by the parser), a
+//! joint whose name is taken by the model name of another joint or End Site (such as a joint
+//! `Hand_end` beside an End Site of `Hand`; [`from_text`] and [`load_bvh`] give its line), and
+//! files whose offsets and position channels (times [`BvhOptions::scale`]) place a joint further
+//! than [`MAX_REACH`](crate::model::MAX_REACH) from the root.
 
 use super::{BvhDocument, BvhError, Channel, euler_to_rotation, rotation_to_euler};
 use crate::config::{quat_at, set_quat};
@@ -176,8 +180,31 @@ pub fn load_bvh(path: &Path, opts: &BvhOptions) -> Result<Bvh, BvhLoadError> {
 
 /// Reads BVH text into a model (named `name`) and clip.
 pub fn from_text(text: &str, name: &str, opts: &BvhOptions) -> Result<Bvh, BvhLoadError> {
-    let doc = super::parse(text).map_err(|error| BvhLoadError::Parse { path: None, error })?;
-    from_document(doc, name, opts)
+    let (doc, lines) =
+        super::parse_located(text).map_err(|error| BvhLoadError::Parse { path: None, error })?;
+    let names: Vec<String> = doc.joints.iter().map(|j| j.name.clone()).collect();
+    from_document(doc, name, opts).map_err(|e| match e {
+        // A joint whose name the model name of another joint or End Site takes: say where.
+        BvhLoadError::Model {
+            error: ModelError::DuplicateName(n),
+            ..
+        } if names.contains(&n) => {
+            let j = names.iter().position(|x| *x == n).expect("contains");
+            BvhLoadError::Parse {
+                path: None,
+                error: BvhError {
+                    line: lines[j],
+                    message: format!(
+                        "expected joint names the model can keep, found joint {n:?}, a name the \
+                         model also gives an End Site ('J_end', 'J_end2', ... for joint J) or \
+                         one of the single-axis joints a joint is split into ('J.Xposition', \
+                         'J.Yrotation', ...)"
+                    ),
+                },
+            }
+        }
+        e => e,
+    })
 }
 
 fn axes3(chs: &[Channel]) -> Option<[usize; 3]> {
@@ -209,6 +236,24 @@ pub fn from_document(doc: BvhDocument, name: &str, opts: &BvhOptions) -> Result<
         )));
     }
     let model_err = |error| BvhLoadError::Model { path: None, error };
+    // The builder checks the rest pose; the frames' position channels are checked here.
+    let mut reach = Vec::new();
+    for i in 0..doc.num_frames {
+        let limit = crate::model::MAX_REACH / opts.scale;
+        let found = super::first_overreach(&doc.joints, Some(doc.frame(i)), limit, &mut reach);
+        if let Some((j, _, r)) = found {
+            return Err(model_err(ModelError::BadValue {
+                name: doc.joints[j].name.clone(),
+                what: format!(
+                    "frame {} places it {:.3e} model units from the root, more than the {:e} \
+                     supported",
+                    i + 1,
+                    r * opts.scale,
+                    crate::model::MAX_REACH
+                ),
+            }));
+        }
+    }
     let mut b = ModelBuilder::new(name);
     let mut kinds = Vec::with_capacity(doc.joints.len());
     // Model joint names for each BVH joint (last = the joint's own name).

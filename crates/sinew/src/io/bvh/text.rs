@@ -5,7 +5,13 @@ use std::fmt;
 use std::io;
 
 /// Deepest joint nesting [`parse`] accepts; the `ROOT` is at depth 1.
-pub const MAX_DEPTH: usize = 512;
+pub const MAX_DEPTH: usize = crate::model::MAX_DEPTH;
+
+/// Largest magnitude of any number [`parse`] accepts (offsets, the frame time, motion values),
+/// and the largest distance from the root that the offsets and position channels along a chain
+/// may add up to, at rest and in every frame: [`MAX_REACH`](crate::model::MAX_REACH), which
+/// says why 1e12 (forward kinematics and the solvers stay far from overflow).
+pub const MAX_VALUE: f64 = crate::model::MAX_REACH;
 
 /// One animated degree of freedom of a joint, as named on a `CHANNELS` line.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -247,10 +253,50 @@ fn quote(text: &str) -> String {
 /// Parses a finite number; on failure says what kind of number was expected.
 fn parse_number(text: &str) -> std::result::Result<f64, &'static str> {
     match text.parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v),
+        Ok(v) if v.abs() <= MAX_VALUE => Ok(v),
+        Ok(v) if v.is_finite() => Err("a number of magnitude at most 1e12"),
         Ok(_) => Err("a finite number"),
         Err(_) => Err("a number"),
     }
+}
+
+/// Where a chain of `joints` (parents first) first reaches further than `limit` from the root:
+/// each joint adds the length of its offset plus, with a frame `row`, its position channels;
+/// each End Site adds the length of its offset. Returns the joint and, for an End Site, its
+/// index, with the distance. `reach` is scratch space.
+pub(crate) fn first_overreach(
+    joints: &[BvhJoint],
+    row: Option<&[f64]>,
+    limit: f64,
+    reach: &mut Vec<f64>,
+) -> Option<(usize, Option<usize>, f64)> {
+    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    reach.clear();
+    let mut channel = 0;
+    for (j, joint) in joints.iter().enumerate() {
+        let mut t = joint.offset;
+        if let Some(row) = row {
+            for c in &joint.channels {
+                if !c.is_rotation() {
+                    t[c.axis()] += row[channel];
+                }
+                channel += 1;
+            }
+        }
+        let r = joint.parent.map_or(0.0, |p| reach[p]) + norm(t);
+        // Written so that NaN counts as too far.
+        if !(r <= limit) {
+            return Some((j, None, r));
+        }
+        reach.push(r);
+        for (k, site) in joint.end_sites.iter().enumerate() {
+            let rs = r + norm(*site);
+            if !(rs <= limit) {
+                return Some((j, Some(k), rs));
+            }
+        }
+    }
+    None
 }
 
 fn describe(token: Option<Token<'_>>) -> String {
@@ -265,6 +311,8 @@ struct Parser<'a> {
     joints: Vec<BvhJoint>,
     /// Joint name to the line where it was defined.
     names: HashMap<String, usize>,
+    /// Line of each joint's `OFFSET`, and of each of its End Sites' `OFFSET`s.
+    offset_lines: Vec<(usize, Vec<usize>)>,
 }
 
 type Result<T> = std::result::Result<T, BvhError>;
@@ -359,11 +407,19 @@ impl<'a> Parser<'a> {
             "{",
             &format!("'{{' after {} {shown}", keyword.text.to_ascii_uppercase()),
         )?;
-        self.expect_keyword("OFFSET", &format!("OFFSET in joint {shown}"))?;
+        let offset_line = self
+            .expect_keyword("OFFSET", &format!("OFFSET in joint {shown}"))?
+            .line;
         let offset = self.vector(&format!("joint {shown}"))?;
         let mut channels = Vec::new();
-        if self.lex.peek().is_some_and(|t| t.is("CHANNELS")) {
-            self.lex.next();
+        {
+            self.expect_keyword(
+                "CHANNELS",
+                &format!(
+                    "CHANNELS after the OFFSET of joint {shown} (CHANNELS 0 for a joint that \
+                     does not move)"
+                ),
+            )?;
             let token = self.lex.next();
             let count = match token.map(|t| t.text.parse::<usize>()) {
                 Some(Ok(n)) if n <= 6 => n,
@@ -403,6 +459,7 @@ impl<'a> Parser<'a> {
             channels,
             end_sites: Vec::new(),
         });
+        self.offset_lines.push((offset_line, Vec::new()));
         Ok((self.joints.len() - 1, open.line))
     }
 
@@ -410,8 +467,11 @@ impl<'a> Parser<'a> {
         self.expect_keyword("Site", "Site after End")?;
         let open = self.expect_keyword("{", "'{' after End Site")?;
         let what = format!("an End Site of joint {}", quote(&self.joints[joint].name));
-        self.expect_keyword("OFFSET", &format!("OFFSET in {what}"))?;
+        let offset_line = self
+            .expect_keyword("OFFSET", &format!("OFFSET in {what}"))?
+            .line;
         let offset = self.vector(&what)?;
+        self.offset_lines[joint].1.push(offset_line);
         self.expect_keyword(
             "}",
             &format!("'}}' closing {what} (opened on line {})", open.line),
@@ -446,6 +506,25 @@ impl<'a> Parser<'a> {
                 }
                 _ => return Err(self.block_error(token, current, open_line)),
             }
+        }
+        if let Some((j, site, r)) = first_overreach(&self.joints, None, MAX_VALUE, &mut Vec::new())
+        {
+            let shown = quote(&self.joints[j].name);
+            let (line, what) = match site {
+                None => (self.offset_lines[j].0, format!("joint {shown}")),
+                Some(k) => (
+                    self.offset_lines[j].1[k],
+                    format!("an End Site of joint {shown}"),
+                ),
+            };
+            return Err(self.error(
+                line,
+                format!(
+                    "expected offsets that place every joint within 1e12 units of the root, \
+                     found {what} at {r:.3e} (the lengths of the offsets along its chain \
+                     summed)"
+                ),
+            ));
         }
         Ok(())
     }
@@ -511,8 +590,16 @@ impl<'a> Parser<'a> {
         let (num_frames, frames_line) =
             self.count("a frame count (a whole number) after Frames:")?;
         self.expect_keyword("Frame", "Frame Time: after the frame count")?;
-        self.expect_keyword("Time:", "Frame Time: after the frame count")?;
+        let time_keyword = self.expect_keyword("Time:", "Frame Time: after the frame count")?;
         let time_token = self.lex.peek();
+        if time_token.is_none_or(|t| t.line != time_keyword.line) {
+            return Err(self.error(
+                time_keyword.line,
+                "expected the frame time in seconds after Frame Time: on the same line, found \
+                 end of line"
+                    .to_string(),
+            ));
+        }
         let frame_time = self.number(|| "the frame time in seconds".to_string())?;
         if frame_time <= 0.0 {
             return Err(self.unexpected(time_token, "a positive frame time"));
@@ -546,6 +633,10 @@ impl<'a> Parser<'a> {
         // Each value takes at least one character and a separator, so the rest of the text
         // bounds how many values can follow whatever the header claims.
         let mut motion = Vec::with_capacity(total.min(self.lex.remaining() / 2 + 1));
+        // The line of each value of the current frame, and whether any channel moves a joint.
+        let mut value_lines = vec![0usize; num_channels];
+        let has_positions = layout.iter().any(|(_, c)| !c.is_rotation());
+        let mut reach = Vec::new();
         for k in 0..total {
             let (frame, channel) = (k / num_channels, k % num_channels);
             let Some(token) = self.lex.peek() else {
@@ -559,6 +650,7 @@ impl<'a> Parser<'a> {
                 ));
             };
             self.lex.next();
+            value_lines[channel] = token.line;
             match parse_number(token.text) {
                 Ok(v) => motion.push(v),
                 Err(kind) => {
@@ -578,6 +670,14 @@ impl<'a> Parser<'a> {
                     return Err(self.error(token.line, message));
                 }
             }
+            if has_positions && channel + 1 == num_channels {
+                let row = &motion[k + 1 - num_channels..];
+                if let Some((j, site, r)) =
+                    first_overreach(&self.joints, Some(row), MAX_VALUE, &mut reach)
+                {
+                    return Err(self.frame_overreach(j, site, r, frame, &layout, &value_lines));
+                }
+            }
         }
         if let Some(t) = self.lex.peek() {
             return Err(self.error(
@@ -593,6 +693,48 @@ impl<'a> Parser<'a> {
     }
 }
 
+impl Parser<'_> {
+    /// The error for frame `frame` placing joint `j` (or its End Site `site`) `r` from the root:
+    /// at the line of the first position value of the joint or of an ancestor, else of the
+    /// frame's last value.
+    fn frame_overreach(
+        &self,
+        j: usize,
+        site: Option<usize>,
+        r: f64,
+        frame: usize,
+        layout: &[(usize, Channel)],
+        value_lines: &[usize],
+    ) -> BvhError {
+        let shown = quote(&self.joints[j].name);
+        let what = match site {
+            None => format!("joint {shown}"),
+            Some(_) => format!("an End Site of joint {shown}"),
+        };
+        let mut chain = vec![j];
+        while let Some(p) = self.joints[*chain.last().expect("not empty")].parent {
+            chain.push(p);
+        }
+        let line = chain
+            .iter()
+            .find_map(|&a| {
+                layout
+                    .iter()
+                    .position(|&(owner, c)| owner == a && !c.is_rotation())
+            })
+            .map_or(value_lines[value_lines.len() - 1], |i| value_lines[i]);
+        self.error(
+            line,
+            format!(
+                "expected position values that keep every joint within 1e12 units of the root, \
+                 found {what} at {r:.3e} in frame {} (offsets and position channels along its \
+                 chain summed)",
+                frame + 1
+            ),
+        )
+    }
+}
+
 /// Parses a BVH text.
 ///
 /// Accepts LF, CRLF or mixed line endings, tabs or spaces, empty lines, keywords in any
@@ -601,24 +743,47 @@ impl<'a> Parser<'a> {
 /// `Frame Time`. A leading UTF-8 byte order mark is skipped.
 ///
 /// Refuses, with the line and what was expected: anything out of place, missing or extra
-/// braces, unknown channel names, channel counts that do not match, non-finite numbers,
-/// a frame time that is not positive, empty or duplicate joint names, nesting deeper than
-/// [`MAX_DEPTH`], more than one `ROOT`, and too few or too many motion values.
+/// braces, a joint without a `CHANNELS` line (`CHANNELS 0` is a joint that does not move),
+/// unknown channel names, channel counts that do not match, non-finite numbers and numbers
+/// beyond [`MAX_VALUE`], offsets and position channels that place a joint or End Site further
+/// than [`MAX_VALUE`] from the root (at rest or in a frame), a `Frame Time:` without its value
+/// on the same line, a frame time that is not positive, empty or duplicate joint names,
+/// nesting deeper than [`MAX_DEPTH`], more than one `ROOT`, too few or too many motion values,
+/// and NUL characters (UTF-16 text).
 pub fn parse(text: &str) -> std::result::Result<BvhDocument, BvhError> {
+    parse_located(text).map(|(doc, _)| doc)
+}
+
+/// [`parse`], with the line of each joint's `OFFSET`.
+pub(crate) fn parse_located(
+    text: &str,
+) -> std::result::Result<(BvhDocument, Vec<usize>), BvhError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    if let Some(at) = text.find('\0') {
+        let line = 1 + text[..at].bytes().filter(|&b| b == b'\n').count();
+        return Err(BvhError {
+            line,
+            message: "expected text, found a NUL character: the file looks like UTF-16 (save it \
+                      as UTF-8 or ASCII)"
+                .to_string(),
+        });
+    }
     let mut parser = Parser {
         lex: Lexer::new(text),
         joints: Vec::new(),
         names: HashMap::new(),
+        offset_lines: Vec::new(),
     };
     parser.hierarchy()?;
     let (num_frames, frame_time, motion) = parser.motion()?;
-    Ok(BvhDocument {
+    let lines = parser.offset_lines.iter().map(|l| l.0).collect();
+    let doc = BvhDocument {
         joints: parser.joints,
         frame_time,
         num_frames,
         motion,
-    })
+    };
+    Ok((doc, lines))
 }
 
 fn invalid(message: String) -> io::Error {
@@ -626,8 +791,11 @@ fn invalid(message: String) -> io::Error {
 }
 
 fn check_finite(values: &[f64], what: impl Fn() -> String) -> io::Result<()> {
-    match values.iter().find(|v| !v.is_finite()) {
-        Some(v) => Err(invalid(format!("{} is {v}, not a finite number", what()))),
+    match values.iter().find(|v| !(v.abs() <= MAX_VALUE)) {
+        Some(v) => Err(invalid(format!(
+            "{} is {v}, not a finite number of magnitude at most 1e12",
+            what()
+        ))),
         None => Ok(()),
     }
 }
@@ -716,7 +884,22 @@ fn validate(doc: &BvhDocument) -> io::Result<()> {
             doc.num_frames
         )));
     }
-    check_finite(&doc.motion, || "a motion value".to_string())
+    check_finite(&doc.motion, || "a motion value".to_string())?;
+    let mut reach = Vec::new();
+    let rows = (0..doc.num_frames).map(|i| Some(doc.frame(i)));
+    for (i, row) in std::iter::once(None).chain(rows).enumerate() {
+        if let Some((j, _, r)) = first_overreach(&doc.joints, row, MAX_VALUE, &mut reach) {
+            let when = match i {
+                0 => "at rest".to_string(),
+                i => format!("in frame {i}"),
+            };
+            return Err(invalid(format!(
+                "joint {} lies {r:.3e} from the root {when}, more than 1e12",
+                quote(&doc.joints[j].name)
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Writes `doc` as BVH text: LF line endings, tab indentation, the document's own joint

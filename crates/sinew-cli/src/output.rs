@@ -80,24 +80,73 @@ pub fn write_json(out: &mut dyn Write, value: &impl Serialize) -> Result<(), Cli
     Ok(())
 }
 
-/// Writes a table of frame poses: name, position, rotation.
+/// Longest name the human tables and reports show whole; a longer one is cut to its first
+/// `NAME_CHARS - 1` characters and an ellipsis, and the table says so (`--json` keeps every
+/// name whole). Keeps table widths small whatever the file names its joints.
+pub const NAME_CHARS: usize = 64;
+
+/// The note printed under a table that cut a name.
+pub const CUT_NOTE: &str =
+    "names longer than 64 characters are cut to 63 and '…'; --json prints them whole";
+
+/// `name` as the human tables show it: whole up to [`NAME_CHARS`] characters, else cut to
+/// `NAME_CHARS - 1` characters and `…`.
+pub fn table_name(name: &str) -> std::borrow::Cow<'_, str> {
+    match name.char_indices().nth(NAME_CHARS) {
+        None => name.into(),
+        Some(_) => {
+            let cut = name
+                .char_indices()
+                .nth(NAME_CHARS - 1)
+                .map_or(name.len(), |(i, _)| i);
+            format!("{}…", &name[..cut]).into()
+        }
+    }
+}
+
+/// True when [`table_name`] cuts `name`.
+pub fn is_cut(name: &str) -> bool {
+    name.chars().nth(NAME_CHARS).is_some()
+}
+
+/// `text` padded with spaces on the right to `width` characters (never cut): the one helper for
+/// columns whose width comes from names. `std::fmt` widths (`{:<w$}`) are limited to 65,535
+/// and panic past it, so name columns are never padded with them.
+pub fn pad(text: &str, width: usize) -> String {
+    let n = text.chars().count();
+    let mut s = String::with_capacity(text.len() + width.saturating_sub(n));
+    s.push_str(text);
+    s.extend(std::iter::repeat_n(' ', width.saturating_sub(n)));
+    s
+}
+
+/// Writes a table of frame poses: name, position, rotation. Names longer than [`NAME_CHARS`]
+/// are cut, with a note under the table.
 pub fn write_pose_table(out: &mut dyn Write, poses: &[FramePose]) -> Result<(), CliError> {
-    let w = poses
+    let names: Vec<_> = poses.iter().map(|p| table_name(&p.name)).collect();
+    let w = names
         .iter()
-        .map(|p| p.name.chars().count())
+        .map(|n| n.chars().count())
         .max()
         .unwrap_or(4)
         .max(4);
     writeln!(
         out,
-        "  {:<w$}  {:>10} {:>10} {:>10}   {:>8} {:>8} {:>8} {:>8}",
-        "name", "x", "y", "z", "qw", "qx", "qy", "qz"
+        "  {}  {:>10} {:>10} {:>10}   {:>8} {:>8} {:>8} {:>8}",
+        pad("name", w),
+        "x",
+        "y",
+        "z",
+        "qw",
+        "qx",
+        "qy",
+        "qz"
     )?;
-    for p in poses {
+    for (p, name) in poses.iter().zip(&names) {
         writeln!(
             out,
-            "  {:<w$}  {:>10.6} {:>10.6} {:>10.6}   {:>8.5} {:>8.5} {:>8.5} {:>8.5}",
-            p.name,
+            "  {}  {:>10.6} {:>10.6} {:>10.6}   {:>8.5} {:>8.5} {:>8.5} {:>8.5}",
+            pad(name, w),
             p.position[0],
             p.position[1],
             p.position[2],
@@ -106,6 +155,9 @@ pub fn write_pose_table(out: &mut dyn Write, poses: &[FramePose]) -> Result<(), 
             p.rotation[2],
             p.rotation[3],
         )?;
+    }
+    if poses.iter().any(|p| is_cut(&p.name)) {
+        writeln!(out, "  ({CUT_NOTE})")?;
     }
     Ok(())
 }

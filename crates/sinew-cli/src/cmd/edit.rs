@@ -1,7 +1,7 @@
 //! `sinew edit`: edit BVH clips with the full-body rig — world pins, the GAMES-105 relative hand
 //! pin, foot locking, ground planes — and write them in their own channel layout.
 
-use crate::output::write_json;
+use crate::output::{table_name, write_json};
 use crate::{CliError, CmdResult, Outcome};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
@@ -615,7 +615,7 @@ pub fn write_report(out: &mut dyn Write, r: &Report) -> Result<(), CliError> {
             writeln!(
                 out,
                 "  pin {}: {} frames, error mean {} max {}",
-                p.joint,
+                table_name(&p.joint),
                 p.frames,
                 fmt_len(p.mean, c.unit_m),
                 fmt_len(p.max, c.unit_m)
@@ -640,7 +640,9 @@ pub fn write_report(out: &mut dyn Write, r: &Report) -> Result<(), CliError> {
             writeln!(
                 out,
                 "  faster than the clip: {} {:.2}°/frame (clip {:.2})",
-                p.joint, p.edited, p.original
+                table_name(&p.joint),
+                p.edited,
+                p.original
             )?;
         }
         let worse: Vec<String> = c

@@ -1,7 +1,7 @@
 //! `sinew info MODEL`: the joint tree, degrees of freedom, limits, bone lengths, frames, clip.
 
 use crate::models::{self, Loaded};
-use crate::output::{quat_wxyz, vec3, write_json};
+use crate::output::{CUT_NOTE, is_cut, pad, quat_wxyz, table_name, vec3, write_json};
 use crate::{CmdResult, Outcome};
 use serde::Serialize;
 use sinew::math::Real;
@@ -278,7 +278,14 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
     // Rows: (indented name, kind, dof, bone length, limit).
     let mut rows: Vec<(String, String, String, String, String)> = Vec::new();
     let mut depth = vec![0usize; m.joints().len()];
-    let frame_row = |f: FrameId, d: usize| {
+    let mut cut = false;
+    let mut deep = false;
+    let mut label = |d: usize, name: &str| {
+        cut |= is_cut(name);
+        deep |= d > MAX_INDENT;
+        tree_label(d, name)
+    };
+    let frame_row = |f: FrameId, d: usize, label: &mut dyn FnMut(usize, &str) -> String| {
         let fr = m.frame_info(f);
         let kind = if loaded.is_robot() {
             "link"
@@ -286,28 +293,34 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
             "end site"
         };
         (
-            format!("{}{}", "  ".repeat(d), fr.name),
+            label(d, &fr.name),
             kind.to_string(),
             String::new(),
             format!("{:.4}", fr.joint_from_frame.translation.vector.norm()),
             String::new(),
         )
     };
-    for f in extra_frames(m).filter(|&f| m.frame_info(f).joint.is_none()) {
-        rows.push(frame_row(f, 0));
+    // The extra frames of each joint (in model order), gathered once so that the printout is
+    // linear in the number of joints and frames.
+    let mut frames_of: Vec<Vec<FrameId>> = vec![Vec::new(); m.joints().len()];
+    for f in extra_frames(m) {
+        match m.frame_info(f).joint {
+            Some(j) => frames_of[j.0].push(f),
+            None => rows.push(frame_row(f, 0, &mut label)),
+        }
     }
     for (i, j) in m.joints().iter().enumerate() {
         depth[i] = j.parent.map_or(0, |p| depth[p.0] + 1);
         let d = depth[i];
         rows.push((
-            format!("{}{}", "  ".repeat(d), j.name),
+            label(d, &j.name),
             j.kind.name().to_string(),
             j.kind.nv().to_string(),
             format!("{:.4}", j.parent_from_joint.translation.vector.norm()),
             limit_text(&j.kind, &j.limit),
         ));
-        for f in extra_frames(m).filter(|&f| m.frame_info(f).joint.map(|x| x.0) == Some(i)) {
-            rows.push(frame_row(f, d + 1));
+        for &f in &frames_of[i] {
+            rows.push(frame_row(f, d + 1, &mut label));
         }
     }
     let w = rows
@@ -318,15 +331,47 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
         .max(10);
     writeln!(
         out,
-        "{:<w$}  {:<9}  {:>3}  {:>8}  limit",
-        "joint tree", "kind", "dof", "bone"
+        "{}  {:<9}  {:>3}  {:>8}  limit",
+        pad("joint tree", w),
+        "kind",
+        "dof",
+        "bone"
     )?;
     for (name, kind, dof, bone, limit) in rows {
-        writeln!(out, "{name:<w$}  {kind:<9}  {dof:>3}  {bone:>8}  {limit}")?;
+        writeln!(
+            out,
+            "{}  {kind:<9}  {dof:>3}  {bone:>8}  {limit}",
+            pad(&name, w)
+        )?;
     }
     writeln!(
         out,
         "\nbone: length of the offset from the parent [file units]; limits in degrees for revolute joints"
     )?;
+    if deep {
+        writeln!(
+            out,
+            "tree: joints more than {MAX_INDENT} levels deep are shown at that indentation with \
+             their level, as in '[17] name'"
+        )?;
+    }
+    if cut {
+        writeln!(out, "{CUT_NOTE}")?;
+    }
     Ok(())
+}
+
+/// Deepest level of the tree printout that is shown by indentation; deeper rows show their level
+/// instead, so the printout stays linear in the number of joints.
+const MAX_INDENT: usize = 16;
+
+/// A row label of the tree: the name, indented two spaces per level up to [`MAX_INDENT`], then
+/// `[level]` before the name; long names are cut ([`table_name`]).
+fn tree_label(depth: usize, name: &str) -> String {
+    let name = table_name(name);
+    if depth <= MAX_INDENT {
+        format!("{}{name}", "  ".repeat(depth))
+    } else {
+        format!("{}[{depth}] {name}", "  ".repeat(MAX_INDENT))
+    }
 }

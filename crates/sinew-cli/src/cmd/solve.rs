@@ -2,8 +2,8 @@
 
 use crate::models::{self, Loaded};
 use crate::output::{
-    FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, vec3,
-    write_json, write_pose_table,
+    FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, table_name,
+    vec3, write_json, write_pose_table,
 };
 use crate::{CliError, CmdResult, Outcome};
 use serde::Serialize;
@@ -630,7 +630,8 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                     ..
                 } => writeln!(
                     out,
-                    "goal        {joint} position {} reached {} error {}",
+                    "goal        {} position {} reached {} error {}",
+                    table_name(joint),
                     fmt3(target, 4),
                     fmt3(reached, 6),
                     fmt_err(*error)
@@ -643,7 +644,8 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                     ..
                 } => writeln!(
                     out,
-                    "goal        {joint} orientation {} reached {} error {} rad",
+                    "goal        {} orientation {} reached {} error {} rad",
+                    table_name(joint),
                     fmt4(target, 4),
                     fmt4(reached, 6),
                     fmt_err(*error_rad)

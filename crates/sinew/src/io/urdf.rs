@@ -401,7 +401,8 @@ fn scan(xml: &str) -> Result<Lines, Fail> {
             }
         }
     }
-    let last = xml.split_inclusive('\n').count().max(1);
+    // The line of the last character that is not white space.
+    let last = 1 + xml.trim_end().bytes().filter(|&b| b == b'\n').count();
     if let Some((name, at)) = open.last() {
         return Err(fail(
             last,
@@ -410,6 +411,16 @@ fn scan(xml: &str) -> Result<Lines, Fail> {
     }
     if !root_seen {
         return Err(fail(last, "no root element <robot>".to_string()));
+    }
+    // Text after the root with no markup after it is never reported as characters.
+    if !xml.trim_end().ends_with('>') {
+        let tail = xml.trim_end();
+        let start = tail.rfind('>').map_or(0, |i| i + 1);
+        let shown: String = tail[start..].trim().chars().take(40).collect();
+        return Err(fail(
+            last,
+            format!("text outside the root element: {shown:?}"),
+        ));
     }
     Ok(lines)
 }

@@ -282,6 +282,12 @@ fn check_within(name: &str, reach: Real) -> Result<(), ModelError> {
     }
 }
 
+/// The length of a placement's translation, without overflow for any finite components.
+fn length(x: &Iso3) -> Real {
+    let t = x.translation.vector;
+    t.x.hypot(t.y).hypot(t.z)
+}
+
 /// Checks that no joint or frame lies further than [`MAX_REACH`](super::MAX_REACH) from the root:
 /// a joint's reach is its parent's plus the length of its placement, plus the largest travel of
 /// a limited prismatic joint; a frame's is its joint's plus the length of its offset.
@@ -294,15 +300,13 @@ pub(super) fn check_reach(joints: &[Joint], frames: &[Frame]) -> Result<(), Mode
             }
             _ => 0.0,
         };
-        let r = j.parent.map_or(0.0, |p| reach[p.0])
-            + j.parent_from_joint.translation.vector.norm()
-            + travel;
+        let r = j.parent.map_or(0.0, |p| reach[p.0]) + length(&j.parent_from_joint) + travel;
         check_within(&j.name, r)?;
         reach.push(r);
     }
     for f in frames {
         let base = f.joint.map_or(0.0, |j| reach[j.0]);
-        check_within(&f.name, base + f.joint_from_frame.translation.vector.norm())?;
+        check_within(&f.name, base + length(&f.joint_from_frame))?;
     }
     Ok(())
 }

@@ -270,7 +270,7 @@ pub(crate) fn first_overreach(
     limit: f64,
     reach: &mut Vec<f64>,
 ) -> Option<(usize, Option<usize>, f64)> {
-    let norm = |v: [f64; 3]| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    let norm = |v: [f64; 3]| v[0].hypot(v[1]).hypot(v[2]);
     reach.clear();
     let mut channel = 0;
     for (j, joint) in joints.iter().enumerate() {
@@ -754,7 +754,7 @@ pub fn parse(text: &str) -> std::result::Result<BvhDocument, BvhError> {
     parse_located(text).map(|(doc, _)| doc)
 }
 
-/// [`parse`], with the line of each joint's `OFFSET`.
+/// [`parse`], with the line of each joint's `ROOT` or `JOINT` keyword.
 pub(crate) fn parse_located(
     text: &str,
 ) -> std::result::Result<(BvhDocument, Vec<usize>), BvhError> {
@@ -776,7 +776,11 @@ pub(crate) fn parse_located(
     };
     parser.hierarchy()?;
     let (num_frames, frame_time, motion) = parser.motion()?;
-    let lines = parser.offset_lines.iter().map(|l| l.0).collect();
+    let lines = parser
+        .joints
+        .iter()
+        .map(|j| parser.names[&j.name])
+        .collect();
     let doc = BvhDocument {
         joints: parser.joints,
         frame_time,

@@ -1,9 +1,14 @@
-//! Feeds arbitrary bytes, read as lossy UTF-8, to the BVH parser. Whatever parses must
-//! write and parse back to the same document.
+//! Feeds arbitrary bytes, read as lossy UTF-8, to the BVH parser and loader. Whatever parses must
+//! write and parse back to the same document; whatever loads goes through forward kinematics
+//! (every frame of the clip and random configurations) with finite results; errors point at a
+//! line of the input.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use sinew::io::bvh;
+use sinew::io::bvh::{self, BvhLoadError, BvhOptions, from_text};
+
+#[path = "common.rs"]
+mod common;
 
 fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
@@ -22,6 +27,26 @@ fuzz_target!(|data: &[u8]| {
                 e.line
             );
             assert!(!e.message.is_empty());
+        }
+    }
+    for opts in [
+        BvhOptions::default(),
+        BvhOptions {
+            scale: 0.01,
+            euler_as_revolute: true,
+        },
+    ] {
+        match from_text(&text, "fuzz", &opts) {
+            Ok(b) => {
+                for q in &b.clip.frames {
+                    common::assert_finite_fk(&b.model, q);
+                }
+                common::assert_model_fk(&b.model);
+            }
+            Err(BvhLoadError::Parse { error, .. }) => {
+                common::assert_lines_in(&text, &format!("line {}: {}", error.line, error.message))
+            }
+            Err(e) => assert!(!e.to_string().is_empty()),
         }
     }
 });

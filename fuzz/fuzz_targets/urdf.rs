@@ -1,9 +1,13 @@
 //! Any bytes, read as (lossy) UTF-8, must give a model or an error, never a panic or a crash.
+//! A loaded model goes through forward kinematics with finite results; every line an error
+//! names lies in the text.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
 use sinew::io::urdf::{LinkNameClash, MimicPolicy, UrdfOptions, parse_urdf};
-use sinew::kinematics::{Workspace, forward_kinematics};
+
+#[path = "common.rs"]
+mod common;
 
 fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
@@ -12,12 +16,9 @@ fuzz_target!(|data: &[u8]| {
             mimic,
             link_name_clash: LinkNameClash::RenameLink,
         };
-        if let Ok(load) = parse_urdf(&text, &opts) {
-            // A loaded model goes through forward kinematics.
-            let m = &load.model;
-            let mut ws = Workspace::new(m);
-            forward_kinematics(m, &m.neutral(), &mut ws);
-            forward_kinematics(m, &m.random(1), &mut ws);
+        match parse_urdf(&text, &opts) {
+            Ok(load) => common::assert_model_fk(&load.model),
+            Err(e) => common::assert_lines_in(&text, &e.to_string()),
         }
     }
 });

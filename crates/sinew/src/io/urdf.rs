@@ -430,6 +430,12 @@ fn load(xml: &str, opts: &UrdfOptions, stem: Option<&str>) -> Result<UrdfLoad, F
     if xml.trim().is_empty() {
         return Err(Fail::Parse("the document is empty".to_string()));
     }
+    if let Some(at) = xml.find('\0') {
+        let line = 1 + xml[..at].bytes().filter(|&b| b == b'\n').count();
+        return Err(Fail::Parse(format!(
+            "line {line}: a NUL character: the text looks like UTF-16 (save it as UTF-8)"
+        )));
+    }
     let lines = scan(xml)?;
     let robot = urdf_rs::read_from_string(xml).map_err(|e| Fail::Parse(e.to_string()))?;
     convert(&robot, opts, stem, &lines)

@@ -48,11 +48,17 @@
 //!     `iterations` (default 20); `prior` (default false) adds the pose prior as an extra task
 //!     when one is given to the rig. It must be the last stage.
 //!
+//! `iterations` of either stage must be from 1 to [`MAX_ITERATIONS`] (10,000).
+//!
 //! A rig that contradicts itself (two stages moving one joint, a stage listed after one whose
 //! effector it moves, a limb whose joints are not a chain, a whole-body pass that is not last)
 //! is refused with [`RigError::Contradiction`](super::RigError::Contradiction).
 
 use crate::math::Real;
+
+/// Most iterations a `spine` or `whole_body` stage may ask for: a solve runs at most this many
+/// per stage, so a description cannot make one solve run for hours. Real rigs use tens.
+pub const MAX_ITERATIONS: usize = 10_000;
 
 /// Whether the hips may move (by the pull stage).
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]

@@ -777,9 +777,13 @@ impl Rig {
                             "the whole_body stage must be the last stage".into(),
                         ));
                     }
-                    if !(lambda.is_finite() && *lambda > 0.0) || *iterations == 0 {
+                    if !(lambda.is_finite() && *lambda > 0.0)
+                        || !(1..=desc::MAX_ITERATIONS).contains(iterations)
+                    {
                         return Err(RigError::File(format!(
-                            "whole_body: lambda must be > 0 and iterations >= 1, got {lambda} and {iterations}"
+                            "whole_body: lambda must be > 0 and iterations from 1 to {}, got \
+                             {lambda} and {iterations}",
+                            desc::MAX_ITERATIONS
                         )));
                     }
                     rig.whole_body = Some(rig.build_whole_body(*lambda, *iterations, *prior)?);
@@ -911,8 +915,11 @@ impl Rig {
         for &j in &joints {
             require_ball(model, j, "spine stage")?;
         }
-        if iterations == 0 {
-            return Err(RigError::File("spine: iterations must be >= 1".into()));
+        if !(1..=desc::MAX_ITERATIONS).contains(&iterations) {
+            return Err(RigError::File(format!(
+                "spine: iterations must be from 1 to {}, got {iterations}",
+                desc::MAX_ITERATIONS
+            )));
         }
         let base = model.joint_frame(self.hips);
         let mut ws = Workspace::new(model);

@@ -1,0 +1,53 @@
+//! Shared by the fuzz targets: the built-in humanoid, and the checks of each reader's contract.
+#![allow(dead_code)]
+
+use sinew::io::bvh::{Bvh, BvhOptions, from_text};
+use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::model::{FrameId, Model};
+use std::sync::LazyLock;
+
+/// The GAMES-105 walk (the CLI's `humanoid`), loaded once.
+pub static HUMANOID: LazyLock<Bvh> = LazyLock::new(|| {
+    from_text(
+        include_str!("../../data/bvh/games105_walk60.bvh"),
+        "games105_walk60",
+        &BvhOptions::default(),
+    )
+    .expect("the built-in clip loads")
+});
+
+/// Forward kinematics of `q` gives a finite pose for every frame of the model.
+pub fn assert_finite_fk(m: &Model, q: &[f64]) {
+    assert!(q.iter().all(|v| v.is_finite()), "non-finite configuration");
+    let mut ws = Workspace::new(m);
+    forward_kinematics(m, q, &mut ws);
+    for i in 0..m.frames().len() {
+        let x = ws.frame_pose(m, FrameId(i));
+        let ok = x.translation.vector.iter().all(|v| v.is_finite())
+            && x.rotation.coords.iter().all(|v| v.is_finite());
+        assert!(ok, "frame {} is not finite: {x:?}", m.frames()[i].name);
+    }
+}
+
+/// A loaded model goes through forward kinematics at rest and at random configurations.
+pub fn assert_model_fk(m: &Model) {
+    assert_finite_fk(m, &m.neutral());
+    for seed in 1..3 {
+        assert_finite_fk(m, &m.random(seed));
+    }
+}
+
+/// Every `line N` an error message names lies in the text.
+pub fn assert_lines_in(text: &str, message: &str) {
+    assert!(!message.is_empty(), "empty error message");
+    let lines = text.split('\n').count();
+    for (i, _) in message.match_indices("line ") {
+        let digits: String = message[i + 5..]
+            .chars()
+            .take_while(|c| c.is_ascii_digit())
+            .collect();
+        if let Ok(n) = digits.parse::<usize>() {
+            assert!(n >= 1 && n <= lines, "error line {n} of {lines}: {message}");
+        }
+    }
+}

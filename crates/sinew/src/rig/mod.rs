@@ -777,8 +777,9 @@ impl Rig {
                             "the whole_body stage must be the last stage".into(),
                         ));
                     }
-                    if !(lambda.is_finite() && *lambda > 0.0)
-                        || !(1..=desc::MAX_ITERATIONS).contains(iterations)
+                    if !(lambda.is_finite()
+                        && *lambda > 0.0
+                        && (1..=desc::MAX_ITERATIONS).contains(iterations))
                     {
                         return Err(RigError::File(format!(
                             "whole_body: lambda must be > 0 and iterations from 1 to {}, got \

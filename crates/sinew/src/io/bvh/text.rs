@@ -284,14 +284,14 @@ pub(crate) fn first_overreach(
             }
         }
         let r = joint.parent.map_or(0.0, |p| reach[p]) + norm(t);
-        // Written so that NaN counts as too far.
-        if !(r <= limit) {
+        // NaN counts as too far.
+        if r.is_nan() || r > limit {
             return Some((j, None, r));
         }
         reach.push(r);
         for (k, site) in joint.end_sites.iter().enumerate() {
             let rs = r + norm(*site);
-            if !(rs <= limit) {
+            if rs.is_nan() || rs > limit {
                 return Some((j, Some(k), rs));
             }
         }
@@ -795,7 +795,7 @@ fn invalid(message: String) -> io::Error {
 }
 
 fn check_finite(values: &[f64], what: impl Fn() -> String) -> io::Result<()> {
-    match values.iter().find(|v| !(v.abs() <= MAX_VALUE)) {
+    match values.iter().find(|v| v.is_nan() || v.abs() > MAX_VALUE) {
         Some(v) => Err(invalid(format!(
             "{} is {v}, not a finite number of magnitude at most 1e12",
             what()

@@ -503,3 +503,60 @@ fn what_loads_has_finite_forward_kinematics() {
         assert_finite_fk(&bvh.model, &bvh.model.random(3));
     }
 }
+
+#[test]
+fn a_utf16_urdf_text_without_byte_order_mark_is_named() {
+    let xml: String = "<robot name=\"r\"/>"
+        .chars()
+        .flat_map(|c| [c, '\0'])
+        .collect();
+    let err = urdf_error(&xml);
+    assert!(
+        err.contains("line 1: a NUL character: the text looks like UTF-16"),
+        "{err}"
+    );
+}
+
+#[test]
+fn rig_stages_asking_for_more_than_the_iteration_cap_are_refused() {
+    use sinew::rig::desc::MAX_ITERATIONS;
+    use sinew::rig::humanoid::HumanoidMap;
+    use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
+    use sinew::rig::{Rig, RigDesc};
+    let walk = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../data/bvh/games105_walk60.bvh"
+    );
+    let bvh = load_bvh(walk.as_ref(), &BvhOptions::default()).unwrap();
+    let m = &bvh.model;
+    let map = HumanoidMap::detect(m).unwrap();
+    // The built-in rig, its spine stage or a whole-body pass after it asking for `iterations`,
+    // read back from its JSON text.
+    let rig = |stage: &str, iterations: usize| {
+        let mut desc = RigDesc::humanoid();
+        match stage {
+            "spine" => {
+                desc.stages[0] = sinew::rig::StageDesc::Spine {
+                    solver: sinew::rig::SpineSolver::Dls,
+                    iterations,
+                }
+            }
+            _ => desc = desc.with_whole_body(0.05, iterations),
+        }
+        let desc = RigDesc::from_json(&desc.to_json()).unwrap();
+        let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+        Rig::new(m, map.clone(), limits, desc)
+    };
+    for stage in ["spine", "whole_body"] {
+        if let Err(e) = rig(stage, MAX_ITERATIONS) {
+            panic!("{stage}: {e}");
+        }
+        for n in [MAX_ITERATIONS + 1, usize::MAX] {
+            let err = rig(stage, n).err().expect("refused").to_string();
+            assert!(
+                err.contains(&format!("from 1 to {MAX_ITERATIONS}")),
+                "{err}"
+            );
+        }
+    }
+}

@@ -552,7 +552,10 @@ fn rig_stages_asking_for_more_than_the_iteration_cap_are_refused() {
             panic!("{stage}: {e}");
         }
         for n in [MAX_ITERATIONS + 1, usize::MAX] {
-            let err = rig(stage, n).err().expect("refused").to_string();
+            let Err(err) = rig(stage, n) else {
+                panic!("{stage} with {n} iterations was accepted");
+            };
+            let err = err.to_string();
             assert!(
                 err.contains(&format!("from 1 to {MAX_ITERATIONS}")),
                 "{err}"

@@ -563,3 +563,34 @@ fn rig_stages_asking_for_more_than_the_iteration_cap_are_refused() {
         }
     }
 }
+
+#[test]
+fn urdf_tree_errors_name_the_joint_line() {
+    let doc = |joints: &str| {
+        format!(
+            "<robot name=\"r\">\n<link name=\"a\"/>\n<link name=\"b\"/>\n<link name=\"c\"/>\n\
+             {joints}</robot>\n"
+        )
+    };
+    let err = urdf_error(&doc(
+        "<joint name=\"j\" type=\"fixed\"><parent link=\"nowhere\"/><child link=\"b\"/></joint>\n",
+    ));
+    assert!(
+        err.contains("line 5: joint 'j' names parent link 'nowhere'"),
+        "{err}"
+    );
+    let err = urdf_error(&doc(
+        "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>\n\
+         <joint name=\"cb\" type=\"fixed\"><parent link=\"c\"/><child link=\"b\"/></joint>\n",
+    ));
+    assert!(
+        err.contains("line 6: link 'b' is the child of two joints, 'ab' and 'cb'"),
+        "{err}"
+    );
+    let err = urdf_error(&doc(
+        "<joint name=\"ab\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>\n\
+         <joint name=\"bc\" type=\"fixed\"><parent link=\"b\"/><child link=\"c\"/>\
+         <origin xyz=\"nan 0 0\"/></joint>\n",
+    ));
+    assert!(err.contains("line 6: joint 'bc': <origin>"), "{err}");
+}

@@ -743,7 +743,8 @@ fn convert(
         let find = |which: &str, link: &str| -> Result<usize, Fail> {
             link_index.get(link).copied().ok_or_else(|| {
                 Fail::Structure(format!(
-                    "joint '{}' names {which} link '{link}', which does not exist",
+                    "{}joint '{}' names {which} link '{link}', which does not exist",
+                    lines.joint(&j.name),
                     j.name
                 ))
             })
@@ -752,14 +753,19 @@ fn convert(
         let c = find("child", &j.child.link)?;
         if p == c {
             return structure(format!(
-                "joint '{}' has link '{}' as both parent and child (a cycle)",
-                j.name, j.parent.link
+                "{}joint '{}' has link '{}' as both parent and child (a cycle)",
+                lines.joint(&j.name),
+                j.name,
+                j.parent.link
             ));
         }
         if let Some(other) = parent_joint[c] {
             return structure(format!(
-                "link '{}' is the child of two joints, '{}' and '{}' (a URDF must be a tree)",
-                j.child.link, joints[other].name, j.name
+                "{}link '{}' is the child of two joints, '{}' and '{}' (a URDF must be a tree)",
+                lines.joint(&j.name),
+                j.child.link,
+                joints[other].name,
+                j.name
             ));
         }
         parent_joint[c] = Some(ji);

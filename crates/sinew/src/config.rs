@@ -311,18 +311,14 @@ impl Model {
     }
 
     fn near_moving_joints(&self, name: &str, n: usize) -> Vec<String> {
-        let mut names: Vec<(usize, &str)> = self
-            .joints
-            .iter()
-            .filter(|j| j.kind.nq() > 0)
-            .map(|j| (crate::model::edit_distance(name, &j.name), j.name.as_str()))
-            .collect();
-        names.sort();
-        names
-            .into_iter()
-            .take(n)
-            .map(|(_, s)| s.to_string())
-            .collect()
+        crate::model::nearest_names(
+            name,
+            self.joints
+                .iter()
+                .filter(|j| j.kind.nq() > 0)
+                .map(|j| j.name.as_str()),
+            n,
+        )
     }
 
     /// Checks length, finiteness and unit quaternions (to 1e-6, then renormalises them).

@@ -34,6 +34,7 @@ fuzz_target!(|data: &[u8]| {
         BvhOptions {
             scale: 0.01,
             euler_as_revolute: true,
+            ..BvhOptions::default()
         },
     ] {
         match from_text(&text, "fuzz", &opts) {

@@ -175,10 +175,17 @@ pub fn write_pose_table(out: &mut dyn Write, poses: &[FramePose]) -> Result<(), 
 /// A time in microseconds rounded to the nanosecond, for JSON (`108.043`, not
 /// `108.04299999999999`).
 pub fn tidy_us(us: Real) -> Real {
-    if us.is_finite() && us.abs() < 1e12 {
-        (us * 1e3).round() / 1e3
+    tidy(us, 3)
+}
+
+/// `x` rounded to `decimals` decimal places, for JSON; values too large for that to mean
+/// anything (|x| >= 1e12) and non-finite ones are left as they are.
+pub fn tidy(x: Real, decimals: i32) -> Real {
+    let scale = 10f64.powi(decimals);
+    if x.is_finite() && x.abs() < 1e12 {
+        (x * scale).round() / scale
     } else {
-        us
+        x
     }
 }
 

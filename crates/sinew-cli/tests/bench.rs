@@ -226,6 +226,12 @@ fn the_largest_budget_runs_a_small_target_file() {
     ]);
     let v = json_of(&o);
     assert_eq!(v["n"], 3, "{v}");
+    // Times to the nanosecond, as in `solve --json`: printed with at most three decimals.
+    for key in ["median_us", "mean_us"] {
+        let text = v[key].to_string();
+        let decimals = text.split_once('.').map_or(0, |(_, d)| d.len());
+        assert!(decimals <= 3, "{key}: {text}");
+    }
     // Nothing but the JSON: no progress bar in --json mode.
     assert!(
         o.stderr.is_empty(),

@@ -11,17 +11,29 @@ use sinew::solver::{Differential, Problem, SolveError, Solver, StepRule, Target}
 
 #[test]
 fn overflowing_forward_kinematics_is_an_error_for_every_solver() {
-    // Two links of 1e308: the tip's world position is 2e308, which is infinite.
+    // Offsets whose kinematics overflow are refused when the model is built...
     let mut b = ModelBuilder::new("huge");
-    b.frame("base", None, Iso3::identity());
     b.joint("a", None, JointKind::Spherical, Iso3::identity());
+    b.frame("tip", Some("a"), Iso3::translation(1e308, 0.0, 0.0));
+    assert!(b.finish().is_err());
+    // ... but a configuration can still overflow: two free joints each 1e308 along x put the
+    // tip at 2e308, which is infinite.
+    let mut b = ModelBuilder::new("far");
+    b.frame("base", None, Iso3::identity());
+    b.joint("a", None, JointKind::Free, Iso3::identity());
     b.joint(
         "b",
         Some("a"),
         JointKind::Spherical,
-        Iso3::translation(1e308, 0.0, 0.0),
+        Iso3::translation(0.5, 0.0, 0.0),
     );
-    b.frame("tip", Some("b"), Iso3::translation(1e308, 0.0, 0.0));
+    b.joint(
+        "c",
+        Some("b"),
+        JointKind::Free,
+        Iso3::translation(0.5, 0.0, 0.0),
+    );
+    b.frame("tip", Some("c"), Iso3::translation(0.5, 0.0, 0.0));
     let m = b.finish().unwrap();
     let p = Problem::from_names(
         &m,
@@ -29,6 +41,13 @@ fn overflowing_forward_kinematics_is_an_error_for_every_solver() {
         &[("tip", Target::Position(Vec3::new(0.0, 1.0, 0.0)))],
     )
     .unwrap();
+    let mut start = m.neutral();
+    let (ia, ic) = (
+        m.joint(m.joint_id("a").unwrap()).q_index,
+        m.joint(m.joint_id("c").unwrap()).q_index,
+    );
+    start[ia] = 1e308;
+    start[ic] = 1e308;
     let mut solvers: Vec<(&str, Box<dyn Solver>)> = vec![
         ("two-bone", Box::new(TwoBone::new())),
         ("ccd", Box::new(Ccd::new())),
@@ -42,9 +61,11 @@ fn overflowing_forward_kinematics_is_an_error_for_every_solver() {
     }
     for (name, s) in &mut solvers {
         let mut ws = Workspace::new(&m);
-        let mut q = m.neutral();
+        let mut q = start.clone();
         match s.solve(&m, &p, &mut ws, &mut q) {
-            Err(SolveError::NonFinite { frame, .. }) => assert_eq!(frame, "tip"),
+            Err(SolveError::NonFinite { frame, .. }) => assert_eq!(frame, "tip", "{name}"),
+            // A method that cannot serve this chain may say so first; it never reports a status.
+            Err(SolveError::Unsupported(_)) => {}
             other => panic!("{name}: {other:?}"),
         }
     }

@@ -7,6 +7,7 @@
 //! pools of 1 and 2 threads.
 
 use crate::cmd::edit::{self, Clip};
+use crate::output::{tidy, tidy_us};
 use crate::{CliError, CmdResult, Outcome};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -264,8 +265,8 @@ impl Row {
     fn json(&self) -> serde_json::Value {
         serde_json::json!({
             "problem": self.problem, "method": self.method, "n": self.n,
-            "success_pct": self.success_pct(), "mean_iterations": self.mean_iterations(),
-            "median_us": self.median_us(), "mean_us": self.mean_us(),
+            "success_pct": tidy(self.success_pct(), 3), "mean_iterations": tidy(self.mean_iterations(), 3),
+            "median_us": tidy_us(self.median_us()), "mean_us": tidy_us(self.mean_us()),
         })
     }
 }
@@ -931,9 +932,9 @@ impl EditBench {
             "command": "sinew edit --lock-feet", "source": self.source, "clips": self.clips,
             "frames": self.frames, "repeats": EDIT_REPEATS,
             "runs": self.runs.iter().enumerate().map(|(k, (t, secs))| serde_json::json!({
-                "threads": t, "seconds": secs, "frames_per_s": self.fps(k),
+                "threads": t, "seconds": tidy(*secs, 6), "frames_per_s": tidy(self.fps(k), 1),
             })).collect::<Vec<_>>(),
-            "ratio_2_over_1": self.ratio(),
+            "ratio_2_over_1": tidy(self.ratio(), 3),
         })
     }
     fn write(&self, out: &mut dyn Write, gap: bool) -> Result<(), CliError> {

@@ -3,21 +3,10 @@
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_sinew");
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn sinew(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(std::env::temp_dir())
-        .output()
-        .expect("the sinew binary runs")
-}
+mod common;
+use common::{repo, sinew};
 
 fn json_of(o: &Output) -> Value {
     let err = String::from_utf8_lossy(&o.stderr);
@@ -77,12 +66,19 @@ fn the_edit_section_reports_frames_per_second_on_one_and_two_threads() {
         let s = r["seconds"].as_f64().unwrap();
         assert!(f.is_finite() && f > 0.0, "{r}");
         assert!(s.is_finite() && s > 0.0, "{r}");
-        // Frames per second are the frames over the time.
-        assert!((f * s - frames as f64).abs() <= 1e-6 * frames as f64, "{r}");
+        // Frames per second are the frames over the time, both as printed: seconds rounded to
+        // the microsecond and frames per second to a tenth.
+        let rounding = 0.05 * s + 0.5e-6 * f + 1e-9 * frames as f64;
+        assert!((f * s - frames as f64).abs() <= rounding, "{r}");
         fps.push(f);
     }
     let ratio = e["ratio_2_over_1"].as_f64().unwrap();
-    assert!((ratio - fps[1] / fps[0]).abs() <= 1e-9 * ratio, "{e}");
+    // The ratio is printed to three decimals, from the unrounded rates.
+    let rate_rounding = ratio * (0.05 / fps[0] + 0.05 / fps[1]);
+    assert!(
+        (ratio - fps[1] / fps[0]).abs() <= 0.0005 + rate_rounding + 1e-12,
+        "{e}"
+    );
 
     // The table says the same in words.
     let o = sinew(&["bench", "--only", "edit", "--clips", dir.to_str().unwrap()]);

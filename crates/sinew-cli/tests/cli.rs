@@ -10,43 +10,11 @@ use sinew::model::{JointKind, Model};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_sinew");
-
-fn repo_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
+mod common;
+use common::{BIN, code, repo, scratch, sinew, stderr, stdout};
 
 fn walk_path() -> PathBuf {
-    repo_root().join("data/bvh/games105_walk60.bvh")
-}
-
-/// A fresh, empty scratch directory for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sinew-cli-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// Runs the binary from a directory outside the repository (built-ins must not need data/).
-fn sinew(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(std::env::temp_dir())
-        .output()
-        .expect("the sinew binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).expect("stdout is UTF-8")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).expect("stderr is UTF-8")
-}
-
-fn code(o: &Output) -> i32 {
-    o.status.code().expect("exited normally, not by a signal")
+    repo().join("data/bvh/games105_walk60.bvh")
 }
 
 /// Asserts a clean bad-input failure: exit 2, one `sinew: error:` message, no panic, no stdout.
@@ -962,7 +930,7 @@ fn odd_inputs_never_panic() {
 // the Panda (URDF)
 
 fn panda() -> Model {
-    let path = repo_root().join("data/urdf/franka_panda.urdf");
+    let path = repo().join("data/urdf/franka_panda.urdf");
     sinew::io::urdf::load_urdf(&path, &Default::default())
         .unwrap()
         .model

@@ -2,29 +2,11 @@
 //! layout and frame time, the report (text and JSON), refused outputs, and bad input.
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_sinew");
-
-fn repo() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sinew-edit-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn sinew(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(std::env::temp_dir())
-        .output()
-        .expect("the sinew binary runs")
-}
+mod common;
+use common::{repo, scratch, sinew};
 
 fn text(b: &[u8]) -> String {
     String::from_utf8(b.to_vec()).unwrap()

@@ -11,9 +11,11 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Real;
 use sinew::model::{JointKind, Model};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_sinew");
+mod common;
+use common::{scratch, sinew};
+
 /// The CLI's default position tolerance [m].
 const TOL: Real = 1e-4;
 
@@ -21,21 +23,6 @@ fn repo(path: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../..")
         .join(path)
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("sinew-hardening-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn sinew(args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(std::env::temp_dir())
-        .output()
-        .expect("the sinew binary runs")
 }
 
 fn json(o: &Output) -> Value {

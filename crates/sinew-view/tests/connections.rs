@@ -4,12 +4,15 @@
 
 use serde_json::{Value, json};
 use sinew_view::{IDLE_CLOSE_CODE, Limits, Scene, Server, network_warning};
-use std::io::{Read, Write};
+
 use std::net::{SocketAddr, TcpStream};
 use std::thread::sleep;
 use std::time::Duration;
 use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::{Message, WebSocket, stream::MaybeTlsStream};
+
+mod common;
+use common::{get, http};
 
 type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
 
@@ -80,37 +83,6 @@ fn wait_closed(ws: &mut Ws) -> Option<CloseCode> {
         panic!("a message on an idle connection: {v}");
     }
     close
-}
-
-fn http(addr: SocketAddr, request: &str) -> (u16, String) {
-    let mut s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-    s.write_all(request.as_bytes()).unwrap();
-    let mut out = Vec::new();
-    let mut buf = [0u8; 4096];
-    loop {
-        match s.read(&mut buf) {
-            Ok(0) | Err(_) => break,
-            Ok(n) => out.extend_from_slice(&buf[..n]),
-        }
-        if out.starts_with(b"HTTP/1.1 101") && out.windows(4).any(|w| w == b"\r\n\r\n") {
-            break;
-        }
-    }
-    let text = String::from_utf8_lossy(&out).into_owned();
-    let code = text
-        .split(' ')
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    (code, text)
-}
-
-fn get(addr: SocketAddr, path: &str) -> (u16, String) {
-    http(
-        addr,
-        &format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\n\r\n"),
-    )
 }
 
 #[test]

@@ -4,10 +4,13 @@
 use serde_json::{Value, json};
 use sinew_view::protocol::MAX_MESSAGE_BYTES;
 use sinew_view::{Scene, Server};
-use std::io::{Read, Write};
+use std::io::Write;
 use std::net::{SocketAddr, TcpStream};
 use std::time::Duration;
 use tungstenite::{Message, WebSocket, stream::MaybeTlsStream};
+
+mod common;
+use common::{get, http};
 
 type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
 
@@ -430,38 +433,6 @@ fn clip_frames_carry_foot_contacts() {
     send(&mut ws, &json!({"type": "clip_frame", "frame": 90}));
     let c = recv_type(&mut ws, "clip_frame");
     assert_eq!(pose["pose"]["q"], c["clips"][0]["pose"]["q"]);
-}
-
-fn http(addr: SocketAddr, request: &str) -> (u16, String) {
-    let mut s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    s.write_all(request.as_bytes()).unwrap();
-    // Until the server closes, or the head of a 101 (the WebSocket stays open).
-    let mut out = Vec::new();
-    let mut buf = [0u8; 4096];
-    loop {
-        match s.read(&mut buf) {
-            Ok(0) | Err(_) => break,
-            Ok(n) => out.extend_from_slice(&buf[..n]),
-        }
-        if out.starts_with(b"HTTP/1.1 101") && out.windows(4).any(|w| w == b"\r\n\r\n") {
-            break;
-        }
-    }
-    let text = String::from_utf8_lossy(&out).into_owned();
-    let code = text
-        .split(' ')
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    (code, text)
-}
-
-fn get(addr: SocketAddr, path: &str) -> (u16, String) {
-    http(
-        addr,
-        &format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\n\r\n"),
-    )
 }
 
 #[test]

@@ -220,3 +220,32 @@ fn large_accepted_offsets_give_numbers_in_json() {
         .unwrap();
     assert_eq!(hand["position"], serde_json::json!([3e11, -4e11, 5e11]));
 }
+
+#[test]
+fn edit_names_the_line_of_a_joint_named_like_an_end_site() {
+    // Joint `Hand_end` beside the End Site of `Hand`, whose frame the model names `Hand_end`:
+    // refused at its JOINT line by `edit` as by the other subcommands, and nothing is written.
+    let dir = scratch("edit-clash");
+    let text = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\nJOINT Hand\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\nJOINT Hand_end\n{\nOFFSET 1 0 0\nCHANNELS 0\n}\n}\nMOTION\nFrames: 1\nFrame Time: 0.1\n0 0 0 0 0 0 0 0 0\n";
+    let clip = write(&dir, "clash.bvh", text);
+    let out = dir.join("out.bvh");
+    for args in [
+        vec![
+            "edit",
+            clip.as_str(),
+            "-o",
+            out.to_str().unwrap(),
+            "--lock-feet",
+        ],
+        vec!["info", clip.as_str()],
+    ] {
+        let o = sinew(&args);
+        let err = stderr(&o);
+        assert_eq!(code(&o), 2, "{args:?}: {err}");
+        assert!(
+            err.contains("line 15") && err.contains("Hand_end"),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!out.exists());
+}

@@ -7,7 +7,7 @@ use crate::{CliError, CmdResult, Outcome};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use rayon::prelude::*;
 use serde::Serialize;
-use sinew::io::bvh::{Bvh, BvhDocument, BvhOptions, from_document, parse};
+use sinew::io::bvh::{Bvh, BvhDocument, BvhOptions, from_text, parse};
 use sinew::math::{Real, Vec3};
 use sinew::motion::edit::{
     Edit, EditError, EditSpec, Ground, PinSpec, document_preserving, edit_clip,
@@ -447,14 +447,17 @@ pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
 pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError> {
     let label = path.display().to_string();
     let text = crate::files::read_text(path, "cannot read the clip")?;
-    let doc = parse(&text)
-        .map_err(|e| CliError::input(format!("{label}: line {}: {}", e.line, e.message)))?;
     let name = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "clip".into());
-    let bvh = from_document(doc.clone(), &name, &BvhOptions::default())
+    // The model through `from_text`, so that every refusal (syntax, a joint named like an End
+    // Site, overflow) names its line; then the document itself, kept to write the clip back in
+    // its own layout.
+    let bvh = from_text(&text, &name, &BvhOptions::default())
         .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    let doc = parse(&text)
+        .map_err(|e| CliError::input(format!("{label}: line {}: {}", e.line, e.message)))?;
     check_magnitudes(&label, &doc)?;
     if !FRAME_TIME_RANGE.contains(&bvh.clip.frame_time) {
         return Err(CliError::input(format!(

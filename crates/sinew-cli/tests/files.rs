@@ -559,21 +559,19 @@ fn prior_rows_are_named_by_file_and_numbers_are_tidy() {
     };
     fit("a.json", "2");
     fit("b.json", "2");
-    let o = sinew_in(
-        &dir,
-        &[
-            "prior",
-            "eval",
-            s(&walk()),
-            "--prior",
-            "a.json",
-            "--prior",
-            "b.json",
-            "--stride",
-            "60",
-            "--json",
-        ],
-    );
+    let walk = walk();
+    let eval_args = [
+        "prior",
+        "eval",
+        s(&walk),
+        "--prior",
+        "a.json",
+        "--prior",
+        "b.json",
+        "--stride",
+        "60",
+    ];
+    let o = sinew_in(&dir, &[&eval_args[..], &["--json"]].concat());
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let text = stdout(&o);
     let v: Value = serde_json::from_str(&text).unwrap();
@@ -593,20 +591,7 @@ fn prior_rows_are_named_by_file_and_numbers_are_tidy() {
         "{text}"
     );
     // The table names the rows by file too.
-    let o = sinew_in(
-        &dir,
-        &[
-            "prior",
-            "eval",
-            s(&walk()),
-            "--prior",
-            "a.json",
-            "--prior",
-            "b.json",
-            "--stride",
-            "60",
-        ],
-    );
+    let o = sinew_in(&dir, &eval_args);
     let table = stdout(&o);
     assert!(
         table.contains("(a.json)") && table.contains("(b.json)"),

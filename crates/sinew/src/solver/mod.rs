@@ -453,30 +453,26 @@ impl Problem {
     /// link less all the others (by more than the tolerance). Prismatic and free joints make
     /// the span unbounded. Call after forward kinematics.
     pub fn any_unreachable(&self, _model: &Model, ws: &Workspace) -> bool {
-        let tol = self.options.position_tolerance;
-        self.goals
-            .iter()
-            .zip(&self.span)
-            .any(|(g, &(first, inner, outer))| match g.target.position() {
-                Some(p) => {
-                    let d = (p - ws.joint_pose(first).translation.vector).norm();
-                    d > outer * (1.0 + 1e-9) + tol || d + tol < inner * (1.0 - 1e-9)
-                }
-                None => false,
-            })
+        self.outside_span(ws, true)
     }
 
     /// True when some position target lies farther from its chain's first pivot than the chain
     /// reaches (the outer part of [`Problem::any_unreachable`]).
     pub fn beyond_reach(&self, _model: &Model, ws: &Workspace) -> bool {
+        self.outside_span(ws, false)
+    }
+
+    /// True when some position target lies farther from its chain's first pivot than the chain
+    /// reaches, or (with `inner`) nearer than it can fold (the position tolerance allowed).
+    fn outside_span(&self, ws: &Workspace, inner: bool) -> bool {
         let tol = self.options.position_tolerance;
         self.goals
             .iter()
             .zip(&self.span)
-            .any(|(g, &(first, _, outer))| {
+            .any(|(g, &(first, near, far))| {
                 g.target.position().is_some_and(|p| {
-                    (p - ws.joint_pose(first).translation.vector).norm()
-                        > outer * (1.0 + 1e-9) + tol
+                    let d = (p - ws.joint_pose(first).translation.vector).norm();
+                    d > far * (1.0 + 1e-9) + tol || (inner && d + tol < near * (1.0 - 1e-9))
                 })
             })
     }

@@ -9,7 +9,7 @@
 
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::math::Real;
-use sinew::motion::edit::{EditSpec, PinSpec, edit_clip};
+use sinew::motion::edit::{EditSpec, PinSpec, PinTarget, edit_clip};
 use sinew::motion::metrics::{edit_report, tracking_benchmark};
 use sinew::rig::humanoid::HumanoidMap;
 use std::path::{Path, PathBuf};
@@ -130,7 +130,15 @@ fn main() {
         let map = HumanoidMap::detect(m).unwrap();
         let spec = EditSpec {
             lock_feet: true,
-            pins: vec![PinSpec::parse_relative("lWrist=0.25,0.35,1.0").unwrap()],
+            pins: vec![PinSpec {
+                joint: "lWrist".into(),
+                target: PinTarget::Relative {
+                    dx: 0.25,
+                    dz: 0.35,
+                    height: 1.0,
+                },
+                frames: None,
+            }],
             ..EditSpec::default()
         };
         let e = edit_clip(m, &map, &bvh.clip, &spec, &mut |_| {}).unwrap();

@@ -11,7 +11,7 @@ use sinew::motion::edit::{
     EditError, EditSpec, FrameSet, Ground, PinSpec, PinTarget, document_preserving, edit_clip,
 };
 use sinew::motion::metrics::{edit_report, foot_skate, smoothness};
-use sinew::motion::{Plane, estimate_up};
+use sinew::motion::{Plane, PlaneError, estimate_up};
 use sinew::rig::humanoid::{HumanoidMap, Role, Side};
 use std::path::{Path, PathBuf};
 
@@ -53,6 +53,20 @@ fn clips_in(dir: &Path) -> Vec<PathBuf> {
 /// Pops margin used by the tests and `sinew edit`: 120 degrees per second (2°/frame at 60 fps,
 /// 1°/frame at 120 fps) above the clip's own fastest frame of each joint.
 const MARGIN: Real = 120.0;
+
+/// The GAMES-105 lab's hand pin: the left wrist 0.25 to the left of and 0.35 ahead of the hips,
+/// 1 m high.
+fn relative_hand_pin() -> PinSpec {
+    PinSpec {
+        joint: "lWrist".into(),
+        target: PinTarget::Relative {
+            dx: 0.25,
+            dz: 0.35,
+            height: 1.0,
+        },
+        frames: None,
+    }
+}
 
 #[test]
 fn locking_the_feet_stops_the_skate_without_pops_or_flips_on_every_clip() {
@@ -149,13 +163,11 @@ fn world_pins_hold_on_every_pinned_frame_and_ease_in_and_out() {
     forward_kinematics(m, &c.bvh.clip.frames[100], &mut ws);
     let target = ws.frame_position(m, hand) + Vec3::new(0.05, 0.2, 0.25);
     let spec = EditSpec {
-        pins: vec![
-            PinSpec::parse_world(&format!(
-                "lWrist={},{},{}@60-140",
-                target.x, target.y, target.z
-            ))
-            .unwrap(),
-        ],
+        pins: vec![PinSpec {
+            joint: "lWrist".into(),
+            target: PinTarget::World(target),
+            frames: Some(FrameSet::new(vec![60..=140]).unwrap()),
+        }],
         lock_feet: true,
         ..EditSpec::default()
     };
@@ -186,7 +198,7 @@ fn world_pins_hold_on_every_pinned_frame_and_ease_in_and_out() {
         pins: vec![PinSpec {
             joint: "lWrist_end".into(),
             target: PinTarget::World(t2),
-            frames: Some(FrameSet::parse("90-110").unwrap()),
+            frames: Some(FrameSet::new(vec![90..=110]).unwrap()),
         }],
         ..EditSpec::default()
     };
@@ -203,7 +215,7 @@ fn the_games105_lab_task_holds_the_hand_relative_to_the_walking_body() {
         let c = clip(rel);
         let m = &c.bvh.model;
         let spec = EditSpec {
-            pins: vec![PinSpec::parse_relative("lWrist=0.25,0.35,1.0").unwrap()],
+            pins: vec![relative_hand_pin()],
             lock_feet: true,
             ..EditSpec::default()
         };
@@ -244,7 +256,7 @@ fn the_relative_pin_alone_moves_only_the_arm() {
     let c = clip("data/bvh/games105_walk60.bvh");
     let m = &c.bvh.model;
     let spec = EditSpec {
-        pins: vec![PinSpec::parse_relative("lWrist=0.25,0.35,1.0").unwrap()],
+        pins: vec![relative_hand_pin()],
         ..EditSpec::default()
     };
     let e = edit_clip(m, &c.map, &c.bvh.clip, &spec, &mut |_| {}).unwrap();
@@ -301,8 +313,11 @@ fn contacts_land_on_a_raised_or_tilted_ground() {
         assert!(r.cm(r.skate_after.mean).unwrap() < 0.5);
     }
     assert!(Plane::new(1.0, 0.0, 0.0, 0.0, &up).is_err());
-    assert!(Plane::parse("0,1,0", &up).is_err());
-    assert!(Plane::parse("0,1,zero,0", &up).is_err());
+    assert!(matches!(
+        Plane::new(0.0, 0.0, 0.0, 1.0, &up),
+        Err(PlaneError::Degenerate(_))
+    ));
+    assert!(Plane::new(0.0, 1.0, 0.0, Real::NAN, &up).is_err());
 }
 
 /// Parses written text back and compares untouched channels exactly.
@@ -423,52 +438,62 @@ fn bad_edits_are_refused_with_clear_errors() {
     let c = clip("data/bvh/games105_walk60.bvh");
     let m = &c.bvh.model;
     let run = |spec: EditSpec| edit_clip(m, &c.map, &c.bvh.clip, &spec, &mut |_| {});
-    let pin = |text: &str| EditSpec {
-        pins: vec![PinSpec::parse_world(text).unwrap()],
+    let hold = |joint: &str, frames: Option<std::ops::RangeInclusive<usize>>| PinSpec {
+        joint: joint.into(),
+        target: PinTarget::World(Vec3::new(0.0, 1.0, 0.0)),
+        frames: frames.map(|r| FrameSet::new(vec![r]).unwrap()),
+    };
+    let pin = |joint: &str, frames| EditSpec {
+        pins: vec![hold(joint, frames)],
         ..EditSpec::default()
     };
     // A frame range outside the clip.
-    let e = run(pin("lWrist=0,1,0@170-190")).unwrap_err();
-    assert!(matches!(e, EditError::FrameRange(_)), "{e}");
+    let e = run(pin("lWrist", Some(170..=190))).unwrap_err();
+    assert_eq!(
+        e,
+        EditError::FrameOutside {
+            frame: 190,
+            frames: 182
+        }
+    );
     assert!(
         e.to_string().contains("frame 190 is outside the clip") && e.to_string().contains("0-181"),
         "{e}"
     );
     // An unknown joint, with the nearest names.
-    let e = run(pin("lWirst=0,1,0")).unwrap_err();
+    let e = run(pin("lWirst", None)).unwrap_err();
     assert!(e.to_string().contains("did you mean: lWrist"), "{e}");
     // Two pins holding one hand at once.
     let spec = EditSpec {
         pins: vec![
-            PinSpec::parse_world("lWrist=0,1,0@0-20").unwrap(),
-            PinSpec::parse_world("lWrist_end=0,1,0@10-30").unwrap(),
+            hold("lWrist", Some(0..=20)),
+            hold("lWrist_end", Some(10..=30)),
         ],
         ..EditSpec::default()
     };
     let e = run(spec).unwrap_err();
     assert!(e.to_string().contains("same limb"), "{e}");
-    // Malformed pins and frame sets.
-    for (text, needle) in [
-        ("lWrist", "missing '='"),
-        ("lWrist=1,2", "expected 3"),
-        ("lWrist=1,2,x", "not a finite number"),
-        ("=1,2,3", "missing joint"),
-        ("lWrist=1,2,3@5-2", "backwards"),
-        ("lWrist=1,2,3@a-b", "not a frame number"),
-        ("lWrist=1,2,3@", "empty item"),
-    ] {
-        let e = PinSpec::parse_world(text).unwrap_err().to_string();
-        assert!(e.contains(needle), "{text}: {e}");
-    }
+    // Frame sets that run backwards or hold nothing.
+    assert_eq!(
+        FrameSet::new(vec![5..=2]),
+        Err(EditError::BackwardRange { start: 5, end: 2 })
+    );
+    assert_eq!(FrameSet::new(vec![]), Err(EditError::NoFrames));
     let bad_blend = EditSpec {
         blend: -1.0,
         lock_feet: true,
         ..EditSpec::default()
     };
-    assert!(run(bad_blend).unwrap_err().to_string().contains("blend"));
+    assert!(matches!(
+        run(bad_blend).unwrap_err(),
+        EditError::BadSetting { name: "blend", .. }
+    ));
     let steep = EditSpec {
         ground: Some(Ground::Plane([1.0, 0.1, 0.0, 0.0])),
         ..EditSpec::default()
     };
-    assert!(run(steep).unwrap_err().to_string().contains("steeper"));
+    assert!(matches!(
+        run(steep).unwrap_err(),
+        EditError::Plane(PlaneError::TooSteep(_))
+    ));
 }

@@ -9,9 +9,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use sinew::io::bvh::{Bvh, BvhDocument, BvhOptions, from_text, parse};
 use sinew::math::{Real, Vec3};
-use sinew::motion::edit::{
-    Edit, EditError, EditSpec, Ground, PinSpec, document_preserving, edit_clip,
-};
+use sinew::motion::edit::{Edit, EditError, EditSpec, Ground, document_preserving, edit_clip};
 use sinew::motion::metrics::{EditReport, edit_report};
 use sinew::rig::RigDesc;
 use sinew::rig::humanoid::HumanoidMap;
@@ -398,18 +396,17 @@ pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
         blend: args.blend,
         ..EditSpec::default()
     };
-    for p in &args.pins {
-        spec.pins.push(PinSpec::parse_world(p).map_err(edit_error)?);
-    }
-    for p in &args.pins_relative {
-        spec.pins
-            .push(PinSpec::parse_relative(p).map_err(edit_error)?);
+    for (texts, relative) in [(&args.pins, false), (&args.pins_relative, true)] {
+        for p in texts {
+            spec.pins
+                .push(crate::options::pin(p, relative).map_err(CliError::input)?);
+        }
     }
     if let Some(h) = args.ground {
         spec.ground = Some(Ground::Height(h));
     }
     if let Some(text) = &args.ground_plane {
-        let v = sinew::motion::parse_numbers(text, 4)
+        let v = crate::options::numbers(text, 4)
             .map_err(|e| CliError::input(format!("--ground-plane '{text}': {e}")))?;
         spec.ground = Some(Ground::Plane([v[0], v[1], v[2], v[3]]));
     }

@@ -250,7 +250,7 @@ fn parse_attach(s: &str) -> Result<AttachArg, String> {
     };
     let (b, point) = match rest.split_once('@') {
         Some((b, p)) => {
-            let (_, v) = parse_named::<3>(&format!("{b}={p}"), "x,y,z")?;
+            let (_, v) = crate::options::named::<3>(&format!("{b}={p}"), "x,y,z")?;
             (b, v)
         }
         None => (rest, [0.0; 3]),
@@ -286,57 +286,13 @@ pub enum StartPose {
     File(PathBuf),
 }
 
-/// Largest magnitude of a number in a vector argument: far beyond any model, and small enough
-/// that squared distances stay finite.
-const MAX_COORDINATE: Real = 1e9;
-
-/// Splits `JOINT=a,b,c` and reads exactly `N` finite numbers.
-fn parse_named<const N: usize>(s: &str, what: &str) -> Result<(String, [Real; N]), String> {
-    let Some((name, values)) = s.rsplit_once('=') else {
-        return Err(format!(
-            "expected JOINT={what} (a joint or frame name, '=', then {N} numbers separated by commas)"
-        ));
-    };
-    let name = name.trim();
-    if name.is_empty() {
-        return Err(format!("expected JOINT={what}: the joint name is empty"));
-    }
-    let parts: Vec<&str> = values.split(',').map(str::trim).collect();
-    if parts.len() != N {
-        return Err(format!(
-            "expected {N} numbers {what} after '=', got {}",
-            parts.len()
-        ));
-    }
-    let mut out = [0.0; N];
-    for (i, (slot, p)) in out.iter_mut().zip(&parts).enumerate() {
-        let v: Real = p
-            .parse()
-            .map_err(|_| format!("number {} of {what} is '{p}', which is not a number", i + 1))?;
-        if !v.is_finite() {
-            return Err(format!(
-                "number {} of {what} is '{p}': NaN and infinity are not allowed",
-                i + 1
-            ));
-        }
-        if v.abs() > MAX_COORDINATE {
-            return Err(format!(
-                "number {} of {what} is '{p}': larger than {MAX_COORDINATE:e} in magnitude",
-                i + 1
-            ));
-        }
-        *slot = v;
-    }
-    Ok((name.to_string(), out))
-}
-
 fn parse_goal(s: &str) -> Result<PositionArg, String> {
-    let (joint, target) = parse_named::<3>(s, "x,y,z")?;
+    let (joint, target) = crate::options::named::<3>(s, "x,y,z")?;
     Ok(PositionArg { joint, target })
 }
 
 fn parse_orient(s: &str) -> Result<OrientArg, String> {
-    let (joint, q) = parse_named::<4>(s, "w,x,y,z")?;
+    let (joint, q) = crate::options::named::<4>(s, "w,x,y,z")?;
     let n = q.iter().map(|x| x * x).sum::<Real>().sqrt();
     if !(n > 1e-9 && n.is_finite()) {
         return Err("the quaternion w,x,y,z has zero length".to_string());
@@ -355,6 +311,7 @@ const MAX_ITERATIONS: u64 = 10_000_000;
 const MAX_TOLERANCE: Real = 1e6;
 
 fn parse_from(s: &str) -> Result<StartPose, String> {
+    use crate::options::MAX_COORDINATE;
     let t = s.trim();
     if t == "rest" {
         return Ok(StartPose::Rest);

@@ -80,7 +80,7 @@ impl Default for ContactParams {
 
 impl ContactParams {
     /// Checks that every threshold is finite and positive and each `off` at least its `on`.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), ContactParamsError> {
         let ok = [
             self.height_on,
             self.height_off,
@@ -98,12 +98,18 @@ impl ContactParams {
         if ok {
             Ok(())
         } else {
-            Err(format!(
-                "contact thresholds must be finite and >= 0, with height_off >= height_on and speed_off >= speed_on: {self:?}"
-            ))
+            Err(ContactParamsError(*self))
         }
     }
 }
+
+/// Contact thresholds that are not finite and >= 0, or whose "off" thresholds lie below their
+/// "on" ones.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "contact thresholds must be finite and >= 0, with height_off >= height_on and speed_off >= speed_on: {0:?}"
+)]
+pub struct ContactParamsError(pub ContactParams);
 
 /// The contacts of one point of one foot.
 #[derive(Clone, Debug, PartialEq)]

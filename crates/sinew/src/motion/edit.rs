@@ -27,9 +27,10 @@
 //!   the sole), instead of floating above or sinking into it. A ground implies foot locking.
 
 use super::contacts::{
-    ContactParams, FootPoint, PointContacts, clearance_of, detect_contacts, point_clearance,
+    ContactParams, ContactParamsError, FootPoint, PointContacts, clearance_of, detect_contacts,
+    point_clearance,
 };
-use super::{Plane, estimate_up, heading, parse_numbers};
+use super::{Plane, PlaneError, estimate_up, heading};
 use crate::io::bvh::{Bvh, BvhDocument, Clip};
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Quat, Real, Vec3};
@@ -53,15 +54,69 @@ pub enum EditError {
     /// A joint name that does not exist (the message lists the nearest names).
     #[error("pin: {0}")]
     UnknownJoint(ModelError),
-    /// A frame range outside the clip.
-    #[error("{0}")]
-    FrameRange(String),
-    /// A malformed or contradictory operation.
-    #[error("{0}")]
-    BadSpec(String),
+    /// A frame outside the clip.
+    #[error("frame {frame} is outside the clip, which has frames 0-{}", .frames.saturating_sub(1))]
+    FrameOutside {
+        /// The frame.
+        frame: usize,
+        /// The clip's number of frames.
+        frames: usize,
+    },
+    /// A frame range whose end comes before its start.
+    #[error("frame range {start}-{end} runs backwards")]
+    BackwardRange {
+        /// First frame.
+        start: usize,
+        /// Last frame.
+        end: usize,
+    },
+    /// A frame set without frames.
+    #[error("a frame set needs at least one frame range")]
+    NoFrames,
+    /// A setting outside its range.
+    #[error("{name} must be {expected}, got {value}")]
+    BadSetting {
+        /// The setting ([`EditSpec`]'s field).
+        name: &'static str,
+        /// What it must be.
+        expected: &'static str,
+        /// What it is.
+        value: Real,
+    },
+    /// Contact detection thresholds that do not fit together.
+    #[error(transparent)]
+    Contacts(#[from] ContactParamsError),
+    /// An up axis that is zero or not finite.
+    #[error("up must be a finite, non-zero vector, got {0:?}")]
+    BadUp([Real; 3]),
+    /// A ground plane a foot cannot stand on.
+    #[error(transparent)]
+    Plane(#[from] PlaneError),
+    /// A pin on a frame that is fixed in the world.
+    #[error("pin '{0}': the frame is fixed in the world and cannot move")]
+    FixedPin(String),
+    /// Two pins on different points of one limb on overlapping frames.
+    #[error(
+        "pins on '{first}' and '{second}' both hold the same limb on overlapping frames; pin one point per limb"
+    )]
+    PinsShareLimb {
+        /// The first pin's joint.
+        first: String,
+        /// The second pin's joint.
+        second: String,
+    },
+    /// Two pins on one joint on overlapping frames.
+    #[error("two pins on '{0}' overlap in their frames")]
+    PinsOverlap(String),
+    /// A pin on the hips of a character whose hips cannot translate.
+    #[error("pin '{0}': the hips joint is not a floating joint")]
+    HipsNotFloating(String),
+    /// The pose prior does not fit the character.
+    #[error("pose prior: {0}")]
+    Prior(#[from] crate::prior::PriorError),
 }
 
-/// A set of frames: `10-50`, `10,12,20-30` (0-based, ranges inclusive).
+/// A set of frames (0-based, ranges inclusive), such as `10..=50` or `[10..=10, 12..=12, 20..=30]`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct FrameSet {
     ranges: Vec<RangeInclusive<usize>>,
@@ -74,49 +129,28 @@ impl FrameSet {
             ranges: if n == 0 { Vec::new() } else { vec![0..=n - 1] },
         }
     }
-    /// Parses `10-50` or `10,12,20-30`.
-    pub fn parse(text: &str) -> Result<FrameSet, EditError> {
-        let bad = |m: String| EditError::BadSpec(format!("frames '{text}': {m}"));
-        let mut ranges = Vec::new();
-        for part in text.split(',') {
-            let part = part.trim();
-            if part.is_empty() {
-                return Err(bad("empty item".into()));
-            }
-            let num = |s: &str| {
-                s.trim()
-                    .parse::<usize>()
-                    .map_err(|_| bad(format!("'{s}' is not a frame number (0, 1, 2, ...)")))
-            };
-            let r = match part.split_once('-') {
-                Some((a, b)) => {
-                    let (a, b) = (num(a)?, num(b)?);
-                    if a > b {
-                        return Err(bad(format!("range {a}-{b} runs backwards")));
-                    }
-                    a..=b
-                }
-                None => {
-                    let a = num(part)?;
-                    a..=a
-                }
-            };
-            ranges.push(r);
+    /// The frames of `ranges`; fails on an empty list or a range that runs backwards.
+    pub fn new(ranges: Vec<RangeInclusive<usize>>) -> Result<FrameSet, EditError> {
+        if ranges.is_empty() {
+            return Err(EditError::NoFrames);
+        }
+        if let Some(r) = ranges.iter().find(|r| r.start() > r.end()) {
+            return Err(EditError::BackwardRange {
+                start: *r.start(),
+                end: *r.end(),
+            });
         }
         Ok(FrameSet { ranges })
     }
     /// Fails when a frame lies outside a clip of `n` frames.
     pub fn check(&self, n: usize) -> Result<(), EditError> {
-        for r in &self.ranges {
-            if *r.end() >= n {
-                return Err(EditError::FrameRange(format!(
-                    "frame {} is outside the clip, which has frames 0-{}",
-                    r.end(),
-                    n.saturating_sub(1)
-                )));
-            }
+        match self.ranges.iter().find(|r| *r.end() >= n) {
+            Some(r) => Err(EditError::FrameOutside {
+                frame: *r.end(),
+                frames: n,
+            }),
+            None => Ok(()),
         }
-        Ok(())
     }
     /// True when `f` is in the set.
     pub fn contains(&self, f: usize) -> bool {
@@ -155,51 +189,6 @@ pub struct PinSpec {
     pub target: PinTarget,
     /// Frames (`None`: all).
     pub frames: Option<FrameSet>,
-}
-
-impl PinSpec {
-    fn parse_with(text: &str, relative: bool) -> Result<PinSpec, EditError> {
-        let what = if relative {
-            "--pin-relative JOINT=dx,dz,height[@FRAMES]"
-        } else {
-            "--pin JOINT=x,y,z[@FRAMES]"
-        };
-        let bad = |m: String| EditError::BadSpec(format!("{what}: '{text}': {m}"));
-        let (joint, rest) = text
-            .split_once('=')
-            .ok_or_else(|| bad("missing '='".into()))?;
-        let joint = joint.trim();
-        if joint.is_empty() {
-            return Err(bad("missing joint name".into()));
-        }
-        let (nums, frames) = match rest.split_once('@') {
-            Some((n, f)) => (n, Some(FrameSet::parse(f)?)),
-            None => (rest, None),
-        };
-        let v = parse_numbers(nums, 3).map_err(bad)?;
-        let target = if relative {
-            PinTarget::Relative {
-                dx: v[0],
-                dz: v[1],
-                height: v[2],
-            }
-        } else {
-            PinTarget::World(Vec3::new(v[0], v[1], v[2]))
-        };
-        Ok(PinSpec {
-            joint: joint.to_string(),
-            target,
-            frames,
-        })
-    }
-    /// Parses `JOINT=x,y,z[@FRAMES]`.
-    pub fn parse_world(text: &str) -> Result<PinSpec, EditError> {
-        Self::parse_with(text, false)
-    }
-    /// Parses `JOINT=dx,dz,height[@FRAMES]`.
-    pub fn parse_relative(text: &str) -> Result<PinSpec, EditError> {
-        Self::parse_with(text, true)
-    }
 }
 
 /// A ground.
@@ -388,8 +377,7 @@ fn edit_rig(
     let limits = AnatomicalLimits::new(model, map, &preset);
     let mut rig = Rig::new(model, map.clone(), limits, desc)?;
     if let Some((prior, weight)) = &spec.prior {
-        let task = crate::prior::PriorTask::new(prior, model, *weight)
-            .map_err(|e| EditError::BadSpec(format!("pose prior: {e}")))?;
+        let task = crate::prior::PriorTask::new(prior, model, *weight)?;
         rig.set_prior(Box::new(task));
     }
     Ok(rig)
@@ -405,49 +393,50 @@ pub fn edit_clip(
     progress: &mut dyn FnMut(usize),
 ) -> Result<Edit, EditError> {
     let n = clip.len();
-    if !(spec.blend.is_finite() && spec.blend >= 0.0) {
-        return Err(EditError::BadSpec(format!(
-            "blend must be a finite time >= 0 [s], got {}",
-            spec.blend
-        )));
-    }
-    spec.contacts.validate().map_err(EditError::BadSpec)?;
-    if !(spec.correction_speed.is_finite() && spec.correction_speed > 0.0) {
-        return Err(EditError::BadSpec(format!(
-            "correction_speed must be a positive speed [leg lengths / s], got {}",
-            spec.correction_speed
-        )));
-    }
-    if !(spec.correction_turn_speed.is_finite() && spec.correction_turn_speed > 0.0) {
-        return Err(EditError::BadSpec(format!(
-            "correction_turn_speed must be a positive angular speed [deg / s], got {}",
-            spec.correction_turn_speed
-        )));
-    }
+    let setting = |name, expected, value: Real, ok: bool| {
+        if ok && value.is_finite() {
+            Ok(())
+        } else {
+            Err(EditError::BadSetting {
+                name,
+                expected,
+                value,
+            })
+        }
+    };
+    setting(
+        "blend",
+        "a finite time >= 0 [s]",
+        spec.blend,
+        spec.blend >= 0.0,
+    )?;
+    spec.contacts.validate()?;
+    setting(
+        "correction_speed",
+        "a positive speed [leg lengths / s]",
+        spec.correction_speed,
+        spec.correction_speed > 0.0,
+    )?;
+    setting(
+        "correction_turn_speed",
+        "a positive angular speed [deg / s]",
+        spec.correction_turn_speed,
+        spec.correction_turn_speed > 0.0,
+    )?;
     let leg = super::contacts::leg_length(model, map);
     map.validate(model)?;
     let up = match spec.up {
         Some(u) if u.norm() > 1e-12 && u.iter().all(|x| x.is_finite()) => u.normalize(),
-        Some(_) => {
-            return Err(EditError::BadSpec(
-                "up must be a finite, non-zero vector".into(),
-            ));
-        }
+        Some(u) => return Err(EditError::BadUp([u.x, u.y, u.z])),
         None => estimate_up(model, map, clip),
     };
     let ground = match spec.ground {
         None => None,
         Some(Ground::Height(h)) => {
-            if !h.is_finite() {
-                return Err(EditError::BadSpec(format!(
-                    "--ground {h}: not a finite height"
-                )));
-            }
+            setting("ground height", "a finite height [model units]", h, true)?;
             Some(Plane::horizontal(&up, h))
         }
-        Some(Ground::Plane([a, b, c, d])) => {
-            Some(Plane::new(a, b, c, d, &up).map_err(EditError::BadSpec)?)
-        }
+        Some(Ground::Plane([a, b, c, d])) => Some(Plane::new(a, b, c, d, &up)?),
     };
     let lock = spec.lock_feet || ground.is_some();
     let dt = clip.frame_time.max(1e-9);
@@ -468,10 +457,7 @@ pub fn edit_clip(
             fs.check(n)?;
         }
         let Some(j) = model.frame_joint(frame) else {
-            return Err(EditError::BadSpec(format!(
-                "pin '{}': the frame is fixed in the world and cannot move",
-                p.joint
-            )));
+            return Err(EditError::FixedPin(p.joint.clone()));
         };
         let kind = if frame == model.joint_frame(hips) {
             PinKind::Hips
@@ -502,16 +488,13 @@ pub fn edit_clip(
             if a.kind == b.kind && !matches!(a.kind, PinKind::WholeBody(_)) {
                 let overlap = (0..n).any(|f| a.weight[f] > 0.0 && b.weight[f] > 0.0);
                 if overlap && a.frame != b.frame {
-                    return Err(EditError::BadSpec(format!(
-                        "pins on '{}' and '{}' both hold the same limb on overlapping frames; pin one point per limb",
-                        a.name, b.name
-                    )));
+                    return Err(EditError::PinsShareLimb {
+                        first: a.name.clone(),
+                        second: b.name.clone(),
+                    });
                 }
                 if overlap {
-                    return Err(EditError::BadSpec(format!(
-                        "two pins on '{}' overlap in their frames",
-                        a.name
-                    )));
+                    return Err(EditError::PinsOverlap(a.name.clone()));
                 }
             }
         }
@@ -693,10 +676,7 @@ pub fn edit_clip(
                             q[hips_joint.q_index + a] += local[a];
                         }
                     } else {
-                        return Err(EditError::BadSpec(format!(
-                            "pin '{}': the hips joint is not a floating joint",
-                            p.name
-                        )));
+                        return Err(EditError::HipsNotFloating(p.name.clone()));
                     }
                 }
             }

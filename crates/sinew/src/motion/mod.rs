@@ -22,30 +22,43 @@ pub struct Plane {
     pub offset: Real,
 }
 
+/// A plane `a x + b y + c z + d = 0` that cannot serve as a ground.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum PlaneError {
+    /// The normal `(a, b, c)` is zero or not finite, or `d` is not finite.
+    #[error(
+        "ground plane {},{},{},{}: the normal (a, b, c) must be finite and non-zero",
+        .0[0], .0[1], .0[2], .0[3]
+    )]
+    Degenerate([Real; 4]),
+    /// The plane is steeper than 78 degrees from the floor.
+    #[error(
+        "ground plane {},{},{},{}: steeper than 78 degrees from the floor; a foot cannot stand on it",
+        .0[0], .0[1], .0[2], .0[3]
+    )]
+    TooSteep([Real; 4]),
+}
+
 impl Plane {
     /// The plane `a x + b y + c z + d = 0` (normalised; the normal is flipped, if needed, to point
-    /// along `up`). Fails on a zero or non-finite normal, or a vertical plane.
-    pub fn new(a: Real, b: Real, c: Real, d: Real, up: &Vec3) -> Result<Plane, String> {
+    /// along `up`). Fails on a zero or non-finite normal, or a plane steeper than 78 degrees.
+    pub fn new(a: Real, b: Real, c: Real, d: Real, up: &Vec3) -> Result<Plane, PlaneError> {
         let n = Vec3::new(a, b, c);
         let len = n.norm();
         if !(len.is_finite() && len > 1e-12 && d.is_finite()) {
-            return Err(format!(
-                "ground plane {a},{b},{c},{d}: the normal (a, b, c) must be finite and non-zero"
-            ));
+            return Err(PlaneError::Degenerate([a, b, c, d]));
         }
-        let (mut n, mut d) = (n / len, d / len);
+        let (mut n, mut d0) = (n / len, d / len);
         if n.dot(up) < 0.0 {
             n = -n;
-            d = -d;
+            d0 = -d0;
         }
         if n.dot(up) < 0.2 {
-            return Err(format!(
-                "ground plane {a},{b},{c},{d}: steeper than 78 degrees from the floor; a foot cannot stand on it"
-            ));
+            return Err(PlaneError::TooSteep([a, b, c, d]));
         }
         Ok(Plane {
             normal: n,
-            offset: d,
+            offset: d0,
         })
     }
     /// The horizontal plane at `height` along the unit `up`.
@@ -54,11 +67,6 @@ impl Plane {
             normal: up.normalize(),
             offset: -height,
         }
-    }
-    /// Parses `a,b,c,d`.
-    pub fn parse(text: &str, up: &Vec3) -> Result<Plane, String> {
-        let v = parse_numbers(text, 4).map_err(|e| format!("--ground-plane '{text}': {e}"))?;
-        Plane::new(v[0], v[1], v[2], v[3], up)
     }
     /// Signed height of `p` above the plane [model units].
     pub fn height(&self, p: &Vec3) -> Real {
@@ -69,25 +77,6 @@ impl Plane {
         let s = (h - self.height(p)) / self.normal.dot(up);
         p + up * s
     }
-}
-
-/// Parses `n` comma-separated finite numbers.
-pub fn parse_numbers(text: &str, n: usize) -> Result<Vec<Real>, String> {
-    let v: Vec<&str> = text.split(',').map(str::trim).collect();
-    if v.len() != n {
-        return Err(format!(
-            "expected {n} comma-separated numbers, got {}",
-            v.len()
-        ));
-    }
-    v.iter()
-        .map(|s| {
-            s.parse::<Real>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| format!("'{s}' is not a finite number"))
-        })
-        .collect()
 }
 
 /// The world positions of `frames` over every clip frame: `out[k][f]` is frame `frames[k]` at clip

@@ -14,7 +14,8 @@ fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
     match bvh::parse(&text) {
         Ok(doc) => {
-            let written = bvh::to_string(&doc);
+            let written = bvh::to_string(&doc)
+                .unwrap_or_else(|e| panic!("a parsed document cannot be written: {e}"));
             let again = bvh::parse(&written)
                 .unwrap_or_else(|e| panic!("written document does not parse: {e}\n{written}"));
             assert!(again == doc, "written document parses differently");

@@ -82,14 +82,14 @@ fn check_file(path: &Path) {
     for (i, joint) in doc.joints.iter().enumerate().skip(1) {
         assert!(joint.parent.is_some_and(|p| p < i), "{name}: parent of {i}");
     }
-    let text = bvh::to_string(&doc);
+    let text = bvh::to_string(&doc).unwrap();
     let again = bvh::parse(&text).unwrap_or_else(|e| panic!("{name} written: {e}"));
     assert!(
         again == doc,
         "{name}: write and parse again changes the document"
     );
     assert_eq!(
-        bvh::to_string(&again),
+        bvh::to_string(&again).unwrap(),
         text,
         "{name}: writing is not stable"
     );
@@ -296,7 +296,7 @@ fn names_with_spaces_are_kept_and_written_back() {
     let text = BASE.replace("JOINT Chest", "JOINT Left  Upper\tArm");
     let doc = bvh::parse(&text).unwrap();
     assert_eq!(doc.joints[1].name, "Left Upper Arm");
-    assert_eq!(bvh::parse(&bvh::to_string(&doc)).unwrap(), doc);
+    assert_eq!(bvh::parse(&bvh::to_string(&doc).unwrap()).unwrap(), doc);
     // A brace on the same line ends the name.
     let text = BASE.replace("JOINT Chest", "JOINT Chest {").replacen(
         "\t{\n\t\tOFFSET 0 5",
@@ -340,12 +340,12 @@ fn zero_channels_and_any_channel_subset() {
         [Yrotation, Zposition, Xrotation, Xposition, Zrotation]
     );
     assert_eq!(doc.frame(1)[6..], [16., 17., 18., 3., 4.]);
-    assert_eq!(bvh::parse(&bvh::to_string(&doc)).unwrap(), doc);
+    assert_eq!(bvh::parse(&bvh::to_string(&doc).unwrap()).unwrap(), doc);
 }
 
 #[test]
 fn written_text_layout() {
-    let text = bvh::to_string(&base_doc());
+    let text = bvh::to_string(&base_doc()).unwrap();
     let expected = "HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition \
                     Zposition Zrotation Xrotation Yrotation\n\tJOINT Chest\n\t{\n\t\tOFFSET 0 5 \
                     0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n\t\tEnd Site\n\t\t{\n\t\t\t\
@@ -394,6 +394,10 @@ fn writer_refuses_documents_it_cannot_write_faithfully() {
         let mut doc = base_doc();
         change(&mut doc);
         let e = bvh::write(&doc, &mut Vec::new()).unwrap_err();
+        assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
+        assert!(e.to_string().contains(phrase), "{phrase:?}: {e}");
+        // The string writer refuses the same document with the same error, never panicking.
+        let e = bvh::to_string(&doc).unwrap_err();
         assert_eq!(e.kind(), std::io::ErrorKind::InvalidInput);
         assert!(e.to_string().contains(phrase), "{phrase:?}: {e}");
     }
@@ -703,7 +707,7 @@ fn error_huge_frame_count() {
     );
     let doc = bvh::parse(&bare.replace("10000000000", "0")).unwrap();
     assert_eq!((doc.num_frames, doc.num_channels()), (0, 0));
-    assert_eq!(bvh::parse(&bvh::to_string(&doc)).unwrap(), doc);
+    assert_eq!(bvh::parse(&bvh::to_string(&doc).unwrap()).unwrap(), doc);
 }
 
 fn nested(depth: usize) -> String {
@@ -723,7 +727,7 @@ fn error_deep_nesting() {
     let doc = bvh::parse(&nested(bvh::MAX_DEPTH)).unwrap();
     assert_eq!(doc.joints.len(), 512);
     assert_eq!(doc.joints[511].parent, Some(510));
-    assert_eq!(bvh::parse(&bvh::to_string(&doc)).unwrap(), doc);
+    assert_eq!(bvh::parse(&bvh::to_string(&doc).unwrap()).unwrap(), doc);
     // Joint 512 (0-based) starts on line 2 + 4 * 512.
     assert_error(
         &nested(bvh::MAX_DEPTH + 1),
@@ -1212,10 +1216,10 @@ fn apply(bytes: &mut Vec<u8>, damage: &Damage) {
 proptest! {
     #[test]
     fn random_documents_round_trip_exactly(doc in document()) {
-        let text = bvh::to_string(&doc);
+        let text = bvh::to_string(&doc).unwrap();
         let again = bvh::parse(&text).map_err(|e| TestCaseError::fail(format!("{e}\n{text}")))?;
         prop_assert!(again == doc, "{:?}\n{}\n{:?}", doc, text, again);
-        prop_assert_eq!(bvh::to_string(&again), text);
+        prop_assert_eq!(bvh::to_string(&again).unwrap(), text);
     }
 
     #[test]
@@ -1241,7 +1245,7 @@ proptest! {
         let text = String::from_utf8_lossy(&bytes);
         match bvh::parse(&text) {
             Ok(doc) => {
-                let again = bvh::parse(&bvh::to_string(&doc)).unwrap();
+                let again = bvh::parse(&bvh::to_string(&doc).unwrap()).unwrap();
                 prop_assert!(again == doc);
             }
             Err(e) => {

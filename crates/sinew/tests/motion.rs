@@ -323,7 +323,7 @@ fn contacts_land_on_a_raised_or_tilted_ground() {
 /// Parses written text back and compares untouched channels exactly.
 fn round_trip(c: &Clipped, frames: &[Vec<Real>], untouched: &[&str]) -> Clip {
     let doc = document_preserving(&c.bvh, &c.doc, &c.bvh.clip, frames);
-    let text = sinew::io::bvh::to_string(&doc);
+    let text = sinew::io::bvh::to_string(&doc).unwrap();
     let back = parse(&text).unwrap();
     assert_eq!(back.frame_time, c.doc.frame_time);
     assert_eq!(back.num_frames, c.doc.num_frames);

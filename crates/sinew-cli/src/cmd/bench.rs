@@ -1157,7 +1157,9 @@ fn run_edit_section(
                 .par_iter()
                 .map(|c| {
                     let (_, doc) = edit::edit_document(c, &spec, bar)?;
-                    Ok(to_string(&doc).len())
+                    Ok(to_string(&doc)
+                        .map_err(|e| CliError::other(format!("cannot write the edited clip: {e}")))?
+                        .len())
                 })
                 .collect::<Result<Vec<_>, CliError>>()
         })?;

@@ -1739,7 +1739,7 @@ impl Rig {
                     0,
                     if hp { 1.0 / s.length } else { 0.0 },
                     if hr { 1.0 } else { 0.0 },
-                );
+                )?;
             }
             _ => {
                 let t = match (hp, hr) {
@@ -1748,7 +1748,7 @@ impl Rig {
                     _ => Target::Orientation(rot),
                 };
                 s.problem.set_target(0, t)?;
-                s.problem.set_weights(0, 1.0 / s.length, 1.0);
+                s.problem.set_weights(0, 1.0 / s.length, 1.0)?;
             }
         }
         let problem = &s.problem;
@@ -1903,7 +1903,7 @@ impl Rig {
                                     point: t,
                                 },
                             )?;
-                            wb.problem.set_weights(i, 0.0, la.weight);
+                            wb.problem.set_weights(i, 0.0, la.weight)?;
                         }
                         None => {
                             // No look-at: aim where the head already looks (no error, no
@@ -1916,7 +1916,7 @@ impl Rig {
                                     point: x.translation.vector + x.rotation * la.head_forward,
                                 },
                             )?;
-                            wb.problem.set_weights(i, 0.0, 0.0);
+                            wb.problem.set_weights(i, 0.0, 0.0)?;
                         }
                     }
                     continue;
@@ -1950,7 +1950,7 @@ impl Rig {
                 } else {
                     0.0
                 },
-            );
+            )?;
         }
         for (k, &j) in wb.joints.iter().enumerate() {
             wb.before[k] = local_rotation(model, q, j);

@@ -231,6 +231,26 @@ pub enum SolveError {
     /// No goals.
     #[error("the problem has no goals")]
     NoGoals,
+    /// A goal index beyond the problem's goals.
+    #[error("goal {index}: the problem has {goals} goals (0 to {})", .goals.saturating_sub(1))]
+    NoGoal {
+        /// The index given.
+        index: usize,
+        /// The problem's number of goals.
+        goals: usize,
+    },
+    /// A goal weight that is negative, NaN or infinite.
+    #[error(
+        "goal {index}: weights must be finite and >= 0, got position {position}, orientation {orientation}"
+    )]
+    BadWeight {
+        /// Goal index.
+        index: usize,
+        /// The position weight given.
+        position: Real,
+        /// The orientation weight given.
+        orientation: Real,
+    },
     /// A goal whose frame cannot move from the base (no moving joint between them).
     #[error("goal {index} ('{frame}'): no moving joint lies between the base and this frame")]
     NoJoints {
@@ -291,6 +311,22 @@ pub enum SolveError {
         /// What is wrong.
         what: String,
     },
+}
+
+/// Refuses goal weights that are negative, NaN or infinite.
+fn check_weights(index: usize, position: Real, orientation: Real) -> Result<(), SolveError> {
+    if [position, orientation]
+        .iter()
+        .all(|w| w.is_finite() && *w >= 0.0)
+    {
+        Ok(())
+    } else {
+        Err(SolveError::BadWeight {
+            index,
+            position,
+            orientation,
+        })
+    }
 }
 
 /// Why a solver cannot serve a problem ([`SolveError::Unsupported`]): one variant per reason.
@@ -504,12 +540,10 @@ impl Problem {
                 return Err(Unsupported::FrameOutOfRange { index }.into());
             }
             let frame = model.frame_info(g.frame).name.clone();
-            if !g.target.is_valid()
-                || !g.position_weight.is_finite()
-                || !g.orientation_weight.is_finite()
-            {
+            if !g.target.is_valid() {
                 return Err(SolveError::BadTarget { index, frame });
             }
+            check_weights(index, g.position_weight, g.orientation_weight)?;
             let c = Chain::with_hold(model, base, g.frame, hold)?;
             // The base frame itself can only turn about its held position: a goal with a
             // position on it has nothing to move it.
@@ -718,16 +752,30 @@ impl Problem {
                 frame: format!("#{i}"),
             });
         }
-        let g = self.goals.get_mut(i).ok_or(SolveError::NoGoals)?;
+        let goals = self.goals.len();
+        let g = self
+            .goals
+            .get_mut(i)
+            .ok_or(SolveError::NoGoal { index: i, goals })?;
         g.target = target;
         Ok(())
     }
-    /// Changes the weights of goal `i`.
-    pub fn set_weights(&mut self, i: usize, position: Real, orientation: Real) {
-        if let Some(g) = self.goals.get_mut(i) {
-            g.position_weight = position;
-            g.orientation_weight = orientation;
-        }
+    /// Changes the weights of goal `i`. Weights must be finite and >= 0.
+    pub fn set_weights(
+        &mut self,
+        i: usize,
+        position: Real,
+        orientation: Real,
+    ) -> Result<(), SolveError> {
+        check_weights(i, position, orientation)?;
+        let goals = self.goals.len();
+        let g = self
+            .goals
+            .get_mut(i)
+            .ok_or(SolveError::NoGoal { index: i, goals })?;
+        g.position_weight = position;
+        g.orientation_weight = orientation;
+        Ok(())
     }
 
     /// Refuses a problem that needs the differential engine: tasks beyond the goals, velocity

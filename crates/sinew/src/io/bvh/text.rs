@@ -985,16 +985,11 @@ pub fn write(doc: &BvhDocument, out: &mut impl io::Write) -> io::Result<()> {
     Ok(())
 }
 
-/// Writes `doc` as BVH text into a string; see [`write()`].
-///
-/// # Panics
-///
-/// If `doc` cannot be written faithfully (the cases [`write()`] reports as
-/// [`io::ErrorKind::InvalidInput`]). Documents returned by [`parse`] can always be written.
-pub fn to_string(doc: &BvhDocument) -> String {
+/// Writes `doc` as BVH text into a string; fails, as [`write()`] does, with
+/// [`io::ErrorKind::InvalidInput`] when `doc` cannot be written faithfully. Documents returned
+/// by [`parse`] can always be written.
+pub fn to_string(doc: &BvhDocument) -> io::Result<String> {
     let mut out = Vec::new();
-    if let Err(e) = write(doc, &mut out) {
-        panic!("cannot write the BVH document: {e}");
-    }
-    String::from_utf8(out).expect("the writer only writes UTF-8 text")
+    write(doc, &mut out)?;
+    String::from_utf8(out).map_err(|e| invalid(format!("the written text is not UTF-8: {e}")))
 }

@@ -16,8 +16,10 @@
 
 mod euler;
 mod model;
+mod preserve;
 mod text;
 
 pub use euler::*;
 pub use model::*;
+pub use preserve::document_preserving;
 pub use text::*;

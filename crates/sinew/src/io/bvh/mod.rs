@@ -18,8 +18,10 @@ mod euler;
 mod model;
 mod preserve;
 mod text;
+mod write;
 
 pub use euler::*;
 pub use model::*;
 pub use preserve::document_preserving;
 pub use text::*;
+pub use write::{to_string, write};

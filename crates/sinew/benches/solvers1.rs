@@ -14,45 +14,19 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
-use sinew::math::{Iso3, Quat, Rng, Vec3};
+use sinew::math::{Iso3, Rng, Vec3};
 use sinew::model::{JointKind, Model, ModelBuilder};
 use sinew::solver::analytic::{TwoBone, TwoBoneInput, two_bone};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{Goal, Problem, SolveOptions, Solver, Target};
+use sinew_testkit::chains::{Kinds, random_chain};
 use std::hint::black_box;
 use std::path::Path;
 
+/// A chain of `n` ball joints with random bone lengths and bent placements.
 fn ball_chain(n: usize, seed: u64) -> Model {
-    let mut rng = Rng::new(seed);
-    let mut b = ModelBuilder::new("chain");
-    b.frame("base", None, Iso3::identity());
-    let mut prev_len = 0.0;
-    for i in 0..n {
-        let parent = (i > 0).then(|| format!("j{}", i - 1));
-        let tilt = Vec3::new(rng.normal(), rng.normal(), rng.normal()) * 0.3;
-        let place = if i == 0 {
-            Iso3::identity()
-        } else {
-            Iso3::from_parts(
-                nalgebra::Translation3::new(prev_len, 0.0, 0.0),
-                Quat::from_scaled_axis(tilt),
-            )
-        };
-        b.joint(
-            &format!("j{i}"),
-            parent.as_deref(),
-            JointKind::Spherical,
-            place,
-        );
-        prev_len = rng.range(0.2, 1.0);
-    }
-    b.frame(
-        "tip",
-        Some(&format!("j{}", n - 1)),
-        Iso3::translation(prev_len, 0.0, 0.0),
-    );
-    b.finish().unwrap()
+    random_chain(n, seed, Kinds::Ball, false)
 }
 
 fn fk_targets(m: &Model, frame: &str, count: u64, seed: u64, pose: bool) -> Vec<Target> {

@@ -8,36 +8,11 @@ use sinew::model::Chain;
 use sinew::solver::{
     Differential, Goal, Problem, Secondary, SolveOptions, Solver, StepRule, Target,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use sinew_testkit::alloc::allocations;
 use std::path::Path;
 
-/// Counts the allocations of the current thread only (tests run in parallel threads).
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-fn allocs_here() -> usize {
-    ALLOCS.with(|c| c.get())
-}
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocations<R>(f: impl FnOnce() -> R) -> usize {
-    let before = allocs_here();
-    std::hint::black_box(f());
-    allocs_here() - before
-}
+static GLOBAL: sinew_testkit::alloc::Counting = sinew_testkit::alloc::Counting;
 
 #[test]
 fn per_frame_work_allocates_nothing() {

@@ -2,11 +2,7 @@
 //! given size: a counting global allocator (this test binary only) counts the allocations made
 //! by the current thread during each solve.
 // A global allocator is an `unsafe impl`; it forwards to the system allocator unchanged.
-#![allow(unsafe_code)]
 
-mod heuristic_common;
-
-use heuristic_common::{Kinds, LONG_CHAIN_TARGETS, body, random_chain, uniform_chain};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{JointKind, Model, ModelBuilder};
@@ -14,45 +10,11 @@ use sinew::solver::analytic::TwoBone;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{Problem, Solver, Target};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
-struct Counting;
-
-thread_local! {
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn bump() {
-    let _ = COUNT.try_with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
+use sinew_testkit::alloc::allocations as allocations_during;
+use sinew_testkit::chains::{Kinds, LONG_CHAIN_TARGETS, body, random_chain, uniform_chain};
 
 #[global_allocator]
-static ALLOCATOR: Counting = Counting;
-
-fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = COUNT.with(|c| c.get());
-    f();
-    COUNT.with(|c| c.get()) - before
-}
+static GLOBAL: sinew_testkit::alloc::Counting = sinew_testkit::alloc::Counting;
 
 /// Solves `problem` for each target in turn; returns the allocations of every solve after the
 /// first.

@@ -13,30 +13,11 @@ use sinew::solver::{
     Auto, AutoChoice, Goal, PriorThenGoals, Problem, SolveOptions, SolveReport, Solver, Status,
     Target,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use sinew_testkit::alloc::allocs_here;
 use std::path::{Path, PathBuf};
 
-/// Counts the allocations of the current thread only (tests run in parallel threads).
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-fn allocs_here() -> usize {
-    ALLOCS.with(|c| c.get())
-}
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: sinew_testkit::alloc::Counting = sinew_testkit::alloc::Counting;
 
 fn data(rel: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))

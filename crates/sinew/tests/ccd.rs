@@ -1,16 +1,14 @@
 //! CCD on built models: convergence rates on random reachable targets, unreachable targets,
 //! joint limits, chains through the root, orientation goals, several effectors, bad input.
 
-mod heuristic_common;
-
-use heuristic_common::{
-    Kinds, degenerate_chain_cases, on_ray, random_chain, solve_body, success_rate,
-};
 use proptest::prelude::*;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Rng, Vec3, angle_of};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::{Problem, SolveError, Solver, Status, Target};
+use sinew_testkit::chains::{
+    Kinds, degenerate_chain_cases, on_ray, random_chain, solve_body, success_rate,
+};
 use std::time::Duration;
 
 #[test]
@@ -224,7 +222,7 @@ fn long_chain_of_100_ball_joints_converges() {
     // Base-first passes: the first joint turns the whole chain toward the target, and each
     // joint beyond it then closes what is left, so a 100-bone chain needs a few passes, not
     // hundreds; the default 100 iterations are enough.
-    heuristic_common::long_chain_converges(&mut Ccd::new(), 100);
+    sinew_testkit::chains::long_chain_converges(&mut Ccd::new(), 100);
 }
 
 fn humanoid() -> sinew::model::Model {
@@ -310,7 +308,7 @@ fn four_effector_humanoid_reaches_converge() {
     let (mut ok, total) = (0, 50);
     let mut solver = Ccd::new();
     for seed in 0..total {
-        let targets = heuristic_common::anchored_targets(&m, base, &effectors, &q0, seed);
+        let targets = sinew_testkit::chains::anchored_targets(&m, base, &effectors, &q0, seed);
         for (i, t) in targets.iter().enumerate() {
             p.set_target(i, Target::Position(*t)).unwrap();
         }

@@ -2,17 +2,15 @@
 //! reproduced by forward kinematics, unreachable targets, hinge and cone constraints, chains
 //! through the root, several effectors on a tree, orientation goals, bad input.
 
-mod heuristic_common;
-
-use heuristic_common::{
-    Kinds, body, degenerate_chain_cases, on_ray, random_chain, solve_body, success_rate,
-};
 use proptest::prelude::*;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3, angle_of};
 use sinew::model::{JointKind, ModelBuilder};
 use sinew::solver::fabrik::Fabrik;
 use sinew::solver::{Problem, SolveError, Solver, Status, Target, Unsupported};
+use sinew_testkit::chains::{
+    Kinds, body, degenerate_chain_cases, on_ray, random_chain, solve_body, success_rate,
+};
 use std::time::Duration;
 
 #[test]
@@ -330,7 +328,7 @@ fn long_chain_of_100_ball_joints_converges() {
     // Before the segment rotations were renormalised, the rounding in their length compounded
     // down the chain to NaN some 35 segments from the end, and the passes stalled 2 cm to 6 m
     // short; now FABRIK converges within the default 100 iterations from either start.
-    heuristic_common::long_chain_converges(&mut Fabrik::new(), 100);
+    sinew_testkit::chains::long_chain_converges(&mut Fabrik::new(), 100);
 }
 
 #[test]
@@ -339,16 +337,16 @@ fn long_chain_poses_are_unit_and_finite() {
     // forward kinematics puts on the target: every quaternion of the solved configuration is
     // finite and of unit length, the pivots FK gives are the ones the solver reports, every bone
     // keeps its length, and the solve stays within the default 100 iterations.
-    let m = heuristic_common::uniform_chain(100, 0.1);
+    let m = sinew_testkit::chains::uniform_chain(100, 0.1);
     let tip = m.frame("tip").unwrap();
     let mut ws = Workspace::new(&m);
     let mut solver = Fabrik::new();
-    for t in heuristic_common::LONG_CHAIN_TARGETS {
+    for t in sinew_testkit::chains::LONG_CHAIN_TARGETS {
         let target = Vec3::new(t[0], t[1], t[2]);
         let p = Problem::from_names(&m, "base", &[("tip", Target::Position(target))]).unwrap();
         for (name, start) in [
             ("straight", m.neutral()),
-            ("bent", heuristic_common::bent(&m)),
+            ("bent", sinew_testkit::chains::bent(&m)),
         ] {
             let mut q = start;
             let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();

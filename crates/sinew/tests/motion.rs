@@ -473,7 +473,7 @@ fn bad_edits_are_refused_with_clear_errors() {
     assert!(e.to_string().contains("same limb"), "{e}");
     // Frame sets that run backwards or hold nothing.
     assert_eq!(
-        FrameSet::new(vec![5..=2]),
+        FrameSet::new(vec![std::ops::RangeInclusive::new(5, 2)]),
         Err(EditError::BackwardRange { start: 5, end: 2 })
     );
     assert_eq!(FrameSet::new(vec![]), Err(EditError::NoFrames));

@@ -15,31 +15,12 @@ use sinew::prior::mixture::{FitOptions, Mixture, fit_mixture};
 use sinew::prior::{MirrorMap, PosePrior, PriorError, PriorTask, TrainingClip};
 use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, StepRule, Target};
 use sinew::task::Task;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+use sinew_testkit::alloc::allocs_here;
 use std::path::Path;
 use std::sync::OnceLock;
 
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn allocs_here() -> usize {
-    ALLOCS.with(|c| c.get())
-}
+static GLOBAL: sinew_testkit::alloc::Counting = sinew_testkit::alloc::Counting;
 
 fn load(name: &str) -> Bvh {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))

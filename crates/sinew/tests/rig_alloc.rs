@@ -7,28 +7,11 @@ use sinew::math::Vec3;
 use sinew::rig::humanoid::{HumanoidMap, Role, Side};
 use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{EffectorGoal, Rig, RigDesc};
-use std::alloc::{GlobalAlloc, Layout, System};
+use sinew_testkit::alloc::allocs_here;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-#[allow(unsafe_code)]
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
-        unsafe { System.realloc(p, l, n) }
-    }
-}
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: sinew_testkit::alloc::Counting = sinew_testkit::alloc::Counting;
 
 #[test]
 fn solving_frames_after_warm_up_allocates_nothing() {
@@ -105,11 +88,11 @@ fn solving_frames_after_warm_up_allocates_nothing() {
         for f in 0..5 {
             frame(f, &mut rig, &mut q, &mut ws);
         }
-        let before = ALLOCS.load(Ordering::Relaxed);
+        let before = allocs_here();
         for f in 5..n.min(60) {
             frame(f, &mut rig, &mut q, &mut ws);
         }
-        let after = ALLOCS.load(Ordering::Relaxed);
+        let after = allocs_here();
         assert_eq!(after - before, 0, "{rel}: {} allocations", after - before);
     }
 }

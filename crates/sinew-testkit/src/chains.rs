@@ -1,19 +1,21 @@
-//! Models and measurements shared by the CCD, FABRIK and allocation tests.
-#![allow(dead_code)]
+//! Test chains and the measurements shared by the CCD, FABRIK and allocation tests.
 
 use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Rng, Vec3, angle_of};
 use sinew::model::{Chain, JointKind, JointLimit, Model, ModelBuilder};
 use sinew::solver::{Goal, Problem, SolveOptions, Solver, Status, Target};
 
+/// The joints of a [`random_chain`].
 #[derive(Clone, Copy, Debug)]
 pub enum Kinds {
+    /// Ball joints only.
     Ball,
     /// Ball and hinge joints alternating (a ball first), hinge axes random.
     Mixed,
     /// Ball and hinge joints alternating (a ball first), hinge axes random but perpendicular to
     /// the bone they turn, as elbows and knees are.
     Limb,
+    /// Hinges only, axes random.
     Revolute,
 }
 
@@ -246,6 +248,9 @@ pub fn anchored_targets(
         .collect()
 }
 
+/// Solves the [`body`] for the effectors `goals` on reachable targets (one set per seed in
+/// `seeds`), with at most `max_iterations`, checking every solve (the error never rises, the toe
+/// base stays put, limits hold); returns `(solves that ended converged, solves)`.
 pub fn solve_body(
     solver: &mut dyn Solver,
     limits: bool,

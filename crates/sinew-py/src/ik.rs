@@ -1,0 +1,844 @@
+//! `Model.ik`, `Model.ik_batch`, the task and limit objects and the result objects.
+
+use crate::arrays::{self, array, iso_from_rows, shape_str};
+use crate::errors::{self, value};
+use crate::model::PyModel;
+use crate::prior::PyPrior;
+use numpy::PyArrayDyn;
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use rayon::prelude::*;
+use sinew::prelude::*;
+use sinew::solver::AutoChoice;
+use sinew::task::RelativeTarget;
+use std::sync::Arc;
+
+/// The names `method=` takes besides the step rules of the differential solver.
+const SOLVERS: &[&str] = &["auto", "two-bone", "ccd", "fabrik", "arm"];
+/// The step rules (`StepRule::from_name`).
+const RULES: &[&str] = &[
+    "jt",
+    "pinv",
+    "dls",
+    "dls-adaptive",
+    "sdls",
+    "lm",
+    "gn",
+    "gd",
+];
+
+/// A solver chosen by name.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Method {
+    Auto,
+    TwoBone,
+    Ccd,
+    Fabrik,
+    Arm,
+    Rule(StepRule),
+}
+
+impl Method {
+    fn parse(name: &str) -> PyResult<Method> {
+        Ok(match name {
+            "auto" => Method::Auto,
+            "two-bone" | "two_bone" => Method::TwoBone,
+            "ccd" => Method::Ccd,
+            "fabrik" => Method::Fabrik,
+            "arm" => Method::Arm,
+            n => Method::Rule(StepRule::from_name(n).ok_or_else(|| {
+                value(format!(
+                    "method: unknown method '{n}'; expected one of {}",
+                    SOLVERS
+                        .iter()
+                        .chain(RULES)
+                        .copied()
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ))
+            })?),
+        })
+    }
+    /// The iteration limit when none is given: the first-order rules crawl, so they get more
+    /// (as `sinew solve`).
+    fn default_max_iterations(self) -> usize {
+        match self {
+            Method::Rule(StepRule::Transpose) | Method::Rule(StepRule::GradientDescent { .. }) => {
+                1000
+            }
+            _ => SolveOptions::default().max_iterations,
+        }
+    }
+}
+
+fn choice_name(c: AutoChoice) -> &'static str {
+    match c {
+        AutoChoice::TwoBone => "two-bone",
+        AutoChoice::Arm => "arm",
+        AutoChoice::Lm => "lm",
+        AutoChoice::LmPosture => "lm",
+    }
+}
+
+/// A pull toward a reference configuration (in the null space of the goals by default).
+///
+/// Posture(q_ref, weight=0.1, priority=1): `q_ref` a configuration of the model solved (nq
+/// values), `weight` >= 0, `priority` 0..=255 (0: with the goals; 1 and up: only in their null
+/// space).
+#[pyclass(name = "Posture", module = "sinew", frozen)]
+pub struct PyPosture {
+    q_ref: Vec<Real>,
+    #[pyo3(get)]
+    weight: f64,
+    #[pyo3(get)]
+    priority: u8,
+}
+
+#[pymethods]
+impl PyPosture {
+    #[new]
+    #[pyo3(signature = (q_ref, weight = 0.1, priority = None))]
+    fn new(
+        py: Python<'_>,
+        q_ref: &Bound<'_, PyAny>,
+        weight: f64,
+        priority: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let q = arrays::read(py, q_ref, "Posture q_ref")?;
+        if q.shape.len() != 1 {
+            return Err(value(format!(
+                "Posture q_ref: expected a vector, got shape {}",
+                shape_str(&q.shape)
+            )));
+        }
+        Ok(PyPosture {
+            q_ref: q.data,
+            weight: weight_arg(weight, "Posture weight")?,
+            priority: priority_arg(priority, 1, "Posture priority")?,
+        })
+    }
+    /// The reference configuration.
+    #[getter]
+    fn q_ref<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        array(py, &[self.q_ref.len()], self.q_ref.clone())
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "sinew.Posture(weight={}, priority={})",
+            self.weight, self.priority
+        )
+    }
+}
+
+/// A pull toward the previous solution, for tracking a moving target smoothly.
+///
+/// Damping(q_prev, weight=0.1, priority=1).
+#[pyclass(name = "Damping", module = "sinew", frozen)]
+pub struct PyDamping {
+    q_prev: Vec<Real>,
+    #[pyo3(get)]
+    weight: f64,
+    #[pyo3(get)]
+    priority: u8,
+}
+
+#[pymethods]
+impl PyDamping {
+    #[new]
+    #[pyo3(signature = (q_prev, weight = 0.1, priority = None))]
+    fn new(
+        py: Python<'_>,
+        q_prev: &Bound<'_, PyAny>,
+        weight: f64,
+        priority: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let q = arrays::read(py, q_prev, "Damping q_prev")?;
+        if q.shape.len() != 1 {
+            return Err(value(format!(
+                "Damping q_prev: expected a vector, got shape {}",
+                shape_str(&q.shape)
+            )));
+        }
+        Ok(PyDamping {
+            q_prev: q.data,
+            weight: weight_arg(weight, "Damping weight")?,
+            priority: priority_arg(priority, 1, "Damping priority")?,
+        })
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "sinew.Damping(weight={}, priority={})",
+            self.weight, self.priority
+        )
+    }
+}
+
+/// A closed loop: frame `a` held at a point (3-vector) or pose (4x4) of frame `b`.
+///
+/// Attach(a, b, offset=(0, 0, 0), weight=1.0, priority=0): `offset` in `b`'s coordinates.
+#[pyclass(name = "Attach", module = "sinew", frozen)]
+pub struct PyAttach {
+    #[pyo3(get)]
+    a: String,
+    #[pyo3(get)]
+    b: String,
+    target: RelativeTarget,
+    #[pyo3(get)]
+    weight: f64,
+    #[pyo3(get)]
+    priority: u8,
+}
+
+#[pymethods]
+impl PyAttach {
+    #[new]
+    #[pyo3(signature = (a, b, offset = None, weight = 1.0, priority = None))]
+    fn new(
+        py: Python<'_>,
+        a: String,
+        b: String,
+        offset: Option<&Bound<'_, PyAny>>,
+        weight: f64,
+        priority: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let target = match offset {
+            None => RelativeTarget::Point(Vec3::zeros()),
+            Some(o) => {
+                let t = arrays::read(py, o, "Attach offset")?;
+                match t.shape.as_slice() {
+                    [3] => RelativeTarget::Point(Vec3::new(t.data[0], t.data[1], t.data[2])),
+                    [4, 4] => RelativeTarget::Pose(iso_from_rows(&t.data, "Attach offset")?),
+                    s => {
+                        return Err(value(format!(
+                            "Attach offset: expected a 3-vector or a 4x4 transform, got shape {}",
+                            shape_str(s)
+                        )));
+                    }
+                }
+            }
+        };
+        Ok(PyAttach {
+            a,
+            b,
+            target,
+            weight: weight_arg(weight, "Attach weight")?,
+            priority: priority_arg(priority, 0, "Attach priority")?,
+        })
+    }
+    fn __repr__(&self) -> String {
+        format!("sinew.Attach('{}', '{}')", self.a, self.b)
+    }
+}
+
+#[derive(Clone, Debug)]
+enum Speeds {
+    Uniform(Real),
+    Model,
+    PerDof(Vec<Real>),
+}
+
+/// Velocity limits over one step of `dt` seconds from the start pose: no coordinate moves more
+/// than `v_max * dt`.
+///
+/// VelocityLimit(v_max, dt): `v_max` a speed for every coordinate [rad/s or model units/s], an
+/// array of nv speeds, or "model" for the speeds the URDF file gives; `dt` > 0 seconds.
+#[pyclass(name = "VelocityLimit", module = "sinew", frozen)]
+pub struct PyVelocityLimit {
+    speeds: Speeds,
+    #[pyo3(get)]
+    dt: f64,
+}
+
+#[pymethods]
+impl PyVelocityLimit {
+    #[new]
+    fn new(py: Python<'_>, v_max: &Bound<'_, PyAny>, dt: f64) -> PyResult<Self> {
+        let dt = arrays::positive(dt, 1e6, "VelocityLimit dt")?;
+        let speeds = if let Ok(s) = v_max.extract::<String>() {
+            if s != "model" {
+                return Err(value(format!(
+                    "VelocityLimit v_max: expected a speed, an array of speeds or \"model\", got '{s}'"
+                )));
+            }
+            Speeds::Model
+        } else {
+            let v = arrays::read(py, v_max, "VelocityLimit v_max")?;
+            let check = |x: Real| {
+                if x > 0.0 {
+                    Ok(x)
+                } else {
+                    Err(value(format!(
+                        "VelocityLimit v_max: speeds must be > 0, got {x}"
+                    )))
+                }
+            };
+            match v.shape.as_slice() {
+                [] => Speeds::Uniform(check(v.data[0])?),
+                [_] => {
+                    for &x in &v.data {
+                        check(x)?;
+                    }
+                    Speeds::PerDof(v.data)
+                }
+                s => {
+                    return Err(value(format!(
+                        "VelocityLimit v_max: expected a number or a vector, got shape {}",
+                        shape_str(s)
+                    )));
+                }
+            }
+        };
+        Ok(PyVelocityLimit { speeds, dt })
+    }
+    fn __repr__(&self) -> String {
+        format!("sinew.VelocityLimit({:?}, dt={})", self.speeds, self.dt)
+    }
+}
+
+fn priority_arg(p: Option<&Bound<'_, PyAny>>, default: u8, what: &str) -> PyResult<u8> {
+    match p {
+        Some(p) if !p.is_none() => Ok(arrays::int_in(p, 0, 255, what)? as u8),
+        _ => Ok(default),
+    }
+}
+
+fn weight_arg(w: f64, what: &str) -> PyResult<f64> {
+    if w.is_finite() && (0.0..=1e12).contains(&w) {
+        Ok(w)
+    } else {
+        Err(value(format!(
+            "{what}: must be finite, >= 0 and <= 1e12, got {w}"
+        )))
+    }
+}
+
+/// Everything a solve needs, read from Python under the GIL; solving needs no Python object.
+struct Setup {
+    model: Arc<Model>,
+    problem: Problem,
+    method: Method,
+    prior: Option<(Arc<PosePrior>, Real)>,
+}
+
+/// The options shared by `ik` and `ik_batch`.
+struct Options<'a, 'py> {
+    base: Option<&'a str>,
+    hold: &'a str,
+    method: &'a str,
+    tol: f64,
+    rot_tol: f64,
+    max_iters: Option<&'a Bound<'py, PyAny>>,
+    tasks: &'a Bound<'py, PyAny>,
+    limits: &'a Bound<'py, PyAny>,
+    prior: Option<&'a Bound<'py, PyAny>>,
+    prior_weight: f64,
+}
+
+fn setup(py: Python<'_>, m: &PyModel, goals: Vec<Goal>, o: &Options<'_, '_>) -> PyResult<Setup> {
+    let model = &m.model;
+    let method = Method::parse(o.method)?;
+    let base = m.base_or_default(o.base)?;
+    let hold = match o.hold {
+        "position" => BaseHold::Position,
+        "pose" => BaseHold::Pose,
+        h => {
+            return Err(value(format!(
+                "hold: expected \"position\" or \"pose\", got '{h}'"
+            )));
+        }
+    };
+    let mut options = SolveOptions {
+        position_tolerance: arrays::positive(o.tol, 1e6, "tol")?,
+        orientation_tolerance: arrays::positive(o.rot_tol, 10.0, "rot_tol")?,
+        ..SolveOptions::default()
+    };
+    options.max_iterations = match o.max_iters {
+        Some(n) => arrays::int_in(n, 1, 10_000_000, "max_iters")? as usize,
+        None => method.default_max_iterations(),
+    };
+    let mut problem =
+        Problem::with_base_hold(model, base, goals, options, hold).map_err(errors::solve)?;
+    for t in o
+        .tasks
+        .try_iter()
+        .map_err(|_| value("tasks: expected a sequence of task objects"))?
+    {
+        let t = t?;
+        if let Ok(p) = t.cast::<PyPosture>() {
+            let p = p.get();
+            let mut q = p.q_ref.clone();
+            model
+                .check_config(&mut q)
+                .map_err(|e| value(format!("Posture q_ref: {e}")))?;
+            let task = Posture::new(model, &q, p.weight)
+                .map_err(|e| value(e.to_string()))?
+                .with_priority(p.priority);
+            problem.add_task(model, task).map_err(errors::solve)?;
+        } else if let Ok(d) = t.cast::<PyDamping>() {
+            let d = d.get();
+            let mut q = d.q_prev.clone();
+            model
+                .check_config(&mut q)
+                .map_err(|e| value(format!("Damping q_prev: {e}")))?;
+            let task = Damping::new(model, &q, d.weight)
+                .map_err(|e| value(e.to_string()))?
+                .with_priority(d.priority);
+            problem.add_task(model, task).map_err(errors::solve)?;
+        } else if let Ok(a) = t.cast::<PyAttach>() {
+            let a = a.get();
+            let fa = m.frame_id(&a.a)?;
+            let fb = m.frame_id(&a.b)?;
+            let task = Relative::new(model, problem.base(), fa, fb, a.target)
+                .map_err(|e| value(e.to_string()))?
+                .with_weights(a.weight, a.weight)
+                .with_priority(a.priority);
+            problem.add_task(model, task).map_err(errors::solve)?;
+        } else if t.cast::<PyVelocityLimit>().is_ok() {
+            return Err(value(
+                "tasks: a VelocityLimit is a limit; pass it as limits=[...]",
+            ));
+        } else {
+            return Err(value(format!(
+                "tasks: expected sinew.Posture, sinew.Damping or sinew.Attach, got {}",
+                t.get_type().name()?
+            )));
+        }
+    }
+    for l in o
+        .limits
+        .try_iter()
+        .map_err(|_| value("limits: expected a sequence of limit objects"))?
+    {
+        let l = l?;
+        let Ok(v) = l.cast::<PyVelocityLimit>() else {
+            return Err(value(format!(
+                "limits: expected sinew.VelocityLimit, got {}",
+                l.get_type().name()?
+            )));
+        };
+        let v = v.get();
+        let r = match &v.speeds {
+            Speeds::Uniform(s) => {
+                problem
+                    .limits
+                    .set_velocity(model, v.dt, VelocitySource::Uniform(*s))
+            }
+            Speeds::Model => {
+                if !model.joints().iter().any(|j| j.velocity_limit.is_some()) {
+                    return Err(value(format!(
+                        "VelocityLimit(\"model\"): '{}' gives no joint a velocity limit",
+                        model.name()
+                    )));
+                }
+                problem
+                    .limits
+                    .set_velocity(model, v.dt, VelocitySource::Model)
+            }
+            Speeds::PerDof(s) => problem.limits.set_velocity_per_dof(model, v.dt, s),
+        };
+        r.map_err(|e| value(format!("VelocityLimit: {e}")))?;
+    }
+    let prior = match o.prior {
+        None => None,
+        Some(p) if p.is_none() => None,
+        Some(p) => {
+            let p = p
+                .cast::<PyPrior>()
+                .map_err(|_| value("prior: expected a sinew.Prior"))?;
+            let w = weight_arg(o.prior_weight, "prior_weight")?;
+            if !matches!(method, Method::Auto | Method::Rule(_)) {
+                return Err(value(format!(
+                    "prior: needs a differential method (lm, dls, pinv, ...) or auto, not '{}'",
+                    o.method
+                )));
+            }
+            Some((p.get().prior.clone(), w))
+        }
+    };
+    let _ = py;
+    Ok(Setup {
+        model: model.clone(),
+        problem,
+        method,
+        prior,
+    })
+}
+
+/// What one solve returns.
+struct Solved {
+    q: Vec<Real>,
+    report: SolveReport,
+    method: &'static str,
+}
+
+/// Runs one solve of `problem` from `q`.
+fn run(
+    s: &Setup,
+    problem: &Problem,
+    ws: &mut Workspace,
+    mut q: Vec<Real>,
+) -> Result<Solved, SolveError> {
+    let model = &*s.model;
+    if let Some((prior, w)) = &s.prior {
+        let mpu = sinew::prior::eval::guess_metres_per_unit(model);
+        let task =
+            PriorTask::new(prior, model, w / (mpu * mpu)).map_err(|e| SolveError::BadOption {
+                name: "prior",
+                what: e.to_string(),
+            })?;
+        let (rule, name) = match s.method {
+            Method::Rule(r) => (r, r.name()),
+            _ => (PriorThenGoals::DEFAULT_RULE, "lm"),
+        };
+        let mut problem = problem.clone();
+        PriorThenGoals::cover(model, &mut problem, task.features());
+        let mut solver = PriorThenGoals::new(model, &problem, task, rule);
+        let report = solver.solve(model, &problem, ws, &mut q)?;
+        return Ok(Solved {
+            q,
+            report,
+            method: name,
+        });
+    }
+    let (report, method) = match s.method {
+        Method::Auto => {
+            let mut auto = Auto::new();
+            let report = auto.solve(model, problem, ws, &mut q)?;
+            (report, auto.used().map_or("auto", choice_name))
+        }
+        Method::TwoBone => (
+            TwoBone::new().solve(model, problem, ws, &mut q)?,
+            "two-bone",
+        ),
+        Method::Ccd => (Ccd::new().solve(model, problem, ws, &mut q)?, "ccd"),
+        Method::Fabrik => (Fabrik::new().solve(model, problem, ws, &mut q)?, "fabrik"),
+        Method::Arm => (
+            ArmSolver::default().solve(model, problem, ws, &mut q)?,
+            "arm",
+        ),
+        Method::Rule(r) => (
+            Differential::new(r).solve(model, problem, ws, &mut q)?,
+            r.name(),
+        ),
+    };
+    Ok(Solved { q, report, method })
+}
+
+/// A goal target from Python: a 3-vector (position) or a 4x4 transform (pose).
+fn target(data: &[Real], shape: &[usize], what: &str) -> PyResult<Target> {
+    match shape {
+        [3] => Ok(Target::Position(Vec3::new(data[0], data[1], data[2]))),
+        [4, 4] => Ok(Target::Pose(iso_from_rows(data, what)?)),
+        s => Err(value(format!(
+            "{what}: expected a 3-vector (position) or a 4x4 transform (pose), got shape {}",
+            shape_str(s)
+        ))),
+    }
+}
+
+/// The result of `Model.ik`.
+#[pyclass(name = "IkResult", module = "sinew", frozen)]
+pub struct IkResult {
+    /// The solved configuration (nq,): the best pose found, within the joint limits.
+    #[pyo3(get)]
+    q: Py<PyArrayDyn<f64>>,
+    /// How the solve ended: "converged", "unreachable", "max_iterations", "stalled" or
+    /// "timed_out".
+    #[pyo3(get)]
+    status: &'static str,
+    /// Largest position error over the goals [model units].
+    #[pyo3(get)]
+    position_error: f64,
+    /// Largest orientation error over the goals [rad].
+    #[pyo3(get)]
+    orientation_error: f64,
+    /// Iterations run.
+    #[pyo3(get)]
+    iterations: usize,
+    /// Wall time of the solve [microseconds].
+    #[pyo3(get)]
+    time_us: f64,
+    /// The solver that ran (what "auto" chose).
+    #[pyo3(get)]
+    method: &'static str,
+}
+
+#[pymethods]
+impl IkResult {
+    /// True when every goal is within tolerance.
+    #[getter]
+    fn converged(&self) -> bool {
+        self.status == "converged"
+    }
+    fn __repr__(&self) -> String {
+        format!(
+            "sinew.IkResult(status='{}', method='{}', position_error={:.3e}, orientation_error={:.3e}, iterations={}, time_us={:.1})",
+            self.status,
+            self.method,
+            self.position_error,
+            self.orientation_error,
+            self.iterations,
+            self.time_us
+        )
+    }
+}
+
+/// The result of `Model.ik_batch`: one row per target.
+#[pyclass(name = "BatchResult", module = "sinew", frozen)]
+pub struct BatchResult {
+    /// Solved configurations (N, nq).
+    #[pyo3(get)]
+    q: Py<PyAny>,
+    /// Status per target (N,), strings as `IkResult.status`.
+    #[pyo3(get)]
+    status: Py<PyAny>,
+    /// True where the status is "converged" (N,).
+    #[pyo3(get)]
+    converged: Py<PyAny>,
+    /// Position error per target (N,).
+    #[pyo3(get)]
+    position_error: Py<PyAny>,
+    /// Orientation error per target (N,).
+    #[pyo3(get)]
+    orientation_error: Py<PyAny>,
+    /// Iterations per target (N,).
+    #[pyo3(get)]
+    iterations: Py<PyAny>,
+    /// Solve time per target [microseconds] (N,).
+    #[pyo3(get)]
+    time_us: Py<PyAny>,
+    /// The solver that ran per target (what "auto" chose), (N,).
+    #[pyo3(get)]
+    method: Py<PyAny>,
+}
+
+#[pymethods]
+impl BatchResult {
+    fn __len__(&self, py: Python<'_>) -> PyResult<usize> {
+        self.status.bind(py).len()
+    }
+    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+        Ok(format!("sinew.BatchResult({} targets)", self.__len__(py)?))
+    }
+}
+
+/// Worker threads for `threads=`: the global pool (one per core) or a pool of that size.
+fn pool(threads: Option<&Bound<'_, PyAny>>) -> PyResult<Option<rayon::ThreadPool>> {
+    let Some(t) = threads else { return Ok(None) };
+    if t.is_none() {
+        return Ok(None);
+    }
+    let n = arrays::int_in(t, 1, 1024, "threads")? as usize;
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .map(Some)
+        .map_err(|e| value(format!("threads: cannot start {n} threads: {e}")))
+}
+
+impl PyModel {
+    /// `Model.ik` (see its docstring in model.rs).
+    pub fn ik_impl(
+        &self,
+        py: Python<'_>,
+        goals: &Bound<'_, PyAny>,
+        q0: Option<&Bound<'_, PyAny>>,
+        base: Option<&str>,
+        hold: &str,
+        method: &str,
+        tol: f64,
+        rot_tol: f64,
+        max_iters: Option<&Bound<'_, PyAny>>,
+        tasks: Option<&Bound<'_, PyAny>>,
+        limits: Option<&Bound<'_, PyAny>>,
+        prior: Option<&Bound<'_, PyAny>>,
+        prior_weight: f64,
+    ) -> PyResult<IkResult> {
+        let goals = goals
+            .cast::<PyDict>()
+            .map_err(|_| value("goals: expected a dict {frame name: 3-vector or 4x4}"))?;
+        let mut list = Vec::new();
+        for (k, v) in goals.iter() {
+            let name: String = k
+                .extract()
+                .map_err(|_| value("goals: every key must be a frame name (str)"))?;
+            let f = self.frame_id(&name)?;
+            let what = format!("goals['{name}']");
+            let t = arrays::read(py, &v, &what)?;
+            list.push(Goal::new(f, target(&t.data, &t.shape, &what)?));
+        }
+        let empty = PyList::empty(py);
+        let o = Options {
+            base,
+            hold,
+            method,
+            tol,
+            rot_tol,
+            max_iters,
+            tasks: tasks.unwrap_or(empty.as_any()),
+            limits: limits.unwrap_or(empty.as_any()),
+            prior,
+            prior_weight,
+        };
+        let s = setup(py, self, list, &o)?;
+        let q = self.config_or_neutral(py, q0, "q0")?;
+        let solved = py
+            .detach(|| {
+                let mut ws = Workspace::new(&s.model);
+                run(&s, &s.problem, &mut ws, q)
+            })
+            .map_err(errors::solve)?;
+        let r = solved.report;
+        Ok(IkResult {
+            q: array(py, &[solved.q.len()], solved.q)?.unbind(),
+            status: r.status.as_str(),
+            position_error: r.position_error,
+            orientation_error: r.orientation_error,
+            iterations: r.iterations,
+            time_us: r.time.as_secs_f64() * 1e6,
+            method: solved.method,
+        })
+    }
+
+    /// `Model.ik_batch` (see its docstring in model.rs).
+    pub fn ik_batch_impl(
+        &self,
+        py: Python<'_>,
+        frame: &str,
+        targets: &Bound<'_, PyAny>,
+        q0: Option<&Bound<'_, PyAny>>,
+        base: Option<&str>,
+        hold: &str,
+        method: &str,
+        tol: f64,
+        rot_tol: f64,
+        max_iters: Option<&Bound<'_, PyAny>>,
+        tasks: Option<&Bound<'_, PyAny>>,
+        limits: Option<&Bound<'_, PyAny>>,
+        threads: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<BatchResult> {
+        let f = self.frame_id(frame)?;
+        let t = arrays::read(py, targets, "targets")?;
+        let (n, row) = match t.shape.as_slice() {
+            [n, 3] => (*n, 3),
+            [n, 4, 4] => (*n, 16),
+            s => {
+                return Err(value(format!(
+                    "targets: expected shape (N, 3) (positions) or (N, 4, 4) (poses), got {}",
+                    shape_str(s)
+                )));
+            }
+        };
+        let tshape: &[usize] = if row == 3 { &[3] } else { &[4, 4] };
+        let list = (0..n)
+            .map(|i| {
+                target(
+                    &t.data[i * row..(i + 1) * row],
+                    tshape,
+                    &format!("targets[{i}]"),
+                )
+            })
+            .collect::<PyResult<Vec<Target>>>()?;
+        let nq = self.model.nq();
+        let starts: Vec<Vec<Real>> = match q0 {
+            None => vec![self.model.neutral()],
+            Some(q) => {
+                let a = arrays::read(py, q, "q0")?;
+                let rows = match a.shape.as_slice() {
+                    [m] if *m == nq => 1,
+                    [r, m] if *m == nq && *r == n => n,
+                    s => {
+                        return Err(value(format!(
+                            "q0: expected shape ({nq},) or ({n}, {nq}), got {}",
+                            shape_str(s)
+                        )));
+                    }
+                };
+                (0..rows)
+                    .map(|i| {
+                        let mut q = a.data[i * nq..(i + 1) * nq].to_vec();
+                        self.model
+                            .check_config(&mut q)
+                            .map_err(|e| value(format!("q0[{i}]: {e}")))?;
+                        Ok(q)
+                    })
+                    .collect::<PyResult<_>>()?
+            }
+        };
+        let pool = pool(threads)?;
+        let empty = PyList::empty(py);
+        let o = Options {
+            base,
+            hold,
+            method,
+            tol,
+            rot_tol,
+            max_iters,
+            tasks: tasks.unwrap_or(empty.as_any()),
+            limits: limits.unwrap_or(empty.as_any()),
+            prior: None,
+            prior_weight: 0.0,
+        };
+        // The problem is built on the first target (or a placeholder that no row uses when
+        // there are none) and each row sets its own.
+        let first = list
+            .first()
+            .copied()
+            .unwrap_or(Target::Position(Vec3::zeros()));
+        let s = setup(py, self, vec![Goal::new(f, first)], &o)?;
+        let results: Vec<Result<Solved, SolveError>> = py.detach(|| {
+            let work = || {
+                list.par_iter()
+                    .enumerate()
+                    .map_init(
+                        || (s.problem.clone(), Workspace::new(&s.model)),
+                        |(problem, ws), (i, t)| {
+                            problem.set_target(0, *t)?;
+                            let q = starts[if starts.len() == 1 { 0 } else { i }].clone();
+                            run(&s, problem, ws, q)
+                        },
+                    )
+                    .collect()
+            };
+            match &pool {
+                Some(p) => p.install(work),
+                None => work(),
+            }
+        });
+        let mut q = Vec::with_capacity(n * nq);
+        let (mut status, mut conv, mut pe, mut oe, mut it, mut us, mut meth) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for (i, r) in results.into_iter().enumerate() {
+            let r = r.map_err(|e| value(format!("targets[{i}]: {}", errors::solve(e))))?;
+            q.extend_from_slice(&r.q);
+            status.push(r.report.status.as_str());
+            conv.push(r.report.status == Status::Converged);
+            pe.push(r.report.position_error);
+            oe.push(r.report.orientation_error);
+            it.push(r.report.iterations as i64);
+            us.push(r.report.time.as_secs_f64() * 1e6);
+            meth.push(r.method);
+        }
+        let np = py.import("numpy")?;
+        let strings = |v: Vec<&'static str>| -> PyResult<Py<PyAny>> {
+            Ok(np.call_method1("array", (v, "U"))?.unbind())
+        };
+        Ok(BatchResult {
+            q: array(py, &[n, nq], q)?.into_any().unbind(),
+            status: strings(status)?,
+            converged: np.call_method1("array", (conv, "bool"))?.unbind(),
+            position_error: array(py, &[n], pe)?.into_any().unbind(),
+            orientation_error: array(py, &[n], oe)?.into_any().unbind(),
+            iterations: np.call_method1("array", (it, "int64"))?.unbind(),
+            time_us: array(py, &[n], us)?.into_any().unbind(),
+            method: strings(meth)?,
+        })
+    }
+}

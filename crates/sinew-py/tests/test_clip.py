@@ -47,7 +47,7 @@ def test_with_q_checks_its_frames():
     assert len(clip.with_q(clip.q[:10])) == 10
 
 
-def test_edit_pins_a_hand_and_locks_the_feet(tmp_path):
+def test_edit_pins_a_hand_with_the_feet_locked(tmp_path):
     # The idle clip: the character stands, so a world point near the hand stays in reach.
     clip = sinew.load_clip(str(DATA / "bvh" / "games105_idle.bvh"))
     names = clip.model.frame_names

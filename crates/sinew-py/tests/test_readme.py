@@ -1,0 +1,26 @@
+"""The README's Python example and the package docstring's example run as written."""
+
+import doctest
+import re
+
+import sinew
+from conftest import DATA
+
+
+def test_the_readme_python_example_runs(tmp_path, monkeypatch):
+    readme = (DATA.parent / "README.md").read_text()
+    blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
+    assert len(blocks) == 1
+    monkeypatch.chdir(tmp_path)
+    exec(compile(blocks[0], "README.md", "exec"), {})
+    back = sinew.load_clip(str(tmp_path / "walk_locked.bvh"))
+    assert len(back) == len(sinew.load_clip("humanoid"))
+
+
+def test_the_package_docstring_example_runs():
+    result = doctest.testmod(sinew)
+    assert result.attempted > 0 and result.failed == 0
+
+
+def test_help_explains_ik():
+    assert "goals" in sinew.Model.ik.__doc__ and "ik_batch" in sinew.Model.ik_batch.__doc__

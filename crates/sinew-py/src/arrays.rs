@@ -83,7 +83,7 @@ pub fn iso_from_rows(m: &[Real], what: &str) -> PyResult<Iso3> {
             "{what}: the last row of a 4x4 transform must be [0, 0, 0, 1], got {bottom:?}"
         )));
     }
-    let r = na::Matrix3::from_fn(|i, j| at(i, j));
+    let r = na::Matrix3::from_fn(at);
     let err = (r.transpose() * r - na::Matrix3::identity()).abs().max();
     if err > 1e-6 || r.determinant() < 0.0 {
         return Err(value(format!(

@@ -328,6 +328,7 @@ struct Options<'a, 'py> {
     tol: f64,
     rot_tol: f64,
     max_iters: Option<&'a Bound<'py, PyAny>>,
+    time_budget: Option<f64>,
     tasks: &'a Bound<'py, PyAny>,
     limits: &'a Bound<'py, PyAny>,
     prior: Option<&'a Bound<'py, PyAny>>,
@@ -356,6 +357,10 @@ fn setup(py: Python<'_>, m: &PyModel, goals: Vec<Goal>, o: &Options<'_, '_>) -> 
         Some(n) => arrays::int_in(n, 1, 10_000_000, "max_iters")? as usize,
         None => method.default_max_iterations(),
     };
+    if let Some(t) = o.time_budget {
+        let t = arrays::positive(t, 3600.0, "time_budget")?;
+        options.time_budget = Some(std::time::Duration::from_secs_f64(t));
+    }
     let mut problem =
         Problem::with_base_hold(model, base, goals, options, hold).map_err(errors::solve)?;
     for t in o
@@ -649,6 +654,7 @@ impl PyModel {
         tol: f64,
         rot_tol: f64,
         max_iters: Option<&Bound<'_, PyAny>>,
+        time_budget: Option<f64>,
         tasks: Option<&Bound<'_, PyAny>>,
         limits: Option<&Bound<'_, PyAny>>,
         prior: Option<&Bound<'_, PyAny>>,
@@ -675,6 +681,7 @@ impl PyModel {
             tol,
             rot_tol,
             max_iters,
+            time_budget,
             tasks: tasks.unwrap_or(empty.as_any()),
             limits: limits.unwrap_or(empty.as_any()),
             prior,
@@ -713,6 +720,7 @@ impl PyModel {
         tol: f64,
         rot_tol: f64,
         max_iters: Option<&Bound<'_, PyAny>>,
+        time_budget: Option<f64>,
         tasks: Option<&Bound<'_, PyAny>>,
         limits: Option<&Bound<'_, PyAny>>,
         threads: Option<&Bound<'_, PyAny>>,
@@ -774,6 +782,7 @@ impl PyModel {
             tol,
             rot_tol,
             max_iters,
+            time_budget,
             tasks: tasks.unwrap_or(empty.as_any()),
             limits: limits.unwrap_or(empty.as_any()),
             prior: None,

@@ -430,7 +430,8 @@ impl PyModel {
         array(py, &[6, nv], jac)
     }
     /// ik(goals, *, q0=None, base=None, hold="position", method="auto", tol=1e-4,
-    ///    rot_tol=1e-4, max_iters=None, tasks=(), limits=(), prior=None, prior_weight=1e-6)
+    ///    rot_tol=1e-4, max_iters=None, time_budget=None, tasks=(), limits=(), prior=None,
+    ///    prior_weight=1e-6)
     ///    -> IkResult
     ///
     /// Inverse kinematics. `goals` is a dict {frame name: target}, a target a 3-vector (the
@@ -441,14 +442,16 @@ impl PyModel {
     /// Levenberg-Marquardt, chosen from the problem), "two-bone", "ccd", "fabrik", "arm", or a
     /// differential step rule: "lm", "dls", "dls-adaptive", "sdls", "pinv", "gn", "jt", "gd".
     /// `tol` [model units] and `rot_tol` [rad] are the convergence tolerances; `max_iters`
-    /// defaults to 100 (1000 for jt and gd). `tasks`: sinew.Posture, sinew.Damping,
+    /// defaults to 100 (1000 for jt and gd); `time_budget` [s] stops a solve with status
+    /// "timed_out" after that long (default: none). `tasks`: sinew.Posture, sinew.Damping,
     /// sinew.Attach; `limits`: sinew.VelocityLimit (joint limits always hold). `prior`: a
     /// sinew.Prior pulling toward natural poses, with `prior_weight` [m^2 per nat].
     ///
     /// Raises ValueError for bad shapes, NaN, out-of-range options, KeyError (with the nearest
     /// names) for unknown frames. An unreachable target is a status, not an error.
     #[pyo3(signature = (goals, *, q0 = None, base = None, hold = "position", method = "auto",
-        tol = 1e-4, rot_tol = 1e-4, max_iters = None, tasks = None, limits = None, prior = None,
+        tol = 1e-4, rot_tol = 1e-4, max_iters = None, time_budget = None, tasks = None,
+        limits = None, prior = None,
         prior_weight = 1e-6))]
     fn ik(
         &self,
@@ -461,6 +464,7 @@ impl PyModel {
         tol: f64,
         rot_tol: f64,
         max_iters: Option<&Bound<'_, PyAny>>,
+        time_budget: Option<f64>,
         tasks: Option<&Bound<'_, PyAny>>,
         limits: Option<&Bound<'_, PyAny>>,
         prior: Option<&Bound<'_, PyAny>>,
@@ -476,6 +480,7 @@ impl PyModel {
             tol,
             rot_tol,
             max_iters,
+            time_budget,
             tasks,
             limits,
             prior,
@@ -483,7 +488,8 @@ impl PyModel {
         )
     }
     /// ik_batch(frame, targets, *, q0=None, base=None, hold="position", method="auto",
-    ///          tol=1e-4, rot_tol=1e-4, max_iters=None, tasks=(), limits=(), threads=None)
+    ///          tol=1e-4, rot_tol=1e-4, max_iters=None, time_budget=None, tasks=(), limits=(),
+    ///          threads=None)
     ///          -> BatchResult
     ///
     /// One goal on `frame` per row of `targets`, (N, 3) positions or (N, 4, 4) poses, solved
@@ -492,8 +498,8 @@ impl PyModel {
     /// threads, 1..=1024 (default: one per core). Each row is solved exactly as `ik` would
     /// solve it; the options are those of `ik`.
     #[pyo3(signature = (frame, targets, *, q0 = None, base = None, hold = "position",
-        method = "auto", tol = 1e-4, rot_tol = 1e-4, max_iters = None, tasks = None,
-        limits = None, threads = None))]
+        method = "auto", tol = 1e-4, rot_tol = 1e-4, max_iters = None, time_budget = None,
+        tasks = None, limits = None, threads = None))]
     fn ik_batch(
         &self,
         py: Python<'_>,
@@ -506,12 +512,25 @@ impl PyModel {
         tol: f64,
         rot_tol: f64,
         max_iters: Option<&Bound<'_, PyAny>>,
+        time_budget: Option<f64>,
         tasks: Option<&Bound<'_, PyAny>>,
         limits: Option<&Bound<'_, PyAny>>,
         threads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<BatchResult> {
         self.ik_batch_impl(
-            py, frame, targets, q0, base, hold, method, tol, rot_tol, max_iters, tasks, limits,
+            py,
+            frame,
+            targets,
+            q0,
+            base,
+            hold,
+            method,
+            tol,
+            rot_tol,
+            max_iters,
+            time_budget,
+            tasks,
+            limits,
             threads,
         )
     }

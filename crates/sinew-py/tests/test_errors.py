@@ -71,6 +71,8 @@ def test_nan_and_infinity_are_value_errors(panda):
         ({"max_iters": -5}, "max_iters"),
         ({"max_iters": 10**30}, "max_iters"),
         ({"method": "newton"}, "unknown method 'newton'"),
+        ({"time_budget": 0.0}, "time_budget"),
+        ({"time_budget": float("inf")}, "time_budget"),
         ({"hold": "everything"}, "hold"),
     ],
 )

@@ -20,7 +20,15 @@ pub fn read(py: Python<'_>, obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Inpu
     let np = py.import("numpy")?;
     let arr = np
         .call_method1("asarray", (obj,))
-        .and_then(|a| a.call_method1("astype", ("float64",)))
+        .map_err(|e| value(format!("{what}: expected an array of numbers ({e})")))?;
+    let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
+    if kind == "c" {
+        return Err(value(format!(
+            "{what}: expected real numbers, got complex numbers"
+        )));
+    }
+    let arr = arr
+        .call_method1("astype", ("float64",))
         .map_err(|e| value(format!("{what}: expected an array of numbers ({e})")))?;
     let arr: PyReadonlyArrayDyn<'_, f64> = arr
         .extract()

@@ -825,7 +825,7 @@ impl PyModel {
             Vec::with_capacity(n),
         );
         for (i, r) in results.into_iter().enumerate() {
-            let r = r.map_err(|e| value(format!("targets[{i}]: {}", errors::solve(e))))?;
+            let r = r.map_err(|e| value(format!("targets[{i}]: {e}")))?;
             q.extend_from_slice(&r.q);
             status.push(r.report.status.as_str());
             conv.push(r.report.status == Status::Converged);

@@ -30,6 +30,8 @@ def test_bad_shapes_are_value_errors(panda, human):
         panda.ik_batch("panda_hand_tcp", np.zeros((4, 3)), q0=np.zeros((3, 8)))
     with pytest.raises(ValueError, match="array of numbers"):
         panda.fk("not numbers")
+    with pytest.raises(ValueError, match="complex"):
+        panda.fk(np.zeros(8) + 1j)
     with pytest.raises(ValueError, match="expected a dict"):
         panda.ik([("panda_hand_tcp", [0.4, 0.2, 0.5])])
     with pytest.raises(ValueError, match="not a rotation"):
@@ -59,6 +61,9 @@ def test_nan_and_infinity_are_value_errors(panda):
     t[1, 1] = np.nan
     with pytest.raises(ValueError, match="finite"):
         panda.ik_batch("panda_hand_tcp", t)
+    # Numbers too large for forward kinematics to compose: refused, not a NaN in the output.
+    with pytest.raises(ValueError, match=r"targets\[0\]: goal 0 .*NaN or infinite"):
+        panda.ik_batch("panda_hand_tcp", [[1e308, 0.0, 0.0]])
 
 
 @pytest.mark.parametrize(

@@ -137,20 +137,70 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
     Ok(loaded)
 }
 
-/// load(path_or_builtin, *, scale=None) -> Model
+/// load(path_or_builtin, *, floating_base=False, scale=None) -> Model
 ///
 /// Loads a kinematic model: a `.bvh` or `.urdf` file, or a built-in name (`humanoid`, `panda`,
 /// `ur5`, `iiwa`; see `sinew.builtins()`). A path that exists wins over a built-in name.
-/// `scale` multiplies every length (0.01: centimetres to metres).
+/// `scale` multiplies every length (0.01: centimetres to metres). `floating_base=True` puts a
+/// free joint named `root_joint` (7 values in q, first) between the world and a robot whose
+/// root is fixed (a legged robot or humanoid URDF); the frames fixed in the world move with it.
 ///
 /// Raises FileNotFoundError for a missing file, ValueError for a malformed one (the message
 /// names the file and the line).
 #[pyfunction]
-#[pyo3(signature = (path_or_builtin, *, scale = None))]
-pub fn load(path_or_builtin: &Bound<'_, PyAny>, scale: Option<f64>) -> PyResult<PyModel> {
+#[pyo3(signature = (path_or_builtin, *, floating_base = false, scale = None))]
+pub fn load(
+    path_or_builtin: &Bound<'_, PyAny>,
+    floating_base: bool,
+    scale: Option<f64>,
+) -> PyResult<PyModel> {
     let arg = path_arg(path_or_builtin)?;
     let loaded = load_any(&arg, scale)?;
-    Ok(PyModel::new(loaded.model, loaded.bvh.is_none(), arg))
+    let is_robot = loaded.bvh.is_none();
+    let model = if floating_base {
+        with_floating_base(&loaded.model)?
+    } else {
+        loaded.model
+    };
+    Ok(PyModel::new(model, is_robot, arg))
+}
+
+/// The model with a free joint `root_joint` above its roots; the frames fixed in the world are
+/// attached to it. Refused for a model whose roots are free already (a BVH character).
+fn with_floating_base(m: &Model) -> PyResult<Model> {
+    if m.roots().any(|r| m.joint(r).kind == JointKind::Free) {
+        return Err(value(format!(
+            "floating_base: '{}' already has a free root joint",
+            m.name()
+        )));
+    }
+    let mut root = "root_joint".to_string();
+    while m.frame(&root).is_ok() {
+        root.push('_');
+    }
+    let mut b = ModelBuilder::new(m.name());
+    b.joint(&root, None, JointKind::Free, Iso3::identity());
+    let joints = m.joints();
+    for j in joints {
+        let parent = j
+            .parent
+            .map_or(root.as_str(), |p| joints[p.0].name.as_str());
+        b.joint_with_limit(
+            &j.name,
+            Some(parent),
+            j.kind.clone(),
+            j.parent_from_joint,
+            j.limit.clone(),
+        );
+        if let Some(v) = j.velocity_limit {
+            b.set_velocity_limit(&j.name, v);
+        }
+    }
+    for f in &m.frames()[joints.len()..] {
+        let joint = f.joint.map_or(root.as_str(), |j| joints[j.0].name.as_str());
+        b.frame(&f.name, Some(joint), f.joint_from_frame);
+    }
+    b.finish().map_err(errors::model)
 }
 
 /// A `str` or `os.PathLike` argument as a string.

@@ -176,3 +176,27 @@ def test_jacobian_matches_finite_differences_of_fk():
         np.testing.assert_allclose(jac[3:, k], [w[2, 1], w[0, 2], w[1, 0]], atol=1e-6)
     # With the base at the tool's own link chain start, the same columns.
     np.testing.assert_allclose(model.jacobian(q, "panda_hand_tcp", base="panda_link0"), jac, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot", ["panda", str(DATA / "urdf" / "solo12.urdf")])
+def test_floating_base_moves_every_frame_with_the_root(robot):
+    fixed = sinew.load(robot)
+    floating = sinew.load(robot, floating_base=True)
+    assert floating.nq == fixed.nq + 7 and floating.nv == fixed.nv + 6
+    assert floating.joint_names == ["root_joint", *fixed.joint_names]
+    assert set(floating.frame_names) == {"root_joint", *fixed.frame_names}
+    # q is the root's translation and quaternion, then the fixed model's q.
+    for j in fixed.joint_names:
+        assert floating.q_index(j) == fixed.q_index(j) + 7
+    rng = np.random.default_rng(4)
+    for seed in range(3):
+        q = fixed.random(seed)
+        t = rng.normal(size=3)
+        quat = rng.normal(size=4)
+        quat /= np.linalg.norm(quat)
+        qf = np.concatenate([t, quat, q])
+        root = transform(quat_xyzw(quat), t)
+        for name in fixed.frame_names:
+            np.testing.assert_allclose(floating.fk(qf, name), root @ fixed.fk(q, name), atol=1e-9)
+    with pytest.raises(ValueError, match="already has a free root"):
+        sinew.load("humanoid", floating_base=True)

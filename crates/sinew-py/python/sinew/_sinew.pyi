@@ -15,9 +15,10 @@ PathLike = Union[str, "os.PathLike[str]"]
 def builtins() -> list[tuple[str, str]]:
     """The built-in model names (humanoid, panda, ur5, iiwa), each with what it is."""
 
-def load(path_or_builtin: PathLike, *, scale: Optional[float] = None) -> Model:
+def load(path_or_builtin: PathLike, *, floating_base: bool = False, scale: Optional[float] = None) -> Model:
     """Load a .bvh or .urdf file, or a built-in model; a path that exists wins over a built-in
-    name. `scale` multiplies every length. FileNotFoundError for a missing file, ValueError
+    name. `floating_base` adds a free joint `root_joint` above a fixed-base robot; `scale`
+    multiplies every length. FileNotFoundError for a missing file, ValueError
     (naming the file and the line) for a malformed one."""
 
 def load_clip(path_or_builtin: PathLike) -> Clip:

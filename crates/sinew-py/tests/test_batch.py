@@ -33,12 +33,15 @@ def test_ik_batch_equals_ik_row_by_row_on_poses(threads):
 
 
 def test_ik_batch_auto_converges_like_ik():
+    # The arm solver restarts until its time budget (5 ms by default) runs out, so a loaded
+    # machine could cut a solve short; a budget of 10 s leaves only the solver's own stops.
     panda, targets = panda_targets(30, 500)
-    b = panda.ik_batch("panda_hand_tcp", targets, threads=2)
+    b = panda.ik_batch("panda_hand_tcp", targets, threads=2, time_budget=10.0)
     for i, t in enumerate(targets):
-        r = panda.ik({"panda_hand_tcp": t})
+        r = panda.ik({"panda_hand_tcp": t}, time_budget=10.0)
         assert b.status[i] == r.status == "converged"
         assert b.method[i] == r.method == "arm"
+        np.testing.assert_array_equal(b.q[i], r.q)
         reached = panda.fk(b.q[i], "panda_hand_tcp")
         assert np.linalg.norm(reached[:3, 3] - t[:3, 3]) <= 1e-4
 

@@ -21,7 +21,7 @@ def test_ik_pose_goals_on_each_builtin_robot(robot, method):
     for seed in range(8):
         # A reachable target: the tool pose of a random configuration within the limits.
         goal = model.fk(model.random(100 + seed), tool)
-        r = model.ik({tool: goal}, method=method, max_iters=500, tol=tol)
+        r = model.ik({tool: goal}, method=method, max_iters=500, tol=tol, time_budget=10.0)
         reached = model.fk(r.q, tool)
         if r.status == "converged":
             assert np.linalg.norm(reached[:3, 3] - goal[:3, 3]) <= tol
@@ -31,11 +31,12 @@ def test_ik_pose_goals_on_each_builtin_robot(robot, method):
         assert model.within_limits(r.q, 1e-9)
         assert np.all(r.q >= model.lower - 1e-12) and np.all(r.q <= model.upper + 1e-12)
         assert r.iterations >= 1 and r.time_us > 0
-    # The robot-arm path (auto picks the arm solver for a pose goal) converges on every target.
+    # The robot-arm path (auto picks the arm solver for a pose goal) converges on every target
+    # (its restarts given 10 s instead of 5 ms, so that a loaded machine cannot cut them short).
     if method == "auto":
         for seed in range(8):
             goal = model.fk(model.random(100 + seed), tool)
-            r = model.ik({tool: goal})
+            r = model.ik({tool: goal}, time_budget=10.0)
             assert r.status == "converged", (robot, seed, r)
             assert r.method == "arm"
 

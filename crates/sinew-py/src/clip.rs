@@ -7,10 +7,10 @@ use crate::model::{HUMANOID_BVH, PyModel, path_arg};
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use sinew::io::bvh::{Bvh, BvhDocument, BvhOptions, Clip, from_text, load_bvh, parse};
-use sinew::motion::edit::{
-    EditError, EditSpec, Ground, PinSpec, PinTarget, document_preserving, edit_clip,
+use sinew::io::bvh::{
+    Bvh, BvhDocument, BvhOptions, Clip, document_preserving, from_text, load_bvh, parse,
 };
+use sinew::motion::edit::{EditError, EditSpec, Ground, PinSpec, PinTarget, edit_clip};
 use sinew::prelude::*;
 use sinew::rig::humanoid::HumanoidMap;
 use std::path::Path;

@@ -198,7 +198,12 @@ impl Model {
             let (i, k) = (j.q_index, j.v_index);
             match j.kind {
                 JointKind::Fixed => {}
-                JointKind::Revolute { .. } | JointKind::Prismatic { .. } => q[i] += scale * v[k],
+                // A zero step leaves the coordinate's bits as they are (-0.0 + 0.0 is +0.0).
+                JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
+                    if v[k] != 0.0 {
+                        q[i] += scale * v[k]
+                    }
+                }
                 JointKind::Spherical => {
                     let w = Vec3::new(v[k], v[k + 1], v[k + 2]) * scale;
                     if w == Vec3::zeros() {
@@ -209,7 +214,9 @@ impl Model {
                 }
                 JointKind::Free => {
                     for a in 0..3 {
-                        q[i + a] += scale * v[k + a];
+                        if v[k + a] != 0.0 {
+                            q[i + a] += scale * v[k + a];
+                        }
                     }
                     let w = Vec3::new(v[k + 3], v[k + 4], v[k + 5]) * scale;
                     if w == Vec3::zeros() {
@@ -346,6 +353,16 @@ impl Model {
 
     /// Checks length, finiteness and unit quaternions (to 1e-6, then renormalises them).
     pub fn check_config(&self, q: &mut [Real]) -> Result<(), ConfigError> {
+        self.check_config_exact(q)?;
+        for j in &self.joints {
+            renormalize_joint(j, q);
+        }
+        Ok(())
+    }
+
+    /// Checks `q` like [`Model::check_config`] (length, finite values, unit quaternions to 1e-6)
+    /// without changing it, so that joints a solve does not move keep their values bit for bit.
+    pub fn check_config_exact(&self, q: &[Real]) -> Result<(), ConfigError> {
         if q.len() != self.nq {
             return Err(ConfigError::Length {
                 expected: self.nq,
@@ -361,23 +378,30 @@ impl Model {
                     });
                 }
             }
-            let qi = match j.kind {
-                JointKind::Spherical => j.q_index,
-                JointKind::Free => j.q_index + 3,
-                _ => continue,
-            };
-            let norm = (q[qi..qi + 4]).iter().map(|x| x * x).sum::<Real>().sqrt();
-            if (norm - 1.0).abs() > 1e-6 {
-                return Err(ConfigError::NotUnit {
-                    joint: j.name.clone(),
-                    norm,
-                });
-            }
-            for x in &mut q[qi..qi + 4] {
-                *x /= norm;
+            if let Some(qi) = quat_index(j) {
+                let norm = quat_norm(q, qi);
+                if (norm - 1.0).abs() > 1e-6 {
+                    return Err(ConfigError::NotUnit {
+                        joint: j.name.clone(),
+                        norm,
+                    });
+                }
             }
         }
         Ok(())
+    }
+
+    /// Renormalises the quaternions of the ball and free joints owning some of the tangent
+    /// indices `dofs` (in model order); every other coordinate is left as it is.
+    pub(crate) fn renormalize_dofs(&self, q: &mut [Real], dofs: &[usize]) {
+        let mut last = usize::MAX;
+        for &v in dofs {
+            let j = self.joint_of_dof(v);
+            if j != last {
+                renormalize_joint(&self.joints[j], q);
+                last = j;
+            }
+        }
     }
 
     /// True when `q` satisfies every joint limit to within `tol`.
@@ -438,6 +462,29 @@ impl Model {
                 set_quat(q, j.q_index, &r);
             }
             _ => {}
+        }
+    }
+}
+
+/// Where a ball or free joint's quaternion starts in `q`.
+fn quat_index(j: &crate::model::Joint) -> Option<usize> {
+    match j.kind {
+        JointKind::Spherical => Some(j.q_index),
+        JointKind::Free => Some(j.q_index + 3),
+        _ => None,
+    }
+}
+
+fn quat_norm(q: &[Real], qi: usize) -> Real {
+    q[qi..qi + 4].iter().map(|x| x * x).sum::<Real>().sqrt()
+}
+
+/// Divides a ball or free joint's quaternion by its norm.
+fn renormalize_joint(j: &crate::model::Joint, q: &mut [Real]) {
+    if let Some(qi) = quat_index(j) {
+        let norm = quat_norm(q, qi);
+        for x in &mut q[qi..qi + 4] {
+            *x /= norm;
         }
     }
 }

@@ -814,7 +814,7 @@ impl Solver for TwoBone {
                 what: "has a NaN or infinite number".into(),
             });
         }
-        model.clamp_to_limits(q);
+        model.clamp_to_limits_dofs(q, problem.dofs());
         forward_kinematics(model, q, ws);
         let limb = classify(model, problem, ws)?;
         let opts = &problem.options;

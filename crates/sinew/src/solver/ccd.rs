@@ -477,6 +477,17 @@ impl Pattern {
         self.v.resize(model.nv(), 0.0);
         self.trial.resize(model.nq(), 0.0);
         model.difference(&self.prev, q, &mut self.v);
+        // Only the problem's DOFs move (a joint off the chains whose quaternion is a little off
+        // unit length differs from itself by rounding).
+        let dofs = problem.dofs();
+        let mut next = 0;
+        for (i, x) in self.v.iter_mut().enumerate() {
+            if dofs.get(next) == Some(&i) {
+                next += 1;
+            } else {
+                *x = 0.0;
+            }
+        }
         if !self.v.iter().all(|x| x.is_finite()) {
             return errors;
         }
@@ -538,7 +549,7 @@ pub(crate) fn reanchor(
     }
 }
 
-/// Clamps `q` to the limits, and keeps the base frame at `world_from_base` when some chain runs up
+/// Clamps the problem's degrees of freedom in `q` to their limits, and keeps the base frame at `world_from_base` when some chain runs up
 /// through the hierarchy. Leaves `ws` current.
 pub(crate) fn start_within_limits(
     model: &Model,
@@ -547,7 +558,7 @@ pub(crate) fn start_within_limits(
     q: &mut [Real],
     world_from_base: &Iso3,
 ) {
-    model.clamp_to_limits(q);
+    model.clamp_to_limits_dofs(q, problem.dofs());
     forward_kinematics(model, q, ws);
     if let Some(c) = problem.chains().iter().find(|c| c.anchor.is_some()) {
         reanchor(model, q, ws, c, world_from_base);

@@ -751,10 +751,14 @@ impl Problem {
         self.served_by("").is_err()
     }
 
-    /// Checks `q` against the model (length, finite, unit quaternions) and the options.
+    /// Checks `q` against the model (length, finite, unit quaternions to 1e-6) and the options,
+    /// then renormalises the quaternions of the joints the problem moves ([`Problem::dofs`]).
+    /// Every other coordinate is left bit for bit as it is: a solver writes only the problem's
+    /// degrees of freedom (and the anchor, when a chain runs up through the hierarchy).
     pub fn validate(&self, model: &Model, q: &mut [Real]) -> Result<(), SolveError> {
-        model.check_config(q)?;
+        model.check_config_exact(q)?;
         check_options(&self.options)?;
+        model.renormalize_dofs(q, &self.dofs);
         Ok(())
     }
 

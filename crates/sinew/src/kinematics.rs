@@ -44,6 +44,18 @@ impl Workspace {
     pub fn frame_position(&self, model: &Model, f: FrameId) -> Vec3 {
         self.frame_pose(model, f).translation.vector
     }
+    /// World rotation of joint `j`'s placement frame (after [`forward_kinematics`]): its parent's
+    /// world rotation times its placement rotation, so that the joint's world rotation is this
+    /// times its local rotation. A world correction `R` of the joint is applied to its local
+    /// rotation `L` as `P⁻¹ · R · P · L`.
+    #[inline]
+    pub fn placement_rotation(&self, model: &Model, j: JointId) -> Quat {
+        let joint = model.joint(j);
+        match joint.parent {
+            Some(p) => self.world_from_joint[p.0].rotation * joint.parent_from_joint.rotation,
+            None => joint.parent_from_joint.rotation,
+        }
+    }
 }
 
 /// The motion of a joint for its coordinates `qj` (`q[q_index ..]`).

@@ -682,12 +682,7 @@ pub fn edit_clip(
                         forward_kinematics(model, &q, &mut ws);
                         let cur = ws.joint_pose(hips).translation.vector;
                         let delta = (target - cur) * w;
-                        let pr = match hips_joint.parent {
-                            Some(par) => {
-                                ws.joint_pose(par).rotation * hips_joint.parent_from_joint.rotation
-                            }
-                            None => hips_joint.parent_from_joint.rotation,
-                        };
+                        let pr = ws.placement_rotation(model, hips);
                         let local = pr.inverse() * delta;
                         for a in 0..3 {
                             q[hips_joint.q_index + a] += local[a];

@@ -207,12 +207,7 @@ pub fn bend_side(
         let a = ws.joint_pose(upper).translation.vector;
         let b = ws.joint_pose(mid).translation.vector;
         let c = ws.joint_pose(tip).translation.vector;
-        let joint = model.joint(mid);
-        let place = match joint.parent {
-            Some(p) => ws.joint_pose(p).rotation * joint.parent_from_joint.rotation,
-            None => joint.parent_from_joint.rotation,
-        };
-        let k = place * axis;
+        let k = ws.placement_rotation(model, mid) * axis;
         let np = (c - a).cross(&k);
         let l1 = (b - a).norm().max(1e-300);
         let margin = if np.norm() > 1e-12 {

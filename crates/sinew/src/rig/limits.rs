@@ -423,7 +423,7 @@ impl AnatomicalLimits {
                 };
                 let axis_w = hinge_axis_rest(&pos(a), &pos(b), &pos(c), &body, knee);
                 // The hinge axis lives in the middle joint's placement frame.
-                let pr = placement_rest(model, &ws, b);
+                let pr = ws.placement_rotation(model, b);
                 set(
                     b,
                     Some(JointAnatomy::Hinge {
@@ -465,15 +465,6 @@ impl AnatomicalLimits {
     /// Number of limited joints.
     pub fn count(&self) -> usize {
         self.per_joint.iter().filter(|l| l.is_some()).count()
-    }
-}
-
-/// Rest world rotation of a joint's placement frame.
-fn placement_rest(model: &Model, ws: &Workspace, j: JointId) -> Quat {
-    let joint = model.joint(j);
-    match joint.parent {
-        Some(p) => ws.joint_pose(p).rotation * joint.parent_from_joint.rotation,
-        None => joint.parent_from_joint.rotation,
     }
 }
 

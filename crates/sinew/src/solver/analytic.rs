@@ -606,16 +606,6 @@ impl TwoBone {
     }
 }
 
-/// World rotation of the placement frame of joint `j` (its parent's world rotation times its
-/// placement rotation).
-pub(crate) fn placement_rotation(model: &Model, ws: &Workspace, j: JointId) -> Quat {
-    let joint = model.joint(j);
-    match joint.parent {
-        Some(p) => ws.world_from_joint[p.0].rotation * joint.parent_from_joint.rotation,
-        None => joint.parent_from_joint.rotation,
-    }
-}
-
 struct Limb {
     upper: JointId,
     mid: JointId,
@@ -743,7 +733,7 @@ impl TwoBone {
                 }
                 _ => {
                     let bend = ball_bend(&a, &b, &c, d, &t_soft, &pole);
-                    let p = placement_rotation(model, ws, limb.mid);
+                    let p = ws.placement_rotation(model, limb.mid);
                     let wanted = p.inverse() * bend * w_mid;
                     let got = set_ball_rotation(mid, q, &wanted);
                     clamped |= crate::math::angle_of(&(got * wanted.inverse())) > 1e-12;
@@ -753,7 +743,7 @@ impl TwoBone {
             let c1 = ws.frame_position(model, goal.frame);
             let r = aim_upper(&a, &b, &c1, &t_soft, &pole);
             let upper = model.joint(limb.upper);
-            let p = placement_rotation(model, ws, limb.upper);
+            let p = ws.placement_rotation(model, limb.upper);
             let wanted = p.inverse() * r * ws.joint_pose(limb.upper).rotation;
             let got = set_ball_rotation(upper, q, &wanted);
             clamped |= crate::math::angle_of(&(got * wanted.inverse())) > 1e-12;
@@ -782,7 +772,7 @@ pub(crate) fn set_end_orientation(
     }
     let w = ws.joint_pose(tip).rotation;
     let f = w.inverse() * ws.frame_pose(model, frame).rotation;
-    let p = placement_rotation(model, ws, tip);
+    let p = ws.placement_rotation(model, tip);
     let wanted = p.inverse() * r_t * f.inverse();
     let got = set_ball_rotation(joint, q, &wanted);
     forward_kinematics_subtree(model, q, ws, tip);

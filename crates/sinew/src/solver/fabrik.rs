@@ -37,7 +37,7 @@
 //! of the target) are not supported (use [`Ccd`](super::ccd::Ccd) or a Jacobian solver): they
 //! give [`SolveError::Unsupported`].
 
-use super::analytic::{RotationFit, placement_rotation, rotation_between};
+use super::analytic::{RotationFit, rotation_between};
 use super::ccd::{reanchor, start_within_limits};
 use super::{
     BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, Unsupported, finish,
@@ -447,7 +447,7 @@ impl Fabrik {
             let n = self.nodes[i];
             let j = n.cj.joint;
             let w = ws.world_from_joint[j.0];
-            let pl = placement_rotation(model, ws, j);
+            let pl = ws.placement_rotation(model, j);
             let (s_par, p_par) = if n.parent == NONE {
                 (Quat::identity(), Vec3::zeros())
             } else {

@@ -8,10 +8,7 @@ use super::{blend_rotation, require_ball, write_rotation};
 use crate::kinematics::{Workspace, forward_kinematics_subtree};
 use crate::math::{Quat, Real, Vec3, angle_of};
 use crate::model::{FrameId, JointId};
-use crate::solver::analytic::{
-    any_perpendicular, rotation_between, scale_rotation, soften_distance,
-};
-use nalgebra as na;
+use crate::solver::analytic::{Swivel, TwoBoneInput, two_bone};
 
 #[derive(Clone, Debug)]
 pub(in crate::rig) enum Pole {
@@ -34,228 +31,6 @@ pub(in crate::rig) struct Limb {
     pub(in crate::rig) goal: EffectorGoal,
     pub(in crate::rig) error: (Real, Real),
     pub(in crate::rig) reached: bool,
-}
-
-/// Geometry of one two-bone solve (world): corrections to pre-multiply on the upper joint's world
-/// rotation and on the middle joint's (in the input pose's frame).
-struct LimbSolution {
-    r_upper: Quat,
-    r_mid: Quat,
-    reached: bool,
-}
-
-/// Smallest and largest root–tip distance of a limb with flexion in `[lo, hi]`: upper bone `l1`,
-/// the lower bone's in-plane length `l2p` (turning with the flexion) and its fixed off-plane
-/// length `l2o`.
-fn flex_distance_range(l1: Real, l2p: Real, lo: Real, hi: Real, l2o: Real) -> (Real, Real) {
-    let d = |phi: Real| {
-        (l1 * l1 + l2p * l2p + l2o * l2o + 2.0 * l1 * l2p * phi.cos())
-            .max(0.0)
-            .sqrt()
-    };
-    let nearest_zero = 0.0f64.clamp(lo, hi);
-    let far = if lo.abs() > hi.abs() { lo } else { hi };
-    (
-        d(far.clamp(-std::f64::consts::PI, std::f64::consts::PI)),
-        d(nearest_zero),
-    )
-}
-
-/// A limb's lower bone against its hinge: the flexion axis made normal to the upper bone (`kp`),
-/// the in-plane flexion direction `e1 = kp × u`, the lower bone's off-plane sine `s` and in-plane
-/// cosine `cs`, and its in-plane flexion angle `theta` [rad].
-pub(in crate::rig) struct HingeGeometry {
-    pub(in crate::rig) kp: Vec3,
-    pub(in crate::rig) e1: Vec3,
-    pub(in crate::rig) s: Real,
-    pub(in crate::rig) cs: Real,
-    pub(in crate::rig) theta: Real,
-}
-
-impl HingeGeometry {
-    pub(in crate::rig) fn new(uh: &Vec3, wh: &Vec3, k: &Vec3) -> Self {
-        let kp = k - uh * uh.dot(k);
-        let kp = if kp.norm() > 1e-9 {
-            kp.normalize()
-        } else {
-            any_perpendicular(uh)
-        };
-        let e1 = kp.cross(uh);
-        let s = wh.dot(&kp).clamp(-1.0, 1.0);
-        HingeGeometry {
-            kp,
-            e1,
-            s,
-            cs: (1.0 - s * s).max(0.0).sqrt(),
-            theta: wh.dot(&e1).atan2(wh.dot(uh)),
-        }
-    }
-    /// The lower bone's direction at in-plane flexion `theta`, its off-plane part kept.
-    pub(in crate::rig) fn lower(&self, uh: &Vec3, theta: Real) -> Vec3 {
-        (uh * theta.cos() + self.e1 * theta.sin()) * self.cs + self.kp * self.s
-    }
-}
-
-/// What sets a limb's swivel about the root–target line.
-#[derive(Clone, Copy, Debug)]
-enum Swivel {
-    /// The middle joint lies toward the world direction `dir` from the root; the swivel fades out
-    /// when the direction's part off the root–target line is small against `scale` (its natural
-    /// length).
-    Pole { dir: Vec3, scale: Real },
-    /// The hinge's flexion axis keeps its direction about the root–target line: the limb keeps
-    /// bending the way the input pose bends it, and a limb already on its target is left as it
-    /// is (so solving from the last solution changes nothing). Needs a hinge; without one the
-    /// limb does not swivel.
-    KeepHinge,
-}
-
-#[inline]
-fn smoothstep(lo: Real, hi: Real, x: Real) -> Real {
-    let t = ((x - lo) / (hi - lo)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
-}
-
-/// The two-bone solve. `a`, `b`, `c`: root, middle, tip pivots; `t`: tip target; `hinge`: world
-/// flexion axis and range; `swivel`: what turns the limb about the root–target line.
-fn solve_limb(
-    a: &Vec3,
-    b: &Vec3,
-    c: &Vec3,
-    t: &Vec3,
-    hinge: Option<(Vec3, Real, Real)>,
-    swivel: &Swivel,
-    soften: Real,
-) -> LimbSolution {
-    let (u, w) = (b - a, c - b);
-    let (l1, l2) = (u.norm(), w.norm());
-    let total = l1 + l2;
-    let none = LimbSolution {
-        r_upper: Quat::identity(),
-        r_mid: Quat::identity(),
-        reached: false,
-    };
-    if total.is_nan() || total <= 0.0 || l1 <= 1e-9 * total || l2 <= 1e-9 * total {
-        // A single bone: point it at the target.
-        let r = rotation_between(&(c - a), &(t - a));
-        let reached = ((t - a).norm() - (c - a).norm()).abs() <= 1e-9 * total.max(1e-300);
-        return LimbSolution {
-            r_upper: r,
-            reached,
-            ..none
-        };
-    }
-    let (uh, wh) = (u / l1, w / l2);
-    let m = uh.cross(&wh);
-    let mn = m.norm();
-    let at = t - a;
-    let d_raw = at.norm();
-    // The flexion with cosine `c`, on the anatomical (positive) side, within [lo, hi]. (Taking
-    // the negative root when the input is bent backward would flip the bend from frame to frame
-    // as the input crosses straight.)
-    let pick = |c: Real, lo: Real, hi: Real| -> Real { c.clamp(-1.0, 1.0).acos().clamp(lo, hi) };
-    let wh_new = match hinge {
-        Some((k, lo, hi)) => {
-            // The flexion is the lower bone's angle from the upper bone within the hinge plane
-            // (normal to the flexion axis); the part of the lower bone off that plane (a knee's
-            // slight sideways give in the capture) is kept as it is, so only the flexion changes
-            // and a nearly straight limb does not wobble (unless the target needs the limb
-            // straighter than that part allows, below).
-            let mut g = HingeGeometry::new(&uh, &wh, &k);
-            let (lo, hi) = (lo.min(g.theta), hi.max(g.theta));
-            let (d_min, d_max) = flex_distance_range(l1, l2 * g.cs, lo, hi, l2 * g.s);
-            // The limb's full reach has the lower bone in the hinge plane. A target beyond the
-            // reach with the off-plane part kept, but within the full reach, takes just as much
-            // of the off-plane part away as it needs (continuously in the distance, none at
-            // `d_max`), at the flexion nearest to straight.
-            let c_straight = 0.0f64.clamp(lo, hi).cos();
-            let reach = if c_straight > 1e-9 {
-                flex_distance_range(l1, l2, lo, hi, 0.0).1
-            } else {
-                d_max
-            };
-            let d = soften_distance(d_raw, reach, soften).clamp(d_min, reach);
-            if d > d_max {
-                let cs =
-                    ((d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2 * c_straight)).clamp(g.cs, 1.0);
-                g.cs = cs;
-                g.s = g.s.signum() * (1.0 - cs * cs).max(0.0).sqrt();
-            }
-            let c = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2 * g.cs.max(1e-12));
-            let theta = pick(c, lo, hi);
-            g.lower(&uh, theta)
-        }
-        None => {
-            let n = if mn > 1e-9 {
-                m / mn
-            } else {
-                // A straight limb bends in the plane of the pole.
-                let pole = match swivel {
-                    Swivel::Pole { dir, .. } => *dir,
-                    Swivel::KeepHinge => Vec3::zeros(),
-                };
-                let pp = pole - uh * uh.dot(&pole);
-                if pp.norm() > 1e-12 {
-                    pp.normalize().cross(&uh)
-                } else {
-                    any_perpendicular(&uh)
-                }
-            };
-            let (d_min, d_max) = flex_distance_range(l1, l2, 0.0, std::f64::consts::PI, 0.0);
-            let d = soften_distance(d_raw, d_max, soften).clamp(d_min, d_max);
-            let c = (d * d - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
-            let phi = pick(c, 0.0, std::f64::consts::PI);
-            uh * phi.cos() + n.cross(&uh) * phi.sin()
-        }
-    };
-    let r_mid = rotation_between(&wh, &wh_new);
-    let c1 = b + wh_new * l2;
-    let d_new = (c1 - a).norm();
-    let t_reach = if d_raw > 1e-12 * total {
-        a + at * (d_new / d_raw)
-    } else {
-        c1
-    };
-    let r1 = rotation_between(&(c1 - a), &(t_reach - a));
-    // Swivel about the root–target line so that the middle joint lies toward the pole (or the
-    // hinge axis keeps its direction). The swivel toward a pole is ill-defined when the limb is
-    // nearly straight or the pole nearly on the line (the angle between two almost-zero
-    // vectors), and then hardly moves the tip: it fades out there, leaving the smallest
-    // rotation, so a nearly straight knee does not spin.
-    let e = t_reach - a;
-    let en = e.norm();
-    let mut r_upper = r1;
-    if en > 1e-12 * total {
-        let e = e / en;
-        // The angle from `from` to `to` about `e`, both taken off the line.
-        let about_e = |from: &Vec3, to: &Vec3| {
-            let (fp, tp) = (from - e * e.dot(from), to - e * e.dot(to));
-            (e.dot(&fp.cross(&tp)).atan2(fp.dot(&tp)), fp, tp)
-        };
-        let phi = match (swivel, hinge) {
-            (Swivel::Pole { dir, scale }, _) => {
-                let (phi, mp, pp) = about_e(&(r1 * u), dir);
-                phi * smoothstep(0.02, 0.1, mp.norm() / l1)
-                    * smoothstep(0.02, 0.1, pp.norm() / scale.max(1e-300))
-            }
-            // The hinge axis turns with the upper joint; a unit vector normal to the upper bone
-            // and (but for the lower bone's off-plane part) to the root–tip line, it lies well
-            // off the line.
-            (Swivel::KeepHinge, Some((k, _, _))) => {
-                let (phi, kn, ko) = about_e(&(r1 * k), &k);
-                phi * smoothstep(0.02, 0.1, kn.norm().min(ko.norm()))
-            }
-            (Swivel::KeepHinge, None) => 0.0,
-        };
-        if phi != 0.0 {
-            r_upper = Quat::from_axis_angle(&na::Unit::new_unchecked(e), phi) * r1;
-        }
-    }
-    LimbSolution {
-        r_upper,
-        r_mid,
-        reached: (t_reach - t).norm() <= 1e-9 * total,
-    }
 }
 
 impl Rig {
@@ -370,19 +145,25 @@ impl Rig {
             ws.placement_rotation(model, l.tip),
         );
         let hinge = l.hinge.map(|(k, lo, hi)| (pm * k, lo, hi));
-        let swivel = match l.pole {
-            Pole::Point(p) => Swivel::Pole {
-                dir: p - a,
-                scale: (p - a).norm(),
-            },
-            Pole::Direction(d) => Swivel::Pole {
-                dir: d,
-                scale: d.norm(),
-            },
+        // The limb bends within its hinge's flexion range (without a hinge, in its bend plane,
+        // up to folded), swivelling toward the pole.
+        let (pole, swivel) = match l.pole {
+            Pole::Point(p) => (
+                p - a,
+                Swivel::Pole {
+                    fade_length: (p - a).norm(),
+                },
+            ),
+            Pole::Direction(d) => (
+                d,
+                Swivel::Pole {
+                    fade_length: d.norm(),
+                },
+            ),
             // With a hinge, the limb keeps bending the way it bends (measured on the hinge axis,
             // which a straight limb has too); without one, its middle joint keeps lying off the
             // root–tip line where it lies.
-            Pole::Auto if hinge.is_some() => Swivel::KeepHinge,
+            Pole::Auto if hinge.is_some() => (Vec3::zeros(), Swivel::KeepHinge),
             Pole::Auto => {
                 let ac = c - a;
                 let n2 = ac.norm_squared();
@@ -391,11 +172,23 @@ impl Rig {
                 } else {
                     Vec3::zeros()
                 };
-                Swivel::Pole {
-                    dir: bend,
-                    scale: (b - a).norm(),
-                }
+                (
+                    bend,
+                    Swivel::Pole {
+                        fade_length: (b - a).norm(),
+                    },
+                )
             }
+        };
+        let limb = TwoBoneInput {
+            root: a,
+            mid: b,
+            pole,
+            soften: l.soften,
+            mid_axis: hinge.map(|h| h.0),
+            mid_range: Some(hinge.map_or((0.0, std::f64::consts::PI), |h| (h.1, h.2))),
+            swivel,
+            ..TwoBoneInput::default()
         };
         let wp = if g.has_position() {
             g.position_weight
@@ -438,10 +231,15 @@ impl Rig {
                     break;
                 }
                 last = t_tip;
-                let s = solve_limb(&a, &b, &c_eff, &t_tip, hinge, &swivel, l.soften);
+                let s = two_bone(&TwoBoneInput {
+                    tip: c_eff,
+                    target: t_tip,
+                    weight: wp,
+                    ..limb
+                });
                 reached = s.reached;
-                r_up = scale_rotation(&s.r_upper, wp);
-                r_mid = scale_rotation(&s.r_mid, wp);
+                r_up = s.root_correction;
+                r_mid = s.mid_correction;
                 predicted = final_tip(&follow_of(&r_up, &r_mid));
             }
         }
@@ -473,115 +271,5 @@ impl Rig {
         write_rotation(model, q, tip, &lt);
         forward_kinematics_subtree(model, q, ws, upper);
         self.limbs[i].reached = reached;
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn limb_solution_reaches_within_range() {
-        let a = Vec3::zeros();
-        let b = Vec3::new(0.0, -0.4, 0.02);
-        let c = Vec3::new(0.0, -0.8, 0.0);
-        let k = Vec3::x();
-        for t in [
-            Vec3::new(0.1, -0.6, 0.1),
-            Vec3::new(0.0, -0.3, -0.2),
-            Vec3::new(0.2, -0.5, 0.3),
-        ] {
-            let pole = Swivel::Pole {
-                dir: Vec3::z(),
-                scale: 1.0,
-            };
-            let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &pole, 1.0);
-            let b1 = s.r_upper * b;
-            let c1 = b1 + s.r_upper * s.r_mid * (c - b);
-            assert!(s.reached);
-            assert!((c1 - t).norm() < 1e-9, "{t} -> {c1}");
-            // Bent the right way: the knee lies forward (+z) of the hip–ankle line.
-            let ac = c1 - a;
-            let off = b1 - ac * (b1.dot(&ac) / ac.norm_squared());
-            assert!(off.z > 0.0, "knee at {b1} for {t}");
-        }
-    }
-
-    /// A bent limb whose lower bone leans off the hinge plane (normal x): hip at the origin,
-    /// knee 0.4 below, ankle bent back and to the side.
-    fn leaning_limb() -> (Vec3, Vec3, Vec3, Vec3) {
-        let a = Vec3::zeros();
-        let b = Vec3::new(0.0, -0.4, 0.0);
-        let c = b + Vec3::new(0.03, -0.38, -0.1).normalize() * 0.4;
-        (a, b, c, Vec3::x())
-    }
-
-    #[test]
-    fn keeping_the_hinge_leaves_a_limb_on_its_target_as_it_is() {
-        let (a, b, c, k) = leaning_limb();
-        let s = solve_limb(&a, &b, &c, &c, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
-        assert!(s.reached);
-        assert!(angle_of(&s.r_upper) < 1e-12, "{:?}", s.r_upper);
-        assert!(angle_of(&s.r_mid) < 1e-12, "{:?}", s.r_mid);
-        // Solved again and again from its own result toward targets it reached, the limb stays:
-        // no swivel piles up.
-        let t = Vec3::new(0.05, -0.7, -0.2);
-        let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
-        let (b1, c1) = (s.r_upper * b, s.r_upper * b + s.r_upper * s.r_mid * (c - b));
-        assert!(s.reached && (c1 - t).norm() < 1e-9);
-        let k1 = s.r_upper * k;
-        let again = solve_limb(
-            &a,
-            &b1,
-            &c1,
-            &t,
-            Some((k1, 0.0, 2.7)),
-            &Swivel::KeepHinge,
-            1.0,
-        );
-        assert!(angle_of(&again.r_upper) < 1e-9 && angle_of(&again.r_mid) < 1e-9);
-    }
-
-    #[test]
-    fn a_target_needing_a_straighter_limb_than_its_sideways_lean_allows_is_reached() {
-        let (a, b, c, k) = leaning_limb();
-        // Beyond the reach with the lean kept, within the reach of a straight limb.
-        let lean = (c - b).normalize().x;
-        let kept = (0.16 + 0.16 + 2.0 * 0.16 * (1.0 - lean * lean).sqrt()).sqrt();
-        for d in [kept + 1e-4, 0.5 * (kept + 0.8), 0.8 - 1e-9] {
-            let t = Vec3::new(0.0, -d, 0.0);
-            let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
-            let c1 = s.r_upper * b + s.r_upper * s.r_mid * (c - b);
-            assert!(s.reached, "{d}");
-            assert!((c1 - t).norm() < 1e-9, "{d}: {c1}");
-        }
-        // Within the kept lean's reach the lean stays.
-        let t = Vec3::new(0.0, -(kept - 0.05), 0.0);
-        let s = solve_limb(&a, &b, &c, &t, Some((k, 0.0, 2.7)), &Swivel::KeepHinge, 1.0);
-        let w = s.r_upper * s.r_mid * (c - b).normalize();
-        assert!(((s.r_upper * k).dot(&w) - lean).abs() < 1e-9);
-    }
-
-    #[test]
-    fn out_of_range_targets_stretch_toward_them() {
-        let a = Vec3::zeros();
-        let b = Vec3::new(0.0, -0.4, 0.02);
-        let c = Vec3::new(0.0, -0.8, 0.0);
-        let t = Vec3::new(0.0, -2.0, 0.0);
-        let s = solve_limb(
-            &a,
-            &b,
-            &c,
-            &t,
-            Some((Vec3::x(), 0.0, 2.7)),
-            &Swivel::Pole {
-                dir: Vec3::z(),
-                scale: 1.0,
-            },
-            1.0,
-        );
-        assert!(!s.reached);
-        let c1 = s.r_upper * b + s.r_upper * s.r_mid * (c - b);
-        assert!((c1.normalize() - t.normalize()).norm() < 1e-9);
     }
 }

@@ -2,10 +2,11 @@
 //! (floating root only; see [`PullAxes`]).
 
 use super::super::{PullAxes, Rig, RootMode};
-use super::limb::{HingeGeometry, Limb};
+use super::limb::Limb;
 use crate::kinematics::{Workspace, forward_kinematics_subtree};
 use crate::math::{Real, Vec3};
 use crate::model::JointKind;
+use crate::solver::analytic::HingeGeometry;
 
 impl Rig {
     /// The root–tip distance a pulling limb may extend to before the hips move [model units]: the

@@ -109,16 +109,16 @@ fn body_start(m: &Model) -> Vec<Real> {
     q[qi("root")] = -0.0;
     q[qi("root") + 1] = 0.123456789;
     let r = Quat::from_scaled_axis(Vec3::new(0.1, 0.2, 0.3));
-    q[qi("root") + 3..qi("root") + 7].copy_from_slice(&[r.w, r.i, r.j, r.k]);
+    q[qi("root") + 3..qi("root") + 7].copy_from_slice(&[r.i, r.j, r.k, r.w]);
     set_norm(&mut q, qi("root") + 3, 1.0 + 7e-7);
     let h = Quat::from_scaled_axis(Vec3::new(0.0, 2.5, 0.4));
-    q[qi("hip")..qi("hip") + 4].copy_from_slice(&[h.w, h.i, h.j, h.k]);
+    q[qi("hip")..qi("hip") + 4].copy_from_slice(&[h.i, h.j, h.k, h.w]);
     set_norm(&mut q, qi("hip"), 1.0 - 6e-7);
     q[qi("knee")] = -0.7;
     q[qi("toe")] = -0.0;
     q[qi("slide")] = 0.5;
     let s = Quat::from_scaled_axis(Vec3::new(0.0, 0.3, 0.2));
-    q[qi("shoulder")..qi("shoulder") + 4].copy_from_slice(&[s.w, s.i, s.j, s.k]);
+    q[qi("shoulder")..qi("shoulder") + 4].copy_from_slice(&[s.i, s.j, s.k, s.w]);
     q[qi("elbow")] = 0.9;
     assert!(
         !m.within_limits(&q, 1e-9),

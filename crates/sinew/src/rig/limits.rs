@@ -39,10 +39,10 @@
 //! make the motion pop when a stage switches on).
 
 use super::humanoid::{BodyFrame, HumanoidError, HumanoidMap, Role, Side, deg, end_point_frame};
-use crate::config::swing_twist;
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{JointId, Model};
+use crate::solver::limits::{Cone, LimitError, Limits};
 use std::collections::BTreeMap;
 
 /// The limit of one body part, angles in radians.
@@ -259,19 +259,10 @@ pub enum JointAnatomy {
         /// Largest flexion [rad].
         flex_max: Real,
     },
-    /// Swing-twist cone; `bone` and `centre` are unit directions in the placement frame.
-    Cone {
-        /// The bone's rest direction (the twist axis).
-        bone: Vec3,
-        /// The cone centre.
-        centre: Vec3,
-        /// Half-angle [rad].
-        swing: Real,
-        /// Twist range [rad].
-        twist_min: Real,
-        /// Twist range [rad].
-        twist_max: Real,
-    },
+    /// Swing-twist cone; `bone` and `centre` are unit directions in the placement frame. The same
+    /// limit a [`Problem`](crate::solver::Problem) keeps in every step when given it
+    /// ([`AnatomicalLimits::add_to`]).
+    Cone(Cone),
 }
 
 /// The limits of every limited joint of a model.
@@ -347,13 +338,13 @@ impl AnatomicalLimits {
                 }
             };
             let r = place(j).inverse();
-            Some(JointAnatomy::Cone {
+            Some(JointAnatomy::Cone(Cone {
                 bone: r * bone_w,
                 centre: r * centre_w,
                 swing: *swing,
                 twist_min: *twist_min,
                 twist_max: *twist_max,
-            })
+            }))
         };
         let mut set = |j: JointId, l: Option<JointAnatomy>| {
             if l.is_some() {
@@ -445,21 +436,33 @@ impl AnatomicalLimits {
     /// True when the local rotation `r` of joint `j` satisfies its cone limit (to `tol` [rad]);
     /// joints without a cone always do.
     pub fn within(&self, j: JointId, r: &Quat, tol: Real) -> bool {
+        self.cone(j).is_none_or(|c| c.contains(r, tol))
+    }
+
+    /// The cone of a joint, if it has one.
+    pub fn cone(&self, j: JointId) -> Option<&Cone> {
         match self.get(j) {
-            Some(JointAnatomy::Cone {
-                bone,
-                centre,
-                swing,
-                twist_min,
-                twist_max,
-            }) => {
-                let (_, t) = swing_twist(r, bone);
-                (r * bone).angle(centre) <= swing + tol
-                    && t >= twist_min - tol
-                    && t <= twist_max + tol
-            }
-            _ => true,
+            Some(JointAnatomy::Cone(c)) => Some(c),
+            _ => None,
         }
+    }
+
+    /// Gives a problem's limits the cones of the joints in `joints` (all of them for `None`), so
+    /// that the engine keeps them in every step. Hinges are kept by the rig's limb stage.
+    pub fn add_to(
+        &self,
+        model: &Model,
+        limits: &mut Limits,
+        joints: Option<&[JointId]>,
+    ) -> Result<(), LimitError> {
+        for (i, l) in self.per_joint.iter().enumerate() {
+            if let Some(JointAnatomy::Cone(c)) = l
+                && joints.is_none_or(|js| js.contains(&JointId(i)))
+            {
+                limits.set_cone(model, JointId(i), c.clone())?;
+            }
+        }
+        Ok(())
     }
 
     /// Number of limited joints.
@@ -497,42 +500,11 @@ pub fn hinge_axis_rest(a: &Vec3, b: &Vec3, c: &Vec3, body: &BodyFrame, knee: boo
     }
 }
 
-/// Projects a ball joint's local rotation `r` onto a cone limit, softly: the result is never
-/// farther outside the cone (or the twist range) than `reference` (the rotation the stage
-/// started from). Returns `r` itself when it is within.
+/// Projects a ball joint's local rotation `r` onto its cone limit, softly (see
+/// [`Cone::project_soft`]); other limits return `r`.
 pub fn project_cone_soft(limit: &JointAnatomy, r: &Quat, reference: &Quat) -> Quat {
-    let JointAnatomy::Cone {
-        bone,
-        centre,
-        swing,
-        twist_min,
-        twist_max,
-    } = limit
-    else {
-        return *r;
-    };
-    let dir_ref = reference * bone;
-    let swing_ref = dir_ref.angle(centre);
-    let (_, twist_ref) = swing_twist(reference, bone);
-    let max_swing = swing.max(swing_ref);
-    let (tmin, tmax) = (twist_min.min(twist_ref), twist_max.max(twist_ref));
-    let mut out = *r;
-    let d = out * bone;
-    let s = d.angle(centre);
-    if s > max_swing + 1e-12 {
-        // Turn the bone back onto the cone boundary along the great circle toward the centre.
-        let axis = d.cross(centre);
-        if axis.norm() > 1e-12 {
-            let turn = Quat::from_axis_angle(&nalgebra::Unit::new_normalize(axis), s - max_swing);
-            out = turn * out;
-        }
+    match limit {
+        JointAnatomy::Cone(c) => c.project_soft(r, reference),
+        JointAnatomy::Hinge { .. } => *r,
     }
-    let (_, t) = swing_twist(&out, bone);
-    let tc = t.clamp(tmin, tmax);
-    if (tc - t).abs() > 1e-12 {
-        // Remove the excess twist about the bone (in the joint's own frame).
-        let fix = Quat::from_axis_angle(&nalgebra::Unit::new_normalize(*bone), tc - t);
-        out *= fix;
-    }
-    out
 }

@@ -84,6 +84,9 @@ pub enum RigError {
     /// A solver stage refused its problem.
     #[error(transparent)]
     Solve(#[from] SolveError),
+    /// The anatomical limits do not fit a stage's problem.
+    #[error(transparent)]
+    Limit(#[from] crate::solver::LimitError),
     /// The configuration does not fit the model.
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),

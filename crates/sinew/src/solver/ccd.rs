@@ -496,6 +496,9 @@ impl Pattern {
             self.trial.copy_from_slice(q);
             model.integrate_in_place(&mut self.trial, &self.v, scale);
             model.clamp_to_limits_dofs(&mut self.trial, problem.dofs());
+            problem
+                .limits
+                .project_cones(model, q, &mut self.trial, problem.dofs());
             forward_kinematics(model, &self.trial, ws);
             if let Some(c) = anchor {
                 reanchor(model, &mut self.trial, ws, c, world_from_base);
@@ -509,8 +512,14 @@ impl Pattern {
             scale *= 2.0;
         }
         if best_scale > 0.0 {
-            model.integrate_in_place(q, &self.v, best_scale);
-            model.clamp_to_limits_dofs(q, problem.dofs());
+            // The pose tried at that scale.
+            self.trial.copy_from_slice(q);
+            model.integrate_in_place(&mut self.trial, &self.v, best_scale);
+            model.clamp_to_limits_dofs(&mut self.trial, problem.dofs());
+            problem
+                .limits
+                .project_cones(model, q, &mut self.trial, problem.dofs());
+            q.copy_from_slice(&self.trial);
         }
         forward_kinematics(model, q, ws);
         if let Some(c) = anchor {
@@ -619,6 +628,18 @@ impl Solver for Ccd {
                 self.scratch
                     .sweep
                     .pass(&mut ctx, model, ws, q, problem.goals(), self.order);
+                // The cones, softly against the pose before the pass.
+                if problem.limits.project_cones(
+                    model,
+                    &self.scratch.pattern.prev,
+                    q,
+                    problem.dofs(),
+                ) {
+                    forward_kinematics(model, q, ws);
+                    if let Some(c) = anchor_chain {
+                        reanchor(model, q, ws, c, &world_from_base);
+                    }
+                }
                 let errors = problem.errors(model, ws);
                 let errors = if self.extrapolate && self.max_step.is_none() {
                     self.scratch.pattern.extrapolate(

@@ -290,6 +290,10 @@ impl Solver for Differential {
                         .copy_from_slice(&draw[j.q_index + from..j.q_index + j.kind.nq()]);
                 }
             }
+            // A drawn joint keeps to its cone (no farther out than the best pose).
+            problem
+                .limits
+                .project_cones(model, &best_q, &mut trial, problem.dofs());
             let r = match self.solve_once(model, problem, ws, &mut trial) {
                 Ok(r) => r,
                 Err(e) => {
@@ -643,6 +647,7 @@ fn apply_step(
     // swing-twist cone is not a box, and is kept by projecting back onto it.
     if problem.limits.configuration {
         model.clamp_to_limits_dofs(q_out, cols);
+        problem.limits.project_cones(model, q, q_out, cols);
     }
 }
 

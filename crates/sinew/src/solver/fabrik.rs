@@ -338,6 +338,8 @@ pub struct Fabrik {
     /// Boxed: the scratch of the position-only passes would more than double the solver's size
     /// (the rig holds a solver by value).
     chain: Box<PointChain>,
+    /// The pose before a pass, for the cone limits.
+    prev: Vec<Real>,
 }
 
 impl Fabrik {
@@ -769,7 +771,10 @@ impl Fabrik {
                     && matches!(joint.kind, JointKind::Spherical | JointKind::Free)
                     && joint.limit == crate::model::JointLimit::None
             });
-        one_position && serial && problem.chains().iter().all(|c| c.anchor.is_none())
+        one_position
+            && serial
+            && problem.chains().iter().all(|c| c.anchor.is_none())
+            && problem.limits.cones().is_empty()
     }
 
     /// The position-only passes of [`PointChain`] from the current pose (after
@@ -982,10 +987,21 @@ impl Solver for Fabrik {
         if run {
             while iterations < opts.max_iterations {
                 iterations += 1;
+                let cones = !problem.limits.cones().is_empty();
+                if cones {
+                    self.prev.clear();
+                    self.prev.extend_from_slice(q);
+                }
                 if stretch.is_none() {
                     self.backward(model, problem);
                 }
                 self.forward(model, problem, q, stretch);
+                // The cones, softly against the pose before the pass (the passes' own points
+                // then differ from the pose: the pivots are taken from it).
+                let projected = cones
+                    && problem
+                        .limits
+                        .project_cones(model, &self.prev, q, problem.dofs());
                 forward_kinematics(model, q, ws);
                 if let Some(c) = anchor_chain {
                     reanchor(model, q, ws, c, &world_from_base);
@@ -993,6 +1009,11 @@ impl Solver for Fabrik {
                 let errors = problem.errors(model, ws);
                 if errors.2 < self.best.cost {
                     self.record_points();
+                    if projected {
+                        for (j, p) in &mut self.points {
+                            *p = ws.joint_pose(*j).translation.vector;
+                        }
+                    }
                 }
                 if let Some(s) = iteration_end(&mut self.best, problem, q, errors, start) {
                     stop = s;

@@ -8,20 +8,31 @@
 //!   ([`Joint::velocity_limit`](crate::model::Joint::velocity_limit), a URDF `<limit velocity>`)
 //!   or one number for all. Each step is bounded by what is left of the budget.
 //!
-//! Both are boxes on the step, solved exactly by the engine's active-set step. A ball joint's
-//! swing-twist cone is not a box: it is kept by projecting the joint back onto its cone after the
-//! step, and a ball joint's velocity bound (a box on its rotation vector from the start) is
-//! linearised in the step and then made exact by the same kind of projection.
+//! - **Cones** ([`Cone`]): a swing-twist limit on a ball joint's local rotation that the model
+//!   itself does not carry, such as the rig's anatomical limits
+//!   ([`AnatomicalLimits`](crate::rig::limits::AnatomicalLimits)): the bone direction within an
+//!   angle of a centre direction, the twist about the bone within a range.
+//!
+//! The ranges and velocity bounds are boxes on the step, solved exactly by the engine's active-set
+//! step. A ball joint's swing-twist limit (the model's own, or a cone) is not a box: it is kept by
+//! projecting the joint back onto it inside every step ([`Limits::project_cones`] for the cones),
+//! softly: a step never takes a joint farther outside a cone than the pose it started from, so a
+//! pose within the cones stays within them. A ball joint's velocity bound (a box on its rotation
+//! vector from the start) is linearised in the step and then made exact by the same kind of
+//! projection. Only the problem's degrees of freedom are projected.
 
-use crate::math::Real;
-use crate::model::Model;
+use crate::config::swing_twist;
+use crate::math::{Quat, Real, Vec3};
+use crate::model::{JointId, JointKind, Model};
 
 /// Limits of a problem (see the [module docs](self)).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Limits {
-    /// Keep the model's configuration limits (default true).
+    /// Keep the model's configuration limits and the cones (default true).
     pub configuration: bool,
     velocity: Option<VelocityLimits>,
+    /// Cones by joint, in joint order.
+    cones: Vec<(JointId, Cone)>,
 }
 
 impl Default for Limits {
@@ -29,7 +40,71 @@ impl Default for Limits {
         Limits {
             configuration: true,
             velocity: None,
+            cones: Vec::new(),
         }
+    }
+}
+
+/// A swing-twist cone on a ball joint's local rotation `r` (directions in the joint's placement
+/// frame): the bone direction `r · bone` stays within `swing` of `centre`, and the twist of `r`
+/// about `bone` within `[twist_min, twist_max]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cone {
+    /// The bone's rest direction (unit; the twist axis).
+    pub bone: Vec3,
+    /// The cone's centre (unit).
+    pub centre: Vec3,
+    /// Half-angle [rad], in [0, pi].
+    pub swing: Real,
+    /// Smallest twist [rad].
+    pub twist_min: Real,
+    /// Largest twist [rad].
+    pub twist_max: Real,
+}
+
+impl Cone {
+    /// True when the local rotation `r` is within the cone to `tol` [rad].
+    pub fn contains(&self, r: &Quat, tol: Real) -> bool {
+        let (_, t) = swing_twist(r, &self.bone);
+        (r * self.bone).angle(&self.centre) <= self.swing + tol
+            && t >= self.twist_min - tol
+            && t <= self.twist_max + tol
+    }
+
+    /// Projects the local rotation `r` onto the cone, softly: the result is never farther outside
+    /// the cone (or the twist range) than `reference`. Returns `r` itself when it is within.
+    pub fn project_soft(&self, r: &Quat, reference: &Quat) -> Quat {
+        let Cone {
+            bone,
+            centre,
+            swing,
+            twist_min,
+            twist_max,
+        } = self;
+        let swing_ref = (reference * bone).angle(centre);
+        let (_, twist_ref) = swing_twist(reference, bone);
+        let max_swing = swing.max(swing_ref);
+        let (tmin, tmax) = (twist_min.min(twist_ref), twist_max.max(twist_ref));
+        let mut out = *r;
+        let d = out * bone;
+        let s = d.angle(centre);
+        if s > max_swing + 1e-12 {
+            // Turn the bone back onto the cone boundary along the great circle toward the centre.
+            let axis = d.cross(centre);
+            if axis.norm() > 1e-12 {
+                let turn =
+                    Quat::from_axis_angle(&nalgebra::Unit::new_normalize(axis), s - max_swing);
+                out = turn * out;
+            }
+        }
+        let (_, t) = swing_twist(&out, bone);
+        let tc = t.clamp(tmin, tmax);
+        if (tc - t).abs() > 1e-12 {
+            // Remove the excess twist about the bone (in the joint's own frame).
+            let fix = Quat::from_axis_angle(&nalgebra::Unit::new_normalize(*bone), tc - t);
+            out *= fix;
+        }
+        out
     }
 }
 
@@ -63,6 +138,14 @@ pub enum LimitError {
     /// A speed not positive.
     #[error("velocity limits: a speed must be positive, got {0}")]
     BadSpeed(Real),
+    /// A cone on a joint that is not a ball or free joint, or out of range.
+    #[error("cone limit on joint {joint}: {what}")]
+    BadCone {
+        /// The joint's index.
+        joint: usize,
+        /// What is wrong.
+        what: &'static str,
+    },
     /// Per-coordinate speeds of the wrong length.
     #[error("velocity limits: need {expected} speeds (one per tangent coordinate), got {found}")]
     Length {
@@ -139,6 +222,109 @@ impl Limits {
     /// Removes the velocity limits.
     pub fn clear_velocity(&mut self) {
         self.velocity = None;
+    }
+
+    /// Sets the cone of a ball (or free) joint, replacing the one it had. `bone` and `centre` are
+    /// normalised; refused: another kind of joint, a joint out of range, non-finite numbers, zero
+    /// directions, a swing outside [0, pi] or `twist_min > twist_max`.
+    pub fn set_cone(
+        &mut self,
+        model: &Model,
+        joint: JointId,
+        cone: Cone,
+    ) -> Result<(), LimitError> {
+        let bad = |what| {
+            Err(LimitError::BadCone {
+                joint: joint.0,
+                what,
+            })
+        };
+        if joint.0 >= model.joints().len() {
+            return bad("no such joint");
+        }
+        if !matches!(
+            model.joint(joint).kind,
+            JointKind::Spherical | JointKind::Free
+        ) {
+            return bad("not a ball joint");
+        }
+        let finite = |v: &Vec3| v.iter().all(|x| x.is_finite());
+        if !(finite(&cone.bone) && finite(&cone.centre))
+            || cone.bone.norm() < 1e-12
+            || cone.centre.norm() < 1e-12
+        {
+            return bad("the bone and centre must be finite, non-zero directions");
+        }
+        if !((0.0..=std::f64::consts::PI).contains(&cone.swing)
+            && cone.twist_min.is_finite()
+            && cone.twist_max.is_finite()
+            && cone.twist_min <= cone.twist_max)
+        {
+            return bad("need 0 <= swing <= pi and twist_min <= twist_max");
+        }
+        let cone = Cone {
+            bone: cone.bone.normalize(),
+            centre: cone.centre.normalize(),
+            ..cone
+        };
+        match self.cones.binary_search_by_key(&joint, |c| c.0) {
+            Ok(i) => self.cones[i].1 = cone,
+            Err(i) => self.cones.insert(i, (joint, cone)),
+        }
+        Ok(())
+    }
+    /// The cones, by joint in joint order.
+    pub fn cones(&self) -> &[(JointId, Cone)] {
+        &self.cones
+    }
+    /// Removes every cone.
+    pub fn clear_cones(&mut self) {
+        self.cones.clear();
+    }
+    /// True when every cone holds in `q` to `tol` [rad].
+    pub fn within_cones(&self, model: &Model, q: &[Real], tol: Real) -> bool {
+        self.cones
+            .iter()
+            .all(|(j, c)| c.contains(&crate::limit::local_rotation(model.joint(*j), q), tol))
+    }
+    /// Projects the joints of `q` that own some of the tangent indices `dofs` (sorted) onto their
+    /// cones, softly against `before` (the pose the step started from, see
+    /// [`Cone::project_soft`]). Nothing when the configuration limits are off. Returns true when
+    /// a joint moved. Allocates nothing.
+    pub fn project_cones(
+        &self,
+        model: &Model,
+        before: &[Real],
+        q: &mut [Real],
+        dofs: &[usize],
+    ) -> bool {
+        if !self.configuration {
+            return false;
+        }
+        let mut moved = false;
+        for (j, cone) in &self.cones {
+            let joint = model.joint(*j);
+            // The rotation's first tangent index (a free joint's rotation follows its translation).
+            let v = match joint.kind {
+                JointKind::Free => joint.v_index + 3,
+                _ => joint.v_index,
+            };
+            if dofs.binary_search(&v).is_err() {
+                continue;
+            }
+            let r = crate::limit::local_rotation(joint, q);
+            let reference = crate::limit::local_rotation(joint, before);
+            let c = cone.project_soft(&r, &reference);
+            if c != r {
+                let qi = match joint.kind {
+                    JointKind::Free => joint.q_index + 3,
+                    _ => joint.q_index,
+                };
+                crate::config::set_quat(q, qi, &Quat::new_normalize(c.into_inner()));
+                moved = true;
+            }
+        }
+        moved
     }
 
     /// The bounds `(lo, hi)` of the step of tangent coordinate `v` at `q`, given the displacement

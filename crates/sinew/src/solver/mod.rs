@@ -25,7 +25,7 @@ pub mod differential;
 pub mod limits;
 mod step;
 pub use differential::{Differential, Secondary};
-pub use limits::{LimitError, Limits, VelocityLimits, VelocitySource};
+pub use limits::{Cone, LimitError, Limits, VelocityLimits, VelocitySource};
 pub use step::StepRule;
 
 /// What a goal asks of its frame.
@@ -732,7 +732,8 @@ impl Problem {
 
     /// Refuses a problem that needs the differential engine: tasks beyond the goals, velocity
     /// limits or configuration limits turned off, for a solver (`ccd`, `fabrik`, `two-bone`,
-    /// `arm`, `prior`) that serves goals within the model's ranges only.
+    /// `arm`, `prior`) that serves goals within the model's ranges only; and cone limits for a
+    /// solver other than `ccd` and `fabrik`.
     pub fn served_by(&self, solver: &'static str) -> Result<(), SolveError> {
         let what = if !self.tasks.is_empty() {
             "tasks beyond the goals (posture, damping, relative tasks, a pose prior)"
@@ -740,6 +741,8 @@ impl Problem {
             "velocity limits"
         } else if !self.limits.configuration {
             "configuration limits turned off"
+        } else if !self.limits.cones().is_empty() && !matches!(solver, "ccd" | "fabrik") {
+            "cone limits"
         } else {
             return Ok(());
         };
@@ -1190,6 +1193,9 @@ impl Escaper {
         }
         model.integrate(q, &self.v, &mut self.q);
         model.clamp_to_limits_dofs(&mut self.q, &self.dofs);
+        problem
+            .limits
+            .project_cones(model, q, &mut self.q, &self.dofs);
         q.copy_from_slice(&self.q);
         forward_kinematics(model, q, ws);
     }

@@ -11,6 +11,7 @@ pub(super) mod spine;
 pub(super) mod whole_body;
 
 use super::RigError;
+use super::limits::AnatomicalLimits;
 use crate::config::set_quat;
 use crate::limit::local_rotation;
 use crate::math::{Quat, Real};
@@ -68,7 +69,8 @@ impl Warm {
             valid: false,
         }
     }
-    /// Starts from the last correction (when there is one and warm starts are on).
+    /// Starts from the last correction (when there is one and warm starts are on), each joint
+    /// kept to its cone (no farther outside than its input).
     pub(in crate::rig) fn apply(
         &self,
         model: &Model,
@@ -76,12 +78,17 @@ impl Warm {
         joints: &[JointId],
         before: &[Quat],
         on: bool,
+        limits: &AnatomicalLimits,
     ) {
         if !(on && self.valid) {
             return;
         }
         for (k, &j) in joints.iter().enumerate() {
-            write_rotation(model, q, j, &(before[k] * self.corr[k]));
+            let mut r = before[k] * self.corr[k];
+            if let Some(c) = limits.cone(j) {
+                r = c.project_soft(&r, &before[k]);
+            }
+            write_rotation(model, q, j, &r);
         }
     }
     /// Records the correction of this solve.

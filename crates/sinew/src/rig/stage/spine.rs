@@ -1,12 +1,11 @@
 //! The spine stage: the chain from the `spine` role to the `chest` role (FABRIK, CCD or DLS), for
 //! a chest goal.
 
-use super::super::limits::project_cone_soft;
 use super::super::{EffectorGoal, Rig, RigError, SpineSolver, desc, humanoid::Role};
-use super::{Warm, blend_rotation, require_ball, write_rotation};
+use super::{Warm, blend_rotation, require_ball};
 use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
 use crate::limit::local_rotation;
-use crate::math::{Quat, Real, angle_of};
+use crate::math::{Quat, Real};
 use crate::model::JointId;
 use crate::solver::ccd::Ccd;
 use crate::solver::fabrik::Fabrik;
@@ -75,7 +74,10 @@ impl Rig {
             ..SolveOptions::default()
         };
         // The hips' frame is held whole: the spine turns from the joint above them.
-        let problem = Problem::with_base_hold(model, base, vec![goal], options, BaseHold::Pose)?;
+        let mut problem =
+            Problem::with_base_hold(model, base, vec![goal], options, BaseHold::Pose)?;
+        self.limits
+            .add_to(model, &mut problem.limits, Some(&joints))?;
         let solver = match solver {
             SpineSolver::Dls => {
                 SpineImpl::Dls(Box::new(Differential::new(StepRule::Dls { lambda: 0.05 })))
@@ -123,8 +125,14 @@ impl Rig {
         for (k, &j) in s.joints.iter().enumerate() {
             s.before[k] = local_rotation(model.joint(j), q);
         }
-        s.warm
-            .apply(model, q, &s.joints, &s.before, self.warm_start);
+        s.warm.apply(
+            model,
+            q,
+            &s.joints,
+            &s.before,
+            self.warm_start,
+            &self.limits,
+        );
         let (hp, hr) = (g.has_position(), g.has_rotation());
         match &mut s.solver {
             SpineImpl::Dls(_) => {
@@ -148,23 +156,15 @@ impl Rig {
                 s.problem.set_weights(0, 1.0 / s.length, 1.0);
             }
         }
-        // The solvers move the spine's joints only (the problem's degrees of freedom).
+        // The solvers move the spine's joints only (the problem's degrees of freedom), within
+        // their anatomical cones (the problem's limits).
         let problem = &s.problem;
         match &mut s.solver {
             SpineImpl::Dls(d) => d.solve(model, problem, ws, q)?,
             SpineImpl::Ccd(c) => c.solve(model, problem, ws, q)?,
             SpineImpl::Fabrik(f) => f.solve(model, problem, ws, q)?,
         };
-        for (k, &j) in s.joints.iter().enumerate() {
-            if let Some(lim) = self.limits.get(j) {
-                let r = local_rotation(model.joint(j), q);
-                let c = project_cone_soft(lim, &r, &s.before[k]);
-                if angle_of(&(c * r.inverse())) > 1e-12 {
-                    write_rotation(model, q, j, &c);
-                }
-            }
-        }
-        // After the limits: bring the sub-tree up to date.
+        // The solver kept the cones in every step; bring the sub-tree up to date.
         forward_kinematics_subtree(model, q, ws, s.joints[0]);
         s.warm.record(model, q, &s.joints, &s.before);
         Ok(())

@@ -4,11 +4,10 @@
 
 use super::super::Rig;
 use super::super::RigError;
-use super::super::limits::{JointAnatomy, project_cone_soft};
-use super::{Warm, write_rotation};
+use super::Warm;
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::limit::local_rotation;
-use crate::math::{Quat, Real, angle_of};
+use crate::math::{Quat, Real};
 use crate::model::{FrameId, JointId};
 use crate::solver::{
     BaseHold, Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target,
@@ -94,7 +93,9 @@ impl Rig {
             ..SolveOptions::default()
         };
         // The hips' frame is held whole (their rotation is the pull stage's).
-        let problem = Problem::with_base_hold(model, base, goals, options, BaseHold::Pose)?;
+        let mut problem = Problem::with_base_hold(model, base, goals, options, BaseHold::Pose)?;
+        // The engine keeps the anatomical cones in every step.
+        self.limits.add_to(model, &mut problem.limits, None)?;
         let mut joints: Vec<JointId> = Vec::new();
         for c in problem.chains() {
             for cj in &c.joints {
@@ -221,8 +222,14 @@ impl Rig {
         for (k, &j) in wb.joints.iter().enumerate() {
             wb.before[k] = local_rotation(model.joint(j), q);
         }
-        wb.warm
-            .apply(model, q, &wb.joints, &wb.before, self.warm_start);
+        wb.warm.apply(
+            model,
+            q,
+            &wb.joints,
+            &wb.before,
+            self.warm_start,
+            &self.limits,
+        );
         let prior = if wb.use_prior {
             self.prior.take()
         } else {
@@ -231,8 +238,8 @@ impl Rig {
         if let Some(p) = prior {
             wb.solver.tasks.push(p);
         }
-        // The solver moves the problem's degrees of freedom only: every joint outside the chains
-        // keeps its value bit for bit.
+        // The solver moves the problem's degrees of freedom only (every joint outside the chains
+        // keeps its value bit for bit), within their anatomical cones.
         let result = wb.solver.solve(model, &wb.problem, ws, q);
         self.last_whole_body_iterations = result.as_ref().map_or(0, |r| r.iterations);
         if wb.use_prior
@@ -241,15 +248,6 @@ impl Rig {
             self.prior = Some(p);
         }
         result?;
-        for (k, &j) in wb.joints.iter().enumerate() {
-            if let Some(lim @ JointAnatomy::Cone { .. }) = self.limits.get(j) {
-                let r = local_rotation(model.joint(j), q);
-                let c = project_cone_soft(lim, &r, &wb.before[k]);
-                if angle_of(&(c * r.inverse())) > 1e-12 {
-                    write_rotation(model, q, j, &c);
-                }
-            }
-        }
         forward_kinematics(model, q, ws);
         wb.warm.record(model, q, &wb.joints, &wb.before);
         Ok(())

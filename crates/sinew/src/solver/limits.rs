@@ -19,7 +19,9 @@
 //! softly: a step never takes a joint farther outside a cone than the pose it started from, so a
 //! pose within the cones stays within them. A ball joint's velocity bound (a box on its rotation
 //! vector from the start) is linearised in the step and then made exact by the same kind of
-//! projection. Only the problem's degrees of freedom are projected.
+//! projection. Only the problem's degrees of freedom are projected. With velocity limits and a
+//! cone on the same ball joint, the velocity correction comes after the cone's projection, and
+//! may leave the cone by its second-order error.
 
 use crate::config::swing_twist;
 use crate::math::{Quat, Real, Vec3};

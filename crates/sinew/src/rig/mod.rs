@@ -18,9 +18,15 @@
 //! Each goal ([`EffectorGoal`]) has a position and/or a rotation, each with a weight in [0, 1]
 //! that blends the stage's correction with the input pose (0: untouched, 1: full), and a `pull`
 //! in [0, 1]. Stages move only their own joints and update only their sub-trees with
-//! [`forward_kinematics_subtree`]; joint limits ([`AnatomicalLimits`]) are applied softly (a stage
-//! never takes a joint farther outside its limit than the input pose has it). After the first
-//! solve, solving allocates nothing.
+//! [`forward_kinematics_subtree`](crate::kinematics::forward_kinematics_subtree); joint limits
+//! ([`AnatomicalLimits`]) are applied softly (a stage never takes a joint farther outside its
+//! limit than the input pose has it): the limb and look-at stages keep them by construction, and
+//! the spine and whole-body stages give the cones to their solver as limits of its
+//! [`Problem`](crate::solver::Problem), kept in every step. After the first solve, solving
+//! allocates nothing.
+//!
+//! Each stage lives in its own file under `rig/stage/` with its build and its run; this module
+//! composes them.
 //!
 //! The stage list comes from a [`RigDesc`] (code or a JSON file, see [`desc`]); [`Rig::humanoid`]
 //! builds the default rig for any model whose layout [`HumanoidMap::detect`] recognises.

@@ -6,7 +6,7 @@ use super::limb::Limb;
 use crate::kinematics::{Workspace, forward_kinematics_subtree};
 use crate::math::{Real, Vec3};
 use crate::model::JointKind;
-use crate::solver::analytic::HingeGeometry;
+use crate::solver::analytic::{HingeGeometry, flexed_distance};
 
 impl Rig {
     /// The root–tip distance a pulling limb may extend to before the hips move [model units]: the
@@ -30,9 +30,7 @@ impl Rig {
         };
         let min_flex = self.desc.pull_min_flex.to_radians();
         let phi = phi.clamp(min_flex.min(keep), keep).max(phi - ext).max(lo);
-        (l1 * l1 + l2p * l2p + l2o * l2o + 2.0 * l1 * l2p * phi.cos())
-            .max(0.0)
-            .sqrt()
+        flexed_distance(l1, l2p, l2o, phi)
     }
 
     /// The pull stage: moves the hips toward unreachable pulling goals. Returns the offset.

@@ -368,21 +368,19 @@ fn free(input: &TwoBoneInput) -> (Quat, Quat, bool) {
 /// Smallest and largest root–tip distance of a limb with flexion in `[lo, hi]`: upper bone `l1`,
 /// the lower bone's in-plane length `l2p` (turning with the flexion) and its fixed off-plane
 /// length `l2o`.
-pub(crate) fn flex_distance_range(
-    l1: Real,
-    l2p: Real,
-    lo: Real,
-    hi: Real,
-    l2o: Real,
-) -> (Real, Real) {
-    let d = |phi: Real| {
-        (l1 * l1 + l2p * l2p + l2o * l2o + 2.0 * l1 * l2p * phi.cos())
-            .max(0.0)
-            .sqrt()
-    };
+fn flex_distance_range(l1: Real, l2p: Real, lo: Real, hi: Real, l2o: Real) -> (Real, Real) {
+    let d = |phi: Real| flexed_distance(l1, l2p, l2o, phi);
     let nearest_zero = 0.0f64.clamp(lo, hi);
     let far = if lo.abs() > hi.abs() { lo } else { hi };
     (d(far.clamp(-PI, PI)), d(nearest_zero))
+}
+
+/// The root–tip distance of a limb at flexion `phi` [rad]: upper bone `l1`, the lower bone's
+/// in-plane length `l2p` and its off-plane length `l2o` (see [`HingeGeometry`]).
+pub(crate) fn flexed_distance(l1: Real, l2p: Real, l2o: Real, phi: Real) -> Real {
+    (l1 * l1 + l2p * l2p + l2o * l2o + 2.0 * l1 * l2p * phi.cos())
+        .max(0.0)
+        .sqrt()
 }
 
 /// A limb's lower bone against its hinge: the flexion axis made normal to the upper bone (`kp`),

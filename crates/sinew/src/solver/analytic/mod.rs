@@ -14,7 +14,7 @@
 mod limb;
 mod solver;
 
-pub(crate) use limb::HingeGeometry;
+pub(crate) use limb::{HingeGeometry, flexed_distance};
 pub use limb::{Swivel, TwoBoneError, TwoBoneInput, TwoBoneOutput, soften_distance, two_bone};
 pub use solver::TwoBone;
 

@@ -167,3 +167,71 @@ proptest! {
         prop_assert!(bad.is_empty(), "{r:?}: {bad:?}");
     }
 }
+
+#[test]
+fn solvers_that_cannot_keep_cones_refuse_them_and_bad_cones_are_refused() {
+    use sinew::solver::analytic::TwoBone;
+    use sinew::solver::{Cone, LimitError, SolveError};
+    let (bvh, limits) = walk();
+    let m = &bvh.model;
+    let base = m.frame("lTorso_Clavicle").unwrap();
+    let hand = m.frame("lWrist").unwrap();
+    let mut p = Problem::new(
+        m,
+        base,
+        vec![Goal::new(hand, Target::Position(Vec3::new(0.3, 1.2, 0.3)))],
+        SolveOptions::default(),
+    )
+    .unwrap();
+    limits.add_to(m, &mut p.limits, None).unwrap();
+    let mut q = m.neutral();
+    let mut ws = Workspace::new(m);
+    let e = TwoBone::new().solve(m, &p, &mut ws, &mut q).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SolveError::NotServed {
+                what: "cone limits",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert_eq!(q, m.neutral());
+    let cone = Cone {
+        bone: Vec3::y(),
+        centre: Vec3::y(),
+        swing: 0.5,
+        twist_min: -0.2,
+        twist_max: 0.2,
+    };
+    for (j, c) in [
+        (JointId(m.joints().len()), cone.clone()),
+        (
+            JointId(1),
+            Cone {
+                swing: 4.0,
+                ..cone.clone()
+            },
+        ),
+        (
+            JointId(1),
+            Cone {
+                centre: Vec3::zeros(),
+                ..cone.clone()
+            },
+        ),
+        (
+            JointId(1),
+            Cone {
+                twist_min: 0.3,
+                ..cone.clone()
+            },
+        ),
+    ] {
+        assert!(matches!(
+            p.limits.set_cone(m, j, c),
+            Err(LimitError::BadCone { .. })
+        ));
+    }
+}

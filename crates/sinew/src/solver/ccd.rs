@@ -477,6 +477,17 @@ impl Pattern {
         self.v.resize(model.nv(), 0.0);
         self.trial.resize(model.nq(), 0.0);
         model.difference(&self.prev, q, &mut self.v);
+        // Only the problem's DOFs move (a joint off the chains whose quaternion is a little off
+        // unit length differs from itself by rounding).
+        let dofs = problem.dofs();
+        let mut next = 0;
+        for (i, x) in self.v.iter_mut().enumerate() {
+            if dofs.get(next) == Some(&i) {
+                next += 1;
+            } else {
+                *x = 0.0;
+            }
+        }
         if !self.v.iter().all(|x| x.is_finite()) {
             return errors;
         }
@@ -485,6 +496,9 @@ impl Pattern {
             self.trial.copy_from_slice(q);
             model.integrate_in_place(&mut self.trial, &self.v, scale);
             model.clamp_to_limits_dofs(&mut self.trial, problem.dofs());
+            problem
+                .limits
+                .project_cones(model, q, &mut self.trial, problem.dofs());
             forward_kinematics(model, &self.trial, ws);
             if let Some(c) = anchor {
                 reanchor(model, &mut self.trial, ws, c, world_from_base);
@@ -498,8 +512,14 @@ impl Pattern {
             scale *= 2.0;
         }
         if best_scale > 0.0 {
-            model.integrate_in_place(q, &self.v, best_scale);
-            model.clamp_to_limits_dofs(q, problem.dofs());
+            // The pose tried at that scale.
+            self.trial.copy_from_slice(q);
+            model.integrate_in_place(&mut self.trial, &self.v, best_scale);
+            model.clamp_to_limits_dofs(&mut self.trial, problem.dofs());
+            problem
+                .limits
+                .project_cones(model, q, &mut self.trial, problem.dofs());
+            q.copy_from_slice(&self.trial);
         }
         forward_kinematics(model, q, ws);
         if let Some(c) = anchor {
@@ -538,7 +558,7 @@ pub(crate) fn reanchor(
     }
 }
 
-/// Clamps `q` to the limits, and keeps the base frame at `world_from_base` when some chain runs up
+/// Clamps the problem's degrees of freedom in `q` to their limits, and keeps the base frame at `world_from_base` when some chain runs up
 /// through the hierarchy. Leaves `ws` current.
 pub(crate) fn start_within_limits(
     model: &Model,
@@ -547,7 +567,7 @@ pub(crate) fn start_within_limits(
     q: &mut [Real],
     world_from_base: &Iso3,
 ) {
-    model.clamp_to_limits(q);
+    model.clamp_to_limits_dofs(q, problem.dofs());
     forward_kinematics(model, q, ws);
     if let Some(c) = problem.chains().iter().find(|c| c.anchor.is_some()) {
         reanchor(model, q, ws, c, world_from_base);
@@ -608,6 +628,18 @@ impl Solver for Ccd {
                 self.scratch
                     .sweep
                     .pass(&mut ctx, model, ws, q, problem.goals(), self.order);
+                // The cones, softly against the pose before the pass.
+                if problem.limits.project_cones(
+                    model,
+                    &self.scratch.pattern.prev,
+                    q,
+                    problem.dofs(),
+                ) {
+                    forward_kinematics(model, q, ws);
+                    if let Some(c) = anchor_chain {
+                        reanchor(model, q, ws, c, &world_from_base);
+                    }
+                }
                 let errors = problem.errors(model, ws);
                 let errors = if self.extrapolate && self.max_step.is_none() {
                     self.scratch.pattern.extrapolate(

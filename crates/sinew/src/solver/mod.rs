@@ -25,7 +25,7 @@ pub mod differential;
 pub mod limits;
 mod step;
 pub use differential::{Differential, Secondary};
-pub use limits::{LimitError, Limits, VelocityLimits, VelocitySource};
+pub use limits::{Cone, LimitError, Limits, VelocityLimits, VelocitySource};
 pub use step::StepRule;
 
 /// What a goal asks of its frame.
@@ -780,7 +780,8 @@ impl Problem {
 
     /// Refuses a problem that needs the differential engine: tasks beyond the goals, velocity
     /// limits or configuration limits turned off, for a solver (`ccd`, `fabrik`, `two-bone`,
-    /// `arm`, `prior`) that serves goals within the model's ranges only.
+    /// `arm`, `prior`) that serves goals within the model's ranges only; and cone limits for a
+    /// solver other than `ccd` and `fabrik`.
     pub fn served_by(&self, solver: &'static str) -> Result<(), SolveError> {
         let what = if !self.tasks.is_empty() {
             "tasks beyond the goals (posture, damping, relative tasks, a pose prior)"
@@ -788,6 +789,8 @@ impl Problem {
             "velocity limits"
         } else if !self.limits.configuration {
             "configuration limits turned off"
+        } else if !self.limits.cones().is_empty() && !matches!(solver, "ccd" | "fabrik") {
+            "cone limits"
         } else {
             return Ok(());
         };
@@ -799,10 +802,14 @@ impl Problem {
         self.served_by("").is_err()
     }
 
-    /// Checks `q` against the model (length, finite, unit quaternions) and the options.
+    /// Checks `q` against the model (length, finite, unit quaternions to 1e-6) and the options,
+    /// then renormalises the quaternions of the joints the problem moves ([`Problem::dofs`]).
+    /// Every other coordinate is left bit for bit as it is: a solver writes only the problem's
+    /// degrees of freedom (and the anchor, when a chain runs up through the hierarchy).
     pub fn validate(&self, model: &Model, q: &mut [Real]) -> Result<(), SolveError> {
-        model.check_config(q)?;
+        model.check_config_exact(q)?;
         check_options(&self.options)?;
+        model.renormalize_dofs(q, &self.dofs);
         Ok(())
     }
 
@@ -1234,6 +1241,9 @@ impl Escaper {
         }
         model.integrate(q, &self.v, &mut self.q);
         model.clamp_to_limits_dofs(&mut self.q, &self.dofs);
+        problem
+            .limits
+            .project_cones(model, q, &mut self.q, &self.dofs);
         q.copy_from_slice(&self.q);
         forward_kinematics(model, q, ws);
     }

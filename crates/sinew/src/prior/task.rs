@@ -42,7 +42,7 @@ use crate::kinematics::{Workspace, joint_columns};
 use crate::math::{Mat3, Real, Vec3};
 use crate::model::{JointId, Model};
 use crate::solver::Problem;
-use crate::task::{NO_COLUMN, Task};
+use crate::task::{NO_COLUMN, NormalEquations, Task};
 use nalgebra as na;
 use std::sync::{Arc, Mutex};
 
@@ -353,7 +353,29 @@ fn check_weight(w: Real) -> Result<(), PriorError> {
     }
 }
 
+impl NormalEquations for PriorTask {
+    fn objective(&self, _model: &Model, _ws: &Workspace, q: &[Real]) -> Real {
+        PriorTask::objective(self, q)
+    }
+    fn add_normal_equations(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        q: &[Real],
+        col_of: &[usize],
+        n: usize,
+        a: &mut [Real],
+        b: &mut [Real],
+    ) -> Real {
+        PriorTask::add_normal_equations(self, model, ws, q, col_of, n, a, b)
+    }
+}
+
 impl Task for PriorTask {
+    fn normal_equations(&self) -> Option<&dyn NormalEquations> {
+        Some(self)
+    }
+
     fn rows(&self) -> usize {
         self.features.dim() + 1
     }

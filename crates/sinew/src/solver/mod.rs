@@ -20,9 +20,12 @@ use std::time::Duration;
 
 pub mod arm;
 pub mod auto;
+mod backend;
+mod boxstep;
 pub use auto::{Auto, AutoChoice, PriorThenGoals};
 pub mod differential;
 pub mod limits;
+mod lm;
 mod step;
 pub use differential::{Differential, Secondary};
 pub use limits::{LimitError, Limits, VelocityLimits, VelocitySource};

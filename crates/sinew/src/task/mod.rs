@@ -155,6 +155,33 @@ pub trait Task: Send + Sync {
         e: &mut [Real],
         jac: &mut na::DMatrixViewMut<Real>,
     );
+    /// The task's own form of its part of the Levenberg-Marquardt normal equations, when it has
+    /// one that is cheaper than `J^T J` from its rows (the pose prior's). A solver on
+    /// Levenberg-Marquardt with every goal and task on one level then adds these blocks to the
+    /// goals' and leaves the task's rows out. Default none.
+    fn normal_equations(&self) -> Option<&dyn NormalEquations> {
+        None
+    }
+}
+
+/// A task's part of the Gauss-Newton normal equations, formed directly (see
+/// [`Task::normal_equations`]): the same model as its rows.
+pub trait NormalEquations {
+    /// The task's cost `0.5 |e|^2` at `q` (forward kinematics current).
+    fn objective(&self, model: &Model, ws: &Workspace, q: &[Real]) -> Real;
+    /// Adds `J^T J` to the lower triangle of `a` (`n x n`, column-major; the upper triangle is
+    /// not read) and `J^T e` to `b` (`n`), columns by `col_of`; returns the cost `0.5 |e|^2`.
+    #[allow(clippy::too_many_arguments)]
+    fn add_normal_equations(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        q: &[Real],
+        col_of: &[usize],
+        n: usize,
+        a: &mut [Real],
+        b: &mut [Real],
+    ) -> Real;
 }
 
 /// A task of a [`Problem`](crate::solver::Problem) beyond its goals: the built-in posture,

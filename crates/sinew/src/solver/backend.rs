@@ -1,0 +1,588 @@
+//! The model backend of the [engine](super::lm): goals and tasks on any [`Model`], the step
+//! within the problem's [`Limits`](super::Limits) (an exact active-set step on the box they
+//! give; priority levels one after another, each in the null space of the levels before, by
+//! the same rule), the secondary objectives in the null space of the goals (scaled to stay
+//! within the box), integration, re-anchoring of the base, best-pose keeping and the escapes
+//! from stalls. With Levenberg-Marquardt on one level, tasks that form their own part of the
+//! normal equations ([`Task::normal_equations`], the pose prior) add it to the goals' `J^T J`
+//! instead of stacking rows.
+
+use super::boxstep::{BoxStep, StepSpec};
+use super::differential::Secondary;
+use super::lm::Backend;
+use super::step::{StepRule, thin_svd};
+use super::{BestTracker, Problem};
+use crate::kinematics::{Workspace, forward_kinematics};
+use crate::math::{Iso3, Real};
+use crate::model::{JointKind, JointLimit, Model};
+use crate::task::{Task, goal_jacobian, goal_residual};
+use nalgebra as na;
+
+/// The backend's reusable buffers (sized on first use, no allocation after).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Scratch {
+    pub(crate) col_of: Vec<usize>,
+    pub(crate) cols: Vec<usize>,
+    pub(crate) jac: na::DMatrix<Real>,
+    pub(crate) e: Vec<Real>,
+    pub(crate) v: Vec<Real>,
+    pub(crate) q_trial: Vec<Real>,
+    pub(crate) grad: Vec<Real>,
+    pub(crate) a: Vec<Real>,
+    pub(crate) u: Vec<Real>,
+    pub(crate) vt: Vec<Real>,
+    pub(crate) sv: Vec<Real>,
+    pub(crate) tmp: Vec<Real>,
+    /// The step and its box.
+    pub(crate) step: BoxStep,
+    /// The normal equations (lower triangle, n x n) and their right-hand side, and one row's
+    /// nonzero columns.
+    pub(crate) na: Vec<Real>,
+    pub(crate) nb: Vec<Real>,
+    pub(crate) nz: Vec<(usize, Real)>,
+    /// The start pose (velocity limits count from it) and each coordinate's displacement.
+    pub(crate) q_start: Vec<Real>,
+    pub(crate) moved: Vec<Real>,
+    /// Restarts: the best pose over the attempts, the trial, a random draw.
+    pub(crate) restart_best: Vec<Real>,
+    pub(crate) restart_trial: Vec<Real>,
+    pub(crate) draw: Vec<Real>,
+    pub(crate) escaper: super::Escaper,
+    /// (first row, row count, priority) of each goal, then of each task with rows.
+    pub(crate) rows_of_level: Vec<(usize, usize, u8)>,
+    pub(crate) best: BestTracker,
+}
+
+/// Every task of a solve: the solver's own, the extra one, then the problem's.
+pub(crate) fn all_tasks<'t>(
+    tasks: &'t [Box<dyn Task>],
+    extra: Option<&'t dyn Task>,
+    problem: &'t Problem,
+) -> impl Iterator<Item = &'t dyn Task> {
+    let problem_tasks = problem.tasks().iter().map(|t| t.as_task());
+    tasks
+        .iter()
+        .map(|t| t.as_ref())
+        .chain(extra)
+        .chain(problem_tasks)
+}
+
+/// The model backend over one solve from `q`.
+pub(crate) struct ModelBackend<'a> {
+    pub(crate) model: &'a Model,
+    pub(crate) problem: &'a Problem,
+    pub(crate) ws: &'a mut Workspace,
+    pub(crate) q: &'a mut [Real],
+    pub(crate) tasks: &'a [Box<dyn Task>],
+    pub(crate) extra: Option<&'a dyn Task>,
+    pub(crate) secondary: &'a Secondary,
+    pub(crate) rule: StepRule,
+    pub(crate) max_step: Real,
+    pub(crate) escapes: usize,
+    pub(crate) s: &'a mut Scratch,
+    pub(crate) world_from_base: Iso3,
+    /// Rows, columns and the levels present.
+    pub(crate) m: usize,
+    pub(crate) n: usize,
+    pub(crate) levels: (u8, u8),
+    /// The normal-equation form: tasks with [`Task::normal_equations`] add their blocks.
+    pub(crate) normal: bool,
+    /// Position and orientation error of the current pose.
+    pub(crate) pe: Real,
+    pub(crate) oe: Real,
+    /// The last step was zero.
+    pub(crate) frozen: bool,
+}
+
+impl ModelBackend<'_> {
+    /// Forward kinematics of `q` (re-anchored), the stacked rows there, and their cost.
+    pub(crate) fn relinearize(&mut self) -> Real {
+        let (model, problem) = (self.model, self.problem);
+        forward_kinematics(model, self.q, self.ws);
+        problem.place_anchor(model, self.q, self.ws, &self.world_from_base);
+        self.stack_current()
+    }
+
+    /// The stacked rows of the current pose (kinematics current) and their cost.
+    pub(crate) fn stack_current(&mut self) -> Real {
+        let s = &mut *self.s;
+        stack(
+            self.model,
+            self.problem,
+            self.tasks,
+            self.extra,
+            self.normal,
+            self.ws,
+            self.q,
+            &s.col_of,
+            &mut s.jac,
+            &mut s.e,
+        );
+        cost_of(&s.e, &s.rows_of_level) + self.normal_objective(false)
+    }
+
+    /// The summed objective of the normal-equation tasks at the current (or trial) pose.
+    fn normal_objective(&self, trial: bool) -> Real {
+        if !self.normal {
+            return 0.0;
+        }
+        let q = if trial {
+            &self.s.q_trial[..]
+        } else {
+            &self.q[..]
+        };
+        all_tasks(self.tasks, self.extra, self.problem)
+            .filter_map(|t| t.normal_equations())
+            .map(|t| t.objective(self.model, self.ws, q))
+            .sum()
+    }
+
+    /// The Levenberg-Marquardt step on the normal equations: `J^T J` of the rows (from each
+    /// row's nonzero columns: a goal's rows touch only its chain) plus the tasks' blocks.
+    fn normal_step(&mut self, damping: Real) -> bool {
+        let (m, n) = (self.m, self.n);
+        let s = &mut *self.s;
+        s.na[..n * n].fill(0.0);
+        s.nb[..n].fill(0.0);
+        let j = s.jac.as_slice();
+        for r in 0..m {
+            s.nz.clear();
+            for c in 0..n {
+                let v = j[r + c * m];
+                if v != 0.0 {
+                    s.nz.push((c, v));
+                }
+            }
+            let er = s.e[r];
+            for (i, &(c2, v2)) in s.nz.iter().enumerate() {
+                s.nb[c2] += v2 * er;
+                let col = &mut s.na[c2 * n..(c2 + 1) * n];
+                for &(c1, v1) in &s.nz[i..] {
+                    col[c1] += v1 * v2;
+                }
+            }
+        }
+        for t in
+            all_tasks(self.tasks, self.extra, self.problem).filter_map(|t| t.normal_equations())
+        {
+            t.add_normal_equations(
+                self.model, self.ws, self.q, &s.col_of, n, &mut s.na, &mut s.nb,
+            );
+        }
+        s.step
+            .compute_normal(&s.na, &s.nb, n, damping, self.max_step)
+    }
+}
+
+impl Backend for ModelBackend<'_> {
+    fn step(&mut self, damping: Real) -> bool {
+        let (model, problem, n) = (self.model, self.problem, self.n);
+        let s = &mut *self.s;
+        if problem.limits.velocity().is_some() {
+            model.difference(&s.q_start, self.q, &mut s.moved);
+        }
+        for c in 0..n {
+            let v = s.cols[c];
+            let (lo, hi) = problem.limits.step_bounds(model, self.q, v, s.moved[v]);
+            s.step.lo[c] = lo;
+            s.step.hi[c] = hi;
+        }
+        let ok = if self.normal {
+            self.normal_step(damping)
+        } else {
+            let damping = if self.levels.0 == self.levels.1 {
+                damping
+            } else {
+                // Each level's DLS or LM step needs some damping near its singularities.
+                match self.rule {
+                    StepRule::Dls { .. }
+                    | StepRule::DlsAdaptive { .. }
+                    | StepRule::LevenbergMarquardt { .. } => damping.max(1e-6),
+                    _ => damping,
+                }
+            };
+            s.step.compute(&StepSpec {
+                rule: self.rule,
+                jac: s.jac.as_slice(),
+                e: &s.e,
+                m: self.m,
+                n,
+                damping,
+                rows_of_level: &s.rows_of_level,
+                levels: self.levels,
+                max_step: self.max_step,
+            });
+            if !self.secondary.is_empty() {
+                null_space_secondary(model, self.q, self.secondary, s, self.m, n);
+            }
+            true
+        };
+        // No step at all while the goals are not met: the gradient vanishes (a straight chain
+        // pulled along itself, joints pinned at their stops). Waiting for the stall window
+        // would only repeat the same pose.
+        let s = &*self.s;
+        self.frozen = ok
+            && s.step.dq[..n].iter().all(|x| x.abs() <= 1e-14)
+            && !problem.converged(self.pe, self.oe);
+        ok
+    }
+
+    fn trial(&mut self, scale: Real) -> Real {
+        let (model, problem) = (self.model, self.problem);
+        let s = &mut *self.s;
+        apply_step(
+            model,
+            problem,
+            self.q,
+            &mut s.q_trial,
+            &mut s.v,
+            &s.step.dq,
+            &s.cols,
+            scale,
+        );
+        if problem.limits.velocity().is_some() {
+            keep_velocity(
+                model,
+                problem,
+                &s.q_start,
+                &mut s.q_trial,
+                &s.cols,
+                &mut s.tmp,
+            );
+        }
+        forward_kinematics(model, &s.q_trial, self.ws);
+        problem.place_anchor(model, &mut s.q_trial, self.ws, &self.world_from_base);
+        stack(
+            model,
+            problem,
+            self.tasks,
+            self.extra,
+            self.normal,
+            self.ws,
+            &s.q_trial,
+            &s.col_of,
+            &mut s.jac,
+            &mut s.e,
+        );
+        cost_of(&s.e, &s.rows_of_level) + self.normal_objective(true)
+    }
+
+    fn accept(&mut self, cost: Real) {
+        // The trial's kinematics and rows are current already.
+        self.q.copy_from_slice(&self.s.q_trial);
+        let errs = self.problem.errors(self.model, self.ws);
+        self.pe = errs.0;
+        self.oe = errs.1;
+        self.s.best.offer(self.q, cost);
+    }
+
+    fn reject(&mut self) {
+        self.relinearize();
+    }
+
+    fn converged(&self) -> bool {
+        self.problem.converged(self.pe, self.oe)
+    }
+
+    fn stalled(&mut self, judged: bool, _iterations: usize) -> bool {
+        let (model, problem) = (self.model, self.problem);
+        let opts = &problem.options;
+        let s = &mut *self.s;
+        self.frozen
+            || (judged && s.best.stalled(opts.stall_window, opts.stall_ratio))
+            || (judged && s.escaper.pinned_and_slow(model, problem, self.q, &s.best))
+    }
+
+    fn escape(&mut self) -> Option<Real> {
+        let (model, problem) = (self.model, self.problem);
+        let s = &mut *self.s;
+        if s.escaper.count >= self.escapes || problem.any_unreachable(model, self.ws) {
+            return None;
+        }
+        // From the best pose, bend the chains of the goals not met a little and move the joints
+        // pinned at a stop back into their range, then go on.
+        s.escaper.escape(model, problem, self.ws, self.q, &s.best);
+        if problem.limits.velocity().is_some() {
+            keep_velocity(model, problem, &s.q_start, self.q, &s.cols, &mut s.tmp);
+            forward_kinematics(model, self.q, self.ws);
+        }
+        problem.place_anchor(model, self.q, self.ws, &self.world_from_base);
+        let cost = self.stack_current();
+        let s = &mut *self.s;
+        s.best.offer(self.q, cost);
+        s.best.clear_history();
+        let errs = problem.errors(model, self.ws);
+        self.pe = errs.0;
+        self.oe = errs.1;
+        self.frozen = false;
+        Some(cost)
+    }
+}
+
+/// Stacked weighted residual `e` and Jacobian `jac` of the goals, then of the tasks with rows
+/// (in the normal-equation form, the tasks that add their own blocks have none).
+#[allow(clippy::too_many_arguments)]
+fn stack(
+    model: &Model,
+    problem: &Problem,
+    tasks: &[Box<dyn Task>],
+    extra: Option<&dyn Task>,
+    normal: bool,
+    ws: &Workspace,
+    q: &[Real],
+    col_of: &[usize],
+    jac: &mut na::DMatrix<Real>,
+    e: &mut [Real],
+) {
+    let mut row = 0;
+    jac.fill(0.0);
+    for (g, c) in problem.goals().iter().zip(problem.chains()) {
+        goal_residual(model, ws, g, &mut e[row..]);
+        goal_jacobian(model, ws, q, g, c, col_of, jac, row);
+        row += g.rows();
+    }
+    for t in all_tasks(tasks, extra, problem) {
+        if normal && t.normal_equations().is_some() {
+            continue;
+        }
+        let r = t.rows();
+        let mut view = jac.rows_mut(row, r);
+        t.evaluate(model, ws, q, col_of, &mut e[row..row + r], &mut view);
+        row += r;
+    }
+}
+
+/// Half the squared residual; with priority levels, each level's part is weighted 1e4 times
+/// more than the level after it, so the best pose kept is the one that serves the first levels.
+pub(crate) fn cost_of(e: &[Real], rows: &[(usize, usize, u8)]) -> Real {
+    let max_level = rows.iter().map(|r| r.2).max().unwrap_or(0);
+    let mut total = 0.0;
+    for &(r0, n, level) in rows {
+        let c: Real = e[r0..r0 + n].iter().map(|x| x * x).sum();
+        total += c * 1e4f64.powi((max_level - level) as i32);
+    }
+    0.5 * total
+}
+
+#[allow(clippy::too_many_arguments)]
+fn apply_step(
+    model: &Model,
+    problem: &Problem,
+    q: &[Real],
+    q_out: &mut [Real],
+    v: &mut [Real],
+    dq: &[Real],
+    cols: &[usize],
+    scale: Real,
+) {
+    for x in v.iter_mut() {
+        *x = 0.0;
+    }
+    for (c, &vi) in cols.iter().enumerate() {
+        v[vi] = dq[c] * scale;
+    }
+    model.integrate(q, v, q_out);
+    // One-DOF ranges are kept by the step itself (this only removes rounding); a ball joint's
+    // swing-twist cone is not a box, and is kept by projecting back onto it.
+    if problem.limits.configuration {
+        model.clamp_to_limits_dofs(q_out, cols);
+    }
+}
+
+/// Makes the velocity limits exact after a step: each multi-DOF joint's rotation (and a free
+/// joint's translation) whose displacement from the start leaves the box `|d_i| <= v_i dt` is
+/// brought back to the box's nearest point (the step's linearised bound is exact for one-DOF
+/// joints; this corrects the second-order error of a ball joint's). `tmp` is scratch.
+pub(crate) fn keep_velocity(
+    model: &Model,
+    problem: &Problem,
+    q_start: &[Real],
+    q: &mut [Real],
+    cols: &[usize],
+    tmp: &mut Vec<Real>,
+) {
+    let Some(vel) = problem.limits.velocity() else {
+        return;
+    };
+    tmp.clear();
+    tmp.resize(model.nv(), 0.0);
+    model.difference(q_start, q, tmp);
+    let mut last = usize::MAX;
+    for &v in cols {
+        let ji = model.joint_of_dof(v);
+        if ji == last {
+            continue;
+        }
+        last = ji;
+        let j = &model.joints()[ji];
+        let (k, nv) = (j.v_index, j.kind.nv());
+        let mut outside = false;
+        for i in k..k + nv {
+            let b = vel.max[i] * vel.dt;
+            if tmp[i].abs() > b {
+                tmp[i] = tmp[i].clamp(-b, b);
+                outside = true;
+            }
+        }
+        if !outside {
+            continue;
+        }
+        // q_joint = q_start_joint ⊕ d (the joint's own coordinates only).
+        let qi = j.q_index;
+        let mut d = [0.0 as Real; 6];
+        d[..nv].copy_from_slice(&tmp[k..k + nv]);
+        match j.kind {
+            JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
+                q[qi] = q_start[qi] + d[0];
+            }
+            JointKind::Spherical => {
+                let r = crate::config::quat_at(q_start, qi)
+                    * crate::math::exp_so3(&crate::math::Vec3::new(d[0], d[1], d[2]));
+                crate::config::set_quat(q, qi, &r);
+            }
+            JointKind::Free => {
+                for a in 0..3 {
+                    q[qi + a] = q_start[qi + a] + d[a];
+                }
+                let r = crate::config::quat_at(q_start, qi + 3)
+                    * crate::math::exp_so3(&crate::math::Vec3::new(d[3], d[4], d[5]));
+                crate::config::set_quat(q, qi + 3, &r);
+            }
+            JointKind::Fixed => {}
+        }
+    }
+    if problem.limits.configuration {
+        model.clamp_to_limits_dofs(q, cols);
+    }
+}
+/// dq += beta (I - J^+ J) (-grad h), J the stacked Jacobian (fixed columns zeroed), beta in
+/// [0, 1] the largest that keeps the step within its box.
+fn null_space_secondary(
+    model: &Model,
+    q: &[Real],
+    sec: &Secondary,
+    s: &mut Scratch,
+    m: usize,
+    n: usize,
+) {
+    // Gradient of the secondary cost on the active columns.
+    for g in s.grad.iter_mut() {
+        *g = 0.0;
+    }
+    if let Some((rest, gain)) = &sec.rest {
+        s.tmp.clear();
+        s.tmp.resize(model.nv(), 0.0);
+        model.difference(rest, q, &mut s.tmp);
+        for (c, &v) in s.cols.iter().enumerate() {
+            s.grad[c] += gain * s.tmp[v];
+        }
+    }
+    if sec.limit_avoidance != 0.0 {
+        for (c, &v) in s.cols.iter().enumerate() {
+            if let Some((lo, hi, x)) = model.range_of_dof(q, v) {
+                let range = (hi - lo).max(1e-9);
+                let mid = 0.5 * (lo + hi);
+                s.grad[c] += sec.limit_avoidance * 2.0 * (x - mid) / (range * range);
+            }
+        }
+    }
+    if let Some(ug) = &sec.user_gradient {
+        for (c, &v) in s.cols.iter().enumerate() {
+            s.grad[c] += ug[v];
+        }
+    }
+    // Project: z = -grad; z -= V V^T z over the significant singular directions of J.
+    let r = thin_svd(
+        &s.step.jw(),
+        m,
+        n,
+        &mut s.u,
+        &mut s.vt,
+        &mut s.sv,
+        &mut s.tmp,
+    );
+    let smax = s.sv[..r].iter().cloned().fold(0.0, Real::max);
+    for c in 0..n {
+        s.a[c] = if s.step.locked[c] { 0.0 } else { -s.grad[c] };
+    }
+    for i in 0..r {
+        if s.sv[i] <= 1e-9 * smax.max(1e-300) {
+            continue;
+        }
+        let mut d = 0.0;
+        for k in 0..n {
+            d += s.vt[k + i * n] * s.a[k];
+        }
+        for k in 0..n {
+            s.a[k] -= d * s.vt[k + i * n];
+        }
+    }
+    // The largest beta <= 1 with lo <= dq + beta z <= hi (dq is inside, so beta >= 0).
+    let mut beta: Real = 1.0;
+    for c in 0..n {
+        let (z, d) = (s.a[c], s.step.dq[c]);
+        if z > 0.0 {
+            beta = beta.min(((s.step.hi[c] - d) / z).max(0.0));
+        } else if z < 0.0 {
+            beta = beta.min(((s.step.lo[c] - d) / z).max(0.0));
+        }
+    }
+    for c in 0..n {
+        s.step.dq[c] += beta * s.a[c];
+    }
+}
+
+impl Model {
+    /// Clamps only the joints owning the given tangent indices to their limits.
+    pub(crate) fn clamp_to_limits_dofs(&self, q: &mut [Real], dofs: &[usize]) {
+        let mut last = usize::MAX;
+        for &v in dofs {
+            let j = self.joint_of_dof(v);
+            if j != last {
+                self.clamp_joint(&self.joints()[j], q);
+                last = j;
+            }
+        }
+    }
+    /// The joint owning tangent index `v`.
+    pub(crate) fn joint_of_dof(&self, v: usize) -> usize {
+        // Joints are in v order: binary search on v_index.
+        let js = self.joints();
+        let mut lo = 0;
+        let mut hi = js.len();
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if js[mid].v_index <= v {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        // Skip fixed joints sharing the same v_index.
+        while lo + 1 < js.len() && js[lo + 1].v_index <= v {
+            lo += 1;
+        }
+        while js[lo].kind.nv() == 0 || v >= js[lo].v_index + js[lo].kind.nv() {
+            lo -= 1;
+        }
+        lo
+    }
+    /// Step bounds that keep the one-DOF joint of tangent index `v` within its range.
+    pub(crate) fn step_bounds(&self, q: &[Real], v: usize) -> (Real, Real) {
+        match self.range_of_dof(q, v) {
+            Some((lo, hi, x)) => (lo - x, hi - x),
+            None => (Real::NEG_INFINITY, Real::INFINITY),
+        }
+    }
+    /// (lower, upper, value) of a limited one-DOF joint's coordinate.
+    pub(crate) fn range_of_dof(&self, q: &[Real], v: usize) -> Option<(Real, Real, Real)> {
+        let j = &self.joints()[self.joint_of_dof(v)];
+        match (&j.kind, &j.limit) {
+            (
+                JointKind::Revolute { .. } | JointKind::Prismatic { .. },
+                JointLimit::Range { lower, upper },
+            ) => Some((*lower, *upper, q[j.q_index])),
+            _ => None,
+        }
+    }
+}

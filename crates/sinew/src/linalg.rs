@@ -61,6 +61,7 @@ pub fn cholesky_solve(a: &mut [Real], n: usize, b: &mut [Real]) -> bool {
 /// in place for a symmetric positive definite `A` given by its lower triangle (`a[i][j]`,
 /// `j <= i`; the rest is not read), which is overwritten by its Cholesky factor. Returns `false`
 /// (leaving `b` unspecified) when `A` is not positive definite to working precision.
+#[inline(always)]
 pub fn cholesky_solve_fixed<const N: usize>(a: &mut [[Real; N]; N], b: &mut [Real; N]) -> bool {
     for j in 0..N {
         let mut d = a[j][j];

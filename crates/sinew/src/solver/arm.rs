@@ -10,6 +10,8 @@
 //! moving target is tracked continuously); when it stalls, it restarts from random
 //! configurations within the limits until the time budget runs out, as TRAC-IK does.
 
+use super::boxstep::active_set;
+use super::lm::{self, Accept, Backend, Damping, Settings};
 use super::{Problem, SolveError, SolveReport, Solver, Status, Target};
 use crate::kinematics::serial::{MAX_SERIAL_DOF, SerialChain, SerialChainError, SerialState};
 use crate::kinematics::{Workspace, forward_kinematics};
@@ -24,8 +26,8 @@ pub const MAX_ARM_DOF: usize = MAX_SERIAL_DOF;
 /// Iterations between two readings of the clock.
 const CLOCK_EVERY: usize = 4;
 
-/// Re-solves of one step with the joints that would cross a limit held at it.
-const ACTIVE_SET_PASSES: usize = 2;
+/// Failed steps and rejections in a row that end an attempt.
+const MAX_REJECTIONS: usize = 7;
 
 /// Options of the arm solver, with defaults.
 #[derive(Clone, Debug, PartialEq)]
@@ -120,6 +122,7 @@ pub struct ArmIk {
 
 /// The residual of a state against the target, and the inverse left Jacobian of its rotation
 /// error.
+#[derive(Clone, Copy, Debug, Default)]
 struct Res {
     ep: Vec3,
     eo: Vec3,
@@ -201,33 +204,38 @@ impl ArmIk {
     /// The task Jacobian's columns (position rows, then the orientation rows through the
     /// inverse left Jacobian and the weight) and the residual vector of the state.
     #[inline]
-    fn linearize(&self, st: &SerialState, res: &Res, wo: Real, jac: &mut [[Real; 6]]) -> [Real; 6] {
-        for (k, col) in jac.iter_mut().enumerate().take(self.dof()) {
-            let (lin, ang) = self.chain.column(st, k);
+    fn linearize(
+        chain: &SerialChain,
+        st: &SerialState,
+        res: &Res,
+        wo: Real,
+        jac: &mut [[Real; 6]],
+    ) -> [Real; 6] {
+        for (k, col) in jac.iter_mut().enumerate().take(chain.dof()) {
+            let (lin, ang) = chain.column(st, k);
             let ang = res.jl * ang * wo;
             *col = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z];
         }
         [res.ep.x, res.ep.y, res.ep.z, res.eo.x, res.eo.y, res.eo.z]
     }
 
-    /// The damped Gauss-Newton step `dq = -(J^T J + damp I)^-1 J^T e` into `dq[..n]`, with the
-    /// joints of the bit mask `frozen` held at the increments already in `dq` (their columns
+    /// The damped Gauss-Newton step `dq = -(J^T J + damp I)^-1 J^T e` over the free joints into
+    /// their entries of `out`, the `locked` joints held at their increments `dq` (their columns
     /// left out, their motion's first-order effect taken into `e`); false when the system is not
     /// positive definite to working precision. With six joints or more it is solved in its dual
     /// form `dq = -J^T (J J^T + damp I)^-1 e` (the same step): a fixed 6 x 6 Cholesky solve.
     #[inline]
-    fn step(
-        &self,
+    fn free_step(
+        n: usize,
         jac: &[[Real; 6]],
         e: &[Real; 6],
         damp: Real,
-        frozen: u32,
-        dq: &mut [Real],
+        locked: &[bool],
+        dq: &[Real],
+        out: &mut [Real],
     ) -> bool {
-        let n = self.dof();
-        let free = |k: usize| frozen & (1 << k) == 0;
         let mut e = *e;
-        for k in (0..n).filter(|&k| !free(k)) {
+        for k in (0..n).filter(|&k| locked[k]) {
             for r in 0..6 {
                 e[r] += jac[k][r] * dq[k];
             }
@@ -235,7 +243,7 @@ impl ArmIk {
         if n >= 6 {
             // J J^T + damp I over the free columns (whole rows: they vectorise).
             let mut a = [[0.0; 6]; 6];
-            for k in (0..n).filter(|&k| free(k)) {
+            for k in (0..n).filter(|&k| !locked[k]) {
                 let j = &jac[k];
                 for r in 0..6 {
                     for c in 0..6 {
@@ -249,9 +257,9 @@ impl ArmIk {
             if !cholesky_solve_fixed(&mut a, &mut e) {
                 return false;
             }
-            for k in (0..n).filter(|&k| free(k)) {
+            for k in (0..n).filter(|&k| !locked[k]) {
                 let j = &jac[k];
-                dq[k] = -(j[0] * e[0]
+                out[k] = -(j[0] * e[0]
                     + j[1] * e[1]
                     + j[2] * e[2]
                     + j[3] * e[3]
@@ -265,7 +273,7 @@ impl ArmIk {
             let mut b = [0.0; 5];
             for c in 0..n {
                 for r in c..n {
-                    let v = if free(r) && free(c) {
+                    let v = if !locked[r] && !locked[c] {
                         dot(&jac[r], &jac[c])
                     } else {
                         0.0
@@ -274,13 +282,13 @@ impl ArmIk {
                     a[c + r * n] = v;
                 }
                 a[c + c * n] += damp;
-                b[c] = if free(c) { -dot(&jac[c], &e) } else { 0.0 };
+                b[c] = if locked[c] { 0.0 } else { -dot(&jac[c], &e) };
             }
             if !cholesky_solve(&mut a[..n * n], n, &mut b[..n]) {
                 return false;
             }
-            for k in (0..n).filter(|&k| free(k)) {
-                dq[k] = b[k];
+            for k in (0..n).filter(|&k| !locked[k]) {
+                out[k] = b[k];
             }
             true
         }
@@ -295,36 +303,60 @@ impl ArmIk {
         // Restarts are drawn afresh for each solve: the answer depends on its inputs only.
         self.rng = Rng::new(self.options.seed);
         let o = &self.options;
-        let (tol_p, tol_o, wo) = (
-            o.position_tolerance,
-            o.orientation_tolerance,
-            o.orientation_weight,
-        );
-        let t_p = base_from_target.translation.vector;
-        let t_r = *base_from_target.rotation.to_rotation_matrix().matrix();
-        // The current state and the trial's, swapped by index when a step is taken.
-        let mut states = [SerialState::default(), SerialState::default()];
-        let mut cur = 0;
+        let settings = Settings {
+            damping: match o.damping {
+                ArmDamping::Sugihara { lambda_bar, scale } => {
+                    Damping::Sugihara { lambda_bar, scale }
+                }
+                ArmDamping::Marquardt => Damping::Marquardt { lambda0: 1e-3 },
+            },
+            accept: match o.damping {
+                ArmDamping::Sugihara { .. } => Accept::Always,
+                ArmDamping::Marquardt => Accept::Lower,
+            },
+            max_iterations: o.iterations_per_attempt,
+            deadline: Some(start + o.time_budget),
+            clock_every: CLOCK_EVERY,
+            task_tolerance: Real::INFINITY,
+            max_rejections: MAX_REJECTIONS,
+        };
+        let mut b = ArmBackend {
+            chain: &self.chain,
+            n,
+            t_p: base_from_target.translation.vector,
+            t_r: *base_from_target.rotation.to_rotation_matrix().matrix(),
+            wo: o.orientation_weight,
+            tol: (o.position_tolerance, o.orientation_tolerance),
+            window: o.progress_window,
+            q: &mut self.q,
+            trial: &mut self.trial,
+            best: &mut self.best,
+            states: [SerialState::default(), SerialState::default()],
+            cur: 0,
+            res: Res::default(),
+            res_trial: Res::default(),
+            jac: [[0.0; 6]; MAX_ARM_DOF],
+            dq: [0.0; MAX_ARM_DOF],
+            best_cost: Real::INFINITY,
+            best_errs: (Real::INFINITY, Real::INFINITY),
+            window_cost: 0.0,
+        };
         for k in 0..n {
-            let (lo, hi) = self.chain.limits(k);
+            let (lo, hi) = b.chain.limits(k);
             let s = if seed[k].is_finite() { seed[k] } else { 0.0 };
-            self.q[k] = s.clamp(lo, hi);
+            b.q[k] = s.clamp(lo, hi);
         }
         // The answer when no state is better than none (a NaN target): the seed, within limits.
-        self.best[..n].copy_from_slice(&self.q[..n]);
-        let mut best_cost = Real::INFINITY;
-        let mut best_errs = (Real::INFINITY, Real::INFINITY);
+        b.best[..n].copy_from_slice(&b.q[..n]);
         let (mut iterations, mut attempts) = (0, 0);
         let mut status = Status::MaxIterations;
-        let mut dq = [0.0; MAX_ARM_DOF];
-        let mut jac = [[0.0; 6]; MAX_ARM_DOF];
-        'attempts: while attempts < o.max_attempts {
+        while attempts < o.max_attempts {
             attempts += 1;
             if attempts > 1 {
                 for k in 0..n {
-                    let (lower, upper) = self.chain.limits(k);
+                    let (lower, upper) = b.chain.limits(k);
                     // Revolute joints repeat every turn: draw within one turn of the range.
-                    let (lo, hi) = if self.chain.is_prismatic(k) {
+                    let (lo, hi) = if b.chain.is_prismatic(k) {
                         (lower.max(-1e3), upper.min(1e3))
                     } else {
                         (
@@ -332,131 +364,178 @@ impl ArmIk {
                             upper.min(std::f64::consts::PI),
                         )
                     };
-                    self.q[k] = if lo < hi {
+                    b.q[k] = if lo < hi {
                         self.rng.range(lo, hi)
                     } else {
                         lower.max(-1e3).min(upper)
                     };
                 }
             }
-            self.chain.forward(&self.q[..n], &mut states[cur]);
-            let mut res = Self::residual(&states[cur], &t_p, &t_r, wo);
-            let mut lambda = 1e-3;
-            let mut rejections = 0;
-            let mut window = res.cost;
-            for it in 0..o.iterations_per_attempt {
-                if res.cost < best_cost {
-                    best_cost = res.cost;
-                    best_errs = (res.pn, res.on);
-                    self.best[..n].copy_from_slice(&self.q[..n]);
-                }
-                if res.pn <= tol_p && res.on <= tol_o {
-                    // Converged: this pose is the answer even if an earlier attempt had a lower
-                    // combined cost outside tolerance.
-                    best_errs = (res.pn, res.on);
-                    self.best[..n].copy_from_slice(&self.q[..n]);
+            let cost = b.begin();
+            let r = lm::run(&mut b, &settings, cost);
+            iterations += r.iterations;
+            match r.status {
+                Some(Status::Converged) => {
+                    // This pose is the answer even if an earlier attempt had a lower combined
+                    // cost outside tolerance.
+                    b.best_errs = (b.res.pn, b.res.on);
+                    b.best[..n].copy_from_slice(&b.q[..n]);
                     status = Status::Converged;
-                    break 'attempts;
+                    break;
                 }
-                // The clock is read every few iterations (an iteration takes about a microsecond).
-                if iterations % CLOCK_EVERY == 0 && start.elapsed() >= o.time_budget {
+                Some(Status::TimedOut) => {
                     status = Status::TimedOut;
-                    break 'attempts;
+                    break;
                 }
-                // An attempt that has not halved its cost in the last few iterations is stuck.
-                if it > 0 && it % o.progress_window == 0 {
-                    if res.cost > 0.5 * window && res.pn > 1e3 * tol_p {
-                        break;
-                    }
-                    window = res.cost;
-                }
-                iterations += 1;
-                let damp = match o.damping {
-                    ArmDamping::Sugihara { lambda_bar, scale } => {
-                        scale * 0.5 * res.cost + lambda_bar
-                    }
-                    ArmDamping::Marquardt => lambda,
-                };
-                // A joint whose step would cross a limit stops at the limit, and the others are
-                // solved again without it (at most twice).
-                let e = self.linearize(&states[cur], &res, wo, &mut jac);
-                let mut frozen = 0u32;
-                let mut solved = true;
-                for pass in 0..=ACTIVE_SET_PASSES {
-                    if !self.step(&jac, &e, damp, frozen, &mut dq) {
-                        solved = false;
-                        break;
-                    }
-                    let mut newly = 0u32;
-                    for k in 0..n {
-                        let (lo, hi) = self.chain.limits(k);
-                        let t = self.q[k] + dq[k];
-                        if frozen & (1 << k) == 0 && (t < lo || t > hi) {
-                            dq[k] = t.clamp(lo, hi) - self.q[k];
-                            newly |= 1 << k;
-                        }
-                    }
-                    if newly == 0 || pass == ACTIVE_SET_PASSES {
-                        break;
-                    }
-                    frozen |= newly;
-                }
-                if !solved {
-                    lambda *= 10.0;
-                    rejections += 1;
-                    if rejections > 6 {
-                        break;
-                    }
-                    continue;
-                }
-                for k in 0..n {
-                    let (lo, hi) = self.chain.limits(k);
-                    self.trial[k] = (self.q[k] + dq[k]).clamp(lo, hi);
-                }
-                let next = 1 - cur;
-                self.chain.forward(&self.trial[..n], &mut states[next]);
-                let r2 = Self::residual(&states[next], &t_p, &t_r, wo);
-                let accept = match o.damping {
-                    ArmDamping::Sugihara { .. } => true,
-                    ArmDamping::Marquardt => r2.cost < res.cost,
-                };
-                if accept {
-                    self.q[..n].copy_from_slice(&self.trial[..n]);
-                    res = r2;
-                    cur = next;
-                    lambda = (lambda * 0.1).max(1e-9);
-                    rejections = 0;
-                } else {
-                    lambda *= 10.0;
-                    rejections += 1;
-                    if rejections > 6 {
-                        break;
-                    }
-                }
-            }
-            if res.pn <= tol_p && res.on <= tol_o || res.cost < best_cost {
-                best_cost = res.cost;
-                best_errs = (res.pn, res.on);
-                self.best[..n].copy_from_slice(&self.q[..n]);
-            }
-            if best_errs.0 <= tol_p && best_errs.1 <= tol_o {
-                status = Status::Converged;
-                break;
+                _ => {}
             }
             if start.elapsed() >= o.time_budget {
                 status = Status::TimedOut;
                 break;
             }
         }
-        out[..n].copy_from_slice(&self.best[..n]);
+        out[..n].copy_from_slice(&b.best[..n]);
         ArmReport {
             status,
             iterations,
             attempts,
-            position_error: best_errs.0,
-            orientation_error: best_errs.1,
+            position_error: b.best_errs.0,
+            orientation_error: b.best_errs.1,
             time: start.elapsed(),
         }
+    }
+}
+
+/// The serial-chain backend of the [engine](super::lm): one attempt of [`ArmIk::solve`] from the
+/// configuration in `q`, the best configuration over the attempts kept in `best`.
+struct ArmBackend<'a> {
+    chain: &'a SerialChain,
+    n: usize,
+    t_p: Vec3,
+    t_r: Mat3,
+    wo: Real,
+    tol: (Real, Real),
+    window: usize,
+    q: &'a mut [Real; MAX_ARM_DOF],
+    trial: &'a mut [Real; MAX_ARM_DOF],
+    best: &'a mut [Real; MAX_ARM_DOF],
+    /// The current state and the trial's, swapped by index when a step is taken.
+    states: [SerialState; 2],
+    cur: usize,
+    res: Res,
+    res_trial: Res,
+    jac: [[Real; 6]; MAX_ARM_DOF],
+    dq: [Real; MAX_ARM_DOF],
+    best_cost: Real,
+    best_errs: (Real, Real),
+    /// The cost at the start of the progress window.
+    window_cost: Real,
+}
+
+impl ArmBackend<'_> {
+    /// Starts an attempt from `q`; its cost `0.5 |e|^2`.
+    fn begin(&mut self) -> Real {
+        self.chain
+            .forward(&self.q[..self.n], &mut self.states[self.cur]);
+        self.res = ArmIk::residual(&self.states[self.cur], &self.t_p, &self.t_r, self.wo);
+        self.window_cost = self.res.cost;
+        self.keep_best();
+        0.5 * self.res.cost
+    }
+    fn keep_best(&mut self) {
+        if self.res.cost < self.best_cost {
+            self.best_cost = self.res.cost;
+            self.best_errs = (self.res.pn, self.res.on);
+            self.best[..self.n].copy_from_slice(&self.q[..self.n]);
+        }
+    }
+}
+
+impl Backend for ArmBackend<'_> {
+    #[inline]
+    fn step(&mut self, damp: Real) -> bool {
+        let n = self.n;
+        let e = ArmIk::linearize(
+            self.chain,
+            &self.states[self.cur],
+            &self.res,
+            self.wo,
+            &mut self.jac,
+        );
+        // The box of the joint limits around q.
+        let (mut lo, mut hi) = ([0.0; MAX_ARM_DOF], [0.0; MAX_ARM_DOF]);
+        for k in 0..n {
+            let (l, h) = self.chain.limits(k);
+            lo[k] = (l - self.q[k]).min(0.0);
+            hi[k] = (h - self.q[k]).max(0.0);
+        }
+        let mut locked = [false; MAX_ARM_DOF];
+        let (mut trial, mut grad) = ([0.0; MAX_ARM_DOF], [0.0; MAX_ARM_DOF]);
+        let jac = &self.jac;
+        active_set(
+            n,
+            &lo,
+            &hi,
+            &mut self.dq,
+            &mut locked,
+            &mut trial,
+            &mut grad,
+            Real::INFINITY,
+            true,
+            |locked, dq, out| ArmIk::free_step(n, jac, &e, damp, locked, dq, out),
+            |dq, locked, grad| {
+                // g = J^T (J dq + e) + damp dq on the fixed joints.
+                let mut r = e;
+                for k in 0..n {
+                    for i in 0..6 {
+                        r[i] += jac[k][i] * dq[k];
+                    }
+                }
+                for k in (0..n).filter(|&k| locked[k]) {
+                    grad[k] = damp * dq[k] + (0..6).map(|i| jac[k][i] * r[i]).sum::<Real>();
+                }
+            },
+        )
+    }
+
+    #[inline]
+    fn trial(&mut self, scale: Real) -> Real {
+        let n = self.n;
+        for k in 0..n {
+            let (lo, hi) = self.chain.limits(k);
+            self.trial[k] = (self.q[k] + scale * self.dq[k]).clamp(lo, hi);
+        }
+        let next = 1 - self.cur;
+        self.chain.forward(&self.trial[..n], &mut self.states[next]);
+        self.res_trial = ArmIk::residual(&self.states[next], &self.t_p, &self.t_r, self.wo);
+        0.5 * self.res_trial.cost
+    }
+
+    #[inline]
+    fn accept(&mut self, _cost: Real) {
+        self.q[..self.n].copy_from_slice(&self.trial[..self.n]);
+        std::mem::swap(&mut self.res, &mut self.res_trial);
+        self.cur = 1 - self.cur;
+        self.keep_best();
+    }
+
+    fn reject(&mut self) {}
+
+    #[inline]
+    fn converged(&self) -> bool {
+        self.res.pn <= self.tol.0 && self.res.on <= self.tol.1
+    }
+
+    /// An attempt that has not halved its cost in the last few iterations is stuck (and
+    /// restarts).
+    #[inline]
+    fn stalled(&mut self, _judged: bool, iterations: usize) -> bool {
+        if self.window == 0 || iterations % self.window != 0 {
+            return false;
+        }
+        let stuck = self.res.cost > 0.5 * self.window_cost && self.res.pn > 1e3 * self.tol.0;
+        self.window_cost = self.res.cost;
+        stuck
     }
 }
 

@@ -292,3 +292,73 @@ fn solving_allocates_nothing() {
     assert_eq!(after - before, 0, "allocations in ArmSolver::solve");
     assert!(converged >= targets.len() - 1, "{converged}");
 }
+
+/// The serial-chain backend of the engine on the Panda's URDF, both damping rules, checked by the
+/// model's own forward kinematics: targets at random configurations, half of them with a joint
+/// at a stop (where the box step has to hold it), seeds at the opposite stops. Every answer is
+/// within the limits; a converged one meets the pose by the model's FK.
+#[test]
+fn the_arm_backend_is_checked_by_the_model_fk_with_limits_binding() {
+    use sinew::io::urdf::{UrdfOptions, load_urdf};
+    use sinew::solver::arm::{ArmDamping, ArmOptions};
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/urdf/franka_panda.urdf");
+    let m = load_urdf(&path, &UrdfOptions::default()).unwrap().model;
+    let chain = Chain::by_name(&m, "panda_link0", "panda_link8").unwrap();
+    let tip = m.frame("panda_link8").unwrap();
+    let mut ws = Workspace::new(&m);
+    let mut rng = Rng::new(11);
+    for damping in [ArmDamping::Marquardt, ArmOptions::default().damping] {
+        let mut ik = ArmIk::new(&m, &chain).unwrap();
+        ik.options.damping = damping;
+        ik.options.time_budget = std::time::Duration::from_millis(200);
+        let n = ik.dof();
+        let (mut ok, total) = (0, 200);
+        for i in 0..total {
+            let mut q = m.random_with(&mut rng);
+            let mut x = vec![0.0; n];
+            ik.chain().gather(&q, &mut x);
+            if i % 2 == 0 {
+                // One joint at a stop.
+                let k = i / 2 % n;
+                let (lo, hi) = ik.limits(k);
+                x[k] = if i % 4 == 0 { lo } else { hi };
+                ik.chain().scatter(&x, &mut q);
+            }
+            forward_kinematics(&m, &q, &mut ws);
+            let target = ws.frame_pose(&m, tip);
+            // Seeds at the other end of every range.
+            let seed: Vec<Real> = (0..n)
+                .map(|k| {
+                    let (lo, hi) = ik.limits(k);
+                    if x[k] > 0.5 * (lo + hi) { lo } else { hi }
+                })
+                .collect();
+            let mut out = vec![0.0; n];
+            let r = ik.solve(&target, &seed, &mut out);
+            let mut qs = m.neutral();
+            ik.chain().scatter(&out, &mut qs);
+            assert!(
+                m.within_limits(&qs, 0.0),
+                "{damping:?} target {i}: outside the limits"
+            );
+            forward_kinematics(&m, &qs, &mut ws);
+            let got = ws.frame_pose(&m, tip);
+            let pe = (got.translation.vector - target.translation.vector).norm();
+            let oe = got.rotation.angle_to(&target.rotation);
+            assert!(
+                (pe - r.position_error).abs() <= 1e-9,
+                "{pe} {}",
+                r.position_error
+            );
+            if r.status == Status::Converged {
+                assert!(
+                    pe <= 1e-5 && oe <= 1e-4,
+                    "{damping:?} target {i}: {pe} {oe}"
+                );
+                ok += 1;
+            }
+        }
+        assert!(ok * 100 >= 98 * total, "{damping:?}: {ok}/{total}");
+    }
+}

@@ -2,12 +2,13 @@
 //!
 //! [`ArmIk`] precomputes the chain once as a [`SerialChain`] (the library's forward kinematics
 //! for such chains: fixed joints folded into the placements, each joint turned about its own z
-//! axis), then solves with Levenberg-Marquardt: per iteration one forward pass gives the pose
-//! and the Jacobian, the damped normal equations are solved in their 6 x 6 dual form by a
-//! fixed-size Cholesky solve (an n x n one for chains of fewer than six joints), and a joint
-//! whose step would cross a limit is held at the limit while the step of the others is solved
-//! again. No heap allocation per solve. The solve from the given seed is tried first (so a
-//! moving target is tracked continuously); when it stalls, it restarts from random
+//! axis), then solves with Levenberg-Marquardt on the one [engine](super::lm) through a
+//! serial-chain backend on fixed-size arrays: per iteration one forward pass gives the pose and
+//! the Jacobian, the damped normal equations are solved in their 6 x 6 dual form by a
+//! fixed-size Cholesky solve (an n x n one for chains of fewer than six joints), and the joint
+//! limits are kept by the same exact active-set box step as the model backend's
+//! ([`active_set`]). No heap allocation per solve. The solve from the given seed is tried
+//! first (so a moving target is tracked continuously); when it stalls, it restarts from random
 //! configurations within the limits until the time budget runs out, as TRAC-IK does.
 
 use super::boxstep::active_set;

@@ -428,9 +428,9 @@ impl Solver for Auto {
 /// step rule. The report counts both; the time budget, when the problem has one, is shared the
 /// same way (the second solve gets what the first left).
 ///
-/// The first solve is [`PriorSolver`] (Levenberg-Marquardt on the normal equations) when the rule
-/// is Levenberg-Marquardt and every goal has priority 0, else [`Differential`] with the prior as
-/// an extra task. Each solve copies the problem once (to set the iterations of each part).
+/// The first solve is [`PriorSolver`] (the engine's Levenberg-Marquardt with the prior's
+/// normal-equation blocks) when the rule is Levenberg-Marquardt and every goal has priority 0,
+/// else [`Differential`] with the prior as an extra task. Each solve copies the problem once (to set the iterations of each part).
 pub struct PriorThenGoals {
     with_prior: Box<dyn Solver>,
     finish: Differential,
@@ -464,10 +464,8 @@ impl PriorThenGoals {
     pub fn new(model: &Model, problem: &Problem, task: PriorTask, rule: StepRule) -> Self {
         let task = task.anchored(model, problem);
         let one_level = problem.goals().iter().all(|g| g.priority == 0);
-        // The normal-equation solver serves goals only; tasks and velocity limits take the engine.
-        let plain = one_level && !problem.needs_engine();
         let with_prior: Box<dyn Solver> = match rule {
-            StepRule::LevenbergMarquardt { lambda0 } if plain => {
+            StepRule::LevenbergMarquardt { lambda0 } if one_level => {
                 let mut s = PriorSolver::new(task);
                 s.lambda0 = lambda0;
                 Box::new(s)

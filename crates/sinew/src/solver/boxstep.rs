@@ -516,3 +516,75 @@ impl Work {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Rng;
+
+    /// Whether `dq` meets the KKT conditions of `min 0.5 dq^T (A + l I) dq + b^T dq` over the
+    /// box: zero gradient on the free coordinates, pointing out of the box on the bound ones.
+    fn kkt(a: &[Real], b: &[Real], n: usize, l: Real, lo: &[Real], hi: &[Real], dq: &[Real]) {
+        let scale = 1.0 + b.iter().fold(0.0 as Real, |x, y| x.max(y.abs()));
+        for c in 0..n {
+            assert!(
+                dq[c] >= lo[c] - 1e-12 && dq[c] <= hi[c] + 1e-12,
+                "outside the box"
+            );
+            let g = b[c] + l * dq[c] + (0..n).map(|k| a[c + k * n] * dq[k]).sum::<Real>();
+            let tol = 1e-9 * scale;
+            if dq[c] <= lo[c] + 1e-12 && lo[c] < 0.0 {
+                assert!(g >= -tol, "at the lower bound, gradient {g}");
+            } else if dq[c] >= hi[c] - 1e-12 && hi[c] > 0.0 {
+                assert!(g <= tol, "at the upper bound, gradient {g}");
+            } else {
+                assert!(g.abs() <= tol, "free, gradient {g}");
+            }
+        }
+    }
+
+    #[test]
+    fn rows_and_normal_equations_give_the_box_minimiser() {
+        let mut rng = Rng::new(3);
+        for trial in 0..300 {
+            let (m, n) = (1 + trial % 7, 1 + (trial / 7) % 9);
+            let jac: Vec<Real> = (0..m * n).map(|_| rng.range(-1.0, 1.0)).collect();
+            let e: Vec<Real> = (0..m).map(|_| rng.range(-2.0, 2.0)).collect();
+            let l = 1e-3;
+            // A = J^T J (full, for the check; the solver reads its lower triangle), b = J^T e.
+            let mut a = vec![0.0; n * n];
+            let mut b = vec![0.0; n];
+            for c in 0..n {
+                for r in 0..n {
+                    a[r + c * n] = (0..m).map(|k| jac[k + r * m] * jac[k + c * m]).sum();
+                }
+                b[c] = (0..m).map(|k| jac[k + c * m] * e[k]).sum();
+            }
+            let mut bs = BoxStep::default();
+            bs.resize(m, n);
+            for c in 0..n {
+                bs.lo[c] = -rng.range(0.0, 0.3);
+                bs.hi[c] = rng.range(0.0, 0.3);
+            }
+            let (lo, hi) = (bs.lo.clone(), bs.hi.clone());
+            bs.compute(&StepSpec {
+                rule: StepRule::LevenbergMarquardt { lambda0: l },
+                jac: &jac,
+                e: &e,
+                m,
+                n,
+                damping: l,
+                rows_of_level: &[(0, m, 0)],
+                levels: (0, 0),
+                max_step: Real::INFINITY,
+            });
+            let by_rows = bs.dq.clone();
+            kkt(&a, &b, n, l, &lo, &hi, &by_rows);
+            assert!(bs.compute_normal(&a, &b, n, l, Real::INFINITY));
+            kkt(&a, &b, n, l, &lo, &hi, &bs.dq);
+            for c in 0..n {
+                assert!((by_rows[c] - bs.dq[c]).abs() <= 1e-8, "trial {trial}");
+            }
+        }
+    }
+}

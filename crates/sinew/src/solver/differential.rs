@@ -1,12 +1,15 @@
 //! The differential (Jacobian) solvers: one iterate loop, step rules that differ.
 //!
-//! Each iteration: forward kinematics, stack every goal's and task's weighted residual `e` and
-//! Jacobian `J` (columns: the problem's DOFs), take one step `dq` by the [`StepRule`] within the
-//! problem's [`Limits`](super::Limits) (an exact active-set step on the box they give; priority
-//! levels one after another, each in the null space of the levels before, by the same rule), add
-//! the secondary objectives in the null space of the goals (scaled to stay within the box),
-//! integrate, re-anchor the base, check convergence and stall, and keep the best pose. Goals and
-//! tasks of a higher priority level number act only in the null space of the lower levels.
+//! [`Differential`] holds the options and runs the one [engine](super::lm) over the model
+//! backend ([`super::backend`]). Each iteration: forward kinematics, stack every goal's and
+//! task's weighted residual `e` and Jacobian `J` (columns: the problem's DOFs), take one step
+//! `dq` by the [`StepRule`] within the problem's [`Limits`](super::Limits) (an exact active-set
+//! step on the box they give; priority levels one after another, each in the null space of the
+//! levels before, by the same rule), add the secondary objectives in the null space of the goals
+//! (scaled to stay within the box), integrate, re-anchor the base, check convergence and stall,
+//! and keep the best pose. Goals and tasks of a higher priority level number act only in the
+//! null space of the lower levels. With Levenberg-Marquardt on one level, a task with its own
+//! normal-equation form (the pose prior) adds its blocks instead of its rows.
 
 use super::backend::{ModelBackend, Scratch, all_tasks, keep_velocity};
 use super::lm::{self, Accept, Damping, Settings};

@@ -1,5 +1,6 @@
-//! The step rules of the differential engine and the one step they share: the rule's step on
-//! the stacked Jacobian, level by level for priorities, within the problem's box limits.
+//! The step rules of the differential engine: each rule's step on the stacked Jacobian
+//! ([`rule_step`]); the box and priority levels around it are in [`super::boxstep`], the loop in
+//! [`super::lm`].
 
 use crate::linalg::{cholesky_solve, jacobi_svd};
 use crate::math::Real;

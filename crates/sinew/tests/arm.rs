@@ -362,3 +362,38 @@ fn the_arm_backend_is_checked_by_the_model_fk_with_limits_binding() {
         assert!(ok * 100 >= 98 * total, "{damping:?}: {ok}/{total}");
     }
 }
+
+/// A time budget too long for the clock to hold is no deadline, not a panic: on the arm solver
+/// and on the differential engine alike.
+#[test]
+fn a_time_budget_past_the_clock_is_no_deadline() {
+    use sinew::solver::{Differential, StepRule};
+    let m = arm();
+    let tool = m.frame("tool").unwrap();
+    let mut ws = Workspace::new(&m);
+    forward_kinematics(&m, &m.random(8), &mut ws);
+    let x = ws.frame_pose(&m, tool);
+    let p = Problem::new(
+        &m,
+        m.frame("base").unwrap(),
+        vec![Goal::new(tool, Target::Pose(x))],
+        SolveOptions {
+            time_budget: Some(std::time::Duration::MAX),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let mut solvers: Vec<Box<dyn Solver>> = vec![
+        Box::new(ArmSolver::default()),
+        Box::new(Differential::new(StepRule::LevenbergMarquardt {
+            lambda0: 1e-3,
+        })),
+    ];
+    for s in &mut solvers {
+        let mut q = m.neutral();
+        let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
+        assert!(r.status != Status::TimedOut, "{r:?}");
+        forward_kinematics(&m, &q, &mut ws);
+        assert!(m.within_limits(&q, 0.0) && q.iter().all(|v| v.is_finite()));
+    }
+}

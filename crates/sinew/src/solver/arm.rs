@@ -316,7 +316,8 @@ impl ArmIk {
                 ArmDamping::Marquardt => Accept::Lower,
             },
             max_iterations: o.iterations_per_attempt,
-            deadline: Some(start + o.time_budget),
+            // A budget past what an instant can hold is no deadline.
+            deadline: start.checked_add(o.time_budget),
             clock_every: CLOCK_EVERY,
             task_tolerance: Real::INFINITY,
             max_rejections: MAX_REJECTIONS,

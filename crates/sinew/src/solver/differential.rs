@@ -269,7 +269,10 @@ impl Differential {
             damping,
             accept,
             max_iterations: problem.options.max_iterations,
-            deadline: problem.options.time_budget.map(|b| start + b),
+            deadline: problem
+                .options
+                .time_budget
+                .and_then(|b| start.checked_add(b)),
             clock_every: 1,
             task_tolerance: if has_tasks {
                 self.task_tolerance

@@ -68,8 +68,19 @@ impl Task for Rows {
     }
 }
 
-/// The whole cost the solvers minimise: half the goals' squared residual plus the prior's.
+/// Weight of the posture task of the second pass.
+const POSTURE: Real = 0.01;
+
+/// The whole cost the solvers minimise: half the goals' squared residual plus the prior's, plus
+/// the posture's `0.5 w^2 |q (-) q_ref|^2` when the problem has it.
 fn objective(m: &Model, p: &Problem, prior: &PriorTask, q: &[Real], ws: &mut Workspace) -> Real {
+    let posture = if p.tasks().is_empty() {
+        0.0
+    } else {
+        let mut d = vec![0.0; m.nv()];
+        m.difference(REFERENCE.get().unwrap(), q, &mut d);
+        0.5 * POSTURE * POSTURE * d.iter().map(|x| x * x).sum::<Real>()
+    };
     forward_kinematics(m, q, ws);
     let goals: Real = p
         .goals()
@@ -79,8 +90,11 @@ fn objective(m: &Model, p: &Problem, prior: &PriorTask, q: &[Real], ws: &mut Wor
             _ => unreachable!("position goals only"),
         })
         .sum();
-    0.5 * goals + prior.objective(q)
+    0.5 * goals + prior.objective(q) + posture
 }
+
+/// The posture task's reference configuration.
+static REFERENCE: std::sync::OnceLock<Vec<Real>> = std::sync::OnceLock::new();
 
 #[test]
 fn the_prior_through_the_engine_matches_its_rows_form() {
@@ -111,19 +125,53 @@ fn the_prior_through_the_engine_matches_its_rows_form() {
     rows.tasks.push(Box::new(Rows(task())));
     let mut ws = Workspace::new(&m);
     let clip = &walk.clip.frames;
+    // Goals alone, then goals with a posture task beside the prior (rows of its own, on the same
+    // level: the normal-equation form adds the prior's blocks to the goals' and the posture's
+    // rows).
+    for posture in [false, true] {
+        if posture {
+            REFERENCE.get_or_init(|| clip[0].clone());
+            let t = sinew::task::Posture::new(&m, &clip[0], POSTURE).unwrap();
+            problem.add_task(&m, t).unwrap();
+        }
+        compare(
+            &m,
+            &problem,
+            &frames,
+            &check,
+            clip,
+            &mut normal,
+            &mut rows,
+            &mut ws,
+        );
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn compare(
+    m: &Model,
+    problem: &Problem,
+    frames: &[sinew::model::FrameId],
+    check: &PriorTask,
+    clip: &[Vec<Real>],
+    normal: &mut PriorSolver,
+    rows: &mut Differential,
+    ws: &mut Workspace,
+) {
+    let mut problem = problem.clone();
     let mut solved = 0;
     for f in (4..clip.len()).step_by(9) {
         // Targets: the effectors of frame f; start: the pose four frames before.
-        forward_kinematics(&m, &clip[f], &mut ws);
+        forward_kinematics(m, &clip[f], ws);
         for (i, &fr) in frames.iter().enumerate() {
-            let t = ws.frame_position(&m, fr);
+            let t = ws.frame_position(m, fr);
             problem.set_target(i, Target::Position(t)).unwrap();
         }
         let start = &clip[f - 4];
         let (mut qn, mut qr) = (start.clone(), start.clone());
         let before = allocs_here();
-        let rn = normal.solve(&m, &problem, &mut ws, &mut qn).unwrap();
-        let rr = rows.solve(&m, &problem, &mut ws, &mut qr).unwrap();
+        let rn = normal.solve(m, &problem, ws, &mut qn).unwrap();
+        let rr = rows.solve(m, &problem, ws, &mut qr).unwrap();
         let allocated = allocs_here() - before;
         // Once the buffers are sized (the first frame), a solve allocates nothing.
         if solved > 0 {
@@ -131,22 +179,22 @@ fn the_prior_through_the_engine_matches_its_rows_form() {
         }
         assert_eq!(rn.status, Status::Converged, "frame {f}: {rn:?}");
         assert_eq!(rr.status, Status::Converged, "frame {f}: {rr:?}");
-        let j0 = objective(&m, &problem, &check, start, &mut ws);
+        let j0 = objective(m, &problem, check, start, ws);
         for (q, name) in [(&qn, "normal"), (&qr, "rows")] {
             // Forward kinematics of the result meets every goal.
-            forward_kinematics(&m, q, &mut ws);
-            for (g, &fr) in problem.goals().iter().zip(&frames) {
+            forward_kinematics(m, q, ws);
+            for (g, &fr) in problem.goals().iter().zip(frames) {
                 let Target::Position(t) = g.target else {
                     unreachable!()
                 };
-                let err = (ws.frame_position(&m, fr) - t).norm();
+                let err = (ws.frame_position(m, fr) - t).norm();
                 assert!(
                     err <= problem.options.position_tolerance,
                     "{name} {f}: {err}"
                 );
             }
             assert!(m.within_limits(q, 1e-9));
-            let j = objective(&m, &problem, &check, q, &mut ws);
+            let j = objective(m, &problem, check, q, ws);
             assert!(
                 j < j0,
                 "{name} frame {f}: objective {j} not below the start's {j0}"
@@ -161,8 +209,8 @@ fn the_prior_through_the_engine_matches_its_rows_form() {
             .fold(0.0 as Real, |a, (x, y)| a.max((x - y).abs()));
         assert!(dq <= 1e-6, "frame {f}: the poses differ by {dq}");
         let (jn, jr) = (
-            objective(&m, &problem, &check, &qn, &mut ws),
-            objective(&m, &problem, &check, &qr, &mut ws),
+            objective(m, &problem, check, &qn, ws),
+            objective(m, &problem, check, &qr, ws),
         );
         assert!((jn - jr).abs() <= 1e-9 * jr.abs().max(1e-12), "{jn} {jr}");
         solved += 1;

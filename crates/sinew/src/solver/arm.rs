@@ -532,7 +532,7 @@ impl Backend for ArmBackend<'_> {
     /// restarts).
     #[inline]
     fn stalled(&mut self, _judged: bool, iterations: usize) -> bool {
-        if self.window == 0 || iterations % self.window != 0 {
+        if self.window == 0 || !iterations.is_multiple_of(self.window) {
             return false;
         }
         let stuck = self.res.cost > 0.5 * self.window_cost && self.res.pn > 1e3 * self.tol.0;

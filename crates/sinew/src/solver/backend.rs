@@ -493,7 +493,7 @@ fn null_space_secondary(
     }
     // Project: z = -grad; z -= V V^T z over the significant singular directions of J.
     let r = thin_svd(
-        &s.step.jw(),
+        s.step.jw(),
         m,
         n,
         &mut s.u,

@@ -134,7 +134,7 @@ pub(crate) fn run<B: Backend>(b: &mut B, s: &Settings, mut cost: Real) -> Outcom
             break None;
         }
         if let Some(d) = s.deadline
-            && iterations % s.clock_every == 0
+            && iterations.is_multiple_of(s.clock_every)
             && Instant::now() >= d
         {
             break Some(Status::TimedOut);

@@ -441,10 +441,11 @@ impl ArmBackend<'_> {
             .forward(&self.q[..self.n], &mut self.states[self.cur]);
         self.res = ArmIk::residual(&self.states[self.cur], &self.t_p, &self.t_r, self.wo);
         self.window_cost = self.res.cost;
-        self.keep_best();
+        self.keep_current();
         0.5 * self.res.cost
     }
-    fn keep_best(&mut self) {
+    /// Keeps the current configuration if it is the best over the attempts.
+    fn keep_current(&mut self) {
         if self.res.cost < self.best_cost {
             self.best_cost = self.res.cost;
             self.best_errs = (self.res.pn, self.res.on);
@@ -518,7 +519,11 @@ impl Backend for ArmBackend<'_> {
         self.q[..self.n].copy_from_slice(&self.trial[..self.n]);
         std::mem::swap(&mut self.res, &mut self.res_trial);
         self.cur = 1 - self.cur;
-        self.keep_best();
+    }
+
+    #[inline]
+    fn keep_best(&mut self, _cost: Real) {
+        self.keep_current();
     }
 
     fn reject(&mut self) {}

@@ -267,12 +267,15 @@ impl Backend for ModelBackend<'_> {
         cost_of(&s.e, &s.rows_of_level) + self.normal_objective(true)
     }
 
-    fn accept(&mut self, cost: Real) {
+    fn accept(&mut self, _cost: Real) {
         // The trial's kinematics and rows are current already.
         self.q.copy_from_slice(&self.s.q_trial);
         let errs = self.problem.errors(self.model, self.ws);
         self.pe = errs.0;
         self.oe = errs.1;
+    }
+
+    fn keep_best(&mut self, cost: Real) {
         self.s.best.offer(self.q, cost);
     }
 

@@ -5,8 +5,8 @@
 //! limits as a box of the step, priority levels; the pose prior as normal-equation blocks of the
 //! same step) and the serial-chain backend of [`ArmIk`](super::arm::ArmIk) (fixed-size arrays).
 //! Per iteration: the convergence and time tests, the damping of the rule, the backend's step,
-//! one trial (or a backtracking line search), acceptance, the damping schedule, and the stall
-//! test with the backend's escape. What the loop is and when it stops is here; what a step,
+//! one trial (or a backtracking line search), acceptance, best-pose keeping, the damping
+//! schedule, and the stall test with the backend's escape. What the loop is and when it stops is here; what a step,
 //! a trial and a stall mean for one kind of problem is the backend's.
 
 use super::Status;
@@ -91,6 +91,9 @@ pub(crate) trait Backend {
     fn trial(&mut self, scale: Real) -> Real;
     /// The trial point, of cost `cost`, becomes the current one (and is linearised there).
     fn accept(&mut self, cost: Real);
+    /// Keeps the current point, of cost `cost`, if it is the best so far (called after each
+    /// accepted step; the backend keeps the start).
+    fn keep_best(&mut self, cost: Real);
     /// Back to the current point after a rejected trial.
     fn reject(&mut self);
     /// Whether the current point meets the goals.
@@ -161,6 +164,7 @@ pub(crate) fn run<B: Backend>(b: &mut B, s: &Settings, mut cost: Real) -> Outcom
             // A NaN cost is never taken.
             if s.accept == Accept::Always && !new_cost.is_nan() || new_cost < cost {
                 b.accept(new_cost);
+                b.keep_best(new_cost);
                 last_decrease = (cost - new_cost) / cost.max(Real::MIN_POSITIVE);
                 cost = new_cost;
                 true

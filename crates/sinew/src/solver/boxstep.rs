@@ -367,6 +367,7 @@ impl BoxStep {
                 // The free block of A + l I, the fixed rows and columns the identity; the free
                 // right-hand side -(b + A_fixed dq_fixed).
                 let (na, nb) = (&mut work.na, &mut work.nb);
+                let any_locked = locked.iter().any(|&l| l);
                 for c in 0..n {
                     let col = &mut na[c * n..(c + 1) * n];
                     if locked[c] {
@@ -375,14 +376,18 @@ impl BoxStep {
                         nb[c] = 0.0;
                         continue;
                     }
-                    for r in c..n {
-                        col[r] = if locked[r] { 0.0 } else { a[r + c * n] };
+                    let mut rhs = -b[c];
+                    if any_locked {
+                        for r in c..n {
+                            col[r] = if locked[r] { 0.0 } else { a[r + c * n] };
+                        }
+                        for k in (0..n).filter(|&k| locked[k]) {
+                            rhs -= at(c, k) * dq[k];
+                        }
+                    } else {
+                        col[c..].copy_from_slice(&a[c + c * n..(c + 1) * n]);
                     }
                     col[c] += damping;
-                    let mut rhs = -b[c];
-                    for k in (0..n).filter(|&k| locked[k]) {
-                        rhs -= at(c, k) * dq[k];
-                    }
                     nb[c] = rhs;
                 }
                 if !cholesky_solve(na, n, nb) || nb[..n].iter().any(|x| !x.is_finite()) {

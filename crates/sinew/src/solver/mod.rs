@@ -95,10 +95,77 @@ pub struct Goal {
     /// Priority level: 0 is met first; higher levels act in the null space of lower ones
     /// (used by the differential solvers; the others treat all goals alike).
     pub priority: u8,
+    /// The world axes the goal constrains (every axis by default): a masked-out axis is free,
+    /// neither solved for nor counted in the goal's error. Served by the differential engine.
+    pub axes: Axes,
+}
+
+/// The world axes a goal constrains: the x, y and z of its position error and of its rotation
+/// vector (the orientation error `log(R R_target^-1)`, a world-frame vector). A foot held on a
+/// floor at any point of it is `Axes::position(false, true, false)` (height only, y up); a cup
+/// kept upright but free to turn about the vertical is `Axes::orientation(true, false, true)`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Axes {
+    /// Position error along world x, y, z.
+    pub position: [bool; 3],
+    /// Rotation-vector error about world x, y, z.
+    pub orientation: [bool; 3],
+}
+
+impl Axes {
+    /// Every axis.
+    pub const ALL: Axes = Axes {
+        position: [true; 3],
+        orientation: [true; 3],
+    };
+    /// These position axes, every orientation axis.
+    pub fn position(x: bool, y: bool, z: bool) -> Axes {
+        Axes {
+            position: [x, y, z],
+            ..Axes::ALL
+        }
+    }
+    /// These orientation axes, every position axis.
+    pub fn orientation(x: bool, y: bool, z: bool) -> Axes {
+        Axes {
+            orientation: [x, y, z],
+            ..Axes::ALL
+        }
+    }
+    /// True when every axis is constrained.
+    pub fn is_all(&self) -> bool {
+        *self == Axes::ALL
+    }
+    /// The mask of a goal's residual rows (`1` constrained, `0` free): `rows` 3 or 6 as
+    /// [`Goal::rows`]; an orientation-only goal's three rows are its orientation axes.
+    pub fn row_mask(&self, target: &Target) -> [Real; 6] {
+        let f = |b: bool| if b { 1.0 } else { 0.0 };
+        let (p, o) = (self.position.map(f), self.orientation.map(f));
+        match target {
+            Target::Position(_) => [p[0], p[1], p[2], 0.0, 0.0, 0.0],
+            Target::Orientation(_) => [o[0], o[1], o[2], 0.0, 0.0, 0.0],
+            Target::Pose(_) => [p[0], p[1], p[2], o[0], o[1], o[2]],
+            Target::Aim { .. } => [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+        }
+    }
+    /// The length of `v` over the axes `mask` keeps.
+    fn masked_norm(v: &Vec3, mask: [bool; 3]) -> Real {
+        (0..3)
+            .filter(|&i| mask[i])
+            .map(|i| v[i] * v[i])
+            .sum::<Real>()
+            .sqrt()
+    }
+}
+
+impl Default for Axes {
+    fn default() -> Self {
+        Axes::ALL
+    }
 }
 
 impl Goal {
-    /// A goal with unit weights and priority 0.
+    /// A goal with unit weights, priority 0 and every axis constrained.
     pub fn new(frame: FrameId, target: Target) -> Self {
         Goal {
             frame,
@@ -106,7 +173,13 @@ impl Goal {
             position_weight: 1.0,
             orientation_weight: 1.0,
             priority: 0,
+            axes: Axes::ALL,
         }
+    }
+    /// The same goal constraining only `axes`.
+    pub fn with_axes(mut self, axes: Axes) -> Self {
+        self.axes = axes;
+        self
     }
     /// Rows this goal adds to a stacked residual.
     pub fn rows(&self) -> usize {
@@ -241,6 +314,17 @@ pub enum SolveError {
         index: usize,
         /// The problem's number of goals.
         goals: usize,
+    },
+    /// A goal's axes that cannot be served: every axis of the goal free, or free axes on an aim
+    /// goal (whose error is an angle, not a vector).
+    #[error("goal {index} ('{frame}'): {why}")]
+    BadAxes {
+        /// Goal index.
+        index: usize,
+        /// Frame name.
+        frame: String,
+        /// What is wrong.
+        why: &'static str,
     },
     /// A goal weight that is negative, NaN or infinite.
     #[error(
@@ -547,6 +631,21 @@ impl Problem {
                 return Err(SolveError::BadTarget { index, frame });
             }
             check_weights(index, g.position_weight, g.orientation_weight)?;
+            if !g.axes.is_all() {
+                let why = if matches!(g.target, Target::Aim { .. }) {
+                    Some("an aim goal constrains every axis (its error is an angle)")
+                } else if g.axes.row_mask(&g.target)[..g.rows()]
+                    .iter()
+                    .all(|&m| m == 0.0)
+                {
+                    Some("every axis of the goal is free: it constrains nothing")
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    return Err(SolveError::BadAxes { index, frame, why });
+                }
+            }
             let c = Chain::with_hold(model, base, g.frame, hold)?;
             // The base frame itself can only turn about its held position: a goal with a
             // position on it has nothing to move it.
@@ -788,6 +887,8 @@ impl Problem {
     pub fn served_by(&self, solver: &'static str) -> Result<(), SolveError> {
         let what = if !self.tasks.is_empty() {
             "tasks beyond the goals (posture, damping, relative tasks, a pose prior)"
+        } else if self.goals.iter().any(|g| !g.axes.is_all()) {
+            "goals with free axes (Goal::axes)"
         } else if self.limits.velocity().is_some() {
             "velocity limits"
         } else if !self.limits.configuration {
@@ -895,18 +996,19 @@ impl Problem {
     pub fn goal_error(&self, model: &Model, ws: &Workspace, i: usize) -> GoalError {
         let g = &self.goals[i];
         let x = ws.frame_pose(model, g.frame);
+        let (pm, om) = (g.axes.position, g.axes.orientation);
         match g.target {
             Target::Position(p) => GoalError {
-                position: (p - x.translation.vector).norm(),
+                position: Axes::masked_norm(&(p - x.translation.vector), pm),
                 orientation: 0.0,
             },
             Target::Orientation(r) => GoalError {
                 position: 0.0,
-                orientation: log_so3(&(r * x.rotation.inverse())).norm(),
+                orientation: Axes::masked_norm(&log_so3(&(r * x.rotation.inverse())), om),
             },
             Target::Pose(t) => GoalError {
-                position: (t.translation.vector - x.translation.vector).norm(),
-                orientation: log_so3(&(t.rotation * x.rotation.inverse())).norm(),
+                position: Axes::masked_norm(&(t.translation.vector - x.translation.vector), pm),
+                orientation: Axes::masked_norm(&log_so3(&(t.rotation * x.rotation.inverse())), om),
             },
             Target::Aim { axis, point } => {
                 let a = x.rotation * axis.normalize();

@@ -54,6 +54,12 @@ pub fn goal_residual(model: &Model, ws: &Workspace, goal: &Goal, out: &mut [Real
             out[..3].copy_from_slice((wo * (a - d)).as_slice());
         }
     }
+    if !goal.axes.is_all() {
+        let mask = goal.axes.row_mask(&goal.target);
+        for (x, m) in out[..goal.rows()].iter_mut().zip(mask) {
+            *x *= m;
+        }
+    }
 }
 
 /// Writes the goal's weighted Jacobian rows into `jac` at rows `row ..row + goal.rows()`, columns
@@ -125,6 +131,15 @@ pub fn goal_jacobian(
                     .copy_from(&(wo * (ma * ang + ml * lin))),
             }
         });
+    }
+    if !goal.axes.is_all() {
+        // The rows of free axes are zero (written over the whole block: it was zeroed before).
+        let mask = goal.axes.row_mask(&goal.target);
+        for (r, &m) in mask[..goal.rows()].iter().enumerate() {
+            if m == 0.0 {
+                jac.row_mut(row + r).fill(0.0);
+            }
+        }
     }
 }
 

@@ -10,6 +10,7 @@
 
 pub mod analytic;
 pub mod ccd;
+pub mod closed_form;
 pub mod fabrik;
 
 use crate::kinematics::{Workspace, forward_kinematics};

@@ -1,0 +1,302 @@
+//! The geometric subproblems the closed-form solvers are built from (after Paden and Kahan):
+//! a rotation about an axis that takes one vector to another ([`rotation_onto`], subproblem 1),
+//! the angles that give a rotated vector a prescribed component along a direction
+//! ([`component_angles`], subproblem 4), and the two that reduce to it: a rotated point at a
+//! prescribed distance from another point ([`distance_angles`], subproblem 3) and two rotations
+//! about two axes that take a vector to another ([`two_rotations`], subproblem 2).
+//!
+//! Angles are in `(-pi, pi]`. An equation that every angle solves (a vector on the axis) is
+//! [`Roots::Any`]; the caller picks a representative.
+
+use crate::math::{Mat3, Real, Vec3};
+
+/// Relative tolerance of a root at the edge of its range: `|cos| <= 1 + EDGE` still has a
+/// (double) root, clamped. A target this far out of reach is reached to about this fraction of
+/// the arm's size.
+pub const EDGE: Real = 1e-10;
+
+/// Below this relative size a vector counts as zero (an axis through the point, a component
+/// equation that does not depend on the angle).
+pub const TINY: Real = 1e-12;
+
+/// The solutions of a one-angle equation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Roots {
+    /// No angle solves it.
+    None,
+    /// One angle (a double root: the edge of the range).
+    One(Real),
+    /// Two distinct angles.
+    Two(Real, Real),
+    /// Every angle solves it.
+    Any,
+}
+
+impl Roots {
+    /// The roots as up to two angles, with `free` standing for every angle.
+    #[inline]
+    pub fn angles(self, free: Real) -> ([Real; 2], usize) {
+        match self {
+            Roots::None => ([0.0; 2], 0),
+            Roots::One(a) => ([a, 0.0], 1),
+            Roots::Two(a, b) => ([a, b], 2),
+            Roots::Any => ([free, 0.0], 1),
+        }
+    }
+}
+
+/// `x` wrapped into `(-pi, pi]`.
+#[inline]
+pub fn wrap(x: Real) -> Real {
+    use std::f64::consts::{PI, TAU};
+    if x > -PI && x <= PI {
+        return x;
+    }
+    let y = x - TAU * (x / TAU).round();
+    if y <= -PI { y + TAU } else { y }
+}
+
+/// The rotation by `angle` about the unit axis `k` (Rodrigues).
+#[inline]
+pub fn rot(k: &Vec3, angle: Real) -> Mat3 {
+    let (s, c) = angle.sin_cos();
+    let t = 1.0 - c;
+    let (x, y, z) = (k.x, k.y, k.z);
+    Mat3::new(
+        c + x * x * t,
+        x * y * t - z * s,
+        x * z * t + y * s,
+        y * x * t + z * s,
+        c + y * y * t,
+        y * z * t - x * s,
+        z * x * t - y * s,
+        z * y * t + x * s,
+        c + z * z * t,
+    )
+}
+
+/// The vector `p` turned by `angle` about the unit axis `k`.
+#[inline]
+pub fn rotate(k: &Vec3, angle: Real, p: &Vec3) -> Vec3 {
+    let (s, c) = angle.sin_cos();
+    p * c + k.cross(p) * s + k * (k.dot(p) * (1.0 - c))
+}
+
+/// Subproblem 1: the angle `t` of a rotation about the unit axis `k` with `rot(k, t) p = q`, for
+/// `p` and `q` with the same component along `k` and the same length (their parts across `k`
+/// are matched in direction only). `None` when `p` or `q` lies on the axis (every angle, or
+/// none, turns it).
+#[inline]
+pub fn rotation_onto(k: &Vec3, p: &Vec3, q: &Vec3) -> Option<Real> {
+    let pp = p - k * k.dot(p);
+    let qp = q - k * k.dot(q);
+    let scale = p.norm_squared().max(q.norm_squared());
+    if pp.norm_squared() <= TINY * TINY * scale || qp.norm_squared() <= TINY * TINY * scale {
+        return None;
+    }
+    Some(k.dot(&pp.cross(&qp)).atan2(pp.dot(&qp)))
+}
+
+/// Subproblem 4: the angles `t` with `h . rot(k, t) p = d` (`k` a unit axis).
+#[inline]
+pub fn component_angles(h: &Vec3, k: &Vec3, p: &Vec3, d: Real) -> Roots {
+    let kp = k.dot(p);
+    let hk = h.dot(k);
+    // h . rot p = hk kp + cos t (h . p_perp) + sin t (h . (k x p)).
+    let a = h.dot(p) - hk * kp;
+    let b = h.dot(&k.cross(p));
+    let c = d - hk * kp;
+    let r = a.hypot(b);
+    let scale = h.norm() * p.norm() + d.abs();
+    if r <= TINY * scale {
+        return if c.abs() <= EDGE * scale.max(Real::MIN_POSITIVE) {
+            Roots::Any
+        } else {
+            Roots::None
+        };
+    }
+    let x = c / r;
+    if x.abs() > 1.0 + EDGE {
+        return Roots::None;
+    }
+    let phi = b.atan2(a);
+    // cos(t - phi) = x; the half-width from atan2 keeps its precision near the edges.
+    let s2 = 1.0 - x * x;
+    let half = s2.max(0.0).sqrt().atan2(x);
+    // Roots closer than this to the edge are one double root: they are known only to about
+    // the square root of the rounding error there, and the edge itself solves the equation to
+    // within the square of their distance.
+    let edge = half.min(std::f64::consts::PI - half);
+    if edge <= super::DUPLICATE {
+        return Roots::One(wrap(if x > 0.0 {
+            phi
+        } else {
+            phi + std::f64::consts::PI
+        }));
+    }
+    Roots::Two(wrap(phi + half), wrap(phi - half))
+}
+
+/// Subproblem 3: the angles `t` that put the point `c + rot(k, t) a` (a point `a` from the axis
+/// point `c`, turned about the unit axis `k`) at the distance `delta` from the point `s`.
+#[inline]
+pub fn distance_angles(k: &Vec3, c: &Vec3, a: &Vec3, s: &Vec3, delta: Real) -> Roots {
+    // |c - s + R a|^2 = |c - s|^2 + |a|^2 + 2 (c - s) . R a.
+    let u = c - s;
+    let d = 0.5 * (delta * delta - u.norm_squared() - a.norm_squared());
+    component_angles(&u, k, a, d)
+}
+
+/// Subproblem 2: the pairs `(t1, t2)` with `rot(k1, t1) rot(k2, t2) p = q` (unit axes, `p` and
+/// `q` of the same length), up to two; `free` stands for an angle that any value serves. Returns
+/// the pairs and how many.
+#[inline]
+pub fn two_rotations(
+    k1: &Vec3,
+    k2: &Vec3,
+    p: &Vec3,
+    q: &Vec3,
+    free: Real,
+) -> ([(Real, Real); 2], usize) {
+    // rot(k2, t2) p = rot(k1, -t1) q: both have q's component along k1.
+    let mut out = [(0.0, 0.0); 2];
+    let mut n = 0;
+    let (t2s, m) = component_angles(k1, k2, p, k1.dot(q)).angles(free);
+    for &t2 in &t2s[..m] {
+        let v = rotate(k2, t2, p);
+        let t1 = rotation_onto(k1, &v, q).unwrap_or(free);
+        out[n] = (wrap(t1), t2);
+        n += 1;
+    }
+    (out, n)
+}
+
+/// True when the unit vectors `a` and `b` are parallel (or opposite) within `tol` [rad].
+#[inline]
+pub fn parallel(a: &Vec3, b: &Vec3, tol: Real) -> bool {
+    a.cross(b).norm() <= tol
+}
+
+/// The point where the lines `p1 + s h1` and `p2 + t h2` (unit directions, not parallel) meet,
+/// or `None` when they pass further apart than `tol`.
+pub fn intersection(p1: &Vec3, h1: &Vec3, p2: &Vec3, h2: &Vec3, tol: Real) -> Option<Vec3> {
+    let n = h1.cross(h2);
+    let nn = n.norm_squared();
+    if nn <= TINY * TINY {
+        return None;
+    }
+    let d = p2 - p1;
+    if (d.dot(&n)).abs() / nn.sqrt() > tol {
+        return None;
+    }
+    // Closest points: s = ((d x h2) . n) / |n|^2, t = ((d x h1) . n) / |n|^2.
+    let s = d.cross(h2).dot(&n) / nn;
+    let t = d.cross(h1).dot(&n) / nn;
+    Some(0.5 * ((p1 + h1 * s) + (p2 + h2 * t)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit(x: Real, y: Real, z: Real) -> Vec3 {
+        Vec3::new(x, y, z).normalize()
+    }
+
+    #[test]
+    fn rotation_matches_rotate() {
+        let k = unit(0.3, -0.5, 0.8);
+        let p = Vec3::new(0.2, 1.1, -0.7);
+        let r = rot(&k, 0.9) * p;
+        assert!((r - rotate(&k, 0.9, &p)).norm() < 1e-15);
+        let na = crate::math::Quat::from_axis_angle(&nalgebra::Unit::new_normalize(k), 0.9) * p;
+        assert!((r - na).norm() < 1e-15);
+    }
+
+    #[test]
+    fn subproblem_one_inverts_a_rotation() {
+        let k = unit(0.1, 0.9, -0.2);
+        let p = Vec3::new(0.4, -0.3, 1.2);
+        for &t in &[-3.0, -1.2, 0.0, 0.5, 3.1] {
+            let q = rotate(&k, t, &p);
+            let s = rotation_onto(&k, &p, &q).unwrap();
+            assert!((wrap(s - t)).abs() < 1e-13, "{s} vs {t}");
+        }
+        assert_eq!(rotation_onto(&k, &(k * 2.0), &(k * 2.0)), None);
+    }
+
+    #[test]
+    fn subproblem_four_finds_both_roots_and_the_edges() {
+        let h = unit(1.0, 0.2, 0.4);
+        let k = unit(0.0, 0.3, 1.0);
+        let p = Vec3::new(0.5, -0.2, 0.1);
+        for &t in &[-2.0, 0.3, 1.7] {
+            let d = h.dot(&rotate(&k, t, &p));
+            let (a, n) = component_angles(&h, &k, &p, d).angles(0.0);
+            assert_eq!(n, 2);
+            assert!(a[..n].iter().any(|&s| wrap(s - t).abs() < 1e-12));
+            for &s in &a[..n] {
+                assert!((h.dot(&rotate(&k, s, &p)) - d).abs() < 1e-14);
+            }
+        }
+        // The largest component: one root; beyond it, none.
+        let dmax = (0..20000)
+            .map(|i| h.dot(&rotate(&k, i as Real * 1e-4 * std::f64::consts::TAU, &p)))
+            .fold(Real::MIN, Real::max);
+        assert!(matches!(
+            component_angles(&h, &k, &p, dmax * 1.001),
+            Roots::None
+        ));
+        // A vector on the axis: every angle or none.
+        assert_eq!(component_angles(&h, &k, &k, h.dot(&k)), Roots::Any);
+        assert_eq!(component_angles(&h, &k, &k, h.dot(&k) + 0.5), Roots::None);
+    }
+
+    #[test]
+    fn subproblem_two_inverts_two_rotations() {
+        let k1 = unit(0.0, 0.0, 1.0);
+        let k2 = unit(0.0, 1.0, 0.2);
+        let p = Vec3::new(0.3, 0.1, 0.9);
+        let q = rotate(&k1, 0.7, &rotate(&k2, -1.1, &p));
+        let (s, n) = two_rotations(&k1, &k2, &p, &q, 0.0);
+        assert_eq!(n, 2);
+        for &(t1, t2) in &s[..n] {
+            assert!((rotate(&k1, t1, &rotate(&k2, t2, &p)) - q).norm() < 1e-13);
+        }
+        assert!(
+            s.iter()
+                .any(|&(a, b)| (a - 0.7).abs() < 1e-12 && (b + 1.1).abs() < 1e-12)
+        );
+    }
+
+    #[test]
+    fn lines_meet_where_they_cross() {
+        let x = intersection(
+            &Vec3::new(1.0, 0.0, 0.0),
+            &Vec3::y(),
+            &Vec3::new(0.0, 2.0, 0.0),
+            &Vec3::x(),
+            1e-9,
+        )
+        .unwrap();
+        assert!((x - Vec3::new(1.0, 2.0, 0.0)).norm() < 1e-15);
+        assert!(
+            intersection(
+                &Vec3::new(1.0, 0.0, 0.0),
+                &Vec3::y(),
+                &Vec3::new(0.0, 2.0, 0.1),
+                &Vec3::x(),
+                1e-9
+            )
+            .is_none()
+        );
+    }
+
+    #[test]
+    fn wrap_stays_in_range() {
+        use std::f64::consts::PI;
+        assert_eq!(wrap(PI), PI);
+        assert!((wrap(-PI) - PI).abs() < 1e-15);
+        assert!((wrap(7.0) - (7.0 - 2.0 * PI)).abs() < 1e-15);
+    }
+}

@@ -18,6 +18,12 @@ use std::path::Path;
 pub const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
 /// The Franka Emika Panda arm and hand.
 const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
+/// The Universal Robots UR5.
+pub const UR5_URDF: &str = include_str!("../../../data/urdf/ur5.urdf");
+/// The KUKA LBR iiwa 14.
+pub const IIWA_URDF: &str = include_str!("../../../data/urdf/kuka_iiwa14.urdf");
+/// The Unitree G1 humanoid robot (29 joints).
+const G1_URDF: &str = include_str!("../../../data/urdf/unitree_g1_29dof.urdf");
 
 /// The built-in models: name and what it is.
 pub const BUILTINS: &[(&str, &str)] = &[
@@ -28,6 +34,15 @@ pub const BUILTINS: &[(&str, &str)] = &[
     (
         "panda",
         "the Franka Emika Panda arm and hand (data/urdf/franka_panda.urdf)",
+    ),
+    ("ur5", "the Universal Robots UR5 arm (data/urdf/ur5.urdf)"),
+    (
+        "iiwa",
+        "the KUKA LBR iiwa 14 arm (data/urdf/kuka_iiwa14.urdf)",
+    ),
+    (
+        "g1",
+        "the Unitree G1 humanoid robot, 29 joints (data/urdf/unitree_g1_29dof.urdf)",
     ),
 ];
 
@@ -121,7 +136,7 @@ fn builtin_list() -> String {
         .join(", ")
 }
 
-/// Loads a built-in model by name (`humanoid`, `panda`).
+/// Loads a built-in model by name (`humanoid`, `panda`, `ur5`, `iiwa`, `g1`).
 pub fn builtin(name: &str) -> Result<Loaded, CliError> {
     match name {
         "humanoid" => {
@@ -133,9 +148,15 @@ pub fn builtin(name: &str) -> Result<Loaded, CliError> {
                 notes: Vec::new(),
             })
         }
-        "panda" => {
-            let load = parse_urdf(PANDA_URDF, &UrdfOptions::default())
-                .map_err(|e| CliError::other(format!("built-in panda: {e}")))?;
+        "panda" | "ur5" | "iiwa" | "g1" => {
+            let text = match name {
+                "panda" => PANDA_URDF,
+                "ur5" => UR5_URDF,
+                "iiwa" => IIWA_URDF,
+                _ => G1_URDF,
+            };
+            let load = parse_urdf(text, &UrdfOptions::default())
+                .map_err(|e| CliError::other(format!("built-in {name}: {e}")))?;
             Ok(from_urdf(load, name))
         }
         _ => Err(unknown(name)),

@@ -142,7 +142,10 @@ fn random_poses(arm: &mut Arm, count: usize, seed: u64) -> [usize; 9] {
 fn ur5_every_solution_reaches_the_target_and_the_configuration_is_among_them() {
     let mut arm = Arm::new(robot("ur5.urdf"), "base_link", "tool0");
     let ik = ClosedForm::new(&arm.serial).unwrap();
-    assert_eq!(ik.method(), "three-parallel");
+    assert_eq!(
+        ik.method(),
+        "three-parallel (axes 2-4 parallel, 5 and 6 meeting)"
+    );
     let h = random_poses(&mut arm, 5000, 11);
     // Solutions come in pairs off the singular and stretched poses.
     assert_eq!(h.iter().step_by(2).sum::<usize>(), 5000, "{h:?}");
@@ -152,7 +155,10 @@ fn ur5_every_solution_reaches_the_target_and_the_configuration_is_among_them() {
 fn irb6640_every_solution_reaches_the_target_and_the_configuration_is_among_them() {
     let mut arm = Arm::from_hp("irb6640", &IRB6640_H, &IRB6640_P);
     let ik = ClosedForm::new(&arm.serial).unwrap();
-    assert_eq!(ik.method(), "spherical-wrist, axes 2 and 3 parallel");
+    assert_eq!(
+        ik.method(),
+        "spherical wrist (axes 4-6 meeting), axes 2 and 3 parallel"
+    );
     let h = random_poses(&mut arm, 5000, 12);
     assert_eq!(h.iter().step_by(2).sum::<usize>(), 5000, "{h:?}");
 }

@@ -9,7 +9,7 @@ use std::io::Write;
 /// included), in the file's units.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A built-in model (humanoid, panda) or a path to a .bvh or .urdf file.
+    /// A built-in model (humanoid, panda, ur5, iiwa, g1) or a path to a .bvh or .urdf file.
     #[arg(value_name = "MODEL")]
     pub model: String,
     /// The clip frame to pose (default 0 when the model has a clip, else the rest pose).

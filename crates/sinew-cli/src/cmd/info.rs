@@ -11,7 +11,7 @@ use std::io::Write;
 /// Show a model's joint tree: kinds, degrees of freedom, limits, bone lengths, frames, clip.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A built-in model (humanoid, panda) or a path to a .bvh or .urdf file.
+    /// A built-in model (humanoid, panda, ur5, iiwa, g1) or a path to a .bvh or .urdf file.
     #[arg(value_name = "MODEL")]
     pub model: String,
     /// Print one JSON object instead of the table.

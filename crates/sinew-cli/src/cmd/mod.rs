@@ -7,4 +7,5 @@ pub mod fk;
 pub mod info;
 pub mod prior;
 pub mod solve;
+pub mod solve_all;
 pub mod view;

@@ -26,7 +26,7 @@ use std::path::PathBuf;
 /// Solve inverse kinematics: move joints or frames to target positions and orientations.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A built-in model (humanoid, panda) or a path to a .bvh or .urdf file.
+    /// A built-in model (humanoid, panda, ur5, iiwa, g1) or a path to a .bvh or .urdf file.
     #[arg(value_name = "MODEL")]
     pub model: String,
     /// A position goal: the joint or frame JOINT at the world point x,y,z [file units].
@@ -115,6 +115,17 @@ pub struct Args {
     /// central finite differences, dual numbers) and print the largest difference.
     #[arg(long = "check-jacobian")]
     pub check_jacobian: bool,
+    /// List every closed-form solution of one pose goal on a 6R arm of a solved geometry (three
+    /// parallel axes as the UR arms, or a spherical wrist), or on a 7R arm with one joint held
+    /// (see --free), each flagged within the limits or not.
+    #[arg(long = "all-solutions",
+          conflicts_with_all = ["method", "prior", "attach", "vel_limit", "out", "check_jacobian", "tol", "max_iters"])]
+    pub all_solutions: bool,
+    /// With --all-solutions on a 7-joint arm: hold JOINT at VALUE [rad]; without a value, sweep
+    /// it over its limits (without --free, the first joint whose holding leaves a solved arm).
+    #[arg(long, value_name = "JOINT[=VALUE]", requires = "all_solutions",
+          allow_hyphen_values = true, value_parser = crate::cmd::solve_all::parse_free)]
+    pub free: Option<crate::cmd::solve_all::FreeArg>,
 }
 
 /// What `--hold-base` holds of a base joint.
@@ -755,6 +766,10 @@ pub fn run_method(
 pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let loaded = models::resolve(&args.model)?;
     let model = loaded.model();
+    if args.all_solutions {
+        let q = start_configuration(&loaded, &args.from)?;
+        return crate::cmd::solve_all::run(&args, &loaded, &q, out);
+    }
     let output = match &args.out {
         Some(path) => {
             if loaded.bvh().is_none() && !is_json_out(path) {

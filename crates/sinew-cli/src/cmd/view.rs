@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// Open the interactive viewer: a local web page that solves in sinew as you drag targets.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A built-in model (humanoid, panda) or a path to a .bvh or .urdf file [default: humanoid,
+    /// A built-in model (humanoid, panda, ur5, iiwa, g1) or a path to a .bvh or .urdf file [default: humanoid,
     /// or the clip's skeleton].
     #[arg(value_name = "MODEL")]
     pub model: Option<String>,

@@ -293,13 +293,24 @@ impl Plan6 {
         Err(ClosedFormError::Geometry(why.to_string()))
     }
 
+    /// The geometry in the chain's own joint numbers (a reversed plan's axes 1, 2, 3 are the
+    /// chain's 6, 5, 4).
     fn method(&self) -> &'static str {
-        match &self.plan {
-            Plan::ThreeParallel(_) => "three-parallel",
-            Plan::Spherical(s) => match s.position() {
-                spherical::Position::Parallel23 => "spherical-wrist, axes 2 and 3 parallel",
-                spherical::Position::Shoulder(_) => "spherical-wrist, axes 1 and 2 meeting",
-                spherical::Position::Parallel12 => "spherical-wrist, axes 1 and 2 parallel",
+        use spherical::Position::*;
+        match (&self.plan, self.reversed) {
+            (Plan::ThreeParallel(_), false) => {
+                "three-parallel (axes 2-4 parallel, 5 and 6 meeting)"
+            }
+            (Plan::ThreeParallel(_), true) => "three-parallel (axes 3-5 parallel, 1 and 2 meeting)",
+            (Plan::Spherical(s), false) => match s.position() {
+                Parallel23 => "spherical wrist (axes 4-6 meeting), axes 2 and 3 parallel",
+                Shoulder(_) => "spherical wrist (axes 4-6 meeting), axes 1 and 2 meeting",
+                Parallel12 => "spherical wrist (axes 4-6 meeting), axes 1 and 2 parallel",
+            },
+            (Plan::Spherical(s), true) => match s.position() {
+                Parallel23 => "spherical shoulder (axes 1-3 meeting), axes 4 and 5 parallel",
+                Shoulder(_) => "spherical shoulder (axes 1-3 meeting), axes 5 and 6 meeting",
+                Parallel12 => "spherical shoulder (axes 1-3 meeting), axes 5 and 6 parallel",
             },
         }
     }
@@ -570,11 +581,31 @@ impl ClosedForm {
         &self.chain
     }
 
-    /// The kind of geometry (for a 7R chain, of the 6R arm left at the held joint's zero).
+    /// The kind of geometry (for a 7R chain, of the 6R arm left with the held joint at 0.4 of
+    /// the way through its limits, or at 0.7 rad when it has none: away from the zero and the
+    /// middle, where axes often line up and the kind differs; see
+    /// [`method_at`](Self::method_at)).
     pub fn method(&self) -> &'static str {
+        let v = match self.free {
+            Some(k) => {
+                let (lo, hi) = self.limits[k];
+                if lo.is_finite() && hi.is_finite() {
+                    lo + 0.4 * (hi - lo)
+                } else {
+                    0.7
+                }
+            }
+            None => 0.0,
+        };
+        self.method_at(v)
+    }
+
+    /// The kind of geometry with the held joint at `value` (a 6R chain ignores it); "none" when
+    /// that value leaves an arm of no solved kind.
+    pub fn method_at(&self, value: Real) -> &'static str {
         match &self.plan {
             Some(p) => p.method(),
-            None => match Plan6::recognise(&self.arm.hold(self.free.unwrap_or(0), 0.0)) {
+            None => match Plan6::recognise(&self.arm.hold(self.free.unwrap_or(0), value)) {
                 Ok(p) => p.method(),
                 Err(_) => "none",
             },

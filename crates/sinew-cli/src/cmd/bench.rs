@@ -72,6 +72,9 @@ enum Section {
 enum What {
     /// The robot-arm pose IK protocol (../shared/bench): success %, median and mean µs.
     Arm(ArmArgs),
+    /// Every closed-form solution of each target of an arm set: solutions per target, median
+    /// and mean µs per solve.
+    Analytic(crate::cmd::bench_analytic::AnalyticArgs),
 }
 
 /// Where the solve starts.
@@ -124,6 +127,10 @@ struct ArmArgs {
     /// Print one JSON object.
     #[arg(long)]
     json: bool,
+    /// Start every solve from the seed itself, not from the closed-form solution nearest it
+    /// (for chains with a closed form: the UR arms, the Panda and the iiwa).
+    #[arg(long = "no-analytic-seed")]
+    no_analytic_seed: bool,
 }
 
 /// Most targets per row of the table.
@@ -155,19 +162,28 @@ const IIWA_CSV: &str = include_str!("../../../../data/bench/iiwa.csv");
 const HUMANOID: &str = include_str!("../../../../data/bvh/games105_walk60.bvh");
 
 /// The built-in arms: name, URDF, base, tip, target set.
-const ARMS: [(&str, &str, &str, &str, &str); 3] = [
+pub(crate) const ARMS: [(&str, &str, &str, &str, &str); 3] = [
     ("panda", PANDA, "panda_link0", "panda_link8", PANDA_CSV),
     ("ur5", UR5, "base_link", "tool0", UR5_CSV),
     ("iiwa", IIWA, "lbr_iiwa_link_0", "lbr_iiwa_link_7", IIWA_CSV),
 ];
 
 /// One target of an arm set.
-struct ArmTarget {
-    pose: Iso3,
-    qstart: Vec<Real>,
+pub(crate) struct ArmTarget {
+    /// The tip pose in the chain's base frame.
+    pub(crate) pose: Iso3,
+    /// The start configuration.
+    pub(crate) qstart: Vec<Real>,
+    /// The configuration that made the target (the `q0..` columns, any case), when the file has
+    /// them.
+    pub(crate) q: Option<Vec<Real>>,
 }
 
-fn parse_targets(text: &str, dof: usize, name: &str) -> Result<Vec<ArmTarget>, CliError> {
+pub(crate) fn parse_targets(
+    text: &str,
+    dof: usize,
+    name: &str,
+) -> Result<Vec<ArmTarget>, CliError> {
     let mut lines = text.lines();
     let header = lines
         .next()
@@ -185,6 +201,13 @@ fn parse_targets(text: &str, dof: usize, name: &str) -> Result<Vec<ArmTarget>, C
     let qs: Vec<usize> = (0..dof)
         .map(|k| idx(&format!("qstart{k}")))
         .collect::<Result<_, _>>()?;
+    let made: Option<Vec<usize>> = (0..dof)
+        .map(|k| {
+            let c = format!("q{k}");
+            cols.iter()
+                .position(|h| h.trim_start_matches('\u{feff}').eq_ignore_ascii_case(&c))
+        })
+        .collect();
     let mut out = Vec::new();
     for (i, line) in lines.enumerate() {
         if line.trim().is_empty() {
@@ -215,6 +238,7 @@ fn parse_targets(text: &str, dof: usize, name: &str) -> Result<Vec<ArmTarget>, C
                 Quat::new_normalize(quat),
             ),
             qstart: qs.iter().map(|&c| v[c]).collect(),
+            q: made.as_ref().map(|m| m.iter().map(|&c| v[c]).collect()),
         });
     }
     Ok(out)
@@ -364,11 +388,13 @@ fn run_arm(
     targets: &[ArmTarget],
     start: Start,
     budget: Duration,
+    analytic_seed: bool,
     label: &str,
     bar: &ProgressBar,
 ) -> Result<(Row, Vec<Solution>), CliError> {
     let mut ik = ArmIk::new(model, chain).map_err(|e| CliError::input(format!("{label}: {e}")))?;
     ik.options.time_budget = budget;
+    ik.options.analytic_seed = analytic_seed;
     let n = ik.dof();
     let mut mid = vec![0.0; n];
     ik.mid_configuration(&mut mid);
@@ -386,7 +412,7 @@ fn run_arm(
             )));
         }
         let clock = Instant::now();
-        let r = ik.solve(&t.pose, seed, &mut out);
+        let r = ik.solve_seeded(&t.pose, seed, &mut out);
         let dt = clock.elapsed();
         for (k, cj) in chain.joints.iter().enumerate() {
             qfull[model.joint(cj.joint).q_index] = out[k];
@@ -492,7 +518,16 @@ fn run_arm_cmd(a: ArmArgs, out: &mut dyn Write) -> CmdResult {
         targets.len(),
         a.budget_ms
     ));
-    let (row, sols) = run_arm(&model, &chain, &targets, a.start, budget, &a.urdf, &bar)?;
+    let (row, sols) = run_arm(
+        &model,
+        &chain,
+        &targets,
+        a.start,
+        budget,
+        !a.no_analytic_seed,
+        &a.urdf,
+        &bar,
+    )?;
     bar.finish_and_clear();
     if let Some(output) = &output {
         let mut s = String::from("index,status,time_us");
@@ -884,7 +919,19 @@ fn run_table(args: &Args, out: &mut dyn Write) -> CmdResult {
         let targets = &targets[..arm_n.min(targets.len())];
         let label = format!("arm pose, {name} (start mid)");
         bar.set_prefix(format!("arm {name}"));
-        rows.push(run_arm(&model, &chain, targets, Start::Mid, budget, &label, &bar)?.0);
+        rows.push(
+            run_arm(
+                &model,
+                &chain,
+                targets,
+                Start::Mid,
+                budget,
+                true,
+                &label,
+                &bar,
+            )?
+            .0,
+        );
         rows.push(run_arm_generic(
             &model, &chain, targets, budget, &label, &bar,
         )?);
@@ -1402,6 +1449,7 @@ fn run_prior(bvh: &sinew::io::bvh::Bvh, bar: &ProgressBar) -> Result<Vec<Row>, C
 pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     match args.what {
         Some(What::Arm(a)) => run_arm_cmd(a, out),
+        Some(What::Analytic(a)) => crate::cmd::bench_analytic::run(a, out),
         None => run_table(&args, out),
     }
 }

@@ -1,6 +1,7 @@
 //! The subcommands, one module each: an `Args` type (clap) and `run`.
 
 pub mod bench;
+pub mod bench_analytic;
 pub mod demo;
 pub mod edit;
 pub mod fk;

@@ -18,6 +18,9 @@ use crate::math::{Iso3, Mat3, Real, Rng, So3Log, Vec3};
 use crate::model::{Chain, Model};
 use std::time::{Duration, Instant};
 
+mod seed;
+pub use seed::AnalyticSeed;
+
 /// Most joints an [`ArmIk`] chain may have.
 pub const MAX_ARM_DOF: usize = MAX_SERIAL_DOF;
 
@@ -51,6 +54,9 @@ pub struct ArmOptions {
     /// An attempt that does not halve its cost within this many iterations is abandoned for a
     /// restart. Default 4.
     pub progress_window: usize,
+    /// Start from the closed-form solution nearest the seed within the limits where the chain
+    /// has one ([`ArmIk::solve_seeded`]). Default true.
+    pub analytic_seed: bool,
 }
 
 /// How the Levenberg-Marquardt damping is chosen.
@@ -85,6 +91,7 @@ impl Default for ArmOptions {
                 scale: 0.1,
             },
             progress_window: 4,
+            analytic_seed: true,
         }
     }
 }
@@ -116,6 +123,7 @@ pub struct ArmIk {
     q: [Real; MAX_ARM_DOF],
     best: [Real; MAX_ARM_DOF],
     trial: [Real; MAX_ARM_DOF],
+    analytic: AnalyticSeed,
 }
 
 /// The residual of a state against the target, and the inverse left Jacobian of its rotation
@@ -142,6 +150,7 @@ impl ArmIk {
             q: [0.0; MAX_ARM_DOF],
             best: [0.0; MAX_ARM_DOF],
             trial: [0.0; MAX_ARM_DOF],
+            analytic: AnalyticSeed::default(),
         })
     }
 
@@ -509,7 +518,7 @@ impl Solver for ArmSolver {
         let mut seed = [0.0; MAX_ARM_DOF];
         ik.chain.gather(q, &mut seed[..n]);
         let mut out = [0.0; MAX_ARM_DOF];
-        let r = ik.solve(&target, &seed[..n], &mut out[..n]);
+        let r = ik.solve_seeded(&target, &seed[..n], &mut out[..n]);
         ik.chain.scatter(&out[..n], q);
         forward_kinematics(model, q, ws);
         let (status, pe, oe) = problem.classify(model, ws, r.status);

@@ -97,44 +97,122 @@ pub fn rotation_onto(k: &Vec3, p: &Vec3, q: &Vec3) -> Option<Real> {
     Some(k.dot(&pp.cross(&qp)).atan2(pp.dot(&qp)))
 }
 
-/// Subproblem 4: the angles `t` with `h . rot(k, t) p = d` (`k` a unit axis).
+/// The roots of a one-angle equation as cosines and sines (no trigonometry to find them, none
+/// to turn by them): `n` of them (0, 1 or 2); `any` when every angle solved it and the one
+/// given is the caller's free value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CosSin {
+    /// How many.
+    pub n: usize,
+    /// Every angle solved it.
+    pub any: bool,
+    /// Cosines.
+    pub c: [Real; 2],
+    /// Sines.
+    pub s: [Real; 2],
+}
+
+impl CosSin {
+    const NONE: CosSin = CosSin {
+        n: 0,
+        any: false,
+        c: [0.0; 2],
+        s: [0.0; 2],
+    };
+
+    /// Root `i` as an angle in `(-pi, pi]`.
+    #[inline]
+    pub fn angle(&self, i: usize) -> Real {
+        self.s[i].atan2(self.c[i])
+    }
+}
+
+/// Subproblem 4 with its roots as cosines and sines: the angles `t` with
+/// `h . rot(k, t) p = d` (`k` a unit axis); `free` stands for every angle when any solves it.
 #[inline]
-pub fn component_angles(h: &Vec3, k: &Vec3, p: &Vec3, d: Real) -> Roots {
+pub fn component_roots(h: &Vec3, k: &Vec3, p: &Vec3, d: Real, free: Real) -> CosSin {
     let kp = k.dot(p);
     let hk = h.dot(k);
     // h . rot p = hk kp + cos t (h . p_perp) + sin t (h . (k x p)).
     let a = h.dot(p) - hk * kp;
     let b = h.dot(&k.cross(p));
     let c = d - hk * kp;
-    let r = a.hypot(b);
+    let r = (a * a + b * b).sqrt();
     let scale = h.norm() * p.norm() + d.abs();
     if r <= TINY * scale {
-        return if c.abs() <= EDGE * scale.max(Real::MIN_POSITIVE) {
-            Roots::Any
-        } else {
-            Roots::None
-        };
+        if c.abs() <= EDGE * scale.max(Real::MIN_POSITIVE) {
+            let (s, c) = free.sin_cos();
+            return CosSin {
+                n: 1,
+                any: true,
+                c: [c, 0.0],
+                s: [s, 0.0],
+            };
+        }
+        return CosSin::NONE;
     }
     let x = c / r;
     if x.abs() > 1.0 + EDGE {
-        return Roots::None;
+        return CosSin::NONE;
     }
-    let phi = b.atan2(a);
-    // cos(t - phi) = x; the half-width from atan2 keeps its precision near the edges.
-    let s2 = 1.0 - x * x;
-    let half = s2.max(0.0).sqrt().atan2(x);
+    let x = x.clamp(-1.0, 1.0);
+    // cos(t - phi) = x with cos phi = a / r, sin phi = b / r; the half-width's sine from
+    // (1 - x)(1 + x) keeps its precision near the edges.
+    let (cp, sp) = (a / r, b / r);
+    let sh = ((1.0 - x) * (1.0 + x)).sqrt();
     // Roots closer than this to the edge are one double root: they are known only to about
     // the square root of the rounding error there, and the edge itself solves the equation to
     // within the square of their distance.
-    let edge = half.min(std::f64::consts::PI - half);
-    if edge <= super::DUPLICATE {
-        return Roots::One(wrap(if x > 0.0 {
-            phi
-        } else {
-            phi + std::f64::consts::PI
-        }));
+    if sh <= super::DUPLICATE {
+        let sign = if x > 0.0 { 1.0 } else { -1.0 };
+        return CosSin {
+            n: 1,
+            any: false,
+            c: [cp * sign, 0.0],
+            s: [sp * sign, 0.0],
+        };
     }
-    Roots::Two(wrap(phi + half), wrap(phi - half))
+    CosSin {
+        n: 2,
+        any: false,
+        c: [cp * x - sp * sh, cp * x + sp * sh],
+        s: [sp * x + cp * sh, sp * x - cp * sh],
+    }
+}
+
+/// Subproblem 4: the angles `t` with `h . rot(k, t) p = d` (`k` a unit axis).
+#[inline]
+pub fn component_angles(h: &Vec3, k: &Vec3, p: &Vec3, d: Real) -> Roots {
+    let r = component_roots(h, k, p, d, 0.0);
+    match (r.n, r.any) {
+        (0, _) => Roots::None,
+        (_, true) => Roots::Any,
+        (1, _) => Roots::One(r.angle(0)),
+        _ => Roots::Two(r.angle(0), r.angle(1)),
+    }
+}
+
+/// Subproblem 1 with the angle's cosine and sine: `(t, cos t, sin t)` of the rotation about the
+/// unit axis `k` with `rot(k, t) p = q` (see [`rotation_onto`]); `None` when `p` or `q` lies on
+/// the axis.
+#[inline]
+pub fn rotation_onto_cs(k: &Vec3, p: &Vec3, q: &Vec3) -> Option<(Real, Real, Real)> {
+    let pp = p - k * k.dot(p);
+    let qp = q - k * k.dot(q);
+    let scale = p.norm_squared().max(q.norm_squared());
+    let (np, nq) = (pp.norm_squared(), qp.norm_squared());
+    if np <= TINY * TINY * scale || nq <= TINY * TINY * scale {
+        return None;
+    }
+    let n = (np * nq).sqrt();
+    let (c, s) = (pp.dot(&qp), k.dot(&pp.cross(&qp)));
+    Some((s.atan2(c), c / n, s / n))
+}
+
+/// The vector `p` turned about the unit axis `k` by the angle of cosine `c` and sine `s`.
+#[inline]
+pub fn rotate_cs(k: &Vec3, c: Real, s: Real, p: &Vec3) -> Vec3 {
+    p * c + k.cross(p) * s + k * (k.dot(p) * (1.0 - c))
 }
 
 /// Subproblem 3: the angles `t` that put the point `c + rot(k, t) a` (a point `a` from the axis

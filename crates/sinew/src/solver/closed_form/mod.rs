@@ -566,6 +566,12 @@ impl ClosedForm {
         self.arm.n
     }
 
+    /// True when each solution is refined by Newton steps on the chain's own kinematics (its
+    /// geometry matches the recognised kind only to the tolerances, not to rounding).
+    pub fn refines(&self) -> bool {
+        !self.exact
+    }
+
     /// The joint held as the parameter (7R chains).
     pub fn free_joint(&self) -> Option<usize> {
         self.free

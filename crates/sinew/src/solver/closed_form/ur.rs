@@ -18,7 +18,7 @@
 //!    joint 1 and by the turn of the sum, puts it; joints 2 and 3 reach it as a planar two-link
 //!    arm: subproblem 3 for `q3` (the elbow, two roots) and subproblem 1 for `q2`.
 
-use super::geometry::{Roots, component_angles, distance_angles, rot, rotate, rotation_onto, wrap};
+use super::geometry::{CosSin, component_roots, rotate_cs, rotation_onto, rotation_onto_cs, wrap};
 use super::{Poe, Raw};
 use crate::math::{Mat3, Real, Vec3};
 
@@ -73,50 +73,78 @@ impl ThreeParallel {
     }
 
     /// Every solution for the pose `(rt, tt)` of the tip, with `hint` giving the value of a
-    /// joint that a singular pose leaves free.
+    /// joint that a singular pose leaves free. The roots are carried as cosines and sines: the
+    /// only trigonometry is one `atan2` per joint value returned.
     pub fn solve(&self, rt: &Mat3, tt: &Vec3, hint: &[Real; 6], out: &mut Raw) {
         let (h, p, k) = (&self.h, &self.p, &self.k);
         let m = rt * self.r0.transpose();
+        let mt = m.transpose();
         // The wrist point in the target: the whole motion applied to c0.
         let ct = m * (self.c0 - self.t0) + tt;
         let axis6 = m * h[5];
-        let r1 = component_angles(k, &h[0], &(ct - p[0]), self.c_component);
-        // The wrist point on axis 1 (a shoulder singularity): joint 1 is free.
-        let s1 = r1 == Roots::Any;
-        let (q1s, n1) = r1.angles(-hint[0]);
-        for &m1 in &q1s[..n1] {
-            let q1 = wrap(-m1);
-            let r1t = rot(&h[0], -q1);
-            let r5 = component_angles(k, &h[4], &h[5], k.dot(&(r1t * axis6)));
-            let (q5s, n5) = r5.angles(hint[4]);
-            let b6 = m.transpose() * (r1t.transpose() * k);
-            for &q5 in &q5s[..n5] {
-                let a6 = rotate(&h[4], -q5, k);
-                let (q6, s6) = match rotation_onto(&h[5], &a6, &b6) {
-                    Some(t) => (wrap(-t), false),
-                    None => (hint[5], true),
+        let c0p4 = self.c0 - p[3];
+        // q1 enters as R_1^T: the roots are -q1.
+        let r1 = component_roots(k, &h[0], &(ct - p[0]), self.c_component, -hint[0]);
+        for i1 in 0..r1.n {
+            let q1 = -r1.angle(i1);
+            // R_1^T = rot(h1, -q1): cosine c1, sine -s1 of q1 is the root itself.
+            let (c1t, s1t) = (r1.c[i1], r1.s[i1]);
+            let back1 = |v: &Vec3| rotate_cs(&h[0], c1t, s1t, v);
+            let turn1 = |v: &Vec3| rotate_cs(&h[0], c1t, -s1t, v);
+            let r5 = component_roots(k, &h[4], &h[5], k.dot(&back1(&axis6)), hint[4]);
+            let b6 = mt * turn1(k);
+            // The point of axis 4 after joints 2 and 3 is v - R_234 (c0 - p4).
+            let v = back1(&(ct - p[0])) + p[0];
+            for i5 in 0..r5.n {
+                let q5 = r5.angle(i5);
+                let (c5, s5) = (r5.c[i5], r5.s[i5]);
+                let a6 = rotate_cs(&h[4], c5, -s5, k);
+                // -q6 turns a6 onto b6 about axis 6.
+                let (q6, c6, s6, free6) = match rotation_onto_cs(&h[5], &a6, &b6) {
+                    Some((t, c, s)) => (-t, c, s, false),
+                    None => {
+                        let (s, c) = (-hint[5]).sin_cos();
+                        (hint[5], c, s, true)
+                    }
                 };
-                let r234 = r1t * m * rot(&h[5], -q6) * rot(&h[4], -q5);
-                let Some(sum) = rotation_onto(k, &self.across, &(r234 * self.across)) else {
+                // R_234 x = R_1^T M R_6^T R_5^T x.
+                let r234 = |x: &Vec3| {
+                    back1(&(m * rotate_cs(&h[5], c6, s6, &rotate_cs(&h[4], c5, -s5, x))))
+                };
+                let Some(sum) = rotation_onto(k, &self.across, &r234(&self.across)) else {
                     continue;
                 };
-                // The point of axis 4 after joints 2 and 3.
-                let v = r1t * (ct - p[0]) + p[0];
-                let u = v - r234 * (self.c0 - p[3]);
-                let (q3s, n3) =
-                    distance_angles(&h[2], &p[2], &(p[3] - p[2]), &p[1], (u - p[1]).norm())
-                        .angles(hint[2]);
-                for &q3 in &q3s[..n3] {
-                    let x = rotate(&h[2], q3, &(p[3] - p[2])) + p[2] - p[1];
-                    let q2 = match rotation_onto(&h[1], &x, &(u - p[1])) {
-                        Some(t) => t,
+                let u = v - r234(&c0p4);
+                let r3 = component_roots_distance(&h[2], &p[2], &(p[3] - p[2]), &p[1], &u, hint[2]);
+                for i3 in 0..r3.n {
+                    let q3 = r3.angle(i3);
+                    let x = rotate_cs(&h[2], r3.c[i3], r3.s[i3], &(p[3] - p[2])) + p[2] - p[1];
+                    let (q2, free2) = match rotation_onto(&h[1], &x, &(u - p[1])) {
+                        Some(t) => (t, false),
                         // Axis 4 on axis 2: joint 2 is free.
-                        None => hint[1],
+                        None => (hint[1], true),
                     };
                     let q4 = self.s4 * (sum - q2 - self.s3 * q3);
-                    out.push([q1, q2, q3, wrap(q4), q5, q6], s1 || s6 || r5 == Roots::Any);
+                    let singular = r1.any || r5.any || free6 || r3.any || free2;
+                    out.push([q1, q2, q3, wrap(q4), q5, wrap(q6)], singular);
                 }
             }
         }
     }
+}
+
+/// Subproblem 3 as [`component_roots`]: the angles that put `c + rot(k, t) a` at the distance
+/// of `target` from `s`.
+#[inline]
+fn component_roots_distance(
+    k: &Vec3,
+    c: &Vec3,
+    a: &Vec3,
+    s: &Vec3,
+    target: &Vec3,
+    free: Real,
+) -> CosSin {
+    let u = c - s;
+    let d = 0.5 * ((target - s).norm_squared() - u.norm_squared() - a.norm_squared());
+    component_roots(&u, k, a, d, free)
 }

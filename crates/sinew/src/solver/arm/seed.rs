@@ -1,0 +1,123 @@
+//! Analytic seeds for the arm solver: where the chain is of a geometry the closed form solves
+//! ([`crate::solver::closed_form`]), the solution nearest the seed within the limits is where
+//! the Levenberg-Marquardt solve starts (it then converges at once, the closed form being exact
+//! to rounding). A 7R chain is solved with a joint held: at the seed's value first, then at
+//! values spread over the joint's limits, until one gives a solution within the limits.
+
+use super::{ArmIk, ArmReport};
+use crate::kinematics::serial::SerialChain;
+use crate::math::{Iso3, Real};
+use crate::solver::closed_form::{ClosedForm, MAX_CLOSED_DOF, Poe, Solutions};
+use std::time::Instant;
+
+/// Values of the held joint of a 7R chain tried after the seed's own.
+const HELD_TRIES: usize = 8;
+
+/// The closed-form solver of the arm's chain, when there is one, kept between solves.
+#[derive(Clone, Debug, Default)]
+pub struct AnalyticSeed {
+    /// The geometry and limits it was made for.
+    key: Option<(Poe, Vec<(Real, Real)>)>,
+    ik: Option<ClosedForm>,
+    sols: Solutions,
+}
+
+impl AnalyticSeed {
+    /// Makes the closed form for `chain` again when its geometry or limits changed.
+    pub fn refresh(&mut self, chain: &SerialChain) {
+        let Ok(poe) = Poe::of_chain(chain) else {
+            self.key = None;
+            self.ik = None;
+            return;
+        };
+        let limits: Vec<(Real, Real)> = (0..chain.dof()).map(|k| chain.limits(k)).collect();
+        if let Some((p, l)) = &self.key
+            && *p == poe
+            && *l == limits
+        {
+            return;
+        }
+        self.ik = match chain.dof() {
+            6 => ClosedForm::new(chain).ok(),
+            7 => (0..7).find_map(|k| ClosedForm::with_free(chain, k).ok()),
+            _ => None,
+        };
+        self.key = Some((poe, limits));
+    }
+
+    /// True when the chain has a closed form.
+    pub fn available(&self) -> bool {
+        self.ik.is_some()
+    }
+
+    /// The closed-form solution within the limits nearest `seed` for `target` (in the base
+    /// frame), into `out`; false when there is none (no closed form, out of reach, or no
+    /// solution within the limits).
+    pub fn nearest(&mut self, target: &Iso3, seed: &[Real], out: &mut [Real]) -> bool {
+        let Some(ik) = &self.ik else { return false };
+        let n = ik.dof();
+        let limits = ik.limits();
+        let try_value = |v: Real, sols: &mut Solutions, out: &mut [Real]| {
+            ik.solve_at(target, v, Some(seed), sols);
+            matches!(sols.nearest(seed, limits, out), Some((_, true)))
+        };
+        match ik.free_joint() {
+            None => try_value(0.0, &mut self.sols, &mut out[..n]),
+            Some(k) => {
+                let (lo, hi) = limits[k];
+                let s = if seed[k].is_finite() {
+                    seed[k].clamp(lo, hi)
+                } else {
+                    0.0
+                };
+                if try_value(s, &mut self.sols, &mut out[..n]) {
+                    return true;
+                }
+                let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
+                if lo >= hi {
+                    return false;
+                }
+                // Values spread over the limits, nearest the seed's first.
+                let mut values = [0.0; HELD_TRIES];
+                for (i, v) in values.iter_mut().enumerate() {
+                    *v = lo + (hi - lo) * (i as Real + 0.5) / HELD_TRIES as Real;
+                }
+                values.sort_by(|a, b| (a - s).abs().total_cmp(&(b - s).abs()));
+                values
+                    .iter()
+                    .any(|&v| try_value(v, &mut self.sols, &mut out[..n]))
+            }
+        }
+    }
+}
+
+impl ArmIk {
+    /// [`solve`](Self::solve), started from the closed-form solution nearest `seed` within the
+    /// limits when the chain has a closed form and
+    /// [`ArmOptions::analytic_seed`](super::ArmOptions::analytic_seed) is on (else from `seed`).
+    /// The report's time includes the closed form's.
+    pub fn solve_seeded(
+        &mut self,
+        base_from_target: &Iso3,
+        seed: &[Real],
+        out: &mut [Real],
+    ) -> ArmReport {
+        if !self.options.analytic_seed {
+            return self.solve(base_from_target, seed, out);
+        }
+        let start = Instant::now();
+        self.analytic.refresh(&self.chain);
+        let n = self.dof();
+        let mut start_q = [0.0; MAX_CLOSED_DOF];
+        if n <= MAX_CLOSED_DOF && self.analytic.nearest(base_from_target, seed, &mut start_q) {
+            let before = start.elapsed();
+            let mut r = self.solve(base_from_target, &start_q[..n], out);
+            r.time += before;
+            return r;
+        }
+        let before = start.elapsed();
+        let mut r = self.solve(base_from_target, seed, out);
+        r.time += before;
+        r
+    }
+}

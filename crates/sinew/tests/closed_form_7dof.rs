@@ -174,3 +174,24 @@ fn a_sweep_of_the_held_joint_finds_solutions_within_the_limits() {
         assert!(reached >= 90, "{file}: {reached} of 100");
     }
 }
+
+#[test]
+fn iiwa_with_any_joint_but_the_elbow_held_is_solved() {
+    // Axes 1-3 meet at the shoulder, axes 5-7 at the wrist. Holding joint 4, the elbow, leaves
+    // the shoulder-wrist distance fixed (a continuum of solutions or none): refused. Holding
+    // any other leaves three axes meeting at one end and two meeting or lined up at the other.
+    let (_, _, serial) = arm("kuka_iiwa14.urdf", "lbr_iiwa_link_0", "lbr_iiwa_link_7");
+    assert!(matches!(
+        ClosedForm::with_free(&serial, 3),
+        Err(ClosedFormError::Geometry(_))
+    ));
+    for k in [0, 1, 2, 4, 5, 6] {
+        check_held(
+            "kuka_iiwa14.urdf",
+            "lbr_iiwa_link_0",
+            "lbr_iiwa_link_7",
+            k,
+            300,
+        );
+    }
+}

@@ -1,17 +1,13 @@
 //! Analytic seeds for the arm solver: where the chain is of a geometry the closed form solves
 //! ([`crate::solver::closed_form`]), the solution nearest the seed within the limits is where
 //! the Levenberg-Marquardt solve starts (it then converges at once, the closed form being exact
-//! to rounding). A 7R chain is solved with a joint held: at the seed's value first, then at
-//! values spread over the joint's limits, until one gives a solution within the limits.
+//! to rounding). A 7R chain is solved with a joint held at the seed's value.
 
 use super::{ArmIk, ArmReport};
 use crate::kinematics::serial::SerialChain;
 use crate::math::{Iso3, Real};
 use crate::solver::closed_form::{ClosedForm, MAX_CLOSED_DOF, Poe, Solutions};
 use std::time::Instant;
-
-/// Values of the held joint of a 7R chain tried after the seed's own.
-const HELD_TRIES: usize = 8;
 
 /// The closed-form solver of the arm's chain, when there is one, kept between solves.
 #[derive(Clone, Debug, Default)]
@@ -57,37 +53,25 @@ impl AnalyticSeed {
         let Some(ik) = &self.ik else { return false };
         let n = ik.dof();
         let limits = ik.limits();
-        let try_value = |v: Real, sols: &mut Solutions, out: &mut [Real]| {
-            ik.solve_at(target, v, Some(seed), sols);
-            matches!(sols.nearest(seed, limits, out), Some((_, true)))
-        };
-        match ik.free_joint() {
-            None => try_value(0.0, &mut self.sols, &mut out[..n]),
+        // A 7R chain holds its free joint at the seed's value (within the limits): one closed
+        // form (a few microseconds); when it has no solution within the limits there, the
+        // solve starts from the seed (trying more values costs more than the iterations saved).
+        let v = match ik.free_joint() {
+            None => 0.0,
             Some(k) => {
                 let (lo, hi) = limits[k];
-                let s = if seed[k].is_finite() {
+                if seed[k].is_finite() {
                     seed[k].clamp(lo, hi)
                 } else {
-                    0.0
-                };
-                if try_value(s, &mut self.sols, &mut out[..n]) {
-                    return true;
+                    0.0f64.clamp(lo, hi)
                 }
-                let (lo, hi) = (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI));
-                if lo >= hi {
-                    return false;
-                }
-                // Values spread over the limits, nearest the seed's first.
-                let mut values = [0.0; HELD_TRIES];
-                for (i, v) in values.iter_mut().enumerate() {
-                    *v = lo + (hi - lo) * (i as Real + 0.5) / HELD_TRIES as Real;
-                }
-                values.sort_by(|a, b| (a - s).abs().total_cmp(&(b - s).abs()));
-                values
-                    .iter()
-                    .any(|&v| try_value(v, &mut self.sols, &mut out[..n]))
             }
-        }
+        };
+        ik.solve_at(target, v, Some(seed), &mut self.sols);
+        matches!(
+            self.sols.nearest(seed, limits, &mut out[..n]),
+            Some((_, true))
+        )
     }
 }
 

@@ -90,7 +90,7 @@ fn ur5_lists_every_solution_and_each_reaches_the_goal() {
         [0.0, 1.0, 0.0, 0.0],
         &j,
     );
-    assert!(n >= 1 && n <= 8);
+    assert!((1..=8).contains(&n));
     // The human report says the same count.
     let o = sinew(&[
         "solve",

@@ -188,7 +188,7 @@ fn ur5_wrist_singular_pose_gives_one_representative_per_family() {
     let singular = sols.as_slice().iter().filter(|s| s.singular).count();
     assert!((1..=2).contains(&singular), "{:?}", sols.as_slice());
     assert!(
-        n - singular <= 4 && (n - singular) % 2 == 0,
+        n - singular <= 4 && (n - singular).is_multiple_of(2),
         "{:?}",
         sols.as_slice()
     );
@@ -212,7 +212,7 @@ fn ur5_stretched_elbow_gives_the_double_root_once() {
     assert!(found(&sols, &q));
     // The shoulder and wrist of q have the elbow's double root once; the other three pairs of
     // shoulder and wrist have two elbows or none: an odd count.
-    assert_eq!(n % 2, 1, "{:?}", sols.as_slice());
+    assert!(!n.is_multiple_of(2), "{:?}", sols.as_slice());
     assert!(sols.as_slice().iter().all(|s| !s.singular));
 }
 
@@ -253,7 +253,7 @@ fn irb6640_wrist_and_shoulder_singular_poses() {
     // has it (one representative, flagged), the others up to two regular solutions each.
     let singular = sols.as_slice().iter().filter(|s| s.singular).count();
     assert!(
-        singular >= 1 && (n - singular) % 2 == 0,
+        singular >= 1 && (n - singular).is_multiple_of(2),
         "{:?}",
         sols.as_slice()
     );

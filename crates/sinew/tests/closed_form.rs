@@ -373,3 +373,42 @@ fn the_reversed_chain_is_recognised_too() {
         assert!(found(&sols, &q));
     }
 }
+
+#[test]
+fn a_geometry_right_only_to_the_tolerance_is_refined_on_the_chain_itself() {
+    // A UR5-like arm (the UR5's published offsets) whose elbow axis is tilted by 1e-10 rad:
+    // recognised as three parallel axes (within 1e-9 rad), so the closed form is off by about
+    // the tilt times the arm's size, and each solution is refined by Newton steps on the chain's
+    // own kinematics.
+    let h = [
+        [0.0, 0.0, 1.0],
+        [0.0, 1.0, 0.0],
+        [1e-10, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, -1.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let p = [
+        [0.0, 0.0, 0.089159],
+        [0.0, 0.13585, 0.0],
+        [0.0, -0.1197, 0.425],
+        [0.0, 0.0, 0.39225],
+        [0.0, 0.093, 0.0],
+        [0.0, 0.0, 0.09465],
+        [0.0, 0.0823, 0.0],
+    ];
+    let mut arm = Arm::from_hp("ur5-tilted", &h, &p);
+    let ik = ClosedForm::new(&arm.serial).unwrap();
+    assert!(ik.refines());
+    let exact = Arm::from_hp("ur5-exact", &IRB6640_H, &IRB6640_P);
+    assert!(!ClosedForm::new(&exact.serial).unwrap().refines());
+    let mut rng = Rng::new(21);
+    let mut sols = Solutions::default();
+    for i in 0..1000 {
+        let q: Vec<Real> = (0..6).map(|_| rng.range(-PI, PI)).collect();
+        let target = arm.pose(&q);
+        ik.solve(&target, None, &mut sols);
+        check_solutions(&mut arm, &target, &sols, &format!("tilted {i}"));
+        assert!(found(&sols, &q), "tilted {i}: {q:?}");
+    }
+}

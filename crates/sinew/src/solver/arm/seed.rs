@@ -13,20 +13,24 @@ use std::time::Instant;
 #[derive(Clone, Debug, Default)]
 pub struct AnalyticSeed {
     /// The geometry and limits it was made for.
-    key: Option<(Poe, Vec<(Real, Real)>)>,
+    key: Option<(Poe, [(Real, Real); MAX_CLOSED_DOF])>,
     ik: Option<ClosedForm>,
     sols: Solutions,
 }
 
 impl AnalyticSeed {
-    /// Makes the closed form for `chain` again when its geometry or limits changed.
+    /// Makes the closed form for `chain` again when its geometry or limits changed (no
+    /// allocation when they did not).
     pub fn refresh(&mut self, chain: &SerialChain) {
         let Ok(poe) = Poe::of_chain(chain) else {
             self.key = None;
             self.ik = None;
             return;
         };
-        let limits: Vec<(Real, Real)> = (0..chain.dof()).map(|k| chain.limits(k)).collect();
+        let mut limits = [(0.0, 0.0); MAX_CLOSED_DOF];
+        for (k, l) in limits.iter_mut().enumerate().take(chain.dof()) {
+            *l = chain.limits(k);
+        }
         if let Some((p, l)) = &self.key
             && *p == poe
             && *l == limits

@@ -300,10 +300,12 @@ fn an_arm_solve_that_misses_falls_back_to_lm() {
         SolveOptions::default(),
     )
     .unwrap();
-    // One attempt of one iteration: the arm solver cannot get there; LM then does.
+    // One attempt of one iteration from the start itself (not from the closed form, which
+    // would reach it at once): the arm solver cannot get there; LM then does.
     let mut auto = Auto::new();
     auto.arm_options.max_attempts = 1;
     auto.arm_options.iterations_per_attempt = 1;
+    auto.arm_options.analytic_seed = false;
     let mut q = panda_at(&m, PANDA_A);
     let (used, fell_back, r) = solve_auto(&mut auto, &m, &p, &mut q);
     assert_eq!((used, fell_back), (AutoChoice::Lm, true));

@@ -1,10 +1,12 @@
 //! The subcommands, one module each: an `Args` type (clap) and `run`.
 
 pub mod bench;
+pub mod bench_analytic;
 pub mod demo;
 pub mod edit;
 pub mod fk;
 pub mod info;
 pub mod prior;
 pub mod solve;
+pub mod solve_all;
 pub mod view;

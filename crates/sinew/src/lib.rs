@@ -29,8 +29,7 @@ pub mod prelude {
     pub use crate::solver::ccd::Ccd;
     pub use crate::solver::fabrik::Fabrik;
     pub use crate::solver::{
-        Axes,
-        Auto, BaseHold, Differential, Goal, Limits, PriorThenGoals, Problem, SolveError,
+        Auto, Axes, BaseHold, Differential, Goal, Limits, PriorThenGoals, Problem, SolveError,
         SolveOptions, SolveReport, Solver, Status, StepRule, Target, VelocitySource,
     };
     pub use crate::task::{AnyTask, Damping, Posture, Relative, RelativeTarget};

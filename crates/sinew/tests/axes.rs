@@ -5,7 +5,7 @@
 use nalgebra::DMatrix;
 use sinew::io::urdf::{UrdfOptions, load_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
-use sinew::math::{Iso3, Quat, Real, Vec3, log_so3};
+use sinew::math::{Iso3, Quat, Vec3, log_so3};
 use sinew::model::{Chain, Model};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::{
@@ -44,7 +44,8 @@ fn a_free_position_axis_is_left_free_and_the_others_are_met() {
     let reached = reachable_pose(&m, tip).translation.vector;
     // Height free: the target's z is 0.4 m off, which only the free axis sees.
     let target = reached + Vec3::new(0.0, 0.0, 0.4);
-    let goal = Goal::new(tip, Target::Position(target)).with_axes(Axes::position(true, true, false));
+    let goal =
+        Goal::new(tip, Target::Position(target)).with_axes(Axes::position(true, true, false));
     let p = Problem::new(&m, base, vec![goal], SolveOptions::default()).unwrap();
     let mut ws = Workspace::new(&m);
     let mut q = m.neutral();
@@ -85,7 +86,9 @@ fn a_free_rotation_axis_lets_the_hand_turn_about_it_only() {
     forward_kinematics(&m, &q, &mut fresh);
     let x = fresh.frame_pose(&m, tip);
     let tol = p.options.orientation_tolerance;
-    assert!((x.translation.vector - turned.translation.vector).norm() <= p.options.position_tolerance);
+    assert!(
+        (x.translation.vector - turned.translation.vector).norm() <= p.options.position_tolerance
+    );
     let e = log_so3(&(turned.rotation * x.rotation.inverse()));
     assert!(e.x.hypot(e.y) <= tol, "{e:?}");
 }
@@ -132,7 +135,11 @@ fn masked_rows_are_zero_and_the_rest_match_finite_differences() {
         goal_residual(&m, &ws, &goal, &mut em);
         for r in 0..6 {
             let fd = (ep[r] - em[r]) / (2.0 * h);
-            assert!((fd - jac[(r, k)]).abs() < 1e-6, "row {r} column {k}: {} vs {fd}", jac[(r, k)]);
+            assert!(
+                (fd - jac[(r, k)]).abs() < 1e-6,
+                "row {r} column {k}: {} vs {fd}",
+                jac[(r, k)]
+            );
         }
     }
 }
@@ -155,7 +162,8 @@ fn free_axes_are_refused_where_they_cannot_be_served() {
     ));
     assert_eq!(q, before);
     // Every axis of a position goal free, or free axes on an aim goal: nothing to serve.
-    let none = Goal::new(tip, Target::Position(Vec3::x())).with_axes(Axes::position(false, false, false));
+    let none =
+        Goal::new(tip, Target::Position(Vec3::x())).with_axes(Axes::position(false, false, false));
     assert!(matches!(
         Problem::new(&m, base, vec![none], SolveOptions::default()),
         Err(SolveError::BadAxes { index: 0, .. })

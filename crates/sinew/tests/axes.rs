@@ -19,18 +19,26 @@ fn panda() -> Model {
     load_urdf(&path, &UrdfOptions::default()).unwrap().model
 }
 
-/// A reachable hand pose of the Panda: forward kinematics of a bent configuration.
-fn reachable_pose(m: &Model, tip: sinew::model::FrameId) -> Iso3 {
+/// A bent configuration of the Panda (arm joints `arm`, the gripper at its lower limit).
+fn panda_at(m: &Model, arm: [f64; 7]) -> Vec<f64> {
     let mut q = m.neutral();
     m.clamp_to_limits(&mut q);
     for (j, x) in m
         .joints()
         .iter()
         .filter(|j| matches!(j.kind, sinew::model::JointKind::Revolute { .. }))
-        .zip([0.4, -0.3, 0.2, -2.0, 0.1, 1.9, 0.6])
+        .zip(arm)
     {
         q[j.q_index] = x;
     }
+    q
+}
+
+const BENT: [f64; 7] = [0.4, -0.3, 0.2, -2.0, 0.1, 1.9, 0.6];
+
+/// A reachable hand pose of the Panda: forward kinematics of [`BENT`].
+fn reachable_pose(m: &Model, tip: sinew::model::FrameId) -> Iso3 {
+    let q = panda_at(m, BENT);
     let mut ws = Workspace::new(m);
     forward_kinematics(m, &q, &mut ws);
     ws.frame_pose(m, tip)
@@ -78,8 +86,9 @@ fn a_free_rotation_axis_lets_the_hand_turn_about_it_only() {
     let goal = Goal::new(tip, Target::Pose(turned)).with_axes(Axes::orientation(true, true, false));
     let p = Problem::new(&m, base, vec![goal], SolveOptions::default()).unwrap();
     let mut ws = Workspace::new(&m);
-    let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    // Started 0.15 rad off the configuration that meets the goal up to the free turn (a local
+    // solve: what is tested is the mask, not a global search).
+    let mut q = panda_at(&m, BENT.map(|x| x + 0.15));
     let r = Auto::default().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!(r.status, Status::Converged, "{r:?}");
     let mut fresh = Workspace::new(&m);
@@ -91,6 +100,9 @@ fn a_free_rotation_axis_lets_the_hand_turn_about_it_only() {
     );
     let e = log_so3(&(turned.rotation * x.rotation.inverse()));
     assert!(e.x.hypot(e.y) <= tol, "{e:?}");
+    // The turn about z is left free (the hand keeps most of it), and not counted.
+    assert!(e.z.abs() > 100.0 * tol, "{e:?}");
+    assert!(r.orientation_error <= tol);
 }
 
 #[test]

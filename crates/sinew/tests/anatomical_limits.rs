@@ -1,5 +1,6 @@
-//! The humanoid's anatomical cones as limits of a Problem: random goals on the walk skeleton,
-//! solved by the engine (and by CCD and FABRIK, which honour cones too), never leave a cone.
+//! The humanoid's anatomical limits (cones, and hinges: a cone that allows a turn about one axis
+//! only) as limits of a Problem: random goals on the walk skeleton, solved by the engine (and by
+//! CCD and FABRIK, which honour cones too), never leave a limit.
 //! The check is independent of the library's swing-twist code: the swing is the angle of the
 //! bone from the cone's centre, the twist the angle left about the bone once the smallest
 //! rotation taking the bone to its new direction is taken off.
@@ -65,14 +66,22 @@ fn swing_and_twist(r: &Quat, bone: &Vec3, centre: &Vec3) -> (Real, Real) {
 fn violations(model: &Model, limits: &AnatomicalLimits, q: &[Real], tol: Real) -> Vec<String> {
     let mut out = Vec::new();
     for (i, joint) in model.joints().iter().enumerate() {
-        let Some(JointAnatomy::Cone(c)) = limits.get(JointId(i)) else {
-            continue;
+        // A hinge bends about its axis only: the axis does not swing, and the turn about it
+        // (the flexion) stays in its range.
+        let (bone, centre, max_swing, lo, hi) = match limits.get(JointId(i)) {
+            Some(JointAnatomy::Cone(c)) => (c.bone, c.centre, c.swing, c.twist_min, c.twist_max),
+            Some(JointAnatomy::Hinge {
+                axis,
+                flex_min,
+                flex_max,
+            }) => (*axis, *axis, 0.0, *flex_min, *flex_max),
+            None => continue,
         };
-        let (swing, twist) = swing_and_twist(&local(model, q, JointId(i)), &c.bone, &c.centre);
-        if swing > c.swing + tol || twist < c.twist_min - tol || twist > c.twist_max + tol {
+        let (swing, twist) = swing_and_twist(&local(model, q, JointId(i)), &bone, &centre);
+        if swing > max_swing + tol || twist < lo - tol || twist > hi + tol {
             out.push(format!(
-                "{}: swing {swing:.4} (max {:.4}), twist {twist:.4} (in {:.4}..{:.4})",
-                joint.name, c.swing, c.twist_min, c.twist_max
+                "{}: swing {swing:.4} (max {max_swing:.4}), twist {twist:.4} (in {lo:.4}..{hi:.4})",
+                joint.name
             ));
         }
     }

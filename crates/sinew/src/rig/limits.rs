@@ -447,8 +447,10 @@ impl AnatomicalLimits {
         }
     }
 
-    /// Gives a problem's limits the cones of the joints in `joints` (all of them for `None`), so
-    /// that the engine keeps them in every step. Hinges are kept by the rig's limb stage.
+    /// Gives a problem's limits the limits of the joints in `joints` (all of them for `None`),
+    /// so that the engine keeps them in every step: each cone as it is, and each hinge (a ball
+    /// joint that bends about one axis) as the cone that allows only a turn about that axis:
+    /// zero swing of the axis, its flexion range as the twist range.
     pub fn add_to(
         &self,
         model: &Model,
@@ -456,10 +458,17 @@ impl AnatomicalLimits {
         joints: Option<&[JointId]>,
     ) -> Result<(), LimitError> {
         for (i, l) in self.per_joint.iter().enumerate() {
-            if let Some(JointAnatomy::Cone(c)) = l
-                && joints.is_none_or(|js| js.contains(&JointId(i)))
-            {
-                limits.set_cone(model, JointId(i), c.clone())?;
+            if !joints.is_none_or(|js| js.contains(&JointId(i))) {
+                continue;
+            }
+            match l {
+                Some(JointAnatomy::Cone(c)) => limits.set_cone(model, JointId(i), c.clone())?,
+                Some(JointAnatomy::Hinge {
+                    axis,
+                    flex_min,
+                    flex_max,
+                }) => limits.set_cone(model, JointId(i), hinge_cone(axis, *flex_min, *flex_max))?,
+                None => {}
             }
         }
         Ok(())
@@ -497,6 +506,18 @@ pub fn hinge_axis_rest(a: &Vec3, b: &Vec3, c: &Vec3, body: &BodyFrame, knee: boo
         if n.dot(&anatomical) >= 0.0 { n } else { -n }
     } else {
         anatomical
+    }
+}
+
+/// The cone of a hinge about the unit `axis` (placement frame) with flexion in
+/// `[flex_min, flex_max]`: the axis may not swing, and the twist about it is the flexion.
+pub fn hinge_cone(axis: &Vec3, flex_min: Real, flex_max: Real) -> Cone {
+    Cone {
+        bone: *axis,
+        centre: *axis,
+        swing: 0.0,
+        twist_min: flex_min,
+        twist_max: flex_max,
     }
 }
 

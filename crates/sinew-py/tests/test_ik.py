@@ -30,7 +30,10 @@ def test_ik_pose_goals_on_each_builtin_robot(robot, method):
         assert abs(np.linalg.norm(reached[:3, 3] - goal[:3, 3]) - r.position_error) < 1e-9
         assert model.within_limits(r.q, 1e-9)
         assert np.all(r.q >= model.lower - 1e-12) and np.all(r.q <= model.upper + 1e-12)
-        assert r.iterations >= 1 and r.time_us > 0
+        # An arm the closed form recognises may be solved by its analytic seed: no iteration.
+        assert 0 <= r.iterations <= 500 and r.time_us > 0
+        if method != "auto":
+            assert r.iterations >= 1
     # The robot-arm path (auto picks the arm solver for a pose goal) converges on every target
     # (its restarts given 10 s instead of 5 ms, so that a loaded machine cannot cut them short).
     if method == "auto":

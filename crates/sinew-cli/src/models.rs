@@ -14,37 +14,7 @@ use sinew::math::Real;
 use sinew::model::{FrameId, Model};
 use std::path::Path;
 
-/// The GAMES-105 character with its walk clip.
-pub const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
-/// The Franka Emika Panda arm and hand.
-const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
-/// The Universal Robots UR5.
-pub const UR5_URDF: &str = include_str!("../../../data/urdf/ur5.urdf");
-/// The KUKA LBR iiwa 14.
-pub const IIWA_URDF: &str = include_str!("../../../data/urdf/kuka_iiwa14.urdf");
-/// The Unitree G1 humanoid robot (29 joints).
-const G1_URDF: &str = include_str!("../../../data/urdf/unitree_g1_29dof.urdf");
-
-/// The built-in models: name and what it is.
-pub const BUILTINS: &[(&str, &str)] = &[
-    (
-        "humanoid",
-        "the GAMES-105 character with its walk clip (data/bvh/games105_walk60.bvh)",
-    ),
-    (
-        "panda",
-        "the Franka Emika Panda arm and hand (data/urdf/franka_panda.urdf)",
-    ),
-    ("ur5", "the Universal Robots UR5 arm (data/urdf/ur5.urdf)"),
-    (
-        "iiwa",
-        "the KUKA LBR iiwa 14 arm (data/urdf/kuka_iiwa14.urdf)",
-    ),
-    (
-        "g1",
-        "the Unitree G1 humanoid robot, 29 joints (data/urdf/unitree_g1_29dof.urdf)",
-    ),
-];
+pub use sinew::io::builtin::{BUILTINS, humanoid_bvh};
 
 /// Where a model came from, with what only that kind of file has.
 #[derive(Debug)]
@@ -129,37 +99,30 @@ impl Loaded {
 }
 
 fn builtin_list() -> String {
-    BUILTINS
-        .iter()
-        .map(|(n, _)| *n)
-        .collect::<Vec<_>>()
-        .join(", ")
+    sinew::io::builtin::names()
 }
 
-/// Loads a built-in model by name (`humanoid`, `panda`, `ur5`, `iiwa`, `g1`).
+/// Loads a built-in model by name (see [`BUILTINS`]).
 pub fn builtin(name: &str) -> Result<Loaded, CliError> {
-    match name {
-        "humanoid" => {
-            let bvh = from_text(HUMANOID_BVH, "games105_walk60", &BvhOptions::default())
-                .map_err(|e| CliError::other(format!("built-in humanoid: {e}")))?;
+    use sinew::io::builtin::Format;
+    let Some(b) = sinew::io::builtin::builtin(name) else {
+        return Err(unknown(name));
+    };
+    match b.format {
+        Format::Bvh => {
+            let bvh = from_text(b.text, b.stem, &BvhOptions::default())
+                .map_err(|e| CliError::other(format!("built-in {name}: {e}")))?;
             Ok(Loaded {
                 label: name.to_string(),
                 source: Source::Bvh(Box::new(bvh)),
                 notes: Vec::new(),
             })
         }
-        "panda" | "ur5" | "iiwa" | "g1" => {
-            let text = match name {
-                "panda" => PANDA_URDF,
-                "ur5" => UR5_URDF,
-                "iiwa" => IIWA_URDF,
-                _ => G1_URDF,
-            };
-            let load = parse_urdf(text, &UrdfOptions::default())
+        Format::Urdf => {
+            let load = parse_urdf(b.text, &UrdfOptions::default())
                 .map_err(|e| CliError::other(format!("built-in {name}: {e}")))?;
             Ok(from_urdf(load, name))
         }
-        _ => Err(unknown(name)),
     }
 }
 
@@ -186,7 +149,7 @@ pub fn is_builtin_name(arg: &str, name: &str) -> bool {
 
 /// Resolves MODEL: a path that exists, else a built-in name, else an error.
 pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
-    if BUILTINS.iter().any(|(n, _)| is_builtin_name(arg, n)) {
+    if BUILTINS.iter().any(|b| is_builtin_name(arg, b.name)) {
         return builtin(arg);
     }
     let path = Path::new(arg);
@@ -223,7 +186,7 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
             "unsupported model file '{arg}' (.{other}): expected a .bvh or .urdf file, or a built-in ({})",
             builtin_list()
         ))),
-        None if BUILTINS.iter().any(|(n, _)| *n == arg) => Err(CliError::input(format!(
+        None if sinew::io::builtin::builtin(arg).is_some() => Err(CliError::input(format!(
             "'{arg}' is a file here, and a path that exists is read as a file before a built-in name; it is not a .bvh or .urdf file (move it, or run from another folder to use the built-in '{arg}')"
         ))),
         None => Err(CliError::input(format!(

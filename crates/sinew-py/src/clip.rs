@@ -3,10 +3,11 @@
 
 use crate::arrays::{self, array, shape_str};
 use crate::errors::{self, value};
-use crate::model::{HUMANOID_BVH, PyModel, path_arg};
+use crate::model::{PyModel, path_arg};
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use sinew::io::builtin::humanoid_bvh;
 use sinew::io::bvh::{
     Bvh, BvhDocument, BvhOptions, Clip, document_preserving, from_text, load_bvh, parse,
 };
@@ -53,9 +54,9 @@ pub fn load_clip(py: Python<'_>, path_or_builtin: &Bound<'_, PyAny>) -> PyResult
     let arg = path_arg(path_or_builtin)?;
     let path = Path::new(&arg);
     let (bvh, text) = if arg == "humanoid" && std::fs::symlink_metadata(path).is_err() {
-        let b = from_text(HUMANOID_BVH, "games105_walk60", &BvhOptions::default())
+        let b = from_text(humanoid_bvh(), "games105_walk60", &BvhOptions::default())
             .map_err(|e| value(format!("built-in humanoid: {e}")))?;
-        (b, HUMANOID_BVH.to_string())
+        (b, humanoid_bvh().to_string())
     } else {
         errors::require_exists(path)?;
         let ext = path

@@ -14,28 +14,7 @@ use sinew::prelude::*;
 use std::path::Path;
 use std::sync::Arc;
 
-/// The GAMES-105 character with its walk clip.
-pub const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
-const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
-const UR5_URDF: &str = include_str!("../../../data/urdf/ur5.urdf");
-const IIWA_URDF: &str = include_str!("../../../data/urdf/kuka_iiwa14.urdf");
-
-/// The built-in models: name, what it is.
-pub const BUILTINS: &[(&str, &str)] = &[
-    (
-        "humanoid",
-        "the GAMES-105 character with its walk clip (data/bvh/games105_walk60.bvh)",
-    ),
-    (
-        "panda",
-        "the Franka Emika Panda arm and hand (data/urdf/franka_panda.urdf)",
-    ),
-    ("ur5", "the Universal Robots UR5 arm (data/urdf/ur5.urdf)"),
-    (
-        "iiwa",
-        "the KUKA LBR iiwa 14 arm (data/urdf/kuka_iiwa14.urdf)",
-    ),
-];
+use sinew::io::builtin::{BUILTINS, Format};
 
 /// A loaded model and what the binding keeps beside it.
 pub struct Loaded {
@@ -57,25 +36,20 @@ pub fn default_base(model: &Model, is_robot: bool) -> FrameId {
 }
 
 fn load_builtin(name: &str) -> Option<Result<Loaded, String>> {
-    let urdf = |text: &str| {
-        parse_urdf(text, &UrdfOptions::default())
+    let b = sinew::io::builtin::builtin(name)?;
+    Some(match b.format {
+        Format::Bvh => from_text(b.text, b.stem, &BvhOptions::default())
+            .map(|bvh| Loaded {
+                model: bvh.model.clone(),
+                bvh: Some(bvh),
+            })
+            .map_err(|e| format!("built-in {name}: {e}")),
+        Format::Urdf => parse_urdf(b.text, &UrdfOptions::default())
             .map(|l| Loaded {
                 model: l.model,
                 bvh: None,
             })
-            .map_err(|e| format!("built-in {name}: {e}"))
-    };
-    Some(match name {
-        "humanoid" => from_text(HUMANOID_BVH, "games105_walk60", &BvhOptions::default())
-            .map(|b| Loaded {
-                model: b.model.clone(),
-                bvh: Some(b),
-            })
-            .map_err(|e| format!("built-in humanoid: {e}")),
-        "panda" => urdf(PANDA_URDF),
-        "ur5" => urdf(UR5_URDF),
-        "iiwa" => urdf(IIWA_URDF),
-        _ => return None,
+            .map_err(|e| format!("built-in {name}: {e}")),
     })
 }
 
@@ -113,7 +87,7 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
             _ => {
                 return Err(value(format!(
                     "'{arg}': expected a .bvh or .urdf file, or a built-in ({})",
-                    BUILTINS.iter().map(|b| b.0).collect::<Vec<_>>().join(", ")
+                    sinew::io::builtin::names()
                 )));
             }
         }
@@ -141,7 +115,7 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
 /// load(path_or_builtin, *, floating_base=False, scale=None) -> Model
 ///
 /// Loads a kinematic model: a `.bvh` or `.urdf` file, or a built-in name (`humanoid`, `panda`,
-/// `ur5`, `iiwa`; see `sinew.builtins()`). A path that exists wins over a built-in name.
+/// `ur5`, `iiwa`, `g1`; see `sinew.builtins()`). A path that exists wins over a built-in name.
 /// `scale` multiplies every length (0.01: centimetres to metres). `floating_base=True` puts a
 /// free joint named `root_joint` (7 values in q, first) between the world and a robot whose
 /// root is fixed (a legged robot or humanoid URDF); the frames fixed in the world move with it.
@@ -221,7 +195,7 @@ pub fn path_arg(obj: &Bound<'_, PyAny>) -> PyResult<String> {
 pub fn builtins() -> Vec<(String, String)> {
     BUILTINS
         .iter()
-        .map(|(n, d)| (n.to_string(), d.to_string()))
+        .map(|b| (b.name.to_string(), b.about.to_string()))
         .collect()
 }
 

@@ -11,7 +11,7 @@ use sinew::prior::{FitOptions, PriorError, TrainingClip};
 use std::path::Path;
 use std::sync::Arc;
 
-const HUMANOID_PRIOR: &str = include_str!("../../../data/priors/humanoid_gmm.json");
+use sinew::io::builtin::HUMANOID_PRIOR;
 
 /// A pose prior: a Gaussian (components=1) or a Gaussian mixture over a skeleton's joint
 /// rotations, fitted to motion clips.

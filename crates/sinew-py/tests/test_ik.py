@@ -9,7 +9,7 @@ TOOLS = {"panda": "panda_hand_tcp", "ur5": "tool0", "iiwa": "lbr_iiwa_link_7"}
 
 
 def test_builtins_are_listed():
-    assert [n for n, _ in sinew.builtins()] == ["humanoid", "panda", "ur5", "iiwa"]
+    assert [n for n, _ in sinew.builtins()] == ["humanoid", "panda", "ur5", "iiwa", "g1"]
 
 
 @pytest.mark.parametrize("robot", sorted(TOOLS))

@@ -12,24 +12,8 @@ use sinew::prior::{BoundFeatures, PosePrior};
 use std::path::Path;
 use std::sync::Arc;
 
-/// The GAMES-105 character with its walk clip.
-const HUMANOID_BVH: &str = include_str!("../../../data/bvh/games105_walk60.bvh");
-/// The pose prior of the built-in humanoid (fitted on the GAMES-105 clips).
-const HUMANOID_PRIOR: &str = include_str!("../../../data/priors/humanoid_gmm.json");
-/// The Franka Emika Panda arm and hand.
-const PANDA_URDF: &str = include_str!("../../../data/urdf/franka_panda.urdf");
-
-/// The built-in models: name and what it is.
-pub const BUILTINS: &[(&str, &str)] = &[
-    (
-        "humanoid",
-        "the GAMES-105 character with its walk clip (data/bvh/games105_walk60.bvh)",
-    ),
-    (
-        "panda",
-        "the Franka Emika Panda arm and hand (data/urdf/franka_panda.urdf)",
-    ),
-];
+pub use sinew::io::builtin::BUILTINS;
+use sinew::io::builtin::{Format, HUMANOID_PRIOR};
 
 /// A contact: below this fraction of the figure's size above the floor ...
 const CONTACT_HEIGHT: Real = 0.04;
@@ -113,15 +97,19 @@ fn bind_prior(label: &str, prior: &PosePrior, model: &Model) -> Result<PriorSetu
 
 /// Where a model or clip comes from: a built-in name or a file.
 fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
-    if spec == "humanoid" {
-        let bvh = from_text(HUMANOID_BVH, "games105_walk60", &BvhOptions::default())
-            .map_err(|e| LoadError(format!("built-in humanoid: {e}")))?;
-        return Ok((character_of_bvh("humanoid", &bvh), Some(bvh)));
-    }
-    if spec == "panda" {
-        let load = parse_urdf(PANDA_URDF, &UrdfOptions::default())
-            .map_err(|e| LoadError(format!("built-in panda: {e}")))?;
-        return Ok((character_of_robot("panda", load.model), None));
+    if let Some(b) = sinew::io::builtin::builtin(spec) {
+        return match b.format {
+            Format::Bvh => {
+                let bvh = from_text(b.text, b.stem, &BvhOptions::default())
+                    .map_err(|e| LoadError(format!("built-in {spec}: {e}")))?;
+                Ok((character_of_bvh(spec, &bvh), Some(bvh)))
+            }
+            Format::Urdf => {
+                let load = parse_urdf(b.text, &UrdfOptions::default())
+                    .map_err(|e| LoadError(format!("built-in {spec}: {e}")))?;
+                Ok((character_of_robot(spec, load.model), None))
+            }
+        };
     }
     let path = Path::new(spec);
     let ext = path
@@ -129,10 +117,9 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
         .map(|e| e.to_string_lossy().to_lowercase())
         .unwrap_or_default();
     if !path.exists() {
-        let names: Vec<&str> = BUILTINS.iter().map(|(n, _)| *n).collect();
         return Err(LoadError(format!(
             "unknown model '{spec}': no such file, and not a built-in (built-ins: {})",
-            names.join(", ")
+            sinew::io::builtin::names()
         )));
     }
     match ext.as_str() {

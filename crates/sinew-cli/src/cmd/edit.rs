@@ -846,7 +846,7 @@ pub fn demo(out: &mut dyn Write) -> Result<(), CliError> {
     let dir = fresh_temp_dir("sinew-demo")?;
     let input = dir.join("games105_walk60.bvh");
     sinew::io::write_atomic(&input, false, |w| {
-        w.write_all(crate::models::HUMANOID_BVH.as_bytes())
+        w.write_all(crate::models::humanoid_bvh().as_bytes())
     })
     .map_err(|e| CliError::other(e.to_string()))?;
     let hand = Vec3::new(0.25, 0.35, 1.0);

@@ -23,11 +23,6 @@ use sinew::solver::{PriorThenGoals, Problem, SolveReport, Solver, StepRule};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// The default prior of the built-in `humanoid` (GAMES-105 skeleton): 8 components, fitted with
-/// mirroring on games105_idle, games105_run_forward and games105_walk_and_turn_right (not on
-/// games105_walk60, the humanoid's own clip, kept for testing).
-const HUMANOID_PRIOR: &str = include_str!("../../../../data/priors/humanoid_gmm.json");
-
 /// The default weight of a prior in a solve [m^2 per nat].
 const DEFAULT_WEIGHT_M2: Real = 1e-6;
 
@@ -150,7 +145,8 @@ fn prior_error(e: PriorError) -> CliError {
 
 /// The built-in humanoid prior.
 pub fn builtin_prior() -> Result<PosePrior, CliError> {
-    PosePrior::from_json(HUMANOID_PRIOR).map_err(|e| CliError::other(e.to_string()))
+    PosePrior::from_json(sinew::io::builtin::HUMANOID_PRIOR)
+        .map_err(|e| CliError::other(e.to_string()))
 }
 
 /// Loads a prior file, or the built-in humanoid prior for `humanoid` when no file of that name

@@ -13,7 +13,7 @@ F64 = npt.NDArray[np.float64]
 PathLike = Union[str, "os.PathLike[str]"]
 
 def builtins() -> list[tuple[str, str]]:
-    """The built-in model names (humanoid, panda, ur5, iiwa), each with what it is."""
+    """The built-in model names (humanoid, panda, ur5, iiwa, g1), each with what it is."""
 
 def load(path_or_builtin: PathLike, *, floating_base: bool = False, scale: Optional[float] = None) -> Model:
     """Load a .bvh or .urdf file, or a built-in model; a path that exists wins over a built-in

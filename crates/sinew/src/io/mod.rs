@@ -1,4 +1,5 @@
 //! File formats, and the file reading and writing every loader and writer goes through.
+pub mod builtin;
 pub mod bvh;
 pub mod file;
 #[cfg(feature = "serde")]

@@ -7,13 +7,13 @@ use crate::model::{PyModel, path_arg};
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use sinew::humanoid::HumanoidMap;
 use sinew::io::builtin::humanoid_bvh;
 use sinew::io::bvh::{
     Bvh, BvhDocument, BvhOptions, Clip, document_preserving, from_text, load_bvh, parse,
 };
 use sinew::motion::edit::{EditError, EditSpec, Ground, PinSpec, PinTarget, edit_clip};
 use sinew::prelude::*;
-use sinew::rig::humanoid::HumanoidMap;
 use std::path::Path;
 use std::sync::Arc;
 

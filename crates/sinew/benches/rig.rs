@@ -4,10 +4,10 @@
 #![allow(missing_docs)] // the criterion macros generate undocumented items
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use sinew::humanoid::{HumanoidMap, Role, Side};
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Vec3};
-use sinew::rig::humanoid::{HumanoidMap, Role, Side};
 use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{EffectorGoal, Rig, RigDesc};
 use std::hint::black_box;

@@ -7,11 +7,11 @@
 //! cargo run --release -p sinew --example rig_report -- data/bvh ../shared/data/bvh
 //! ```
 
+use sinew::humanoid::HumanoidMap;
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::math::Real;
 use sinew::motion::edit::{EditSpec, PinSpec, PinTarget, edit_clip};
 use sinew::motion::metrics::{edit_report, tracking_benchmark};
-use sinew::rig::humanoid::HumanoidMap;
 use std::path::{Path, PathBuf};
 
 /// Pop margin [deg/s], as `sinew edit` uses.

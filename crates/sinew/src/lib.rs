@@ -4,6 +4,7 @@
 
 pub mod autodiff;
 pub mod config;
+pub mod humanoid;
 pub mod io;
 pub mod kinematics;
 pub mod limit;

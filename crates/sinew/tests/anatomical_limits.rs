@@ -6,11 +6,11 @@
 //! rotation taking the bone to its new direction is taken off.
 
 use proptest::prelude::*;
+use sinew::humanoid::HumanoidMap;
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Quat, Real, Vec3};
 use sinew::model::{JointId, JointKind, Model};
-use sinew::rig::humanoid::HumanoidMap;
 use sinew::rig::limits::{AnatomicalLimits, JointAnatomy, LimitPreset};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;

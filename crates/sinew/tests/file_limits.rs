@@ -2,11 +2,11 @@
 //! with the limit named, exactly at the limit it loads, and a link to /dev/zero is refused as not
 //! a regular file (instead of read until memory runs out).
 
+use sinew::humanoid::HumanoidError;
 use sinew::io::FileError;
 use sinew::io::bvh::{BvhLoadError, BvhOptions, load_bvh};
 use sinew::io::urdf::{UrdfError, UrdfOptions, load_urdf};
 use sinew::prior::{PosePrior, PriorError};
-use sinew::rig::humanoid::HumanoidError;
 use sinew::rig::limits::LimitPreset;
 use std::path::{Path, PathBuf};
 

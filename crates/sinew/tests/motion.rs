@@ -2,6 +2,7 @@
 //! on every frame, the GAMES-105 relative pin, ground planes, the written BVH keeping untouched
 //! joints' channels exactly, and bad input.
 
+use sinew::humanoid::{HumanoidMap, Role, Side};
 use sinew::io::bvh::{BvhDocument, BvhOptions, Clip, document_preserving, from_document, parse};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Vec3};
@@ -10,7 +11,6 @@ use sinew::motion::contacts::{ContactParams, FootPoint, detect_contacts};
 use sinew::motion::edit::{EditError, EditSpec, FrameSet, Ground, PinSpec, PinTarget, edit_clip};
 use sinew::motion::metrics::{edit_report, foot_skate, smoothness};
 use sinew::motion::{Plane, PlaneError, estimate_up};
-use sinew::rig::humanoid::{HumanoidMap, Role, Side};
 use std::path::{Path, PathBuf};
 
 fn repo() -> PathBuf {

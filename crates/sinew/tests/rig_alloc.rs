@@ -1,10 +1,10 @@
 //! The rig allocates nothing per frame after warm-up: every stage (pull, spine, four limbs,
 //! look-at with eyes, whole-body pass with a pin) over a clip, counted by a global allocator.
 
+use sinew::humanoid::{HumanoidMap, Role, Side};
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Vec3;
-use sinew::rig::humanoid::{HumanoidMap, Role, Side};
 use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{EffectorGoal, Rig, RigDesc};
 use sinew_testkit::alloc::allocs_here;

@@ -2,11 +2,11 @@
 //! frame's solution: targets the rig reached from the clip pose are reached again from the warm
 //! pose, without knees or elbows bending the wrong way or flipping.
 
+use sinew::humanoid::{Role, Side};
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Vec3};
 use sinew::model::JointId;
-use sinew::rig::humanoid::{Role, Side};
 use sinew::rig::{EffectorGoal, Rig};
 use std::path::Path;
 
@@ -111,7 +111,7 @@ fn warm_started_limbs_reach_the_targets_reached_from_the_clip_pose() {
             t.worst.len(),
             &failed[..failed.len().min(5)]
         );
-        let map = sinew::rig::humanoid::HumanoidMap::detect(&bvh.model).unwrap();
+        let map = sinew::humanoid::HumanoidMap::detect(&bvh.model).unwrap();
         for (limb, side) in sinew::motion::metrics::limb_bend_sides(&bvh.model, &map, &t.solved) {
             assert_eq!(side.wrong_side, 0, "{rel}: {limb} bent backward: {side:?}");
             assert_eq!(side.flips, 0, "{rel}: {limb} flipped: {side:?}");

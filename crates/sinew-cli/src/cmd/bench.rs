@@ -16,13 +16,13 @@ use crate::output::{tidy, tidy_us};
 use crate::{CliError, CmdResult, Outcome};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
+use sinew::humanoid::HumanoidMap;
 use sinew::io::bvh::{BvhOptions, from_document, from_text, parse, to_string};
 use sinew::io::urdf::{UrdfOptions, parse_urdf};
 use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Rng, Vec3};
 use sinew::model::{Chain, JointKind, Model, ModelBuilder};
 use sinew::motion::edit::EditSpec;
-use sinew::rig::humanoid::HumanoidMap;
 use sinew::solver::arm::ArmIk;
 use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, StepRule, Target};
 use std::io::Write;
@@ -1249,7 +1249,7 @@ fn run_edit_section(
 /// and the limbs start either where the previous frame left them (`warm`) or at the clip pose.
 /// A success is every effector within 1e-4 m.
 fn run_rig(bvh: &sinew::io::bvh::Bvh, warm: bool, bar: &ProgressBar) -> Result<Row, CliError> {
-    use sinew::rig::humanoid::{HumanoidMap, Role, Side};
+    use sinew::humanoid::{HumanoidMap, Role, Side};
     use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
     use sinew::rig::{EffectorGoal, Rig, RigDesc};
     let m = &bvh.model;

@@ -17,10 +17,10 @@
 //! onto it; detection always looks at the clip as it is.)
 
 use super::positions;
+use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, Model};
-use crate::rig::humanoid::{HumanoidMap, Role, Side};
 use std::ops::Range;
 
 /// Which point of a foot.

@@ -6,10 +6,10 @@
 
 use super::contacts::PointContacts;
 use super::positions_of;
+use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Real, Vec3, log_so3};
 use crate::model::{JointId, JointKind, Model};
-use crate::rig::humanoid::{HumanoidMap, Role, Side};
 use crate::rig::limits::{AnatomicalLimits, JointAnatomy, LimitPreset};
 use crate::rig::{Rig, RigError};
 use crate::solver::ccd::Ccd;
@@ -334,7 +334,7 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
         .iter()
         .map(|p| (p - s).norm() <= reach * 0.999)
         .collect();
-    let chain_joints: Vec<JointId> = crate::rig::humanoid::path_down(model, chest, hand)
+    let chain_joints: Vec<JointId> = crate::humanoid::path_down(model, chest, hand)
         .unwrap_or_default()
         .into_iter()
         .filter(|j| *j != chest)

@@ -6,11 +6,11 @@ pub mod contacts;
 pub mod edit;
 pub mod metrics;
 
+use crate::humanoid::{HumanoidMap, Role, nearest_axis};
 use crate::io::bvh::Clip;
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, Model};
-use crate::rig::humanoid::{HumanoidMap, Role, nearest_axis};
 
 /// A ground plane: the points `p` with `normal · p + offset = 0`; `height(p) = normal · p +
 /// offset` is the signed distance above it [model units].

@@ -92,14 +92,14 @@ fn side(name: &str) -> Option<bool> {
 }
 
 /// The effector frames of `set` on `model`: the origins of the joints that the
-/// [humanoid map](crate::rig::humanoid::HumanoidMap) detected on the model gives the roles head,
+/// [humanoid map](crate::humanoid::HumanoidMap) detected on the model gives the roles head,
 /// left and right hand, and left and right foot (left before right), the same joints the rig's
 /// goals sit on. GAMES-105: `torso_head`, `lWrist`, `rWrist`, `lAnkle`, `rAnkle`; CMU (131):
 /// `Head`, `LeftWrist`, `LeftAnkle`; CMU (MotionBuilder): `Head`, `LeftHand`, `LeftFoot`; DAZ:
 /// `head`, `lHand`, `lFoot`. On a skeleton the map does not detect, falls back to
 /// [`tip_effectors`].
 pub fn preset_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, PriorError> {
-    use crate::rig::humanoid::{HumanoidMap, Role, Side};
+    use crate::humanoid::{HumanoidMap, Role, Side};
     let Ok(map) = HumanoidMap::detect(model) else {
         return tip_effectors(model, set);
     };

@@ -38,7 +38,7 @@
 //! pose it started from (a clip that already exceeds a limit is not snapped back, which would
 //! make the motion pop when a stage switches on).
 
-use super::humanoid::{BodyFrame, HumanoidError, HumanoidMap, Role, Side, deg, end_point_frame};
+use crate::humanoid::{BodyFrame, HumanoidError, HumanoidMap, Role, Side, deg, end_point_frame};
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{JointId, Model};

@@ -35,7 +35,7 @@
 //! use sinew::io::bvh::{BvhOptions, load_bvh};
 //! use sinew::kinematics::Workspace;
 //! use sinew::math::Vec3;
-//! use sinew::rig::{Rig, humanoid::{Role, Side}};
+//! use sinew::{humanoid::{Role, Side}, rig::Rig};
 //! let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../../data/bvh/games105_walk60.bvh");
 //! let bvh = load_bvh(std::path::Path::new(path), &BvhOptions::default()).unwrap();
 //! let mut rig = Rig::humanoid(&bvh.model).unwrap();
@@ -48,19 +48,19 @@
 //! ```
 
 pub mod desc;
-pub mod humanoid;
+
 pub mod limits;
 
 pub use desc::{PoleDesc, PullAxes, RigDesc, RootMode, SpineSolver, StageDesc};
 
 mod stage;
 
+use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::{Quat, Real, Vec3, angle_of, is_finite3};
 use crate::model::{FrameId, JointId, JointKind, Model};
 use crate::solver::SolveError;
 use crate::task::Task;
-use humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use limits::{AnatomicalLimits, LimitPreset};
 use stage::limb::Limb;
 use stage::look_at::LookAt;
@@ -286,7 +286,7 @@ impl Rig {
                 .unwrap_or(1.0)
         };
         let mut rig = Rig {
-            up: humanoid::nearest_axis(&body.up),
+            up: crate::humanoid::nearest_axis(&body.up),
             hips,
             order: Vec::new(),
             limbs: Vec::new(),

@@ -3,8 +3,9 @@
 //! within their flexion range).
 
 use super::super::limits::{JointAnatomy, project_cone_soft};
-use super::super::{EffectorGoal, PoleDesc, Rig, RigError, humanoid::Role};
+use super::super::{EffectorGoal, PoleDesc, Rig, RigError};
 use super::{blend_rotation, require_ball, write_rotation};
+use crate::humanoid::Role;
 use crate::kinematics::{Workspace, forward_kinematics_subtree};
 use crate::math::{Quat, Real, Vec3, angle_of};
 use crate::model::{FrameId, JointId};

@@ -2,11 +2,9 @@
 //! the chest's forward direction, and the eyes follow within their own angle.
 
 use super::super::limits::project_cone_soft;
-use super::super::{
-    Rig, RigError, humanoid,
-    humanoid::{Role, Side},
-};
+use super::super::{Rig, RigError};
 use super::{require_ball, write_rotation};
+use crate::humanoid::{self, Role, Side};
 use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::JointId;

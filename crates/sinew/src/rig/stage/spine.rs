@@ -1,8 +1,9 @@
 //! The spine stage: the chain from the `spine` role to the `chest` role (FABRIK, CCD or DLS), for
 //! a chest goal.
 
-use super::super::{EffectorGoal, Rig, RigError, SpineSolver, desc, humanoid::Role};
+use super::super::{EffectorGoal, Rig, RigError, SpineSolver, desc};
 use super::{Warm, blend_rotation, require_ball};
+use crate::humanoid::Role;
 use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
 use crate::limit::local_rotation;
 use crate::math::{Quat, Real};

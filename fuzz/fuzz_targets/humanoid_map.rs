@@ -5,7 +5,7 @@
 
 use libfuzzer_sys::fuzz_target;
 use sinew::kinematics::Workspace;
-use sinew::rig::humanoid::HumanoidMap;
+use sinew::humanoid::HumanoidMap;
 use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{Rig, RigDesc};
 

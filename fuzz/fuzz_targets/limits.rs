@@ -6,7 +6,7 @@
 use libfuzzer_sys::fuzz_target;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Vec3;
-use sinew::rig::humanoid::{HumanoidMap, Role, Side};
+use sinew::humanoid::{HumanoidMap, Role, Side};
 use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{Rig, RigDesc};
 

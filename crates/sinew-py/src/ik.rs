@@ -723,6 +723,8 @@ impl PyModel {
         time_budget: Option<f64>,
         tasks: Option<&Bound<'_, PyAny>>,
         limits: Option<&Bound<'_, PyAny>>,
+        prior: Option<&Bound<'_, PyAny>>,
+        prior_weight: f64,
         threads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<BatchResult> {
         let f = self.frame_id(frame)?;
@@ -785,8 +787,8 @@ impl PyModel {
             time_budget,
             tasks: tasks.unwrap_or(empty.as_any()),
             limits: limits.unwrap_or(empty.as_any()),
-            prior: None,
-            prior_weight: 0.0,
+            prior,
+            prior_weight,
         };
         // The problem is built on the first target (or a placeholder that no row uses when
         // there are none) and each row sets its own.

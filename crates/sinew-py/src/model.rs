@@ -514,7 +514,7 @@ impl PyModel {
     }
     /// ik_batch(frame, targets, *, q0=None, base=None, hold="position", method="auto",
     ///          tol=1e-4, rot_tol=1e-4, max_iters=None, time_budget=None, tasks=(), limits=(),
-    ///          threads=None)
+    ///          prior=None, prior_weight=1e-6, threads=None)
     ///          -> BatchResult
     ///
     /// One goal on `frame` per row of `targets`, (N, 3) positions or (N, 4, 4) poses, solved
@@ -524,7 +524,7 @@ impl PyModel {
     /// solve it; the options are those of `ik`.
     #[pyo3(signature = (frame, targets, *, q0 = None, base = None, hold = "position",
         method = "auto", tol = 1e-4, rot_tol = 1e-4, max_iters = None, time_budget = None,
-        tasks = None, limits = None, threads = None))]
+        tasks = None, limits = None, prior = None, prior_weight = 1e-6, threads = None))]
     fn ik_batch(
         &self,
         py: Python<'_>,
@@ -540,6 +540,8 @@ impl PyModel {
         time_budget: Option<f64>,
         tasks: Option<&Bound<'_, PyAny>>,
         limits: Option<&Bound<'_, PyAny>>,
+        prior: Option<&Bound<'_, PyAny>>,
+        prior_weight: f64,
         threads: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<BatchResult> {
         self.ik_batch_impl(
@@ -556,6 +558,8 @@ impl PyModel {
             time_budget,
             tasks,
             limits,
+            prior,
+            prior_weight,
             threads,
         )
     }

@@ -1,6 +1,8 @@
 """ik_batch: equal to ik row by row, on any number of threads, with the GIL released."""
 
+import os
 import sys
+import time
 import threading
 
 import numpy as np
@@ -60,6 +62,23 @@ def test_ik_batch_positions_with_one_start_per_row_on_the_humanoid():
             assert np.linalg.norm(human.fk(b.q[i], "lWrist_end")[:3, 3] - targets[i]) <= 1e-4
 
 
+def test_ik_batch_with_a_prior_equals_ik_with_it_row_by_row():
+    clip = sinew.load_clip("humanoid")
+    human = clip.model
+    prior = sinew.Prior.load("humanoid")
+    frames = range(60, 66)
+    targets = np.stack([human.fk(clip.q[f], "lWrist_end")[:3, 3] for f in frames])
+    q0 = np.stack([clip.q[f - 1] for f in frames])
+    b = human.ik_batch("lWrist_end", targets, q0=q0, base="RootJoint", prior=prior, threads=2)
+    for i, t in enumerate(targets):
+        r = human.ik({"lWrist_end": t}, q0=q0[i], base="RootJoint", prior=prior)
+        assert b.status[i] == r.status == "converged"
+        np.testing.assert_array_equal(b.q[i], r.q)
+        assert np.linalg.norm(human.fk(b.q[i], "lWrist_end")[:3, 3] - t) <= 1e-4
+    with pytest.raises(ValueError, match="prior"):
+        human.ik_batch("lWrist_end", targets, prior="humanoid")
+
+
 def test_ik_batch_of_no_targets():
     panda = sinew.load("panda")
     b = panda.ik_batch("panda_hand_tcp", np.zeros((0, 4, 4)))
@@ -101,3 +120,24 @@ def test_python_threads_run_while_ik_batch_works():
     # With the GIL held for the whole call the other thread could not run a single bytecode;
     # released, it keeps counting the whole time the batch runs.
     assert during > 1000, during
+
+
+def test_two_threads_make_ik_batch_faster_than_one():
+    # A speed-up, not a time budget: the same 400 solves on one worker thread and on two,
+    # best of three each. Two cores running them in parallel take about half the time; the
+    # bound 0.8 leaves room for the pool's start-up and for cores that are not equally free.
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("needs two cores to show a parallel speed-up")
+    panda, targets = panda_targets(400, 2000)
+
+    def best(threads):
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            b = panda.ik_batch("panda_hand_tcp", targets, threads=threads, method="lm", max_iters=100)
+            times.append(time.perf_counter() - t0)
+            assert len(b) == 400
+        return min(times)
+
+    one, two = best(1), best(2)
+    assert two < 0.8 * one, f"1 thread {one * 1e3:.1f} ms, 2 threads {two * 1e3:.1f} ms"

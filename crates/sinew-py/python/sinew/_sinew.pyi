@@ -143,6 +143,8 @@ class Model:
         time_budget: Optional[float] = None,
         tasks: Optional[Sequence[Union[Posture, Damping, Attach]]] = None,
         limits: Optional[Sequence[VelocityLimit]] = None,
+        prior: Optional[Prior] = None,
+        prior_weight: float = 1e-6,
         threads: Optional[int] = None,
     ) -> BatchResult:
         """One goal per row of targets (N, 3) or (N, 4, 4), in parallel with the GIL released."""

@@ -3,6 +3,7 @@
 #![deny(unsafe_code)]
 
 pub mod autodiff;
+pub mod collision;
 pub mod config;
 pub mod humanoid;
 pub mod io;

@@ -10,7 +10,7 @@ use nalgebra as na;
 use std::collections::{HashMap, HashSet};
 
 /// The placement of a URDF `<origin>`.
-fn placement(xyz: &[f64; 3], rpy: &[f64; 3]) -> Iso3 {
+pub(crate) fn placement(xyz: &[f64; 3], rpy: &[f64; 3]) -> Iso3 {
     let [roll, pitch, yaw] = *rpy;
     let r = Quat::from_axis_angle(&Vec3::z_axis(), yaw)
         * Quat::from_axis_angle(&Vec3::y_axis(), pitch)

@@ -81,6 +81,7 @@ use std::path::{Path, PathBuf};
 mod convert;
 mod scan;
 use convert::convert;
+pub(crate) use convert::placement;
 pub use scan::MAX_NESTING;
 use scan::scan;
 

@@ -71,26 +71,6 @@ pub struct Effectors {
     pub root_position: bool,
 }
 
-fn lower(s: &str) -> String {
-    s.to_lowercase()
-}
-
-/// Side of a joint name: `Some(true)` left, `Some(false)` right.
-fn side(name: &str) -> Option<bool> {
-    let l = lower(name);
-    if l.contains("left") {
-        return Some(true);
-    }
-    if l.contains("right") {
-        return Some(false);
-    }
-    match name.chars().next() {
-        Some('l') | Some('L') => Some(true),
-        Some('r') | Some('R') => Some(false),
-        _ => None,
-    }
-}
-
 /// The effector frames of `set` on `model`: the origins of the joints that the
 /// [humanoid map](crate::humanoid::HumanoidMap) detected on the model gives the roles head,
 /// left and right hand, and left and right foot (left before right), the same joints the rig's
@@ -124,62 +104,24 @@ pub fn preset_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, Pr
     })
 }
 
-/// The effector frames of `set` on `model` at the tips of the body parts, found by name: the
-/// head (end site of the joint named `*head*`, else that joint), the hands (end site of
-/// `*wrist*`, else the joint `*hand`, else `*wrist*`), the feet (end site of `*toe*`, else of
-/// `*foot*`, else the joint `*ankle*` / `*foot*`), left before right. GAMES-105:
-/// `torso_head_end`, `lWrist_end`, `rWrist_end`, `lToeJoint_end`, `rToeJoint_end`; CMU:
-/// `Head_end`, `lhand`/`LeftHand`, `LeftToe_end` / `LeftToeBase_end`; DAZ: `head`, `lHand`,
-/// `lFoot_end`. A toe tip leaves the ankle free on a sphere about it, so these sets constrain
+/// The effector frames of `set` on `model` at the tips of the body parts, found by the name
+/// rules of [`humanoid::names::tip_frames`](crate::humanoid::names::tip_frames), left before
+/// right. A toe tip leaves the ankle free on a sphere about it, so these sets constrain
 /// the legs less than [`preset_effectors`].
 pub fn tip_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, PriorError> {
-    let frames = model.frames();
-    let joint_name = |f: &crate::model::Frame| f.joint.map(|j| model.joint(j).name.clone());
-    let is_end = |f: &crate::model::Frame| {
-        f.joint
-            .is_some_and(|j| f.name.starts_with(&model.joint(j).name))
-            && f.name.contains("_end")
-    };
-    let end_of = |pat: &str, left: Option<bool>| -> Option<String> {
-        frames
-            .iter()
-            .filter(|f| is_end(f))
-            .filter(|f| {
-                joint_name(f).is_some_and(|n| {
-                    lower(&n).contains(pat) && (left.is_none() || side(&n) == left)
-                })
-            })
-            .map(|f| f.name.clone())
-            .next()
-    };
-    let joint_of = |pred: &dyn Fn(&str) -> bool, left: Option<bool>| -> Option<String> {
-        model
-            .joints()
-            .iter()
-            .filter(|j| pred(&lower(&j.name)) && (left.is_none() || side(&j.name) == left))
-            .map(|j| j.name.clone())
-            .next()
-    };
-    let head = end_of("head", None).or_else(|| joint_of(&|n| n.contains("head"), None));
-    let hand = |left: bool| {
-        end_of("wrist", Some(left))
-            .or_else(|| joint_of(&|n| n.ends_with("hand"), Some(left)))
-            .or_else(|| joint_of(&|n| n.contains("wrist"), Some(left)))
-    };
-    let foot = |left: bool| {
-        end_of("toe", Some(left))
-            .or_else(|| end_of("foot", Some(left)))
-            .or_else(|| joint_of(&|n| n.contains("ankle") || n.contains("foot"), Some(left)))
-    };
+    let crate::humanoid::names::TipFrames { head, hands, feet } =
+        crate::humanoid::names::tip_frames(model);
+    let [left_hand, right_hand] = hands;
+    let [left_foot, right_foot] = feet;
     let mut want: Vec<(&str, Option<String>)> = Vec::new();
     if set != EffectorSet::Hands {
         want.push(("head", head));
     }
-    want.push(("left hand", hand(true)));
-    want.push(("right hand", hand(false)));
+    want.push(("left hand", left_hand));
+    want.push(("right hand", right_hand));
     if set == EffectorSet::Five {
-        want.push(("left foot", foot(true)));
-        want.push(("right foot", foot(false)));
+        want.push(("left foot", left_foot));
+        want.push(("right foot", right_foot));
     }
     let mut out = Vec::new();
     for (what, f) in want {

@@ -2,10 +2,9 @@
 //! (`x -> -x`), with left and right joints swapped, which doubles the data and makes the prior
 //! symmetric.
 //!
-//! Joint pairs are found from their names: `Left`/`Right` (and `left`/`right`, `LEFT`/`RIGHT`)
-//! anywhere in the name, then the one-letter prefixes `L`/`R` and `l`/`r`, then the suffixes
-//! `_L`/`_R`, `_l`/`_r`, `.L`/`.R`; the first swap that names another joint of the skeleton wins.
-//! Joints without a partner (spine, head) are their own mirror.
+//! Joint pairs are found from their names by the humanoid name rules
+//! ([`mirror_name`](crate::humanoid::names::mirror_name)); joints without a partner (spine,
+//! head) are their own mirror.
 //!
 //! The reflection `M = diag(-1, 1, 1)` maps a local rotation `R` to `M R M`, whose rotation
 //! vector is `(w_x, -w_y, -w_z)` (all joint frames are aligned with the world at rest, as in BVH);
@@ -20,35 +19,7 @@ use super::features::{FeatureKind, FeatureLayout};
 use crate::math::Real;
 use crate::model::Model;
 
-/// The name of `name`'s mirror partner among `names`, if any.
-pub fn mirror_name(name: &str, exists: impl Fn(&str) -> bool) -> Option<String> {
-    let mut candidates: Vec<String> = Vec::new();
-    for (a, b) in [("Left", "Right"), ("left", "right"), ("LEFT", "RIGHT")] {
-        if name.contains(a) {
-            candidates.push(name.replacen(a, b, 1));
-        }
-        if name.contains(b) {
-            candidates.push(name.replacen(b, a, 1));
-        }
-    }
-    for (a, b) in [("L", "R"), ("l", "r")] {
-        if let Some(rest) = name.strip_prefix(a) {
-            candidates.push(format!("{b}{rest}"));
-        }
-        if let Some(rest) = name.strip_prefix(b) {
-            candidates.push(format!("{a}{rest}"));
-        }
-    }
-    for (a, b) in [("_L", "_R"), ("_l", "_r"), (".L", ".R")] {
-        if let Some(rest) = name.strip_suffix(a) {
-            candidates.push(format!("{rest}{b}"));
-        }
-        if let Some(rest) = name.strip_suffix(b) {
-            candidates.push(format!("{rest}{a}"));
-        }
-    }
-    candidates.into_iter().find(|c| c != name && exists(c))
-}
+pub use crate::humanoid::names::mirror_name;
 
 /// How to mirror a feature vector: `out[dst[i]] = sign[i] * x[i]`.
 #[derive(Clone, Debug, PartialEq)]
@@ -145,40 +116,5 @@ impl MirrorMap {
         for i in 0..x.len() {
             out[self.dst[i]] = self.sign[i] * x[i];
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn names_pair_across_layouts() {
-        let names = [
-            "lHip",
-            "rHip",
-            "LeftHip",
-            "RightHip",
-            "LHipJoint",
-            "RHipJoint",
-            "lhand",
-            "rhand",
-            "leftEye",
-            "rightEye",
-            "rButtock",
-            "lButtock",
-            "lowerback",
-            "hand_L",
-            "hand_R",
-        ];
-        let ex = |n: &str| names.contains(&n);
-        assert_eq!(mirror_name("lHip", ex).as_deref(), Some("rHip"));
-        assert_eq!(mirror_name("RightHip", ex).as_deref(), Some("LeftHip"));
-        assert_eq!(mirror_name("LHipJoint", ex).as_deref(), Some("RHipJoint"));
-        assert_eq!(mirror_name("lhand", ex).as_deref(), Some("rhand"));
-        assert_eq!(mirror_name("leftEye", ex).as_deref(), Some("rightEye"));
-        assert_eq!(mirror_name("rButtock", ex).as_deref(), Some("lButtock"));
-        assert_eq!(mirror_name("hand_R", ex).as_deref(), Some("hand_L"));
-        assert_eq!(mirror_name("lowerback", ex), None);
     }
 }

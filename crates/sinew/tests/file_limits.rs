@@ -6,8 +6,8 @@ use sinew::humanoid::HumanoidError;
 use sinew::io::FileError;
 use sinew::io::bvh::{BvhLoadError, BvhOptions, load_bvh};
 use sinew::io::urdf::{UrdfError, UrdfOptions, load_urdf};
+use sinew::limit::anatomical::LimitPreset;
 use sinew::prior::{PosePrior, PriorError};
-use sinew::rig::limits::LimitPreset;
 use std::path::{Path, PathBuf};
 
 fn data(rel: &str) -> PathBuf {

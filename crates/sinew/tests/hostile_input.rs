@@ -520,8 +520,8 @@ fn a_utf16_urdf_text_without_byte_order_mark_is_named() {
 #[test]
 fn rig_stages_asking_for_more_than_the_iteration_cap_are_refused() {
     use sinew::humanoid::HumanoidMap;
+    use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
     use sinew::rig::desc::MAX_ITERATIONS;
-    use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
     use sinew::rig::{Rig, RigDesc};
     let walk = concat!(
         env!("CARGO_MANIFEST_DIR"),

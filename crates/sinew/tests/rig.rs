@@ -5,9 +5,9 @@
 use sinew::humanoid::{HumanoidError, HumanoidMap, Role, Side, layout_unit};
 use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::limit::anatomical::{AnatomicalLimits, HUMANOID_LIMITS_JSON, JointAnatomy, LimitPreset};
 use sinew::math::{Quat, Real, Rng, Vec3, angle_of};
 use sinew::model::{JointId, Model};
-use sinew::rig::limits::{AnatomicalLimits, HUMANOID_LIMITS_JSON, JointAnatomy, LimitPreset};
 use sinew::rig::{
     EffectorGoal, PoleDesc, PullAxes, Rig, RigDesc, RigError, RootMode, SpineSolver, StageDesc,
 };

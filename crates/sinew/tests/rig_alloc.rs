@@ -4,8 +4,8 @@
 use sinew::humanoid::{HumanoidMap, Role, Side};
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use sinew::math::Vec3;
-use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{EffectorGoal, Rig, RigDesc};
 use sinew_testkit::alloc::allocs_here;
 use std::path::Path;

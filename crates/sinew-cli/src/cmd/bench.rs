@@ -1250,7 +1250,7 @@ fn run_edit_section(
 /// A success is every effector within 1e-4 m.
 fn run_rig(bvh: &sinew::io::bvh::Bvh, warm: bool, bar: &ProgressBar) -> Result<Row, CliError> {
     use sinew::humanoid::{HumanoidMap, Role, Side};
-    use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
+    use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
     use sinew::rig::{EffectorGoal, Rig, RigDesc};
     let m = &bvh.model;
     let err = |e: String| CliError::other(e);

@@ -49,7 +49,10 @@
 
 pub mod desc;
 
-pub mod limits;
+/// The anatomical limits, at their old path: they live in [`crate::limit::anatomical`].
+pub mod limits {
+    pub use crate::limit::anatomical::*;
+}
 
 pub use desc::{PoleDesc, PullAxes, RigDesc, RootMode, SpineSolver, StageDesc};
 

@@ -25,17 +25,21 @@ mod backend;
 mod boxstep;
 pub use auto::{Auto, AutoChoice, PriorThenGoals};
 pub mod differential;
-pub mod limits;
+/// The limits of a problem, at their old path: they live in [`crate::limit`].
+pub mod limits {
+    pub use crate::limit::problem::*;
+    pub use crate::limit::{Cone, VelocityLimits, VelocitySource};
+}
 mod lm;
 mod step;
 pub use differential::{Differential, Secondary};
 pub use limits::{Cone, LimitError, Limits, VelocityLimits, VelocitySource};
 pub use step::StepRule;
 mod error;
-mod goal;
+
 mod problem;
+pub use crate::task::goal::{Axes, Goal, GoalError, Target};
 pub use error::{SolveError, Unsupported};
-pub use goal::{Axes, Goal, GoalError, Target};
 pub use problem::Problem;
 
 /// Options common to all solvers, with their defaults.

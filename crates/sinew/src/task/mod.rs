@@ -14,6 +14,7 @@
 //! rows carry the inverse left Jacobian of SO(3)), so they agree with finite differences and
 //! dual numbers everywhere away from rotation angles of pi.
 
+pub mod goal;
 mod pull;
 mod relative;
 pub use pull::{Damping, Posture, PullError};
@@ -22,7 +23,7 @@ pub use relative::{Relative, RelativeError, RelativeTarget};
 use crate::kinematics::{Workspace, joint_columns};
 use crate::math::{Mat3, Real, log_so3};
 use crate::model::{Chain, Direction, Model};
-use crate::solver::{Goal, Target};
+use goal::{Goal, Target};
 use nalgebra as na;
 
 /// Marks a tangent index that has no column in a stacked Jacobian.

@@ -33,9 +33,9 @@ use super::{Plane, PlaneError, estimate_up, heading};
 use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
 use crate::kinematics::{Workspace, forward_kinematics};
+use crate::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{FrameId, JointId, Model, ModelError};
-use crate::rig::limits::{AnatomicalLimits, LimitPreset};
 use crate::rig::{EffectorGoal, PullAxes, Rig, RigDesc, RigError};
 use std::ops::RangeInclusive;
 

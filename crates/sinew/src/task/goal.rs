@@ -121,7 +121,7 @@ impl Axes {
         }
     }
     /// The length of `v` over the axes `mask` keeps.
-    pub(super) fn masked_norm(v: &Vec3, mask: [bool; 3]) -> Real {
+    pub(crate) fn masked_norm(v: &Vec3, mask: [bool; 3]) -> Real {
         (0..3)
             .filter(|&i| mask[i])
             .map(|i| v[i] * v[i])

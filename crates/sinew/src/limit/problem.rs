@@ -1,4 +1,4 @@
-//! The limits of a [`Problem`](super::Problem): hard inequality constraints of every differential
+//! The limits of a [`Problem`](crate::solver::Problem): hard inequality constraints of every differential
 //! step, not clamps after it.
 //!
 //! - **Configuration limits**: each one-DOF joint's `[lower, upper]` range (URDF limits, the rig's
@@ -23,7 +23,7 @@
 //! cone on the same ball joint, the velocity correction comes after the cone's projection, and
 //! may leave the cone by its second-order error.
 
-use crate::config::swing_twist;
+use super::{Cone, VelocityLimits};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{JointId, JointKind, Model};
 
@@ -32,7 +32,7 @@ use crate::model::{JointId, JointKind, Model};
 pub struct Limits {
     /// Keep the model's configuration limits and the cones (default true).
     pub configuration: bool,
-    velocity: Option<VelocityLimits>,
+    pub(super) velocity: Option<VelocityLimits>,
     /// Cones by joint, in joint order.
     cones: Vec<(JointId, Cone)>,
 }
@@ -45,90 +45,6 @@ impl Default for Limits {
             cones: Vec::new(),
         }
     }
-}
-
-/// A swing-twist cone on a ball joint's local rotation `r` (directions in the joint's placement
-/// frame): the bone direction `r · bone` stays within `swing` of `centre`, and the twist of `r`
-/// about `bone` within `[twist_min, twist_max]`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Cone {
-    /// The bone's rest direction (unit; the twist axis).
-    pub bone: Vec3,
-    /// The cone's centre (unit).
-    pub centre: Vec3,
-    /// Half-angle [rad], in [0, pi].
-    pub swing: Real,
-    /// Smallest twist [rad].
-    pub twist_min: Real,
-    /// Largest twist [rad].
-    pub twist_max: Real,
-}
-
-impl Cone {
-    /// True when the local rotation `r` is within the cone to `tol` [rad].
-    pub fn contains(&self, r: &Quat, tol: Real) -> bool {
-        let (_, t) = swing_twist(r, &self.bone);
-        (r * self.bone).angle(&self.centre) <= self.swing + tol
-            && t >= self.twist_min - tol
-            && t <= self.twist_max + tol
-    }
-
-    /// Projects the local rotation `r` onto the cone, softly: the result is never farther outside
-    /// the cone (or the twist range) than `reference`. Returns `r` itself when it is within.
-    pub fn project_soft(&self, r: &Quat, reference: &Quat) -> Quat {
-        let Cone {
-            bone,
-            centre,
-            swing,
-            twist_min,
-            twist_max,
-        } = self;
-        let swing_ref = (reference * bone).angle(centre);
-        let (_, twist_ref) = swing_twist(reference, bone);
-        let max_swing = swing.max(swing_ref);
-        let (tmin, tmax) = (twist_min.min(twist_ref), twist_max.max(twist_ref));
-        let mut out = *r;
-        let d = out * bone;
-        let s = d.angle(centre);
-        if s > max_swing + 1e-12 {
-            // Turn the bone back onto the cone boundary along the great circle toward the centre.
-            let axis = d.cross(centre);
-            if axis.norm() > 1e-12 {
-                let turn =
-                    Quat::from_axis_angle(&nalgebra::Unit::new_normalize(axis), s - max_swing);
-                out = turn * out;
-            }
-        }
-        let (_, t) = swing_twist(&out, bone);
-        let tc = t.clamp(tmin, tmax);
-        if (tc - t).abs() > 1e-12 {
-            // Remove the excess twist about the bone (in the joint's own frame).
-            let fix = Quat::from_axis_angle(&nalgebra::Unit::new_normalize(*bone), tc - t);
-            out *= fix;
-        }
-        out
-    }
-}
-
-/// Velocity limits over one step of `dt` seconds from the start pose.
-#[derive(Clone, Debug, PartialEq)]
-pub struct VelocityLimits {
-    /// The step's length [s].
-    pub dt: Real,
-    /// Largest speed of each tangent coordinate (length nv; infinite = unlimited).
-    pub max: Vec<Real>,
-}
-
-/// Where velocity limits come from.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum VelocitySource {
-    /// One speed for every moving coordinate [rad/s or model units/s].
-    Uniform(Real),
-    /// Each joint's own [`velocity_limit`](crate::model::Joint::velocity_limit); joints without
-    /// one are unlimited.
-    Model,
-    /// Each joint's own limit where it has one, this speed elsewhere.
-    ModelOr(Real),
 }
 
 /// A velocity-limit setting out of range.
@@ -159,73 +75,6 @@ pub enum LimitError {
 }
 
 impl Limits {
-    /// The velocity limits, if set.
-    pub fn velocity(&self) -> Option<&VelocityLimits> {
-        self.velocity.as_ref()
-    }
-    /// Sets velocity limits of one step of `dt` seconds from the start pose.
-    pub fn set_velocity(
-        &mut self,
-        model: &Model,
-        dt: Real,
-        source: VelocitySource,
-    ) -> Result<(), LimitError> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(LimitError::BadDt(dt));
-        }
-        let check = |v: Real| {
-            if v > 0.0 && !v.is_nan() {
-                Ok(v)
-            } else {
-                Err(LimitError::BadSpeed(v))
-            }
-        };
-        let fallback = match source {
-            VelocitySource::Uniform(v) | VelocitySource::ModelOr(v) => check(v)?,
-            VelocitySource::Model => Real::INFINITY,
-        };
-        let mut max = vec![Real::INFINITY; model.nv()];
-        for j in model.joints() {
-            let v = match (source, j.velocity_limit) {
-                (VelocitySource::Uniform(_), _) => fallback,
-                (_, Some(v)) => v,
-                (_, None) => fallback,
-            };
-            max[j.v_index..j.v_index + j.kind.nv()].fill(v);
-        }
-        self.velocity = Some(VelocityLimits { dt, max });
-        Ok(())
-    }
-    /// Sets per-coordinate speeds (length nv) over a step of `dt` seconds.
-    pub fn set_velocity_per_dof(
-        &mut self,
-        model: &Model,
-        dt: Real,
-        max: &[Real],
-    ) -> Result<(), LimitError> {
-        if !(dt.is_finite() && dt > 0.0) {
-            return Err(LimitError::BadDt(dt));
-        }
-        if max.len() != model.nv() {
-            return Err(LimitError::Length {
-                expected: model.nv(),
-                found: max.len(),
-            });
-        }
-        if let Some(&v) = max.iter().find(|v| v.is_nan() || **v <= 0.0) {
-            return Err(LimitError::BadSpeed(v));
-        }
-        self.velocity = Some(VelocityLimits {
-            dt,
-            max: max.to_vec(),
-        });
-        Ok(())
-    }
-    /// Removes the velocity limits.
-    pub fn clear_velocity(&mut self) {
-        self.velocity = None;
-    }
-
     /// Sets the cone of a ball (or free) joint, replacing the one it had. `bone` and `centre` are
     /// normalised; refused: another kind of joint, a joint out of range, non-finite numbers, zero
     /// directions, a swing outside [0, pi] or `twist_min > twist_max`.

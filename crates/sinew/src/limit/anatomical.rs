@@ -40,9 +40,9 @@
 
 use crate::humanoid::{BodyFrame, HumanoidError, HumanoidMap, Role, Side, deg, end_point_frame};
 use crate::kinematics::{Workspace, forward_kinematics};
+use crate::limit::{Cone, LimitError, Limits};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{JointId, Model};
-use crate::solver::limits::{Cone, LimitError, Limits};
 use std::collections::BTreeMap;
 
 /// The limit of one body part, angles in radians.

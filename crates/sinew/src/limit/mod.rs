@@ -1,0 +1,28 @@
+//! Joint limits, in one module:
+//!
+//! - [`config`]: a joint's own limits (the model's [`JointLimit`](crate::model::JointLimit)s, from
+//!   URDF `<limit>`s or a joint-limit file): projecting a joint's local motion onto its range or
+//!   swing-twist limit, and writing a local rotation into `q` within limits (the analytic and
+//!   heuristic solvers);
+//! - [`problem`]: [`Limits`], the limits of a [`Problem`](crate::solver::Problem), kept as hard
+//!   constraints in every differential step (configuration ranges, velocity, cones);
+//! - [`cone`]: [`Cone`], a swing-twist cone on a ball joint that the model itself does not carry;
+//! - [`velocity`]: [`VelocityLimits`], speeds over one step of `dt` seconds;
+//! - [`anatomical`]: [`AnatomicalLimits`](anatomical::AnatomicalLimits), a humanoid's cones and
+//!   hinges from a preset keyed by body part and the [humanoid map](crate::humanoid).
+//!
+//! The solver's input type is also at its old path, `sinew::solver::Limits` (and
+//! `sinew::solver::limits::…`); the rig's anatomical limits at `sinew::rig::limits::…`.
+
+pub mod anatomical;
+pub mod cone;
+pub mod config;
+pub mod problem;
+pub mod velocity;
+
+pub use cone::Cone;
+pub use config::{
+    clamp_ball, clamp_coordinate, local_rotation, set_ball_rotation, set_coordinate, wrap_angle,
+};
+pub use problem::{LimitError, Limits};
+pub use velocity::{VelocityLimits, VelocitySource};

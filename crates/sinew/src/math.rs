@@ -5,6 +5,8 @@
 
 use nalgebra as na;
 
+pub mod rotation;
+
 /// The scalar type.
 pub type Real = f64;
 /// A 3-vector (a point or a direction).
@@ -137,6 +139,13 @@ pub fn so3_left_jacobian_inv(phi: &Vec3) -> Mat3 {
         c / s
     });
     Mat3::identity() - 0.5 * k + c * k * k
+}
+
+/// The inverse right Jacobian of SO(3) at the rotation vector `phi`:
+/// `log(exp(phi) exp(d)) = phi + J_r^{-1}(phi) d + O(d^2)`; `J_r^{-1}(phi) = J_l^{-1}(-phi)`.
+#[inline]
+pub fn so3_right_jacobian_inv(phi: &Vec3) -> Mat3 {
+    so3_left_jacobian_inv(&(-phi))
 }
 
 /// Angle of the rotation `q` [rad], in [0, pi].
@@ -276,5 +285,24 @@ mod tests {
         });
         let mean = xs.iter().sum::<f64>() / xs.len() as f64;
         assert!((mean - 0.5).abs() < 0.02);
+    }
+
+    #[test]
+    fn right_jacobian_inverse_matches_finite_differences() {
+        let mut rng = Rng::new(8);
+        let h = 1e-6;
+        for _ in 0..100 {
+            let phi = Vec3::new(rng.normal(), rng.normal(), rng.normal()).normalize()
+                * rng.range(0.0, 2.8);
+            let j = so3_right_jacobian_inv(&phi);
+            for k in 0..3 {
+                let mut e = Vec3::zeros();
+                e[k] = h;
+                let p = log_so3(&(exp_so3(&phi) * exp_so3(&e)));
+                let m = log_so3(&(exp_so3(&phi) * exp_so3(&-e)));
+                let fd = (p - m) / (2.0 * h);
+                assert!((fd - j.column(k)).norm() < 1e-6);
+            }
+        }
     }
 }

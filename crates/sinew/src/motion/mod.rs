@@ -139,7 +139,7 @@ pub fn heading(model: &Model, map: &HumanoidMap, ws: &Workspace, up: &Vec3) -> (
     let fh = if fh.norm() > 1e-12 {
         fh.normalize()
     } else {
-        crate::solver::analytic::any_perpendicular(up)
+        crate::math::rotation::any_perpendicular(up)
     };
     let left = up.cross(&fh);
     (origin, fh, left)

@@ -24,7 +24,7 @@
 
 use super::PriorError;
 use crate::config::quat_at;
-use crate::math::{Mat3, Quat, Real, Vec3, log_so3};
+use crate::math::{Mat3, Quat, Real, Vec3, log_so3, so3_right_jacobian_inv};
 use crate::model::{JointId, JointKind, Model};
 
 /// What one block of the feature vector describes.
@@ -368,20 +368,6 @@ impl BoundFeatures {
     }
 }
 
-/// The inverse right Jacobian of SO(3) at the rotation vector `phi`:
-/// `log(exp(phi) exp(d)) = phi + J_r^{-1}(phi) d + O(d^2)`.
-pub fn so3_right_jacobian_inv(phi: &Vec3) -> Mat3 {
-    let t2 = phi.norm_squared();
-    let k = phi.cross_matrix();
-    let c = if t2 < 1e-8 {
-        1.0 / 12.0 + t2 / 720.0
-    } else {
-        let t = t2.sqrt();
-        1.0 / t2 - (1.0 + t.cos()) / (2.0 * t * t.sin())
-    };
-    Mat3::identity() + 0.5 * k + c * k * k
-}
-
 /// The root tilt `(a_x, a_z)` [rad] of the rotation `r` (heading about +Y removed) and its
 /// Jacobian with respect to the right tangent step (rows 0-1 of the returned matrix).
 pub fn tilt(r: &Quat) -> ([Real; 2], Mat3) {
@@ -462,25 +448,6 @@ mod tests {
                         d[(row, k)]
                     );
                 }
-            }
-        }
-    }
-
-    #[test]
-    fn right_jacobian_inverse_matches_finite_differences() {
-        let mut rng = Rng::new(8);
-        let h = 1e-6;
-        for _ in 0..100 {
-            let phi = Vec3::new(rng.normal(), rng.normal(), rng.normal()).normalize()
-                * rng.range(0.0, 2.8);
-            let j = so3_right_jacobian_inv(&phi);
-            for k in 0..3 {
-                let mut e = Vec3::zeros();
-                e[k] = h;
-                let p = log_so3(&(exp_so3(&phi) * exp_so3(&e)));
-                let m = log_so3(&(exp_so3(&phi) * exp_so3(&-e)));
-                let fd = (p - m) / (2.0 * h);
-                assert!((fd - j.column(k)).norm() < 1e-6);
             }
         }
     }

@@ -32,13 +32,13 @@
 //! rotation becomes `P⁻¹ R⁻¹ W` — and re-anchors the root after each of them, so the base frame
 //! stays where it was.
 
-use super::analytic::{RotationFit, scale_rotation};
 use super::{
     BestTracker, Escaper, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish,
     iteration_end,
 };
 use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
 use crate::limit::{local_rotation, set_ball_rotation, set_coordinate};
+use crate::math::rotation::{RotationFit, scale_rotation};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
 use crate::model::{Chain, ChainJoint, Direction, JointKind, Model};
 use nalgebra as na;

@@ -37,7 +37,6 @@
 //! of the target) are not supported (use [`Ccd`](super::ccd::Ccd) or a Jacobian solver): they
 //! give [`SolveError::Unsupported`].
 
-use super::analytic::{RotationFit, rotation_between};
 use super::ccd::{reanchor, start_within_limits};
 use super::{
     BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, Unsupported, finish,
@@ -45,6 +44,7 @@ use super::{
 };
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::limit::{clamp_ball, local_rotation, set_ball_rotation, set_coordinate};
+use crate::math::rotation::{RotationFit, rotation_between};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{ChainJoint, Direction, JointId, JointKind, Model};
 use nalgebra as na;

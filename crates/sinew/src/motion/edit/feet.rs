@@ -3,8 +3,8 @@
 
 use super::super::Plane;
 use super::super::contacts::{FootPoint, PointContacts, clearance_of};
+use crate::math::rotation::{rotation_between, scale_rotation};
 use crate::math::{Quat, Real, Vec3};
-use crate::solver::analytic::{rotation_between, scale_rotation};
 
 /// The goal of one foot on every frame: `(ankle target, foot rotation, weight)`, `None` when the
 /// foot is free.

@@ -6,9 +6,9 @@ use super::super::{Rig, RigError};
 use super::{require_ball, write_rotation};
 use crate::humanoid::{self, Role, Side};
 use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
+use crate::math::rotation::{rotation_between, scale_rotation};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::JointId;
-use crate::solver::analytic::{rotation_between, scale_rotation};
 
 #[derive(Clone, Debug)]
 pub(in crate::rig) struct LookAt {

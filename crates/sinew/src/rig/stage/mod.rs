@@ -14,9 +14,9 @@ use super::RigError;
 use super::limits::AnatomicalLimits;
 use crate::config::set_quat;
 use crate::limit::local_rotation;
+use crate::math::rotation::scale_rotation;
 use crate::math::{Quat, Real};
 use crate::model::{JointId, JointKind, Model};
-use crate::solver::analytic::scale_rotation;
 
 /// Writes the local rotation of a ball or free joint.
 #[inline]

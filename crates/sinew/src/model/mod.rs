@@ -22,6 +22,8 @@
 
 mod builder;
 mod chain;
+pub mod config;
+mod dofs;
 
 /// Largest distance, in model units, that a model may place any joint or frame from the root of
 /// its tree at rest: the sum along the chain of the lengths of the placements (and of the largest
@@ -388,7 +390,7 @@ const NEAR_CHARS: usize = 64;
 /// contain the query or are contained in it first ("Root" finds "RootJoint" before "rHip"), then
 /// by case-insensitive Levenshtein distance. Both are measured on the first [`NEAR_CHARS`]
 /// characters of each name, so the search is linear in the number of candidates.
-pub(crate) fn nearest_names<'a>(
+pub fn nearest_names<'a>(
     query: &str,
     candidates: impl Iterator<Item = &'a str>,
     n: usize,

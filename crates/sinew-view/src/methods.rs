@@ -220,16 +220,9 @@ pub(crate) fn replayable(id: &str) -> bool {
 /// The method `id`, if it exists and can run on `scene`.
 fn entry(id: &str, scene: &Scene) -> Result<&'static Entry, Refusal> {
     let Some(m) = METHODS.iter().find(|m| m.id == id) else {
-        let mut near: Vec<(usize, &str)> =
-            METHODS.iter().map(|m| (distance(id, m.id), m.id)).collect();
-        near.sort();
         return Err(Refusal {
             message: format!("unknown method '{id}'"),
-            near: near
-                .into_iter()
-                .take(3)
-                .map(|(_, n)| n.to_string())
-                .collect(),
+            near: sinew::model::nearest_names(id, METHODS.iter().map(|m| m.id), 3),
         });
     };
     match availability(m, scene) {
@@ -325,21 +318,4 @@ pub(crate) fn make(
             other(Box::new(Differential::new(rule)))
         }
     }
-}
-
-/// Levenshtein distance, for near names.
-fn distance(a: &str, b: &str) -> usize {
-    let a: Vec<char> = a.chars().collect();
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for i in 1..=a.len() {
-        let mut cur = vec![i; b.len() + 1];
-        for j in 1..=b.len() {
-            cur[j] = (prev[j - 1] + usize::from(a[i - 1] != b[j - 1]))
-                .min(prev[j] + 1)
-                .min(cur[j - 1] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
 }

@@ -4,7 +4,10 @@
 
 pub mod autodiff;
 pub mod collision;
-pub mod config;
+/// Configurations and tangent steps, at their old path: they live in [`model::config`].
+pub mod config {
+    pub use crate::model::config::*;
+}
 pub mod humanoid;
 pub mod io;
 pub mod kinematics;

@@ -1,20 +1,41 @@
 //! Foot contacts: when a foot's heel (the ankle joint) or toe (the ball of the foot) rests on
-//! the ground, from height and speed thresholds with hysteresis.
+//! the ground, from the point's height above the clip's own floor and its speed against the
+//! clip's own drift, with hysteresis. This one detector serves `sinew edit --lock-feet`, the
+//! retargeting and the viewer.
 //!
 //! For each foot and each of its two points, a frame is in contact when the point is low and
-//! slow. A contact starts when the point's height above its floor level is below
-//! [`ContactParams::height_on`] and its speed below [`ContactParams::speed_on`], and lasts while
-//! they stay below the larger `*_off` thresholds (hysteresis, so a contact does not flicker on
-//! and off). Contacts of one point less than [`ContactParams::min_gap`] apart are joined, and
-//! contacts shorter than [`ContactParams::min_duration`] are dropped. Lengths are in
-//! units of the character's leg length (rest hip-to-ankle distance), so the same thresholds fit
-//! metres, centimetres and inches.
+//! slow:
 //!
-//! The floor level of a point is the clip's own: a low percentile (5 %) of the heights of that
-//! point on both feet within a sliding window ([`ContactParams::floor_window`]), so a sloping
-//! floor or a step is followed. Speeds are central differences over
-//! [`ContactParams::speed_window`], so the noise of rounded capture data does not read as motion. (A ground plane given to the editor moves the contacts
-//! onto it; detection always looks at the clip as it is.)
+//! - **Height above the clip's own ground.** The floor level of a point is a low percentile
+//!   (5 %) of the heights of that point on both feet within a sliding window
+//!   ([`ContactParams::floor_window`]), so a sloping floor or a step is followed and no ground
+//!   height has to be given. Speeding up or slowing down the root's horizontal motion leaves the
+//!   heights as they are, so this test is the anchor of the detection.
+//! - **Speed against the clip's own drift.** Speeds are central differences over
+//!   [`ContactParams::speed_window`] (so the noise of rounded capture data does not read as
+//!   motion). An absolute speed threshold fails on exactly the clips that need locking: when the
+//!   root's horizontal motion is scaled by 1.25 every planted foot slides at a quarter of the
+//!   walking speed, and a threshold low enough to reject a swinging foot rejects it too. So the
+//!   thresholds rise with the clip's *drift*: on each frame, the median over
+//!   [`ContactParams::drift_window`] seconds each side of the speed of the slowest of the four
+//!   foot points. This leans on the gait's alternation — in a walk one foot carries the body at
+//!   a time, so the slowest point is a planted one and the drift is how fast planted feet slide
+//!   on this clip: about zero for clean capture (the thresholds are then the absolute ones),
+//!   `(s - 1)` times the walking speed for a root sped up `s` times, while the swinging foot
+//!   moves at about `(s + 1)` times it. The thresholds are `speed_on + drift_gain * drift` and
+//!   `speed_off + drift_gain * drift`.
+//! - **Hysteresis.** A contact starts when the height is below [`ContactParams::height_on`] and
+//!   the speed below its "on" threshold, and lasts while they stay below the larger `*_off`
+//!   thresholds, so a contact does not flicker on and off. Contacts of one point less than
+//!   [`ContactParams::min_gap`] apart are joined, and contacts shorter than
+//!   [`ContactParams::min_duration`] are dropped.
+//!
+//! Lengths are in units of the character's leg length (rest hip-to-ankle distance), so the same
+//! thresholds fit metres, centimetres and inches. Limits: a clip in which both feet slide at
+//! once all the time without walking (a character gliding with both feet down) reads as
+//! standing; a run's flight phase has no planted foot, and the median over the window keeps the
+//! drift from jumping there. (A ground plane given to the editor moves the contacts onto it;
+//! detection always looks at the clip as it is.)
 
 use super::positions;
 use crate::humanoid::{HumanoidMap, Role, Side};
@@ -61,6 +82,12 @@ pub struct ContactParams {
     pub speed_window: Real,
     /// Half-width of the sliding window in which the floor level is found [s]. Default 1.
     pub floor_window: Real,
+    /// How much the clip's own drift raises the speed thresholds [1]: both become
+    /// `speed_* + drift_gain * drift`, `drift` the clip's ground speed (see the
+    /// [module docs](self)). Default 2. Zero gives absolute thresholds.
+    pub drift_gain: Real,
+    /// Half-width of the sliding window of the drift's median [s]. Default 0.5.
+    pub drift_window: Real,
 }
 
 impl Default for ContactParams {
@@ -74,6 +101,8 @@ impl Default for ContactParams {
             min_gap: 0.2,
             speed_window: 0.05,
             floor_window: 1.0,
+            drift_gain: 2.0,
+            drift_window: 0.5,
         }
     }
 }
@@ -90,6 +119,8 @@ impl ContactParams {
             self.min_gap,
             self.speed_window,
             self.floor_window,
+            self.drift_gain,
+            self.drift_window,
         ]
         .iter()
         .all(|x| x.is_finite() && *x >= 0.0)
@@ -238,29 +269,38 @@ pub fn detect_contacts(
     // Speeds over a short window (central differences), which keeps noise of rounded or jittery
     // capture data from reading as motion.
     let sw = ((params.speed_window / (2.0 * dt)).round() as usize).max(1);
+    let speeds: Vec<Vec<Real>> = pos
+        .iter()
+        .map(|p| {
+            (0..n)
+                .map(|f| {
+                    if n < 2 {
+                        return 0.0;
+                    }
+                    let (a, b) = (f.saturating_sub(sw), (f + sw).min(n - 1));
+                    (p[b] - p[a]).norm() / (dt * (b - a) as Real)
+                })
+                .collect()
+        })
+        .collect();
+    let drift = drift(&speeds, n, dt, params.drift_window);
     let mut out = Vec::with_capacity(frames.len());
     for (i, (side, point, frame)) in frames.into_iter().enumerate() {
         let floor = &floor_of_kind[usize::from(point == FootPoint::Toe)];
         let height = |f: usize| -> Real { heights[i][f] - floor[f] };
-        let speed = |f: usize| -> Real {
-            if n < 2 {
-                return 0.0;
-            }
-            let (a, b) = (f.saturating_sub(sw), (f + sw).min(n - 1));
-            (pos[i][b] - pos[i][a]).norm() / (dt * (b - a) as Real)
-        };
         let mut intervals = Vec::new();
         let mut start: Option<usize> = None;
         for f in 0..n {
-            let (h, v) = (height(f) / leg, speed(f) / leg);
+            let (h, v) = (height(f) / leg, speeds[i][f] / leg);
+            let raise = params.drift_gain * drift[f] / leg;
             match start {
                 None => {
-                    if h < params.height_on && v < params.speed_on {
+                    if h < params.height_on && v < params.speed_on + raise {
                         start = Some(f);
                     }
                 }
                 Some(s) => {
-                    if !(h < params.height_off && v < params.speed_off) {
+                    if !(h < params.height_off && v < params.speed_off + raise) {
                         intervals.push(s..f);
                         start = None;
                     }
@@ -292,6 +332,29 @@ pub fn detect_contacts(
         });
     }
     out
+}
+
+/// The clip's drift on each frame: the median, over a window of `half_window` seconds each
+/// side, of the speed of the slowest foot point [model units / s]. In a walk one foot carries
+/// the body at a time, so the slowest point is a planted one, and its speed is how fast the
+/// clip's planted feet slide: about zero for clean capture, the root's extra speed for a clip
+/// whose root was sped up.
+fn drift(speeds: &[Vec<Real>], n: usize, dt: Real, half_window: Real) -> Vec<Real> {
+    if speeds.is_empty() {
+        return vec![0.0; n];
+    }
+    let slowest: Vec<Real> = (0..n)
+        .map(|f| speeds.iter().map(|s| s[f]).fold(Real::INFINITY, Real::min))
+        .collect();
+    let half = ((half_window / dt).round() as usize).max(1);
+    let mut buf = Vec::with_capacity(2 * half + 1);
+    (0..n)
+        .map(|f| {
+            buf.clear();
+            buf.extend_from_slice(&slowest[f.saturating_sub(half)..(f + half + 1).min(n)]);
+            quantile(&mut buf, 0.5)
+        })
+        .collect()
 }
 
 /// Clearances of the heel and toe points above the sole in the rest pose [model units]: the

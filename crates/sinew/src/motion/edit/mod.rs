@@ -221,8 +221,9 @@ pub struct EditSpec {
     pub correction_turn_speed: Real,
     /// World up axis (`None`: estimated from the clip with [`estimate_up`]).
     pub up: Option<Vec3>,
-    /// How pulling goals move the hips (`None`: vertically when only the feet are locked, in
-    /// any direction when a limb is pinned).
+    /// How pulling goals move the hips (`None`: vertically when only the feet are locked and
+    /// the clip's planted feet slide less than 2 % of the leg's length on average; in any
+    /// direction when a limb is pinned or the clip skates).
     pub pull: Option<PullAxes>,
     /// A rig description (`None`: [`RigDesc::humanoid`]).
     pub rig: Option<RigDesc>,
@@ -349,6 +350,10 @@ fn ease_runs(on: &[bool], len: impl Fn(usize) -> usize) -> Vec<Real> {
     w
 }
 
+/// A clip whose contact points slide more than this on average (from where each contact
+/// starts) skates [leg lengths]: its hips are pulled in any direction to hold the feet.
+const SKATING_SLIDE: Real = 0.02;
+
 /// The rig's default description adapted to an edit: whole-body pass when a pin needs it, the
 /// pull axes.
 fn edit_rig(
@@ -357,6 +362,7 @@ fn edit_rig(
     spec: &EditSpec,
     needs_whole_body: bool,
     limb_pins: bool,
+    skating: bool,
 ) -> Result<Rig, EditError> {
     let mut desc = spec.rig.clone().unwrap_or_else(RigDesc::humanoid);
     if needs_whole_body || spec.prior.is_some() {
@@ -371,7 +377,9 @@ fn edit_rig(
     }
     desc.pull_axes = match spec.pull {
         Some(p) => p,
-        None if (spec.lock_feet || spec.ground.is_some()) && !limb_pins => PullAxes::Vertical,
+        None if (spec.lock_feet || spec.ground.is_some()) && !limb_pins && !skating => {
+            PullAxes::Vertical
+        }
         None => PullAxes::All,
     };
     let preset = spec.limits.clone().unwrap_or_else(LimitPreset::humanoid);
@@ -503,7 +511,17 @@ pub fn edit_clip(
     let needs_whole_body = pins.iter().any(|p| matches!(p.kind, PinKind::WholeBody(_)));
     let limb_pins = pins.iter().any(|p| matches!(p.kind, PinKind::Limb(_)));
     drop(probe);
-    let mut rig = edit_rig(model, map, spec, needs_whole_body, limb_pins)?;
+    let contacts = if lock {
+        detect_contacts(model, map, clip, &up, &spec.contacts)
+    } else {
+        Vec::new()
+    };
+    // A clip whose planted feet slide (its root sped up, a retimed or retargeted clip) cannot be
+    // held by lowering the hips alone: the hips then follow the feet along the ground too.
+    let skating = !contacts.is_empty()
+        && super::metrics::foot_skate(model, &clip.frames, &contacts, &up).mean
+            > SKATING_SLIDE * leg;
+    let mut rig = edit_rig(model, map, spec, needs_whole_body, limb_pins, skating)?;
     rig.set_up(up)?;
     for p in &mut pins {
         match p.kind {
@@ -570,11 +588,6 @@ pub fn edit_clip(
         .collect();
 
     // Foot plans.
-    let contacts = if lock {
-        detect_contacts(model, map, clip, &up, &spec.contacts)
-    } else {
-        Vec::new()
-    };
     let clearance = point_clearance(model, map);
     let foot_goals: Vec<Vec<Option<(Vec3, Quat, Real)>>> = feet
         .iter()

@@ -318,18 +318,22 @@ pub struct ClipInfo {
     pub skeleton: Skeleton,
     /// True when it animates the model being solved (its frames can be taken as start poses).
     pub same_model: bool,
-    /// Frames whose contacts are detected (toe or foot end sites).
+    /// Frames whose contacts are detected: the heel (ankle joint) and toe points of both feet,
+    /// from the humanoid map ([`sinew::humanoid`]); none for a skeleton without one.
     pub feet: Vec<String>,
 }
 
-/// How foot contacts are detected.
+/// How foot contacts are detected: by the library's detector ([`sinew::motion::contacts`]),
+/// whose thresholds these are for the clip's skeleton.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ContactRule {
-    /// A foot frame is in contact below this height above the clip's lowest foot point
-    /// [model units].
+    /// A contact starts below this height above the clip's own floor [model units].
     pub height: f64,
-    /// ... and slower than this [model units / s].
+    /// ... and slower than this plus `drift_gain` times the clip's drift [model units / s].
     pub speed: f64,
+    /// How much the clip's drift (the windowed median speed of its slowest foot point) raises
+    /// the speed threshold.
+    pub drift_gain: f64,
 }
 
 /// A reply from the server.
@@ -359,8 +363,8 @@ pub enum Reply {
         options: DefaultOptions,
         /// Clips, the main one first.
         clips: Vec<ClipInfo>,
-        /// How contacts are detected.
-        contact_rule: ContactRule,
+        /// How contacts are detected (none without a clip or a humanoid skeleton).
+        contact_rule: Option<ContactRule>,
         /// Counts.
         stats: Stats,
     },

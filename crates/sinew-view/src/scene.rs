@@ -2,11 +2,14 @@
 //! its foot contacts found once at load time.
 
 use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Skeleton};
-use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
+use sinew::humanoid::HumanoidMap;
+use sinew::io::bvh::{Bvh, BvhOptions, Clip, from_text, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics, joint_motion};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{FrameId, JointKind, JointLimit, Model};
+use sinew::motion::contacts::{ContactParams, detect_contacts, leg_length};
+use sinew::motion::estimate_up;
 use sinew::prior::mixture::Mixture;
 use sinew::prior::{BoundFeatures, PosePrior};
 use std::path::Path;
@@ -14,11 +17,6 @@ use std::sync::Arc;
 
 pub use sinew::io::builtin::BUILTINS;
 use sinew::io::builtin::{Format, HUMANOID_PRIOR};
-
-/// A contact: below this fraction of the figure's size above the floor ...
-const CONTACT_HEIGHT: Real = 0.04;
-/// ... and slower than this fraction of the figure's size per second.
-const CONTACT_SPEED: Real = 0.3;
 
 /// An error loading what the viewer shows.
 #[derive(Debug, Clone, PartialEq)]
@@ -64,8 +62,10 @@ pub(crate) struct ClipTrack {
     pub frame_time: Real,
     pub same_model: bool,
     pub feet: Vec<FrameId>,
-    /// `contacts[frame][k]`: foot `feet[k]` in contact.
+    /// `contacts[frame][k]`: foot point `feet[k]` in contact.
     pub contacts: Vec<Vec<bool>>,
+    /// The thresholds the contacts were found with.
+    pub rule: Option<ContactRule>,
 }
 
 /// A pose prior bound to the model being solved.
@@ -216,75 +216,30 @@ fn same_skeleton(a: &Model, b: &Model) -> bool {
             .all(|(x, y)| x.name == y.name && x.kind.nq() == y.kind.nq())
 }
 
-/// The frames whose contacts are detected: toe or foot end sites, else toe or foot joints.
-fn foot_frames(model: &Model) -> Vec<FrameId> {
-    let footish = |name: &str| {
-        let n = name.to_lowercase();
-        n.contains("toe") || n.contains("foot")
-    };
-    let nj = model.joints().len();
-    let sites: Vec<FrameId> = (nj..model.frames().len())
-        .filter(|&f| {
-            let fr = model.frame_info(FrameId(f));
-            footish(&fr.name) || fr.joint.is_some_and(|j| footish(&model.joint(j).name))
-        })
-        .map(FrameId)
-        .collect();
-    if !sites.is_empty() {
-        return sites;
-    }
-    // Joints named like feet that have no child named like feet (the lowest ones).
-    (0..nj)
-        .filter(|&j| footish(&model.joints()[j].name))
-        .filter(|&j| {
-            !model.joints()[j + 1..model.subtree_end(sinew::model::JointId(j))]
-                .iter()
-                .any(|c| footish(&c.name))
-        })
-        .map(FrameId)
-        .collect()
-}
-
-/// `contacts[frame][k]` of each foot `k`: below the height threshold above the clip's lowest
-/// foot point, and slower than the speed threshold (central differences).
-fn detect_contacts(
+/// The heel and toe points of both feet and `contacts[frame][k]` of each point `k`, by the
+/// library's detector ([`sinew::motion::contacts`]) on the skeleton's humanoid map, with the
+/// thresholds it used; no points when the skeleton has no recognisable humanoid.
+fn clip_contacts(
     model: &Model,
-    frames: &[Vec<Real>],
-    frame_time: Real,
-    feet: &[FrameId],
-    rule: &ContactRule,
-    up: usize,
-) -> Vec<Vec<bool>> {
-    let mut ws = Workspace::new(model);
-    let pos: Vec<Vec<Vec3>> = frames
-        .iter()
-        .map(|q| {
-            forward_kinematics(model, q, &mut ws);
-            feet.iter().map(|&f| ws.frame_position(model, f)).collect()
-        })
+    clip: &Clip,
+) -> (Vec<FrameId>, Vec<Vec<bool>>, Option<ContactRule>) {
+    let Ok(map) = HumanoidMap::detect(model) else {
+        return (Vec::new(), vec![Vec::new(); clip.len()], None);
+    };
+    let up = estimate_up(model, &map, clip);
+    let params = ContactParams::default();
+    let points = detect_contacts(model, &map, clip, &up, &params);
+    let feet = points.iter().map(|p| p.frame).collect();
+    let contacts = (0..clip.len())
+        .map(|f| points.iter().map(|p| p.contains(f)).collect())
         .collect();
-    let floor = pos
-        .iter()
-        .flatten()
-        .map(|p| p[up])
-        .fold(Real::INFINITY, Real::min);
-    let dt = if frame_time > 0.0 { frame_time } else { 1.0 };
-    let n = pos.len();
-    (0..n)
-        .map(|t| {
-            (0..feet.len())
-                .map(|k| {
-                    let (a, b) = (t.saturating_sub(1), (t + 1).min(n - 1));
-                    let speed = if b > a {
-                        (pos[b][k] - pos[a][k]).norm() / ((b - a) as Real * dt)
-                    } else {
-                        0.0
-                    };
-                    pos[t][k][up] - floor <= rule.height && speed <= rule.speed
-                })
-                .collect()
-        })
-        .collect()
+    let leg = leg_length(model, &map);
+    let rule = ContactRule {
+        height: params.height_on * leg,
+        speed: params.speed_on * leg,
+        drift_gain: params.drift_gain,
+    };
+    (feet, contacts, Some(rule))
 }
 
 impl Scene {
@@ -366,12 +321,9 @@ impl Scene {
         self.clips.len()
     }
 
-    /// The contact rule for a figure of `size`.
-    pub(crate) fn contact_rule(size: Real) -> ContactRule {
-        ContactRule {
-            height: CONTACT_HEIGHT * size,
-            speed: CONTACT_SPEED * size,
-        }
+    /// The contact thresholds of the main clip (none without a clip or a humanoid).
+    pub(crate) fn contact_rule(&self) -> Option<ContactRule> {
+        self.clips.first().and_then(|c| c.rule.clone())
     }
 
     /// The up axis of the main model: `y` for BVH, `z` for URDF.
@@ -428,16 +380,7 @@ fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {
 }
 
 fn track(role: &'static str, main: &Character, c: Character, bvh: Bvh) -> ClipTrack {
-    let feet = foot_frames(&c.model);
-    let rule = Scene::contact_rule(c.size);
-    let contacts = detect_contacts(
-        &c.model,
-        &bvh.clip.frames,
-        bvh.clip.frame_time,
-        &feet,
-        &rule,
-        1,
-    );
+    let (feet, contacts, rule) = clip_contacts(&c.model, &bvh.clip);
     ClipTrack {
         role,
         same_model: same_skeleton(&main.model, &c.model),
@@ -445,6 +388,7 @@ fn track(role: &'static str, main: &Character, c: Character, bvh: Bvh) -> ClipTr
         frame_time: bvh.clip.frame_time,
         feet,
         contacts,
+        rule,
         character: c,
     }
 }
@@ -553,9 +497,13 @@ mod tests {
             .iter()
             .map(|&f| c.character.model.frame_info(f).name.as_str())
             .collect();
-        assert_eq!(names, ["lToeJoint_end", "rToeJoint_end"], "{names:?}");
+        assert_eq!(
+            names,
+            ["lAnkle", "lToeJoint", "rAnkle", "rToeJoint"],
+            "{names:?}"
+        );
         // A walk plants each foot for a good part of the clip, and not always.
-        for k in 0..2 {
+        for k in 0..4 {
             let n = c.contacts.iter().filter(|f| f[k]).count();
             assert!(
                 n > c.frames.len() / 5 && n < c.frames.len() * 4 / 5,

@@ -195,9 +195,7 @@ impl Session {
                     default_method: "dls".into(),
                     options: self.defaults(),
                     clips: scene.clip_infos(),
-                    contact_rule: Scene::contact_rule(
-                        scene.clips.first().map_or(size, |c| c.character.size),
-                    ),
+                    contact_rule: scene.contact_rule(),
                     stats: self.stats,
                 };
                 Ok(vec![model, self.pose_reply(p.seq)])

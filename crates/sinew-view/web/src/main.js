@@ -584,7 +584,7 @@ function buildClips(m) {
   $('scrub').max = m.clips[0].frames - 1;
   $('compare-row').hidden = m.clips.length < 2;
   const parts = m.clips.map((c, i) => `${i ? 'orange' : 'blue'}: ${c.role} ${c.label} (${c.frames} frames at ${(1 / c.frame_time).toFixed(0)} fps${c.same_model ? '' : ', another skeleton'})`);
-  $('clip-legend').textContent = `${parts.join('; ')}. Feet in contact (${m.clips[0].feet.join(', ') || 'none found'}) are marked: lower than ${fmtNum(m.contact_rule.height)} above the floor and slower than ${fmtNum(m.contact_rule.speed)} per second.`;
+  $('clip-legend').textContent = `${parts.join('; ')}. Feet in contact (${m.clips[0].feet.join(', ') || 'none found'}) are marked${m.contact_rule ? `: lower than ${fmtNum(m.contact_rule.height)} above the clip's own floor and slower than ${fmtNum(m.contact_rule.speed)} per second plus ${fmtNum(m.contact_rule.drift_gain)} times the clip's drift (the speed of its slowest foot point)` : ''}.`;
   $('use-frame').disabled = !m.clips[0].same_model;
   placeCompare();
   requestClipFrame(0);

@@ -303,3 +303,55 @@ fn capsule_files_are_read_and_bad_ones_refused() {
         assert!(e.contains(says), "{e}");
     }
 }
+
+#[test]
+fn bad_urdf_text_and_options_are_refused() {
+    let (model, set) = g1();
+    let deep = format!("<robot name=\"x\">{}", "<link>".repeat(100_000));
+    for text in ["", "not xml", "\0\0", deep.as_str()] {
+        let e = CapsuleSet::from_urdf(&model, text).unwrap_err();
+        assert!(e.to_string().starts_with("URDF"), "{e}");
+    }
+    let base = model.frame("pelvis").unwrap();
+    let goal = Goal::new(
+        model.frame("left_rubber_hand").unwrap(),
+        Target::Position(Vec3::zeros()),
+    );
+    let problem = Problem::new(&model, base, vec![goal], SolveOptions::default()).unwrap();
+    let bad = [
+        ClearanceOptions {
+            pair_margin: Real::NAN,
+            ..Default::default()
+        },
+        ClearanceOptions {
+            ground: Real::INFINITY,
+            ..Default::default()
+        },
+        ClearanceOptions {
+            up: Vec3::zeros(),
+            ..Default::default()
+        },
+        ClearanceOptions {
+            max_active: 0,
+            ..Default::default()
+        },
+        ClearanceOptions {
+            max_active: 1000,
+            ..Default::default()
+        },
+        ClearanceOptions {
+            weight: -1.0,
+            ..Default::default()
+        },
+    ];
+    for o in bad {
+        assert!(
+            Clearance::new(&model, &problem, &set, &[], o).is_err(),
+            "{o:?}"
+        );
+    }
+    // A foot frame without capsules is named.
+    let torso_imu = model.frame("imu_in_torso").unwrap();
+    let e = Clearance::new(&model, &problem, &set, &[torso_imu], Default::default()).unwrap_err();
+    assert!(e.to_string().contains("imu_in_torso"), "{e}");
+}

@@ -404,8 +404,7 @@ impl CapsuleSet {
     /// from; links are found by name (or by the `<link>_link` name a clash gave them).
     #[cfg(feature = "urdf")]
     pub fn from_urdf(model: &Model, xml: &str) -> Result<CapsuleSet, CollisionError> {
-        let robot =
-            urdf_rs::read_from_string(xml).map_err(|e| CollisionError::Urdf(e.to_string()))?;
+        let robot = crate::io::urdf::robot_tree(xml).map_err(CollisionError::Urdf)?;
         let frame_of = |link: &str| {
             model
                 .frame(link)

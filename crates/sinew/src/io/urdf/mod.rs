@@ -286,7 +286,9 @@ pub(super) fn structure<T>(message: impl Into<String>) -> Result<T, Fail> {
     Err(Fail::Structure(message.into()))
 }
 
-fn load(xml: &str, opts: &UrdfOptions, stem: Option<&str>) -> Result<UrdfLoad, Fail> {
+/// The `urdf-rs` tree of a document, after the checks that keep `urdf-rs` from recursing
+/// without bound or reading UTF-16 as text.
+fn read_robot(xml: &str) -> Result<(urdf_rs::Robot, scan::Lines), Fail> {
     let xml = xml.strip_prefix('\u{feff}').unwrap_or(xml);
     if xml.trim().is_empty() {
         return Err(Fail::Parse("the document is empty".to_string()));
@@ -299,6 +301,19 @@ fn load(xml: &str, opts: &UrdfOptions, stem: Option<&str>) -> Result<UrdfLoad, F
     }
     let lines = scan(xml)?;
     let robot = urdf_rs::read_from_string(xml).map_err(|e| Fail::Parse(e.to_string()))?;
+    Ok((robot, lines))
+}
+
+/// The `urdf-rs` tree of a document (for readers of what the model leaves out, such as the
+/// collision shapes), with the same checks as [`parse_urdf`]; the error as its message.
+pub(crate) fn robot_tree(xml: &str) -> Result<urdf_rs::Robot, String> {
+    read_robot(xml)
+        .map(|(r, _)| r)
+        .map_err(|e| e.at(None).to_string())
+}
+
+fn load(xml: &str, opts: &UrdfOptions, stem: Option<&str>) -> Result<UrdfLoad, Fail> {
+    let (robot, lines) = read_robot(xml)?;
     convert(&robot, opts, stem, &lines)
 }
 

@@ -4,8 +4,14 @@ pub mod bvh;
 pub mod file;
 #[cfg(feature = "serde")]
 pub mod joint_values;
+#[cfg(feature = "mjcf")]
+pub mod mjcf;
+#[cfg(feature = "sdf")]
+pub mod sdf;
 #[cfg(feature = "urdf")]
 pub mod urdf;
+#[cfg(any(feature = "mjcf", feature = "sdf"))]
+pub mod xml;
 
 pub use file::{DEFAULT_MAX_FILE_SIZE, FileError, read_file, read_text, write_atomic};
 

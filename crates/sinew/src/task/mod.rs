@@ -14,8 +14,12 @@
 //! rows carry the inverse left Jacobian of SO(3)), so they agree with finite differences and
 //! dual numbers everywhere away from rotation angles of pi.
 
+mod closure;
 mod pull;
 mod relative;
+pub use closure::{
+    Closure, ClosureError, ClosureKind, ClosurePart, ClosureTaskError, add_closures,
+};
 pub use pull::{Damping, Posture, PullError};
 pub use relative::{Relative, RelativeError, RelativeTarget};
 

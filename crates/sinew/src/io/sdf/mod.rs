@@ -1,0 +1,1 @@
+//! SDF (placeholder while building)

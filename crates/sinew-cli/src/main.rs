@@ -13,6 +13,7 @@
 
 mod cmd;
 mod files;
+mod model_formats;
 mod models;
 mod options;
 mod output;

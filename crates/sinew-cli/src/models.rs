@@ -1,4 +1,5 @@
-//! Resolving the MODEL argument: a built-in name or a path to a `.bvh` or `.urdf` file.
+//! Resolving the MODEL argument: a built-in name or a path to a `.bvh`, `.urdf`, MJCF (`.xml`,
+//! `.mjcf`) or `.sdf` file.
 //!
 //! One rule for every argument that takes a file or a built-in name (MODEL, `--prior`, the arm
 //! of `bench arm`): a path that exists is the file; a built-in name is used only when no file
@@ -23,6 +24,10 @@ pub enum Source {
     Bvh(Box<Bvh>),
     /// A URDF robot.
     Urdf(Box<Model>),
+    /// A MuJoCo (MJCF) model.
+    Mjcf(Box<Model>),
+    /// An SDF model.
+    Sdf(Box<Model>),
 }
 
 /// A loaded model.
@@ -34,6 +39,9 @@ pub struct Loaded {
     pub source: Source,
     /// What the loader left out or changed (frozen mimic joints, ignored elements).
     pub notes: Vec<String>,
+    /// The model's closed loops (SDF joints that close a loop, MJCF connect and weld), held by
+    /// every solve.
+    pub closures: Vec<sinew::task::Closure>,
 }
 
 impl Loaded {
@@ -41,23 +49,35 @@ impl Loaded {
     pub fn model(&self) -> &Model {
         match &self.source {
             Source::Bvh(b) => &b.model,
-            Source::Urdf(m) => m,
+            Source::Urdf(m) | Source::Mjcf(m) | Source::Sdf(m) => m,
+        }
+    }
+    /// `bvh`, `urdf`, `mjcf` or `sdf`.
+    pub fn format(&self) -> &'static str {
+        match &self.source {
+            Source::Bvh(_) => "bvh",
+            Source::Urdf(_) => "urdf",
+            Source::Mjcf(_) => "mjcf",
+            Source::Sdf(_) => "sdf",
         }
     }
     /// The BVH file, when the model is one.
     pub fn bvh(&self) -> Option<&Bvh> {
         match &self.source {
             Source::Bvh(b) => Some(b),
-            Source::Urdf(_) => None,
+            _ => None,
         }
     }
     /// The motion clip (BVH files only).
     pub fn clip(&self) -> Option<&Clip> {
         self.bvh().map(|b| &b.clip)
     }
-    /// True for a robot description (URDF), false for a character (BVH).
+    /// True for a robot description (URDF, MJCF, SDF), false for a character (BVH).
     pub fn is_robot(&self) -> bool {
-        matches!(self.source, Source::Urdf(_))
+        matches!(
+            self.source,
+            Source::Urdf(_) | Source::Mjcf(_) | Source::Sdf(_)
+        )
     }
     /// The frame held fixed when no base is given: the root joint's frame for a BVH file, the
     /// root link (the frame fixed in the world) for a URDF robot.
@@ -116,6 +136,7 @@ pub fn builtin(name: &str) -> Result<Loaded, CliError> {
                 label: name.to_string(),
                 source: Source::Bvh(Box::new(bvh)),
                 notes: Vec::new(),
+                closures: Vec::new(),
             })
         }
         Format::Urdf => {
@@ -130,7 +151,7 @@ fn unknown(name: &str) -> CliError {
     let p = Path::new(name);
     if p.extension().is_some() || p.components().count() > 1 {
         CliError::input(format!(
-            "model file '{name}' does not exist (a model is a .bvh or .urdf file, or a built-in: {})",
+            "model file '{name}' does not exist (a model is a .bvh, .urdf, .xml (MJCF), .mjcf or .sdf file, or a built-in: {})",
             builtin_list()
         ))
     } else {
@@ -171,6 +192,7 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
                 label: arg.to_string(),
                 source: Source::Bvh(Box::new(bvh)),
                 notes: Vec::new(),
+                closures: Vec::new(),
             })
         }
         Some("urdf") => {
@@ -182,15 +204,17 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
                 .map_err(|e| crate::files::load_error("cannot load URDF model", &e))?;
             Ok(from_urdf(load, arg))
         }
+        Some("xml" | "mjcf") => crate::model_formats::mjcf(path, arg),
+        Some("sdf") => crate::model_formats::sdf(path, arg),
         Some(other) => Err(CliError::input(format!(
-            "unsupported model file '{arg}' (.{other}): expected a .bvh or .urdf file, or a built-in ({})",
+            "unsupported model file '{arg}' (.{other}): expected a .bvh, .urdf, .xml (MJCF), .mjcf or .sdf file, or a built-in ({})",
             builtin_list()
         ))),
         None if sinew::io::builtin::builtin(arg).is_some() => Err(CliError::input(format!(
-            "'{arg}' is a file here, and a path that exists is read as a file before a built-in name; it is not a .bvh or .urdf file (move it, or run from another folder to use the built-in '{arg}')"
+            "'{arg}' is a file here, and a path that exists is read as a file before a built-in name; it is not a .bvh, .urdf, .xml, .mjcf or .sdf file (move it, or run from another folder to use the built-in '{arg}')"
         ))),
         None => Err(CliError::input(format!(
-            "unsupported model file '{arg}': expected a .bvh or .urdf file, or a built-in ({})",
+            "unsupported model file '{arg}': expected a .bvh, .urdf, .xml (MJCF), .mjcf or .sdf file, or a built-in ({})",
             builtin_list()
         ))),
     }
@@ -215,5 +239,6 @@ fn from_urdf(load: UrdfLoad, label: &str) -> Loaded {
         label: label.to_string(),
         source: Source::Urdf(Box::new(load.model)),
         notes,
+        closures: Vec::new(),
     }
 }

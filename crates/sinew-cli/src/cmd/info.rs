@@ -24,7 +24,7 @@ pub struct Args {
 pub struct InfoJson {
     /// The model's name (robot name, or the BVH file stem).
     pub name: String,
-    /// `bvh` or `urdf`.
+    /// `bvh`, `urdf`, `mjcf` or `sdf`.
     pub format: &'static str,
     /// Length of a configuration vector.
     pub nq: usize,
@@ -36,6 +36,9 @@ pub struct InfoJson {
     pub frames: Vec<FrameJson>,
     /// The motion clip (BVH), or null.
     pub clip: Option<ClipJson>,
+    /// The closed loops (SDF, MJCF), each held by every solve.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub loops: Vec<crate::cmd::loops::LoopJson>,
 }
 
 /// One joint in `info --json`.
@@ -160,7 +163,7 @@ pub fn info_json(loaded: &Loaded) -> InfoJson {
         .collect();
     InfoJson {
         name: m.name().to_string(),
-        format: if loaded.is_robot() { "urdf" } else { "bvh" },
+        format: loaded.format(),
         nq: m.nq(),
         nv: m.nv(),
         joints,
@@ -169,6 +172,7 @@ pub fn info_json(loaded: &Loaded) -> InfoJson {
             frames: c.len(),
             frame_time: c.frame_time,
         }),
+        loops: crate::cmd::loops::list(loaded),
     }
 }
 
@@ -217,7 +221,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
 
 fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliError> {
     let m = loaded.model();
-    let format = if loaded.is_robot() { "URDF" } else { "BVH" };
+    let format = loaded.format().to_ascii_uppercase();
     let frame_word = if loaded.is_robot() {
         "links and frames"
     } else {
@@ -269,6 +273,13 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
             )?;
         }
         None => writeln!(out, "clip    none")?,
+    }
+    for l in crate::cmd::loops::list(loaded) {
+        writeln!(
+            out,
+            "loop    {} ({}) closes {} to {}",
+            l.name, l.kind, l.joins[0], l.joins[1]
+        )?;
     }
     for n in &loaded.notes {
         writeln!(out, "note    {n}")?;

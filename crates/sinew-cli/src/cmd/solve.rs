@@ -547,6 +547,9 @@ pub struct SolveJson {
     /// One entry per --attach: the frame, what it is held to, and the distance left [file units].
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub attachments: Vec<AttachJson>,
+    /// One entry per closed loop of the model: its name and the distance left [file units].
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub closures: Vec<crate::cmd::loops::ClosureJson>,
     /// Escapes from a stall made during the solve (bent chains, joints moved off their stops).
     pub escapes: usize,
     /// The solved pose, as in `fk --json`.
@@ -764,6 +767,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let mut problem = Problem::with_base_hold(model, base, goals, options, args.hold_base.into())
         .map_err(solve_error)?;
     add_attachments(model, &mut problem, &args.attach)?;
+    crate::cmd::loops::add(&loaded, &mut problem)?;
     if let (Some(v), Some(dt)) = (args.vel_limit, args.dt) {
         let source = match v {
             VelLimitArg::Uniform(v) => VelocitySource::Uniform(v),
@@ -802,6 +806,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     forward_kinematics(model, &q, &mut ws);
     let goals = goal_results(model, &ws, &args.goals, &args.orients);
     let attachments = attachment_results(model, &ws, &problem, &args.attach);
+    let closures = crate::cmd::loops::results(&loaded, &ws);
     let joints = frame_poses_of(model, &ws);
     let joint_values = JointValues(model.joint_values(&q));
 
@@ -826,6 +831,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 time_us,
                 goals,
                 attachments: attachments.clone(),
+                closures: closures.clone(),
                 escapes: report.escapes,
                 joints,
                 joint_values,
@@ -897,6 +903,14 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 fmt3(&a.point, 4),
                 table_name(&a.to),
                 fmt_err(a.error)
+            )?;
+        }
+        for c in &closures {
+            writeln!(
+                out,
+                "loop        {} error {}",
+                table_name(&c.name),
+                fmt_err(c.error)
             )?;
         }
         if let Some(output) = &output {

@@ -194,3 +194,12 @@ pub(crate) fn axis_angle(axis: &Vec3, angle: Real) -> Option<Quat> {
 pub(crate) fn iso(t: Vec3, r: Quat) -> Iso3 {
     Iso3::from_parts(na::Translation3::from(t), r)
 }
+
+/// Quotes and joins names: `'a', 'b', 'c'`.
+pub(crate) fn quoted<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
+    names
+        .into_iter()
+        .map(|n| format!("'{}'", clip(n)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}

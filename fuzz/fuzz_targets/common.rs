@@ -51,3 +51,21 @@ pub fn assert_lines_in(text: &str, message: &str) {
         }
     }
 }
+
+/// Each loop of a loaded model has a finite error at rest and at random configurations, and its
+/// tasks can be made or are refused with an error.
+pub fn assert_closures_finite(m: &Model, closures: &[sinew::task::Closure]) {
+    let mut ws = Workspace::new(m);
+    for q in [m.neutral(), m.random(1)] {
+        forward_kinematics(m, &q, &mut ws);
+        for c in closures {
+            let e = c.error(m, &ws);
+            assert!(e.distance.is_finite() && e.angle.is_finite(), "loop {}: {e:?}", c.name);
+        }
+    }
+    if let Some(base) = (0..m.frames().len()).find(|&i| m.frames()[i].joint.is_none()) {
+        for c in closures {
+            let _ = c.tasks(m, FrameId(base));
+        }
+    }
+}

@@ -246,16 +246,23 @@ type TagDefaults = HashMap<String, Vec<(String, String)>>;
 /// The default classes, each with its attributes resolved through its parents.
 struct Defaults {
     classes: HashMap<String, TagDefaults>,
+    /// Attribute values held by all classes together (bounded by [`MAX_DEFAULT_VALUES`]).
+    held: usize,
 }
+
+/// Most attribute values the default classes may hold together, each class with those it
+/// inherits (nested classes copy their parents').
+const MAX_DEFAULT_VALUES: usize = 1_000_000;
 
 /// `own` laid over `base`: own attributes replace the base's; an own orientation replaces every
 /// orientation of the base.
 fn overlay(base: &[(String, String)], own: &[(String, String)]) -> Vec<(String, String)> {
     let own_orients = own.iter().any(|(k, _)| ORIENTATIONS.contains(&k.as_str()));
+    let own_keys: HashSet<&str> = own.iter().map(|(k, _)| k.as_str()).collect();
     let mut out: Vec<(String, String)> = base
         .iter()
         .filter(|(k, _)| !(own_orients && ORIENTATIONS.contains(&k.as_str())))
-        .filter(|(k, _)| !own.iter().any(|(o, _)| o == k))
+        .filter(|(k, _)| !own_keys.contains(k.as_str()))
         .cloned()
         .collect();
     out.extend(own.iter().cloned());
@@ -266,6 +273,7 @@ impl Defaults {
     fn read(root: &Element) -> Result<Defaults, Fail> {
         let mut d = Defaults {
             classes: HashMap::new(),
+            held: 0,
         };
         d.classes.insert("main".into(), TagDefaults::new());
         for el in root.children.iter().filter(|e| e.tag == "default") {
@@ -298,6 +306,13 @@ impl Defaults {
         for c in el.children.iter().filter(|c| c.tag != "default") {
             let base = tags.remove(&c.tag).unwrap_or_default();
             tags.insert(c.tag.clone(), overlay(&base, &c.attrs));
+        }
+        self.held += tags.values().map(Vec::len).sum::<usize>() + tags.len();
+        if self.held > MAX_DEFAULT_VALUES {
+            return Err(fail_at(
+                el,
+                format!("the default classes hold more than {MAX_DEFAULT_VALUES} attribute values"),
+            ));
         }
         self.classes.insert(name.to_string(), tags);
         for c in el.children.iter().filter(|c| c.tag == "default") {
@@ -515,14 +530,15 @@ const BODY_MAKERS: [&str; 5] = ["replicate", "attach", "composite", "flexcomp", 
 impl Walk {
     /// A free name for an element of kind `kind` named `name` (or unnamed: `kind<i>`).
     fn name(&mut self, kind: &str, name: Option<&str>, index: usize) -> String {
-        let base = match name {
-            Some(n) if !n.is_empty() => n.to_string(),
-            _ => format!("{kind}{index}"),
+        let (base, generated) = match name {
+            Some(n) if !n.is_empty() => (n.to_string(), false),
+            _ => (format!("{kind}{index}"), true),
         };
+        // Bodies keep their names, then named joints; generated names avoid both.
         let clash = |s: &Self, n: &str| {
             s.used.contains(n)
-                || (kind != "body" && s.bodies.contains(n))
-                || (kind == "site" && s.joint_names.contains(n))
+                || ((kind != "body" || generated) && s.bodies.contains(n))
+                || ((kind != "body" && kind != "joint" || generated) && s.joint_names.contains(n))
         };
         let mut out = base.clone();
         while clash(self, &out) {

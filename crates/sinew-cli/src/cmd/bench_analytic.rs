@@ -39,7 +39,9 @@ pub struct AnalyticArgs {
     #[arg(long)]
     targets: Option<PathBuf>,
     /// For a 7-joint arm: the joint held, at VALUE [rad], or without a value at each target's
-    /// own value (its `q` column) [default: the first joint whose holding leaves a solved arm].
+    /// own value (its `q` column) [default: the first joint whose holding leaves a solved arm];
+    /// `swivel` (`swivel=VALUE`) for the elbow's swivel angle of an arm with a spherical
+    /// shoulder and wrist (the iiwa).
     #[arg(long, value_name = "JOINT[=VALUE]", allow_hyphen_values = true, value_parser = parse_free)]
     free: Option<FreeArg>,
     /// Solves per target, timed together, 1 to 100000.
@@ -113,7 +115,11 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
         return Err(CliError::input("the target file has no rows"));
     }
     // The held joint of a 7R arm and where its value comes from.
+    // `--free swivel[=VALUE]`: the elbow's swivel angle (index 7 stands for it).
     let held: Option<(usize, Option<Real>)> = match (&a.free, n) {
+        (Some(f), 7) if crate::cmd::solve_all::names_swivel(&model, &serial, &f.joint) => {
+            Some((7, f.value))
+        }
         (Some(f), 7) => {
             let k = (0..7)
                 .find(|&k| model.joint(serial.joint(k)).name == f.joint)
@@ -141,6 +147,7 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
         (None, _) => None,
     };
     let ik = match held {
+        Some((7, _)) => ClosedForm::with_swivel(&serial),
         Some((k, _)) => ClosedForm::with_free(&serial, k),
         None => ClosedForm::new(&serial),
     }
@@ -148,6 +155,15 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
     let value_of = |t: &ArmTarget| -> Result<Real, CliError> {
         match held {
             Some((_, Some(v))) => Ok(v),
+            Some((7, None)) => t
+                .q
+                .as_ref()
+                .and_then(|q| ik.swivel_of(q))
+                .ok_or_else(|| {
+                    CliError::input(
+                        "the target file has no q columns: give the swivel angle as --free swivel=VALUE",
+                    )
+                }),
             Some((k, None)) => t.q.as_ref().map(|q| q[k]).ok_or_else(|| {
                 CliError::input(
                     "the target file has no q columns: give the held joint's value as --free JOINT=VALUE",
@@ -210,7 +226,13 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
     for f in &found {
         histogram[f.count.min(8)] += 1;
     }
-    let free_name = held.map(|(k, _)| model.joint(serial.joint(k)).name.clone());
+    let free_name = held.map(|(k, _)| {
+        if k == 7 {
+            crate::cmd::solve_all::SWIVEL.to_string()
+        } else {
+            model.joint(serial.joint(k)).name.clone()
+        }
+    });
     if a.json {
         let j = serde_json::json!({
             "model": label, "base": base, "tip": tip,

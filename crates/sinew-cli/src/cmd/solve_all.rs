@@ -19,6 +19,16 @@ use std::time::Instant;
 /// Values of the free joint a sweep tries, spread evenly over its limits.
 pub const SWEEP_STEPS: usize = 72;
 
+/// The `--free` name of the elbow's swivel angle (of a 7-joint arm with a spherical shoulder
+/// and a spherical wrist), unless the chain has a joint of that name.
+pub const SWIVEL: &str = "swivel";
+
+/// True when `--free NAME` means the swivel angle: NAME is [`SWIVEL`] and no joint of the chain
+/// is named so.
+pub fn names_swivel(model: &Model, serial: &SerialChain, name: &str) -> bool {
+    name == SWIVEL && !(0..serial.dof()).any(|k| model.joint(serial.joint(k)).name == name)
+}
+
 /// A `--free JOINT[=VALUE]` argument.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FreeArg {
@@ -73,6 +83,9 @@ struct SolutionJson {
     joint_values: JointValues,
     within_limits: bool,
     singular: bool,
+    /// The elbow's swivel angle [rad], with `--free swivel`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    swivel: Option<Real>,
     position_error: Real,
     orientation_error_rad: Real,
 }
@@ -124,7 +137,9 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
     let chain = &problem.chains()[0];
     let serial = SerialChain::new(model, chain)
         .map_err(|e| CliError::input(format!("--all-solutions: {e}")))?;
+    // Index 7 stands for the elbow's swivel angle (`--free swivel[=VALUE]`).
     let free = match (&args.free, serial.dof()) {
+        (Some(f), 7) if names_swivel(model, &serial, &f.joint) => Some((7, f.value)),
         (Some(f), 7) => {
             let k = (0..7)
                 .find(|&k| model.joint(serial.joint(k)).name == f.joint)
@@ -157,6 +172,7 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
         (None, _) => None,
     };
     let ik = match free {
+        Some((7, _)) => ClosedForm::with_swivel(&serial),
         Some((k, _)) => ClosedForm::with_free(&serial, k),
         None => ClosedForm::new(&serial),
     }
@@ -169,6 +185,13 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
     let mut hint = [0.0; 7];
     serial.gather(q0, &mut hint[..serial.dof()]);
 
+    let free_name = |k: usize| {
+        if k == 7 {
+            SWIVEL.to_string()
+        } else {
+            model.joint(serial.joint(k)).name.clone()
+        }
+    };
     let clock = Instant::now();
     let mut list: Vec<Solution> = Vec::new();
     let mut sols = Solutions::default();
@@ -182,22 +205,28 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
             ik.solve_at(&target, v, Some(&hint[..7]), &mut sols);
             list.extend_from_slice(sols.as_slice());
             free_json = Some(FreeJson {
-                joint: model.joint(serial.joint(k)).name.clone(),
+                joint: free_name(k),
                 value: Some(v),
                 sweep: None,
                 steps: None,
             });
         }
         Some((k, None)) => {
-            ik.sweep(&target, SWEEP_STEPS, &mut list);
-            let (lo, hi) = serial.limits(k);
+            let mut swept = Vec::new();
+            ik.sweep_values(&target, SWEEP_STEPS, &mut swept);
+            list.extend(swept.iter().map(|x| x.1));
+            let (lo, hi) = if k == 7 {
+                (-std::f64::consts::PI, std::f64::consts::PI)
+            } else {
+                serial.limits(k)
+            };
             let (lo, hi) = if lo.is_finite() && hi.is_finite() {
                 (lo, hi)
             } else {
                 (-std::f64::consts::PI, std::f64::consts::PI)
             };
             free_json = Some(FreeJson {
-                joint: model.joint(serial.joint(k)).name.clone(),
+                joint: free_name(k),
                 value: None,
                 sweep: Some([lo, hi]),
                 steps: Some(SWEEP_STEPS),
@@ -224,6 +253,7 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
             joint_values: JointValues(model.joint_values(&q)),
             within_limits: s.within_limits,
             singular: s.singular,
+            swivel: ik.swivel_of(&s.q[..n]),
             position_error: (reached.translation.vector - world_target.translation.vector).norm(),
             orientation_error_rad: reached.rotation.angle_to(&world_target.rotation),
         });

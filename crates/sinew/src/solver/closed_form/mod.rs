@@ -21,12 +21,20 @@
 //! reported once. A target out of reach has no solution. [`Solutions::nearest`] chooses the one
 //! nearest a seed configuration, within the limits first.
 //!
-//! A recognised geometry is exact only to [`ANGLE_TOL`] and [`LENGTH_TOL`]; when the chain is
-//! off by more than rounding, each solution is refined by Newton steps on the chain's own
-//! forward kinematics.
+//! A 7R arm is solved for each value of a parameter: one joint held ([`ClosedForm::with_free`],
+//! the 6R arm it leaves being of a solved kind), or, for an arm whose first three axes and
+//! whose last three meet (a spherical shoulder and a spherical wrist, as the KUKA iiwa), the
+//! elbow's swivel angle ([`ClosedForm::with_swivel`], [`swivel`]). [`ClosedForm::sweep`] tries
+//! the parameter over its range and keeps the solutions within the limits.
+//!
+//! A recognised geometry is exact only to [`ANGLE_TOL`] and [`LENGTH_TOL`]; when the closed
+//! form's solutions are off by more than [`EXACT`] of the arm's size ([`SWIVEL_EXACT`] for the
+//! swivel form), each solution is refined by Newton steps on the chain's own forward
+//! kinematics.
 
 pub mod geometry;
 pub mod spherical;
+pub mod swivel;
 pub mod ur;
 
 use crate::kinematics::serial::{SerialChain, SerialState};
@@ -34,6 +42,7 @@ use crate::math::{Iso3, Mat3, Real, Vec3};
 use geometry::wrap;
 use spherical::SphericalWrist;
 use std::f64::consts::{PI, TAU};
+use swivel::{Raw7, Swivel};
 use ur::ThreeParallel;
 
 /// Most joints of a closed-form arm (six, or seven with one held).
@@ -47,6 +56,19 @@ pub const ANGLE_TOL: Real = 1e-9;
 
 /// Two axes within this distance, relative to the arm's size, count as meeting.
 pub const LENGTH_TOL: Real = 1e-9;
+
+/// A closed form whose solutions reach their targets within this fraction of the arm's size
+/// [m/m, rad] is used as it is; beyond, each solution is refined by Newton steps with the held
+/// joint kept.
+pub const EXACT: Real = 1e-12;
+
+/// [`EXACT`] for the swivel form ([`ClosedForm::with_swivel`]), whose solutions are not
+/// refined below it: a Newton step that keeps the swivel angle is not implemented (a step of
+/// all seven joints would move along the self-motion). Ten times inside the 1e-10 m the tests
+/// ask of a 1 m arm, and below what a URDF whose angles are written to 11 digits
+/// (`1.57079632679`) defines: the iiwa's axes miss the ideal shoulder and wrist points by
+/// about 1e-12 m, and its swivel solutions reach their targets to about 2e-12 m.
+pub const SWIVEL_EXACT: Real = 1e-11;
 
 /// Two solutions within this angle [rad] in every joint are one (near a double root the two
 /// roots are only known to about the square root of the rounding error).
@@ -467,6 +489,8 @@ pub struct ClosedForm {
     free: Option<usize>,
     /// For a 6R chain: the plan.
     plan: Option<Plan6>,
+    /// For a 7R S-R-S chain parametrised by the elbow's swivel angle: the plan.
+    swivel: Option<Swivel>,
     /// The geometry is exact to rounding (no Newton refinement needed).
     exact: bool,
 }
@@ -524,12 +548,51 @@ impl ClosedForm {
             limits,
             free,
             plan: None,
+            swivel: None,
             exact: true,
         }
     }
 
+    /// The solver of a chain of seven revolute joints whose first three axes meet at one point
+    /// (a spherical shoulder) and whose last three meet at another (a spherical wrist), as the
+    /// KUKA iiwa, parametrised by the elbow's swivel angle (see [`swivel`]): every
+    /// [`solve_at`](Self::solve_at) value is an angle [rad], [`swivel_of`](Self::swivel_of)
+    /// gives a configuration's own.
+    pub fn with_swivel(chain: &SerialChain) -> Result<ClosedForm, ClosedFormError> {
+        let arm = Poe::of_chain(chain)?;
+        if arm.n != 7 {
+            return Err(ClosedFormError::JointCount {
+                expected: 7,
+                dof: arm.n,
+            });
+        }
+        let tol = LENGTH_TOL * arm.size().max(1e-3);
+        let plan = Swivel::recognise(&arm, tol, ANGLE_TOL)
+            .map_err(|why| ClosedFormError::Geometry(format!("no swivel angle: {why}")))?;
+        let mut out = ClosedForm::unplanned(chain, arm, None);
+        out.swivel = Some(plan);
+        out.exact = out.check_exact();
+        Ok(out)
+    }
+
+    /// True when the parameter of [`solve_at`](Self::solve_at) is the elbow's swivel angle.
+    pub fn is_swivel(&self) -> bool {
+        self.swivel.is_some()
+    }
+
+    /// The elbow's swivel angle [rad] of the configuration `q` (the chain's seven joint values),
+    /// for a solver made by [`with_swivel`](Self::with_swivel); `None` otherwise or when `q`
+    /// is not finite.
+    pub fn swivel_of(&self, q: &[Real]) -> Option<Real> {
+        let sw = self.swivel.as_ref()?;
+        if q.len() < 7 || !q[..7].iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        Some(sw.angle_of(q))
+    }
+
     /// True when the closed form of a few random configurations' poses reproduces them to
-    /// rounding: the geometry is exact, no refinement is needed.
+    /// [`EXACT`] of the arm's size: the geometry is exact, no refinement is needed.
     fn check_exact(&self) -> bool {
         let mut rng = crate::math::Rng::new(7);
         let n = self.arm.n;
@@ -537,15 +600,18 @@ impl ClosedForm {
         for _ in 0..8 {
             let q: [Real; MAX_CLOSED_DOF] = std::array::from_fn(|_| rng.range(-PI, PI));
             let t = self.chain.tip_pose(&q[..n]);
-            self.solve_raw(
-                &t,
-                q.get(self.free.unwrap_or(0)).copied().unwrap_or(0.0),
-                None,
-                false,
-                &mut sols,
-            );
+            let value = match &self.swivel {
+                Some(sw) => sw.angle_of(&q),
+                None => q.get(self.free.unwrap_or(0)).copied().unwrap_or(0.0),
+            };
+            self.solve_raw(&t, value, None, false, &mut sols);
             for s in sols.as_slice() {
-                if self.error(&t, &s.q[..n]) > 1e-12 * self.arm.size().max(1.0) {
+                let tol = if self.swivel.is_some() {
+                    SWIVEL_EXACT
+                } else {
+                    EXACT
+                };
+                if self.error(&t, &s.q[..n]) > tol * self.arm.size().max(1.0) {
                     return false;
                 }
             }
@@ -609,6 +675,9 @@ impl ClosedForm {
     /// The kind of geometry with the held joint at `value` (a 6R chain ignores it); "none" when
     /// that value leaves an arm of no solved kind.
     pub fn method_at(&self, value: Real) -> &'static str {
+        if self.swivel.is_some() {
+            return SWIVEL_METHOD;
+        }
         match &self.plan {
             Some(p) => p.method(),
             None => match Plan6::recognise(&self.arm.hold(self.free.unwrap_or(0), value)) {
@@ -655,6 +724,26 @@ impl ClosedForm {
             return;
         }
         let rt = *t.rotation.to_rotation_matrix().matrix();
+        if let Some(sw) = &self.swivel {
+            let mut h7 = [0.0; 7];
+            for (k, x) in h7.iter_mut().enumerate() {
+                *x = hint
+                    .and_then(|h| h.get(k))
+                    .copied()
+                    .filter(|x| x.is_finite())
+                    .unwrap_or(0.0);
+            }
+            let mut raw = Raw7::default();
+            sw.solve(&rt, &tt, value, &h7, &mut raw);
+            for i in 0..raw.n {
+                let mut q = [0.0; MAX_CLOSED_DOF];
+                for k in 0..7 {
+                    q[k] = wrap(raw.q[i][k]);
+                }
+                self.accept(t, q, raw.singular[i], refine, None, out);
+            }
+            return;
+        }
         // The hint in the 6R arm's joints.
         let mut h6 = [0.0; 6];
         let skip = self.free;
@@ -690,25 +779,41 @@ impl ClosedForm {
                     j += 1;
                 }
             }
-            if refine && !self.refine(t, &mut q[..n], skip) {
-                continue;
-            }
-            if out.as_slice().iter().any(|s| same(&s.q[..n], &q[..n])) {
-                continue;
-            }
-            let mut inside = true;
-            for k in 0..n {
-                let (y, ok) = into_limits(q[k], self.limits[k]);
-                q[k] = y;
-                inside &= ok;
-            }
-            out.items[out.len] = Solution {
-                q,
-                within_limits: inside,
-                singular: raw.singular[i],
-            };
-            out.len += 1;
+            self.accept(t, q, raw.singular[i], refine, skip, out);
         }
+    }
+
+    /// Adds one raw solution to `out`: refined when asked (dropped when it does not settle),
+    /// dropped when a duplicate, moved into the limits where it can be and flagged.
+    #[inline]
+    fn accept(
+        &self,
+        t: &Iso3,
+        mut q: [Real; MAX_CLOSED_DOF],
+        singular: bool,
+        refine: bool,
+        skip: Option<usize>,
+        out: &mut Solutions,
+    ) {
+        let n = self.arm.n;
+        if refine && !self.refine(t, &mut q[..n], skip) {
+            return;
+        }
+        if out.as_slice().iter().any(|s| same(&s.q[..n], &q[..n])) {
+            return;
+        }
+        let mut inside = true;
+        for k in 0..n {
+            let (y, ok) = into_limits(q[k], self.limits[k]);
+            q[k] = y;
+            inside &= ok;
+        }
+        out.items[out.len] = Solution {
+            q,
+            within_limits: inside,
+            singular,
+        };
+        out.len += 1;
     }
 
     /// Newton steps on the chain's own kinematics (the free joint held); false when the
@@ -726,6 +831,25 @@ impl ClosedForm {
             if ep.norm() <= tol && eo.norm() <= tol {
                 return true;
             }
+            let e = nalgebra::Vector6::new(ep.x, ep.y, ep.z, eo.x, eo.y, eo.z);
+            if skip.is_none() && n == 7 {
+                // Nothing held (the swivel form): the minimum-norm step J^T (J J^T)^-1 e.
+                let mut j7 = nalgebra::SMatrix::<Real, 6, 7>::zeros();
+                for k in 0..7 {
+                    let (lin, ang) = self.chain.column(&st, k);
+                    j7.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
+                    j7.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
+                }
+                let jjt: nalgebra::Matrix6<Real> = j7 * j7.transpose();
+                let Some(y) = jjt.lu().solve(&e) else {
+                    break;
+                };
+                let dq = j7.transpose() * y;
+                for k in 0..7 {
+                    q[k] += dq[k];
+                }
+                continue;
+            }
             let mut jac = nalgebra::Matrix6::<Real>::zeros();
             let mut cols = [0usize; 6];
             let mut c = 0;
@@ -739,9 +863,8 @@ impl ClosedForm {
                 cols[c] = k;
                 c += 1;
             }
-            let e = nalgebra::Vector6::new(ep.x, ep.y, ep.z, eo.x, eo.y, eo.z);
             let Some(dq) = jac.lu().solve(&e) else {
-                return false;
+                break;
             };
             for (c, &k) in cols.iter().enumerate() {
                 q[k] += dq[c];
@@ -751,38 +874,87 @@ impl ClosedForm {
     }
 
     /// For a 7R chain: the solutions within the limits at `steps` values of the free joint
-    /// spread evenly over its limits (over one turn when it has none), each with its value.
+    /// spread evenly over its limits (over one turn when it has none), each with its value;
+    /// for the swivel form, at `steps` swivel angles spread evenly over one turn (see
+    /// [`sweep_values`](Self::sweep_values) for the angle of each).
     pub fn sweep(&self, base_from_tip: &Iso3, steps: usize, out: &mut Vec<Solution>) {
+        let mut v = Vec::new();
+        self.sweep_values(base_from_tip, steps, &mut v);
         out.clear();
-        let Some(k) = self.free else {
-            let mut s = Solutions::default();
-            self.solve(base_from_tip, None, &mut s);
-            out.extend(s.as_slice().iter().filter(|s| s.within_limits));
-            return;
-        };
-        let (lo, hi) = self.limits[k];
-        let (lo, hi) = if lo.is_finite() && hi.is_finite() {
-            (lo, hi)
-        } else {
-            (-PI, PI)
-        };
+        out.extend(v.iter().map(|x| x.1));
+    }
+
+    /// The values of the parameter a [`sweep`](Self::sweep) tries: `steps` values of the held
+    /// joint spread evenly over its limits, both ends included (over one turn when it has none;
+    /// the middle when `steps` is 1), or `steps` swivel angles `-pi + 2 pi i / steps`; none for
+    /// a 6R chain.
+    pub fn sweep_range(&self, steps: usize) -> impl Iterator<Item = Real> + '_ {
         let steps = steps.max(1);
-        let mut s = Solutions::default();
-        for i in 0..steps {
-            let v = if steps == 1 {
+        let (lo, hi, closed) = match (self.free, &self.swivel) {
+            (_, Some(_)) => (-PI, PI, false),
+            (Some(k), None) => {
+                let (lo, hi) = self.limits[k];
+                if lo.is_finite() && hi.is_finite() {
+                    (lo, hi, true)
+                } else {
+                    (-PI, PI, true)
+                }
+            }
+            (None, None) => (0.0, 0.0, true),
+        };
+        let count = if self.free.is_none() && self.swivel.is_none() {
+            0
+        } else {
+            steps
+        };
+        (0..count).map(move |i| {
+            if !closed {
+                lo + (hi - lo) * i as Real / steps as Real
+            } else if steps == 1 {
                 0.5 * (lo + hi)
             } else {
                 lo + (hi - lo) * i as Real / (steps - 1) as Real
-            };
+            }
+        })
+    }
+
+    /// [`sweep`](Self::sweep) with the parameter's value of each solution: the held joint's,
+    /// or the swivel angle [rad]. A 6R chain gives its solutions within the limits, each with
+    /// the value 0.
+    pub fn sweep_values(
+        &self,
+        base_from_tip: &Iso3,
+        steps: usize,
+        out: &mut Vec<(Real, Solution)>,
+    ) {
+        out.clear();
+        let mut s = Solutions::default();
+        if self.free.is_none() && self.swivel.is_none() {
+            self.solve(base_from_tip, None, &mut s);
+            out.extend(
+                s.as_slice()
+                    .iter()
+                    .filter(|s| s.within_limits)
+                    .map(|s| (0.0, *s)),
+            );
+            return;
+        }
+        for v in self.sweep_range(steps) {
             self.solve_at(base_from_tip, v, None, &mut s);
             for sol in s.as_slice().iter().filter(|s| s.within_limits) {
                 let mut sol = *sol;
-                sol.q[k] = v;
-                out.push(sol);
+                if let Some(k) = self.free {
+                    sol.q[k] = v;
+                }
+                out.push((v, sol));
             }
         }
     }
 }
+
+/// The geometry of the swivel form.
+pub const SWIVEL_METHOD: &str =
+    "spherical shoulder and wrist (axes 1-3 and 5-7 meeting), by the elbow's swivel angle";
 
 /// True when two configurations agree to [`DUPLICATE`] in every joint (modulo whole turns).
 fn same(a: &[Real], b: &[Real]) -> bool {

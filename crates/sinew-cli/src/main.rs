@@ -67,6 +67,7 @@ commands! {
     Prior => prior,
     View => view,
     Edit => edit,
+    Workspace => workspace,
 }
 
 /// How a command that did not fail ended.

@@ -16,6 +16,7 @@ pub mod prior;
 pub mod rig;
 pub mod solver;
 pub mod task;
+pub mod workspace;
 
 /// Every name most programs need, in one import: loading a model, the problem with its goals,
 /// tasks and limits, the solvers, and the kinematics to check a result.

@@ -10,3 +10,4 @@ pub mod prior;
 pub mod solve;
 pub mod solve_all;
 pub mod view;
+pub mod workspace;

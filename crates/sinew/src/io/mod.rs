@@ -2,6 +2,8 @@
 pub mod builtin;
 pub mod bvh;
 pub mod file;
+#[cfg(feature = "gltf")]
+pub mod gltf;
 #[cfg(feature = "serde")]
 pub mod joint_values;
 #[cfg(feature = "urdf")]
@@ -19,12 +21,16 @@ pub enum LoadError {
     #[cfg(feature = "urdf")]
     #[error(transparent)]
     Urdf(#[from] urdf::UrdfError),
+    /// A glTF or GLB file that failed to load.
+    #[cfg(feature = "gltf")]
+    #[error(transparent)]
+    Gltf(#[from] gltf::GltfError),
     /// A file name whose extension says neither.
-    #[error("{0}: expected a .bvh or .urdf file")]
+    #[error("{0}: expected a .bvh, .urdf, .gltf or .glb file")]
     UnknownKind(String),
 }
 
-/// Loads the kinematic model of a `.bvh` or `.urdf` file (by its extension, any case) with the
+/// Loads the kinematic model of a `.bvh`, `.urdf`, `.gltf` or `.glb` file (by its extension, any case) with the
 /// default options: the one-line start of most programs. Use [`bvh::load_bvh`] or
 /// [`urdf::load_urdf`] for the clip, the load report or other options.
 pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<crate::model::Model, LoadError> {
@@ -37,6 +43,8 @@ pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<crate::model::Mod
         Some("bvh") => Ok(bvh::load_bvh(path, &bvh::BvhOptions::default())?.model),
         #[cfg(feature = "urdf")]
         Some("urdf") => Ok(urdf::load_urdf(path, &urdf::UrdfOptions::default())?.model),
+        #[cfg(feature = "gltf")]
+        Some("gltf" | "glb") => Ok(gltf::load_gltf(path, &gltf::GltfOptions::default())?.model),
         _ => Err(LoadError::UnknownKind(path.display().to_string())),
     }
 }

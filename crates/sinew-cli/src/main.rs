@@ -36,6 +36,12 @@ struct Cli {
         value_parser = options::megabytes
     )]
     max_file_size: Option<u64>,
+    /// The skin of a glTF model whose joints are the model (index, default 0).
+    #[arg(long, value_name = "N", global = true)]
+    skin: Option<usize>,
+    /// The animation of a glTF model read as its clip: a name or an index (default the first).
+    #[arg(long, value_name = "NAME|INDEX", global = true)]
+    animation: Option<String>,
 }
 
 /// Declares the subcommands, one line each: `Variant => module`, where `cmd::module` has an
@@ -67,6 +73,7 @@ commands! {
     Prior => prior,
     View => view,
     Edit => edit,
+    Convert => convert,
 }
 
 /// How a command that did not fail ended.
@@ -127,6 +134,7 @@ fn real_main() -> u8 {
     if let Some(bytes) = cli.max_file_size {
         files::set_max_file_size(bytes);
     }
+    models::set_gltf_pick(cli.skin, cli.animation.clone());
     // Not locked for the whole run: a file written to standard output (`-o -`) is written from
     // a worker thread.
     let mut out = io::BufWriter::new(io::stdout());

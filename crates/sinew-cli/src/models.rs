@@ -1,4 +1,5 @@
-//! Resolving the MODEL argument: a built-in name or a path to a `.bvh` or `.urdf` file.
+//! Resolving the MODEL argument: a built-in name or a path to a `.bvh`, `.urdf`, `.gltf` or
+//! `.glb` file.
 //!
 //! One rule for every argument that takes a file or a built-in name (MODEL, `--prior`, the arm
 //! of `bench arm`): a path that exists is the file; a built-in name is used only when no file
@@ -9,6 +10,7 @@
 
 use crate::CliError;
 use sinew::io::bvh::{Bvh, BvhOptions, Clip, from_text, load_bvh};
+use sinew::io::gltf::{AnimationRef, GltfFile, GltfOptions, load_gltf};
 use sinew::io::urdf::{UrdfLoad, UrdfOptions, load_urdf, parse_urdf};
 use sinew::math::Real;
 use sinew::model::{FrameId, Model};
@@ -23,6 +25,55 @@ pub enum Source {
     Bvh(Box<Bvh>),
     /// A URDF robot.
     Urdf(Box<Model>),
+    /// A glTF or GLB file: a skin's joints, an animation, and the document to write edits into.
+    Gltf(Box<GltfFile>),
+}
+
+/// The skin and animation of glTF files (`--skin`, `--animation`), set once from the options.
+static GLTF_PICK: std::sync::Mutex<(Option<usize>, Option<String>)> =
+    std::sync::Mutex::new((None, None));
+
+/// Sets the skin and animation read from glTF files.
+pub fn set_gltf_pick(skin: Option<usize>, animation: Option<String>) {
+    *GLTF_PICK.lock().unwrap_or_else(|e| e.into_inner()) = (skin, animation);
+}
+
+/// The glTF reading options of this run.
+pub fn gltf_options() -> GltfOptions {
+    let (skin, animation) = GLTF_PICK.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    GltfOptions {
+        skin,
+        animation: animation.as_deref().map(AnimationRef::parse),
+        max_file_size: crate::files::max_file_size(),
+        ..GltfOptions::default()
+    }
+}
+
+/// Loads a `.gltf` or `.glb` file with this run's `--skin` and `--animation`.
+pub fn load_gltf_file(path: &Path, label: &str) -> Result<Loaded, CliError> {
+    let g = load_gltf(path, &gltf_options())
+        .map_err(|e| crate::files::load_error("cannot load glTF model", &e))?;
+    let mut notes = g.notes.clone();
+    if g.skins.len() > 1 {
+        let list: Vec<String> = g
+            .skins
+            .iter()
+            .enumerate()
+            .map(|(i, s)| format!("{i} {} ({} joints)", s.name.as_deref().unwrap_or("(no name)"), s.joints))
+            .collect();
+        notes.push(format!("skins: {}", list.join(", ")));
+    }
+    if !g.animations.is_empty() {
+        let list: Vec<String> = (0..g.animations.len())
+            .map(|i| format!("{i} {}", g.animation_name(i)))
+            .collect();
+        notes.push(format!("animations: {}", list.join(", ")));
+    }
+    Ok(Loaded {
+        label: label.to_string(),
+        source: Source::Gltf(Box::new(g)),
+        notes,
+    })
 }
 
 /// A loaded model.
@@ -42,18 +93,37 @@ impl Loaded {
         match &self.source {
             Source::Bvh(b) => &b.model,
             Source::Urdf(m) => m,
+            Source::Gltf(g) => &g.model,
+        }
+    }
+    /// The glTF file, when the model is one.
+    pub fn gltf(&self) -> Option<&GltfFile> {
+        match &self.source {
+            Source::Gltf(g) => Some(g),
+            _ => None,
+        }
+    }
+    /// The file format: `bvh`, `urdf` or `gltf`.
+    pub fn format(&self) -> &'static str {
+        match self.source {
+            Source::Bvh(_) => "bvh",
+            Source::Urdf(_) => "urdf",
+            Source::Gltf(_) => "gltf",
         }
     }
     /// The BVH file, when the model is one.
     pub fn bvh(&self) -> Option<&Bvh> {
         match &self.source {
-            Source::Bvh(b) => Some(b),
-            Source::Urdf(_) => None,
+            _ => None,
         }
     }
-    /// The motion clip (BVH files only).
+    /// The motion clip (BVH files, and glTF files with an animation).
     pub fn clip(&self) -> Option<&Clip> {
-        self.bvh().map(|b| &b.clip)
+        match &self.source {
+            Source::Bvh(b) => Some(&b.clip),
+            Source::Gltf(g) if g.animation.is_some() => Some(&g.clip),
+            _ => None,
+        }
     }
     /// True for a robot description (URDF), false for a character (BVH).
     pub fn is_robot(&self) -> bool {
@@ -130,7 +200,7 @@ fn unknown(name: &str) -> CliError {
     let p = Path::new(name);
     if p.extension().is_some() || p.components().count() > 1 {
         CliError::input(format!(
-            "model file '{name}' does not exist (a model is a .bvh or .urdf file, or a built-in: {})",
+            "model file '{name}' does not exist (a model is a .bvh, .urdf, .gltf or .glb file, or a built-in: {})",
             builtin_list()
         ))
     } else {
@@ -182,15 +252,16 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
                 .map_err(|e| crate::files::load_error("cannot load URDF model", &e))?;
             Ok(from_urdf(load, arg))
         }
+        Some("gltf" | "glb") => load_gltf_file(path, arg),
         Some(other) => Err(CliError::input(format!(
-            "unsupported model file '{arg}' (.{other}): expected a .bvh or .urdf file, or a built-in ({})",
+            "unsupported model file '{arg}' (.{other}): expected a .bvh, .urdf, .gltf or .glb file, or a built-in ({})",
             builtin_list()
         ))),
         None if sinew::io::builtin::builtin(arg).is_some() => Err(CliError::input(format!(
-            "'{arg}' is a file here, and a path that exists is read as a file before a built-in name; it is not a .bvh or .urdf file (move it, or run from another folder to use the built-in '{arg}')"
+            "'{arg}' is a file here, and a path that exists is read as a file before a built-in name; it is not a .bvh, .urdf, .gltf or .glb file (move it, or run from another folder to use the built-in '{arg}')"
         ))),
         None => Err(CliError::input(format!(
-            "unsupported model file '{arg}': expected a .bvh or .urdf file, or a built-in ({})",
+            "unsupported model file '{arg}': expected a .bvh, .urdf, .gltf or .glb file, or a built-in ({})",
             builtin_list()
         ))),
     }

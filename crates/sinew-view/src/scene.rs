@@ -133,8 +133,12 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
                 load_urdf(path, &UrdfOptions::default()).map_err(|e| LoadError(e.to_string()))?;
             Ok((character_of_robot(spec, load.model), None))
         }
+        "gltf" | "glb" => {
+            let bvh = gltf_as_bvh(path)?;
+            Ok((character_of_bvh(spec, &bvh), Some(bvh)))
+        }
         _ => Err(LoadError(format!(
-            "{spec}: not a .bvh or .urdf file (the extension decides the format)"
+            "{spec}: not a .bvh, .urdf, .gltf or .glb file (the extension decides the format)"
         ))),
     }
 }
@@ -403,17 +407,36 @@ impl Scene {
     }
 }
 
+/// A glTF file's skin and first animation as their BVH equivalent (same joint names and world
+/// positions).
+fn gltf_as_bvh(path: &Path) -> Result<Bvh, LoadError> {
+    use sinew::io::gltf::{GltfOptions, load_gltf};
+    let g = load_gltf(path, &GltfOptions::default()).map_err(|e| LoadError(e.to_string()))?;
+    let frames = if g.clip.is_empty() {
+        vec![g.model.neutral()]
+    } else {
+        g.clip.frames.clone()
+    };
+    sinew::io::bvh::bvh_of_model(&g.model, &frames, g.clip.frame_time, g.model.name(), [2, 0, 1])
+        .map_err(|e| LoadError(format!("{}: {e}", path.display())))
+}
+
 fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {
-    let is_bvh = p
+    let ext = p
         .extension()
-        .is_some_and(|e| e.to_string_lossy().eq_ignore_ascii_case("bvh"));
-    if !is_bvh {
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+        .unwrap_or_default();
+    if !matches!(ext.as_str(), "bvh" | "gltf" | "glb") {
         return Err(LoadError(format!(
-            "{}: a clip must be a .bvh file",
+            "{}: a clip must be a .bvh, .gltf or .glb file",
             p.display()
         )));
     }
-    let bvh = load_bvh(p, &BvhOptions::default()).map_err(|e| LoadError(e.to_string()))?;
+    let bvh = if ext == "bvh" {
+        load_bvh(p, &BvhOptions::default()).map_err(|e| LoadError(e.to_string()))?
+    } else {
+        gltf_as_bvh(p)?
+    };
     if bvh.clip.frames.is_empty() {
         return Err(LoadError(format!(
             "{}: the clip has no frames",

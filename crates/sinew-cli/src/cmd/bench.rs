@@ -1104,6 +1104,7 @@ fn edit_clips(dir: Option<&Path>) -> Result<(String, Vec<Clip>), CliError> {
                 bvh,
                 doc,
                 map,
+                gltf: None,
             };
             Ok(("the built-in walk".into(), vec![clip]))
         }

@@ -25,7 +25,9 @@ use std::time::{Duration, Instant};
 /// keep their values exactly.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A BVH clip, or a folder of them (then OUTPUT is a folder).
+    /// A BVH clip, a glTF/GLB file with an animation (its BVH equivalent is edited, and written
+    /// back into the glTF file with the animation replaced), or a folder of BVH clips (then
+    /// OUTPUT is a folder).
     pub input: PathBuf,
     /// Where to write: a .bvh file (`-`: standard output, the report then goes to standard
     /// error), an existing folder (the clip keeps its file name), or for a folder input a folder
@@ -148,6 +150,9 @@ pub(crate) struct Clip {
     pub(crate) doc: BvhDocument,
     /// The humanoid roles.
     pub(crate) map: HumanoidMap,
+    /// For a glTF input: the file as read (the clip is edited on `bvh`, its BVH equivalent,
+    /// and written back into this file).
+    pub(crate) gltf: Option<Box<crate::models::Loaded>>,
 }
 
 /// The per-clip record of the report.
@@ -444,6 +449,12 @@ pub fn spec_of(args: &Args) -> Result<EditSpec, CliError> {
 /// Reads a clip and finds its humanoid roles (from the map file's text when given).
 pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError> {
     let label = path.display().to_string();
+    if matches!(
+        crate::cmd::convert::kind_of(path),
+        Some(crate::cmd::convert::Kind::Glb | crate::cmd::convert::Kind::Gltf)
+    ) {
+        return load_gltf_clip(path, map_file);
+    }
     let text = crate::files::read_text(path, "cannot read the clip")?;
     let name = path
         .file_stem()
@@ -475,6 +486,47 @@ pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, Cli
         bvh,
         doc,
         map,
+        gltf: None,
+    })
+}
+
+/// Reads a glTF clip: its model and animation as their BVH equivalent (same joint names and
+/// world positions, rotations ZXY), edited like a BVH clip and written back into the file.
+fn load_gltf_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError> {
+    let label = path.display().to_string();
+    let loaded = crate::models::load_gltf_file(path, &label)?;
+    let Some(clip) = loaded.clip().filter(|c| !c.is_empty()) else {
+        return Err(CliError::input(format!("{label}: the file has no animation to edit")));
+    };
+    let bvh = sinew::io::bvh::bvh_of_model(
+        loaded.model(),
+        &clip.frames,
+        clip.frame_time,
+        loaded.model().name(),
+        [2, 0, 1],
+    )
+    .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    let doc = bvh.to_document(&bvh.clip.frames);
+    check_magnitudes(&label, &doc)?;
+    if !FRAME_TIME_RANGE.contains(&bvh.clip.frame_time) {
+        return Err(CliError::input(format!(
+            "{label}: the frame time {:e} s is outside {:e} to {:e} s",
+            bvh.clip.frame_time,
+            FRAME_TIME_RANGE.start(),
+            FRAME_TIME_RANGE.end()
+        )));
+    }
+    let map = match map_file {
+        Some(t) => HumanoidMap::from_json(&bvh.model, t),
+        None => HumanoidMap::detect(&bvh.model),
+    }
+    .map_err(|e| CliError::input(format!("{label}: {e}")))?;
+    Ok(Clip {
+        path: path.to_path_buf(),
+        bvh,
+        doc,
+        map,
+        gltf: Some(Box::new(loaded)),
     })
 }
 
@@ -543,6 +595,29 @@ fn edit_and_write(
 ) -> Result<(Edit, Duration), CliError> {
     let start = Instant::now();
     let (edit, doc) = edit_document(c, spec, bar)?;
+    if let Some(g) = &c.gltf {
+        let kind = match crate::cmd::convert::kind_of(&PathBuf::from(job.dest.display())) {
+            Some(k) if !job.dest.is_stdout() => k,
+            _ => crate::cmd::convert::Kind::Bvh,
+        };
+        if kind != crate::cmd::convert::Kind::Bvh {
+            let frames = sinew::io::bvh::transfer_frames(&c.bvh.model, g.model(), &edit.frames);
+            crate::cmd::convert::write_clip(
+                g,
+                &frames,
+                c.bvh.clip.frame_time,
+                kind,
+                [2, 0, 1],
+                "-o",
+                &job.dest,
+            )
+            .map_err(|e| match e {
+                CliError::Other(m) => CliError::other(format!("{}: {m}", c.path.display())),
+                e => e,
+            })?;
+            return Ok((edit, start.elapsed()));
+        }
+    }
     // Made (and checked: every number finite) before the destination is touched.
     let mut text = Vec::new();
     sinew::io::bvh::write(&doc, &mut text).map_err(|e| {

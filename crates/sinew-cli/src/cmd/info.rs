@@ -160,7 +160,7 @@ pub fn info_json(loaded: &Loaded) -> InfoJson {
         .collect();
     InfoJson {
         name: m.name().to_string(),
-        format: if loaded.is_robot() { "urdf" } else { "bvh" },
+        format: loaded.format(),
         nq: m.nq(),
         nv: m.nv(),
         joints,
@@ -217,11 +217,15 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
 
 fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliError> {
     let m = loaded.model();
-    let format = if loaded.is_robot() { "URDF" } else { "BVH" };
-    let frame_word = if loaded.is_robot() {
-        "links and frames"
-    } else {
-        "End Sites"
+    let format = match loaded.format() {
+        "urdf" => "URDF",
+        "gltf" => "glTF",
+        _ => "BVH",
+    };
+    let frame_word = match loaded.format() {
+        "urdf" => "links and frames",
+        "gltf" => "frames (nodes below joints)",
+        _ => "End Sites",
     };
     writeln!(
         out,
@@ -287,10 +291,10 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
     };
     let frame_row = |f: FrameId, d: usize, label: &mut dyn FnMut(usize, &str) -> String| {
         let fr = m.frame_info(f);
-        let kind = if loaded.is_robot() {
-            "link"
-        } else {
-            "end site"
+        let kind = match loaded.format() {
+            "urdf" => "link",
+            "gltf" => "frame",
+            _ => "end site",
         };
         (
             label(d, &fr.name),

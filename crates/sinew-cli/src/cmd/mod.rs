@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_analytic;
+pub mod convert;
 pub mod demo;
 pub mod edit;
 pub mod fk;

@@ -1,5 +1,6 @@
 //! `sinew solve MODEL --goal JOINT=x,y,z ...`: inverse kinematics from the command line.
 
+use crate::cmd::convert::Kind;
 use crate::files::Output;
 use crate::models::{self, Loaded};
 use crate::output::{
@@ -79,10 +80,13 @@ pub struct Args {
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,
-    /// Also write the solved pose: FILE.json gets the joint values (any model), any other name a
-    /// one-frame BVH file in the input's channel layout (BVH models only; `-`: the BVH to standard
-    /// output, the report then goes to standard error).
-    #[arg(long, value_name = "FILE.bvh|FILE.json")]
+    /// Also write the solved pose: FILE.json gets the joint values (any model); FILE.glb or
+    /// FILE.gltf a glTF file with the pose as a one-key animation (a glTF input written back with
+    /// its clip's animation replaced, any other model as a new GLB; .gltf for glTF inputs only);
+    /// any other name a one-frame BVH file (in the input's channel layout for a BVH model, as
+    /// `sinew convert` writes it for a glTF model; `-`: the BVH to standard output, the report
+    /// then goes to standard error).
+    #[arg(long, value_name = "FILE.bvh|FILE.glb|FILE.json")]
     pub out: Option<PathBuf>,
     /// Let --out overwrite an existing file.
     #[arg(long, requires = "out")]
@@ -729,9 +733,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     }
     let output = match &args.out {
         Some(path) => {
-            if loaded.bvh().is_none() && !is_json_out(path) {
+            let kind = crate::cmd::convert::kind_of(path);
+            if let Some(k @ (Kind::Glb | Kind::Gltf)) = kind {
+                crate::cmd::convert::check_kind(&loaded, k, "--out", path)?;
+            } else if loaded.bvh().is_none() && loaded.gltf().is_none() && !is_json_out(path) {
                 return Err(CliError::input(format!(
-                    "--out writes a BVH file, but '{}' is not a BVH model (name a FILE.json for its joint values)",
+                    "--out writes a BVH file, but '{}' is not a BVH or glTF model (name a FILE.json for its joint values, or a FILE.glb)",
                     loaded.label
                 )));
             }
@@ -808,8 +815,22 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     if let (Some(output), Some(path)) = (&output, &args.out) {
         if is_json_out(path) {
             write_joint_values(model.name(), &joint_values, output)?;
-        } else if let Some(bvh) = loaded.bvh() {
+        } else if let Some(bvh) = loaded.bvh()
+            && !matches!(crate::cmd::convert::kind_of(path), Some(Kind::Glb | Kind::Gltf))
+        {
             write_bvh(bvh, &q, output)?;
+        } else {
+            let kind = crate::cmd::convert::kind_of(path).unwrap_or(Kind::Bvh);
+            let frame_time = loaded.clip().map_or(1.0 / 30.0, |c| c.frame_time);
+            crate::cmd::convert::write_clip(
+                &loaded,
+                &[q.to_vec()],
+                frame_time,
+                kind,
+                [2, 0, 1],
+                "--out",
+                output,
+            )?;
         }
     }
 

@@ -15,12 +15,14 @@
 //! angles (in radians) and quaternions.
 
 mod euler;
+mod from_model;
 mod model;
 mod preserve;
 mod text;
 mod write;
 
 pub use euler::*;
+pub use from_model::{FromModelError, bvh_of_model, document_from_model, transfer_frames};
 pub use model::*;
 pub use preserve::document_preserving;
 pub use text::*;

@@ -320,7 +320,9 @@ impl GltfFile {
     /// and every buffer's bytes (a buffer that was a file beside the document is embedded as a
     /// `data:` URI, so the written file stands alone; image URIs are kept as they are). The
     /// replaced animation's scale, weight and non-joint channels are kept; its old keys stay in
-    /// their buffers, unused. Keys start at the clip's start time, one per frame.
+    /// their buffers, unused. Keys start at the clip's start time, one per frame. One repair is
+    /// made: a `byteStride` that glTF forbids (on buffer views of animation keys or inverse
+    /// bind matrices) is removed where it equals the element size (so no data moves).
     pub fn write_edited(
         &self,
         frames: &[Vec<Real>],
@@ -430,6 +432,7 @@ impl GltfFile {
                 None => doc["animations"] = json!([anim]),
             },
         }
+        drop_packed_strides(&mut doc);
         for v in std::mem::take(&mut bin.views) {
             push(&mut doc, "bufferViews", v);
         }
@@ -469,6 +472,61 @@ impl GltfFile {
             let mut text = serde_json::to_vec_pretty(&doc).expect("a JSON value encodes");
             text.push(b'\n');
             Ok(text)
+        }
+    }
+}
+
+/// Removes `byteStride` from buffer views read by animation samplers or inverse bind matrices
+/// when it equals the element size of every accessor on the view (the data is tightly packed,
+/// so the stride changes nothing): glTF forbids a stride there, and some exporters write one.
+fn drop_packed_strides(doc: &mut Value) {
+    let elem = |a: &Value| -> Option<u64> {
+        let size = match a["componentType"].as_u64()? {
+            5120 | 5121 => 1,
+            5122 | 5123 => 2,
+            5125 | 5126 => 4,
+            _ => return None,
+        };
+        let n = match a["type"].as_str()? {
+            "SCALAR" => 1,
+            "VEC2" => 2,
+            "VEC3" => 3,
+            "VEC4" => 4,
+            "MAT2" => 4,
+            "MAT3" => 9,
+            "MAT4" => 16,
+            _ => return None,
+        };
+        Some(size * n)
+    };
+    let mut used: HashSet<u64> = HashSet::new();
+    for a in doc["animations"].as_array().into_iter().flatten() {
+        for s in a["samplers"].as_array().into_iter().flatten() {
+            used.extend(s["input"].as_u64());
+            used.extend(s["output"].as_u64());
+        }
+    }
+    for s in doc["skins"].as_array().into_iter().flatten() {
+        used.extend(s["inverseBindMatrices"].as_u64());
+    }
+    let accessors = doc["accessors"].as_array().cloned().unwrap_or_default();
+    let Some(views) = doc.get_mut("bufferViews").and_then(Value::as_array_mut) else {
+        return;
+    };
+    for (vi, view) in views.iter_mut().enumerate() {
+        let Some(stride) = view["byteStride"].as_u64() else {
+            continue;
+        };
+        let on_view: Vec<(usize, &Value)> = accessors
+            .iter()
+            .enumerate()
+            .filter(|(_, a)| a["bufferView"].as_u64() == Some(vi as u64))
+            .collect();
+        let needed = on_view.iter().any(|(i, _)| used.contains(&(*i as u64)));
+        if needed && on_view.iter().all(|(_, a)| elem(a) == Some(stride))
+            && let Some(m) = view.as_object_mut()
+        {
+            m.remove("byteStride");
         }
     }
 }

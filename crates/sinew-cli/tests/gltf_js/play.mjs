@@ -1,0 +1,39 @@
+// Loads a GLB or glTF file with three.js's GLTFLoader (the three.js of the viewer's page),
+// plays its first animation with an AnimationMixer at the given times, and prints, per time,
+// the world position of every named node: {"times": [...], "poses": [{name: [x, y, z]}]}.
+import { readFile } from 'node:fs/promises';
+import path from 'node:path';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const web = path.join(here, '../../../sinew-view/web/node_modules/three');
+const THREE = await import(pathToFileURL(path.join(web, 'build/three.module.js')));
+const { GLTFLoader } = await import(pathToFileURL(path.join(web, 'examples/jsm/loaders/GLTFLoader.js')));
+
+const [file, animation, ...times] = process.argv.slice(2);
+const bytes = await readFile(file);
+const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+// Node has no image decoder: textures are left empty (they do not move nodes).
+const loader = new GLTFLoader();
+loader.register(() => ({ name: 'sinew_no_images', loadTexture: () => Promise.resolve(new THREE.Texture()) }));
+const gltf = await new Promise((ok, fail) => loader.parse(buffer, '', ok, fail));
+const scene = gltf.scene;
+const clip = gltf.animations[Number(animation)];
+if (!clip) throw new Error(`no animation ${animation} (the file has ${gltf.animations.length})`);
+const mixer = new THREE.AnimationMixer(scene);
+const action = mixer.clipAction(clip);
+action.play();
+const poses = [];
+for (const t of times.map(Number)) {
+  mixer.setTime(t);
+  scene.updateMatrixWorld(true);
+  const pose = {};
+  scene.traverse((o) => {
+    if (o.name && !o.isMesh) {
+      const p = new THREE.Vector3().setFromMatrixPosition(o.matrixWorld);
+      pose[o.userData.name ?? o.name] = [p.x, p.y, p.z];
+    }
+  });
+  poses.push(pose);
+}
+console.log(JSON.stringify({ duration: clip.duration, tracks: clip.tracks.length, poses }));

@@ -314,7 +314,9 @@ fn rest_pose_and_every_key_match_the_files_own_node_matrices() {
             };
             assert!((g.clip.frame_time - dt).abs() <= 1e-12, "{file} {a}");
             let end = g.start_time + (g.clip.len() - 1) as f64 * g.clip.frame_time;
-            assert!((end - keys[keys.len() - 1]).abs() <= 0.5 * g.clip.frame_time + 1e-9);
+            // The frames reach the last key: the last one is at it or less than a frame after.
+            let last = keys[keys.len() - 1];
+            assert!(end >= last - 1e-4 * g.clip.frame_time && end < last + g.clip.frame_time);
             for (k, q) in g.clip.frames.iter().enumerate() {
                 let t = g.start_time + k as f64 * g.clip.frame_time;
                 let want = reference(&r, Some(a), t, 1e-4 * g.clip.frame_time);

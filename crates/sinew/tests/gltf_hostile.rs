@@ -111,8 +111,8 @@ fn channels_off_one_grid_are_resampled_and_keys_on_one_are_the_frames() {
     assert!((g.clip.frame_time - 0.5).abs() < 1e-9);
     let off = two_joint(0, "rotation", "LINEAR", &[0.0, 0.4, 1.0], &[a, b, c].concat());
     let g = read(&off, None).unwrap();
-    // Resampled at the smallest key spacing (0.4 s) over the 1 s span: 0, 0.4, 0.8, (1.2 ->
-    // the last key's value).
+    // Resampled at the smallest key spacing (0.4 s) until the last key is reached: 0, 0.4,
+    // 0.8 and 1.2 (the last key's value).
     assert!((g.clip.frame_time - 0.4).abs() < 1e-6);
     assert_eq!(g.clip.len(), 4);
     assert!(g.notes.iter().any(|n| n.contains("resampled")), "{:?}", g.notes);
@@ -235,7 +235,6 @@ fn non_finite_values_are_refused_where_they_are() {
     assert!(e.contains("animations[0].channels[0]") && e.contains("not finite"), "{e}");
     // A matrix beyond f32 (infinite), one with shear, one that is singular.
     for (m, what) in [
-        (json!([1e39, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]), ""),
         (json!([1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]), "shear"),
         (json!([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]), "scale"),
     ] {
@@ -245,6 +244,12 @@ fn non_finite_values_are_refused_where_they_are() {
         let e = error_of(&doc);
         assert!(e.contains("nodes[0]") && e.contains(what), "{e}");
     }
+    // A matrix beyond f32 is refused by the JSON reader, with the line and column.
+    let mut doc = base();
+    doc["nodes"][0].as_object_mut().unwrap().remove("translation");
+    doc["nodes"][0]["matrix"] = json!([1e39, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
+    let e = error_of(&doc);
+    assert!(e.contains("out of range") && e.contains("column"), "{e}");
     // Key times that go back.
     let doc = two_joint(0, "rotation", "LINEAR", &[1.0, 0.5], &[about_z(0.0), about_z(9.0)].concat());
     assert!(error_of(&doc).contains("strictly increasing"));

@@ -5,6 +5,14 @@ import { readFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
+// three.js's FileLoader (data: URI buffers) reports progress with the browser's ProgressEvent.
+globalThis.ProgressEvent ??= class ProgressEvent extends Event {
+  constructor(type, init = {}) {
+    super(type);
+    Object.assign(this, init);
+  }
+};
+
 const here = path.dirname(fileURLToPath(import.meta.url));
 const web = path.join(here, '../../../sinew-view/web/node_modules/three');
 const THREE = await import(pathToFileURL(path.join(web, 'build/three.module.js')));

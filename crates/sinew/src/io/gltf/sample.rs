@@ -317,7 +317,8 @@ pub(crate) fn clip(
             1.0 / dt
         )),
     }
-    let steps = ((t1 - t0) / dt).round();
+    // Enough frames to reach the last key (a frame within 1e-4 of a frame of it takes it).
+    let steps = ((t1 - t0) / dt - 1e-4).ceil().max(0.0);
     let too_many = |what: String| {
         GltfError::invalid(
             file.to_path_buf(),
@@ -397,7 +398,8 @@ fn key_grid(tracks: &[Track], t0: Real, t1: Real) -> Option<Real> {
     if !(dt > 0.0) {
         return None;
     }
-    let steps = ((t1 - t0) / dt).round();
+    // Enough frames to reach the last key (a frame within 1e-4 of a frame of it takes it).
+    let steps = ((t1 - t0) / dt - 1e-4).ceil().max(0.0);
     if !(steps >= 1.0 && steps <= MAX_FRAMES as Real) {
         return None;
     }

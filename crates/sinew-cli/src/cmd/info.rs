@@ -221,8 +221,13 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
 
 fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliError> {
     let m = loaded.model();
-    let format = loaded.format().to_ascii_uppercase();
-    let frame_word = if loaded.is_robot() {
+    let format = match loaded.format() {
+        "gltf" => "glTF".to_string(),
+        f => f.to_ascii_uppercase(),
+    };
+    let frame_word = if loaded.format() == "gltf" {
+        "frames (nodes below joints)"
+    } else if loaded.is_robot() {
         "links and frames"
     } else {
         "End Sites"
@@ -298,10 +303,10 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
     };
     let frame_row = |f: FrameId, d: usize, label: &mut dyn FnMut(usize, &str) -> String| {
         let fr = m.frame_info(f);
-        let kind = if loaded.is_robot() {
-            "link"
-        } else {
-            "end site"
+        let kind = match loaded.format() {
+            "urdf" => "link",
+            "gltf" => "frame",
+            _ => "end site",
         };
         (
             label(d, &fr.name),

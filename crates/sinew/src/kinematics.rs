@@ -4,11 +4,32 @@
 
 use crate::config::quat_at;
 use crate::math::{Iso3, Quat, Real, Vec3, log_so3};
-use crate::model::{Chain, Direction, FrameId, JointId, JointKind, Model};
+use crate::model::config::ConfigError;
+use crate::model::{Chain, Direction, FrameId, JointId, JointKind, Model, ModelError};
 use nalgebra as na;
 
 pub mod serial;
 pub use serial::{MAX_SERIAL_DOF, SerialChain, SerialChainError, SerialState};
+
+/// Why a checked kinematics call ([`try_forward_kinematics`], [`Workspace::try_frame_pose`], …)
+/// refused its input.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum KinematicsError {
+    /// A configuration of the wrong length.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A workspace sized for another model.
+    #[error("the workspace holds {found} joint poses, the model has {expected} joints")]
+    Workspace {
+        /// The model's joint count.
+        expected: usize,
+        /// The workspace's.
+        found: usize,
+    },
+    /// A joint or frame id that is not the model's.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
 
 /// Everything forward kinematics writes: the world pose of every joint. Sized from the model
 /// once and reused; [`forward_kinematics`] allocates nothing.
@@ -38,6 +59,32 @@ impl Workspace {
             Some(j) => self.world_from_joint[j.0] * fr.joint_from_frame,
             None => fr.joint_from_frame,
         }
+    }
+    /// Checks that this workspace is sized for `model`.
+    #[inline]
+    pub fn check(&self, model: &Model) -> Result<(), KinematicsError> {
+        if self.world_from_joint.len() == model.joints().len() {
+            Ok(())
+        } else {
+            Err(KinematicsError::Workspace {
+                expected: model.joints().len(),
+                found: self.world_from_joint.len(),
+            })
+        }
+    }
+    /// World pose of a joint, or an error for an id that is not `model`'s (or a workspace sized
+    /// for another model).
+    pub fn try_joint_pose(&self, model: &Model, j: JointId) -> Result<&Iso3, KinematicsError> {
+        self.check(model)?;
+        model.try_joint(j)?;
+        Ok(&self.world_from_joint[j.0])
+    }
+    /// World pose of a frame, or an error for an id that is not `model`'s (or a workspace sized
+    /// for another model).
+    pub fn try_frame_pose(&self, model: &Model, f: FrameId) -> Result<Iso3, KinematicsError> {
+        self.check(model)?;
+        model.try_frame_info(f)?;
+        Ok(self.frame_pose(model, f))
     }
     /// World position of a frame.
     #[inline]
@@ -89,9 +136,46 @@ fn update_joint(model: &Model, q: &[Real], ws: &mut Workspace, i: usize) {
 }
 
 /// Forward kinematics: the world pose of every joint for configuration `q` (length `nq`, unit
-/// quaternions; see [`Model::check_config`]). Allocates nothing.
+/// quaternions; see [`Model::check_config`]) into a workspace made for `model`. Allocates
+/// nothing. The lengths are checked in every build: a configuration or workspace of the wrong
+/// length stops here with a message rather than giving poses of the wrong coordinates; where
+/// `q` or `ws` come from outside, call [`try_forward_kinematics`], which returns that as an
+/// error.
+#[inline]
 pub fn forward_kinematics(model: &Model, q: &[Real], ws: &mut Workspace) {
-    debug_assert_eq!(q.len(), model.nq());
+    if let Err(e) = check_fk_input(model, q, ws) {
+        bad_fk_input(e);
+    }
+    fk_unchecked(model, q, ws);
+}
+
+/// Forward kinematics like [`forward_kinematics`], with a configuration of the wrong length or a
+/// workspace of another model refused as an error (nothing is written then). Allocates nothing.
+#[inline]
+pub fn try_forward_kinematics(
+    model: &Model,
+    q: &[Real],
+    ws: &mut Workspace,
+) -> Result<(), KinematicsError> {
+    check_fk_input(model, q, ws)?;
+    fk_unchecked(model, q, ws);
+    Ok(())
+}
+
+#[inline]
+fn check_fk_input(model: &Model, q: &[Real], ws: &Workspace) -> Result<(), KinematicsError> {
+    model.check_q(q)?;
+    ws.check(model)
+}
+
+#[cold]
+#[inline(never)]
+fn bad_fk_input(e: KinematicsError) -> ! {
+    panic!("forward_kinematics: {e}")
+}
+
+#[inline]
+fn fk_unchecked(model: &Model, q: &[Real], ws: &mut Workspace) {
     for i in 0..model.joints().len() {
         update_joint(model, q, ws, i);
     }

@@ -360,15 +360,27 @@ impl Model {
         Ok(())
     }
 
+    /// Checks the length of `q` only (`nq`): what [`forward_kinematics`] needs to read every
+    /// joint's coordinates, in constant time (the per-frame check; [`Model::check_config_exact`]
+    /// also checks the values).
+    ///
+    /// [`forward_kinematics`]: crate::kinematics::forward_kinematics
+    #[inline]
+    pub fn check_q(&self, q: &[Real]) -> Result<(), ConfigError> {
+        if q.len() == self.nq {
+            Ok(())
+        } else {
+            Err(ConfigError::Length {
+                expected: self.nq,
+                found: q.len(),
+            })
+        }
+    }
+
     /// Checks `q` like [`Model::check_config`] (length, finite values, unit quaternions to 1e-6)
     /// without changing it, so that joints a solve does not move keep their values bit for bit.
     pub fn check_config_exact(&self, q: &[Real]) -> Result<(), ConfigError> {
-        if q.len() != self.nq {
-            return Err(ConfigError::Length {
-                expected: self.nq,
-                found: q.len(),
-            });
-        }
+        self.check_q(q)?;
         for j in &self.joints {
             for index in j.q_index..j.q_index + j.kind.nq() {
                 if !q[index].is_finite() {

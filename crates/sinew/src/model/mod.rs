@@ -200,6 +200,16 @@ pub enum ModelError {
     /// A model without joints.
     #[error("the model has no joints")]
     Empty,
+    /// A [`JointId`] or [`FrameId`] that is not one of the model's.
+    #[error("{what} index {index} is out of range: the model has {count} {what}s")]
+    OutOfRange {
+        /// `joint` or `frame`.
+        what: &'static str,
+        /// The index given.
+        index: usize,
+        /// How many the model has.
+        count: usize,
+    },
 }
 
 fn near_list(near: &[String]) -> String {
@@ -239,15 +249,33 @@ impl Model {
     pub fn joints(&self) -> &[Joint] {
         &self.joints
     }
-    /// One joint.
+    /// One joint. `id` must be one of this model's (ids from its own lookups are); for an id
+    /// from elsewhere, [`Model::try_joint`].
     pub fn joint(&self, id: JointId) -> &Joint {
         &self.joints[id.0]
+    }
+    /// One joint, or [`ModelError::OutOfRange`] when `id` is not one of this model's.
+    pub fn try_joint(&self, id: JointId) -> Result<&Joint, ModelError> {
+        self.joints.get(id.0).ok_or(ModelError::OutOfRange {
+            what: "joint",
+            index: id.0,
+            count: self.joints.len(),
+        })
+    }
+    /// One frame, or [`ModelError::OutOfRange`] when `id` is not one of this model's.
+    pub fn try_frame_info(&self, id: FrameId) -> Result<&Frame, ModelError> {
+        self.frames.get(id.0).ok_or(ModelError::OutOfRange {
+            what: "frame",
+            index: id.0,
+            count: self.frames.len(),
+        })
     }
     /// All frames (joint frames first, in joint order, then the others).
     pub fn frames(&self) -> &[Frame] {
         &self.frames
     }
-    /// One frame.
+    /// One frame. `id` must be one of this model's; for an id from elsewhere,
+    /// [`Model::try_frame_info`].
     pub fn frame_info(&self, id: FrameId) -> &Frame {
         &self.frames[id.0]
     }

@@ -14,7 +14,7 @@ use sinew::math::Real;
 use sinew::model::{FrameId, Model};
 use std::path::Path;
 
-pub use sinew::io::builtin::{BUILTINS, humanoid_bvh};
+pub use sinew::io::builtin::humanoid_bvh;
 
 /// Where a model came from, with what only that kind of file has.
 #[derive(Debug)]
@@ -102,7 +102,7 @@ fn builtin_list() -> String {
     sinew::io::builtin::names()
 }
 
-/// Loads a built-in model by name (see [`BUILTINS`]).
+/// Loads a built-in model by name (see [`sinew::io::builtin::BUILTINS`]).
 pub fn builtin(name: &str) -> Result<Loaded, CliError> {
     use sinew::io::builtin::Format;
     let Some(b) = sinew::io::builtin::builtin(name) else {
@@ -142,14 +142,14 @@ fn unknown(name: &str) -> CliError {
 }
 
 /// True when `arg` is to be read as the built-in `name`: it is that name and no file or folder
-/// of that name exists (a path that exists wins over a built-in name).
+/// of that name exists (the library's rule, [`sinew::io::builtin::resolve`]).
 pub fn is_builtin_name(arg: &str, name: &str) -> bool {
-    arg == name && std::fs::symlink_metadata(arg).is_err()
+    sinew::io::builtin::resolve(arg).is_some_and(|b| b.name == name)
 }
 
 /// Resolves MODEL: a path that exists, else a built-in name, else an error.
 pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
-    if BUILTINS.iter().any(|b| is_builtin_name(arg, b.name)) {
+    if sinew::io::builtin::resolve(arg).is_some() {
         return builtin(arg);
     }
     let path = Path::new(arg);

@@ -61,8 +61,9 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
         None => 1.0,
     };
     let path = Path::new(arg);
-    let exists = std::fs::symlink_metadata(path).is_ok();
-    let mut loaded = if !exists && let Some(b) = load_builtin(arg) {
+    let mut loaded = if sinew::io::builtin::resolve(arg).is_some()
+        && let Some(b) = load_builtin(arg)
+    {
         b.map_err(value)?
     } else {
         errors::require_exists(path)?;

@@ -95,9 +95,10 @@ fn bind_prior(label: &str, prior: &PosePrior, model: &Model) -> Result<PriorSetu
     })
 }
 
-/// Where a model or clip comes from: a built-in name or a file.
+/// Where a model or clip comes from: a file, else a built-in name (a path that exists wins,
+/// [`sinew::io::builtin::resolve`]).
 fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
-    if let Some(b) = sinew::io::builtin::builtin(spec) {
+    if let Some(b) = sinew::io::builtin::resolve(spec) {
         return match b.format {
             Format::Bvh => {
                 let bvh = from_text(b.text, b.stem, &BvhOptions::default())

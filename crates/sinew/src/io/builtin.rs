@@ -1,6 +1,7 @@
 //! The built-in models and the humanoid's pose prior, compiled into the library so that every
 //! front end (the command line, the viewer, the Python package) offers the same ones, from any
-//! folder. A front end that also reads files lets a path that exists win over a built-in name.
+//! folder. A front end that also reads files lets a path that exists win over a built-in name:
+//! [`resolve`] is that one rule, used by all of them.
 
 /// The file format of a built-in model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -72,6 +73,12 @@ pub const HUMANOID_PRIOR: &str = include_str!("../../../../data/priors/humanoid_
 /// The built-in model of that name.
 pub fn builtin(name: &str) -> Option<&'static Builtin> {
     BUILTINS.iter().find(|b| b.name == name)
+}
+
+/// The built-in model that `arg` names, unless a file, folder or link of that name exists: a
+/// path that exists wins over a built-in name (the rule of every front end).
+pub fn resolve(arg: &str) -> Option<&'static Builtin> {
+    builtin(arg).filter(|_| std::fs::symlink_metadata(arg).is_err())
 }
 
 /// The built-in names, comma-separated (for messages).

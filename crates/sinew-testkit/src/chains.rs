@@ -421,3 +421,25 @@ pub fn long_chain_converges(solver: &mut dyn Solver, max_iterations: usize) {
         }
     }
 }
+
+/// A serial chain of `n` ball joints with random bone lengths (the FABRIK paper's setting), from the
+/// world frame `base` to the frame `tip`: the random chains of `sinew bench`.
+pub fn ball_chain(n: usize, seed: u64) -> Model {
+    let mut rng = Rng::new(seed);
+    let mut b = ModelBuilder::new(format!("chain{n}"));
+    b.frame("base", None, Iso3::identity());
+    let mut parent: Option<String> = None;
+    for i in 0..n {
+        let name = format!("j{i}");
+        let len = if i == 0 { 0.0 } else { rng.range(0.5, 1.5) };
+        b.joint(
+            &name,
+            parent.as_deref(),
+            JointKind::Spherical,
+            Iso3::translation(0.0, len, 0.0),
+        );
+        parent = Some(name);
+    }
+    b.frame("tip", parent.as_deref(), Iso3::translation(0.0, 1.0, 0.0));
+    b.finish().expect("a valid chain")
+}

@@ -9,75 +9,14 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
 use sinew::prelude::*;
-use sinew::solver::AutoChoice;
 use sinew::task::RelativeTarget;
 use std::sync::Arc;
 
-/// The names `method=` takes besides the step rules of the differential solver.
-const SOLVERS: &[&str] = &["auto", "two-bone", "ccd", "fabrik", "arm"];
-/// The step rules (`StepRule::from_name`).
-const RULES: &[&str] = &[
-    "jt",
-    "pinv",
-    "dls",
-    "dls-adaptive",
-    "sdls",
-    "lm",
-    "gn",
-    "gd",
-];
+/// A method by name: the library's names and policies ([`sinew::solver::method`]).
+use sinew::solver::method::Method;
 
-/// A solver chosen by name.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Method {
-    Auto,
-    TwoBone,
-    Ccd,
-    Fabrik,
-    Arm,
-    Rule(StepRule),
-}
-
-impl Method {
-    fn parse(name: &str) -> PyResult<Method> {
-        Ok(match name {
-            "auto" => Method::Auto,
-            "two-bone" | "two_bone" => Method::TwoBone,
-            "ccd" => Method::Ccd,
-            "fabrik" => Method::Fabrik,
-            "arm" => Method::Arm,
-            n => Method::Rule(StepRule::from_name(n).ok_or_else(|| {
-                value(format!(
-                    "method: unknown method '{n}'; expected one of {}",
-                    SOLVERS
-                        .iter()
-                        .chain(RULES)
-                        .copied()
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ))
-            })?),
-        })
-    }
-    /// The iteration limit when none is given: the first-order rules crawl, so they get more
-    /// (as `sinew solve`).
-    fn default_max_iterations(self) -> usize {
-        match self {
-            Method::Rule(StepRule::Transpose) | Method::Rule(StepRule::GradientDescent { .. }) => {
-                1000
-            }
-            _ => SolveOptions::default().max_iterations,
-        }
-    }
-}
-
-fn choice_name(c: AutoChoice) -> &'static str {
-    match c {
-        AutoChoice::TwoBone => "two-bone",
-        AutoChoice::Arm => "arm",
-        AutoChoice::Lm => "lm",
-        AutoChoice::LmPosture => "lm",
-    }
+fn parse_method(name: &str) -> PyResult<Method> {
+    Method::from_name(name).map_err(|e| value(format!("method: {e}")))
 }
 
 /// A pull toward a reference configuration (in the null space of the goals by default).
@@ -337,7 +276,7 @@ struct Options<'a, 'py> {
 
 fn setup(py: Python<'_>, m: &PyModel, goals: Vec<Goal>, o: &Options<'_, '_>) -> PyResult<Setup> {
     let model = &m.model;
-    let method = Method::parse(o.method)?;
+    let method = parse_method(o.method)?;
     let base = m.base_or_default(o.base)?;
     let hold = match o.hold {
         "position" => BaseHold::Position,
@@ -451,7 +390,7 @@ fn setup(py: Python<'_>, m: &PyModel, goals: Vec<Goal>, o: &Options<'_, '_>) -> 
                 .cast::<PyPrior>()
                 .map_err(|_| value("prior: expected a sinew.Prior"))?;
             let w = weight_arg(o.prior_weight, "prior_weight")?;
-            if !matches!(method, Method::Auto | Method::Rule(_)) {
+            if method.prior_rule().is_err() {
                 return Err(value(format!(
                     "prior: needs a differential method (lm, dls, pinv, ...) or auto, not '{}'",
                     o.method
@@ -484,49 +423,25 @@ fn run(
     mut q: Vec<Real>,
 ) -> Result<Solved, SolveError> {
     let model = &*s.model;
-    if let Some((prior, w)) = &s.prior {
-        let mpu = sinew::prior::eval::guess_metres_per_unit(model);
-        let task =
-            PriorTask::new(prior, model, w / (mpu * mpu)).map_err(|e| SolveError::BadOption {
-                name: "prior",
-                what: e.to_string(),
-            })?;
-        let (rule, name) = match s.method {
-            Method::Rule(r) => (r, r.name()),
-            _ => (PriorThenGoals::DEFAULT_RULE, "lm"),
-        };
-        let mut problem = problem.clone();
-        PriorThenGoals::cover(model, &mut problem, task.features());
-        let mut solver = PriorThenGoals::new(model, &problem, task, rule);
-        let report = solver.solve(model, &problem, ws, &mut q)?;
-        return Ok(Solved {
-            q,
-            report,
-            method: name,
-        });
-    }
-    let (report, method) = match s.method {
-        Method::Auto => {
-            let mut auto = Auto::new();
-            let report = auto.solve(model, problem, ws, &mut q)?;
-            (report, auto.used().map_or("auto", choice_name))
+    let ran = match &s.prior {
+        Some((prior, w)) => {
+            use sinew::solver::method::MethodError;
+            sinew::solver::method::solve_with_prior(s.method, model, problem, prior, *w, ws, &mut q)
+                .map_err(|e| match e {
+                    MethodError::Solve(e) => e,
+                    e => SolveError::BadOption {
+                        name: "prior",
+                        what: e.to_string(),
+                    },
+                })?
         }
-        Method::TwoBone => (
-            TwoBone::new().solve(model, problem, ws, &mut q)?,
-            "two-bone",
-        ),
-        Method::Ccd => (Ccd::new().solve(model, problem, ws, &mut q)?, "ccd"),
-        Method::Fabrik => (Fabrik::new().solve(model, problem, ws, &mut q)?, "fabrik"),
-        Method::Arm => (
-            ArmSolver::default().solve(model, problem, ws, &mut q)?,
-            "arm",
-        ),
-        Method::Rule(r) => (
-            Differential::new(r).solve(model, problem, ws, &mut q)?,
-            r.name(),
-        ),
+        None => sinew::solver::method::solve_by(s.method, model, problem, ws, &mut q)?,
     };
-    Ok(Solved { q, report, method })
+    Ok(Solved {
+        q,
+        report: ran.report,
+        method: ran.method.name(),
+    })
 }
 
 /// A goal target from Python: a 3-vector (position) or a 4x4 transform (pose).

@@ -1,7 +1,7 @@
 //! `sinew demo`: forward kinematics of the built-in models, then the GAMES-105 course tasks and
 //! a robot pose target, each solved now with every available method and compared in a table.
 
-use crate::cmd::solve::{Method, run_method};
+use crate::cmd::method::{Method, run_method};
 use crate::models::{self, Loaded};
 use crate::output::{fmt_err, fmt_us, fmt3, frame_poses, quat_wxyz, vec3};
 use crate::{CliError, CmdResult, Outcome};

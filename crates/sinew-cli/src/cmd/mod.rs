@@ -6,6 +6,7 @@ pub mod demo;
 pub mod edit;
 pub mod fk;
 pub mod info;
+pub mod method;
 pub mod prior;
 pub mod solve;
 pub mod solve_all;

@@ -5,7 +5,7 @@
 //! A prior file is refused on a skeleton it was not fitted on, with an error naming the missing or
 //! different joints (exit 2).
 
-use crate::cmd::solve::Method;
+use crate::cmd::method::{Method, solve_error};
 use crate::files::Output;
 use crate::models::Loaded;
 use crate::output::write_json;
@@ -16,15 +16,15 @@ use sinew::kinematics::Workspace;
 use sinew::math::Real;
 use sinew::prior::eval::{
     EffectorSet, Effectors, EvalOptions, EvalReport, Method as EvalMethod, TestClip, evaluate,
-    guess_metres_per_unit, preset_effectors,
+    preset_effectors,
 };
-use sinew::prior::{FitOptions, PosePrior, PriorError, PriorTask, TrainingClip};
-use sinew::solver::{PriorThenGoals, Problem, SolveReport, Solver, StepRule};
+use sinew::prior::{FitOptions, PosePrior, PriorError, TrainingClip};
+use sinew::solver::{Problem, SolveReport};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The default weight of a prior in a solve [m^2 per nat].
-const DEFAULT_WEIGHT_M2: Real = 1e-6;
+const DEFAULT_WEIGHT_M2: Real = sinew::solver::method::DEFAULT_PRIOR_WEIGHT_M2;
 
 /// Fit pose priors to BVH clips and evaluate them on held-out clips.
 #[derive(clap::Args, Debug)]
@@ -374,36 +374,34 @@ fn eval_json(r: &EvalReport, priors: &[String], warm: bool) -> EvalJson {
 /// every joint it covers. `weight` is in [m^2 per nat], converted with the guessed length unit.
 pub fn solve_with_prior(
     loaded: &Loaded,
-    mut problem: Problem,
+    problem: Problem,
     method: Method,
     prior: &str,
     weight: Option<Real>,
     q: &mut [Real],
 ) -> Result<(Method, bool, SolveReport), CliError> {
+    use sinew::solver::method::{MethodError, solve_with_prior as solve_prior_first};
     let model = loaded.model();
     let prior = load_prior(prior)?;
-    let mpu = guess_metres_per_unit(model);
-    let w = weight.unwrap_or(DEFAULT_WEIGHT_M2) / (mpu * mpu);
-    let task = PriorTask::new(&prior, model, w).map_err(prior_error)?;
-    let (method, rule) = match method {
-        Method::Auto => (Method::Lm, PriorThenGoals::DEFAULT_RULE),
-        m => match StepRule::from_name(m.name()) {
-            Some(r) => (m, r),
-            None => {
-                return Err(CliError::input(format!(
-                    "--prior needs a differential method (dls, lm, pinv, ...), not {}",
-                    m.name()
-                )));
-            }
-        },
-    };
-    PriorThenGoals::cover(model, &mut problem, task.features());
-    let mut solver = PriorThenGoals::new(model, &problem, task, rule);
     let mut ws = Workspace::new(model);
-    let report = solver
-        .solve(model, &problem, &mut ws, q)
-        .map_err(crate::cmd::solve::solve_error)?;
-    Ok((method, false, report))
+    let ran = solve_prior_first(
+        method.library(),
+        model,
+        &problem,
+        &prior,
+        weight.unwrap_or(DEFAULT_WEIGHT_M2),
+        &mut ws,
+        q,
+    )
+    .map_err(|e| match e {
+        MethodError::PriorNeedsDifferential(name) => CliError::input(format!(
+            "--prior needs a differential method (dls, lm, pinv, ...), not {name}"
+        )),
+        MethodError::Prior(e) => prior_error(e),
+        MethodError::Solve(e) => solve_error(e),
+        e => CliError::input(e.to_string()),
+    })?;
+    Ok((Method::of_library(ran.method), false, ran.report))
 }
 
 /// The demo's part: the humanoid's walk frames reconstructed from head, hands and feet, with

@@ -1,5 +1,6 @@
 //! `sinew solve MODEL --goal JOINT=x,y,z ...`: inverse kinematics from the command line.
 
+pub use crate::cmd::method::{Method, run_method, solve_error};
 use crate::files::Output;
 use crate::models::{self, Loaded};
 use crate::output::{
@@ -11,14 +12,7 @@ use serde::Serialize;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
 use sinew::model::{FrameId, Model};
-use sinew::solver::analytic::TwoBone;
-use sinew::solver::arm::ArmSolver;
-use sinew::solver::ccd::Ccd;
-use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{
-    Auto, AutoChoice, BaseHold, Differential, Goal, Problem, SolveError, SolveOptions, SolveReport,
-    Solver, Status, StepRule, Target, VelocitySource,
-};
+use sinew::solver::{BaseHold, Goal, Problem, SolveOptions, Status, Target, VelocitySource};
 use sinew::task::{AnyTask, Relative, RelativeTarget};
 use std::io::Write;
 use std::path::PathBuf;
@@ -142,76 +136,6 @@ impl From<HoldBase> for BaseHold {
         match h {
             HoldBase::Position => BaseHold::Position,
             HoldBase::Pose => BaseHold::Pose,
-        }
-    }
-}
-
-/// The solvers `--method` can name.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// Chosen from the problem and the model (see --help).
-    Auto,
-    /// Analytic two-bone solver.
-    TwoBone,
-    /// Cyclic coordinate descent.
-    Ccd,
-    /// Forward and backward reaching.
-    Fabrik,
-    /// Jacobian transpose.
-    Jt,
-    /// Jacobian pseudoinverse.
-    Pinv,
-    /// Damped least squares.
-    Dls,
-    /// Selectively damped least squares.
-    Sdls,
-    /// Levenberg-Marquardt.
-    Lm,
-    /// Gradient descent.
-    Gd,
-    /// Levenberg-Marquardt for robot arms with random restarts in a time budget (one pose goal
-    /// on a chain of one-DOF joints).
-    Arm,
-}
-
-impl Method {
-    /// Every method but `auto`, in the order of the demo tables.
-    pub const ALL: [Method; 10] = [
-        Method::TwoBone,
-        Method::Ccd,
-        Method::Fabrik,
-        Method::Jt,
-        Method::Pinv,
-        Method::Dls,
-        Method::Sdls,
-        Method::Lm,
-        Method::Gd,
-        Method::Arm,
-    ];
-
-    /// The name used on the command line and in JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Auto => "auto",
-            Method::TwoBone => "two-bone",
-            Method::Ccd => "ccd",
-            Method::Fabrik => "fabrik",
-            Method::Jt => "jt",
-            Method::Pinv => "pinv",
-            Method::Dls => "dls",
-            Method::Sdls => "sdls",
-            Method::Lm => "lm",
-            Method::Gd => "gd",
-            Method::Arm => "arm",
-        }
-    }
-
-    /// The iteration limit used when none is given: the first-order methods crawl, so they get
-    /// more iterations.
-    pub fn default_max_iterations(self) -> usize {
-        match self {
-            Method::Jt | Method::Gd => 1000,
-            _ => SolveOptions::default().max_iterations,
         }
     }
 }
@@ -442,38 +366,6 @@ pub fn quat_from_wxyz(q: &[Real; 4]) -> Quat {
     Quat::new_normalize(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]))
 }
 
-/// The solver for `method` (not `auto`, which [`run_method`] runs as [`Auto`]), with its
-/// defaults.
-pub fn make_solver(method: Method) -> Result<Box<dyn Solver>, CliError> {
-    let rule = match method {
-        Method::Auto => {
-            return Err(CliError::other("the auto method is run by run_method"));
-        }
-        Method::TwoBone => return Ok(Box::new(TwoBone::new())),
-        Method::Ccd => return Ok(Box::new(Ccd::new())),
-        Method::Fabrik => return Ok(Box::new(Fabrik::new())),
-        Method::Arm => return Ok(Box::new(ArmSolver::default())),
-        m => StepRule::from_name(m.name())
-            .ok_or_else(|| CliError::other(format!("no step rule named '{}'", m.name())))?,
-    };
-    Ok(Box::new(Differential::new(rule)))
-}
-
-/// The command-line method of what [`Auto`] ran, and whether it pulled toward the rest pose.
-pub fn method_of(choice: AutoChoice) -> (Method, bool) {
-    let method = match choice {
-        AutoChoice::TwoBone => Method::TwoBone,
-        AutoChoice::Arm => Method::Arm,
-        AutoChoice::Lm | AutoChoice::LmPosture => Method::Lm,
-    };
-    (method, choice.pulls_posture())
-}
-
-/// A library error in setting up or running a solve: always bad input here.
-pub fn solve_error(e: SolveError) -> CliError {
-    CliError::input(e.to_string())
-}
-
 /// The goals of the command line, merged per joint: a --goal and an --orient on one joint make
 /// one pose goal. Unknown names give the library's error with the nearest names.
 pub fn build_goals(
@@ -689,34 +581,6 @@ fn attachment_results(
             error: r.error(model, ws).0,
         })
         .collect()
-}
-
-/// Runs one solve of `problem` from `q` (updated in place) with `method` (`auto`: the library's
-/// [`Auto`] policy). Returns the method that ran, whether it pulled toward the rest pose, and
-/// the report.
-pub fn run_method(
-    loaded: &Loaded,
-    problem: &Problem,
-    method: Method,
-    q: &mut [Real],
-) -> Result<(Method, bool, SolveReport), CliError> {
-    let model = loaded.model();
-    let mut ws = Workspace::new(model);
-    if method == Method::Auto {
-        let mut auto = Auto::new();
-        let report = auto
-            .solve(model, problem, &mut ws, q)
-            .map_err(solve_error)?;
-        let choice = auto
-            .used()
-            .ok_or_else(|| CliError::other("auto solved without naming its solver"))?;
-        let (method, bias) = method_of(choice);
-        return Ok((method, bias, report));
-    }
-    let report = make_solver(method)?
-        .solve(model, problem, &mut ws, q)
-        .map_err(solve_error)?;
-    Ok((method, false, report))
 }
 
 /// Runs `sinew solve`.

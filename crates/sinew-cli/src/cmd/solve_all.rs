@@ -120,7 +120,7 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
         SolveOptions::default(),
         args.hold_base.into(),
     )
-    .map_err(crate::cmd::solve::solve_error)?;
+    .map_err(crate::cmd::method::solve_error)?;
     let chain = &problem.chains()[0];
     let serial = SerialChain::new(model, chain)
         .map_err(|e| CliError::input(format!("--all-solutions: {e}")))?;

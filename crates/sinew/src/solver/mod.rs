@@ -12,6 +12,7 @@ pub mod analytic;
 pub mod ccd;
 pub mod closed_form;
 pub mod fabrik;
+pub mod method;
 
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::Real;

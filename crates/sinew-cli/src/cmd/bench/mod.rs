@@ -11,7 +11,7 @@
 //! pools of 1 and 2 threads.
 
 use crate::cmd::edit::{self, Clip};
-use crate::cmd::solve::{Method, make_solver};
+use crate::cmd::method::{Method, make_solver};
 use crate::output::{tidy, tidy_us};
 use crate::{CliError, CmdResult, Outcome};
 use indicatif::{ProgressBar, ProgressStyle};

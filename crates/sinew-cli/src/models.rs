@@ -8,8 +8,8 @@
 //! work from any directory.
 
 use crate::CliError;
-use sinew::io::bvh::{Bvh, BvhOptions, Clip, from_text, load_bvh};
-use sinew::io::urdf::{UrdfLoad, UrdfOptions, load_urdf, parse_urdf};
+use sinew::io::bvh::{Bvh, BvhOptions, Clip, load_bvh};
+use sinew::io::urdf::{UrdfLoad, UrdfOptions, load_urdf};
 use sinew::math::Real;
 use sinew::model::{FrameId, Model};
 use std::path::Path;
@@ -104,25 +104,17 @@ fn builtin_list() -> String {
 
 /// Loads a built-in model by name (see [`sinew::io::builtin::BUILTINS`]).
 pub fn builtin(name: &str) -> Result<Loaded, CliError> {
-    use sinew::io::builtin::Format;
+    use sinew::io::builtin::BuiltinModel;
     let Some(b) = sinew::io::builtin::builtin(name) else {
         return Err(unknown(name));
     };
-    match b.format {
-        Format::Bvh => {
-            let bvh = from_text(b.text, b.stem, &BvhOptions::default())
-                .map_err(|e| CliError::other(format!("built-in {name}: {e}")))?;
-            Ok(Loaded {
-                label: name.to_string(),
-                source: Source::Bvh(Box::new(bvh)),
-                notes: Vec::new(),
-            })
-        }
-        Format::Urdf => {
-            let load = parse_urdf(b.text, &UrdfOptions::default())
-                .map_err(|e| CliError::other(format!("built-in {name}: {e}")))?;
-            Ok(from_urdf(load, name))
-        }
+    match b.load().map_err(|e| CliError::other(e.to_string()))? {
+        BuiltinModel::Bvh(bvh) => Ok(Loaded {
+            label: name.to_string(),
+            source: Source::Bvh(bvh),
+            notes: Vec::new(),
+        }),
+        BuiltinModel::Urdf(load) => Ok(from_urdf(*load, name)),
     }
 }
 

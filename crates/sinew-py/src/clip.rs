@@ -53,7 +53,8 @@ impl PyClip {
 pub fn load_clip(py: Python<'_>, path_or_builtin: &Bound<'_, PyAny>) -> PyResult<PyClip> {
     let arg = path_arg(path_or_builtin)?;
     let path = Path::new(&arg);
-    let (bvh, text) = if arg == "humanoid" && std::fs::symlink_metadata(path).is_err() {
+    let builtin = sinew::io::builtin::resolve(&arg).filter(|b| b.name == "humanoid");
+    let (bvh, text) = if builtin.is_some() {
         let b = from_text(humanoid_bvh(), "games105_walk60", &BvhOptions::default())
             .map_err(|e| value(format!("built-in humanoid: {e}")))?;
         (b, humanoid_bvh().to_string())

@@ -7,14 +7,14 @@ use crate::ik::{BatchResult, IkResult};
 use numpy::PyArrayDyn;
 use pyo3::prelude::*;
 use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
-use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
+use sinew::io::urdf::{UrdfOptions, load_urdf};
 use sinew::kinematics::joint_columns;
 use sinew::model::JointLimit;
 use sinew::prelude::*;
 use std::path::Path;
 use std::sync::Arc;
 
-use sinew::io::builtin::{BUILTINS, Format};
+use sinew::io::builtin::BUILTINS;
 
 /// A loaded model and what the binding keeps beside it.
 pub struct Loaded {
@@ -36,21 +36,18 @@ pub fn default_base(model: &Model, is_robot: bool) -> FrameId {
 }
 
 fn load_builtin(name: &str) -> Option<Result<Loaded, String>> {
+    use sinew::io::builtin::BuiltinModel;
     let b = sinew::io::builtin::builtin(name)?;
-    Some(match b.format {
-        Format::Bvh => from_text(b.text, b.stem, &BvhOptions::default())
-            .map(|bvh| Loaded {
-                model: bvh.model.clone(),
-                bvh: Some(bvh),
-            })
-            .map_err(|e| format!("built-in {name}: {e}")),
-        Format::Urdf => parse_urdf(b.text, &UrdfOptions::default())
-            .map(|l| Loaded {
-                model: l.model,
-                bvh: None,
-            })
-            .map_err(|e| format!("built-in {name}: {e}")),
-    })
+    Some(b.load().map_err(|e| e.to_string()).map(|l| match l {
+        BuiltinModel::Bvh(bvh) => Loaded {
+            model: bvh.model.clone(),
+            bvh: Some(*bvh),
+        },
+        BuiltinModel::Urdf(u) => Loaded {
+            model: u.model,
+            bvh: None,
+        },
+    }))
 }
 
 /// Loads a path (a `.bvh` or `.urdf` file) or a built-in name; a path that exists wins over a

@@ -2,8 +2,8 @@
 //! its foot contacts found once at load time.
 
 use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Skeleton};
-use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
-use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
+use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
+use sinew::io::urdf::{UrdfOptions, load_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics, joint_motion};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{FrameId, JointKind, JointLimit, Model};
@@ -13,7 +13,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 pub use sinew::io::builtin::BUILTINS;
-use sinew::io::builtin::{Format, HUMANOID_PRIOR};
+use sinew::io::builtin::HUMANOID_PRIOR;
 
 /// A contact: below this fraction of the figure's size above the floor ...
 const CONTACT_HEIGHT: Real = 0.04;
@@ -99,17 +99,10 @@ fn bind_prior(label: &str, prior: &PosePrior, model: &Model) -> Result<PriorSetu
 /// [`sinew::io::builtin::resolve`]).
 fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
     if let Some(b) = sinew::io::builtin::resolve(spec) {
-        return match b.format {
-            Format::Bvh => {
-                let bvh = from_text(b.text, b.stem, &BvhOptions::default())
-                    .map_err(|e| LoadError(format!("built-in {spec}: {e}")))?;
-                Ok((character_of_bvh(spec, &bvh), Some(bvh)))
-            }
-            Format::Urdf => {
-                let load = parse_urdf(b.text, &UrdfOptions::default())
-                    .map_err(|e| LoadError(format!("built-in {spec}: {e}")))?;
-                Ok((character_of_robot(spec, load.model), None))
-            }
+        use sinew::io::builtin::BuiltinModel;
+        return match b.load().map_err(|e| LoadError(e.to_string()))? {
+            BuiltinModel::Bvh(bvh) => Ok((character_of_bvh(spec, &bvh), Some(*bvh))),
+            BuiltinModel::Urdf(load) => Ok((character_of_robot(spec, load.model), None)),
         };
     }
     let path = Path::new(spec);

@@ -70,6 +70,75 @@ pub const BUILTINS: &[Builtin] = &[
 /// data/priors/humanoid_gmm.json), as JSON for [`PosePrior::from_json`](crate::prior::PosePrior::from_json).
 pub const HUMANOID_PRIOR: &str = include_str!("../../../../data/priors/humanoid_gmm.json");
 
+/// A built-in model, loaded with the default options.
+#[derive(Debug)]
+pub enum BuiltinModel {
+    /// A BVH clip.
+    Bvh(Box<crate::io::bvh::Bvh>),
+    /// A URDF robot, with the loader's report.
+    #[cfg(feature = "urdf")]
+    Urdf(Box<crate::io::urdf::UrdfLoad>),
+}
+
+impl BuiltinModel {
+    /// The kinematic model.
+    pub fn model(&self) -> &crate::model::Model {
+        match self {
+            BuiltinModel::Bvh(b) => &b.model,
+            #[cfg(feature = "urdf")]
+            BuiltinModel::Urdf(u) => &u.model,
+        }
+    }
+}
+
+/// A built-in model that does not load (a build without the URDF reader, or a broken file).
+#[derive(Debug, thiserror::Error)]
+pub enum BuiltinError {
+    /// The BVH text does not load.
+    #[error("built-in {name}: {error}")]
+    Bvh {
+        /// The built-in's name.
+        name: &'static str,
+        /// What the loader said.
+        error: crate::io::bvh::BvhLoadError,
+    },
+    /// The URDF text does not load.
+    #[cfg(feature = "urdf")]
+    #[error("built-in {name}: {error}")]
+    Urdf {
+        /// The built-in's name.
+        name: &'static str,
+        /// What the loader said.
+        error: crate::io::urdf::UrdfError,
+    },
+    /// A URDF built-in in a build without the URDF reader.
+    #[error("built-in {0}: this build reads no URDF (feature `urdf`)")]
+    NoUrdf(&'static str),
+}
+
+impl Builtin {
+    /// Loads the built-in with the default options.
+    pub fn load(&self) -> Result<BuiltinModel, BuiltinError> {
+        match self.format {
+            Format::Bvh => crate::io::bvh::from_text(self.text, self.stem, &Default::default())
+                .map(|b| BuiltinModel::Bvh(Box::new(b)))
+                .map_err(|error| BuiltinError::Bvh {
+                    name: self.name,
+                    error,
+                }),
+            #[cfg(feature = "urdf")]
+            Format::Urdf => crate::io::urdf::parse_urdf(self.text, &Default::default())
+                .map(|u| BuiltinModel::Urdf(Box::new(u)))
+                .map_err(|error| BuiltinError::Urdf {
+                    name: self.name,
+                    error,
+                }),
+            #[cfg(not(feature = "urdf"))]
+            Format::Urdf => Err(BuiltinError::NoUrdf(self.name)),
+        }
+    }
+}
+
 /// The built-in model of that name.
 pub fn builtin(name: &str) -> Option<&'static Builtin> {
     BUILTINS.iter().find(|b| b.name == name)
@@ -102,19 +171,12 @@ mod tests {
     #[test]
     fn every_builtin_loads_with_the_default_options() {
         for b in BUILTINS {
-            let model = match b.format {
-                Format::Bvh => {
-                    crate::io::bvh::from_text(b.text, b.stem, &Default::default())
-                        .unwrap()
-                        .model
-                }
-                Format::Urdf => {
-                    crate::io::urdf::parse_urdf(b.text, &Default::default())
-                        .unwrap()
-                        .model
-                }
-            };
-            assert!(model.nv() > 0, "{}", b.name);
+            let loaded = b.load().unwrap();
+            assert!(loaded.model().nv() > 0, "{}", b.name);
+            assert_eq!(
+                matches!(loaded, BuiltinModel::Bvh(_)),
+                b.format == Format::Bvh
+            );
         }
         assert_eq!(builtin("humanoid").unwrap().format, Format::Bvh);
         assert!(builtin("nope").is_none());

@@ -446,32 +446,21 @@ impl Model {
         }
     }
 
+    /// Projects joint `j` of `q` onto its limit, with the projections of
+    /// [`crate::limit::config`] (ranges clamped; swing and twist clamped separately); a joint
+    /// within its limit keeps its values bit for bit.
     pub(crate) fn clamp_joint(&self, j: &crate::model::Joint, q: &mut [Real]) {
+        use crate::limit::{clamp_ball, clamp_coordinate};
         match (&j.kind, &j.limit) {
-            (_, JointLimit::Range { lower, upper }) => {
-                q[j.q_index] = q[j.q_index].clamp(*lower, *upper)
+            (_, JointLimit::Range { .. }) => {
+                q[j.q_index] = clamp_coordinate(&j.limit, q[j.q_index]);
             }
-            (
-                JointKind::Spherical,
-                JointLimit::SwingTwist {
-                    axis,
-                    swing,
-                    twist_min,
-                    twist_max,
-                },
-            ) => {
+            (JointKind::Spherical, JointLimit::SwingTwist { .. }) => {
                 let r = quat_at(q, j.q_index);
-                let (mut s, t) = swing_twist(&r, axis);
-                let tc = t.clamp(*twist_min, *twist_max);
-                let sn = s.norm();
-                if sn <= *swing && tc == t {
-                    return;
+                let c = clamp_ball(&j.limit, &r);
+                if c != r {
+                    set_quat(q, j.q_index, &c);
                 }
-                if sn > *swing {
-                    s *= swing / sn;
-                }
-                let r = exp_so3(&s) * exp_so3(&(axis.into_inner() * tc));
-                set_quat(q, j.q_index, &r);
             }
             _ => {}
         }

@@ -9,14 +9,14 @@
 //! work from any directory.
 
 use crate::CliError;
-use sinew::io::bvh::{Bvh, BvhOptions, Clip, from_text, load_bvh};
+use sinew::io::bvh::{Bvh, BvhOptions, Clip, load_bvh};
 use sinew::io::gltf::{AnimationRef, GltfFile, GltfOptions, load_gltf};
-use sinew::io::urdf::{UrdfLoad, UrdfOptions, load_urdf, parse_urdf};
+use sinew::io::urdf::{UrdfLoad, UrdfOptions, load_urdf};
 use sinew::math::Real;
 use sinew::model::{FrameId, Model};
 use std::path::Path;
 
-pub use sinew::io::builtin::{BUILTINS, humanoid_bvh};
+pub use sinew::io::builtin::humanoid_bvh;
 
 /// Where a model came from, with what only that kind of file has.
 #[derive(Debug)]
@@ -192,28 +192,20 @@ fn builtin_list() -> String {
     sinew::io::builtin::names()
 }
 
-/// Loads a built-in model by name (see [`BUILTINS`]).
+/// Loads a built-in model by name (see [`sinew::io::builtin::BUILTINS`]).
 pub fn builtin(name: &str) -> Result<Loaded, CliError> {
-    use sinew::io::builtin::Format;
+    use sinew::io::builtin::BuiltinModel;
     let Some(b) = sinew::io::builtin::builtin(name) else {
         return Err(unknown(name));
     };
-    match b.format {
-        Format::Bvh => {
-            let bvh = from_text(b.text, b.stem, &BvhOptions::default())
-                .map_err(|e| CliError::other(format!("built-in {name}: {e}")))?;
-            Ok(Loaded {
-                label: name.to_string(),
-                source: Source::Bvh(Box::new(bvh)),
-                notes: Vec::new(),
-                closures: Vec::new(),
-            })
-        }
-        Format::Urdf => {
-            let load = parse_urdf(b.text, &UrdfOptions::default())
-                .map_err(|e| CliError::other(format!("built-in {name}: {e}")))?;
-            Ok(from_urdf(load, name))
-        }
+    match b.load().map_err(|e| CliError::other(e.to_string()))? {
+        BuiltinModel::Bvh(bvh) => Ok(Loaded {
+            label: name.to_string(),
+            source: Source::Bvh(bvh),
+            notes: Vec::new(),
+            closures: Vec::new(),
+        }),
+        BuiltinModel::Urdf(load) => Ok(from_urdf(*load, name)),
     }
 }
 
@@ -233,14 +225,14 @@ fn unknown(name: &str) -> CliError {
 }
 
 /// True when `arg` is to be read as the built-in `name`: it is that name and no file or folder
-/// of that name exists (a path that exists wins over a built-in name).
+/// of that name exists (the library's rule, [`sinew::io::builtin::resolve`]).
 pub fn is_builtin_name(arg: &str, name: &str) -> bool {
-    arg == name && std::fs::symlink_metadata(arg).is_err()
+    sinew::io::builtin::resolve(arg).is_some_and(|b| b.name == name)
 }
 
 /// Resolves MODEL: a path that exists, else a built-in name, else an error.
 pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
-    if BUILTINS.iter().any(|b| is_builtin_name(arg, b.name)) {
+    if sinew::io::builtin::resolve(arg).is_some() {
         return builtin(arg);
     }
     let path = Path::new(arg);

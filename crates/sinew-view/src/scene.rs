@@ -3,8 +3,8 @@
 
 use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Skeleton};
 use sinew::humanoid::HumanoidMap;
-use sinew::io::bvh::{Bvh, BvhOptions, Clip, from_text, load_bvh};
-use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
+use sinew::io::bvh::{Bvh, BvhOptions, Clip, load_bvh};
+use sinew::io::urdf::{UrdfOptions, load_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics, joint_motion};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{FrameId, JointKind, JointLimit, Model};
@@ -16,7 +16,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 pub use sinew::io::builtin::BUILTINS;
-use sinew::io::builtin::{Format, HUMANOID_PRIOR};
+use sinew::io::builtin::HUMANOID_PRIOR;
 
 /// An error loading what the viewer shows.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,20 +95,14 @@ fn bind_prior(label: &str, prior: &PosePrior, model: &Model) -> Result<PriorSetu
     })
 }
 
-/// Where a model or clip comes from: a built-in name or a file.
+/// Where a model or clip comes from: a file, else a built-in name (a path that exists wins,
+/// [`sinew::io::builtin::resolve`]).
 fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
-    if let Some(b) = sinew::io::builtin::builtin(spec) {
-        return match b.format {
-            Format::Bvh => {
-                let bvh = from_text(b.text, b.stem, &BvhOptions::default())
-                    .map_err(|e| LoadError(format!("built-in {spec}: {e}")))?;
-                Ok((character_of_bvh(spec, &bvh), Some(bvh)))
-            }
-            Format::Urdf => {
-                let load = parse_urdf(b.text, &UrdfOptions::default())
-                    .map_err(|e| LoadError(format!("built-in {spec}: {e}")))?;
-                Ok((character_of_robot(spec, load.model), None))
-            }
+    if let Some(b) = sinew::io::builtin::resolve(spec) {
+        use sinew::io::builtin::BuiltinModel;
+        return match b.load().map_err(|e| LoadError(e.to_string()))? {
+            BuiltinModel::Bvh(bvh) => Ok((character_of_bvh(spec, &bvh), Some(*bvh))),
+            BuiltinModel::Urdf(load) => Ok((character_of_robot(spec, load.model), None)),
         };
     }
     let path = Path::new(spec);

@@ -8,6 +8,7 @@ pub mod edit;
 pub mod fk;
 pub mod info;
 pub mod loops;
+pub mod method;
 pub mod prior;
 pub mod solve;
 pub mod solve_all;

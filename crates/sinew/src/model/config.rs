@@ -360,15 +360,27 @@ impl Model {
         Ok(())
     }
 
+    /// Checks the length of `q` only (`nq`): what [`forward_kinematics`] needs to read every
+    /// joint's coordinates, in constant time (the per-frame check; [`Model::check_config_exact`]
+    /// also checks the values).
+    ///
+    /// [`forward_kinematics`]: crate::kinematics::forward_kinematics
+    #[inline]
+    pub fn check_q(&self, q: &[Real]) -> Result<(), ConfigError> {
+        if q.len() == self.nq {
+            Ok(())
+        } else {
+            Err(ConfigError::Length {
+                expected: self.nq,
+                found: q.len(),
+            })
+        }
+    }
+
     /// Checks `q` like [`Model::check_config`] (length, finite values, unit quaternions to 1e-6)
     /// without changing it, so that joints a solve does not move keep their values bit for bit.
     pub fn check_config_exact(&self, q: &[Real]) -> Result<(), ConfigError> {
-        if q.len() != self.nq {
-            return Err(ConfigError::Length {
-                expected: self.nq,
-                found: q.len(),
-            });
-        }
+        self.check_q(q)?;
         for j in &self.joints {
             for index in j.q_index..j.q_index + j.kind.nq() {
                 if !q[index].is_finite() {
@@ -434,32 +446,21 @@ impl Model {
         }
     }
 
+    /// Projects joint `j` of `q` onto its limit, with the projections of
+    /// [`crate::limit::config`] (ranges clamped; swing and twist clamped separately); a joint
+    /// within its limit keeps its values bit for bit.
     pub(crate) fn clamp_joint(&self, j: &crate::model::Joint, q: &mut [Real]) {
+        use crate::limit::{clamp_ball, clamp_coordinate};
         match (&j.kind, &j.limit) {
-            (_, JointLimit::Range { lower, upper }) => {
-                q[j.q_index] = q[j.q_index].clamp(*lower, *upper)
+            (_, JointLimit::Range { .. }) => {
+                q[j.q_index] = clamp_coordinate(&j.limit, q[j.q_index]);
             }
-            (
-                JointKind::Spherical,
-                JointLimit::SwingTwist {
-                    axis,
-                    swing,
-                    twist_min,
-                    twist_max,
-                },
-            ) => {
+            (JointKind::Spherical, JointLimit::SwingTwist { .. }) => {
                 let r = quat_at(q, j.q_index);
-                let (mut s, t) = swing_twist(&r, axis);
-                let tc = t.clamp(*twist_min, *twist_max);
-                let sn = s.norm();
-                if sn <= *swing && tc == t {
-                    return;
+                let c = clamp_ball(&j.limit, &r);
+                if c != r {
+                    set_quat(q, j.q_index, &c);
                 }
-                if sn > *swing {
-                    s *= swing / sn;
-                }
-                let r = exp_so3(&s) * exp_so3(&(axis.into_inner() * tc));
-                set_quat(q, j.q_index, &r);
             }
             _ => {}
         }

@@ -67,6 +67,7 @@ commands! {
     Prior => prior,
     View => view,
     Edit => edit,
+    Retarget => retarget,
 }
 
 /// How a command that did not fail ended.

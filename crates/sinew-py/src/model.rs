@@ -140,42 +140,10 @@ pub fn load(
     Ok(PyModel::new(model, is_robot, arg))
 }
 
-/// The model with a free joint `root_joint` above its roots; the frames fixed in the world are
-/// attached to it. Refused for a model whose roots are free already (a BVH character).
+/// The model with a free joint `root_joint` above its roots ([`Model::with_floating_base`]).
 fn with_floating_base(m: &Model) -> PyResult<Model> {
-    if m.roots().any(|r| m.joint(r).kind == JointKind::Free) {
-        return Err(value(format!(
-            "floating_base: '{}' already has a free root joint",
-            m.name()
-        )));
-    }
-    let mut root = "root_joint".to_string();
-    while m.frame(&root).is_ok() {
-        root.push('_');
-    }
-    let mut b = ModelBuilder::new(m.name());
-    b.joint(&root, None, JointKind::Free, Iso3::identity());
-    let joints = m.joints();
-    for j in joints {
-        let parent = j
-            .parent
-            .map_or(root.as_str(), |p| joints[p.0].name.as_str());
-        b.joint_with_limit(
-            &j.name,
-            Some(parent),
-            j.kind.clone(),
-            j.parent_from_joint,
-            j.limit.clone(),
-        );
-        if let Some(v) = j.velocity_limit {
-            b.set_velocity_limit(&j.name, v);
-        }
-    }
-    for f in &m.frames()[joints.len()..] {
-        let joint = f.joint.map_or(root.as_str(), |j| joints[j.0].name.as_str());
-        b.frame(&f.name, Some(joint), f.joint_from_frame);
-    }
-    b.finish().map_err(errors::model)
+    m.with_floating_base()
+        .map_err(|e| value(format!("floating_base: '{}': {e}", m.name())))
 }
 
 /// A `str` or `os.PathLike` argument as a string.

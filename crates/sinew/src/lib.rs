@@ -13,6 +13,7 @@ pub mod math;
 pub mod model;
 pub mod motion;
 pub mod prior;
+pub mod retarget;
 pub mod rig;
 pub mod solver;
 pub mod task;

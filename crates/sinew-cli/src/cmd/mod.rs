@@ -7,6 +7,7 @@ pub mod edit;
 pub mod fk;
 pub mod info;
 pub mod prior;
+pub mod retarget;
 pub mod solve;
 pub mod solve_all;
 pub mod view;

@@ -22,6 +22,8 @@
 
 mod builder;
 mod chain;
+mod floating;
+pub use floating::FLOATING_BASE_JOINT;
 
 /// Largest distance, in model units, that a model may place any joint or frame from the root of
 /// its tree at rest: the sum along the chain of the lengths of the placements (and of the largest

@@ -112,16 +112,10 @@ fn check_joint(j: &urdf_rs::Joint) -> Result<(), Fail> {
     use urdf_rs::JointType as T;
     let name = &j.name;
     match j.joint_type {
-        T::Floating => {
-            return structure(format!(
-                "joint '{name}' is a floating joint, which is not supported (the root link is \
-                 fixed in the world; remove the joint and its parent link to load the rest)"
-            ));
-        }
         T::Planar => {
             return structure(format!(
                 "joint '{name}' is a planar joint, which is not supported (only revolute, \
-                 continuous, prismatic, fixed and spherical joints are)"
+                 continuous, prismatic, fixed, floating and spherical joints are)"
             ));
         }
         _ => {}
@@ -495,7 +489,8 @@ pub(super) fn convert(
             T::Continuous => (JointKind::Revolute { axis: axis() }, JointLimit::None),
             T::Prismatic => (JointKind::Prismatic { axis: axis() }, range()),
             T::Spherical => (JointKind::Spherical, JointLimit::None),
-            T::Fixed | T::Floating | T::Planar => (JointKind::Fixed, JointLimit::None),
+            T::Floating => (JointKind::Free, JointLimit::None),
+            T::Fixed | T::Planar => (JointKind::Fixed, JointLimit::None),
         };
         match frozen.get(&ji) {
             Some(&value) => {

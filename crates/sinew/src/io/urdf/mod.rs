@@ -14,7 +14,8 @@
 //! | `<joint type="prismatic">` with `<limit lower upper>` | [`JointKind::Prismatic`] with [`JointLimit::Range`] |
 //! | `<joint type="fixed">` | [`JointKind::Fixed`] |
 //! | `<joint type="spherical">` (not in the URDF specification, but accepted by `urdf-rs`) | [`JointKind::Spherical`], unlimited |
-//! | `<joint type="floating">`, `<joint type="planar">` | refused with [`UrdfError::Structure`] |
+//! | `<joint type="floating">` | [`JointKind::Free`](crate::model::JointKind::Free) (translation and rotation, unlimited) |
+//! | `<joint type="planar">` | refused with [`UrdfError::Structure`] |
 //! | `<mimic joint multiplier offset>` | see [`MimicPolicy`] |
 //! | `<link name>` | a frame of that name, attached with identity offset to the joint whose child the link is; the root link's frame is fixed in the world |
 //!
@@ -24,7 +25,9 @@
 //! too. The motion axis (`<axis xyz>`, default `1 0 0`) is normalised. Lengths stay in metres,
 //! angles in radians. Joints are added depth-first from the root link, children in file order.
 //!
-//! The root link is fixed in the world: no floating base is added. On such a model a chain whose
+//! The root link is fixed in the world unless the file has a `floating` joint below it (a `world`
+//! link above the robot's base) or [`UrdfOptions::floating_base`] adds a free joint above the root
+//! ([`Model::with_floating_base`]), as a humanoid or legged robot needs. On a fixed model a chain whose
 //! base is not an ancestor of its effector (a foot to a hand of a humanoid) has no free joint to
 //! keep the base in place, and [`Chain::new`](crate::model::Chain::new) refuses it with
 //! [`ChainError::NoAnchor`](crate::model::ChainError::NoAnchor).
@@ -66,7 +69,7 @@
 //!   `urdf-rs` reads it, so these errors give the line;
 //! - [`UrdfError::Structure`]: a description that is not a tree of known joint types with finite
 //!   numbers (several root links, a cycle, a joint naming a link that does not exist, a link with
-//!   two parent joints, a name used twice, a floating or planar joint, NaN or infinity in an
+//!   two parent joints, a name used twice, a planar joint, NaN or infinity in an
 //!   origin, axis, limit or mimic, a zero axis), or a chain of joints more than
 //!   [`MAX_DEPTH`](crate::model::MAX_DEPTH) deep from the root link;
 //! - [`UrdfError::Model`]: anything the [`ModelBuilder`] refuses, for example a limit with
@@ -121,6 +124,10 @@ pub struct UrdfOptions {
     /// [`UrdfError::File`]. Default [`DEFAULT_MAX_FILE_SIZE`](crate::io::DEFAULT_MAX_FILE_SIZE)
     /// (256 MB).
     pub max_file_size: u64,
+    /// Add a free joint above the root link ([`Model::with_floating_base`]: `root_joint`, first in
+    /// q) when the file has no `floating` joint; a file that has one is loaded as it is. Default
+    /// false: the root link is fixed in the world.
+    pub floating_base: bool,
 }
 
 impl Default for UrdfOptions {
@@ -129,6 +136,7 @@ impl Default for UrdfOptions {
             mimic: MimicPolicy::default(),
             link_name_clash: LinkNameClash::default(),
             max_file_size: crate::io::DEFAULT_MAX_FILE_SIZE,
+            floating_base: false,
         }
     }
 }
@@ -298,7 +306,14 @@ fn load(xml: &str, opts: &UrdfOptions, stem: Option<&str>) -> Result<UrdfLoad, F
     }
     let lines = scan(xml)?;
     let robot = urdf_rs::read_from_string(xml).map_err(|e| Fail::Parse(e.to_string()))?;
-    convert(&robot, opts, stem, &lines)
+    let mut load = convert(&robot, opts, stem, &lines)?;
+    if opts.floating_base && !load.model.has_floating_base() {
+        load.model = load
+            .model
+            .with_floating_base()
+            .map_err(|e| Fail::Model(String::new(), e))?;
+    }
+    Ok(load)
 }
 
 /// Quotes and joins names: `'a', 'b', 'c'`.

@@ -1,0 +1,324 @@
+//! The targets of every frame: the source's key bodies in the target's world, scaled, with the
+//! feet held where the source's contacts plant them.
+
+use super::mapping::{BodyMap, KeyBody};
+use super::scale::{Scale, Segments};
+use super::{RetargetError, RetargetOptions, Target};
+use crate::humanoid::{HumanoidMap, Side};
+use crate::io::bvh::Clip;
+use crate::kinematics::{Workspace, forward_kinematics};
+use crate::math::{Iso3, Quat, Real, Vec3};
+use crate::model::Model;
+use crate::motion::contacts::{ContactParams, detect_contacts, point_clearance};
+use crate::solver::analytic::rotation_between;
+
+/// Per-frame targets of a retarget, in the target's world and units.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// Frames.
+    pub n: usize,
+    /// The scale used.
+    pub scale: Scale,
+    /// Source and target segment lengths.
+    pub segments: (Segments, Segments),
+    /// Ground height along up [target units].
+    pub ground: Real,
+    /// The ankle key body's height above the ground when the foot stands flat [target units].
+    pub ankle_clearance: Real,
+    /// Pelvis pose per frame.
+    pub pelvis: Vec<Iso3>,
+    /// Torso orientation per frame.
+    pub torso: Vec<Quat>,
+    /// Foot (ankle key body) pose per frame, left and right.
+    pub feet: [Vec<Iso3>; 2],
+    /// Whether the foot is planted on each frame, left and right.
+    pub planted: [Vec<bool>; 2],
+    /// Position targets of the secondary key bodies per frame, in [`Plan::SECONDARY`] order
+    /// (a `None` body, such as a missing head, has no column).
+    pub secondary: Vec<(KeyBody, Vec<Vec3>)>,
+}
+
+impl Plan {
+    /// The secondary key bodies with a position target, in order.
+    pub const SECONDARY: [KeyBody; 7] = [
+        KeyBody::Wrist(Side::Left),
+        KeyBody::Wrist(Side::Right),
+        KeyBody::Elbow(Side::Left),
+        KeyBody::Elbow(Side::Right),
+        KeyBody::Knee(Side::Left),
+        KeyBody::Knee(Side::Right),
+        KeyBody::Head,
+    ];
+
+    /// Plans `clip` of the source character (`model`, `hm`, its key bodies `src`) onto `target`.
+    pub fn new(
+        model: &Model,
+        hm: &HumanoidMap,
+        src: &BodyMap,
+        clip: &Clip,
+        target: &Target,
+        opts: &RetargetOptions,
+    ) -> Result<Plan, RetargetError> {
+        let n = clip.len();
+        if n == 0 {
+            return Err(RetargetError::Source("the clip has no frames".into()));
+        }
+        let src_rest = model.neutral();
+        let src_seg = Segments::measure(model, src, &src_rest);
+        let tgt_seg = Segments::measure(&target.model, &target.map, &target.rest);
+        let scale = match opts.scale {
+            Some(s) => Scale::uniform(s),
+            None => Scale::from_segments(&src_seg, &tgt_seg),
+        };
+        if !scale.is_valid() {
+            return Err(RetargetError::BadOption {
+                name: "scale",
+                what: format!("the measured scale {scale:?} is not usable"),
+            });
+        }
+        // The world: the source's up and rest forward onto the target's.
+        let up_s = crate::motion::estimate_up(model, hm, clip);
+        let bf = hm.body_frame(model);
+        let mut fwd_s = bf.forward - up_s * up_s.dot(&bf.forward);
+        if fwd_s.norm() < 1e-9 {
+            fwd_s = crate::solver::analytic::any_perpendicular(&up_s);
+        }
+        let fwd_s = fwd_s.normalize();
+        let (up, fwd_t) = (target.up, target.forward);
+        let w = frame_rotation(&up_s, &fwd_s, &up, &fwd_t);
+        // Rest poses.
+        let mut ws_s = Workspace::new(model);
+        forward_kinematics(model, &src_rest, &mut ws_s);
+        let tm = &target.model;
+        let mut ws_t = Workspace::new(tm);
+        forward_kinematics(tm, &target.rest, &mut ws_t);
+        let rest_rot = |k: KeyBody| -> (Quat, Quat) {
+            (
+                ws_s.frame_pose(model, src.frame(k)).rotation,
+                ws_t.frame_pose(tm, target.map.frame(k)).rotation,
+            )
+        };
+        let tgt_pos0 = |k: KeyBody| ws_t.frame_position(tm, target.map.frame(k));
+        // Ankle clearances: the source's from its rest pose, the target's from its sole points.
+        let c_src = point_clearance(model, hm)[0];
+        let c_tgt = Side::BOTH
+            .map(|s| {
+                let x = ws_t.frame_pose(tm, target.map.frame(KeyBody::Ankle(s)));
+                let lowest = target.soles[s as usize]
+                    .iter()
+                    .map(|(p, r)| (x * nalgebra::Point3::from(*p)).coords.dot(&up) - r)
+                    .fold(Real::INFINITY, Real::min);
+                x.translation.vector.dot(&up) - lowest
+            })
+            .iter()
+            .sum::<Real>()
+            * 0.5;
+        // Source contacts and floor.
+        let contacts = detect_contacts(model, hm, clip, &up_s, &ContactParams::default());
+        let mut floor = vec![Real::INFINITY; n];
+        let mut planted = [vec![false; n], vec![false; n]];
+        for c in &contacts {
+            if c.point == crate::motion::contacts::FootPoint::Heel {
+                for (f, v) in c.floor.iter().enumerate().take(n) {
+                    floor[f] = floor[f].min(*v);
+                }
+            }
+            for r in &c.intervals {
+                for f in r.clone().take_while(|&f| f < n) {
+                    planted[c.side as usize][f] = true;
+                }
+            }
+        }
+        let floor: Vec<Real> = floor
+            .iter()
+            .map(|&v| if v.is_finite() { v - c_src } else { 0.0 })
+            .collect();
+        // Source key bodies over the clip, in the target's world and units before scaling.
+        let mut ws = Workspace::new(model);
+        let keys: Vec<KeyBody> = KeyBody::ALL
+            .into_iter()
+            .filter(|k| src.get(*k).is_some())
+            .collect();
+        let mut pos: Vec<Vec<Vec3>> = vec![Vec::with_capacity(n); KeyBody::ALL.len()];
+        let mut rot: Vec<Vec<Quat>> = vec![Vec::with_capacity(n); KeyBody::ALL.len()];
+        for (f, q) in clip.frames.iter().enumerate() {
+            forward_kinematics(model, q, &mut ws);
+            for &k in &keys {
+                let x = ws.frame_pose(model, src.frame(k));
+                pos[k.index()].push(w * x.translation.vector - up * floor[f]);
+                rot[k.index()].push(x.rotation);
+            }
+        }
+        // A source rotation onto the target: its turn from rest, in the target's world, applied
+        // to the target's rest rotation.
+        let map_rot = |k: KeyBody, f: usize| -> Quat {
+            let (r_s0, r_t0) = rest_rot(k);
+            w * rot[k.index()][f] * r_s0.inverse() * w.inverse() * r_t0
+        };
+        let p = |k: KeyBody, f: usize| pos[k.index()][f];
+        let g = up * opts.ground;
+        let mut pelvis = Vec::with_capacity(n);
+        let mut torso = Vec::with_capacity(n);
+        let mut feet_free = [Vec::with_capacity(n), Vec::with_capacity(n)];
+        let mut secondary: Vec<(KeyBody, Vec<Vec3>)> = Plan::SECONDARY
+            .into_iter()
+            .filter(|k| src.get(*k).is_some() && target.map.get(*k).is_some())
+            .map(|k| (k, Vec::with_capacity(n)))
+            .collect();
+        let (t0_rot, pelvis0) = (rest_rot(KeyBody::Torso).1, tgt_pos0(KeyBody::Pelvis));
+        for f in 0..n {
+            let pp = p(KeyBody::Pelvis, f) * scale.leg + g;
+            pelvis.push(Iso3::from_parts(pp.into(), map_rot(KeyBody::Pelvis, f)));
+            let tr = map_rot(KeyBody::Torso, f);
+            torso.push(tr);
+            for s in Side::BOTH {
+                let k = KeyBody::Ankle(s);
+                let a = (p(k, f) - up * c_src) * scale.leg + g + up * c_tgt;
+                feet_free[s as usize].push(Iso3::from_parts(a.into(), map_rot(k, f)));
+            }
+            // The target's own shoulders, turned with its torso.
+            let turn = tr * t0_rot.inverse();
+            for (k, out) in secondary.iter_mut() {
+                let v = match *k {
+                    KeyBody::Wrist(s) | KeyBody::Elbow(s) => {
+                        let sh = KeyBody::Shoulder(s);
+                        let shoulder = pp + turn * (tgt_pos0(sh) - pelvis0);
+                        shoulder + (p(*k, f) - p(sh, f)) * scale.arm
+                    }
+                    KeyBody::Knee(_) => p(*k, f) * scale.leg + g,
+                    _ => pp + (p(*k, f) - p(KeyBody::Pelvis, f)) * scale.torso,
+                };
+                out.push(v);
+            }
+        }
+        let ground = opts.ground;
+        // Planted soles sit this far above the ground, twice the solver's tolerance, so that a
+        // converged foot is never below it.
+        let margin = 2e-5 * tgt_seg.leg;
+        let feet = Side::BOTH.map(|s| {
+            let i = s as usize;
+            let (_, r0) = rest_rot(KeyBody::Ankle(s));
+            hold_feet(
+                &feet_free[i],
+                &planted[i],
+                &up,
+                &fwd_t,
+                &r0,
+                ground + c_tgt + margin,
+            )
+        });
+        Ok(Plan {
+            n,
+            scale,
+            segments: (src_seg, tgt_seg),
+            ground,
+            ankle_clearance: c_tgt,
+            pelvis,
+            torso,
+            feet,
+            planted,
+            secondary,
+        })
+    }
+}
+
+/// The rotation taking the frame (up `a`, forward `b`) onto (up `c`, forward `d`); forward
+/// vectors horizontal and unit.
+fn frame_rotation(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> Quat {
+    let m_src = nalgebra::Matrix3::from_columns(&[*b, a.cross(b), *a]);
+    let m_tgt = nalgebra::Matrix3::from_columns(&[*d, c.cross(d), *c]);
+    Quat::from_matrix(&(m_tgt * m_src.transpose()))
+}
+
+/// The yaw-only part (about `up`) of a world rotation `r`, measured on `forward`.
+fn yaw_of(r: &Quat, up: &Vec3, forward: &Vec3) -> Quat {
+    let f = r * forward;
+    let fh = f - up * up.dot(&f);
+    if fh.norm() < 1e-9 {
+        return Quat::identity();
+    }
+    rotation_between(forward, &fh.normalize())
+}
+
+/// Foot poses over a clip: held where each contact segment landed (flat: the rest rotation
+/// turned about `up` only, at `height`), and between segments the free pose shifted and turned
+/// by corrections blended from one segment's end to the next one's start; never below `height`.
+fn hold_feet(
+    free: &[Iso3],
+    planted: &[bool],
+    up: &Vec3,
+    forward: &Vec3,
+    rest: &Quat,
+    height: Real,
+) -> Vec<Iso3> {
+    let n = free.len();
+    let mut out = free.to_vec();
+    // Segments of contact and the held pose of each.
+    let mut segs: Vec<(usize, usize, Iso3)> = Vec::new();
+    let mut f = 0;
+    while f < n {
+        if !planted[f] {
+            f += 1;
+            continue;
+        }
+        let s = f;
+        while f < n && planted[f] {
+            f += 1;
+        }
+        let x = free[s];
+        let mut p = x.translation.vector;
+        p += up * (height - up.dot(&p));
+        let yaw = yaw_of(&(x.rotation * rest.inverse()), up, forward);
+        segs.push((s, f, Iso3::from_parts(p.into(), yaw * rest)));
+    }
+    // Correction at a frame: (shift, turn) taking the free pose to the held one.
+    let corr = |held: &Iso3, x: &Iso3| -> (Vec3, Quat) {
+        (
+            held.translation.vector - x.translation.vector,
+            held.rotation * x.rotation.inverse(),
+        )
+    };
+    let apply = |x: &Iso3, (d, r): (Vec3, Quat)| -> Iso3 {
+        Iso3::from_parts((x.translation.vector + d).into(), r * x.rotation)
+    };
+    for (i, &(s, e, held)) in segs.iter().enumerate() {
+        for x in out.iter_mut().take(e).skip(s) {
+            *x = held;
+        }
+        let c_end = corr(&held, &free[e - 1]);
+        match segs.get(i + 1) {
+            Some(&(s2, _, held2)) => {
+                let c_next = corr(&held2, &free[s2]);
+                let span = (s2 - (e - 1)) as Real;
+                for k in e..s2 {
+                    let t = (k - (e - 1)) as Real / span;
+                    let t = t * t * (3.0 - 2.0 * t);
+                    let d = c_end.0 * (1.0 - t) + c_next.0 * t;
+                    let r = c_end.1.slerp(&c_next.1, t);
+                    out[k] = apply(&free[k], (d, r));
+                }
+            }
+            None => {
+                for k in e..n {
+                    out[k] = apply(&free[k], c_end);
+                }
+            }
+        }
+        if i == 0 {
+            let c0 = corr(&held, &free[s]);
+            for k in 0..s {
+                out[k] = apply(&free[k], c0);
+            }
+        }
+    }
+    for (x, &pl) in out.iter_mut().zip(planted) {
+        if !pl {
+            let p = x.translation.vector;
+            let h = up.dot(&p);
+            if h < height {
+                x.translation.vector = p + up * (height - h);
+            }
+        }
+    }
+    out
+}

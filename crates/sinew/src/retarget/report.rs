@@ -1,0 +1,193 @@
+//! The report of a retarget: mapping, scale, tracking, feet, limits, smoothness and speed,
+//! measured on the forward kinematics of the frames written.
+
+use super::Target;
+use super::mapping::{BodyMap, KeyBody};
+use super::plan::Plan;
+use super::scale::Scale;
+use super::solve::sole_height;
+use crate::humanoid::Side;
+use crate::kinematics::{Workspace, forward_kinematics};
+use crate::math::Real;
+use crate::model::{JointLimit, Model};
+use std::time::Duration;
+
+/// What a retarget did, per clip (lengths in metres unless said otherwise).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RetargetReport {
+    /// Key body, source frame, target frame.
+    pub mapping: Vec<(String, String, String)>,
+    /// The scale used.
+    pub scale: Scale,
+    /// Frames written.
+    pub frames: usize,
+    /// Frame rate [frames/s].
+    pub fps: Real,
+    /// Mean distance of the key bodies from their scaled targets [cm].
+    pub tracking_mean_cm: Real,
+    /// Largest distance of a key body from its scaled target [cm].
+    pub tracking_max_cm: Real,
+    /// Frames with a foot planted (both feet counted).
+    pub contact_frames: usize,
+    /// Mean horizontal slide of a planted foot from one contact frame to the next [mm/frame].
+    pub foot_slide_mean_mm: Real,
+    /// Largest such slide [mm/frame].
+    pub foot_slide_max_mm: Real,
+    /// Deepest a sole point goes below the ground [mm] (0 when none does).
+    pub ground_penetration_mm: Real,
+    /// (frame, joint) pairs outside the joint's range (by more than 1e-9).
+    pub limit_violations: usize,
+    /// (frame, coordinate) pairs moving faster than the joint's velocity limit (by more than
+    /// 1e-9 of a step).
+    pub velocity_violations: usize,
+    /// Smallest distance between two self-collision capsules [m]; `None`: not measured.
+    pub min_capsule_distance: Option<Real>,
+    /// Largest change of one joint coordinate between two frames [rad or model units].
+    pub max_joint_step: Real,
+    /// Largest third difference of a joint coordinate over dt^3 [rad/s^3].
+    pub max_jerk: Real,
+    /// Frames solved per second (wall time of the plan and the solves).
+    pub frames_per_second: Real,
+    /// Frames whose foot went below the ground and was raised and solved again.
+    pub raised_frames: usize,
+}
+
+impl RetargetReport {
+    /// Measures the solved `frames` (forward kinematics of each).
+    #[allow(clippy::too_many_arguments)]
+    pub fn measure(
+        src_model: &Model,
+        src_map: &BodyMap,
+        target: &Target,
+        plan: &Plan,
+        frames: &[Vec<Real>],
+        fps: Real,
+        time: Duration,
+    ) -> RetargetReport {
+        let m = &target.model;
+        let unit = target.metres_per_unit;
+        let mapping = KeyBody::ALL
+            .into_iter()
+            .filter_map(|k| {
+                let t = target.map.get(k)?;
+                let s = src_map.get(k)?;
+                Some((
+                    k.name(),
+                    src_model.frame_info(s).name.clone(),
+                    m.frame_info(t).name.clone(),
+                ))
+            })
+            .collect();
+        let mut ws = Workspace::new(m);
+        let (mut sum, mut count, mut max) = (0.0, 0usize, 0.0 as Real);
+        let (mut slide_sum, mut slide_n, mut slide_max) = (0.0, 0usize, 0.0 as Real);
+        let mut contact_frames = 0;
+        let mut pen = 0.0 as Real;
+        let mut prev_feet: [Option<crate::math::Vec3>; 2] = [None, None];
+        let up = target.up;
+        for (f, q) in frames.iter().enumerate() {
+            forward_kinematics(m, q, &mut ws);
+            let mut track = |d: Real| {
+                sum += d;
+                count += 1;
+                max = max.max(d);
+            };
+            let pelvis = ws.frame_position(m, target.map.frame(KeyBody::Pelvis));
+            track((pelvis - plan.pelvis[f].translation.vector).norm());
+            for s in Side::BOTH {
+                let i = s as usize;
+                let x = ws.frame_pose(m, target.map.frame(KeyBody::Ankle(s)));
+                let p = x.translation.vector;
+                track((p - plan.feet[i][f].translation.vector).norm());
+                pen = pen.max(-sole_height(&x, &target.soles[i], &up, plan.ground));
+                if plan.planted[i][f] {
+                    contact_frames += 1;
+                    if let Some(p0) = prev_feet[i] {
+                        let d = p - p0;
+                        let h = (d - up * up.dot(&d)).norm();
+                        slide_sum += h;
+                        slide_n += 1;
+                        slide_max = slide_max.max(h);
+                    }
+                    prev_feet[i] = Some(p);
+                } else {
+                    prev_feet[i] = None;
+                }
+            }
+            for (k, pos) in &plan.secondary {
+                track((ws.frame_position(m, target.map.frame(*k)) - pos[f]).norm());
+            }
+        }
+        // Limits, speeds, smoothness.
+        let dt = 1.0 / fps;
+        let mut limit_violations = 0;
+        let mut velocity_violations = 0;
+        let (mut max_step, mut max_jerk) = (0.0 as Real, 0.0 as Real);
+        let nv = m.nv();
+        let mut d = vec![vec![0.0; nv]; 3];
+        for (f, q) in frames.iter().enumerate() {
+            for j in m.joints() {
+                if let JointLimit::Range { lower, upper } = j.limit
+                    && j.kind.nq() == 1
+                    && (q[j.q_index] < lower - 1e-9 || q[j.q_index] > upper + 1e-9)
+                {
+                    limit_violations += 1;
+                }
+            }
+            if f == 0 {
+                continue;
+            }
+            d.rotate_right(1);
+            m.difference(&frames[f - 1], q, &mut d[0]);
+            for j in m.joints() {
+                for k in j.v_index..j.v_index + j.kind.nv() {
+                    let step = d[0][k].abs();
+                    if j.kind.nq() == 1 {
+                        max_step = max_step.max(step);
+                    }
+                    if let Some(v) = j.velocity_limit
+                        && step > v * dt * (1.0 + 1e-9) + 1e-12
+                    {
+                        velocity_violations += 1;
+                    }
+                    if f >= 3 && j.kind.nq() == 1 {
+                        let jerk = (d[0][k] - 2.0 * d[1][k] + d[2][k]).abs() / (dt * dt * dt);
+                        max_jerk = max_jerk.max(jerk);
+                    }
+                }
+            }
+        }
+        let secs = time.as_secs_f64();
+        RetargetReport {
+            mapping,
+            scale: plan.scale,
+            frames: frames.len(),
+            fps,
+            tracking_mean_cm: if count > 0 {
+                100.0 * unit * sum / count as Real
+            } else {
+                0.0
+            },
+            tracking_max_cm: 100.0 * unit * max,
+            contact_frames,
+            foot_slide_mean_mm: if slide_n > 0 {
+                1000.0 * unit * slide_sum / slide_n as Real
+            } else {
+                0.0
+            },
+            foot_slide_max_mm: 1000.0 * unit * slide_max,
+            ground_penetration_mm: 1000.0 * unit * pen.max(0.0),
+            limit_violations,
+            velocity_violations,
+            min_capsule_distance: None,
+            max_joint_step: max_step,
+            max_jerk,
+            frames_per_second: if secs > 0.0 {
+                frames.len() as Real / secs
+            } else {
+                0.0
+            },
+            raised_frames: 0,
+        }
+    }
+}

@@ -1,0 +1,327 @@
+//! The per-frame solve: one problem built once, each frame warm-started from the previous one.
+
+use super::mapping::KeyBody;
+use super::plan::Plan;
+use super::{RetargetError, RetargetOptions, Target};
+use crate::humanoid::Side;
+use crate::kinematics::{Workspace, forward_kinematics};
+use crate::math::{Iso3, Real, Vec3};
+use crate::solver::{
+    Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target as Tgt, VelocitySource,
+};
+use crate::task::{AnyTask, Damping};
+
+/// One stage of a frame's solve: a problem over some of the degrees of freedom, its damping
+/// task and its engine.
+struct Stage {
+    problem: Problem,
+    solver: Differential,
+    iterations: usize,
+}
+
+impl Stage {
+    fn new(
+        m: &crate::model::Model,
+        base: crate::model::FrameId,
+        hold: crate::model::BaseHold,
+        goals: Vec<Goal>,
+        rest: &[Real],
+        damping: Real,
+        tolerance: Real,
+        iterations: usize,
+    ) -> Result<Stage, RetargetError> {
+        let options = SolveOptions {
+            position_tolerance: tolerance,
+            orientation_tolerance: 1e-5,
+            max_iterations: iterations,
+            stall_window: 2,
+            stall_ratio: 1e-3,
+            ..SolveOptions::default()
+        };
+        let mut problem = Problem::with_base_hold(m, base, goals, options, hold)?;
+        problem.add_task(m, Damping::new(m, rest, damping).map_err(bad_task)?)?;
+        let mut solver = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
+        solver.escapes = 0;
+        solver.task_tolerance = Real::INFINITY;
+        Ok(Stage {
+            problem,
+            solver,
+            iterations,
+        })
+    }
+
+    fn solve(
+        &mut self,
+        m: &crate::model::Model,
+        ws: &mut Workspace,
+        prev: &[Real],
+        q: &mut [Real],
+    ) -> Result<usize, RetargetError> {
+        if let Some(AnyTask::Damping(d)) = self.problem.task_mut(0) {
+            d.set_previous(prev).map_err(bad_task)?;
+        }
+        Ok(self.solver.solve(m, &self.problem, ws, q)?.iterations)
+    }
+
+    fn set_iterations(&mut self, factor: usize) {
+        self.problem.options.max_iterations = self.iterations.saturating_mul(factor);
+    }
+
+    fn set_velocity(&mut self, m: &crate::model::Model, dt: Real) -> Result<(), RetargetError> {
+        self.problem
+            .limits
+            .set_velocity(m, dt, VelocitySource::Model)
+            .map_err(|e| RetargetError::BadOption {
+                name: "fps",
+                what: e.to_string(),
+            })
+    }
+}
+
+/// The solver of every frame of a retarget, sized once. The priorities are strict and solved in
+/// two stages: the pelvis and feet (priority 0) depend only on the floating base and the legs,
+/// so the torso, arms and head (priority 1) act on the other joints, the null space of the
+/// first stage; the first stage is solved, then the second with the pelvis held where the first
+/// put it. Knees join the first stage (weighted low) only when a leg has more than the six
+/// degrees of freedom the foot's pose takes. Each stage is one problem of the engine with
+/// configuration and velocity limits and damping toward the previous frame.
+pub struct FrameSolver<'t> {
+    target: &'t Target,
+    legs: Stage,
+    upper: Stage,
+    ws: Workspace,
+    velocity: bool,
+    dt: Real,
+    /// (stage: 0 legs / 1 upper, goal index) of each secondary target of the plan; `None` for a
+    /// body left out.
+    secondary: Vec<Option<(usize, usize)>>,
+    prev: Vec<Real>,
+    /// Frames whose solve hit a sole below the ground and was raised and solved again.
+    pub raised: usize,
+    /// Iterations over the whole clip.
+    pub total_iterations: usize,
+}
+
+impl<'t> FrameSolver<'t> {
+    /// Builds the problems for `target` and `plan` (targets at the first frame).
+    pub fn new(
+        target: &'t Target,
+        plan: &Plan,
+        opts: &RetargetOptions,
+        fps: Real,
+    ) -> Result<FrameSolver<'t>, RetargetError> {
+        let m = &target.model;
+        let map = &target.map;
+        let leg = plan.segments.1.leg.max(1e-9);
+        let wp = 1.0 / leg;
+        let mut legs = vec![
+            Goal::new(map.frame(KeyBody::Pelvis), Tgt::Pose(plan.pelvis[0])),
+            Goal::new(
+                map.frame(KeyBody::Ankle(Side::Left)),
+                Tgt::Pose(plan.feet[0][0]),
+            ),
+            Goal::new(
+                map.frame(KeyBody::Ankle(Side::Right)),
+                Tgt::Pose(plan.feet[1][0]),
+            ),
+        ];
+        for g in &mut legs {
+            g.position_weight = 10.0 * wp;
+            g.orientation_weight = 1.0;
+        }
+        let mut torso = Goal::new(map.frame(KeyBody::Torso), Tgt::Orientation(plan.torso[0]));
+        torso.orientation_weight = 0.5;
+        let mut upper = vec![torso];
+        // Degrees of freedom from the pelvis to each ankle.
+        let leg_dofs = |s: Side| -> usize {
+            crate::model::Chain::new(m, map.frame(KeyBody::Pelvis), map.frame(KeyBody::Ankle(s)))
+                .map(|c| c.joints.iter().map(|cj| m.joint(cj.joint).kind.nv()).sum())
+                .unwrap_or(0)
+        };
+        let mut secondary = Vec::new();
+        for (k, pos) in &plan.secondary {
+            let mut g = Goal::new(map.frame(*k), Tgt::Position(pos[0]));
+            g.position_weight = wp
+                * match k {
+                    KeyBody::Wrist(_) => 1.0,
+                    KeyBody::Elbow(_) => 0.5,
+                    _ => 0.3,
+                };
+            match k {
+                KeyBody::Knee(s) => {
+                    if leg_dofs(*s) > 6 {
+                        g.position_weight *= 0.1;
+                        secondary.push(Some((0, legs.len())));
+                        legs.push(g);
+                    } else {
+                        secondary.push(None);
+                    }
+                }
+                _ => {
+                    secondary.push(Some((1, upper.len())));
+                    upper.push(g);
+                }
+            }
+        }
+        let rest = target.rest.clone();
+        let legs = Stage::new(
+            m,
+            target.world,
+            crate::model::BaseHold::Pose,
+            legs,
+            &rest,
+            opts.damping,
+            1e-5 * leg,
+            opts.iterations,
+        )?;
+        let upper = Stage::new(
+            m,
+            map.frame(KeyBody::Pelvis),
+            crate::model::BaseHold::Pose,
+            upper,
+            &rest,
+            opts.damping * 3.0,
+            1e-5 * leg,
+            opts.iterations.div_ceil(2),
+        )?;
+        Ok(FrameSolver {
+            target,
+            legs,
+            upper,
+            ws: Workspace::new(m),
+            velocity: opts.velocity_limits,
+            dt: 1.0 / fps,
+            secondary,
+            prev: rest,
+            raised: 0,
+            total_iterations: 0,
+        })
+    }
+
+    fn set_frame(&mut self, plan: &Plan, f: usize, lift: [Real; 2]) -> Result<(), RetargetError> {
+        let up = self.target.up;
+        let p = &mut self.legs.problem;
+        p.set_target(0, Tgt::Pose(plan.pelvis[f]))?;
+        for s in 0..2 {
+            let mut x = plan.feet[s][f];
+            x.translation.vector += up * lift[s];
+            p.set_target(1 + s, Tgt::Pose(x))?;
+        }
+        self.upper
+            .problem
+            .set_target(0, Tgt::Orientation(plan.torso[f]))?;
+        for (i, (_, pos)) in plan.secondary.iter().enumerate() {
+            if let Some((stage, g)) = self.secondary[i] {
+                let st = if stage == 0 {
+                    &mut self.legs
+                } else {
+                    &mut self.upper
+                };
+                st.problem.set_target(g, Tgt::Position(pos[f]))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// How far the lowest sole point of each foot is below the ground (0 when above) at the
+    /// current forward kinematics.
+    fn below_ground(&self, ground: Real) -> [Real; 2] {
+        let m = &self.target.model;
+        Side::BOTH.map(|s| {
+            let x = self
+                .ws
+                .frame_pose(m, self.target.map.frame(KeyBody::Ankle(s)));
+            sole_height(&x, &self.target.soles[s as usize], &self.target.up, ground)
+                .min(0.0)
+                .abs()
+        })
+    }
+
+    /// Solves every frame of `plan`; the configurations, one per frame.
+    pub fn run(&mut self, plan: &Plan) -> Result<Vec<Vec<Real>>, RetargetError> {
+        let mut out = Vec::with_capacity(plan.n);
+        let mut q = self.target.rest.clone();
+        self.start(plan, &mut q);
+        for f in 0..plan.n {
+            self.frame(plan, f, &mut q)?;
+            out.push(q.clone());
+        }
+        Ok(out)
+    }
+
+    /// The first frame's start: the rest pose with the root on the pelvis target.
+    pub fn start(&mut self, plan: &Plan, q: &mut [Real]) {
+        let m = &self.target.model;
+        q.copy_from_slice(&self.target.rest);
+        forward_kinematics(m, q, &mut self.ws);
+        if let Some(r) = self.target.root_joint() {
+            let j = &m.joints()[r];
+            let x_root = *self.ws.joint_pose(crate::model::JointId(r));
+            let x_pelvis = self
+                .ws
+                .frame_pose(m, self.target.map.frame(KeyBody::Pelvis));
+            let root = plan.pelvis[0] * (x_root.inverse() * x_pelvis).inverse();
+            let i = j.q_index;
+            q[i..i + 3].copy_from_slice(root.translation.vector.as_slice());
+            let c = root.rotation.coords;
+            q[i + 3..i + 7].copy_from_slice(&[c.w, c.x, c.y, c.z]);
+        }
+        self.prev.copy_from_slice(q);
+        // The first frame has no previous one: ten times the iterations, no velocity limits.
+        self.legs.set_iterations(10);
+        self.upper.set_iterations(10);
+        self.legs.problem.limits.clear_velocity();
+        self.upper.problem.limits.clear_velocity();
+    }
+
+    /// Solves frame `f` from the previous frame's solution in `q` (after [`FrameSolver::start`]
+    /// for frame 0), in place. Allocates nothing.
+    pub fn frame(&mut self, plan: &Plan, f: usize, q: &mut [Real]) -> Result<(), RetargetError> {
+        let m = &self.target.model;
+        let mut lift = [0.0; 2];
+        for round in 0..4 {
+            q.copy_from_slice(&self.prev);
+            self.set_frame(plan, f, lift)?;
+            self.total_iterations += self.legs.solve(m, &mut self.ws, &self.prev, q)?;
+            forward_kinematics(m, q, &mut self.ws);
+            let below = self.below_ground(plan.ground);
+            if below.iter().all(|&b| b <= 0.0) || round == 3 {
+                break;
+            }
+            if round == 0 {
+                self.raised += 1;
+            }
+            for s in 0..2 {
+                if below[s] > 0.0 {
+                    lift[s] += below[s] + 2e-5 * plan.segments.1.leg;
+                }
+            }
+        }
+        self.total_iterations += self.upper.solve(m, &mut self.ws, &self.prev, q)?;
+        if f == 0 {
+            self.legs.set_iterations(1);
+            self.upper.set_iterations(1);
+            if self.velocity && m.joints().iter().any(|j| j.velocity_limit.is_some()) {
+                self.legs.set_velocity(m, self.dt)?;
+                self.upper.set_velocity(m, self.dt)?;
+            }
+        }
+        self.prev.copy_from_slice(q);
+        Ok(())
+    }
+}
+
+/// Height of the lowest sole sphere of a foot at pose `x` above the ground [model units].
+pub fn sole_height(x: &Iso3, soles: &[(Vec3, Real)], up: &Vec3, ground: Real) -> Real {
+    soles
+        .iter()
+        .map(|(p, r)| (x * nalgebra::Point3::from(*p)).coords.dot(up) - r - ground)
+        .fold(Real::INFINITY, Real::min)
+}
+
+fn bad_task(e: crate::task::PullError) -> RetargetError {
+    RetargetError::BadOption {
+        name: "damping",
+        what: e.to_string(),
+    }
+}

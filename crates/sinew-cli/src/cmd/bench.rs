@@ -75,6 +75,8 @@ enum What {
     /// Every closed-form solution of each target of an arm set: solutions per target, median
     /// and mean µs per solve.
     Analytic(crate::cmd::bench_analytic::AnalyticArgs),
+    /// Frames per second of `sinew retarget` onto the G1 (every constraint on), 1 and 2 threads.
+    Retarget(crate::cmd::bench_retarget::RetargetArgs),
 }
 
 /// Where the solve starts.
@@ -1452,6 +1454,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     match args.what {
         Some(What::Arm(a)) => run_arm_cmd(a, out),
         Some(What::Analytic(a)) => crate::cmd::bench_analytic::run(a, out),
+        Some(What::Retarget(a)) => crate::cmd::bench_retarget::run(a, out),
         None => run_table(&args, out),
     }
 }

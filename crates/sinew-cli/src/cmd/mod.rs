@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_analytic;
+pub mod bench_retarget;
 pub mod demo;
 pub mod edit;
 pub mod fk;

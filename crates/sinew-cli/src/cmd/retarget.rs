@@ -11,10 +11,7 @@ use sinew::humanoid::HumanoidMap;
 use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
 use sinew::math::Real;
-use sinew::retarget::{
-    BodyMap, RetargetOptions, RetargetReport, Retargeted, Source, Target, output,
-    sole_points_from_urdf,
-};
+use sinew::retarget::{RetargetOptions, RetargetReport, Retargeted, Source, Target, output};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -140,20 +137,7 @@ fn load_target(args: &Args) -> Result<Target, CliError> {
             None => load_urdf(path, &opts),
         }
         .map_err(|e| crate::files::load_error(&format!("--to {to}"), &e))?;
-        let model = load.model;
-        if !model.has_floating_base() {
-            return Err(bad(sinew::retarget::RetargetError::NoFloatingBase(
-                model.name().to_string(),
-            )));
-        }
-        let mut map = BodyMap::detect_robot(&model);
-        if let Some(t) = map_text {
-            map.apply_json(&model, &t).map_err(bad)?;
-        }
-        map.check(&format!("target '{}'", model.name()))
-            .map_err(bad)?;
-        let soles = sole_points_from_urdf(&text, &map, &model);
-        Target::robot(&model, Some(map), Some(soles)).map_err(bad)
+        Target::from_urdf_model(&text, &load.model, map_text.as_deref()).map_err(bad)
     }
 }
 
@@ -228,6 +212,7 @@ struct ClipJson<'a> {
     frames: usize,
     fps: Real,
     tracking_error_cm: MeanMax,
+    tracking_error_cm_by_body: Vec<BodyJson<'a>>,
     contact_frames: usize,
     foot_slide_mm_per_frame: MeanMax,
     ground_penetration_mm: Real,
@@ -245,6 +230,13 @@ struct MapJson<'a> {
     key: &'a str,
     source: &'a str,
     target: &'a str,
+}
+
+#[derive(Serialize)]
+struct BodyJson<'a> {
+    key: &'a str,
+    mean: Real,
+    max: Real,
 }
 
 #[derive(Serialize)]
@@ -285,6 +277,15 @@ fn clip_json<'a>(job: &Job, r: &'a RetargetReport, target: &'a str) -> ClipJson<
             mean: r.tracking_mean_cm,
             max: r.tracking_max_cm,
         },
+        tracking_error_cm_by_body: r
+            .tracking_by_body
+            .iter()
+            .map(|(k, mean, max)| BodyJson {
+                key: k,
+                mean: *mean,
+                max: *max,
+            })
+            .collect(),
         contact_frames: r.contact_frames,
         foot_slide_mm_per_frame: MeanMax {
             mean: r.foot_slide_mean_mm,
@@ -322,12 +323,15 @@ fn print_report(
         "  scale: legs {:.4}, arms {:.4}, torso {:.4}",
         r.scale.leg, r.scale.arm, r.scale.torso
     )?;
-    writeln!(out, "  frames: {} at {} frames/s", r.frames, r.fps)?;
+    writeln!(out, "  frames: {} at {:.3} frames/s", r.frames, r.fps)?;
     writeln!(
         out,
         "  key-body tracking error: mean {:.2} cm, max {:.2} cm",
         r.tracking_mean_cm, r.tracking_max_cm
     )?;
+    for (k, mean, max) in &r.tracking_by_body {
+        writeln!(out, "    {k:<15} mean {mean:.2} cm, max {max:.2} cm")?;
+    }
     writeln!(
         out,
         "  foot slide in contact: mean {:.3} mm/frame, max {:.3} mm/frame ({} contact frames)",

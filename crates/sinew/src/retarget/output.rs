@@ -19,9 +19,10 @@ fn root(target: &Target, q: &[Real]) -> ([Real; 3], [Real; 4]) {
     match target.root_joint() {
         Some(r) => {
             let i = target.model.joints()[r].q_index;
+            // Stored x y z w, as written.
             (
                 [q[i], q[i + 1], q[i + 2]],
-                [q[i + 4], q[i + 5], q[i + 6], q[i + 3]],
+                [q[i + 3], q[i + 4], q[i + 5], q[i + 6]],
             )
         }
         None => ([0.0; 3], [0.0, 0.0, 0.0, 1.0]),

@@ -99,6 +99,7 @@ impl Plan {
             )
         };
         let tgt_pos0 = |k: KeyBody| ws_t.frame_position(tm, target.map.frame(k));
+        let src_pos0 = |k: KeyBody| ws_s.frame_position(model, src.frame(k));
         // Ankle clearances: the source's from its rest pose, the target's from its sole points.
         let c_src = point_clearance(model, hm)[0];
         let c_tgt = Side::BOTH
@@ -186,7 +187,15 @@ impl Plan {
                         shoulder + (p(*k, f) - p(sh, f)) * scale.arm
                     }
                     KeyBody::Knee(_) => p(*k, f) * scale.leg + g,
-                    _ => pp + (p(*k, f) - p(KeyBody::Pelvis, f)) * scale.torso,
+                    // The head (whose frame may sit anywhere on the robot's head): the target's
+                    // own rest offset from the pelvis turned with the torso, plus the source's
+                    // departure from its rest offset (turned alike), scaled.
+                    _ => {
+                        let rest_src = w * (src_pos0(*k) - src_pos0(KeyBody::Pelvis));
+                        let moved = p(*k, f) - p(KeyBody::Pelvis, f);
+                        pp + turn * (tgt_pos0(*k) - pelvis0)
+                            + (moved - turn * rest_src) * scale.torso
+                    }
                 };
                 out.push(v);
             }
@@ -198,14 +207,23 @@ impl Plan {
         let feet = Side::BOTH.map(|s| {
             let i = s as usize;
             let (_, r0) = rest_rot(KeyBody::Ankle(s));
-            hold_feet(
+            let mut x = hold_feet(
                 &feet_free[i],
                 &planted[i],
                 &up,
                 &fwd_t,
                 &r0,
                 ground + c_tgt + margin,
-            )
+            );
+            // A foot turned (toes down, heel down) whose sole points would go below the ground
+            // is lifted until its lowest one is on it.
+            for x in &mut x {
+                let h = super::solve::sole_height(x, &target.soles[i], &up, ground + margin);
+                if h < 0.0 {
+                    x.translation.vector -= up * h;
+                }
+            }
+            x
         });
         Ok(Plan {
             n,

@@ -9,7 +9,7 @@ use super::solve::sole_height;
 use crate::humanoid::Side;
 use crate::kinematics::{Workspace, forward_kinematics};
 use crate::math::Real;
-use crate::model::{JointLimit, Model};
+use crate::model::{JointKind, JointLimit, Model};
 use std::time::Duration;
 
 /// What a retarget did, per clip (lengths in metres unless said otherwise).
@@ -27,6 +27,8 @@ pub struct RetargetReport {
     pub tracking_mean_cm: Real,
     /// Largest distance of a key body from its scaled target [cm].
     pub tracking_max_cm: Real,
+    /// Per key body with a target: name, mean and largest distance from it [cm].
+    pub tracking_by_body: Vec<(String, Real, Real)>,
     /// Frames with a foot planted (both feet counted).
     pub contact_frames: usize,
     /// Mean horizontal slide of a planted foot from one contact frame to the next [mm/frame].
@@ -42,9 +44,10 @@ pub struct RetargetReport {
     pub velocity_violations: usize,
     /// Smallest distance between two self-collision capsules [m]; `None`: not measured.
     pub min_capsule_distance: Option<Real>,
-    /// Largest change of one joint coordinate between two frames [rad or model units].
+    /// Largest change of one joint between two frames (a ball joint's turn angle) [rad or model
+    /// units].
     pub max_joint_step: Real,
-    /// Largest third difference of a joint coordinate over dt^3 [rad/s^3].
+    /// Largest third difference of a joint's tangent coordinate over dt^3 [rad/s^3].
     pub max_jerk: Real,
     /// Frames solved per second (wall time of the plan and the solves).
     pub frames_per_second: Real,
@@ -80,6 +83,8 @@ impl RetargetReport {
             .collect();
         let mut ws = Workspace::new(m);
         let (mut sum, mut count, mut max) = (0.0, 0usize, 0.0 as Real);
+        // Per body (pelvis, left and right ankle, then the secondary bodies): sum and max.
+        let mut per = vec![(0.0 as Real, 0.0 as Real); 3 + plan.secondary.len()];
         let (mut slide_sum, mut slide_n, mut slide_max) = (0.0, 0usize, 0.0 as Real);
         let mut contact_frames = 0;
         let mut pen = 0.0 as Real;
@@ -87,18 +92,20 @@ impl RetargetReport {
         let up = target.up;
         for (f, q) in frames.iter().enumerate() {
             forward_kinematics(m, q, &mut ws);
-            let mut track = |d: Real| {
+            let mut track = |i: usize, d: Real| {
                 sum += d;
                 count += 1;
                 max = max.max(d);
+                per[i].0 += d;
+                per[i].1 = per[i].1.max(d);
             };
             let pelvis = ws.frame_position(m, target.map.frame(KeyBody::Pelvis));
-            track((pelvis - plan.pelvis[f].translation.vector).norm());
+            track(0, (pelvis - plan.pelvis[f].translation.vector).norm());
             for s in Side::BOTH {
                 let i = s as usize;
                 let x = ws.frame_pose(m, target.map.frame(KeyBody::Ankle(s)));
                 let p = x.translation.vector;
-                track((p - plan.feet[i][f].translation.vector).norm());
+                track(1 + i, (p - plan.feet[i][f].translation.vector).norm());
                 pen = pen.max(-sole_height(&x, &target.soles[i], &up, plan.ground));
                 if plan.planted[i][f] {
                     contact_frames += 1;
@@ -114,8 +121,11 @@ impl RetargetReport {
                     prev_feet[i] = None;
                 }
             }
-            for (k, pos) in &plan.secondary {
-                track((ws.frame_position(m, target.map.frame(*k)) - pos[f]).norm());
+            for (i, (k, pos)) in plan.secondary.iter().enumerate() {
+                track(
+                    3 + i,
+                    (ws.frame_position(m, target.map.frame(*k)) - pos[f]).norm(),
+                );
             }
         }
         // Limits, speeds, smoothness.
@@ -140,17 +150,27 @@ impl RetargetReport {
             d.rotate_right(1);
             m.difference(&frames[f - 1], q, &mut d[0]);
             for j in m.joints() {
+                // A joint's change: the angle of a ball joint's turn, a one-DOF joint's value
+                // (the floating base's is not a joint's).
+                let v0 = j.v_index;
+                match j.kind {
+                    JointKind::Spherical => {
+                        let r = &d[0][v0..v0 + 3];
+                        max_step = max_step.max((r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt());
+                    }
+                    JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
+                        max_step = max_step.max(d[0][v0].abs());
+                    }
+                    _ => {}
+                }
                 for k in j.v_index..j.v_index + j.kind.nv() {
                     let step = d[0][k].abs();
-                    if j.kind.nq() == 1 {
-                        max_step = max_step.max(step);
-                    }
                     if let Some(v) = j.velocity_limit
                         && step > v * dt * (1.0 + 1e-9) + 1e-12
                     {
                         velocity_violations += 1;
                     }
-                    if f >= 3 && j.kind.nq() == 1 {
+                    if f >= 3 && j.kind != JointKind::Free {
                         let jerk = (d[0][k] - 2.0 * d[1][k] + d[2][k]).abs() / (dt * dt * dt);
                         max_jerk = max_jerk.max(jerk);
                     }
@@ -158,6 +178,18 @@ impl RetargetReport {
             }
         }
         let secs = time.as_secs_f64();
+        let nf = frames.len().max(1) as Real;
+        let names = [
+            KeyBody::Pelvis,
+            KeyBody::Ankle(Side::Left),
+            KeyBody::Ankle(Side::Right),
+        ]
+        .into_iter()
+        .chain(plan.secondary.iter().map(|s| s.0));
+        let tracking_by_body = names
+            .zip(&per)
+            .map(|(k, &(s, mx))| (k.name(), 100.0 * unit * s / nf, 100.0 * unit * mx))
+            .collect();
         RetargetReport {
             mapping,
             scale: plan.scale,
@@ -169,6 +201,7 @@ impl RetargetReport {
                 0.0
             },
             tracking_max_cm: 100.0 * unit * max,
+            tracking_by_body,
             contact_frames,
             foot_slide_mean_mm: if slide_n > 0 {
                 1000.0 * unit * slide_sum / slide_n as Real

@@ -125,9 +125,12 @@ impl<'t> FrameSolver<'t> {
                 Tgt::Pose(plan.feet[1][0]),
             ),
         ];
-        for g in &mut legs {
-            g.position_weight = 10.0 * wp;
-            g.orientation_weight = 1.0;
+        // The feet weigh more than the pelvis: when a leg cannot reach, the pelvis gives way
+        // rather than a planted foot.
+        for (i, g) in legs.iter_mut().enumerate() {
+            let (wpos, wrot) = if i == 0 { (1.0, 0.2) } else { (50.0, 2.0) };
+            g.position_weight = wpos * wp;
+            g.orientation_weight = wrot;
         }
         let mut torso = Goal::new(map.frame(KeyBody::Torso), Tgt::Orientation(plan.torso[0]));
         torso.orientation_weight = 0.5;
@@ -264,7 +267,8 @@ impl<'t> FrameSolver<'t> {
             let i = j.q_index;
             q[i..i + 3].copy_from_slice(root.translation.vector.as_slice());
             let c = root.rotation.coords;
-            q[i + 3..i + 7].copy_from_slice(&[c.w, c.x, c.y, c.z]);
+            // A free joint's rotation is stored x, y, z, w.
+            q[i + 3..i + 7].copy_from_slice(&[c.x, c.y, c.z, c.w]);
         }
         self.prev.copy_from_slice(q);
         // The first frame has no previous one: ten times the iterations, no velocity limits.
@@ -293,7 +297,7 @@ impl<'t> FrameSolver<'t> {
             }
             for s in 0..2 {
                 if below[s] > 0.0 {
-                    lift[s] += below[s] + 2e-5 * plan.segments.1.leg;
+                    lift[s] += 1.5 * below[s] + 2e-5 * plan.segments.1.leg;
                 }
             }
         }

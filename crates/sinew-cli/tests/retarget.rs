@@ -1,0 +1,303 @@
+//! `sinew retarget` end to end: the outputs by extension (CSV with and without its header, NPZ,
+//! BVH), folders, the report, refused outputs and bad input (exit 2, nothing written).
+
+use serde_json::Value;
+use std::path::Path;
+use std::process::Output;
+
+mod common;
+use common::{repo, scratch, sinew};
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8(b.to_vec()).unwrap()
+}
+
+fn clip(name: &str) -> String {
+    repo().join("data/bvh").join(name).display().to_string()
+}
+
+fn assert_input_error(o: &Output, needles: &[&str]) {
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(err.starts_with("sinew: error: "), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    for n in needles {
+        assert!(err.contains(n), "wanted '{n}' in: {err}");
+    }
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn a_clip_onto_g1_as_csv_with_its_header_and_a_json_report() {
+    let dir = scratch("csv");
+    let out = dir.join("walk.csv");
+    let o = sinew(&[
+        "retarget",
+        &clip("games105_walk60.bvh"),
+        "-o",
+        s(&out),
+        "--to",
+        "g1",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let csv = std::fs::read_to_string(&out).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        &header[..7],
+        &[
+            "root_x", "root_y", "root_z", "root_qx", "root_qy", "root_qz", "root_qw"
+        ]
+    );
+    // The 29 joints in the URDF's order.
+    assert_eq!(header.len(), 7 + 29);
+    assert_eq!(header[7], "left_hip_pitch_joint");
+    assert_eq!(header[35], "right_wrist_yaw_joint");
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let bvh = std::fs::read_to_string(clip("games105_walk60.bvh")).unwrap();
+    let frames: usize = bvh
+        .lines()
+        .find_map(|l| l.strip_prefix("Frames:"))
+        .unwrap()
+        .trim()
+        .parse()
+        .unwrap();
+    assert_eq!(rows.len(), frames);
+    for r in &rows {
+        assert_eq!(r.len(), 36);
+        let qn = (r[3] * r[3] + r[4] * r[4] + r[5] * r[5] + r[6] * r[6]).sqrt();
+        assert!((qn - 1.0).abs() < 1e-9);
+    }
+    let v: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    for k in [
+        "mapping",
+        "scale",
+        "tracking_error_cm",
+        "foot_slide_mm_per_frame",
+        "ground_penetration_mm",
+        "joint_limit_violations",
+        "velocity_limit_violations",
+        "min_capsule_distance_m",
+        "max_joint_step",
+        "max_jerk",
+        "frames_per_second",
+    ] {
+        assert!(v.get(k).is_some(), "{k} missing in {v}");
+    }
+    assert_eq!(v["joint_limit_violations"], 0);
+    assert_eq!(v["velocity_limit_violations"], 0);
+    assert_eq!(v["frames"], frames);
+    let map = v["mapping"].as_array().unwrap();
+    assert!(
+        map.iter()
+            .any(|m| m["key"] == "left_ankle" && m["target"] == "left_ankle_roll_link")
+    );
+    // Without --force the file is not replaced.
+    let before = std::fs::read(&out).unwrap();
+    let o = sinew(&[
+        "retarget",
+        &clip("games105_walk60.bvh"),
+        "-o",
+        s(&out),
+        "--to",
+        "g1",
+    ]);
+    assert_input_error(&o, &["exists"]);
+    assert_eq!(std::fs::read(&out).unwrap(), before);
+}
+
+#[test]
+fn no_header_npz_and_a_lower_frame_rate() {
+    let dir = scratch("npz");
+    let csv = dir.join("w.csv");
+    let o = sinew(&[
+        "retarget",
+        &clip("games105_idle.bvh"),
+        "-o",
+        s(&csv),
+        "--to",
+        "g1",
+        "--no-header",
+        "--fps",
+        "30",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let first = std::fs::read_to_string(&csv).unwrap();
+    let first = first.lines().next().unwrap();
+    assert!(
+        first.split(',').all(|x| x.parse::<f64>().is_ok()),
+        "{first}"
+    );
+    assert_eq!(first.split(',').count(), 36);
+    let npz = dir.join("w.npz");
+    let o = sinew(&[
+        "retarget",
+        &clip("games105_idle.bvh"),
+        "-o",
+        s(&npz),
+        "--to",
+        "g1",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // A zip archive (local file header signature) holding the named arrays.
+    let bytes = std::fs::read(&npz).unwrap();
+    assert_eq!(&bytes[..4], b"PK\x03\x04");
+    let hay = String::from_utf8_lossy(&bytes);
+    for a in [
+        "fps.npy",
+        "root_pos.npy",
+        "root_rot.npy",
+        "dof_pos.npy",
+        "joint_names.npy",
+        "body_names.npy",
+        "body_pos.npy",
+    ] {
+        assert!(hay.contains(a), "{a} not in the archive");
+    }
+}
+
+#[test]
+fn a_folder_onto_the_games105_character_as_bvh() {
+    let dir = scratch("folder");
+    let src = dir.join("in");
+    std::fs::create_dir(&src).unwrap();
+    for n in ["cmu_131_01.bvh", "games105_run_forward.bvh"] {
+        std::fs::copy(clip(n), src.join(n)).unwrap();
+    }
+    let out = dir.join("out");
+    let o = sinew(&[
+        "retarget",
+        s(&src),
+        "-o",
+        s(&out),
+        "--to",
+        "humanoid",
+        "--threads",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+    let games = std::fs::read_to_string(repo().join("data/bvh/games105_walk60.bvh")).unwrap();
+    let hier = |t: &str| t.split("MOTION").next().unwrap().to_string();
+    for n in ["cmu_131_01.bvh", "games105_run_forward.bvh"] {
+        let t = std::fs::read_to_string(out.join(n)).unwrap();
+        // The GAMES-105 hierarchy and channel layout.
+        assert_eq!(hier(&t), hier(&games), "{n}");
+    }
+}
+
+#[test]
+fn bad_input_exits_2_and_writes_nothing() {
+    let dir = scratch("bad");
+    let out = dir.join("o.csv");
+    let walk = clip("games105_walk60.bvh");
+    // A source without a humanoid.
+    let chain = dir.join("chain.bvh");
+    std::fs::write(
+        &chain,
+        "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n JOINT b\n {\n  OFFSET 0 1 0\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 1 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.0333333\n0 0 0 0 0 0 0 0 0\n0 0 0 0 0 0 0 0 0\n",
+    )
+    .unwrap();
+    let o = sinew(&["retarget", s(&chain), "-o", s(&out), "--to", "g1"]);
+    assert_input_error(&o, &["no recognisable humanoid"]);
+    // A robot without legs and arms.
+    let o = sinew(&[
+        "retarget",
+        &walk,
+        "-o",
+        s(&out),
+        "--to",
+        "panda",
+        "--floating-base",
+    ]);
+    assert_input_error(&o, &["left_hip", "left_knee", "left_ankle", "left_elbow"]);
+    // A robot without a floating base.
+    let g1 = repo().join("data/urdf/unitree_g1_29dof.urdf");
+    let o = sinew(&["retarget", &walk, "-o", s(&out), "--to", s(&g1)]);
+    assert_input_error(&o, &["no floating base", "--floating-base"]);
+    // ... which --floating-base gives.
+    let ok = dir.join("ok.csv");
+    let o = sinew(&[
+        "retarget",
+        &clip("games105_run_forward.bvh"),
+        "-o",
+        s(&ok),
+        "--to",
+        s(&g1),
+        "--floating-base",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    // An unknown name in a mapping file.
+    let map = dir.join("map.json");
+    std::fs::write(&map, r#"{"left_wrist": "left_hand_link_that_is_not"}"#).unwrap();
+    let o = sinew(&[
+        "retarget",
+        &walk,
+        "-o",
+        s(&out),
+        "--to",
+        "g1",
+        "--map",
+        s(&map),
+    ]);
+    assert_input_error(&o, &["left_hand_link_that_is_not"]);
+    std::fs::write(&map, r#"{"left_paw": "pelvis"}"#).unwrap();
+    let o = sinew(&[
+        "retarget",
+        &walk,
+        "-o",
+        s(&out),
+        "--to",
+        "g1",
+        "--map",
+        s(&map),
+    ]);
+    assert_input_error(&o, &["left_paw"]);
+    // A frame rate of 0, a negative scale, a format the target does not take.
+    let o = sinew(&["retarget", &walk, "-o", s(&out), "--to", "g1", "--fps", "0"]);
+    assert_input_error(&o, &["--fps", "0"]);
+    let o = sinew(&[
+        "retarget",
+        &walk,
+        "-o",
+        s(&out),
+        "--to",
+        "g1",
+        "--scale",
+        "-2",
+    ]);
+    assert_input_error(&o, &["--scale"]);
+    let o = sinew(&["retarget", &walk, "-o", s(&dir.join("o.bvh")), "--to", "g1"]);
+    assert_input_error(&o, &[".csv or .npz"]);
+    let o = sinew(&["retarget", &walk, "-o", s(&out), "--to", "nonesuch"]);
+    assert_input_error(&o, &["nonesuch"]);
+    // Nothing was written but the one good run.
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    let mut left = left;
+    left.sort();
+    assert_eq!(left, ["chain.bvh", "map.json", "ok.csv"]);
+}
+
+#[test]
+fn bench_retarget_prints_frames_per_second_on_one_and_two_threads() {
+    let o = sinew(&["bench", "retarget", "--runs", "1", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    let t = v["threads"].as_array().unwrap();
+    assert_eq!(t.len(), 2);
+    for (k, r) in t.iter().enumerate() {
+        assert_eq!(r["threads"], k + 1);
+        assert!(r["frames_per_second_median"].as_f64().unwrap() > 0.0);
+    }
+}

@@ -76,6 +76,7 @@ commands! {
     Edit => edit,
     Workspace => workspace,
     Convert => convert,
+    Retarget => retarget,
 }
 
 /// How a command that did not fail ended.

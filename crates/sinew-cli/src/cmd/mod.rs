@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod bench_analytic;
+pub mod bench_retarget;
 pub mod convert;
 pub mod demo;
 pub mod edit;
@@ -10,6 +11,7 @@ pub mod info;
 pub mod loops;
 pub mod method;
 pub mod prior;
+pub mod retarget;
 pub mod solve;
 pub mod solve_all;
 pub mod view;

@@ -51,6 +51,7 @@
 mod assets;
 mod methods;
 pub mod protocol;
+mod retarget;
 mod scene;
 mod server;
 mod session;
@@ -72,6 +73,9 @@ pub struct ViewOptions {
     pub clip: Option<PathBuf>,
     /// A second BVH clip to show beside or over the first (e.g. an edited version).
     pub compare: Option<PathBuf>,
+    /// A retarget to show instead: a BVH clip and the target it is retargeted onto (a robot or
+    /// BVH character, a built-in name or a file), side by side with the mapping drawn.
+    pub retarget: Option<(PathBuf, String)>,
     /// The pose prior of the `prior` method: `humanoid` (the built-in one) or a prior file from
     /// `sinew prior fit`. Default: the built-in one, when it fits the model.
     pub prior: Option<String>,
@@ -89,6 +93,7 @@ impl Default for ViewOptions {
             model: None,
             clip: None,
             compare: None,
+            retarget: None,
             prior: None,
             host: "127.0.0.1".into(),
             port: 0,
@@ -179,11 +184,14 @@ pub fn network_warning(addr: SocketAddr) -> Option<String> {
 pub fn serve(opts: &ViewOptions) -> Result<(), ViewError> {
     let addrs = resolve(&opts.host, opts.port)?;
     page_available().map_err(ViewError::PageMissing)?;
-    let scene = Scene::load(
-        opts.model.as_deref(),
-        opts.clip.as_deref(),
-        opts.compare.as_deref(),
-    )
+    let scene = match &opts.retarget {
+        Some((source, to)) => Scene::retarget(source, to),
+        None => Scene::load(
+            opts.model.as_deref(),
+            opts.clip.as_deref(),
+            opts.compare.as_deref(),
+        ),
+    }
     .map_err(ViewError::Load)?;
     let scene = match &opts.prior {
         Some(p) => scene.with_prior(p).map_err(ViewError::Load)?,

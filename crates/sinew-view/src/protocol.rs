@@ -320,6 +320,10 @@ pub struct ClipInfo {
     pub same_model: bool,
     /// Frames whose contacts are detected (toe or foot end sites).
     pub feet: Vec<String>,
+    /// Pairs `[a frame of this clip, the frame of the first clip it maps to]`, drawn as lines
+    /// (a retarget's key bodies); empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mapping: Vec<[String; 2]>,
 }
 
 /// How foot contacts are detected.

@@ -66,6 +66,11 @@ pub(crate) struct ClipTrack {
     pub feet: Vec<FrameId>,
     /// `contacts[frame][k]`: foot `feet[k]` in contact.
     pub contacts: Vec<Vec<bool>>,
+    /// Pairs (a frame of this clip's model, the frame of the first clip's model it maps to),
+    /// drawn as lines (a retarget's key bodies).
+    pub mapping: Vec<(FrameId, FrameId)>,
+    /// Where this clip is drawn in the first clip's world (a retarget's source), or as it is.
+    pub place: Option<crate::retarget::Placement>,
 }
 
 /// A pose prior bound to the model being solved.
@@ -102,7 +107,7 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
             Format::Bvh => {
                 let bvh = from_text(b.text, b.stem, &BvhOptions::default())
                     .map_err(|e| LoadError(format!("built-in {spec}: {e}")))?;
-                Ok((character_of_bvh(spec, &bvh), Some(bvh)))
+                Ok((character_of_bvh_file(spec, &bvh), Some(bvh)))
             }
             Format::Urdf => {
                 let load = parse_urdf(b.text, &UrdfOptions::default())
@@ -126,7 +131,7 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
         "bvh" => {
             let bvh =
                 load_bvh(path, &BvhOptions::default()).map_err(|e| LoadError(e.to_string()))?;
-            Ok((character_of_bvh(spec, &bvh), Some(bvh)))
+            Ok((character_of_bvh_file(spec, &bvh), Some(bvh)))
         }
         "urdf" => {
             let load =
@@ -139,14 +144,19 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
     }
 }
 
-fn character_of_bvh(label: &str, bvh: &Bvh) -> Character {
-    let model = bvh.model.clone();
+fn character_of_bvh_file(label: &str, bvh: &Bvh) -> Character {
     let start = bvh
         .clip
         .frames
         .first()
         .cloned()
-        .unwrap_or_else(|| model.neutral());
+        .unwrap_or_else(|| bvh.model.neutral());
+    character_of_bvh(label, &bvh.model, &start)
+}
+
+/// A BVH character starting at `start`, based at its root joint.
+pub(crate) fn character_of_bvh(label: &str, model: &Model, start: &[Real]) -> Character {
+    let (model, start) = (model.clone(), start.to_vec());
     let base = model
         .roots()
         .next()
@@ -398,6 +408,16 @@ impl Scene {
                     .iter()
                     .map(|&f| c.character.model.frame_info(f).name.clone())
                     .collect(),
+                mapping: c
+                    .mapping
+                    .iter()
+                    .map(|&(a, b)| {
+                        [
+                            c.character.model.frame_info(a).name.clone(),
+                            self.clips[0].character.model.frame_info(b).name.clone(),
+                        ]
+                    })
+                    .collect(),
             })
             .collect()
     }
@@ -424,7 +444,7 @@ fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| p.display().to_string());
-    Ok((character_of_bvh(&label, &bvh), bvh))
+    Ok((character_of_bvh_file(&label, &bvh), bvh))
 }
 
 fn track(role: &'static str, main: &Character, c: Character, bvh: Bvh) -> ClipTrack {
@@ -445,6 +465,8 @@ fn track(role: &'static str, main: &Character, c: Character, bvh: Bvh) -> ClipTr
         frame_time: bvh.clip.frame_time,
         feet,
         contacts,
+        mapping: Vec::new(),
+        place: None,
         character: c,
     }
 }

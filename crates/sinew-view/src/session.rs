@@ -272,7 +272,18 @@ impl Session {
                 ClipPose {
                     role: c.role.to_string(),
                     frame: k,
-                    pose: scene::pose(&c.character.model, &c.frames[k], ws),
+                    pose: {
+                        let mut pose = scene::pose(&c.character.model, &c.frames[k], ws);
+                        if let Some(plan) = &c.place {
+                            for x in pose.joints.iter_mut().chain(pose.frames.iter_mut()) {
+                                crate::retarget::place(plan, k, x);
+                            }
+                            for x in pose.placements.iter_mut().flatten() {
+                                crate::retarget::place(plan, k, x);
+                            }
+                        }
+                        pose
+                    },
                     contacts: c
                         .feet
                         .iter()

@@ -18,6 +18,13 @@ pub struct Args {
     /// A second BVH clip to show beside or over the first (e.g. after an edit).
     #[arg(long, value_name = "FILE.bvh")]
     pub compare: Option<PathBuf>,
+    /// Show a retarget: this BVH clip retargeted onto `--to` (a robot or a BVH character), side
+    /// by side with the source, the mapping drawn and the planted feet marked.
+    #[arg(long, value_name = "SOURCE.bvh", requires = "to", conflicts_with_all = ["model", "clip", "compare"])]
+    pub retarget: Option<PathBuf>,
+    /// The target of `--retarget`: a built-in (g1, humanoid, ...) or a .urdf or .bvh file.
+    #[arg(long, value_name = "TARGET", requires = "retarget")]
+    pub to: Option<String>,
     /// The pose prior of the `prior` method: `humanoid` (the built-in one) or a file from
     /// `sinew prior fit` [default: the built-in one, when it fits the model].
     #[arg(long, value_name = "FILE|humanoid")]
@@ -37,6 +44,7 @@ pub fn run(args: Args, _out: &mut dyn Write) -> CmdResult {
         model: args.model,
         clip: args.clip,
         compare: args.compare,
+        retarget: args.retarget.zip(args.to),
         prior: args.prior,
         host: args.host,
         port: args.port,

@@ -63,6 +63,11 @@ const targetGroup = new THREE.Group();
 root.add(targetGroup);
 const contactGroup = new THREE.Group();
 clipGroup.add(contactGroup);
+// Lines between the key bodies a retarget maps (source clip -> target clip).
+const mappingMat = new THREE.LineBasicMaterial({ color: 0x9be37a, transparent: true, opacity: 0.8 });
+const mappingLines = new THREE.LineSegments(new THREE.BufferGeometry(), mappingMat);
+mappingLines.name = 'mapping';
+clipGroup.add(mappingLines);
 
 const gizmo = new TransformControls(camera, renderer.domElement);
 gizmo.setSpace('world');
@@ -583,7 +588,7 @@ function buildClips(m) {
   });
   $('scrub').max = m.clips[0].frames - 1;
   $('compare-row').hidden = m.clips.length < 2;
-  const parts = m.clips.map((c, i) => `${i ? 'orange' : 'blue'}: ${c.role} ${c.label} (${c.frames} frames at ${(1 / c.frame_time).toFixed(0)} fps${c.same_model ? '' : ', another skeleton'})`);
+  const parts = m.clips.map((c, i) => `${i ? 'orange' : 'blue'}: ${c.role} ${c.label} (${c.frames} frames at ${(1 / c.frame_time).toFixed(0)} fps${c.same_model ? '' : ', another skeleton'})${c.mapping && c.mapping.length ? `, ${c.mapping.length} key bodies mapped (green lines)` : ''}`);
   $('clip-legend').textContent = `${parts.join('; ')}. Feet in contact (${m.clips[0].feet.join(', ') || 'none found'}) are marked: lower than ${fmtNum(m.contact_rule.height)} above the floor and slower than ${fmtNum(m.contact_rule.speed)} per second.`;
   $('use-frame').disabled = !m.clips[0].same_model;
   placeCompare();
@@ -618,10 +623,18 @@ function onClipFrame(msg) {
     }
     followAt = at;
   }
+  const segments = [];
   msg.clips.forEach((c, i) => {
     const v = clipViews[i];
     if (!v) return;
     v.update(c.pose);
+    const mapping = (state.model.clips[i] && state.model.clips[i].mapping) || [];
+    for (const [a, b] of mapping) {
+      const pa = v.framePose(a);
+      const pb = clipViews[0] && clipViews[0].framePose(b);
+      if (!pa || !pb) continue;
+      segments.push(pa.p.clone().add(v.group.position), pb.p.clone().add(clipViews[0].group.position));
+    }
     v.mark(c.contacts, 'contact');
     for (const name of c.contacts) {
       const fp = v.framePose(name);
@@ -632,6 +645,7 @@ function onClipFrame(msg) {
       contactGroup.add(disk);
     }
   });
+  mappingLines.geometry.setFromPoints(segments);
   const c0 = state.model.clips[0];
   $('scrub').value = msg.frame;
   $('clip-time').textContent = `frame ${msg.frame} / ${c0.frames - 1}, ${msg.time.toFixed(2)} s`;

@@ -172,6 +172,45 @@ impl Target {
         })
     }
 
+    /// A robot target from a URDF document: a free root added when the file has no floating
+    /// joint, key bodies found by [`BodyMap::detect_robot`] and overridden by the mapping file
+    /// `map_json` (see [`mapping`]), sole points from its collision primitives. The built-in
+    /// `g1` is `Target::from_urdf(sinew::io::builtin::builtin("g1").unwrap().text, None)`.
+    #[cfg(all(feature = "urdf", feature = "serde"))]
+    pub fn from_urdf(urdf: &str, map_json: Option<&str>) -> Result<Target, RetargetError> {
+        let opts = crate::io::urdf::UrdfOptions {
+            floating_base: true,
+            ..Default::default()
+        };
+        let model = crate::io::urdf::parse_urdf(urdf, &opts)
+            .map_err(|e| RetargetError::BadOption {
+                name: "target",
+                what: e.to_string(),
+            })?
+            .model;
+        Target::from_urdf_model(urdf, &model, map_json)
+    }
+
+    /// [`Target::from_urdf`] on a model already loaded from the URDF document `urdf` (which must
+    /// have a floating base).
+    #[cfg(all(feature = "urdf", feature = "serde"))]
+    pub fn from_urdf_model(
+        urdf: &str,
+        model: &Model,
+        map_json: Option<&str>,
+    ) -> Result<Target, RetargetError> {
+        if !model.has_floating_base() {
+            return Err(RetargetError::NoFloatingBase(model.name().to_string()));
+        }
+        let mut map = BodyMap::detect_robot(model);
+        if let Some(t) = map_json {
+            map.apply_json(model, t)?;
+        }
+        map.check(&format!("target '{}'", model.name()))?;
+        let soles = sole_points_from_urdf(urdf, &map, model);
+        Target::robot(model, Some(map), Some(soles))
+    }
+
     /// A character target from a BVH file: key bodies from its humanoid map (`map` overrides the
     /// detected one); up and forward from its rest pose; sole points at the foot's joints and
     /// End Sites.
@@ -420,6 +459,9 @@ pub struct Retargeted {
     pub frames: Vec<Vec<Real>>,
     /// The report.
     pub report: RetargetReport,
+    /// The per-frame targets the frames were solved for, with the source's placement in the
+    /// target's world ([`plan::Plan::place`]) and the frames each foot is planted on.
+    pub plan: plan::Plan,
 }
 
 /// Resamples a clip to `fps` frames per second: each output frame interpolates the two nearest
@@ -491,5 +533,6 @@ pub fn retarget(
         fps,
         frames,
         report,
+        plan,
     })
 }

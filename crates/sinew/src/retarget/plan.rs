@@ -36,6 +36,12 @@ pub struct Plan {
     /// Position targets of the secondary key bodies per frame, in [`Plan::SECONDARY`] order
     /// (a `None` body, such as a missing head, has no column).
     pub secondary: Vec<(KeyBody, Vec<Vec3>)>,
+    /// The rotation from the source's world (its up and rest forward) onto the target's.
+    pub world: Quat,
+    /// The target's up direction (unit).
+    pub up: Vec3,
+    /// The source's floor height along its up axis per frame [source units].
+    pub floor: Vec<Real>,
 }
 
 impl Plan {
@@ -218,7 +224,19 @@ impl Plan {
             feet,
             planted,
             secondary,
+            world: w,
+            up,
+            floor,
         })
+    }
+
+    /// A point of the source's world on frame `f` (`p`, source units) where the plan puts it
+    /// in the target's world: turned onto the target's up and forward, its floor moved to the
+    /// ground, and scaled by the legs' factor about the world origin, as the pelvis and feet
+    /// are. Drawing the source's skeleton through this shows the motion the targets come from.
+    pub fn place(&self, f: usize, p: &Vec3) -> Vec3 {
+        let floor = self.floor.get(f.min(self.n.saturating_sub(1))).copied();
+        (self.world * p - self.up * floor.unwrap_or(0.0)) * self.scale.leg + self.up * self.ground
     }
 }
 

@@ -84,12 +84,10 @@ fn ensure_node_modules(web: &Path) {
     assert!(ok, "npm ci failed in {}; {}", web.display(), skip_hint());
 }
 
-#[test]
-fn the_viewer_works_in_a_real_browser() {
-    if std::env::var("SINEW_SKIP_BROWSER").as_deref() == Ok("1") {
-        eprintln!("browser test skipped: SINEW_SKIP_BROWSER=1");
-        return;
-    }
+/// Starts `sinew view ARGS --port 0`, runs `node test/SCRIPT URL SHOT` in the page's folder and
+/// checks that it passed and saved its screenshot (`SHOT` in the build directory, or `docs/DOC`
+/// with `UPDATE_SCREENSHOT=1` when `doc` is given).
+fn run_page(view_args: &[&str], script: &str, shot_name: &str, doc: Option<&str>) {
     let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let repo = manifest.join("../..");
     let web = repo.join("crates/sinew-view/web");
@@ -97,7 +95,10 @@ fn the_viewer_works_in_a_real_browser() {
     ensure_node_modules(&web);
 
     let mut child = Command::new(env!("CARGO_BIN_EXE_sinew"))
-        .args(["view", "humanoid", "--port", "0"])
+        .arg("view")
+        .args(view_args)
+        .args(["--port", "0"])
+        .current_dir(&repo)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -112,7 +113,7 @@ fn the_viewer_works_in_a_real_browser() {
         let _ = tx.send(line);
     });
     let url = rx
-        .recv_timeout(Duration::from_secs(60))
+        .recv_timeout(Duration::from_secs(120))
         .unwrap_or_default()
         .trim()
         .to_string();
@@ -120,22 +121,26 @@ fn the_viewer_works_in_a_real_browser() {
         drop(server);
         let mut err = String::new();
         let _ = stderr.read_to_string(&mut err);
-        panic!("`sinew view humanoid --port 0` printed no URL (got '{url}'): {err}");
+        panic!("`sinew view {view_args:?} --port 0` printed no URL (got '{url}'): {err}");
     }
 
     // The screenshot goes to the build directory; UPDATE_SCREENSHOT=1 refreshes the README's
-    // docs/viewer.png instead (the test never overwrites a committed file unasked).
-    let shot = if std::env::var("UPDATE_SCREENSHOT").as_deref() == Ok("1") {
-        let docs = repo.join("docs");
-        std::fs::create_dir_all(&docs).expect("create docs/");
-        docs.join("viewer.png")
-    } else {
-        let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
-        std::fs::create_dir_all(&dir).expect("create the test's temporary directory");
-        dir.join("viewer.png")
+    // picture in docs/ instead (the test never overwrites a committed file unasked).
+    let shot = match doc {
+        Some(d) if std::env::var("UPDATE_SCREENSHOT").as_deref() == Ok("1") => {
+            let docs = repo.join("docs");
+            std::fs::create_dir_all(&docs).expect("create docs/");
+            docs.join(d)
+        }
+        _ => {
+            let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR"));
+            std::fs::create_dir_all(&dir).expect("create the test's temporary directory");
+            dir.join(shot_name)
+        }
     };
+    let _ = std::fs::remove_file(&shot);
     let out = Command::new("node")
-        .arg("test/browser.mjs")
+        .arg(format!("test/{script}"))
         .arg(&url)
         .arg(&shot)
         .current_dir(&web)
@@ -148,8 +153,39 @@ fn the_viewer_works_in_a_real_browser() {
         String::from_utf8_lossy(&out.stderr)
     );
     eprintln!("{text}");
-    assert!(out.status.success(), "the browser test failed:\n{text}");
+    assert!(out.status.success(), "the browser test {script} failed:\n{text}");
     assert!(shot.exists(), "no screenshot at {}", shot.display());
+}
+
+fn browser_skipped() -> bool {
+    let skip = std::env::var("SINEW_SKIP_BROWSER").as_deref() == Ok("1");
+    if skip {
+        eprintln!("browser test skipped: SINEW_SKIP_BROWSER=1");
+    }
+    skip
+}
+
+#[test]
+fn the_viewer_works_in_a_real_browser() {
+    if browser_skipped() {
+        return;
+    }
+    run_page(&["humanoid"], "browser.mjs", "viewer.png", Some("viewer.png"));
+}
+
+/// `sinew view --retarget`: the GAMES-105 walk on the G1, played and scrubbed beside its source
+/// with the mapping lines drawn (`crates/sinew-view/web/test/retarget.mjs`).
+#[test]
+fn the_retarget_view_works_in_a_real_browser() {
+    if browser_skipped() {
+        return;
+    }
+    run_page(
+        &["--retarget", "data/bvh/games105_walk60.bvh", "--to", "g1"],
+        "retarget.mjs",
+        "retarget.png",
+        None,
+    );
 }
 
 /// Without a browser: `sinew view --port 0` listens on 127.0.0.1 only, prints its URL and serves

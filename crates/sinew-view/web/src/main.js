@@ -599,7 +599,10 @@ function placeCompare() {
   if (clipViews.length < 2) return;
   const beside = $('compare-beside').checked;
   const off = beside ? state.model.size * 0.8 : 0;
-  clipViews[1].group.position.set(off, 0, 0);
+  // Beside = to the side: along x for a Y-up character, along y (a robot's left, as its forward
+  // is x) for a Z-up model.
+  if (state.model.up === 'z') clipViews[1].group.position.set(0, off, 0);
+  else clipViews[1].group.position.set(off, 0, 0);
 }
 
 function requestClipFrame(i) {
@@ -731,6 +734,12 @@ function toScreen(v) {
 
 window.__sinew = {
   state,
+  // Number of mapping lines drawn (a retarget's key bodies), and the clip views.
+  mappingLines: () => {
+    const a = mappingLines.geometry.getAttribute('position');
+    return a ? a.count / 2 : 0;
+  },
+  clipViews: () => clipViews.length,
   frames: () => (state.model ? frameNames() : []),
   // Screen position (CSS pixels) of a frame of the main skeleton.
   screenOf(name) {

@@ -321,6 +321,10 @@ pub struct ClipInfo {
     /// Frames whose contacts are detected: the heel (ankle joint) and toe points of both feet,
     /// from the humanoid map ([`sinew::humanoid`]); none for a skeleton without one.
     pub feet: Vec<String>,
+    /// Pairs `[a frame of this clip, the frame of the first clip it maps to]`, drawn as lines
+    /// (a retarget's key bodies); empty otherwise.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub mapping: Vec<[String; 2]>,
 }
 
 /// How foot contacts are detected: by the library's detector ([`sinew::motion::contacts`]),

@@ -66,6 +66,11 @@ pub(crate) struct ClipTrack {
     pub contacts: Vec<Vec<bool>>,
     /// The thresholds the contacts were found with.
     pub rule: Option<ContactRule>,
+    /// Pairs (a frame of this clip's model, the frame of the first clip's model it maps to),
+    /// drawn as lines (a retarget's key bodies).
+    pub mapping: Vec<(FrameId, FrameId)>,
+    /// Where this clip is drawn in the first clip's world (a retarget's source), or as it is.
+    pub place: Option<crate::retarget::Placement>,
 }
 
 /// A pose prior bound to the model being solved.
@@ -101,7 +106,7 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
     if let Some(b) = sinew::io::builtin::resolve(spec) {
         use sinew::io::builtin::BuiltinModel;
         return match b.load().map_err(|e| LoadError(e.to_string()))? {
-            BuiltinModel::Bvh(bvh) => Ok((character_of_bvh(spec, &bvh), Some(*bvh))),
+            BuiltinModel::Bvh(bvh) => Ok((character_of_bvh_file(spec, &bvh), Some(*bvh))),
             BuiltinModel::Urdf(load) => Ok((character_of_robot(spec, load.model), None)),
         };
     }
@@ -120,7 +125,7 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
         "bvh" => {
             let bvh =
                 load_bvh(path, &BvhOptions::default()).map_err(|e| LoadError(e.to_string()))?;
-            Ok((character_of_bvh(spec, &bvh), Some(bvh)))
+            Ok((character_of_bvh_file(spec, &bvh), Some(bvh)))
         }
         "urdf" => {
             let load =
@@ -129,7 +134,7 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
         }
         "gltf" | "glb" => {
             let bvh = gltf_as_bvh(path)?;
-            Ok((character_of_bvh(spec, &bvh), Some(bvh)))
+            Ok((character_of_bvh_file(spec, &bvh), Some(bvh)))
         }
         _ => Err(LoadError(format!(
             "{spec}: not a .bvh, .urdf, .gltf or .glb file (the extension decides the format)"
@@ -137,14 +142,19 @@ fn load_source(spec: &str) -> Result<(Character, Option<Bvh>), LoadError> {
     }
 }
 
-fn character_of_bvh(label: &str, bvh: &Bvh) -> Character {
-    let model = bvh.model.clone();
+fn character_of_bvh_file(label: &str, bvh: &Bvh) -> Character {
     let start = bvh
         .clip
         .frames
         .first()
         .cloned()
-        .unwrap_or_else(|| model.neutral());
+        .unwrap_or_else(|| bvh.model.neutral());
+    character_of_bvh(label, &bvh.model, &start)
+}
+
+/// A BVH character starting at `start`, based at its root joint.
+pub(crate) fn character_of_bvh(label: &str, model: &Model, start: &[Real]) -> Character {
+    let (model, start) = (model.clone(), start.to_vec());
     let base = model
         .roots()
         .next()
@@ -348,6 +358,16 @@ impl Scene {
                     .iter()
                     .map(|&f| c.character.model.frame_info(f).name.clone())
                     .collect(),
+                mapping: c
+                    .mapping
+                    .iter()
+                    .map(|&(a, b)| {
+                        [
+                            c.character.model.frame_info(a).name.clone(),
+                            self.clips[0].character.model.frame_info(b).name.clone(),
+                        ]
+                    })
+                    .collect(),
             })
             .collect()
     }
@@ -399,7 +419,7 @@ fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| p.display().to_string());
-    Ok((character_of_bvh(&label, &bvh), bvh))
+    Ok((character_of_bvh_file(&label, &bvh), bvh))
 }
 
 fn track(role: &'static str, main: &Character, c: Character, bvh: Bvh) -> ClipTrack {
@@ -412,6 +432,8 @@ fn track(role: &'static str, main: &Character, c: Character, bvh: Bvh) -> ClipTr
         feet,
         contacts,
         rule,
+        mapping: Vec::new(),
+        place: None,
         character: c,
     }
 }

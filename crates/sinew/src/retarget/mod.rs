@@ -461,6 +461,9 @@ pub struct Retargeted {
     pub report: RetargetReport,
     /// Whether each foot (left, right) was held planted on each frame.
     pub planted: [Vec<bool>; 2],
+    /// The per-frame targets the frames were solved for, with the source's placement in the
+    /// target's world ([`plan::Plan::place`]) and the frames each foot is planted on.
+    pub plan: plan::Plan,
 }
 
 /// Resamples a clip to `fps` frames per second: each output frame interpolates the two nearest
@@ -532,6 +535,7 @@ pub fn retarget(
         fps,
         frames,
         report,
-        planted: plan.planted,
+        planted: plan.planted.clone(),
+        plan,
     })
 }

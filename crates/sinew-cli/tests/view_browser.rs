@@ -153,7 +153,10 @@ fn run_page(view_args: &[&str], script: &str, shot_name: &str, doc: Option<&str>
         String::from_utf8_lossy(&out.stderr)
     );
     eprintln!("{text}");
-    assert!(out.status.success(), "the browser test {script} failed:\n{text}");
+    assert!(
+        out.status.success(),
+        "the browser test {script} failed:\n{text}"
+    );
     assert!(shot.exists(), "no screenshot at {}", shot.display());
 }
 
@@ -170,7 +173,12 @@ fn the_viewer_works_in_a_real_browser() {
     if browser_skipped() {
         return;
     }
-    run_page(&["humanoid"], "browser.mjs", "viewer.png", Some("viewer.png"));
+    run_page(
+        &["humanoid"],
+        "browser.mjs",
+        "viewer.png",
+        Some("viewer.png"),
+    );
 }
 
 /// `sinew view --retarget`: the GAMES-105 walk on the G1, played and scrubbed beside its source

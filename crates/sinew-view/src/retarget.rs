@@ -5,11 +5,13 @@
 
 use crate::scene::{Character, ClipTrack, LoadError, Scene, character_of_bvh, character_of_robot};
 use sinew::humanoid::HumanoidMap;
-use sinew::io::bvh::{BvhOptions, from_text, load_bvh};
+use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::math::Vec3;
 use sinew::model::FrameId;
 use sinew::retarget::plan::Plan;
-use sinew::retarget::{BodyMap, KeyBody, RetargetOptions, Source, Target, retarget};
+use sinew::retarget::{
+    BodyMap, KeyBody, RetargetOptions, Source, Target, TargetFormat, TargetLoad, retarget,
+};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -30,48 +32,39 @@ pub(crate) fn place(plan: &Plan, f: usize, x: &mut [f64; 7]) {
 /// The target of a retarget, from a built-in name or a file (`.urdf` or `.bvh`): a path that
 /// exists wins over a built-in name, as everywhere else.
 fn load_target(to: &str) -> Result<(Target, Character), LoadError> {
-    let path = Path::new(to);
-    let (text, label, is_bvh) = if path.exists() {
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_lowercase())
-            .unwrap_or_default();
-        let text = sinew::io::file::read_text(path, sinew::io::file::DEFAULT_MAX_FILE_SIZE)
-            .map_err(|e| LoadError(format!("--to {to}: {e}")))?;
-        match ext.as_str() {
-            "bvh" => (text, to.to_string(), true),
-            "urdf" => (text, to.to_string(), false),
-            _ => {
+    let bad = |e: &dyn std::fmt::Display| LoadError(format!("--to {to}: {e}"));
+    let target = match sinew::io::builtin::resolve(to) {
+        Some(b) => Target::from_builtin(b, None).map_err(|e| bad(&e))?,
+        None => {
+            let path = Path::new(to);
+            if std::fs::symlink_metadata(path).is_err() {
                 return Err(LoadError(format!(
-                    "--to {to}: not a .urdf or .bvh file (the extension decides the format)"
+                    "--to {to}: no such file, and not a built-in (built-ins: {})",
+                    sinew::io::builtin::names()
                 )));
             }
+            let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
+            let format = ext
+                .as_deref()
+                .and_then(TargetFormat::of_extension)
+                .ok_or_else(|| {
+                    bad(&"not a .urdf or .bvh file (the extension decides the format)")
+                })?;
+            let text = sinew::io::file::read_text(path, sinew::io::file::DEFAULT_MAX_FILE_SIZE)
+                .map_err(|e| bad(&e))?;
+            let opts = TargetLoad {
+                label: to,
+                ..TargetLoad::default()
+            };
+            Target::from_document(&text, format, &opts).map_err(|e| bad(&e))?
         }
-    } else if let Some(b) = sinew::io::builtin::builtin(to) {
-        (
-            b.text.to_string(),
-            to.to_string(),
-            b.format == sinew::io::builtin::Format::Bvh,
-        )
-    } else {
-        return Err(LoadError(format!(
-            "--to {to}: no such file, and not a built-in (built-ins: {})",
-            sinew::io::builtin::names()
-        )));
     };
-    if is_bvh {
-        let bvh = from_text(&text, &label, &BvhOptions::default())
-            .map_err(|e| LoadError(format!("--to {to}: {e}")))?;
-        let target =
-            Target::character(bvh, None).map_err(|e| LoadError(format!("--to {to}: {e}")))?;
-        let c = character_of_bvh(&label, &target.model, &target.rest);
-        Ok((target, c))
+    let c = if target.is_robot() {
+        character_of_robot(to, target.model.clone())
     } else {
-        let target =
-            Target::from_urdf(&text, None).map_err(|e| LoadError(format!("--to {to}: {e}")))?;
-        let c = character_of_robot(&label, target.model.clone());
-        Ok((target, c))
-    }
+        character_of_bvh(to, &target.model, &target.rest)
+    };
+    Ok((target, c))
 }
 
 /// The frames of the key bodies `map` names, in [`KeyBody::ALL`] order with their names.

@@ -8,10 +8,11 @@ use indicatif::{ProgressBar, ProgressDrawTarget};
 use rayon::prelude::*;
 use serde::Serialize;
 use sinew::humanoid::HumanoidMap;
-use sinew::io::bvh::{Bvh, BvhOptions, from_text, load_bvh};
-use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
+use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::math::Real;
-use sinew::retarget::{RetargetOptions, RetargetReport, Retargeted, Source, Target, output};
+use sinew::retarget::{
+    RetargetOptions, RetargetReport, Retargeted, Source, Target, TargetFormat, TargetLoad, output,
+};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -72,73 +73,39 @@ pub struct Args {
 /// The target as loaded for the command.
 fn load_target(args: &Args) -> Result<Target, CliError> {
     let to = args.to.as_str();
-    let builtin = sinew::io::builtin::BUILTINS
-        .iter()
-        .find(|b| crate::models::is_builtin_name(to, b.name));
-    let path = Path::new(to);
-    let (is_bvh, text, label) = match builtin {
-        Some(b) => (
-            b.format == sinew::io::builtin::Format::Bvh,
-            b.text.to_string(),
-            b.stem.to_string(),
-        ),
-        None => {
-            if std::fs::symlink_metadata(path).is_err() {
-                return Err(CliError::input(format!(
-                    "--to: '{to}' is neither a file nor a built-in ({})",
-                    sinew::io::builtin::names()
-                )));
-            }
-            let ext = path
-                .extension()
-                .map(|e| e.to_string_lossy().to_ascii_lowercase());
-            let is_bvh = match ext.as_deref() {
-                Some("bvh") => true,
-                Some("urdf") => false,
-                _ => {
-                    return Err(CliError::input(format!(
-                        "--to: '{to}' is not a .urdf or .bvh file"
-                    )));
-                }
-            };
-            let text = crate::files::read_text(path, "--to")?;
-            let stem = path
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default();
-            (is_bvh, text, stem)
-        }
-    };
     let map_text = match &args.map {
         Some(p) => Some(crate::files::read_text(p, "--map")?),
         None => None,
     };
     let bad = |e: sinew::retarget::RetargetError| CliError::input(format!("--to {to}: {e}"));
-    if is_bvh {
-        let bvh = from_text(&text, &label, &BvhOptions::default())
-            .map_err(|e| crate::files::load_error(&format!("--to {to}"), &e))?;
-        let mut target = Target::character(bvh, None).map_err(bad)?;
-        if let Some(t) = map_text {
-            let mut map = target.map.clone();
-            map.apply_json(&target.model, &t).map_err(bad)?;
-            map.check(&format!("target '{label}'")).map_err(bad)?;
-            target.map = map;
-        }
-        Ok(target)
-    } else {
-        // The built-in g1 is a humanoid: it gets its free root when retargeted onto.
-        let opts = UrdfOptions {
-            max_file_size: crate::files::max_file_size(),
-            floating_base: args.floating_base || builtin.is_some_and(|b| b.name == "g1"),
-            ..UrdfOptions::default()
-        };
-        let load = match builtin {
-            Some(_) => parse_urdf(&text, &opts),
-            None => load_urdf(path, &opts),
-        }
-        .map_err(|e| crate::files::load_error(&format!("--to {to}"), &e))?;
-        Target::from_urdf_model(&text, &load.model, map_text.as_deref()).map_err(bad)
+    if let Some(b) = sinew::io::builtin::resolve(to) {
+        return Target::from_builtin(b, map_text.as_deref()).map_err(bad);
     }
+    let path = Path::new(to);
+    if std::fs::symlink_metadata(path).is_err() {
+        return Err(CliError::input(format!(
+            "--to: '{to}' is neither a file nor a built-in ({})",
+            sinew::io::builtin::names()
+        )));
+    }
+    let ext = path.extension().map(|e| e.to_string_lossy().into_owned());
+    let Some(format) = ext.as_deref().and_then(TargetFormat::of_extension) else {
+        return Err(CliError::input(format!(
+            "--to: '{to}' is not a .urdf or .bvh file"
+        )));
+    };
+    let text = crate::files::read_text(path, "--to")?;
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let opts = TargetLoad {
+        label: &stem,
+        map_json: map_text.as_deref(),
+        floating_base: args.floating_base,
+        max_file_size: crate::files::max_file_size(),
+    };
+    Target::from_document(&text, format, &opts).map_err(bad)
 }
 
 /// One clip to retarget.

@@ -30,6 +30,8 @@
 //!
 //! Self-collision (capsules kept apart) is not part of this solve yet.
 
+#[cfg(all(feature = "urdf", feature = "serde"))]
+pub mod load;
 pub mod mapping;
 pub mod output;
 pub mod plan;
@@ -37,6 +39,8 @@ pub mod report;
 pub mod scale;
 pub mod solve;
 
+#[cfg(all(feature = "urdf", feature = "serde"))]
+pub use load::{TargetFormat, TargetLoad};
 pub use mapping::{BodyMap, KeyBody};
 pub use report::RetargetReport;
 pub use scale::{Scale, Segments};
@@ -86,6 +90,14 @@ pub enum RetargetError {
     /// The model refused a change.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// The target's document could not be read.
+    #[error("target '{target}': {message}")]
+    Load {
+        /// The target's name or file.
+        target: String,
+        /// The reader's message (with the line).
+        message: String,
+    },
 }
 
 /// What a target is.

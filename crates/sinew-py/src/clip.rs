@@ -36,6 +36,14 @@ impl PyClip {
             model: self.model.clone_ref(py),
         }
     }
+    /// The character model.
+    pub(crate) fn bvh_model(&self) -> &Model {
+        &self.bvh.model
+    }
+    /// The clip with its current frames, as the library's `Clip`.
+    pub(crate) fn current_clip(&self) -> Clip {
+        self.clip()
+    }
     /// The clip with its current frames, as the library's `Clip`.
     fn clip(&self) -> Clip {
         Clip {

@@ -9,6 +9,7 @@ mod errors;
 mod ik;
 mod model;
 mod prior;
+mod retarget;
 
 use pyo3::prelude::*;
 
@@ -19,6 +20,7 @@ fn sinew_module(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model::load, m)?)?;
     m.add_function(wrap_pyfunction!(model::builtins, m)?)?;
     m.add_function(wrap_pyfunction!(clip::load_clip, m)?)?;
+    m.add_function(wrap_pyfunction!(retarget::retarget, m)?)?;
     m.add_class::<model::PyModel>()?;
     m.add_class::<ik::IkResult>()?;
     m.add_class::<ik::BatchResult>()?;

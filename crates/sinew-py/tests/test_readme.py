@@ -10,9 +10,12 @@ from conftest import DATA
 def test_the_readme_python_example_runs(tmp_path, monkeypatch):
     readme = (DATA.parent / "README.md").read_text()
     blocks = re.findall(r"```python\n(.*?)```", readme, re.S)
-    assert len(blocks) == 1
+    assert len(blocks) == 2
     monkeypatch.chdir(tmp_path)
-    exec(compile(blocks[0], "README.md", "exec"), {})
+    names = {}
+    for block in blocks:  # in order, in one namespace, as a reader runs them
+        exec(compile(block, "README.md", "exec"), names)
+    assert names["g1"]["dof_pos"].shape == (len(names["walk"]) // 2 + 1, 29)
     back = sinew.load_clip(str(tmp_path / "walk_locked.bvh"))
     assert len(back) == len(sinew.load_clip("humanoid"))
 

@@ -11,7 +11,8 @@
 
 `load` reads a BVH or URDF file or a built-in model (`builtins()`); `Model.fk`,
 `Model.jacobian`, `Model.ik` and `Model.ik_batch` (parallel, the GIL released) work on float64
-arrays; `load_clip` reads BVH clips; `Prior` fits pose priors. See `help(sinew.Model.ik)`.
+arrays; `load_clip` reads BVH clips; `retarget` puts a clip onto a robot or another
+character; `Prior` fits pose priors. See `help(sinew.Model.ik)`.
 """
 
 from ._sinew import (
@@ -28,6 +29,7 @@ from ._sinew import (
     builtins,
     load,
     load_clip,
+    retarget,
 )
 
 __all__ = [
@@ -44,4 +46,5 @@ __all__ = [
     "builtins",
     "load",
     "load_clip",
+    "retarget",
 ]

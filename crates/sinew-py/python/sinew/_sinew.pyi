@@ -1,7 +1,7 @@
 """Type stubs of the sinew extension module (sinew._sinew), re-exported by `sinew`."""
 
 import os
-from typing import Mapping, Optional, Sequence, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -23,6 +23,20 @@ def load(path_or_builtin: PathLike, *, floating_base: bool = False, scale: Optio
 
 def load_clip(path_or_builtin: PathLike) -> Clip:
     """Load a BVH clip ("humanoid": the built-in GAMES-105 walk)."""
+
+def retarget(
+    clip: Clip,
+    to: PathLike,
+    *,
+    scale: Optional[float] = None,
+    ground: float = 0.0,
+    fps: Optional[float] = None,
+    map: Optional[str] = None,
+    floating_base: bool = False,
+) -> Dict[str, Any]:
+    """Retarget a humanoid clip onto a robot or character ("g1", "humanoid", a .urdf or .bvh):
+    the arrays of the retarget NPZ (fps, root_pos, root_rot, dof_pos, joint_names, body_names,
+    body_pos) and q, the target's configurations."""
 
 class Posture:
     """A pull toward `q_ref` (nq values); priority 1 and up acts in the goals' null space."""

@@ -165,6 +165,48 @@ fn npy_str(names: &[String]) -> io::Result<Vec<u8>> {
     Ok(buf)
 }
 
+/// The arrays of the NPZ layout (see the [module docs](self)), row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Arrays {
+    /// Frames per second.
+    pub fps: Real,
+    /// Number of frames N.
+    pub frames: usize,
+    /// N x 3.
+    pub root_pos: Vec<Real>,
+    /// N x 4, x y z w.
+    pub root_rot: Vec<Real>,
+    /// N x ndof, in `joint_names` order.
+    pub dof_pos: Vec<Real>,
+    /// The degrees of freedom's joint names (ndof).
+    pub joint_names: Vec<String>,
+    /// The bodies whose positions are given.
+    pub body_names: Vec<String>,
+    /// N x bodies x 3, world positions.
+    pub body_pos: Vec<Real>,
+}
+
+/// The NPZ arrays of a retargeted clip.
+pub fn arrays(target: &Target, frames: &[Vec<Real>], fps: Real) -> Arrays {
+    let dofs = target.dof_joints();
+    let roots: Vec<_> = frames.iter().map(|q| root(target, q)).collect();
+    let (body_names, body_pos) = body_positions(target, frames);
+    let joints = target.model.joints();
+    Arrays {
+        fps,
+        frames: frames.len(),
+        root_pos: roots.iter().flat_map(|r| r.0).collect(),
+        root_rot: roots.iter().flat_map(|r| r.1).collect(),
+        dof_pos: frames
+            .iter()
+            .flat_map(|q| dofs.iter().map(move |&j| q[joints[j].q_index]))
+            .collect(),
+        joint_names: joint_names(target),
+        body_names,
+        body_pos: body_pos.iter().flatten().flatten().copied().collect(),
+    }
+}
+
 /// Writes the NPZ layout (see the [module docs](self)).
 #[cfg(feature = "npz")]
 pub fn write_npz(
@@ -173,36 +215,20 @@ pub fn write_npz(
     fps: Real,
     out: &mut dyn Write,
 ) -> io::Result<()> {
-    let n = frames.len() as u64;
-    let dofs = target.dof_joints();
-    let roots: Vec<_> = frames.iter().map(|q| root(target, q)).collect();
-    let (body_names, body_pos) = body_positions(target, frames);
-    let nb = body_names.len() as u64;
-    let joints = target.model.joints();
+    let a = arrays(target, frames, fps);
+    let n = a.frames as u64;
+    let ndof = a.joint_names.len() as u64;
+    let nb = a.body_names.len() as u64;
     let arrays: Vec<(&str, Vec<u8>)> = vec![
-        ("fps", npy_f64(&[], [fps])?),
-        (
-            "root_pos",
-            npy_f64(&[n, 3], roots.iter().flat_map(|r| r.0))?,
-        ),
-        (
-            "root_rot",
-            npy_f64(&[n, 4], roots.iter().flat_map(|r| r.1))?,
-        ),
-        (
-            "dof_pos",
-            npy_f64(
-                &[n, dofs.len() as u64],
-                frames
-                    .iter()
-                    .flat_map(|q| dofs.iter().map(move |&j| q[joints[j].q_index])),
-            )?,
-        ),
-        ("joint_names", npy_str(&joint_names(target))?),
-        ("body_names", npy_str(&body_names)?),
+        ("fps", npy_f64(&[], [a.fps])?),
+        ("root_pos", npy_f64(&[n, 3], a.root_pos.iter().copied())?),
+        ("root_rot", npy_f64(&[n, 4], a.root_rot.iter().copied())?),
+        ("dof_pos", npy_f64(&[n, ndof], a.dof_pos.iter().copied())?),
+        ("joint_names", npy_str(&a.joint_names)?),
+        ("body_names", npy_str(&a.body_names)?),
         (
             "body_pos",
-            npy_f64(&[n, nb, 3], body_pos.iter().flatten().flatten().copied())?,
+            npy_f64(&[n, nb, 3], a.body_pos.iter().copied())?,
         ),
     ];
     // The zip writer needs to seek: build the archive in memory, then copy it out.

@@ -25,7 +25,8 @@ fn target(to: &str, map: Option<&str>, floating_base: bool) -> PyResult<Target> 
         .as_deref()
         .and_then(TargetFormat::of_extension)
         .ok_or_else(|| value(format!("to={to}: not a .urdf or .bvh file")))?;
-    let text = sinew::io::read_text(path, sinew::io::DEFAULT_MAX_FILE_SIZE).map_err(errors::file)?;
+    let text =
+        sinew::io::read_text(path, sinew::io::DEFAULT_MAX_FILE_SIZE).map_err(errors::file)?;
     let opts = TargetLoad {
         label: to,
         map_json: map,
@@ -93,10 +94,7 @@ pub fn retarget<'py>(
     d.set_item("fps", a.fps)?;
     d.set_item("root_pos", array(py, &[n, 3], a.root_pos)?)?;
     d.set_item("root_rot", array(py, &[n, 4], a.root_rot)?)?;
-    d.set_item(
-        "dof_pos",
-        array(py, &[n, a.joint_names.len()], a.dof_pos)?,
-    )?;
+    d.set_item("dof_pos", array(py, &[n, a.joint_names.len()], a.dof_pos)?)?;
     d.set_item(
         "body_pos",
         array(py, &[n, a.body_names.len(), 3], a.body_pos)?,

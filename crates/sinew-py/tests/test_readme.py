@@ -15,7 +15,7 @@ def test_the_readme_python_example_runs(tmp_path, monkeypatch):
     names = {}
     for block in blocks:  # in order, in one namespace, as a reader runs them
         exec(compile(block, "README.md", "exec"), names)
-    assert names["g1"]["dof_pos"].shape == (len(names["walk"]) // 2 + 1, 29)
+    assert names["g1"]["dof_pos"].shape == ((len(names["walk"]) - 1) // 2 + 1, 29)
     back = sinew.load_clip(str(tmp_path / "walk_locked.bvh"))
     assert len(back) == len(sinew.load_clip("humanoid"))
 

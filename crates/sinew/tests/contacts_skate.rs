@@ -46,6 +46,19 @@ fn skating(model: &Model, clip: &Clip, up: &Vec3, s: Real) -> Clip {
     out
 }
 
+/// The largest horizontal distance between the root's positions in two sets of frames.
+fn root_moved(model: &Model, a: &[Vec<Real>], b: &[Vec<Real>], up: &Vec3) -> Real {
+    let root = model.joints().iter().find(|j| j.parent.is_none()).unwrap();
+    let k = root.q_index;
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let d = Vec3::new(x[k] - y[k], x[k + 1] - y[k + 1], x[k + 2] - y[k + 2]);
+            (d - up * up.dot(&d)).norm()
+        })
+        .fold(0.0, Real::max)
+}
+
 /// (point index, frame) of every contact frame.
 fn frames_of(c: &[PointContacts]) -> BTreeSet<(usize, usize)> {
     let mut s = BTreeSet::new();
@@ -118,6 +131,14 @@ fn check(name: &str) {
     }
     // Metres: the GAMES-105 clips are in metres.
     let mm = 1e-3;
+    // The clean clip's feet barely slide: the hips are only lowered, never moved along the
+    // ground.
+    let spec = EditSpec {
+        lock_feet: true,
+        ..EditSpec::default()
+    };
+    let edit = edit_clip(&model, &map, &clip, &spec, &mut |_| {}).unwrap();
+    assert!(root_moved(&model, &edit.frames, &clip.frames, &up) < 1e-9);
     for s in [1.25, 1.5] {
         let skated = skating(&model, &clip, &up, s);
         let found = detect_contacts(&model, &map, &skated, &up, &params);
@@ -155,6 +176,8 @@ fn check(name: &str) {
         // The editor's contacts are the detector's on the clip it was given.
         assert_eq!(frames_of(&edit.contacts), got);
         let after = slide(&model, &edit.frames, &found, &up);
+        // A skating clip's hips follow the planted feet along the ground.
+        assert!(root_moved(&model, &edit.frames, &skated.frames, &up) > 0.01);
         println!(
             "       after --lock-feet: {:.4} mm/frame (max {:.4}) over {} frames",
             after.0 / mm,

@@ -222,7 +222,7 @@ pub struct EditSpec {
     /// World up axis (`None`: estimated from the clip with [`estimate_up`]).
     pub up: Option<Vec3>,
     /// How pulling goals move the hips (`None`: vertically when only the feet are locked and
-    /// the clip's planted feet slide less than 2 % of the leg's length on average; in any
+    /// the clip's planted feet slide less than 5 % of the leg's length on average; in any
     /// direction when a limb is pinned or the clip skates).
     pub pull: Option<PullAxes>,
     /// A rig description (`None`: [`RigDesc::humanoid`]).
@@ -352,7 +352,7 @@ fn ease_runs(on: &[bool], len: impl Fn(usize) -> usize) -> Vec<Real> {
 
 /// A clip whose contact points slide more than this on average (from where each contact
 /// starts) skates [leg lengths]: its hips are pulled in any direction to hold the feet.
-const SKATING_SLIDE: Real = 0.02;
+const SKATING_SLIDE: Real = 0.05;
 
 /// The rig's default description adapted to an edit: whole-body pass when a pin needs it, the
 /// pull axes.

@@ -12,10 +12,10 @@
 //!     origin (the segment along the link), when it is at least 1 cm long; its radius is a
 //!     quarter of its length, clamped to `[0.02, 0.08]` m (a heuristic: link offsets give the
 //!     length of a body part, not its girth);
-//!   - *primitive collision shapes*: a `<cylinder>` becomes the capsule along its axis with its
-//!     radius (its length less nothing: the capsule's round ends reach `r` past the cylinder's
-//!     caps); a `<sphere>` a capsule of zero length; a `<box>` the capsule along its longest
-//!     side whose radius is half the diagonal of the other two (it contains the box);
+//!   - *primitive collision shapes*: a `<cylinder>` (or `<capsule>`) becomes the capsule along
+//!     its axis with its length and radius (so a cylinder's capsule reaches `r` beyond each
+//!     cap); a `<sphere>` a capsule of zero length; a `<box>` the capsule along its longest side
+//!     whose radius is half the diagonal of the other two (it contains the box);
 //!   - `<mesh>` collision shapes cannot be read (mesh files are not opened): such links get
 //!     their link-offset capsules only.
 //! - **A capsule file** ([`CapsuleSet::from_json`]), JSON:
@@ -43,9 +43,12 @@
 //! is on a limb and the other on a branch body (arms vs torso and pelvis, arms vs legs, arm vs
 //! arm, leg vs leg, legs vs torso), except: capsules on the same body or on bodies at most two
 //! moving joints apart along the tree (adjacent links, which touch at their joint), two branch
-//! bodies (pelvis and torso, which the waist joins), and pairs closer than 1 cm in the model's
-//! neutral pose (they would hold the robot in its neutral pose; they are listed in
-//! [`CapsuleSet::left_out`]).
+//! bodies (pelvis and torso, which the waist joins), spheres smaller than 1 cm in radius (a
+//! foot's contact points, kept for the ground), capsules that lie inside another capsule of
+//! their frame, and pairs closer than 1 cm in the model's neutral pose (they would hold the
+//! robot in its neutral pose; they are listed in [`CapsuleSet::left_out`]). On the G1 (29 DoF)
+//! this gives 47 capsules and 453 pairs (2 left out: each upper arm against the torso's
+//! shoulder capsule; the torso's spine capsule still guards the chest).
 //!
 //! # Constraints
 //!

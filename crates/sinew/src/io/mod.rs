@@ -25,14 +25,23 @@ pub enum LoadError {
     #[cfg(feature = "urdf")]
     #[error(transparent)]
     Urdf(#[from] urdf::UrdfError),
-    /// A file name whose extension says neither.
-    #[error("{0}: expected a .bvh or .urdf file")]
+    /// An MJCF file that failed to load.
+    #[cfg(feature = "mjcf")]
+    #[error(transparent)]
+    Mjcf(#[from] mjcf::MjcfError),
+    /// An SDF file that failed to load.
+    #[cfg(feature = "sdf")]
+    #[error(transparent)]
+    Sdf(#[from] sdf::SdfError),
+    /// A file name whose extension names no format sinew reads.
+    #[error("{0}: expected a .bvh, .urdf, .xml (MJCF), .mjcf or .sdf file")]
     UnknownKind(String),
 }
 
-/// Loads the kinematic model of a `.bvh` or `.urdf` file (by its extension, any case) with the
-/// default options: the one-line start of most programs. Use [`bvh::load_bvh`] or
-/// [`urdf::load_urdf`] for the clip, the load report or other options.
+/// Loads the kinematic model of a `.bvh`, `.urdf`, MJCF (`.xml`, `.mjcf`) or `.sdf` file (by its
+/// extension, any case) with the default options: the one-line start of most programs. Use
+/// [`bvh::load_bvh`], [`urdf::load_urdf`], [`mjcf::load_mjcf`] or [`sdf::load_sdf`] for the clip,
+/// the loops, the load report or other options.
 pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<crate::model::Model, LoadError> {
     let path = path.as_ref();
     let ext = path
@@ -43,6 +52,10 @@ pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<crate::model::Mod
         Some("bvh") => Ok(bvh::load_bvh(path, &bvh::BvhOptions::default())?.model),
         #[cfg(feature = "urdf")]
         Some("urdf") => Ok(urdf::load_urdf(path, &urdf::UrdfOptions::default())?.model),
+        #[cfg(feature = "mjcf")]
+        Some("xml" | "mjcf") => Ok(mjcf::load_mjcf(path, &mjcf::MjcfOptions::default())?.model),
+        #[cfg(feature = "sdf")]
+        Some("sdf") => Ok(sdf::load_sdf(path, &sdf::SdfOptions::default())?.model),
         _ => Err(LoadError::UnknownKind(path.display().to_string())),
     }
 }

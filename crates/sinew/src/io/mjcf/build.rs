@@ -475,7 +475,7 @@ fn orientation(a: &Attrs, c: &Compiler) -> Result<Quat, Fail> {
 /// The smallest rotation taking the z axis to `v` (MuJoCo's `zaxis`).
 fn z_to(v: &Vec3) -> Option<Quat> {
     let n = v.norm();
-    if !(n > 1e-12) {
+    if n.is_nan() || n <= 1e-12 {
         return None;
     }
     let v = v / n;
@@ -817,7 +817,7 @@ impl Walk {
 
 fn unit(el: &Element, name: &str, v: Vec3) -> Result<UnitVec3, Fail> {
     let n = v.norm();
-    if !(n > 1e-12) {
+    if n.is_nan() || n <= 1e-12 {
         return Err(structure_at(
             el,
             format!("joint '{name}': the axis has zero length"),

@@ -929,7 +929,7 @@ impl Names {
 
 fn unit(el: &Element, name: &str, v: Vec3) -> Result<UnitVec3, Fail> {
     let n = v.norm();
-    if !(n > 1e-12) {
+    if n.is_nan() || n <= 1e-12 {
         return Err(structure_at(
             el,
             format!("joint '{name}': the axis has zero length"),

@@ -31,14 +31,23 @@ pub enum LoadError {
     #[cfg(feature = "gltf")]
     #[error(transparent)]
     Gltf(#[from] gltf::GltfError),
-    /// A file name whose extension says neither.
-    #[error("{0}: expected a .bvh, .urdf, .gltf or .glb file")]
+    /// An MJCF file that failed to load.
+    #[cfg(feature = "mjcf")]
+    #[error(transparent)]
+    Mjcf(#[from] mjcf::MjcfError),
+    /// An SDF file that failed to load.
+    #[cfg(feature = "sdf")]
+    #[error(transparent)]
+    Sdf(#[from] sdf::SdfError),
+    /// A file name whose extension names no format sinew reads.
+    #[error("{0}: expected a .bvh, .urdf, .xml (MJCF), .mjcf, .sdf, .gltf or .glb file")]
     UnknownKind(String),
 }
 
-/// Loads the kinematic model of a `.bvh`, `.urdf`, `.gltf` or `.glb` file (by its extension, any case) with the
-/// default options: the one-line start of most programs. Use [`bvh::load_bvh`] or
-/// [`urdf::load_urdf`] for the clip, the load report or other options.
+/// Loads the kinematic model of a `.bvh`, `.urdf`, MJCF (`.xml`, `.mjcf`), `.sdf`, `.gltf` or
+/// `.glb` file (by its extension, any case) with the default options: the one-line start of most
+/// programs. Use [`bvh::load_bvh`], [`urdf::load_urdf`], [`mjcf::load_mjcf`], [`sdf::load_sdf`]
+/// or [`gltf::load_gltf`] for the clip, the loops, the load report or other options.
 pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<crate::model::Model, LoadError> {
     let path = path.as_ref();
     let ext = path
@@ -51,6 +60,10 @@ pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<crate::model::Mod
         Some("urdf") => Ok(urdf::load_urdf(path, &urdf::UrdfOptions::default())?.model),
         #[cfg(feature = "gltf")]
         Some("gltf" | "glb") => Ok(gltf::load_gltf(path, &gltf::GltfOptions::default())?.model),
+        #[cfg(feature = "mjcf")]
+        Some("xml" | "mjcf") => Ok(mjcf::load_mjcf(path, &mjcf::MjcfOptions::default())?.model),
+        #[cfg(feature = "sdf")]
+        Some("sdf") => Ok(sdf::load_sdf(path, &sdf::SdfOptions::default())?.model),
         _ => Err(LoadError::UnknownKind(path.display().to_string())),
     }
 }

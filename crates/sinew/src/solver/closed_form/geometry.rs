@@ -249,6 +249,79 @@ pub fn two_rotations(
     (out, n)
 }
 
+/// The rotation about the unit axis `k` by the angle of cosine `c` and sine `s` (as [`rot`]).
+#[inline]
+pub fn rot_cs(k: &Vec3, c: Real, s: Real) -> Mat3 {
+    let t = 1.0 - c;
+    let (x, y, z) = (k.x, k.y, k.z);
+    Mat3::new(
+        c + x * x * t,
+        x * y * t - z * s,
+        x * z * t + y * s,
+        y * x * t + z * s,
+        c + y * y * t,
+        y * z * t - x * s,
+        z * x * t - y * s,
+        z * y * t + x * s,
+        c + z * z * t,
+    )
+}
+
+/// One pair of [`two_rotations_cs`]: the angles with their cosines and sines, and whether the
+/// first was left free (the rotated vector on the first axis: it took the caller's value).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PairCs {
+    /// First angle, its cosine and sine.
+    pub t1: Real,
+    /// Cosine of `t1`.
+    pub c1: Real,
+    /// Sine of `t1`.
+    pub s1: Real,
+    /// Second angle.
+    pub t2: Real,
+    /// Cosine of `t2`.
+    pub c2: Real,
+    /// Sine of `t2`.
+    pub s2: Real,
+    /// `t1` was free.
+    pub free1: bool,
+}
+
+/// Subproblem 2 as [`two_rotations`], the angles carried with their cosines and sines; also
+/// whether every second angle solved the component equation (then `free` took its place).
+#[inline]
+pub fn two_rotations_cs(
+    k1: &Vec3,
+    k2: &Vec3,
+    p: &Vec3,
+    q: &Vec3,
+    free: Real,
+) -> ([PairCs; 2], usize, bool) {
+    let mut out = [PairCs::default(); 2];
+    let r = component_roots(k1, k2, p, k1.dot(q), free);
+    for i in 0..r.n {
+        let (c2, s2) = (r.c[i], r.s[i]);
+        let v = rotate_cs(k2, c2, s2, p);
+        let (t1, c1, s1, free1) = match rotation_onto_cs(k1, &v, q) {
+            Some((t, c, s)) => (t, c, s, false),
+            None => {
+                let (s, c) = free.sin_cos();
+                (wrap(free), c, s, true)
+            }
+        };
+        out[i] = PairCs {
+            t1,
+            c1,
+            s1,
+            t2: s2.atan2(c2),
+            c2,
+            s2,
+            free1,
+        };
+    }
+    (out, r.n, r.any)
+}
+
 /// True when the unit vectors `a` and `b` are parallel (or opposite) within `tol` [rad].
 #[inline]
 pub fn parallel(a: &Vec3, b: &Vec3, tol: Real) -> bool {

@@ -18,8 +18,8 @@
 //! target has it (`q4`, `q5`, two pairs), subproblem 1 gives `q6`.
 
 use super::geometry::{
-    Roots, component_angles, distance_angles, intersection, parallel, rot, rotate, rotation_onto,
-    two_rotations, wrap,
+    Roots, component_angles, distance_angles, intersection, parallel, rot, rot_cs, rotate,
+    rotation_onto, rotation_onto_cs, two_rotations, two_rotations_cs, wrap,
 };
 use super::{Poe, Raw};
 use crate::math::{Mat3, Real, Vec3};
@@ -102,22 +102,21 @@ impl SphericalWrist {
         let mut arms = [([0.0; 3], false); 4];
         let n = self.position_solutions(&wt, hint, &mut arms);
         for &(q123, singular) in &arms[..n] {
-            let (h, _) = (&self.h, &self.p);
+            let h = &self.h;
             let r123 = rot(&h[0], q123[0]) * rot(&h[1], q123[1]) * rot(&h[2], q123[2]);
             let nrot = r123.transpose() * m;
-            let r45 = component_angles(&h[3], &h[4], &h[5], h[3].dot(&(nrot * h[5])));
-            let (pairs, np) = two_rotations(&h[3], &h[4], &h[5], &(nrot * h[5]), hint[3]);
-            for &(q4, q5) in &pairs[..np] {
-                let v = rotate(&h[4], q5, &h[5]);
+            let axis6 = nrot * h[5];
+            let (pairs, np, any45) = two_rotations_cs(&h[3], &h[4], &h[5], &axis6, hint[3]);
+            for w in &pairs[..np] {
                 // Axis 6 on axis 4 (a wrist singularity): joint 4 was left at the hint.
-                let s4 = rotation_onto(&h[3], &v, &(nrot * h[5])).is_none();
-                let back = (rot(&h[3], q4) * rot(&h[4], q5)).transpose() * nrot;
-                let q6 = rotation_onto(&h[5], &self.across6, &(back * self.across6))
-                    .map(wrap)
+                let back =
+                    (rot_cs(&h[3], w.c1, w.s1) * rot_cs(&h[4], w.c2, w.s2)).transpose() * nrot;
+                let q6 = rotation_onto_cs(&h[5], &self.across6, &(back * self.across6))
+                    .map(|x| x.0)
                     .unwrap_or(hint[5]);
                 out.push(
-                    [q123[0], q123[1], q123[2], q4, q5, q6],
-                    singular || s4 || r45 == Roots::Any,
+                    [q123[0], q123[1], q123[2], w.t1, w.t2, q6],
+                    singular || w.free1 || any45,
                 );
             }
         }

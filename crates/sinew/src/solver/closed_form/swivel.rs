@@ -31,8 +31,8 @@
 //! shoulders. Eight in all; fewer at the edges of the reach, none beyond.
 
 use super::geometry::{
-    CosSin, TINY, component_roots, intersection, parallel, rot, rotate_cs, rotation_onto_cs,
-    two_rotations, wrap,
+    CosSin, TINY, component_roots, intersection, parallel, rot, rot_cs, rotate_cs,
+    rotation_onto_cs, two_rotations_cs, wrap,
 };
 use super::{MAX_SOLUTIONS, Poe};
 use crate::math::{Mat3, Real, Vec3};
@@ -250,39 +250,37 @@ impl Swivel {
             // R = [e c g3] [f1 f2 f3]^T.
             let r = e * f1.transpose() + c * f2.transpose() + g3 * f3.transpose();
             // The wrist: R5 R6 R7 = (R R4)^T M, axis 7 first.
-            let nrot = (r * rot(&h[3], q4)).transpose() * m;
+            let nrot = (r * rot_cs(&h[3], c4, s4)).transpose() * m;
             let axis7 = nrot * h[6];
-            let (wrists, nw) = two_rotations(&h[4], &h[5], &h[6], &axis7, hint[4]);
+            let (wrists, nw, wany) = two_rotations_cs(&h[4], &h[5], &h[6], &axis7, hint[4]);
             let mut wq = [[0.0; 3]; 2];
             let mut wfree = [false; 2];
-            for (j, &(q5, q6)) in wrists[..nw].iter().enumerate() {
-                let back = (rot(&h[4], q5) * rot(&h[5], q6)).transpose() * nrot;
-                let v7 = rotate_cs(&h[5], q6.cos(), q6.sin(), &h[6]);
+            for (j, w) in wrists[..nw].iter().enumerate() {
+                let back =
+                    (rot_cs(&h[4], w.c1, w.s1) * rot_cs(&h[5], w.c2, w.s2)).transpose() * nrot;
                 // Axis 7 on axis 5 (wrist singular): joint 5 took the hint.
-                let free5 = rotation_onto_cs(&h[4], &v7, &axis7).is_none();
                 let (q7, free7) =
                     match rotation_onto_cs(&h[6], &self.across7, &(back * self.across7)) {
                         Some((t, _, _)) => (t, false),
                         None => (hint[6], true),
                     };
-                wq[j] = [q5, q6, q7];
-                wfree[j] = free5 || free7;
+                wq[j] = [w.t1, w.t2, q7];
+                wfree[j] = w.free1 || free7 || wany;
             }
             // The shoulder: R = R1 R2 R3, axis 3 first.
             let axis3 = r * h[2];
-            let (shoulders, ns) = two_rotations(&h[0], &h[1], &h[2], &axis3, hint[0]);
-            for &(q1, q2) in &shoulders[..ns] {
-                let v3 = rotate_cs(&h[1], q2.cos(), q2.sin(), &h[2]);
-                let free1 = rotation_onto_cs(&h[0], &v3, &axis3).is_none();
-                let back = (rot(&h[0], q1) * rot(&h[1], q2)).transpose() * r;
+            let (shoulders, ns, sany) = two_rotations_cs(&h[0], &h[1], &h[2], &axis3, hint[0]);
+            for sh in &shoulders[..ns] {
+                let back =
+                    (rot_cs(&h[0], sh.c1, sh.s1) * rot_cs(&h[1], sh.c2, sh.s2)).transpose() * r;
                 let q3 = rotation_onto_cs(&h[2], &self.across3, &(back * self.across3))
                     .map(|x| x.0)
                     .unwrap_or(hint[2]);
                 for j in 0..nw {
                     let [q5, q6, q7] = wq[j];
                     out.push(
-                        [q1, q2, q3, q4, q5, q6, q7],
-                        stretched || at_shoulder || r4.any || free1 || wfree[j],
+                        [sh.t1, sh.t2, q3, q4, q5, q6, q7],
+                        stretched || at_shoulder || r4.any || sh.free1 || sany || wfree[j],
                     );
                 }
             }

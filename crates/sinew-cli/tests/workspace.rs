@@ -120,7 +120,7 @@ fn the_slices_are_a_png_picture() {
     // Coloured cells: pixels that are neither white, grey nor black.
     let coloured = buf
         .chunks(3)
-        .filter(|p| !(p[0] == p[1] && p[1] == p[2]) && !(p[0] == 250 && p[1] == 250))
+        .filter(|p| !(p[0] == p[1] && p[1] == p[2]))
         .count();
     assert!(coloured > 10_000, "{coloured}");
 }

@@ -30,8 +30,8 @@ use crate::solver::closed_form::{ClosedForm, Solutions};
 use std::collections::HashSet;
 use std::f64::consts::{PI, TAU};
 
-/// Most samples of one map.
-pub const MAX_SAMPLES: usize = 10_000_000;
+/// Most samples of one map (each kept: about 40 MB at most).
+pub const MAX_SAMPLES: usize = 1_000_000;
 
 /// Samples per occupied voxel that the default voxel edge aims at.
 pub const SAMPLES_PER_VOXEL: Real = 8.0;
@@ -111,7 +111,7 @@ impl Stats {
         }
         values.sort_by(|a, b| a.total_cmp(b));
         let n = values.len();
-        let median = if n % 2 == 0 {
+        let median = if n.is_multiple_of(2) {
             0.5 * (values[n / 2 - 1] + values[n / 2])
         } else {
             values[n / 2]

@@ -33,7 +33,7 @@ pub struct Args {
     /// The chain's tip frame [default for a built-in arm: its own].
     #[arg(long)]
     tip: Option<String>,
-    /// Configurations sampled uniformly within the joint limits, 1 to 10000000.
+    /// Configurations sampled uniformly within the joint limits, 1 to 1000000.
     #[arg(long, default_value_t = 20_000, allow_negative_numbers = true,
           value_parser = |s: &str| crate::options::whole(s, 1, MAX_SAMPLES as u64).map(|n| n as usize))]
     samples: usize,

@@ -141,7 +141,6 @@ fn update_joint(model: &Model, q: &[Real], ws: &mut Workspace, i: usize) {
 /// length stops here with a message rather than giving poses of the wrong coordinates; where
 /// `q` or `ws` come from outside, call [`try_forward_kinematics`], which returns that as an
 /// error.
-#[inline]
 pub fn forward_kinematics(model: &Model, q: &[Real], ws: &mut Workspace) {
     if let Err(e) = check_fk_input(model, q, ws) {
         bad_fk_input(e);
@@ -151,7 +150,6 @@ pub fn forward_kinematics(model: &Model, q: &[Real], ws: &mut Workspace) {
 
 /// Forward kinematics like [`forward_kinematics`], with a configuration of the wrong length or a
 /// workspace of another model refused as an error (nothing is written then). Allocates nothing.
-#[inline]
 pub fn try_forward_kinematics(
     model: &Model,
     q: &[Real],

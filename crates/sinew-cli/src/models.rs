@@ -59,7 +59,13 @@ pub fn load_gltf_file(path: &Path, label: &str) -> Result<Loaded, CliError> {
             .skins
             .iter()
             .enumerate()
-            .map(|(i, s)| format!("{i} {} ({} joints)", s.name.as_deref().unwrap_or("(no name)"), s.joints))
+            .map(|(i, s)| {
+                format!(
+                    "{i} {} ({} joints)",
+                    s.name.as_deref().unwrap_or("(no name)"),
+                    s.joints
+                )
+            })
             .collect();
         notes.push(format!("skins: {}", list.join(", ")));
     }

@@ -85,8 +85,18 @@ fn bvh_to_gltf_to_bvh_keeps_every_frame_and_every_joint_position() {
         let stem = clip.file_stem().unwrap().to_string_lossy().into_owned();
         let glb = dir.join(format!("{stem}.glb"));
         let back = dir.join(format!("{stem}.bvh"));
-        run_ok(&["convert", clip.to_str().unwrap(), "-o", glb.to_str().unwrap()]);
-        run_ok(&["convert", glb.to_str().unwrap(), "-o", back.to_str().unwrap()]);
+        run_ok(&[
+            "convert",
+            clip.to_str().unwrap(),
+            "-o",
+            glb.to_str().unwrap(),
+        ]);
+        run_ok(&[
+            "convert",
+            glb.to_str().unwrap(),
+            "-o",
+            back.to_str().unwrap(),
+        ]);
         let a = load_bvh(&clip, &BvhOptions::default()).unwrap();
         let b = load_bvh(&back, &BvhOptions::default()).unwrap();
         assert_eq!(a.clip.len(), b.clip.len(), "{stem}: frame count");
@@ -98,8 +108,14 @@ fn bvh_to_gltf_to_bvh_keeps_every_frame_and_every_joint_position() {
         // the CMU clips are in their own larger units, and the bound scales with the figure.
         let size = figure_size(&a.model, &a.clip.frames[0]);
         let bound = 1e-5 * (size / 2.0).max(1.0);
-        assert!(d <= bound, "{stem}: positions differ by {d} (bound {bound})");
-        eprintln!("{stem}: {} frames, largest position difference {d:.2e} (figure size {size:.2})", a.clip.len());
+        assert!(
+            d <= bound,
+            "{stem}: positions differ by {d} (bound {bound})"
+        );
+        eprintln!(
+            "{stem}: {} frames, largest position difference {d:.2e} (figure size {size:.2})",
+            a.clip.len()
+        );
     }
 }
 
@@ -112,8 +128,20 @@ fn gltf_to_bvh_to_gltf_keeps_every_frame_and_every_joint_position() {
             let bvh = dir.join(format!("{file}{a}.bvh"));
             let glb = dir.join(format!("{file}{a}.glb"));
             let anim = a.to_string();
-            run_ok(&["convert", src.to_str().unwrap(), "--animation", &anim, "-o", bvh.to_str().unwrap()]);
-            run_ok(&["convert", bvh.to_str().unwrap(), "-o", glb.to_str().unwrap()]);
+            run_ok(&[
+                "convert",
+                src.to_str().unwrap(),
+                "--animation",
+                &anim,
+                "-o",
+                bvh.to_str().unwrap(),
+            ]);
+            run_ok(&[
+                "convert",
+                bvh.to_str().unwrap(),
+                "-o",
+                glb.to_str().unwrap(),
+            ]);
             let opts = GltfOptions {
                 animation: Some(AnimationRef::Index(a)),
                 ..GltfOptions::default()
@@ -123,8 +151,14 @@ fn gltf_to_bvh_to_gltf_keeps_every_frame_and_every_joint_position() {
             let size = figure_size(&g.model, &g.clip.frames[0]);
             let d = max_frame_diff(&g.model, &g.clip.frames, &back.model, &back.clip.frames);
             let bound = 1e-5 * (size / 2.0).max(1.0);
-            assert!(d <= bound, "{file} animation {a}: positions differ by {d} (bound {bound})");
-            eprintln!("{file} animation {a}: {} frames, largest difference {d:.2e} (size {size:.2})", g.clip.len());
+            assert!(
+                d <= bound,
+                "{file} animation {a}: positions differ by {d} (bound {bound})"
+            );
+            eprintln!(
+                "{file} animation {a}: {} frames, largest difference {d:.2e} (size {size:.2})",
+                g.clip.len()
+            );
         }
     }
 }
@@ -146,9 +180,25 @@ fn an_edited_animation_is_replaced_and_everything_else_is_kept() {
     let src = repo().join("data/gltf/Fox.gltf");
     for ext in ["glb", "gltf"] {
         let out = dir.join(format!("fox.{ext}"));
-        run_ok(&["convert", src.to_str().unwrap(), "--animation", "Walk", "-o", out.to_str().unwrap()]);
+        run_ok(&[
+            "convert",
+            src.to_str().unwrap(),
+            "--animation",
+            "Walk",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
         let (a, b) = (json_of(&src), json_of(&out));
-        for key in ["meshes", "materials", "skins", "nodes", "images", "textures", "scene", "scenes"] {
+        for key in [
+            "meshes",
+            "materials",
+            "skins",
+            "nodes",
+            "images",
+            "textures",
+            "scene",
+            "scenes",
+        ] {
             assert_eq!(a[key], b[key], "{ext}: {key} changed");
         }
         // Other animations as they were; the edited one keeps its name.
@@ -170,9 +220,26 @@ fn an_edited_animation_is_replaced_and_everything_else_is_kept() {
         let bound = 1e-5 * (figure_size(&g0.model, &g0.clip.frames[0]) / 2.0).max(1.0);
         assert!(d <= bound, "{ext}: {d}");
         // The mesh's bytes are unchanged: POSITION read through the new file equals the old.
-        let other = load_gltf(&out, &GltfOptions { animation: Some(AnimationRef::Index(2)), ..GltfOptions::default() }).unwrap();
-        let orig = load_gltf(&src, &GltfOptions { animation: Some(AnimationRef::Index(2)), ..GltfOptions::default() }).unwrap();
-        assert_eq!(other.clip.frames, orig.clip.frames, "{ext}: the other animation changed");
+        let other = load_gltf(
+            &out,
+            &GltfOptions {
+                animation: Some(AnimationRef::Index(2)),
+                ..GltfOptions::default()
+            },
+        )
+        .unwrap();
+        let orig = load_gltf(
+            &src,
+            &GltfOptions {
+                animation: Some(AnimationRef::Index(2)),
+                ..GltfOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            other.clip.frames, orig.clip.frames,
+            "{ext}: the other animation changed"
+        );
         assert_eq!(other.inverse_bind_matrices, orig.inverse_bind_matrices);
     }
 }
@@ -224,7 +291,14 @@ fn written_files(dir: &Path) -> Vec<(PathBuf, usize)> {
     ] {
         let src = repo().join(format!("data/gltf/{file}.gltf"));
         let o = dir.join(format!("{file}-{anim}.{ext}"));
-        run_ok(&["convert", src.to_str().unwrap(), "--animation", anim, "-o", o.to_str().unwrap()]);
+        run_ok(&[
+            "convert",
+            src.to_str().unwrap(),
+            "--animation",
+            anim,
+            "-o",
+            o.to_str().unwrap(),
+        ]);
         let index = match anim {
             "Run" => 2,
             _ => 0,
@@ -243,14 +317,36 @@ fn written_files(dir: &Path) -> Vec<(PathBuf, usize)> {
     ]);
     out.push((solved, 0));
     let edited = dir.join("walk-edited.glb");
-    run_ok(&["edit", w.to_str().unwrap(), "-o", edited.to_str().unwrap(), "--lock-feet"]);
+    run_ok(&[
+        "edit",
+        w.to_str().unwrap(),
+        "-o",
+        edited.to_str().unwrap(),
+        "--lock-feet",
+    ]);
     out.push((edited, 0));
+    // The left wrist 5 cm up from where frame 0 has it.
+    let fk: Value =
+        serde_json::from_str(&run_ok(&["fk", walk.to_str().unwrap(), "--json"])).unwrap();
+    let wrist = fk["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|j| j["name"] == "lWrist")
+        .unwrap();
+    let p: Vec<f64> = wrist["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let goal = format!("lWrist={},{},{}", p[0], p[1] + 0.05, p[2]);
     let solved_bvh = dir.join("solved-from-bvh.glb");
     run_ok(&[
         "solve",
         walk.to_str().unwrap(),
         "--goal",
-        "lWrist=0.3,1.0,0.4",
+        &goal,
         "--out",
         solved_bvh.to_str().unwrap(),
     ]);
@@ -268,47 +364,141 @@ fn every_written_file_passes_the_khronos_validator_and_plays_in_three_js_as_sine
     let mut args = vec![js.join("validate.mjs").to_string_lossy().into_owned()];
     args.extend(files.iter().map(|(f, _)| f.to_string_lossy().into_owned()));
     let o = Command::new("node").args(&args).output().unwrap();
-    assert!(o.status.success(), "validator: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "validator: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let text = String::from_utf8(o.stdout).unwrap();
-    let reports: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let reports: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
     assert_eq!(reports.len(), files.len());
     for r in &reports {
         assert_eq!(r["errors"], 0, "{}: {}", r["file"], r["messages"]);
-        eprintln!("validator: {} errors, {} warnings: {}", r["errors"], r["warnings"], r["file"]);
+        eprintln!(
+            "validator: {} errors, {} warnings: {}",
+            r["errors"], r["warnings"], r["file"]
+        );
     }
 
     // three.js: world positions of every joint at a few frame times equal sinew's.
     for (file, anim) in &files {
         let f = file.to_str().unwrap();
-        let info: Value = serde_json::from_str(&run_ok(&["info", f, "--json", "--animation", &anim.to_string()])).unwrap();
+        let info: Value = serde_json::from_str(&run_ok(&[
+            "info",
+            f,
+            "--json",
+            "--animation",
+            &anim.to_string(),
+        ]))
+        .unwrap();
         let n = info["clip"]["frames"].as_u64().unwrap() as usize;
         let dt = info["clip"]["frame_time"].as_f64().unwrap();
-        let g = load_gltf(file, &GltfOptions { animation: Some(AnimationRef::Index(*anim)), ..GltfOptions::default() }).unwrap();
+        let g = load_gltf(
+            file,
+            &GltfOptions {
+                animation: Some(AnimationRef::Index(*anim)),
+                ..GltfOptions::default()
+            },
+        )
+        .unwrap();
         let picks: Vec<usize> = [0, n / 2, n.saturating_sub(1)].into_iter().collect();
-        let times: Vec<String> = picks.iter().map(|&k| (g.start_time + k as f64 * dt).to_string()).collect();
-        let mut args = vec![js.join("play.mjs").to_string_lossy().into_owned(), f.to_string(), anim.to_string()];
+        let times: Vec<String> = picks
+            .iter()
+            .map(|&k| (g.start_time + k as f64 * dt).to_string())
+            .collect();
+        let mut args = vec![
+            js.join("play.mjs").to_string_lossy().into_owned(),
+            f.to_string(),
+            anim.to_string(),
+        ];
         args.extend(times.iter().cloned());
         let o = Command::new("node").args(&args).output().unwrap();
-        assert!(o.status.success(), "three.js on {f}: {}", String::from_utf8_lossy(&o.stderr));
+        assert!(
+            o.status.success(),
+            "three.js on {f}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
         let played: Value = serde_json::from_slice(&o.stdout).unwrap();
         let size = figure_size(&g.model, &g.clip.frames[0]);
         let mut worst: f64 = 0.0;
         for (i, &k) in picks.iter().enumerate() {
-            let fk: Value = serde_json::from_str(&run_ok(&["fk", f, "--json", "--frame", &k.to_string(), "--animation", &anim.to_string()])).unwrap();
+            let fk: Value = serde_json::from_str(&run_ok(&[
+                "fk",
+                f,
+                "--json",
+                "--frame",
+                &k.to_string(),
+                "--animation",
+                &anim.to_string(),
+            ]))
+            .unwrap();
             for j in fk["joints"].as_array().unwrap() {
                 let name = j["name"].as_str().unwrap();
                 let Some(p3) = played["poses"][i].get(name) else {
                     panic!("{f}: three.js has no node {name}");
                 };
-                let a: Vec<f64> = j["position"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
-                let b: Vec<f64> = p3.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+                let a: Vec<f64> = j["position"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect();
+                let b: Vec<f64> = p3
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect();
                 worst = worst.max(dist(&[a[0], a[1], a[2]], &[b[0], b[1], b[2]]));
             }
         }
         // three.js interpolates in 32-bit floats (times and values): positions agree to f32
         // precision of the figure's size along a chain.
         let bound = 1e-5 * size.max(1.0);
-        assert!(worst <= bound, "{f}: three.js differs from sinew fk by {worst} (bound {bound})");
+        assert!(
+            worst <= bound,
+            "{f}: three.js differs from sinew fk by {worst} (bound {bound})"
+        );
         eprintln!("three.js: {f}: largest difference from sinew fk {worst:.2e}");
     }
+}
+
+#[test]
+fn bad_gltf_files_are_input_errors_naming_the_file_and_the_place() {
+    let dir = scratch("gltf-bad");
+    let good = std::fs::read(repo().join("data/gltf/RiggedSimple.gltf")).unwrap();
+    let cut = dir.join("cut.gltf");
+    std::fs::write(&cut, &good[..good.len() / 2]).unwrap();
+    let mut doc: Value = serde_json::from_slice(&good).unwrap();
+    doc["buffers"][0]["uri"] = Value::from("../../etc/passwd");
+    let escape = dir.join("escape.gltf");
+    std::fs::write(&escape, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let mut doc: Value = serde_json::from_slice(&good).unwrap();
+    doc["nodes"][4]["children"] = serde_json::json!([3]);
+    let cycle = dir.join("cycle.gltf");
+    std::fs::write(&cycle, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let glb = dir.join("short.glb");
+    std::fs::write(&glb, b"glTF\x02\x00\x00\x00\xff\xff\x00\x00").unwrap();
+    for (f, place) in [
+        (&cut, "not a valid glTF file"),
+        (&escape, "buffers[0]"),
+        (&cycle, "nodes["),
+        (&glb, "not a valid glTF file"),
+    ] {
+        for cmd in ["info", "fk"] {
+            let o = sinew(&[cmd, f.to_str().unwrap()]);
+            let e = stderr(&o);
+            assert_eq!(code(&o), 2, "{cmd} {}: {e}", f.display());
+            assert!(e.contains(f.file_name().unwrap().to_str().unwrap()) && e.contains(place), "{e}");
+            assert!(!e.contains("internal error"), "{e}");
+        }
+    }
+    let o = sinew(&["info", repo().join("data/gltf/Fox.gltf").to_str().unwrap(), "--animation", "Dance"]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("\"Walk\""), "{}", stderr(&o));
+    let o = sinew(&["convert", repo().join("data/gltf/Fox.gltf").to_str().unwrap(), "-o", dir.join("x.obj").to_str().unwrap()]);
+    assert_eq!(code(&o), 2);
 }

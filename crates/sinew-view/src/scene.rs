@@ -417,8 +417,14 @@ fn gltf_as_bvh(path: &Path) -> Result<Bvh, LoadError> {
     } else {
         g.clip.frames.clone()
     };
-    sinew::io::bvh::bvh_of_model(&g.model, &frames, g.clip.frame_time, g.model.name(), [2, 0, 1])
-        .map_err(|e| LoadError(format!("{}: {e}", path.display())))
+    sinew::io::bvh::bvh_of_model(
+        &g.model,
+        &frames,
+        g.clip.frame_time,
+        g.model.name(),
+        [2, 0, 1],
+    )
+    .map_err(|e| LoadError(format!("{}: {e}", path.display())))
 }
 
 fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {

@@ -59,7 +59,11 @@ fn step_holds_each_key_until_the_next() {
     let doc = two_joint(0, "rotation", "STEP", &[0.0, 1.0], &[a, b].concat());
     let p = tip_path(&doc, 0.25);
     assert_eq!(p.len(), 5);
-    for (k, want) in [[1.0, 1.0, 0.0]; 4].into_iter().chain([[0.0, 2.0, 0.0]]).enumerate() {
+    for (k, want) in [[1.0, 1.0, 0.0]; 4]
+        .into_iter()
+        .chain([[0.0, 2.0, 0.0]])
+        .enumerate()
+    {
         assert!(close(p[k], want, TOL), "frame {k}: {:?}", p[k]);
     }
 }
@@ -71,7 +75,10 @@ fn linear_rotations_are_slerped() {
     let p = tip_path(&doc, 0.25);
     for (k, q) in p.iter().enumerate() {
         let ang = (90.0 * k as f64 / 4.0).to_radians();
-        assert!(close(*q, [ang.cos(), 1.0 + ang.sin(), 0.0], TOL), "frame {k}: {q:?}");
+        assert!(
+            close(*q, [ang.cos(), 1.0 + ang.sin(), 0.0], TOL),
+            "frame {k}: {q:?}"
+        );
     }
 }
 
@@ -104,18 +111,34 @@ fn cubic_spline_follows_the_hermite_curve_of_its_tangents() {
 #[test]
 fn channels_off_one_grid_are_resampled_and_keys_on_one_are_the_frames() {
     let (a, b, c) = (about_z(0.0), about_z(30.0), about_z(60.0));
-    let on = two_joint(0, "rotation", "LINEAR", &[0.5, 1.0, 1.5], &[a, b, c].concat());
+    let on = two_joint(
+        0,
+        "rotation",
+        "LINEAR",
+        &[0.5, 1.0, 1.5],
+        &[a, b, c].concat(),
+    );
     let g = read(&on, None).unwrap();
     assert_eq!(g.clip.len(), 3);
     assert_eq!(g.start_time, 0.5);
     assert!((g.clip.frame_time - 0.5).abs() < 1e-9);
-    let off = two_joint(0, "rotation", "LINEAR", &[0.0, 0.4, 1.0], &[a, b, c].concat());
+    let off = two_joint(
+        0,
+        "rotation",
+        "LINEAR",
+        &[0.0, 0.4, 1.0],
+        &[a, b, c].concat(),
+    );
     let g = read(&off, None).unwrap();
     // Resampled at the smallest key spacing (0.4 s) until the last key is reached: 0, 0.4,
     // 0.8 and 1.2 (the last key's value).
     assert!((g.clip.frame_time - 0.4).abs() < 1e-6);
     assert_eq!(g.clip.len(), 4);
-    assert!(g.notes.iter().any(|n| n.contains("resampled")), "{:?}", g.notes);
+    assert!(
+        g.notes.iter().any(|n| n.contains("resampled")),
+        "{:?}",
+        g.notes
+    );
 }
 
 /// The error of reading `doc`, as text; must name the file.
@@ -126,15 +149,26 @@ fn error_of(doc: &Value) -> String {
 }
 
 fn base() -> Value {
-    two_joint(0, "rotation", "LINEAR", &[0.0, 1.0], &[about_z(0.0), about_z(90.0)].concat())
+    two_joint(
+        0,
+        "rotation",
+        "LINEAR",
+        &[0.0, 1.0],
+        &[about_z(0.0), about_z(90.0)].concat(),
+    )
 }
 
 #[test]
 fn truncated_and_malformed_files_are_errors_naming_the_file() {
     let text = serde_json::to_vec(&base()).unwrap();
     for cut in [0, 1, text.len() / 3, text.len() - 1] {
-        let e = from_slice(&text[..cut], Path::new("test.gltf"), "t", &GltfOptions::default())
-            .unwrap_err();
+        let e = from_slice(
+            &text[..cut],
+            Path::new("test.gltf"),
+            "t",
+            &GltfOptions::default(),
+        )
+        .unwrap_err();
         assert!(matches!(e, GltfError::Parse { .. }), "{e}");
         assert!(e.to_string().contains("test.gltf"));
     }
@@ -177,8 +211,13 @@ fn buffer_uris_outside_the_folder_are_refused() {
         doc["buffers"][0]["uri"] = json!(uri);
         let path = inner.join("m.gltf");
         std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
-        let e = load_gltf(&path, &GltfOptions::default()).unwrap_err().to_string();
-        assert!(e.contains("m.gltf") && e.contains("buffers[0]"), "{uri}: {e}");
+        let e = load_gltf(&path, &GltfOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("m.gltf") && e.contains("buffers[0]"),
+            "{uri}: {e}"
+        );
         eprintln!("{uri}: {e}");
     }
     // A buffer file beside the document is read.
@@ -190,7 +229,13 @@ fn buffer_uris_outside_the_folder_are_refused() {
     doc["buffers"][0]["uri"] = json!("ok.bin");
     let path = inner.join("ok.gltf");
     std::fs::write(&path, serde_json::to_vec(&doc).unwrap()).unwrap();
-    assert_eq!(load_gltf(&path, &GltfOptions::default()).unwrap().clip.len(), 2);
+    assert_eq!(
+        load_gltf(&path, &GltfOptions::default())
+            .unwrap()
+            .clip
+            .len(),
+        2
+    );
 }
 
 fn base64_payload(uri: &str) -> Vec<u8> {
@@ -205,7 +250,10 @@ fn accessors_and_views_beyond_their_buffers_are_refused() {
     let mut doc = base();
     doc["accessors"][2]["count"] = json!(4_000_000_000u64);
     let e = error_of(&doc);
-    assert!(e.contains("accessors[2]") && e.contains("do not fit"), "{e}");
+    assert!(
+        e.contains("accessors[2]") && e.contains("do not fit"),
+        "{e}"
+    );
     let mut doc = base();
     doc["bufferViews"][2]["byteLength"] = json!(1u64 << 40);
     let e = error_of(&doc);
@@ -228,30 +276,60 @@ fn non_finite_values_are_refused_where_they_are() {
     bin[12..16].copy_from_slice(&f32::NAN.to_le_bytes());
     doc["buffers"][0]["uri"] = json!(data_uri(&bin));
     let e = error_of(&doc);
-    assert!(e.contains("inverseBindMatrices") && e.contains("not finite"), "{e}");
+    assert!(
+        e.contains("inverseBindMatrices") && e.contains("not finite"),
+        "{e}"
+    );
     // NaN in a rotation key.
-    let doc = two_joint(0, "rotation", "LINEAR", &[0.0, 1.0], &[0.0, 0.0, f32::NAN, 1.0, 0.0, 0.0, 0.0, 1.0]);
+    let doc = two_joint(
+        0,
+        "rotation",
+        "LINEAR",
+        &[0.0, 1.0],
+        &[0.0, 0.0, f32::NAN, 1.0, 0.0, 0.0, 0.0, 1.0],
+    );
     let e = error_of(&doc);
-    assert!(e.contains("animations[0].channels[0]") && e.contains("not finite"), "{e}");
+    assert!(
+        e.contains("animations[0].channels[0]") && e.contains("not finite"),
+        "{e}"
+    );
     // A matrix beyond f32 (infinite), one with shear, one that is singular.
     for (m, what) in [
-        (json!([1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]), "shear"),
-        (json!([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]), "scale"),
+        (
+            json!([1, 0, 0, 0, 0.5, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]),
+            "shear",
+        ),
+        (
+            json!([0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 1]),
+            "scale",
+        ),
     ] {
         let mut doc = base();
-        doc["nodes"][0].as_object_mut().unwrap().remove("translation");
+        doc["nodes"][0]
+            .as_object_mut()
+            .unwrap()
+            .remove("translation");
         doc["nodes"][0]["matrix"] = m;
         let e = error_of(&doc);
         assert!(e.contains("nodes[0]") && e.contains(what), "{e}");
     }
     // A matrix beyond f32 is refused by the JSON reader, with the line and column.
     let mut doc = base();
-    doc["nodes"][0].as_object_mut().unwrap().remove("translation");
+    doc["nodes"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("translation");
     doc["nodes"][0]["matrix"] = json!([1e39, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1]);
     let e = error_of(&doc);
     assert!(e.contains("out of range") && e.contains("column"), "{e}");
     // Key times that go back.
-    let doc = two_joint(0, "rotation", "LINEAR", &[1.0, 0.5], &[about_z(0.0), about_z(9.0)].concat());
+    let doc = two_joint(
+        0,
+        "rotation",
+        "LINEAR",
+        &[1.0, 0.5],
+        &[about_z(0.0), about_z(9.0)].concat(),
+    );
     assert!(error_of(&doc).contains("strictly increasing"));
 }
 
@@ -266,7 +344,10 @@ fn cycles_shared_children_and_deep_trees_are_refused() {
     let e = error_of(&doc);
     assert!(e.contains("cycle") || e.contains("not a valid glTF"), "{e}");
     let mut doc = base();
-    doc["nodes"].as_array_mut().unwrap().push(json!({"name": "other", "children": [1]}));
+    doc["nodes"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"name": "other", "children": [1]}));
     let e = error_of(&doc);
     assert!(e.contains("nodes[1]") && e.contains("one parent"), "{e}");
     // A chain of 600 nodes, every one a joint.
@@ -283,7 +364,10 @@ fn cycles_shared_children_and_deep_trees_are_refused() {
         .collect();
     doc["nodes"] = json!(nodes);
     doc["skins"][0]["joints"] = json!((0..n).collect::<Vec<_>>());
-    doc["skins"][0].as_object_mut().unwrap().remove("inverseBindMatrices");
+    doc["skins"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("inverseBindMatrices");
     let e = error_of(&doc);
     assert!(e.contains("levels deep"), "{e}");
 }

@@ -46,7 +46,9 @@ pub fn parse_order(s: &str) -> Result<[usize; 3], String> {
         .collect::<Result<_, _>>()?;
     match axes[..] {
         [a, b, c] if a != b && b != c && a != c => Ok([a, b, c]),
-        _ => Err(format!("expected three different axes such as ZXY, got '{s}'")),
+        _ => Err(format!(
+            "expected three different axes such as ZXY, got '{s}'"
+        )),
     }
 }
 
@@ -191,12 +193,16 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         Some(c) if !c.is_empty() => (c.frames.clone(), c.frame_time),
         _ => (vec![model.neutral()], 1.0 / 30.0),
     };
-    write_clip(&loaded, &frames, frame_time, kind, args.order, "-o", &output)?;
+    write_clip(
+        &loaded, &frames, frame_time, kind, args.order, "-o", &output,
+    )?;
     let order: String = args.order.iter().map(|&a| ['X', 'Y', 'Z'][a]).collect();
     let how = match (kind, loaded.bvh().is_some(), loaded.gltf().is_some()) {
         (Kind::Bvh, true, _) => "the input's own channel layout".to_string(),
         (Kind::Bvh, false, _) => format!("rotation order {order}, root with position channels"),
-        (_, _, true) => "the input file with its clip's animation rewritten, everything else kept".into(),
+        (_, _, true) => {
+            "the input file with its clip's animation rewritten, everything else kept".into()
+        }
         _ => "a new GLB: one node per joint and End Site, one skin, one animation".into(),
     };
     writeln!(

@@ -496,7 +496,9 @@ fn load_gltf_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError>
     let label = path.display().to_string();
     let loaded = crate::models::load_gltf_file(path, &label)?;
     let Some(clip) = loaded.clip().filter(|c| !c.is_empty()) else {
-        return Err(CliError::input(format!("{label}: the file has no animation to edit")));
+        return Err(CliError::input(format!(
+            "{label}: the file has no animation to edit"
+        )));
     };
     let bvh = sinew::io::bvh::bvh_of_model(
         loaded.model(),

@@ -816,7 +816,10 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         if is_json_out(path) {
             write_joint_values(model.name(), &joint_values, output)?;
         } else if let Some(bvh) = loaded.bvh()
-            && !matches!(crate::cmd::convert::kind_of(path), Some(Kind::Glb | Kind::Gltf))
+            && !matches!(
+                crate::cmd::convert::kind_of(path),
+                Some(Kind::Glb | Kind::Gltf)
+            )
         {
             write_bvh(bvh, &q, output)?;
         } else {

@@ -31,7 +31,13 @@ pub enum FromModelError {
 fn bvh_name(name: &str, j: usize) -> String {
     let s: String = name
         .chars()
-        .map(|c| if c.is_whitespace() || c == '{' || c == '}' { '_' } else { c })
+        .map(|c| {
+            if c.is_whitespace() || c == '{' || c == '}' {
+                '_'
+            } else {
+                c
+            }
+        })
         .collect();
     if s.is_empty() { format!("joint{j}") } else { s }
 }
@@ -51,7 +57,11 @@ pub fn document_from_model(
     frame_time: Real,
     order: [usize; 3],
 ) -> Result<BvhDocument, FromModelError> {
-    if order.iter().any(|&a| a > 2) || order[0] == order[1] || order[1] == order[2] || order[0] == order[2] {
+    if order.iter().any(|&a| a > 2)
+        || order[0] == order[1]
+        || order[1] == order[2]
+        || order[0] == order[2]
+    {
         return Err(FromModelError::Order(order));
     }
     let roots: Vec<String> = model.roots().map(|r| model.joint(r).name.clone()).collect();
@@ -109,11 +119,11 @@ pub fn document_from_model(
                 what: format!("{} values where the model has {}", q.len(), model.nq()),
             });
         }
-        if let Some(joint) = model
-            .joints()
-            .iter()
-            .find(|j| q[j.q_index..j.q_index + j.kind.nq()].iter().any(|v| !v.is_finite()))
-        {
+        if let Some(joint) = model.joints().iter().find(|j| {
+            q[j.q_index..j.q_index + j.kind.nq()]
+                .iter()
+                .any(|v| !v.is_finite())
+        }) {
             return Err(FromModelError::BadFrame {
                 frame: f,
                 what: format!("joint '{}' has a value that is not finite", joint.name),

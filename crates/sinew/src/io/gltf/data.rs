@@ -159,11 +159,62 @@ fn type_name(d: Dimensions) -> &'static str {
     }
 }
 
+/// Largest number of values decoded from the accessors of one file (each accessor is decoded
+/// once): far beyond any character's keys and matrices, small enough to bound the memory and
+/// time a file of many accessors over the same bytes can take.
+pub const MAX_DECODED: usize = 64_000_000;
+
+/// The buffers of a document, and the accessors decoded from them so far.
+pub(crate) struct Data {
+    pub buffers: Vec<Vec<u8>>,
+    cache: std::cell::RefCell<std::collections::HashMap<(usize, bool), std::rc::Rc<Vec<f32>>>>,
+    decoded: std::cell::Cell<usize>,
+}
+
+impl Data {
+    pub fn new(buffers: Vec<Vec<u8>>) -> Data {
+        Data {
+            buffers,
+            cache: Default::default(),
+            decoded: std::cell::Cell::new(0),
+        }
+    }
+}
+
+/// [`read_values`], each accessor decoded once, and at most [`MAX_DECODED`] values in all.
+pub(crate) fn read_floats(
+    file: &Path,
+    acc: &gltf::Accessor<'_>,
+    want: Dimensions,
+    normalized_ok: bool,
+    data: &Data,
+) -> Result<std::rc::Rc<Vec<f32>>, GltfError> {
+    let key = (acc.index(), normalized_ok);
+    if acc.dimensions() == want
+        && let Some(v) = data.cache.borrow().get(&key)
+    {
+        return Ok(v.clone());
+    }
+    let left = MAX_DECODED.saturating_sub(data.decoded.get());
+    let need = acc.count().saturating_mul(components(want));
+    if acc.dimensions() == want && need > left {
+        return Err(GltfError::invalid(
+            file.to_path_buf(),
+            &format!("accessors[{}]", acc.index()),
+            format!("would take the values decoded from the file's accessors past {MAX_DECODED}"),
+        ));
+    }
+    let v = std::rc::Rc::new(read_values(file, acc, want, normalized_ok, &data.buffers)?);
+    data.decoded.set(data.decoded.get() + v.len());
+    data.cache.borrow_mut().insert(key, v.clone());
+    Ok(v)
+}
+
 /// Reads an accessor of type `want` as `f32` values (count × components, row by row). Float
 /// components are read as they are; with `normalized_ok`, normalized integer components too
 /// (as glTF defines for rotations). Every byte read is checked to lie inside the buffer view
 /// and the buffer; every value is checked finite.
-pub(crate) fn read_floats(
+fn read_values(
     file: &Path,
     acc: &gltf::Accessor<'_>,
     want: Dimensions,

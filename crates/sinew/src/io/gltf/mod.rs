@@ -392,7 +392,11 @@ fn read(
         folder,
         budget,
     };
-    let buffers = data::load_buffers(&g.document, g.blob.as_deref(), &mut origin)?;
+    let data = data::Data::new(data::load_buffers(
+        &g.document,
+        g.blob.as_deref(),
+        &mut origin,
+    )?);
     let glb_bin = glb_bin
         && g.document
             .buffers()
@@ -427,30 +431,43 @@ fn read(
             parent[ci] = Some(node.index());
         }
     }
+    // Depths, each walk up stopped past MAX_DEPTH (so n nodes cost at most n * MAX_DEPTH steps);
+    // a walk that goes that far is on a cycle or too deep, told apart once.
     let mut depth: Vec<usize> = vec![0; n];
     for i in 0..n {
         let mut d = 0;
         let mut k = i;
         while let Some(p) = parent[k] {
             d += 1;
-            if d > n {
-                return Err(GltfError::invalid(
-                    file.to_path_buf(),
-                    &node_place(&nodes[i]),
-                    "is on a cycle of the node tree (following its parents never reaches a root)",
-                ));
-            }
             k = p;
+            if d + 1 > crate::model::MAX_DEPTH {
+                break;
+            }
         }
         if d + 1 > crate::model::MAX_DEPTH {
+            let mut seen = HashSet::new();
+            let mut k = i;
+            let mut cycle = false;
+            while let Some(p) = parent[k] {
+                if !seen.insert(p) {
+                    cycle = true;
+                    break;
+                }
+                k = p;
+            }
+            let message = if cycle {
+                "is on a cycle of the node tree (following its parents never reaches a root)"
+                    .to_string()
+            } else {
+                format!(
+                    "is more than {} levels deep in the node tree, more than supported",
+                    crate::model::MAX_DEPTH
+                )
+            };
             return Err(GltfError::invalid(
                 file.to_path_buf(),
                 &node_place(&nodes[i]),
-                format!(
-                    "is {} levels deep in the node tree, more than the {} supported",
-                    d + 1,
-                    crate::model::MAX_DEPTH
-                ),
+                message,
             ));
         }
         depth[i] = d;
@@ -510,14 +527,8 @@ fn read(
             skin_joints.len()
         ],
         Some(acc) => {
-            let v = data::read_floats(
-                file,
-                &acc,
-                gltf::accessor::Dimensions::Mat4,
-                false,
-                &buffers,
-            )
-            .map_err(|e| match e {
+            let v = data::read_floats(file, &acc, gltf::accessor::Dimensions::Mat4, false, &data)
+                .map_err(|e| match e {
                 GltfError::Invalid {
                     path,
                     place,
@@ -599,7 +610,7 @@ fn read(
                 &ch.sampler().output(),
                 gltf::accessor::Dimensions::Vec3,
                 false,
-                &buffers,
+                &data,
             )
             .map_err(|e| sample::at_channel(e, a.index(), ch.index()))?;
             let tol = 1e-6 * (1.0 + rest.norm());
@@ -645,11 +656,25 @@ fn read(
         names.insert(i, nm);
     }
 
-    // Uniform scale above each node (product over its ancestors).
-    let scale_above = |trs: &Vec<Option<Trs>>, i: usize| -> Result<Real, GltfError> {
-        let mut s = 1.0;
-        let mut k = parent[i];
+    // Uniform scale above each node (product over its ancestors), memoized: each node's
+    // cumulative scale (its own included) is computed once.
+    let mut cum: HashMap<usize, Real> = HashMap::new();
+    let mut scale_above = |trs: &Vec<Option<Trs>>, i: usize| -> Result<Real, GltfError> {
+        let Some(p0) = parent[i] else {
+            return Ok(1.0);
+        };
+        // The ancestors not yet known, nearest first.
+        let mut todo = Vec::new();
+        let mut k = Some(p0);
         while let Some(p) = k {
+            if cum.contains_key(&p) {
+                break;
+            }
+            todo.push(p);
+            k = parent[p];
+        }
+        let mut s = k.map_or(1.0, |p| cum[&p]);
+        for &p in todo.iter().rev() {
             let (_, _, sc) = trs_of(trs, p);
             let u = uniform(&sc).ok_or_else(|| {
                 GltfError::invalid(
@@ -662,9 +687,9 @@ fn read(
                 )
             })?;
             s *= u;
-            k = parent[p];
+            cum.insert(p, s);
         }
-        Ok(s)
+        Ok(cum[&p0])
     };
     // The rigid transform of node i in its parent's frame (scales carried by lengths).
     let rigid = |trs: &Vec<Option<Trs>>, i: usize, s_above: Real| -> Iso3 {
@@ -737,13 +762,10 @@ fn read(
     let model = b.finish().map_err(|e| model_error(file, e))?;
     // Model joints are depth-first; keep the node map in model order.
     let mut by_node: HashMap<usize, JointNode> = joints.into_iter().collect();
+    let node_of: HashMap<&str, usize> = names.iter().map(|(k, v)| (v.as_str(), *k)).collect();
     let mut joint_nodes = Vec::with_capacity(model.joints().len());
     for j in model.joints() {
-        let node = *names
-            .iter()
-            .find(|(_, v)| **v == j.name)
-            .map(|(k, _)| k)
-            .expect("every joint is a node");
+        let node = node_of[j.name.as_str()];
         joint_nodes.push(by_node.remove(&node).expect("one joint per node"));
     }
     if !renamed.is_empty() {
@@ -817,7 +839,7 @@ fn read(
                 &animations[ai],
                 &model,
                 &joint_nodes,
-                &buffers,
+                &data,
                 opts.frame_time,
                 &mut notes,
                 |i| trs[i].as_ref().map(|t| t.s),
@@ -844,7 +866,7 @@ fn read(
         joints: joint_nodes,
         original: Original {
             json,
-            buffers,
+            buffers: data.buffers,
             glb_bin,
         },
     })

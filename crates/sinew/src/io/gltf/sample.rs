@@ -124,7 +124,7 @@ pub(crate) fn clip(
     anim: &gltf::Animation<'_>,
     model: &Model,
     joints: &[JointNode],
-    buffers: &[Vec<u8>],
+    data: &data::Data,
     frame_time: Option<Real>,
     notes: &mut Vec<String>,
     rest_scale: impl Fn(usize) -> Option<Vec3>,
@@ -170,10 +170,10 @@ pub(crate) fn clip(
             }
         };
         let times: Vec<Real> =
-            data::read_floats(file, &sampler.input(), Dimensions::Scalar, false, buffers)
+            data::read_floats(file, &sampler.input(), Dimensions::Scalar, false, data)
                 .map_err(|e| at_channel(e, a, c))?
-                .into_iter()
-                .map(Real::from)
+                .iter()
+                .map(|&v| Real::from(v))
                 .collect();
         if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
             return Err(GltfError::invalid(
@@ -193,7 +193,7 @@ pub(crate) fn clip(
             &sampler.output(),
             dims,
             prop == Property::Rotation,
-            buffers,
+            data,
         )
         .map_err(|e| at_channel(e, a, c))?;
         if raw.len() != times.len() * per_key * comps {

@@ -523,7 +523,8 @@ fn drop_packed_strides(doc: &mut Value) {
             .filter(|(_, a)| a["bufferView"].as_u64() == Some(vi as u64))
             .collect();
         let needed = on_view.iter().any(|(i, _)| used.contains(&(*i as u64)));
-        if needed && on_view.iter().all(|(_, a)| elem(a) == Some(stride))
+        if needed
+            && on_view.iter().all(|(_, a)| elem(a) == Some(stride))
             && let Some(m) = view.as_object_mut()
         {
             m.remove("byteStride");

@@ -398,8 +398,7 @@ fn key_grid(tracks: &[Track], t0: Real, t1: Real) -> Option<Real> {
     if !(dt > 0.0) {
         return None;
     }
-    // Enough frames to reach the last key (a frame within 1e-4 of a frame of it takes it).
-    let steps = ((t1 - t0) / dt - 1e-4).ceil().max(0.0);
+    let steps = ((t1 - t0) / dt).round();
     if !(steps >= 1.0 && steps <= MAX_FRAMES as Real) {
         return None;
     }

@@ -492,13 +492,26 @@ fn bad_gltf_files_are_input_errors_naming_the_file_and_the_place() {
             let o = sinew(&[cmd, f.to_str().unwrap()]);
             let e = stderr(&o);
             assert_eq!(code(&o), 2, "{cmd} {}: {e}", f.display());
-            assert!(e.contains(f.file_name().unwrap().to_str().unwrap()) && e.contains(place), "{e}");
+            assert!(
+                e.contains(f.file_name().unwrap().to_str().unwrap()) && e.contains(place),
+                "{e}"
+            );
             assert!(!e.contains("internal error"), "{e}");
         }
     }
-    let o = sinew(&["info", repo().join("data/gltf/Fox.gltf").to_str().unwrap(), "--animation", "Dance"]);
+    let o = sinew(&[
+        "info",
+        repo().join("data/gltf/Fox.gltf").to_str().unwrap(),
+        "--animation",
+        "Dance",
+    ]);
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("\"Walk\""), "{}", stderr(&o));
-    let o = sinew(&["convert", repo().join("data/gltf/Fox.gltf").to_str().unwrap(), "-o", dir.join("x.obj").to_str().unwrap()]);
+    let o = sinew(&[
+        "convert",
+        repo().join("data/gltf/Fox.gltf").to_str().unwrap(),
+        "-o",
+        dir.join("x.obj").to_str().unwrap(),
+    ]);
     assert_eq!(code(&o), 2);
 }

@@ -164,10 +164,16 @@ fn type_name(d: Dimensions) -> &'static str {
 /// time a file of many accessors over the same bytes can take.
 pub const MAX_DECODED: usize = 64_000_000;
 
+/// Accessors decoded so far, by index and whether normalized integers were allowed.
+type Cache = std::cell::RefCell<std::collections::HashMap<(usize, bool), std::rc::Rc<Vec<f32>>>>;
+
+/// Reads one normalized integer component.
+type Normalize = fn(&[u8]) -> f32;
+
 /// The buffers of a document, and the accessors decoded from them so far.
 pub(crate) struct Data {
     pub buffers: Vec<Vec<u8>>,
-    cache: std::cell::RefCell<std::collections::HashMap<(usize, bool), std::rc::Rc<Vec<f32>>>>,
+    cache: Cache,
     decoded: std::cell::Cell<usize>,
 }
 
@@ -231,7 +237,7 @@ fn read_values(
         )));
     }
     let comps = components(want);
-    let (size, norm): (usize, Option<fn(&[u8]) -> f32>) = match acc.data_type() {
+    let (size, norm): (usize, Option<Normalize>) = match acc.data_type() {
         DataType::F32 => (4, None),
         t if normalized_ok && acc.normalized() => match t {
             DataType::I8 => (1, Some(|b| (b[0] as i8 as f32 / 127.0).max(-1.0))),

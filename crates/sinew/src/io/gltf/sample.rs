@@ -394,10 +394,7 @@ fn min_spacing(tracks: &[Track]) -> Option<Real> {
 /// The common key spacing when every track's keys lie on one grid from `t0` (spaced by the
 /// smallest key spacing, refined over the whole span).
 fn key_grid(tracks: &[Track], t0: Real, t1: Real) -> Option<Real> {
-    let mut dt = min_spacing(tracks)?;
-    if !(dt > 0.0) {
-        return None;
-    }
+    let mut dt = min_spacing(tracks).filter(|d| *d > 0.0)?;
     let steps = ((t1 - t0) / dt).round();
     if !(steps >= 1.0 && steps <= MAX_FRAMES as Real) {
         return None;

@@ -363,11 +363,13 @@ impl GltfFile {
         let mut written: HashSet<(usize, &'static str)> = HashSet::new();
         for (j, joint) in model.joints().iter().enumerate() {
             let jn = &self.joints[j];
-            let (qr, qt): (Box<dyn Fn(&Vec<Real>) -> Quat>, bool) = match joint.kind {
-                JointKind::Spherical => (Box::new(move |q| quat_at(q, joint.q_index)), false),
-                JointKind::Free => (Box::new(move |q| quat_at(q, joint.q_index + 3)), true),
+            // Where the joint's rotation is in q, and whether it translates.
+            let (ri, qt) = match joint.kind {
+                JointKind::Spherical => (joint.q_index, false),
+                JointKind::Free => (joint.q_index + 3, true),
                 _ => continue,
             };
+            let qr = |q: &Vec<Real>| quat_at(q, ri);
             if qt {
                 let out: Vec<f32> = frames
                     .iter()

@@ -120,6 +120,7 @@ impl Loaded {
     /// The BVH file, when the model is one.
     pub fn bvh(&self) -> Option<&Bvh> {
         match &self.source {
+            Source::Bvh(b) => Some(b),
             _ => None,
         }
     }

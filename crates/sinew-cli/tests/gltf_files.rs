@@ -325,12 +325,28 @@ fn written_files(dir: &Path) -> Vec<(PathBuf, usize)> {
         "--lock-feet",
     ]);
     out.push((edited, 0));
+    // The left wrist 5 cm up from where frame 0 has it.
+    let fk: Value =
+        serde_json::from_str(&run_ok(&["fk", walk.to_str().unwrap(), "--json"])).unwrap();
+    let wrist = fk["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|j| j["name"] == "lWrist")
+        .unwrap();
+    let p: Vec<f64> = wrist["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let goal = format!("lWrist={},{},{}", p[0], p[1] + 0.05, p[2]);
     let solved_bvh = dir.join("solved-from-bvh.glb");
     run_ok(&[
         "solve",
         walk.to_str().unwrap(),
         "--goal",
-        "lWrist=0.3,1.0,0.4",
+        &goal,
         "--out",
         solved_bvh.to_str().unwrap(),
     ]);
@@ -448,4 +464,54 @@ fn every_written_file_passes_the_khronos_validator_and_plays_in_three_js_as_sine
         );
         eprintln!("three.js: {f}: largest difference from sinew fk {worst:.2e}");
     }
+}
+
+#[test]
+fn bad_gltf_files_are_input_errors_naming_the_file_and_the_place() {
+    let dir = scratch("gltf-bad");
+    let good = std::fs::read(repo().join("data/gltf/RiggedSimple.gltf")).unwrap();
+    let cut = dir.join("cut.gltf");
+    std::fs::write(&cut, &good[..good.len() / 2]).unwrap();
+    let mut doc: Value = serde_json::from_slice(&good).unwrap();
+    doc["buffers"][0]["uri"] = Value::from("../../etc/passwd");
+    let escape = dir.join("escape.gltf");
+    std::fs::write(&escape, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let mut doc: Value = serde_json::from_slice(&good).unwrap();
+    doc["nodes"][4]["children"] = serde_json::json!([3]);
+    let cycle = dir.join("cycle.gltf");
+    std::fs::write(&cycle, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let glb = dir.join("short.glb");
+    std::fs::write(&glb, b"glTF\x02\x00\x00\x00\xff\xff\x00\x00").unwrap();
+    for (f, place) in [
+        (&cut, "not a valid glTF file"),
+        (&escape, "buffers[0]"),
+        (&cycle, "nodes["),
+        (&glb, "not a valid glTF file"),
+    ] {
+        for cmd in ["info", "fk"] {
+            let o = sinew(&[cmd, f.to_str().unwrap()]);
+            let e = stderr(&o);
+            assert_eq!(code(&o), 2, "{cmd} {}: {e}", f.display());
+            assert!(
+                e.contains(f.file_name().unwrap().to_str().unwrap()) && e.contains(place),
+                "{e}"
+            );
+            assert!(!e.contains("internal error"), "{e}");
+        }
+    }
+    let o = sinew(&[
+        "info",
+        repo().join("data/gltf/Fox.gltf").to_str().unwrap(),
+        "--animation",
+        "Dance",
+    ]);
+    assert_eq!(code(&o), 2);
+    assert!(stderr(&o).contains("\"Walk\""), "{}", stderr(&o));
+    let o = sinew(&[
+        "convert",
+        repo().join("data/gltf/Fox.gltf").to_str().unwrap(),
+        "-o",
+        dir.join("x.obj").to_str().unwrap(),
+    ]);
+    assert_eq!(code(&o), 2);
 }

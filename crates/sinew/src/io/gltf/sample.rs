@@ -124,7 +124,7 @@ pub(crate) fn clip(
     anim: &gltf::Animation<'_>,
     model: &Model,
     joints: &[JointNode],
-    buffers: &[Vec<u8>],
+    data: &data::Data,
     frame_time: Option<Real>,
     notes: &mut Vec<String>,
     rest_scale: impl Fn(usize) -> Option<Vec3>,
@@ -170,10 +170,10 @@ pub(crate) fn clip(
             }
         };
         let times: Vec<Real> =
-            data::read_floats(file, &sampler.input(), Dimensions::Scalar, false, buffers)
+            data::read_floats(file, &sampler.input(), Dimensions::Scalar, false, data)
                 .map_err(|e| at_channel(e, a, c))?
-                .into_iter()
-                .map(Real::from)
+                .iter()
+                .map(|&v| Real::from(v))
                 .collect();
         if let Some(k) = times.windows(2).position(|w| w[1] <= w[0]) {
             return Err(GltfError::invalid(
@@ -193,7 +193,7 @@ pub(crate) fn clip(
             &sampler.output(),
             dims,
             prop == Property::Rotation,
-            buffers,
+            data,
         )
         .map_err(|e| at_channel(e, a, c))?;
         if raw.len() != times.len() * per_key * comps {
@@ -394,12 +394,8 @@ fn min_spacing(tracks: &[Track]) -> Option<Real> {
 /// The common key spacing when every track's keys lie on one grid from `t0` (spaced by the
 /// smallest key spacing, refined over the whole span).
 fn key_grid(tracks: &[Track], t0: Real, t1: Real) -> Option<Real> {
-    let mut dt = min_spacing(tracks)?;
-    if !(dt > 0.0) {
-        return None;
-    }
-    // Enough frames to reach the last key (a frame within 1e-4 of a frame of it takes it).
-    let steps = ((t1 - t0) / dt - 1e-4).ceil().max(0.0);
+    let mut dt = min_spacing(tracks).filter(|d| *d > 0.0)?;
+    let steps = ((t1 - t0) / dt).round();
     if !(steps >= 1.0 && steps <= MAX_FRAMES as Real) {
         return None;
     }

@@ -235,6 +235,9 @@ fn check_robot(name: &str, target: &Target, r: &Retargeted, ground: f64) {
         lowest >= -1e-6,
         "{name}: a sole goes {lowest} m below the ground"
     );
+    // Self-collision: no capsule pair closer than zero.
+    let d = r.report.min_capsule_distance.expect("the G1 has capsules");
+    assert!(d >= 0.0, "{name}: capsules {d} m apart");
     assert_eq!(r.report.limit_violations, 0, "{name}");
     assert_eq!(r.report.velocity_violations, 0, "{name}");
 }

@@ -28,7 +28,14 @@
 //! Outputs ([`output`]): CSV (root position, root quaternion x y z w, joint values), NumPy
 //! `.npz`, and BVH for a character target.
 //!
-//! Self-collision (capsules kept apart) is not part of this solve yet.
+//! Self-collision: a robot's capsules ([`crate::collision`], from its URDF's link offsets and
+//! primitive shapes) kept apart by one-sided [`Clearance`](crate::collision::Clearance) rows in
+//! each stage: the legs' pairs (legs against each other and the torso) and the feet above the
+//! ground in the first, the arms' and torso's pairs (arms against the torso, pelvis, legs and
+//! each other) in the second. They are on the stage's one level with the goals, weighted far
+//! above them (a penalty, not a strict priority: the engine's strict levels would take a
+//! singular-value decomposition per step), so the report measures the smallest distance over
+//! every default pair on every frame.
 
 pub mod mapping;
 pub mod output;
@@ -80,6 +87,9 @@ pub enum RetargetError {
         /// What is wrong.
         what: String,
     },
+    /// The self-collision capsules cannot be made.
+    #[error("self-collision: {0}")]
+    Collision(String),
     /// The solver refused the problem.
     #[error(transparent)]
     Solve(#[from] crate::solver::SolveError),
@@ -121,6 +131,10 @@ pub struct Target {
     pub soles: [Vec<SolePoint>; 2],
     /// Metres per model unit (1 for robots), for the report.
     pub metres_per_unit: Real,
+    /// Self-collision capsules and the pairs kept apart (a robot's, from its URDF:
+    /// [`CapsuleSet::from_urdf`](crate::collision::CapsuleSet::from_urdf)); `None`: no
+    /// self-collision handling (a character).
+    pub capsules: Option<crate::collision::CapsuleSet>,
     pub(crate) world: FrameId,
 }
 
@@ -168,6 +182,7 @@ impl Target {
             forward: Vec3::x(),
             soles,
             metres_per_unit: 1.0,
+            capsules: None,
             world,
         })
     }
@@ -208,7 +223,12 @@ impl Target {
         }
         map.check(&format!("target '{}'", model.name()))?;
         let soles = sole_points_from_urdf(urdf, &map, model);
-        Target::robot(model, Some(map), Some(soles))
+        let mut target = Target::robot(model, Some(map), Some(soles))?;
+        // Capsules on the model with its world frame (links found by name), default pairs.
+        let set = crate::collision::CapsuleSet::from_urdf(&target.model, urdf)
+            .map_err(|e| RetargetError::Collision(e.to_string()))?;
+        target.capsules = Some(set);
+        Ok(target)
     }
 
     /// A character target from a BVH file: key bodies from its humanoid map (`map` overrides the
@@ -244,6 +264,7 @@ impl Target {
             rest,
             soles,
             metres_per_unit,
+            capsules: None,
             world,
         })
     }

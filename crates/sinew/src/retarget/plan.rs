@@ -167,14 +167,44 @@ impl Plan {
             .map(|k| (k, Vec::with_capacity(n)))
             .collect();
         let (t0_rot, pelvis0) = (rest_rot(KeyBody::Torso).1, tgt_pos0(KeyBody::Pelvis));
+        // The target's feet at rest: their distance apart, and the direction from the right
+        // foot to the left (horizontal, world).
+        let lateral0 = {
+            let d = tgt_pos0(KeyBody::Ankle(Side::Left)) - tgt_pos0(KeyBody::Ankle(Side::Right));
+            d - up * up.dot(&d)
+        };
+        let min_apart = lateral0.norm();
+        let lateral0 = if min_apart > 1e-9 {
+            lateral0 / min_apart
+        } else {
+            up.cross(&fwd_t)
+        };
+        let pelvis_rot0 = rest_rot(KeyBody::Pelvis).1;
         for f in 0..n {
             let pp = p(KeyBody::Pelvis, f) * scale.leg + g;
             pelvis.push(Iso3::from_parts(pp.into(), map_rot(KeyBody::Pelvis, f)));
             let tr = map_rot(KeyBody::Torso, f);
             torso.push(tr);
+            let mut ankles = Side::BOTH.map(|s| {
+                let k = KeyBody::Ankle(s);
+                (p(k, f) - up * c_src) * scale.leg + g + up * c_tgt
+            });
+            // Feet at least the target's own rest distance apart across the pelvis' heading (a
+            // source that walks on a line would cross a robot's legs): both moved out alike.
+            let side = plan_left(
+                &pelvis[f].rotation,
+                &(pelvis_rot0.inverse() * lateral0),
+                &up,
+            );
+            let across = (ankles[0] - ankles[1]).dot(&side);
+            if across < min_apart {
+                let push = 0.5 * (min_apart - across);
+                ankles[0] += side * push;
+                ankles[1] -= side * push;
+            }
             for s in Side::BOTH {
                 let k = KeyBody::Ankle(s);
-                let a = (p(k, f) - up * c_src) * scale.leg + g + up * c_tgt;
+                let a = ankles[s as usize];
                 feet_free[s as usize].push(Iso3::from_parts(a.into(), map_rot(k, f)));
             }
             // The target's own shoulders, turned with its torso.
@@ -201,9 +231,9 @@ impl Plan {
             }
         }
         let ground = opts.ground;
-        // Planted soles sit this far above the ground, twice the solver's tolerance, so that a
-        // converged foot is never below it.
-        let margin = 2e-5 * tgt_seg.leg;
+        // Planted soles sit this far above the ground (0.13 mm on the G1), above the
+        // clearance rows' margin (half of it), so that a converged foot is never below it.
+        let margin = 2e-4 * tgt_seg.leg;
         let feet = Side::BOTH.map(|s| {
             let i = s as usize;
             let (_, r0) = rest_rot(KeyBody::Ankle(s));
@@ -246,6 +276,18 @@ fn frame_rotation(a: &Vec3, b: &Vec3, c: &Vec3, d: &Vec3) -> Quat {
     let m_src = nalgebra::Matrix3::from_columns(&[*b, a.cross(b), *a]);
     let m_tgt = nalgebra::Matrix3::from_columns(&[*d, c.cross(d), *c]);
     Quat::from_matrix(&(m_tgt * m_src.transpose()))
+}
+
+/// The pelvis' left direction, horizontal: `left0` (in the pelvis' own frame) turned by the
+/// pelvis' world rotation `r`, flattened and made unit.
+fn plan_left(r: &Quat, left0: &Vec3, up: &Vec3) -> Vec3 {
+    let l = r * left0;
+    let l = l - up * up.dot(&l);
+    if l.norm() > 1e-9 {
+        l.normalize()
+    } else {
+        crate::solver::analytic::any_perpendicular(up)
+    }
 }
 
 /// The yaw-only part (about `up`) of a world rotation `r`, measured on `forward`.

@@ -177,6 +177,22 @@ impl RetargetReport {
                 }
             }
         }
+        // Self-collision: the smallest distance over every pair of the capsule set.
+        let min_capsule_distance = target.capsules.as_ref().map(|set| {
+            let mut best = Real::INFINITY;
+            for q in frames {
+                forward_kinematics(m, q, &mut ws);
+                for &(i, j) in &set.pairs {
+                    let (a, b) = (&set.capsules[i], &set.capsules[j]);
+                    let (a0, a1) = a.world(m, &ws);
+                    let (b0, b1) = b.world(m, &ws);
+                    best = best.min(crate::collision::capsule_distance(
+                        &a0, &a1, a.radius, &b0, &b1, b.radius,
+                    ));
+                }
+            }
+            best * unit
+        });
         let secs = time.as_secs_f64();
         let nf = frames.len().max(1) as Real;
         let names = [
@@ -212,7 +228,7 @@ impl RetargetReport {
             ground_penetration_mm: 1000.0 * unit * pen.max(0.0),
             limit_violations,
             velocity_violations,
-            min_capsule_distance: None,
+            min_capsule_distance,
             max_joint_step: max_step,
             max_jerk,
             frames_per_second: if secs > 0.0 {

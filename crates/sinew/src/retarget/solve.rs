@@ -29,6 +29,11 @@ impl Stage {
         damping: Real,
         tolerance: Real,
         iterations: usize,
+        clearance: Option<(
+            crate::collision::CapsuleSet,
+            Vec<crate::model::FrameId>,
+            crate::collision::ClearanceOptions,
+        )>,
     ) -> Result<Stage, RetargetError> {
         let options = SolveOptions {
             position_tolerance: tolerance,
@@ -40,6 +45,11 @@ impl Stage {
         };
         let mut problem = Problem::with_base_hold(m, base, goals, options, hold)?;
         problem.add_task(m, Damping::new(m, rest, damping).map_err(bad_task)?)?;
+        if let Some((set, feet, opts)) = clearance {
+            let c = crate::collision::Clearance::new(m, &problem, &set, &feet, opts)
+                .map_err(|e| RetargetError::Collision(e.to_string()))?;
+            problem.add_task(m, AnyTask::Other(std::sync::Arc::new(c)))?;
+        }
         let mut solver = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
         solver.escapes = 0;
         solver.task_tolerance = Real::INFINITY;
@@ -167,6 +177,29 @@ impl<'t> FrameSolver<'t> {
             }
         }
         let rest = target.rest.clone();
+        let (legs_clear, upper_clear) = match &target.capsules {
+            Some(set) => {
+                let (a, b) = split_pairs(target, set);
+                let feet: Vec<_> = Side::BOTH
+                    .into_iter()
+                    .map(|s| map.frame(KeyBody::Ankle(s)))
+                    .filter(|&f| set.on_frame(f).next().is_some())
+                    .collect();
+                let o = crate::collision::ClearanceOptions {
+                    pair_margin: 0.01 * leg,
+                    // Below the planted soles' height (2e-4 leg lengths): the rows wake only
+                    // for a foot that dips toward the ground.
+                    ground_margin: 1e-4 * leg,
+                    ground: plan.ground,
+                    up: target.up,
+                    weight: 200.0 * wp,
+                    priority: 0,
+                    max_active: 12,
+                };
+                (Some((a, feet, o)), Some((b, Vec::new(), o)))
+            }
+            None => (None, None),
+        };
         let legs = Stage::new(
             m,
             target.world,
@@ -176,6 +209,7 @@ impl<'t> FrameSolver<'t> {
             opts.damping,
             1e-5 * leg,
             opts.iterations,
+            legs_clear,
         )?;
         let upper = Stage::new(
             m,
@@ -186,6 +220,7 @@ impl<'t> FrameSolver<'t> {
             opts.damping * 3.0,
             1e-5 * leg,
             opts.iterations.div_ceil(2),
+            upper_clear,
         )?;
         Ok(FrameSolver {
             target,
@@ -313,6 +348,49 @@ impl<'t> FrameSolver<'t> {
         self.prev.copy_from_slice(q);
         Ok(())
     }
+}
+
+/// The capsule pairs of each stage: those the first stage (root and legs) can move apart, a leg
+/// capsule against anything but an arm; and those of the second (waist and arms), an arm or
+/// torso capsule against anything.
+fn split_pairs(
+    target: &Target,
+    set: &crate::collision::CapsuleSet,
+) -> (crate::collision::CapsuleSet, crate::collision::CapsuleSet) {
+    let m = &target.model;
+    let below = |k: KeyBody, f: crate::model::FrameId| -> bool {
+        match (
+            m.frame_info(target.map.frame(k)).joint,
+            m.frame_info(f).joint,
+        ) {
+            (Some(a), Some(b)) => m.is_ancestor_or_self(a, b),
+            _ => false,
+        }
+    };
+    let part = |f: crate::model::FrameId| -> u8 {
+        if Side::BOTH.iter().any(|&s| below(KeyBody::Shoulder(s), f)) {
+            2 // an arm
+        } else if Side::BOTH.iter().any(|&s| below(KeyBody::Hip(s), f)) {
+            1 // a leg
+        } else if below(KeyBody::Torso, f) {
+            3 // the torso and head
+        } else {
+            0 // the pelvis
+        }
+    };
+    let (mut a, mut b) = (set.clone(), set.clone());
+    a.pairs.clear();
+    b.pairs.clear();
+    for &(i, j) in &set.pairs {
+        let (pi, pj) = (part(set.capsules[i].frame), part(set.capsules[j].frame));
+        if (pi == 1 || pj == 1) && pi != 2 && pj != 2 {
+            a.pairs.push((i, j));
+        }
+        if pi >= 2 || pj >= 2 {
+            b.pairs.push((i, j));
+        }
+    }
+    (a, b)
 }
 
 /// Height of the lowest sole sphere of a foot at pose `x` above the ground [model units].

@@ -195,9 +195,7 @@ impl Session {
                     default_method: "dls".into(),
                     options: self.defaults(),
                     clips: scene.clip_infos(),
-                    contact_rule: Scene::contact_rule(
-                        scene.clips.first().map_or(size, |c| c.character.size),
-                    ),
+                    contact_rule: scene.contact_rule(),
                     stats: self.stats,
                 };
                 Ok(vec![model, self.pose_reply(p.seq)])
@@ -272,7 +270,18 @@ impl Session {
                 ClipPose {
                     role: c.role.to_string(),
                     frame: k,
-                    pose: scene::pose(&c.character.model, &c.frames[k], ws),
+                    pose: {
+                        let mut pose = scene::pose(&c.character.model, &c.frames[k], ws);
+                        if let Some(plan) = &c.place {
+                            for x in pose.joints.iter_mut().chain(pose.frames.iter_mut()) {
+                                crate::retarget::place(plan, k, x);
+                            }
+                            for x in pose.placements.iter_mut().flatten() {
+                                crate::retarget::place(plan, k, x);
+                            }
+                        }
+                        pose
+                    },
                     contacts: c
                         .feet
                         .iter()

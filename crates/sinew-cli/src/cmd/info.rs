@@ -24,7 +24,7 @@ pub struct Args {
 pub struct InfoJson {
     /// The model's name (robot name, or the BVH file stem).
     pub name: String,
-    /// `bvh` or `urdf`.
+    /// `bvh`, `urdf`, `mjcf` or `sdf`.
     pub format: &'static str,
     /// Length of a configuration vector.
     pub nq: usize,
@@ -36,6 +36,9 @@ pub struct InfoJson {
     pub frames: Vec<FrameJson>,
     /// The motion clip (BVH), or null.
     pub clip: Option<ClipJson>,
+    /// The closed loops (SDF, MJCF), each held by every solve.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub loops: Vec<crate::cmd::loops::LoopJson>,
 }
 
 /// One joint in `info --json`.
@@ -160,7 +163,7 @@ pub fn info_json(loaded: &Loaded) -> InfoJson {
         .collect();
     InfoJson {
         name: m.name().to_string(),
-        format: if loaded.is_robot() { "urdf" } else { "bvh" },
+        format: loaded.format(),
         nq: m.nq(),
         nv: m.nv(),
         joints,
@@ -169,6 +172,7 @@ pub fn info_json(loaded: &Loaded) -> InfoJson {
             frames: c.len(),
             frame_time: c.frame_time,
         }),
+        loops: crate::cmd::loops::list(loaded),
     }
 }
 
@@ -217,8 +221,13 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
 
 fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliError> {
     let m = loaded.model();
-    let format = if loaded.is_robot() { "URDF" } else { "BVH" };
-    let frame_word = if loaded.is_robot() {
+    let format = match loaded.format() {
+        "gltf" => "glTF".to_string(),
+        f => f.to_ascii_uppercase(),
+    };
+    let frame_word = if loaded.format() == "gltf" {
+        "frames (nodes below joints)"
+    } else if loaded.is_robot() {
         "links and frames"
     } else {
         "End Sites"
@@ -270,6 +279,13 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
         }
         None => writeln!(out, "clip    none")?,
     }
+    for l in crate::cmd::loops::list(loaded) {
+        writeln!(
+            out,
+            "loop    {} ({}) closes {} to {}",
+            l.name, l.kind, l.joins[0], l.joins[1]
+        )?;
+    }
     for n in &loaded.notes {
         writeln!(out, "note    {n}")?;
     }
@@ -287,10 +303,10 @@ fn write_human(loaded: &Loaded, out: &mut dyn Write) -> Result<(), crate::CliErr
     };
     let frame_row = |f: FrameId, d: usize, label: &mut dyn FnMut(usize, &str) -> String| {
         let fr = m.frame_info(f);
-        let kind = if loaded.is_robot() {
-            "link"
-        } else {
-            "end site"
+        let kind = match loaded.format() {
+            "urdf" => "link",
+            "gltf" => "frame",
+            _ => "end site",
         };
         (
             label(d, &fr.name),

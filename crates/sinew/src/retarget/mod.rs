@@ -37,6 +37,8 @@
 //! singular-value decomposition per step), so the report measures the smallest distance over
 //! every default pair on every frame.
 
+#[cfg(all(feature = "urdf", feature = "serde"))]
+pub mod load;
 pub mod mapping;
 pub mod output;
 pub mod plan;
@@ -44,6 +46,8 @@ pub mod report;
 pub mod scale;
 pub mod solve;
 
+#[cfg(all(feature = "urdf", feature = "serde"))]
+pub use load::{TargetFormat, TargetLoad};
 pub use mapping::{BodyMap, KeyBody};
 pub use report::RetargetReport;
 pub use scale::{Scale, Segments};
@@ -96,6 +100,14 @@ pub enum RetargetError {
     /// The model refused a change.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// The target's document could not be read.
+    #[error("target '{target}': {message}")]
+    Load {
+        /// The target's name or file.
+        target: String,
+        /// The reader's message (with the line).
+        message: String,
+    },
 }
 
 /// What a target is.
@@ -482,6 +494,9 @@ pub struct Retargeted {
     pub report: RetargetReport,
     /// Whether each foot (left, right) was held planted on each frame.
     pub planted: [Vec<bool>; 2],
+    /// The per-frame targets the frames were solved for, with the source's placement in the
+    /// target's world ([`plan::Plan::place`]) and the frames each foot is planted on.
+    pub plan: plan::Plan,
 }
 
 /// Resamples a clip to `fps` frames per second: each output frame interpolates the two nearest
@@ -553,6 +568,7 @@ pub fn retarget(
         fps,
         frames,
         report,
-        planted: plan.planted,
+        planted: plan.planted.clone(),
+        plan,
     })
 }

@@ -1,5 +1,7 @@
 //! `sinew solve MODEL --goal JOINT=x,y,z ...`: inverse kinematics from the command line.
 
+use crate::cmd::convert::Kind;
+pub use crate::cmd::method::{Method, run_method, solve_error};
 use crate::files::Output;
 use crate::models::{self, Loaded};
 use crate::output::{
@@ -7,18 +9,15 @@ use crate::output::{
     vec3, write_json, write_pose_table,
 };
 use crate::{CliError, CmdResult, Outcome};
+
+mod report;
+pub use report::{GoalJson, SolveJson};
+use report::{attachment_results, goal_results};
 use serde::Serialize;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
 use sinew::model::{FrameId, Model};
-use sinew::solver::analytic::TwoBone;
-use sinew::solver::arm::ArmSolver;
-use sinew::solver::ccd::Ccd;
-use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{
-    Auto, AutoChoice, BaseHold, Differential, Goal, Problem, SolveError, SolveOptions, SolveReport,
-    Solver, Status, StepRule, Target, VelocitySource,
-};
+use sinew::solver::{BaseHold, Goal, Problem, SolveOptions, Status, Target, VelocitySource};
 use sinew::task::{AnyTask, Relative, RelativeTarget};
 use std::io::Write;
 use std::path::PathBuf;
@@ -79,10 +78,13 @@ pub struct Args {
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,
-    /// Also write the solved pose: FILE.json gets the joint values (any model), any other name a
-    /// one-frame BVH file in the input's channel layout (BVH models only; `-`: the BVH to standard
-    /// output, the report then goes to standard error).
-    #[arg(long, value_name = "FILE.bvh|FILE.json")]
+    /// Also write the solved pose: FILE.json gets the joint values (any model); FILE.glb or
+    /// FILE.gltf a glTF file with the pose as a one-key animation (a glTF input written back with
+    /// its clip's animation replaced, any other model as a new GLB; .gltf for glTF inputs only);
+    /// any other name a one-frame BVH file (in the input's channel layout for a BVH model, as
+    /// `sinew convert` writes it for a glTF model; `-`: the BVH to standard output, the report
+    /// then goes to standard error).
+    #[arg(long, value_name = "FILE.bvh|FILE.glb|FILE.json")]
     pub out: Option<PathBuf>,
     /// Let --out overwrite an existing file.
     #[arg(long, requires = "out")]
@@ -142,76 +144,6 @@ impl From<HoldBase> for BaseHold {
         match h {
             HoldBase::Position => BaseHold::Position,
             HoldBase::Pose => BaseHold::Pose,
-        }
-    }
-}
-
-/// The solvers `--method` can name.
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Method {
-    /// Chosen from the problem and the model (see --help).
-    Auto,
-    /// Analytic two-bone solver.
-    TwoBone,
-    /// Cyclic coordinate descent.
-    Ccd,
-    /// Forward and backward reaching.
-    Fabrik,
-    /// Jacobian transpose.
-    Jt,
-    /// Jacobian pseudoinverse.
-    Pinv,
-    /// Damped least squares.
-    Dls,
-    /// Selectively damped least squares.
-    Sdls,
-    /// Levenberg-Marquardt.
-    Lm,
-    /// Gradient descent.
-    Gd,
-    /// Levenberg-Marquardt for robot arms with random restarts in a time budget (one pose goal
-    /// on a chain of one-DOF joints).
-    Arm,
-}
-
-impl Method {
-    /// Every method but `auto`, in the order of the demo tables.
-    pub const ALL: [Method; 10] = [
-        Method::TwoBone,
-        Method::Ccd,
-        Method::Fabrik,
-        Method::Jt,
-        Method::Pinv,
-        Method::Dls,
-        Method::Sdls,
-        Method::Lm,
-        Method::Gd,
-        Method::Arm,
-    ];
-
-    /// The name used on the command line and in JSON.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Auto => "auto",
-            Method::TwoBone => "two-bone",
-            Method::Ccd => "ccd",
-            Method::Fabrik => "fabrik",
-            Method::Jt => "jt",
-            Method::Pinv => "pinv",
-            Method::Dls => "dls",
-            Method::Sdls => "sdls",
-            Method::Lm => "lm",
-            Method::Gd => "gd",
-            Method::Arm => "arm",
-        }
-    }
-
-    /// The iteration limit used when none is given: the first-order methods crawl, so they get
-    /// more iterations.
-    pub fn default_max_iterations(self) -> usize {
-        match self {
-            Method::Jt | Method::Gd => 1000,
-            _ => SolveOptions::default().max_iterations,
         }
     }
 }
@@ -442,38 +374,6 @@ pub fn quat_from_wxyz(q: &[Real; 4]) -> Quat {
     Quat::new_normalize(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3]))
 }
 
-/// The solver for `method` (not `auto`, which [`run_method`] runs as [`Auto`]), with its
-/// defaults.
-pub fn make_solver(method: Method) -> Result<Box<dyn Solver>, CliError> {
-    let rule = match method {
-        Method::Auto => {
-            return Err(CliError::other("the auto method is run by run_method"));
-        }
-        Method::TwoBone => return Ok(Box::new(TwoBone::new())),
-        Method::Ccd => return Ok(Box::new(Ccd::new())),
-        Method::Fabrik => return Ok(Box::new(Fabrik::new())),
-        Method::Arm => return Ok(Box::new(ArmSolver::default())),
-        m => StepRule::from_name(m.name())
-            .ok_or_else(|| CliError::other(format!("no step rule named '{}'", m.name())))?,
-    };
-    Ok(Box::new(Differential::new(rule)))
-}
-
-/// The command-line method of what [`Auto`] ran, and whether it pulled toward the rest pose.
-pub fn method_of(choice: AutoChoice) -> (Method, bool) {
-    let method = match choice {
-        AutoChoice::TwoBone => Method::TwoBone,
-        AutoChoice::Arm => Method::Arm,
-        AutoChoice::Lm | AutoChoice::LmPosture => Method::Lm,
-    };
-    (method, choice.pulls_posture())
-}
-
-/// A library error in setting up or running a solve: always bad input here.
-pub fn solve_error(e: SolveError) -> CliError {
-    CliError::input(e.to_string())
-}
-
 /// The goals of the command line, merged per joint: a --goal and an --orient on one joint make
 /// one pose goal. Unknown names give the library's error with the nearest names.
 pub fn build_goals(
@@ -529,118 +429,6 @@ pub fn build_goals(
         .collect())
 }
 
-/// The `solve --json` object.
-#[derive(Serialize, Debug)]
-pub struct SolveJson {
-    /// `converged`, `unreachable`, `max_iterations`, `stalled` or `timed_out`.
-    pub status: &'static str,
-    /// The method that ran (what `auto` chose, when it was asked for).
-    pub method: &'static str,
-    /// The frame held fixed.
-    pub base: String,
-    /// Iterations run.
-    pub iterations: usize,
-    /// Wall time of the solve [µs].
-    pub time_us: Real,
-    /// One entry per --goal and per --orient, in command-line order.
-    pub goals: Vec<GoalJson>,
-    /// One entry per --attach: the frame, what it is held to, and the distance left [file units].
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub attachments: Vec<AttachJson>,
-    /// Escapes from a stall made during the solve (bent chains, joints moved off their stops).
-    pub escapes: usize,
-    /// The solved pose, as in `fk --json`.
-    pub joints: Vec<FramePose>,
-    /// The solved configuration by joint name (the form `--from FILE.json` reads).
-    pub joint_values: JointValues,
-    /// With `--check-jacobian`: the largest difference among the three Jacobians at the start.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub jacobian_max_diff: Option<Real>,
-}
-
-/// One goal's result in `solve --json`.
-#[derive(Serialize, Debug)]
-#[serde(untagged)]
-pub enum GoalJson {
-    /// A --goal.
-    Position {
-        /// Joint or frame name.
-        joint: String,
-        /// `position`.
-        kind: &'static str,
-        /// Target `[x, y, z]`.
-        target: [Real; 3],
-        /// Where the frame ended `[x, y, z]`.
-        reached: [Real; 3],
-        /// Distance between the two [file units].
-        error: Real,
-    },
-    /// An --orient.
-    Orientation {
-        /// Joint or frame name.
-        joint: String,
-        /// `orientation`.
-        kind: &'static str,
-        /// Target rotation `[w, x, y, z]`.
-        target: [Real; 4],
-        /// The frame's final rotation `[w, x, y, z]`.
-        reached: [Real; 4],
-        /// Angle between the two [rad].
-        error_rad: Real,
-    },
-}
-
-fn goal_results(
-    model: &Model,
-    ws: &Workspace,
-    positions: &[PositionArg],
-    orients: &[OrientArg],
-) -> Vec<GoalJson> {
-    let mut out = Vec::new();
-    for p in positions {
-        let Ok(f) = model.frame(&p.joint) else {
-            continue;
-        };
-        let reached = ws.frame_position(model, f);
-        let target = Vec3::new(p.target[0], p.target[1], p.target[2]);
-        out.push(GoalJson::Position {
-            joint: p.joint.clone(),
-            kind: "position",
-            target: p.target,
-            reached: vec3(&reached),
-            error: (target - reached).norm(),
-        });
-    }
-    for o in orients {
-        let Ok(f) = model.frame(&o.joint) else {
-            continue;
-        };
-        let reached = ws.frame_pose(model, f).rotation;
-        let target = quat_from_wxyz(&o.target);
-        out.push(GoalJson::Orientation {
-            joint: o.joint.clone(),
-            kind: "orientation",
-            target: o.target,
-            reached: quat_wxyz(&reached),
-            error_rad: angle_of(&(target * reached.inverse())),
-        });
-    }
-    out
-}
-
-/// One `--attach` in the JSON output.
-#[derive(Serialize, Debug, Clone)]
-pub struct AttachJson {
-    /// Frame A.
-    pub frame: String,
-    /// Frame B.
-    pub to: String,
-    /// The point of B's frame A is held at [file units].
-    pub point: [Real; 3],
-    /// A's distance from that point at the solved pose [file units].
-    pub error: Real,
-}
-
 /// Adds one relative task per `--attach` (after the goals).
 pub fn add_attachments(
     model: &Model,
@@ -668,57 +456,6 @@ pub fn add_attachments(
     Ok(())
 }
 
-/// The attachments' errors at the pose in `ws`.
-fn attachment_results(
-    model: &Model,
-    ws: &Workspace,
-    problem: &Problem,
-    attach: &[AttachArg],
-) -> Vec<AttachJson> {
-    let relatives = problem.tasks().iter().filter_map(|t| match t {
-        AnyTask::Relative(r) => Some(r),
-        _ => None,
-    });
-    attach
-        .iter()
-        .zip(relatives)
-        .map(|(a, r)| AttachJson {
-            frame: a.frame.clone(),
-            to: a.to.clone(),
-            point: a.point,
-            error: r.error(model, ws).0,
-        })
-        .collect()
-}
-
-/// Runs one solve of `problem` from `q` (updated in place) with `method` (`auto`: the library's
-/// [`Auto`] policy). Returns the method that ran, whether it pulled toward the rest pose, and
-/// the report.
-pub fn run_method(
-    loaded: &Loaded,
-    problem: &Problem,
-    method: Method,
-    q: &mut [Real],
-) -> Result<(Method, bool, SolveReport), CliError> {
-    let model = loaded.model();
-    let mut ws = Workspace::new(model);
-    if method == Method::Auto {
-        let mut auto = Auto::new();
-        let report = auto
-            .solve(model, problem, &mut ws, q)
-            .map_err(solve_error)?;
-        let choice = auto
-            .used()
-            .ok_or_else(|| CliError::other("auto solved without naming its solver"))?;
-        let (method, bias) = method_of(choice);
-        return Ok((method, bias, report));
-    }
-    let report = make_solver(method)?
-        .solve(model, problem, &mut ws, q)
-        .map_err(solve_error)?;
-    Ok((method, false, report))
-}
-
 /// Runs `sinew solve`.
 pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let loaded = models::resolve(&args.model)?;
@@ -729,9 +466,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     }
     let output = match &args.out {
         Some(path) => {
-            if loaded.bvh().is_none() && !is_json_out(path) {
+            let kind = crate::cmd::convert::kind_of(path);
+            if let Some(k @ (Kind::Glb | Kind::Gltf)) = kind {
+                crate::cmd::convert::check_kind(&loaded, k, "--out", path)?;
+            } else if loaded.bvh().is_none() && loaded.gltf().is_none() && !is_json_out(path) {
                 return Err(CliError::input(format!(
-                    "--out writes a BVH file, but '{}' is not a BVH model (name a FILE.json for its joint values)",
+                    "--out writes a BVH file, but '{}' is not a BVH or glTF model (name a FILE.json for its joint values, or a FILE.glb)",
                     loaded.label
                 )));
             }
@@ -764,6 +504,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let mut problem = Problem::with_base_hold(model, base, goals, options, args.hold_base.into())
         .map_err(solve_error)?;
     add_attachments(model, &mut problem, &args.attach)?;
+    crate::cmd::loops::add(&loaded, &mut problem)?;
     if let (Some(v), Some(dt)) = (args.vel_limit, args.dt) {
         let source = match v {
             VelLimitArg::Uniform(v) => VelocitySource::Uniform(v),
@@ -802,14 +543,32 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     forward_kinematics(model, &q, &mut ws);
     let goals = goal_results(model, &ws, &args.goals, &args.orients);
     let attachments = attachment_results(model, &ws, &problem, &args.attach);
+    let closures = crate::cmd::loops::results(&loaded, &ws);
     let joints = frame_poses_of(model, &ws);
     let joint_values = JointValues(model.joint_values(&q));
 
     if let (Some(output), Some(path)) = (&output, &args.out) {
         if is_json_out(path) {
             write_joint_values(model.name(), &joint_values, output)?;
-        } else if let Some(bvh) = loaded.bvh() {
+        } else if let Some(bvh) = loaded.bvh()
+            && !matches!(
+                crate::cmd::convert::kind_of(path),
+                Some(Kind::Glb | Kind::Gltf)
+            )
+        {
             write_bvh(bvh, &q, output)?;
+        } else {
+            let kind = crate::cmd::convert::kind_of(path).unwrap_or(Kind::Bvh);
+            let frame_time = loaded.clip().map_or(1.0 / 30.0, |c| c.frame_time);
+            crate::cmd::convert::write_clip(
+                &loaded,
+                &[q.to_vec()],
+                frame_time,
+                kind,
+                [2, 0, 1],
+                "--out",
+                output,
+            )?;
         }
     }
 
@@ -826,6 +585,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 time_us,
                 goals,
                 attachments: attachments.clone(),
+                closures: closures.clone(),
                 escapes: report.escapes,
                 joints,
                 joint_values,
@@ -897,6 +657,14 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
                 fmt3(&a.point, 4),
                 table_name(&a.to),
                 fmt_err(a.error)
+            )?;
+        }
+        for c in &closures {
+            writeln!(
+                out,
+                "loop        {} error {}",
+                table_name(&c.name),
+                fmt_err(c.error)
             )?;
         }
         if let Some(output) = &output {

@@ -504,7 +504,7 @@ pub struct Retargeted {
 pub fn resample(model: &Model, clip: &Clip, fps: Real) -> Clip {
     let dt = clip.frame_time;
     let n = clip.len();
-    if n < 2 || !(dt > 0.0) {
+    if n < 2 || dt.is_nan() || dt <= 0.0 {
         return Clip {
             frame_time: 1.0 / fps,
             frames: clip.frames.clone(),

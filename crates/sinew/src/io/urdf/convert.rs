@@ -111,14 +111,11 @@ fn finite(v: &[f64]) -> bool {
 fn check_joint(j: &urdf_rs::Joint) -> Result<(), Fail> {
     use urdf_rs::JointType as T;
     let name = &j.name;
-    match j.joint_type {
-        T::Planar => {
-            return structure(format!(
-                "joint '{name}' is a planar joint, which is not supported (only revolute, \
-                 continuous, prismatic, fixed, floating and spherical joints are)"
-            ));
-        }
-        _ => {}
+    if j.joint_type == T::Planar {
+        return structure(format!(
+            "joint '{name}' is a planar joint, which is not supported (only revolute, \
+             continuous, prismatic, fixed, floating and spherical joints are)"
+        ));
     }
     if !finite(&*j.origin.xyz) || !finite(&*j.origin.rpy) {
         return structure(format!(

@@ -186,7 +186,18 @@ fn a_folder_onto_the_games105_character_as_bvh() {
     let v: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
     assert_eq!(v.as_array().unwrap().len(), 2);
     let games = std::fs::read_to_string(repo().join("data/bvh/games105_walk60.bvh")).unwrap();
-    let hier = |t: &str| t.split("MOTION").next().unwrap().to_string();
+    // The joints and their channels, in order (the writer's own number format aside).
+    let hier = |t: &str| -> Vec<String> {
+        t.split("MOTION")
+            .next()
+            .unwrap()
+            .lines()
+            .map(|l| l.split_whitespace().collect::<Vec<_>>().join(" "))
+            .filter(|l| {
+                l.starts_with("ROOT") || l.starts_with("JOINT") || l.starts_with("CHANNELS")
+            })
+            .collect()
+    };
     for n in ["cmu_131_01.bvh", "games105_run_forward.bvh"] {
         let t = std::fs::read_to_string(out.join(n)).unwrap();
         // The GAMES-105 hierarchy and channel layout.

@@ -103,7 +103,7 @@ fn cubic_spline_follows_the_hermite_curve_of_its_tangents() {
         let x = (2.0 * u.powi(3) - 3.0 * u * u + 1.0) * 1.0
             + (u.powi(3) - 2.0 * u * u + u) * td * 4.0
             + (-2.0 * u.powi(3) + 3.0 * u * u) * 2.0
-            + (u.powi(3) - u * u) * td * -1.0;
+            - (u.powi(3) - u * u) * td;
         assert!(close(*q, [x, 1.0, 0.0], TOL), "frame {k}: {q:?} vs x = {x}");
     }
 }

@@ -132,11 +132,11 @@ impl UrdfFk {
     }
 }
 
+/// One CSV row read back: the root position and rotation, and the joint values by name.
+type CsvRow = (Vector3<f64>, Matrix3<f64>, HashMap<String, f64>);
+
 /// The CSV written for `frames`, parsed back: per frame the root pose and joint values by name.
-fn parse_csv(
-    target: &Target,
-    frames: &[Vec<f64>],
-) -> Vec<(Vector3<f64>, Matrix3<f64>, HashMap<String, f64>)> {
+fn parse_csv(target: &Target, frames: &[Vec<f64>]) -> Vec<CsvRow> {
     let mut buf = Vec::new();
     output::write_csv(target, frames, true, &mut buf).unwrap();
     let text = String::from_utf8(buf).unwrap();

@@ -345,6 +345,8 @@ fn written_files(dir: &Path) -> Vec<(PathBuf, usize)> {
     run_ok(&[
         "solve",
         walk.to_str().unwrap(),
+        "--from",
+        "0",
         "--goal",
         &goal,
         "--out",

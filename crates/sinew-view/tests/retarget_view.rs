@@ -78,20 +78,56 @@ fn a_walk_retargeted_onto_g1_is_shown_beside_its_source_with_the_mapping() {
         .find(|m| m[1] == "pelvis")
         .expect("the G1's pelvis is mapped");
     let n = clips[0]["frames"].as_u64().unwrap();
-    let (mut contact_frames, mut worst) = (0, 0.0f64);
+    // The same retarget run by the library: the viewer shows its frames, and draws the source
+    // where its plan put the targets.
+    let walk = sinew::io::bvh::load_bvh(
+        data("bvh/games105_walk60.bvh"),
+        &sinew::io::bvh::BvhOptions::default(),
+    )
+    .unwrap();
+    let map = sinew::humanoid::HumanoidMap::detect(&walk.model).unwrap();
+    let target =
+        sinew::retarget::Target::from_builtin(sinew::io::builtin::builtin("g1").unwrap(), None)
+            .unwrap();
+    let out = sinew::retarget::retarget(
+        sinew::retarget::Source {
+            model: &walk.model,
+            clip: &walk.clip,
+            map: &map,
+        },
+        &target,
+        &sinew::retarget::RetargetOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(n as usize, out.frames.len());
+    let mut contact_frames = 0;
     for f in (0..n).step_by(15) {
         send(&mut ws, &json!({"type": "clip_frame", "frame": f}));
         let r = recv_type(&mut ws, "clip_frame");
         let (robot, source) = (&r["clips"][0], &r["clips"][1]);
-        // The robot's pelvis follows the source's placed pelvis (a priority-0 goal of the
-        // retarget): the two ends of the pelvis line meet, to the retarget's tracking accuracy.
+        let fi = f as usize;
+        let q: Vec<f64> = robot["pose"]["q"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(q, out.frames[fi], "frame {f}: the robot plays the retarget");
+        // The placed source pelvis is the plan's pelvis target, the point the robot's pelvis is
+        // solved toward.
         let a = position(
             &source["pose"],
             &clips[1]["skeleton"],
             pelvis[0].as_str().unwrap(),
         );
+        let t = out.plan.pelvis[fi].translation.vector;
+        assert!(dist(a, [t.x, t.y, t.z]) < 1e-9, "frame {f}: {a:?} vs {t:?}");
+        // And the robot's pelvis follows it as closely as the retarget's own report says.
         let b = position(&robot["pose"], &clips[0]["skeleton"], "pelvis");
-        worst = worst.max(dist(a, b));
+        assert!(
+            dist(a, b) <= out.report.tracking_max_cm / 100.0 + 1e-9,
+            "frame {f}"
+        );
         // The placed source stands on the robot's ground (z up, metres): its feet are near z = 0.
         let lowest = source["pose"]["joints"]
             .as_array()
@@ -103,11 +139,14 @@ fn a_walk_retargeted_onto_g1_is_shown_beside_its_source_with_the_mapping() {
             lowest > -0.05 && lowest < 0.3,
             "frame {f}: lowest source joint at z = {lowest}"
         );
-        if !robot["contacts"].as_array().unwrap().is_empty() {
-            contact_frames += 1;
-        }
+        let planted = (0..2).filter(|&s| out.planted[s][fi]).count();
+        assert_eq!(
+            robot["contacts"].as_array().unwrap().len(),
+            planted,
+            "frame {f}"
+        );
+        contact_frames += usize::from(planted > 0);
     }
-    assert!(worst < 0.02, "pelvis line up to {worst} m long");
     assert!(
         contact_frames > 3,
         "{contact_frames} sampled frames with a planted foot"

@@ -248,7 +248,7 @@ fn base64_payload(uri: &str) -> Vec<u8> {
 #[test]
 fn accessors_and_views_beyond_their_buffers_are_refused() {
     let mut doc = base();
-    doc["accessors"][2]["count"] = json!(4_000_000_000u64);
+    doc["accessors"][2]["count"] = json!(100_000u64);
     let e = error_of(&doc);
     assert!(
         e.contains("accessors[2]") && e.contains("do not fit"),

@@ -815,18 +815,21 @@ fn non_finite_numbers_and_zero_axes() {
 }
 
 #[test]
-fn floating_and_planar_joints_are_refused() {
-    for kind in ["floating", "planar"] {
-        let err = parse_err(&two_links(&format!(
-            r#"<joint name="base_joint" type="{kind}"><parent link="a"/><child link="b"/></joint>"#
-        )));
-        assert!(
-            err.contains(&format!(
-                "joint 'base_joint' is a {kind} joint, which is not supported"
-            )),
-            "{err}"
-        );
-    }
+fn planar_joints_are_refused_and_floating_joints_are_free() {
+    let err = parse_err(&two_links(
+        r#"<joint name="base_joint" type="planar"><parent link="a"/><child link="b"/></joint>"#,
+    ));
+    assert!(
+        err.contains("joint 'base_joint' is a planar joint, which is not supported"),
+        "{err}"
+    );
+    let l = parse(&two_links(
+        r#"<joint name="base_joint" type="floating"><parent link="a"/><child link="b"/></joint>"#,
+    ))
+    .unwrap();
+    let j = l.model.joint(l.model.joint_id("base_joint").unwrap());
+    assert_eq!(j.kind, sinew::model::JointKind::Free);
+    assert_eq!((l.model.nq(), l.model.nv()), (7, 6));
 }
 
 #[test]
@@ -867,19 +870,17 @@ fn file_errors_name_the_file() {
     assert!(matches!(err, UrdfError::Io { .. }), "{err:?}");
     assert!(err.to_string().contains("no_such_robot.urdf"), "{err}");
 
-    let bad = dir.join("floating_robot.urdf");
+    let bad = dir.join("planar_robot.urdf");
     std::fs::write(
         &bad,
-        two_links(
-            r#"<joint name="fly" type="floating"><parent link="a"/><child link="b"/></joint>"#,
-        ),
+        two_links(r#"<joint name="fly" type="planar"><parent link="a"/><child link="b"/></joint>"#),
     )
     .unwrap();
     let err = load_urdf(&bad, &UrdfOptions::default())
         .unwrap_err()
         .to_string();
     assert!(
-        err.contains("floating_robot.urdf") && err.contains("'fly'"),
+        err.contains("planar_robot.urdf") && err.contains("'fly'"),
         "{err}"
     );
 

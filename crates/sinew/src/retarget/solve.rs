@@ -108,6 +108,9 @@ pub struct FrameSolver<'t> {
     prev: Vec<Real>,
     /// Frames whose solve hit a sole below the ground and was raised and solved again.
     pub raised: usize,
+    /// Frames where a sole was still below the ground after that, and the whole robot was lifted
+    /// by the depth.
+    pub root_lifts: usize,
     /// Iterations over the whole clip.
     pub total_iterations: usize,
 }
@@ -138,7 +141,7 @@ impl<'t> FrameSolver<'t> {
         // The feet weigh more than the pelvis: when a leg cannot reach, the pelvis gives way
         // rather than a planted foot.
         for (i, g) in legs.iter_mut().enumerate() {
-            let (wpos, wrot) = if i == 0 { (1.0, 0.2) } else { (50.0, 2.0) };
+            let (wpos, wrot) = if i == 0 { (1.0, 0.2) } else { (500.0, 20.0) };
             g.position_weight = wpos * wp;
             g.orientation_weight = wrot;
         }
@@ -232,6 +235,7 @@ impl<'t> FrameSolver<'t> {
             secondary,
             prev: rest,
             raised: 0,
+            root_lifts: 0,
             total_iterations: 0,
         })
     }
@@ -335,6 +339,24 @@ impl<'t> FrameSolver<'t> {
                     lift[s] += 1.5 * below[s] + 2e-5 * plan.segments.1.leg;
                 }
             }
+        }
+        // What the lifted targets could not clear (a foot the limits or the other goals hold
+        // down): the whole robot goes up by it, so no sole is ever below the ground. The
+        // planted feet move only vertically, and by no more than that depth.
+        let worst = self
+            .below_ground(plan.ground)
+            .into_iter()
+            .fold(0.0, Real::max);
+        if worst > 0.0
+            && let Some(r) = self.target.root_joint()
+        {
+            let i = m.joints()[r].q_index;
+            let up = self.target.up * (worst + 1e-9 * plan.segments.1.leg);
+            for k in 0..3 {
+                q[i + k] += up[k];
+            }
+            forward_kinematics(m, q, &mut self.ws);
+            self.root_lifts += 1;
         }
         self.total_iterations += self.upper.solve(m, &mut self.ws, &self.prev, q)?;
         if f == 0 {

@@ -81,7 +81,7 @@ fn a_walk_retargeted_onto_g1_is_shown_beside_its_source_with_the_mapping() {
     // The same retarget run by the library: the viewer shows its frames, and draws the source
     // where its plan put the targets.
     let walk = sinew::io::bvh::load_bvh(
-        data("bvh/games105_walk60.bvh"),
+        &data("bvh/games105_walk60.bvh"),
         &sinew::io::bvh::BvhOptions::default(),
     )
     .unwrap();

@@ -30,6 +30,10 @@ const clip = gltf.animations[Number(animation)];
 if (!clip) throw new Error(`no animation ${animation} (the file has ${gltf.animations.length})`);
 const mixer = new THREE.AnimationMixer(scene);
 const action = mixer.clipAction(clip);
+// Sample within the clip: at its end time hold the last key (a repeating action would wrap to
+// the first frame there).
+action.setLoop(THREE.LoopOnce, 1);
+action.clampWhenFinished = true;
 action.play();
 const poses = [];
 for (const t of times.map(Number)) {

@@ -427,6 +427,16 @@ impl GltfFile {
         }
         anim["channels"] = Value::Array(channels);
         anim["samplers"] = Value::Array(samplers);
+        // glTF forbids animating the TRS of a node given by a `matrix`: such a node's rest is
+        // written as TRS instead (the same transform).
+        let mut animated: Vec<usize> = written.iter().map(|(n, _)| *n).collect();
+        animated.sort_unstable();
+        animated.dedup();
+        for n in animated {
+            if let Some(node) = doc.get_mut("nodes").and_then(|v| v.get_mut(n)) {
+                matrix_to_trs(node);
+            }
+        }
         match self.animation {
             Some(ai) => doc["animations"][ai] = anim,
             None => match doc.get_mut("animations").and_then(Value::as_array_mut) {
@@ -476,6 +486,31 @@ impl GltfFile {
             Ok(text)
         }
     }
+}
+
+/// Replaces a node's `matrix` by the same transform as `translation`, `rotation` and `scale`
+/// (the reader refuses shear and mirroring above a joint, so a joint's matrix has this form).
+fn matrix_to_trs(node: &mut Value) {
+    let Some(v) = node.get("matrix").and_then(Value::as_array) else {
+        return;
+    };
+    let v: Vec<Real> = v.iter().filter_map(Value::as_f64).collect();
+    if v.len() != 16 {
+        return;
+    }
+    let col = |c: usize| Vec3::new(v[4 * c], v[4 * c + 1], v[4 * c + 2]);
+    let s = [col(0).norm(), col(1).norm(), col(2).norm()];
+    if s.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+        return;
+    }
+    let r = crate::math::Mat3::from_columns(&[col(0) / s[0], col(1) / s[1], col(2) / s[2]]);
+    let q = Quat::from_matrix(&r);
+    if let Value::Object(m) = node {
+        m.remove("matrix");
+    }
+    node["translation"] = json!([v[12], v[13], v[14]]);
+    node["rotation"] = json!([q.i, q.j, q.k, q.w]);
+    node["scale"] = json!(s);
 }
 
 /// Removes `byteStride` from buffer views read by animation samplers or inverse bind matrices

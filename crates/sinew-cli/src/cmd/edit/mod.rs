@@ -366,7 +366,19 @@ pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, Cli
         .map_err(|e| CliError::input(format!("{label}: {e}")))?;
     let doc = parse(&text)
         .map_err(|e| CliError::input(format!("{label}: line {}: {}", e.line, e.message)))?;
-    check_magnitudes(&label, &doc)?;
+    finish_clip(path, &label, bvh, doc, map_file, None)
+}
+
+/// The checks every clip to edit passes (magnitudes, frame time) and its humanoid map.
+fn finish_clip(
+    path: &Path,
+    label: &str,
+    bvh: Bvh,
+    doc: BvhDocument,
+    map_file: Option<&str>,
+    gltf: Option<Box<crate::models::Loaded>>,
+) -> Result<Clip, CliError> {
+    check_magnitudes(label, &doc)?;
     if !FRAME_TIME_RANGE.contains(&bvh.clip.frame_time) {
         return Err(CliError::input(format!(
             "{label}: the frame time {:e} s is outside {:e} to {:e} s; the edit's speed limits and its report are per second, so such a clip cannot be edited faithfully (fix its 'Frame Time:' line)",
@@ -385,7 +397,7 @@ pub(crate) fn load_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, Cli
         bvh,
         doc,
         map,
-        gltf: None,
+        gltf,
     })
 }
 
@@ -408,27 +420,7 @@ fn load_gltf_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError>
     )
     .map_err(|e| CliError::input(format!("{label}: {e}")))?;
     let doc = bvh.to_document(&bvh.clip.frames);
-    check_magnitudes(&label, &doc)?;
-    if !FRAME_TIME_RANGE.contains(&bvh.clip.frame_time) {
-        return Err(CliError::input(format!(
-            "{label}: the frame time {:e} s is outside {:e} to {:e} s",
-            bvh.clip.frame_time,
-            FRAME_TIME_RANGE.start(),
-            FRAME_TIME_RANGE.end()
-        )));
-    }
-    let map = match map_file {
-        Some(t) => HumanoidMap::from_json(&bvh.model, t),
-        None => HumanoidMap::detect(&bvh.model),
-    }
-    .map_err(|e| CliError::input(format!("{label}: {e}")))?;
-    Ok(Clip {
-        path: path.to_path_buf(),
-        bvh,
-        doc,
-        map,
-        gltf: Some(Box::new(loaded)),
-    })
+    finish_clip(path, &label, bvh, doc, map_file, Some(Box::new(loaded)))
 }
 
 /// Largest offset or motion value `edit` takes [model units, degrees]: far beyond any skeleton,

@@ -380,8 +380,14 @@ fn finish_clip(
 ) -> Result<Clip, CliError> {
     check_magnitudes(label, &doc)?;
     if !FRAME_TIME_RANGE.contains(&bvh.clip.frame_time) {
+        // A BVH file says why and where to fix it; a glTF file's keys give its frame time.
+        let why = if gltf.is_none() {
+            "; the edit's speed limits and its report are per second, so such a clip cannot be edited faithfully (fix its 'Frame Time:' line)"
+        } else {
+            ""
+        };
         return Err(CliError::input(format!(
-            "{label}: the frame time {:e} s is outside {:e} to {:e} s; the edit's speed limits and its report are per second, so such a clip cannot be edited faithfully (fix its 'Frame Time:' line)",
+            "{label}: the frame time {:e} s is outside {:e} to {:e} s{why}",
             bvh.clip.frame_time,
             FRAME_TIME_RANGE.start(),
             FRAME_TIME_RANGE.end()

@@ -1,12 +1,16 @@
 //! Analytic seeds for the arm solver: where the chain is of a geometry the closed form solves
 //! ([`crate::solver::closed_form`]), the solution nearest the seed within the limits is where
 //! the Levenberg-Marquardt solve starts (it then converges at once, the closed form being exact
-//! to rounding). A 7R chain is solved with a joint held at the seed's value.
+//! to rounding). A 7R chain is solved by its elbow's swivel angle where its shoulder and wrist
+//! are spherical (the iiwa), else with a joint held (one whose closed form is exact to rounding
+//! first): at the seed's own value, then, when that leaves no solution within the limits, at
+//! values stepping away from it on both sides until one does.
 
 use super::{ArmIk, ArmReport};
 use crate::kinematics::serial::SerialChain;
 use crate::math::{Iso3, Real};
 use crate::solver::closed_form::{ClosedForm, MAX_CLOSED_DOF, Poe, Solutions};
+use std::f64::consts::PI;
 use std::time::Instant;
 
 /// The closed-form solver of the arm's chain, when there is one, kept between solves.
@@ -39,7 +43,13 @@ impl AnalyticSeed {
         }
         self.ik = match chain.dof() {
             6 => ClosedForm::new(chain).ok(),
-            7 => (0..7).find_map(|k| ClosedForm::with_free(chain, k).ok()),
+            7 => ClosedForm::with_swivel(chain).ok().or_else(|| {
+                let forms: Vec<ClosedForm> = (0..7)
+                    .filter_map(|k| ClosedForm::with_free(chain, k).ok())
+                    .collect();
+                let exact = forms.iter().position(|f| !f.refines());
+                forms.into_iter().nth(exact.unwrap_or(0))
+            }),
             _ => None,
         };
         self.key = Some((poe, limits));
@@ -52,32 +62,60 @@ impl AnalyticSeed {
 
     /// The closed-form solution within the limits nearest `seed` for `target` (in the base
     /// frame), into `out`; false when there is none (no closed form, out of reach, or no
-    /// solution within the limits).
+    /// solution within the limits at any value of a 7R chain's parameter tried).
     pub fn nearest(&mut self, target: &Iso3, seed: &[Real], out: &mut [Real]) -> bool {
         let Some(ik) = &self.ik else { return false };
         let n = ik.dof();
         let limits = ik.limits();
-        // A 7R chain holds its free joint at the seed's value (within the limits): one closed
-        // form (a few microseconds); when it has no solution within the limits there, the
-        // solve starts from the seed (trying more values costs more than the iterations saved).
-        let v = match ik.free_joint() {
-            None => 0.0,
-            Some(k) => {
-                let (lo, hi) = limits[k];
-                if seed[k].is_finite() {
-                    seed[k].clamp(lo, hi)
-                } else {
-                    0.0f64.clamp(lo, hi)
+        // The parameter of a 7R chain: the seed's own swivel angle, or the held joint at the
+        // seed's value (within its limits); a 6R chain has none.
+        let (v0, lo, hi, wraps) = if ik.is_swivel() {
+            (ik.swivel_of(seed).unwrap_or(0.0), -PI, PI, true)
+        } else if let Some(k) = ik.free_joint() {
+            let (lo, hi) = limits[k];
+            let (lo, hi) = if lo.is_finite() && hi.is_finite() {
+                (lo, hi)
+            } else {
+                (-PI, PI)
+            };
+            let v = if seed[k].is_finite() { seed[k] } else { 0.0 };
+            (v.clamp(lo, hi), lo, hi, false)
+        } else {
+            ik.solve(target, Some(seed), &mut self.sols);
+            return matches!(
+                self.sols.nearest(seed, limits, &mut out[..n]),
+                Some((_, true))
+            );
+        };
+        // The seed's value first, then values stepping away from it on both sides (a target
+        // near the limits may have solutions within them only for some values of the
+        // parameter): at most `2 * SWEEP_STEPS` more closed forms, only when the seed's value
+        // has none within the limits.
+        let step = (hi - lo) / SWEEP_STEPS as Real;
+        for i in 0..=SWEEP_STEPS {
+            for side in [1.0, -1.0] {
+                if i == 0 && side < 0.0 {
+                    continue;
+                }
+                let mut v = v0 + side * i as Real * step;
+                if wraps {
+                    v = crate::limit::wrap_angle(v);
+                } else if v < lo || v > hi {
+                    continue;
+                }
+                ik.solve_at(target, v, Some(seed), &mut self.sols);
+                if let Some((_, true)) = self.sols.nearest(seed, limits, &mut out[..n]) {
+                    return true;
                 }
             }
-        };
-        ik.solve_at(target, v, Some(seed), &mut self.sols);
-        matches!(
-            self.sols.nearest(seed, limits, &mut out[..n]),
-            Some((_, true))
-        )
+        }
+        false
     }
 }
+
+/// The steps of a 7R chain's parameter tried on each side of the seed's value, over its whole
+/// range (a swivel angle's turn, or the held joint's limits).
+const SWEEP_STEPS: usize = 12;
 
 impl ArmIk {
     /// [`solve`](Self::solve), started from the closed-form solution nearest `seed` within the

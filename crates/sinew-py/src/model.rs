@@ -21,6 +21,9 @@ pub struct Loaded {
     pub model: Model,
     /// The BVH file (clip and layout), for a character.
     pub bvh: Option<Bvh>,
+    /// A character (BVH, glTF: `ik` holds its root joint by default), not a robot (URDF,
+    /// MJCF, SDF: its root link).
+    pub character: bool,
 }
 
 /// The frame held when `ik` is given no base: a URDF robot's root link (the frame fixed in the
@@ -42,15 +45,17 @@ fn load_builtin(name: &str) -> Option<Result<Loaded, String>> {
         BuiltinModel::Bvh(bvh) => Loaded {
             model: bvh.model.clone(),
             bvh: Some(*bvh),
+            character: true,
         },
         BuiltinModel::Urdf(u) => Loaded {
             model: u.model,
             bvh: None,
+            character: false,
         },
     }))
 }
 
-/// Loads a path (a `.bvh` or `.urdf` file) or a built-in name; a path that exists wins over a
+/// Loads a path (a `.bvh`, `.urdf`, glTF/GLB, MJCF or SDF file) or a built-in name; a path that exists wins over a
 /// built-in name. `scale` multiplies every length.
 pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
     let scale = match scale {
@@ -74,6 +79,7 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
                 Loaded {
                     model: b.model.clone(),
                     bvh: Some(b),
+                    character: true,
                 }
             }
             Some("urdf") => Loaded {
@@ -81,10 +87,18 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
                     .map_err(|e| value(e.to_string()))?
                     .model,
                 bvh: None,
+                character: false,
+            },
+            // glTF/GLB, MJCF and SDF: the library's one loader by extension.
+            Some(e @ ("gltf" | "glb" | "xml" | "mjcf" | "sdf")) => Loaded {
+                model: sinew::io::load_model(path).map_err(|e| value(e.to_string()))?,
+                bvh: None,
+                character: matches!(e, "gltf" | "glb"),
             },
             _ => {
                 return Err(value(format!(
-                    "'{arg}': expected a .bvh or .urdf file, or a built-in ({})",
+                    "'{arg}': expected a .bvh, .urdf, .gltf, .glb, .xml or .mjcf (MJCF) or .sdf \
+                     file, or a built-in ({})",
                     sinew::io::builtin::names()
                 )));
             }
@@ -112,7 +126,8 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
 
 /// load(path_or_builtin, *, floating_base=False, scale=None) -> Model
 ///
-/// Loads a kinematic model: a `.bvh` or `.urdf` file, or a built-in name (`humanoid`, `panda`,
+/// Loads a kinematic model: a `.bvh`, `.urdf`, `.gltf`/`.glb` (a skin's joints), MJCF
+/// (`.xml`, `.mjcf`) or `.sdf` file, or a built-in name (`humanoid`, `panda`,
 /// `ur5`, `iiwa`, `g1`; see `sinew.builtins()`). A path that exists wins over a built-in name.
 /// `scale` multiplies every length (0.01: centimetres to metres). `floating_base=True` puts a
 /// free joint named `root_joint` (7 values in q, first) between the world and a robot whose
@@ -129,7 +144,7 @@ pub fn load(
 ) -> PyResult<PyModel> {
     let arg = path_arg(path_or_builtin)?;
     let loaded = load_any(&arg, scale)?;
-    let is_robot = loaded.bvh.is_none();
+    let is_robot = !loaded.character;
     let model = if floating_base {
         with_floating_base(&loaded.model)?
     } else {
@@ -165,7 +180,7 @@ pub fn builtins() -> Vec<(String, String)> {
         .collect()
 }
 
-/// A kinematic model (immutable): a character from a BVH file or a robot from a URDF file.
+/// A kinematic model (immutable): a character (BVH, glTF) or a robot (URDF, MJCF, SDF).
 ///
 /// Configurations `q` have `nq` values, tangent vectors (Jacobian columns, velocities) `nv`: a
 /// ball joint takes a unit quaternion `[x, y, z, w]` in q and 3 tangent coordinates, a free joint

@@ -16,7 +16,8 @@ def builtins() -> list[tuple[str, str]]:
     """The built-in model names (humanoid, panda, ur5, iiwa, g1), each with what it is."""
 
 def load(path_or_builtin: PathLike, *, floating_base: bool = False, scale: Optional[float] = None) -> Model:
-    """Load a .bvh or .urdf file, or a built-in model; a path that exists wins over a built-in
+    """Load a .bvh, .urdf, .gltf/.glb (a skin's joints), MJCF (.xml, .mjcf) or .sdf file, or a
+    built-in model; a path that exists wins over a built-in
     name. `floating_base` adds a free joint `root_joint` above a fixed-base robot; `scale`
     multiplies every length. FileNotFoundError for a missing file, ValueError
     (naming the file and the line) for a malformed one."""

@@ -20,7 +20,7 @@ pub static HUMANOID: LazyLock<Bvh> = LazyLock::new(|| {
 pub fn assert_finite_fk(m: &Model, q: &[f64]) {
     assert!(q.iter().all(|v| v.is_finite()), "non-finite configuration");
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q, &mut ws);
+    forward_kinematics(m, q, &mut ws).expect("forward kinematics of a configuration of the model");
     for i in 0..m.frames().len() {
         let x = ws.frame_pose(m, FrameId(i));
         let ok = x.translation.vector.iter().all(|v| v.is_finite())
@@ -57,7 +57,7 @@ pub fn assert_lines_in(text: &str, message: &str) {
 pub fn assert_closures_finite(m: &Model, closures: &[sinew::task::Closure]) {
     let mut ws = Workspace::new(m);
     for q in [m.neutral(), m.random(1)] {
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).expect("forward kinematics of a configuration of the model");
         for c in closures {
             let e = c.error(m, &ws);
             assert!(e.distance.is_finite() && e.angle.is_finite(), "loop {}: {e:?}", c.name);

@@ -37,7 +37,7 @@ fuzz_target!(|data: &[u8]| {
     };
     let q0 = &h.clip.frames[0];
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q0, &mut ws);
+    forward_kinematics(m, q0, &mut ws).expect("forward kinematics of a configuration of the model");
     let hand = map.require(Role::Hand(Side::Left)).expect("a left hand");
     let target = ws.joint_pose(hand).translation.vector + Vec3::new(0.0, -0.1, 0.1);
     if let Some(goal) = rig.goal_mut(Role::Hand(Side::Left)) {

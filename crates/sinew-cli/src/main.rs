@@ -122,6 +122,12 @@ impl From<io::Error> for CliError {
     }
 }
 
+impl From<sinew::kinematics::KinematicsError> for CliError {
+    fn from(e: sinew::kinematics::KinematicsError) -> Self {
+        CliError::Input(e.to_string())
+    }
+}
+
 /// What every command returns.
 pub type CmdResult = Result<Outcome, CliError>;
 

@@ -2,7 +2,7 @@
 
 use crate::CliError;
 use serde::Serialize;
-use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::kinematics::{KinematicsError, Workspace, forward_kinematics};
 use sinew::math::{Quat, Real, Vec3};
 use sinew::model::Model;
 use std::io::Write;
@@ -56,10 +56,10 @@ pub fn canonical_wxyz(q: [Real; 4]) -> [Real; 4] {
 
 /// Forward kinematics of `q`, then the world pose of every frame of the model (each joint's own
 /// frame first, in joint order, then End Sites, links and tool frames).
-pub fn frame_poses(model: &Model, q: &[Real]) -> Vec<FramePose> {
+pub fn frame_poses(model: &Model, q: &[Real]) -> Result<Vec<FramePose>, KinematicsError> {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
-    frame_poses_of(model, &ws)
+    forward_kinematics(model, q, &mut ws)?;
+    Ok(frame_poses_of(model, &ws))
 }
 
 /// The world pose of every frame from a workspace whose forward kinematics is current.

@@ -53,7 +53,7 @@ fn check(model: &Model, frame: &str, p: [f64; 3], wxyz: [f64; 4], j: &Value) -> 
             .collect();
         let mut q = model.neutral();
         model.set_joint_values(&mut q, &values).unwrap();
-        forward_kinematics(model, &q, &mut ws);
+        forward_kinematics(model, &q, &mut ws).unwrap();
         let x = ws.frame_pose(model, f);
         let dp = (x.translation.vector - Vec3::from(p)).norm();
         let da = x.rotation.angle_to(&target_r);

@@ -350,7 +350,7 @@ fn bench_arm_counts_success_by_forward_kinematics_of_the_returned_configuration(
                 t[qx + 2],
             )),
         );
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let x = ws.frame_pose(&m, base).inverse() * ws.frame_pose(&m, chain.effector);
         let pe = (x.translation.vector - target.translation.vector).norm();
         let oe = x.rotation.angle_to(&target.rotation);

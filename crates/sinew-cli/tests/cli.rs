@@ -56,7 +56,7 @@ fn find<'a>(joints: &'a Value, name: &str) -> &'a Value {
 
 fn library_position(model: &Model, q: &[Real], name: &str) -> [Real; 3] {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    forward_kinematics(model, q, &mut ws).unwrap();
     let p = ws.frame_position(model, model.frame(name).unwrap());
     [p.x, p.y, p.z]
 }
@@ -1089,7 +1089,7 @@ fn solve_a_panda_pose_goal() {
         q[j.q_index] = x;
     }
     let mut ws = Workspace::new(&model);
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     let x = ws.frame_pose(&model, model.frame("panda_hand_tcp").unwrap());
     let p = x.translation.vector;
     let r = x.rotation;

@@ -22,7 +22,7 @@ use std::process::Command;
 /// World positions of every joint, by name, for configuration `q`.
 fn positions(model: &Model, q: &[f64]) -> HashMap<String, [f64; 3]> {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    forward_kinematics(model, q, &mut ws).unwrap();
     model
         .joints()
         .iter()

@@ -58,7 +58,7 @@ fn cassie_places_its_foot_with_every_loop_closed() {
         q[jt.q_index] = v[0].as_f64().unwrap();
     }
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &m.neutral(), &mut ws);
+    forward_kinematics(m, &m.neutral(), &mut ws).unwrap();
     let foot = m.frame("left-foot").unwrap();
     let rest_foot = ws.frame_position(m, foot);
     // The goal is the foot 10 cm forward (+x) and 10 cm up from where the file places it, to
@@ -74,7 +74,7 @@ fn cassie_places_its_foot_with_every_loop_closed() {
             (local.translation.vector, jf, pf)
         })
         .collect();
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     assert!((ws.frame_position(m, foot) - goal).norm() < 1e-4);
     for ((p, jf, pf), (name, _)) in held.iter().zip(CASSIE_LOOPS) {
         let there = ws.frame_pose(m, *pf) * nalgebra::Point3::from(*p);

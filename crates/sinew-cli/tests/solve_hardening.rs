@@ -67,7 +67,7 @@ fn config_of(m: &Model, values: &Value) -> Vec<Real> {
 fn fk_error(m: &Model, out: &Value, frame: &str, target: [Real; 3]) -> Real {
     let q = config_of(m, &out["joint_values"]);
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     let p = ws.frame_position(m, m.frame(frame).unwrap());
     ((p.x - target[0]).powi(2) + (p.y - target[1]).powi(2) + (p.z - target[2]).powi(2)).sqrt()
 }
@@ -280,7 +280,7 @@ fn joint_values_round_trip_through_out_and_from() {
     let reached = |out: &Value| {
         let q = config_of(&m, &out["joint_values"]);
         let mut ws = Workspace::new(&m);
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         ws.frame_position(&m, m.frame("panda_hand_tcp").unwrap())
     };
     // Started there, the solve is already converged: no iteration, the same configuration.

@@ -142,7 +142,7 @@ fn assert_same(m: &Model, a: &[f64], b: &[f64], frame: &str, what: &str) {
     assert!(d <= 1e-12, "{what}: joint values differ by {d}");
     let at = |q: &[f64]| {
         let mut ws = Workspace::new(m);
-        forward_kinematics(m, q, &mut ws);
+        forward_kinematics(m, q, &mut ws).unwrap();
         ws.frame_position(m, m.frame(frame).unwrap())
     };
     assert!((at(a) - at(b)).norm() <= 1e-12, "{what}: {frame} differs");
@@ -226,7 +226,7 @@ fn auto_takes_the_arm_solver_in_the_viewer_as_on_the_command_line() {
     let (_, _, start) = viewer("panda");
     // The tool a little away from where the start pose holds it, turned the same.
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &start, &mut ws);
+    forward_kinematics(&m, &start, &mut ws).unwrap();
     let x = ws.frame_pose(&m, m.frame("panda_hand_tcp").unwrap());
     let p = x.translation.vector + nalgebra::Vector3::new(0.03, -0.02, 0.02);
     let r = x.rotation;

@@ -159,14 +159,18 @@ impl PyClip {
             let mut ws = Workspace::new(m);
             let mut out = Vec::with_capacity(frames.len() * nf * 3);
             for q in frames.iter() {
-                forward_kinematics(m, q, &mut ws);
+                forward_kinematics(m, q, &mut ws)?;
                 for i in 0..nf {
                     out.extend_from_slice(ws.frame_position(m, FrameId(i)).as_slice());
                 }
             }
-            out
+            Ok(out)
         });
-        array(py, &[self.frames.len(), nf, 3], data)
+        array(
+            py,
+            &[self.frames.len(), nf, 3],
+            data.map_err(errors::kinematics)?,
+        )
     }
     /// edit(*, lock_feet=False, pins=None, ground=None, blend=0.1) -> Clip
     ///

@@ -32,6 +32,17 @@ pub fn config(e: ConfigError) -> PyErr {
     }
 }
 
+/// A kinematics error: a configuration or an id that is not the model's is a `ValueError`
+/// (an unknown name a `KeyError`, as for [`model`]).
+pub fn kinematics(e: sinew::kinematics::KinematicsError) -> PyErr {
+    use sinew::kinematics::KinematicsError;
+    match e {
+        KinematicsError::Config(c) => config(c),
+        KinematicsError::Model(m) => model(m),
+        e => value(e.to_string()),
+    }
+}
+
 /// A solve set-up error.
 pub fn solve(e: SolveError) -> PyErr {
     match e {

@@ -344,7 +344,7 @@ impl PyModel {
         let m = &self.model;
         let frame = frame.map(|f| self.frame_id(f)).transpose()?;
         let mut ws = Workspace::new(m);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).map_err(errors::kinematics)?;
         let mut out = Vec::new();
         match frame {
             Some(f) => {
@@ -381,7 +381,7 @@ impl PyModel {
         let f = self.frame_id(frame)?;
         let nv = m.nv();
         let mut ws = Workspace::new(m);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).map_err(errors::kinematics)?;
         let p = ws.frame_position(m, f);
         let mut jac = vec![0.0; 6 * nv];
         match base {

@@ -98,11 +98,11 @@ pub fn success_rate(solver: &mut dyn Solver, kinds: Kinds) -> (f64, f64, usize) 
             let mut p =
                 Problem::from_names(&m, "base", &[("tip", Target::Position(Vec3::x()))]).unwrap();
             for t in 0..30u64 {
-                forward_kinematics(&m, &m.random(77 + 100 * c + t), &mut ws);
+                forward_kinematics(&m, &m.random(77 + 100 * c + t), &mut ws).unwrap();
                 p.set_target(0, Target::Position(ws.frame_position(&m, tip)))
                     .unwrap();
                 let mut q = m.neutral();
-                forward_kinematics(&m, &q, &mut ws);
+                forward_kinematics(&m, &q, &mut ws).unwrap();
                 let start = p.errors(&m, &ws).0;
                 let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
                 // Every solve keeps the best pose it met: never worse than the start.
@@ -236,10 +236,10 @@ pub fn anchored_targets(
     seed: u64,
 ) -> Vec<Vec3> {
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q_base, &mut ws);
+    forward_kinematics(m, q_base, &mut ws).unwrap();
     let base_pose = ws.frame_pose(m, m.frame(base).unwrap());
     let mut q = m.random(seed);
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     let c = Chain::by_name(m, base, effectors[0]).unwrap();
     anchor_base(m, &mut q, &mut ws, &c, &base_pose);
     effectors
@@ -261,7 +261,7 @@ pub fn solve_body(
     let m = body(limits);
     let mut ws = Workspace::new(&m);
     let q0 = m.neutral();
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     let toe = m.frame("ltoe").unwrap();
     let toe_pose = ws.frame_pose(&m, toe);
     let gs: Vec<Goal> = goals
@@ -279,11 +279,11 @@ pub fn solve_body(
             p.set_target(i, Target::Position(t)).unwrap();
         }
         let mut q = q0.clone();
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let (_, _, cost0) = p.errors(&m, &ws);
         let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
         let mut fresh = Workspace::new(&m);
-        forward_kinematics(&m, &q, &mut fresh);
+        forward_kinematics(&m, &q, &mut fresh).unwrap();
         let (_, _, cost) = p.errors(&m, &fresh);
         assert!(
             cost <= cost0,
@@ -331,7 +331,7 @@ pub fn degenerate_chain_cases(solver: &mut dyn Solver) -> (usize, usize) {
     let mut p = Problem::from_names(&m, "base", &[("tip", Target::Position(Vec3::x()))]).unwrap();
     let (mut ok, mut total) = (0, 0);
     for seed in 0..50 {
-        forward_kinematics(&m, &m.random(seed), &mut ws);
+        forward_kinematics(&m, &m.random(seed), &mut ws).unwrap();
         let t = ws.frame_position(&m, tip);
         for (target, reachable) in [
             (t, true),
@@ -407,7 +407,7 @@ pub fn long_chain_converges(solver: &mut dyn Solver, max_iterations: usize) {
             let mut q = start;
             let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
             let mut fresh = Workspace::new(&m);
-            forward_kinematics(&m, &q, &mut fresh);
+            forward_kinematics(&m, &q, &mut fresh).unwrap();
             let e = (fresh.frame_position(&m, tip) - target).norm();
             println!(
                 "{target:?} from {name}: {:?} in {} iterations, {e:.1e}",

@@ -474,6 +474,12 @@ impl Refusal {
     }
 }
 
+impl From<sinew::kinematics::KinematicsError> for Refusal {
+    fn from(e: sinew::kinematics::KinematicsError) -> Self {
+        Refusal::new(e.to_string())
+    }
+}
+
 /// Reads one text message: JSON, a known `type`, fields of the right types. Numbers are checked
 /// later, by the handler of each request.
 pub fn parse_request(text: &str) -> Result<Request, (Option<u64>, Refusal)> {

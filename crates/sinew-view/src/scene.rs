@@ -1,7 +1,9 @@
 //! What the server shows: the model being solved, and the clips played beside it, each with
 //! its foot contacts found once at load time.
 
-use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Skeleton};
+use crate::protocol::{
+    ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Refusal, Skeleton,
+};
 use sinew::humanoid::HumanoidMap;
 use sinew::io::bvh::{Bvh, BvhOptions, Clip, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf};
@@ -199,10 +201,13 @@ pub(crate) fn character_of_robot(label: &str, model: Model) -> Character {
     }
 }
 
-/// Largest extent of the joints and frames of a pose, at least 1e-3.
+/// Largest extent of the joints and frames of a pose, at least 1e-3 (1 when `q` is not a
+/// configuration of `model`, or its pose is not finite).
 fn pose_size(model: &Model, q: &[Real]) -> Real {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    if forward_kinematics(model, q, &mut ws).is_err() {
+        return 1.0;
+    }
     let mut lo = Vec3::repeat(Real::INFINITY);
     let mut hi = Vec3::repeat(Real::NEG_INFINITY);
     for f in 0..model.frames().len() {
@@ -499,9 +504,10 @@ pub(crate) fn skeleton(model: &Model) -> Skeleton {
     }
 }
 
-/// The pose of `q` (forward kinematics into `ws`).
-pub(crate) fn pose(model: &Model, q: &[Real], ws: &mut Workspace) -> Pose {
-    forward_kinematics(model, q, ws);
+/// The pose of `q` (forward kinematics into `ws`), or the refusal of a `q` that is not a
+/// configuration of `model`.
+pub(crate) fn pose(model: &Model, q: &[Real], ws: &mut Workspace) -> Result<Pose, Refusal> {
+    forward_kinematics(model, q, ws)?;
     let nj = model.joints().len();
     let joints = ws.world_from_joint.iter().map(iso7).collect();
     let frames = (nj..model.frames().len())
@@ -519,12 +525,12 @@ pub(crate) fn pose(model: &Model, q: &[Real], ws: &mut Workspace) -> Pose {
             Some(iso7(&(ws.world_from_joint[i] * motion.inverse())))
         })
         .collect();
-    Pose {
+    Ok(Pose {
         joints,
         frames,
         placements,
         q: q.to_vec(),
-    }
+    })
 }
 
 #[cfg(test)]

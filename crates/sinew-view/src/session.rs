@@ -162,17 +162,19 @@ impl Session {
 
     fn flush_pose(&mut self, batch: &mut Batch) {
         if let Some(seq) = batch.pending_pose.take() {
-            let reply = self.pose_reply(seq);
-            batch.replies.push(reply);
+            match self.pose_reply(seq) {
+                Ok(reply) => batch.replies.push(reply),
+                Err(r) => self.refuse(batch, seq, r),
+            }
         }
     }
 
-    fn pose_reply(&mut self, seq: Option<u64>) -> Reply {
-        Reply::Pose {
+    fn pose_reply(&mut self, seq: Option<u64>) -> Result<Reply, Refusal> {
+        Ok(Reply::Pose {
             seq,
-            pose: scene::pose(&self.scene.main.model, &self.q, &mut self.ws),
+            pose: scene::pose(&self.scene.main.model, &self.q, &mut self.ws)?,
             stats: self.stats,
-        }
+        })
     }
 
     fn handle(&mut self, req: Request) -> Result<Vec<Reply>, Refusal> {
@@ -198,11 +200,11 @@ impl Session {
                     contact_rule: scene.contact_rule(),
                     stats: self.stats,
                 };
-                Ok(vec![model, self.pose_reply(p.seq)])
+                Ok(vec![model, self.pose_reply(p.seq)?])
             }
             Request::Reset(p) => {
                 self.q.clone_from(&self.scene.main.start);
-                Ok(vec![self.pose_reply(p.seq)])
+                Ok(vec![self.pose_reply(p.seq)?])
             }
             Request::ClipFrame(f) => Ok(vec![self.clip_frame(f.seq, f.frame)?]),
             Request::UseClipFrame(f) => {
@@ -218,13 +220,13 @@ impl Session {
                 }
                 let i = frame_index(f.frame, clip.frames.len())?;
                 self.q.clone_from(&clip.frames[i]);
-                Ok(vec![self.pose_reply(f.seq)])
+                Ok(vec![self.pose_reply(f.seq)?])
             }
             Request::Heartbeat(_) => Ok(Vec::new()),
             Request::Solve(s) => Ok(vec![self.solve(&s)?]),
             Request::SetJoint(s) => {
                 self.set_joint(&s)?;
-                Ok(vec![self.pose_reply(s.seq)])
+                Ok(vec![self.pose_reply(s.seq)?])
             }
         }
     }
@@ -267,11 +269,11 @@ impl Session {
                 } else {
                     i.min(c.frames.len() - 1)
                 };
-                ClipPose {
+                Ok(ClipPose {
                     role: c.role.to_string(),
                     frame: k,
                     pose: {
-                        let mut pose = scene::pose(&c.character.model, &c.frames[k], ws);
+                        let mut pose = scene::pose(&c.character.model, &c.frames[k], ws)?;
                         if let Some(plan) = &c.place {
                             for x in pose.joints.iter_mut().chain(pose.frames.iter_mut()) {
                                 crate::retarget::place(plan, k, x);
@@ -289,9 +291,9 @@ impl Session {
                         .filter(|(_, on)| **on)
                         .map(|(&f, _)| c.character.model.frame_info(f).name.clone())
                         .collect(),
-                }
+                })
             })
-            .collect();
+            .collect::<Result<Vec<_>, Refusal>>()?;
         Ok(Reply::ClipFrame {
             seq,
             frame: i,
@@ -428,7 +430,7 @@ impl Session {
 
         let (mut trace, mut trace_orientation) = (Vec::new(), Vec::new());
         if s.trace && methods::replayable(&s.method) {
-            forward_kinematics(model, &q0, &mut self.ws);
+            forward_kinematics(model, &q0, &mut self.ws)?;
             let (p, o, _) = problem.errors(model, &self.ws);
             trace.push(p);
             trace_orientation.push(o);
@@ -444,7 +446,7 @@ impl Session {
             }
         }
 
-        forward_kinematics(model, &self.q, &mut self.ws);
+        forward_kinematics(model, &self.q, &mut self.ws)?;
         let base_p = self.ws.frame_position(model, base);
         let targets = problem
             .goals()
@@ -478,7 +480,7 @@ impl Session {
             targets,
             trace,
             trace_orientation,
-            pose: scene::pose(model, &self.q, &mut self.ws),
+            pose: scene::pose(model, &self.q, &mut self.ws)?,
             stats: self.stats,
         })
     }

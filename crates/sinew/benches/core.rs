@@ -76,7 +76,7 @@ fn bench(c: &mut Criterion) {
     let mut j = nalgebra::DMatrix::zeros(6, 7);
     c.bench_function("jacobian/panda fk+tip jacobian", |b| {
         b.iter(|| {
-            forward_kinematics(&pm, black_box(&pq), &mut pws);
+            forward_kinematics(&pm, black_box(&pq), &mut pws).unwrap();
             chain_jacobian(&pm, &pws, &pq, &pchain, &mut j);
         })
     });
@@ -84,7 +84,7 @@ fn bench(c: &mut Criterion) {
     let mut hj = nalgebra::DMatrix::zeros(6, hchain.nv(&hm));
     c.bench_function("jacobian/humanoid toe->wrist fk+jacobian", |b| {
         b.iter(|| {
-            forward_kinematics(&hm, black_box(&hq), &mut hws);
+            forward_kinematics(&hm, black_box(&hq), &mut hws).unwrap();
             chain_jacobian(&hm, &hws, &hq, &hchain, &mut hj);
         })
     });

@@ -34,7 +34,7 @@ fn fk_targets(m: &Model, frame: &str, count: u64, seed: u64, pose: bool) -> Vec<
     let f = m.frame(frame).unwrap();
     (0..count)
         .map(|k| {
-            forward_kinematics(m, &m.random(seed + k), &mut ws);
+            forward_kinematics(m, &m.random(seed + k), &mut ws).unwrap();
             let x = ws.frame_pose(m, f);
             if pose {
                 Target::Pose(x)

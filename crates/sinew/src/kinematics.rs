@@ -11,7 +11,7 @@ use nalgebra as na;
 pub mod serial;
 pub use serial::{MAX_SERIAL_DOF, SerialChain, SerialChainError, SerialState};
 
-/// Why a checked kinematics call ([`try_forward_kinematics`], [`Workspace::try_frame_pose`], …)
+/// Why a checked kinematics call ([`forward_kinematics`], [`Workspace::try_frame_pose`], …)
 /// refused its input.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KinematicsError {
@@ -136,21 +136,10 @@ fn update_joint(model: &Model, q: &[Real], ws: &mut Workspace, i: usize) {
 }
 
 /// Forward kinematics: the world pose of every joint for configuration `q` (length `nq`, unit
-/// quaternions; see [`Model::check_config`]) into a workspace made for `model`. Allocates
-/// nothing. The lengths are checked in every build: a configuration or workspace of the wrong
-/// length stops here with a message rather than giving poses of the wrong coordinates; where
-/// `q` or `ws` come from outside, call [`try_forward_kinematics`], which returns that as an
-/// error.
-pub fn forward_kinematics(model: &Model, q: &[Real], ws: &mut Workspace) {
-    if let Err(e) = check_fk_input(model, q, ws) {
-        bad_fk_input(e);
-    }
-    fk_unchecked(model, q, ws);
-}
-
-/// Forward kinematics like [`forward_kinematics`], with a configuration of the wrong length or a
-/// workspace of another model refused as an error (nothing is written then). Allocates nothing.
-pub fn try_forward_kinematics(
+/// quaternions; see [`Model::check_config`]) into a workspace made for `model`. A configuration
+/// of the wrong length or a workspace of another model is refused as an error (nothing is
+/// written then). Allocates nothing; the check is two length comparisons.
+pub fn forward_kinematics(
     model: &Model,
     q: &[Real],
     ws: &mut Workspace,
@@ -158,6 +147,17 @@ pub fn try_forward_kinematics(
     check_fk_input(model, q, ws)?;
     fk_unchecked(model, q, ws);
     Ok(())
+}
+
+/// Forward kinematics for the library's own loops, whose `q` and `ws` were checked where they
+/// entered (a solve, a clip, a rig built from the model). The lengths are still compared; a
+/// mismatch here is a bug in the library, not a user error, and stops with a message.
+#[inline]
+pub(crate) fn fk_trusted(model: &Model, q: &[Real], ws: &mut Workspace) {
+    if let Err(e) = check_fk_input(model, q, ws) {
+        bad_fk_input(e);
+    }
+    fk_unchecked(model, q, ws);
 }
 
 #[inline]
@@ -169,7 +169,7 @@ fn check_fk_input(model: &Model, q: &[Real], ws: &Workspace) -> Result<(), Kinem
 #[cold]
 #[inline(never)]
 fn bad_fk_input(e: KinematicsError) -> ! {
-    panic!("forward_kinematics: {e}")
+    panic!("sinew internal error: forward kinematics of an unchecked input: {e}")
 }
 
 #[inline]
@@ -179,8 +179,33 @@ fn fk_unchecked(model: &Model, q: &[Real], ws: &mut Workspace) {
     }
 }
 
-/// Forward kinematics of the sub-tree of `root` only (its ancestors' poses must be current).
-pub fn forward_kinematics_subtree(model: &Model, q: &[Real], ws: &mut Workspace, root: JointId) {
+/// Forward kinematics of the sub-tree of `root` only (its ancestors' poses must be current):
+/// after a change of the coordinates of `root` and its descendants, the same poses as
+/// [`forward_kinematics`] for less work. A configuration of the wrong length, a workspace of
+/// another model or a `root` that is not the model's is refused as an error (nothing is written).
+pub fn forward_kinematics_subtree(
+    model: &Model,
+    q: &[Real],
+    ws: &mut Workspace,
+    root: JointId,
+) -> Result<(), KinematicsError> {
+    check_fk_input(model, q, ws)?;
+    model.try_joint(root)?;
+    fk_subtree_unchecked(model, q, ws, root);
+    Ok(())
+}
+
+/// [`forward_kinematics_subtree`] for the library's own loops (see [`fk_trusted`]).
+#[inline]
+pub(crate) fn fk_subtree_trusted(model: &Model, q: &[Real], ws: &mut Workspace, root: JointId) {
+    if let Err(e) = check_fk_input(model, q, ws) {
+        bad_fk_input(e);
+    }
+    fk_subtree_unchecked(model, q, ws, root);
+}
+
+#[inline]
+fn fk_subtree_unchecked(model: &Model, q: &[Real], ws: &mut Workspace, root: JointId) {
     for i in root.0..model.subtree_end(root) {
         update_joint(model, q, ws, i);
     }
@@ -294,7 +319,7 @@ pub fn anchor_base(
     // Renormalise: repeated re-anchoring would otherwise let rounding errors grow.
     let c = Quat::new_normalize(motion.rotation.into_inner()).coords;
     q[i + 3..i + 7].copy_from_slice(&[c[0], c[1], c[2], c[3]]);
-    forward_kinematics_subtree(model, q, ws, a);
+    fk_subtree_trusted(model, q, ws, a);
 }
 
 /// Central finite-difference Jacobian of the chain's effector (same layout as
@@ -304,14 +329,14 @@ pub fn chain_jacobian_fd(model: &Model, q: &[Real], chain: &Chain, h: Real) -> n
     let n = chain.nv(model);
     let mut out = na::DMatrix::zeros(6, n);
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    fk_trusted(model, q, &mut ws);
     let base = ws.frame_pose(model, chain.base);
     let mut v = vec![0.0; model.nv()];
     let mut qp = q.to_vec();
     let mut col = 0;
     let eval = |v: &[Real], qp: &mut Vec<Real>, ws: &mut Workspace| {
         model.integrate(q, v, qp);
-        forward_kinematics(model, qp, ws);
+        fk_trusted(model, qp, ws);
         anchor_base(model, qp, ws, chain, &base);
         ws.frame_pose(model, chain.effector)
     };

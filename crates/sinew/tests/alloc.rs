@@ -23,12 +23,12 @@ fn per_frame_work_allocates_nothing() {
     let chain = Chain::by_name(m, "lToeJoint_end", "lWrist_end").unwrap();
     let mut j = nalgebra::DMatrix::zeros(6, chain.nv(m));
     let mut q = bvh.clip.frames[10].clone();
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     let base = ws.frame_pose(m, chain.base);
     let n = allocations(|| {
         for f in &bvh.clip.frames {
             q.copy_from_slice(f);
-            forward_kinematics(m, &q, &mut ws);
+            forward_kinematics(m, &q, &mut ws).unwrap();
             chain_jacobian(m, &ws, &q, &chain, &mut j);
             anchor_base(m, &mut q, &mut ws, &chain, &base);
         }
@@ -90,7 +90,7 @@ fn priorities_restarts_tasks_and_limits_allocate_nothing() {
     let root = m.frame("RootJoint").unwrap();
     let toe = m.frame("lToeJoint_end").unwrap();
     let mut rest = Workspace::new(m);
-    forward_kinematics(m, &m.neutral(), &mut rest);
+    forward_kinematics(m, &m.neutral(), &mut rest).unwrap();
     let mut low = Goal::new(
         toe,
         Target::Position(rest.frame_position(m, toe) + nalgebra::Vector3::new(0.05, 0.1, 0.1)),

@@ -47,7 +47,7 @@ fn fk_targets(m: &Model, frames: &[&str], n: u64, pose: bool) -> Vec<Vec<Target>
     let mut ws = Workspace::new(m);
     (0..n)
         .map(|s| {
-            forward_kinematics(m, &m.random(s), &mut ws);
+            forward_kinematics(m, &m.random(s), &mut ws).unwrap();
             frames
                 .iter()
                 .map(|f| {

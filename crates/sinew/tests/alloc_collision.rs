@@ -34,7 +34,7 @@ fn solves_with_clearance_allocate_nothing() {
     let mut s = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
     let mut ws = Workspace::new(&model);
     let mut q = model.neutral();
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     s.solve(&model, &p, &mut ws, &mut q).unwrap();
     let q0 = model.neutral();
     let n = allocations(|| {

@@ -131,7 +131,7 @@ proptest! {
         let m = &bvh.model;
         let q0 = m.neutral();
         let mut ws = Workspace::new(m);
-        forward_kinematics(m, &q0, &mut ws);
+        forward_kinematics(m, &q0, &mut ws).unwrap();
         let mut goals: Vec<Goal> = Vec::new();
         for (k, dx, dy, dz, orient) in picks {
             let f = m.frame(EFFECTORS[k]).unwrap();

@@ -100,7 +100,7 @@ fn round_trips_succeed_within_limits() {
     let n = 300;
     for _ in 0..n {
         let q = m.random_with(&mut rng);
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let target = ws.frame_pose(&m, tool);
         // The solver's own FK agrees with the model's.
         let mine = ik.forward(&q);
@@ -111,7 +111,7 @@ fn round_trips_succeed_within_limits() {
         let mut qs = m.neutral();
         qs.copy_from_slice(&out);
         assert!(m.within_limits(&qs, 0.0));
-        forward_kinematics(&m, &qs, &mut ws);
+        forward_kinematics(&m, &qs, &mut ws).unwrap();
         let got = ws.frame_pose(&m, tool);
         let pe = (got.translation.vector - target.translation.vector).norm();
         let oe = got.rotation.angle_to(&target.rotation);
@@ -167,7 +167,7 @@ fn arm_solver_on_the_common_interface_and_rejections() {
     let tool = m.frame("tool").unwrap();
     let mut ws = Workspace::new(&m);
     let q_goal = m.random(3);
-    forward_kinematics(&m, &q_goal, &mut ws);
+    forward_kinematics(&m, &q_goal, &mut ws).unwrap();
     let x = ws.frame_pose(&m, tool);
     let p = Problem::new(
         &m,
@@ -218,7 +218,7 @@ fn solving_allocates_nothing() {
     let targets: Vec<Iso3> = (0..50)
         .map(|s| {
             let q = m.random(100 + s);
-            forward_kinematics(&m, &q, &mut ws);
+            forward_kinematics(&m, &q, &mut ws).unwrap();
             ws.frame_pose(&m, tool)
         })
         .collect();
@@ -306,7 +306,7 @@ fn the_arm_backend_is_checked_by_the_model_fk_with_limits_binding() {
                 x[k] = if i % 4 == 0 { lo } else { hi };
                 ik.chain().scatter(&x, &mut q);
             }
-            forward_kinematics(&m, &q, &mut ws);
+            forward_kinematics(&m, &q, &mut ws).unwrap();
             let target = ws.frame_pose(&m, tip);
             // Seeds at the other end of every range.
             let seed: Vec<Real> = (0..n)
@@ -323,7 +323,7 @@ fn the_arm_backend_is_checked_by_the_model_fk_with_limits_binding() {
                 m.within_limits(&qs, 0.0),
                 "{damping:?} target {i}: outside the limits"
             );
-            forward_kinematics(&m, &qs, &mut ws);
+            forward_kinematics(&m, &qs, &mut ws).unwrap();
             let got = ws.frame_pose(&m, tip);
             let pe = (got.translation.vector - target.translation.vector).norm();
             let oe = got.rotation.angle_to(&target.rotation);
@@ -352,7 +352,7 @@ fn a_time_budget_past_the_clock_is_no_deadline() {
     let m = arm();
     let tool = m.frame("tool").unwrap();
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &m.random(8), &mut ws);
+    forward_kinematics(&m, &m.random(8), &mut ws).unwrap();
     let x = ws.frame_pose(&m, tool);
     let p = Problem::new(
         &m,
@@ -374,7 +374,7 @@ fn a_time_budget_past_the_clock_is_no_deadline() {
         let mut q = m.neutral();
         let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
         assert!(r.status != Status::TimedOut, "{r:?}");
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         assert!(m.within_limits(&q, 0.0) && q.iter().all(|v| v.is_finite()));
     }
 }

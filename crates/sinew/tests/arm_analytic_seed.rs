@@ -67,7 +67,7 @@ fn run(urdf: &str, base: &str, tip: &str, csv: &str) -> (usize, usize, usize) {
         let r = ik.solve_seeded(&pose, &mid, &mut out);
         let serial = ik.chain();
         serial.scatter(&out, &mut q);
-        forward_kinematics(&model, &q, &mut ws);
+        forward_kinematics(&model, &q, &mut ws).unwrap();
         let x = ws.frame_pose(&model, chain.base).inverse() * ws.frame_pose(&model, chain.effector);
         let pe = (x.translation.vector - pose.translation.vector).norm();
         let oe = x.rotation.angle_to(&pose.rotation);

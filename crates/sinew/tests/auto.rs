@@ -53,7 +53,7 @@ fn panda_at(m: &Model, arm: [Real; 7]) -> Vec<Real> {
 /// The pose of frame `f` at `q`.
 fn pose_at(m: &Model, q: &[Real], f: sinew::model::FrameId) -> Iso3 {
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q, &mut ws);
+    forward_kinematics(m, q, &mut ws).unwrap();
     ws.frame_pose(m, f)
 }
 
@@ -95,7 +95,7 @@ fn leg(hinge_hip: bool, knee_limit: JointLimit) -> Model {
 /// Every goal's error at forward kinematics of `q`: the largest position and angle error.
 fn fk_errors(model: &Model, problem: &Problem, q: &[Real]) -> (Real, Real) {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    forward_kinematics(model, q, &mut ws).unwrap();
     let (mut p, mut o) = (0.0 as Real, 0.0 as Real);
     for g in problem.goals() {
         let x = ws.frame_pose(model, g.frame);
@@ -229,7 +229,7 @@ fn a_limb_two_bone_refuses_falls_back_to_lm() {
     let target = Vec3::new(0.1, 0.4, 0.5);
     let p = Problem::from_names(&m, "pelvis", &[("ankle", Target::Position(target))]).unwrap();
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &m.neutral(), &mut ws);
+    forward_kinematics(&m, &m.neutral(), &mut ws).unwrap();
     assert_eq!(
         Auto::choose(&m, &p, &ws),
         (AutoChoice::TwoBone, Some(AutoChoice::Lm)),
@@ -248,7 +248,7 @@ fn a_limb_two_bone_refuses_falls_back_to_lm() {
     let h = &bvh.model;
     // The knee turned 0.3 rad about the ankle: the ankle alone reaches it.
     let mut ws = Workspace::new(h);
-    forward_kinematics(h, &h.neutral(), &mut ws);
+    forward_kinematics(h, &h.neutral(), &mut ws).unwrap();
     let ankle = ws
         .joint_pose(h.joint_id("lAnkle").unwrap())
         .translation

@@ -40,7 +40,7 @@ const BENT: [f64; 7] = [0.4, -0.3, 0.2, -2.0, 0.1, 1.9, 0.6];
 fn reachable_pose(m: &Model, tip: sinew::model::FrameId) -> Iso3 {
     let q = panda_at(m, BENT);
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     ws.frame_pose(m, tip)
 }
 
@@ -61,7 +61,7 @@ fn a_free_position_axis_is_left_free_and_the_others_are_met() {
     let r = Differential::lm().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!(r.status, Status::Converged, "{r:?}");
     let mut fresh = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut fresh);
+    forward_kinematics(&m, &q, &mut fresh).unwrap();
     let x = fresh.frame_position(&m, tip);
     let (dx, dy, dz) = (x.x - target.x, x.y - target.y, x.z - target.z);
     let tol = p.options.position_tolerance;
@@ -92,7 +92,7 @@ fn a_free_rotation_axis_lets_the_hand_turn_about_it_only() {
     let r = Auto::default().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!(r.status, Status::Converged, "{r:?}");
     let mut fresh = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut fresh);
+    forward_kinematics(&m, &q, &mut fresh).unwrap();
     let x = fresh.frame_pose(&m, tip);
     let tol = p.options.orientation_tolerance;
     assert!(
@@ -122,7 +122,7 @@ fn masked_rows_are_zero_and_the_rest_match_finite_differences() {
     let mut q = m.neutral();
     m.clamp_to_limits(&mut q);
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut ws);
+    forward_kinematics(&m, &q, &mut ws).unwrap();
     let mut e = [0.0; 6];
     let mut jac = DMatrix::zeros(6, nv);
     goal_residual(&m, &ws, &goal, &mut e);
@@ -141,9 +141,9 @@ fn masked_rows_are_zero_and_the_rest_match_finite_differences() {
         v[k] = -h;
         m.integrate(&q, &v, &mut qm);
         let (mut ep, mut em) = ([0.0; 6], [0.0; 6]);
-        forward_kinematics(&m, &qp, &mut ws);
+        forward_kinematics(&m, &qp, &mut ws).unwrap();
         goal_residual(&m, &ws, &goal, &mut ep);
-        forward_kinematics(&m, &qm, &mut ws);
+        forward_kinematics(&m, &qm, &mut ws).unwrap();
         goal_residual(&m, &ws, &goal, &mut em);
         for r in 0..6 {
             let fd = (ep[r] - em[r]) / (2.0 * h);

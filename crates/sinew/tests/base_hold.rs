@@ -68,12 +68,12 @@ fn solve(
     q0: &[Real],
 ) -> (SolveReport, Vec<Real>, Workspace, Workspace) {
     let mut start = Workspace::new(m);
-    forward_kinematics(m, q0, &mut start);
+    forward_kinematics(m, q0, &mut start).unwrap();
     let mut q = q0.to_vec();
     let mut ws = Workspace::new(m);
     let r = solver.solve(m, problem, &mut ws, &mut q).unwrap();
     let mut end = Workspace::new(m);
-    forward_kinematics(m, &q, &mut end);
+    forward_kinematics(m, &q, &mut end).unwrap();
     (r, q, start, end)
 }
 
@@ -140,7 +140,7 @@ fn a_shoulder_base_held_whole_cannot_reach_and_keeps_its_pose() {
     // Without the shoulder's rotation only the forearm turns, about the elbow: the target is
     // farther from the elbow than the forearm is long.
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &m.neutral(), &mut ws);
+    forward_kinematics(&m, &m.neutral(), &mut ws).unwrap();
     let elbow = ws.frame_position(&m, m.frame("lElbow").unwrap());
     let forearm = (ws.frame_position(&m, wrist) - elbow).norm();
     assert!((wrist_target() - elbow).norm() > forearm);
@@ -241,7 +241,7 @@ fn reach_is_measured_from_the_turning_base_joint() {
     let base = m.frame("lShoulder").unwrap();
     let wrist = m.frame("lWrist").unwrap();
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &m.neutral(), &mut ws);
+    forward_kinematics(&m, &m.neutral(), &mut ws).unwrap();
     let s = ws.frame_position(&m, base);
     let e = ws.frame_position(&m, m.frame("lElbow").unwrap());
     let w = ws.frame_position(&m, wrist);
@@ -344,7 +344,7 @@ fn the_jacobian_of_a_turning_free_base_matches_finite_differences() {
     let r = Quat::from_euler_angles(0.3, -0.4, 0.5);
     q[i + 3..i + 7].copy_from_slice(&[r.i, r.j, r.k, r.w]);
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut ws);
+    forward_kinematics(&m, &q, &mut ws).unwrap();
     let mut j = nalgebra::DMatrix::zeros(0, 0);
     chain_jacobian(&m, &ws, &q, &chain, &mut j);
     let fd = chain_jacobian_fd(&m, &q, &chain, 1e-6);

@@ -118,7 +118,7 @@ fn fk_matches_an_independent_matrix_formulation_on(files: &[PathBuf]) {
             .sum::<f64>()
             .max(1.0);
         for f in frames_to_check(doc.num_frames) {
-            forward_kinematics(m, &bvh.clip.frames[f], &mut ws);
+            forward_kinematics(m, &bvh.clip.frames[f], &mut ws).unwrap();
             let reference = reference_fk(&doc, f);
             for (j, r) in doc.joints.iter().zip(&reference) {
                 let p = ws.frame_position(m, m.frame(&j.name).unwrap());
@@ -166,8 +166,8 @@ fn read_write_read_reproduces_every_joint_on_every_frame_on(files: &[PathBuf]) {
         let mut b = Workspace::new(&back.model);
         let mut worst: f64 = 0.0;
         for f in 0..bvh.clip.len() {
-            forward_kinematics(m, &bvh.clip.frames[f], &mut a);
-            forward_kinematics(&back.model, &back.clip.frames[f], &mut b);
+            forward_kinematics(m, &bvh.clip.frames[f], &mut a).unwrap();
+            forward_kinematics(&back.model, &back.clip.frames[f], &mut b).unwrap();
             for fr in 0..m.frames().len() {
                 let pa = a.frame_position(m, sinew::model::FrameId(fr));
                 let pb = b.frame_position(&back.model, sinew::model::FrameId(fr));
@@ -236,8 +236,8 @@ fn revolute_view_gives_identical_fk_on(files: &[PathBuf]) {
         let mut a = Workspace::new(&ball.model);
         let mut b = Workspace::new(&rev.model);
         for f in frames_to_check(ball.clip.len()) {
-            forward_kinematics(&ball.model, &ball.clip.frames[f], &mut a);
-            forward_kinematics(&rev.model, &rev.clip.frames[f], &mut b);
+            forward_kinematics(&ball.model, &ball.clip.frames[f], &mut a).unwrap();
+            forward_kinematics(&rev.model, &rev.clip.frames[f], &mut b).unwrap();
             for j in &ball.header.joints {
                 let pa = a.frame_pose(&ball.model, ball.model.frame(&j.name).unwrap());
                 let pb = b.frame_pose(&rev.model, rev.model.frame(&j.name).unwrap());
@@ -286,8 +286,8 @@ fn humanoid_layout() {
     .unwrap();
     let mut a = Workspace::new(m);
     let mut b = Workspace::new(&cm.model);
-    forward_kinematics(m, &bvh.clip.frames[10], &mut a);
-    forward_kinematics(&cm.model, &cm.clip.frames[10], &mut b);
+    forward_kinematics(m, &bvh.clip.frames[10], &mut a).unwrap();
+    forward_kinematics(&cm.model, &cm.clip.frames[10], &mut b).unwrap();
     let f = m.frame("lWrist_end").unwrap();
     assert!((a.frame_position(m, f) * 100.0 - b.frame_position(&cm.model, f)).norm() < 1e-9);
 }
@@ -351,7 +351,7 @@ fn toe_to_wrist_chain_runs_up_through_the_root_and_keeps_the_toe() {
     let mut rng = sinew::math::Rng::new(3);
     for f in (0..bvh.clip.len()).step_by(20) {
         let mut q = bvh.clip.frames[f].clone();
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).unwrap();
         let toe = ws.frame_pose(m, c.base);
         let wrist = ws.frame_position(m, c.effector);
         let mut v = vec![0.0; m.nv()];
@@ -363,10 +363,10 @@ fn toe_to_wrist_chain_runs_up_through_the_root_and_keeps_the_toe() {
         }
         let q0 = q.clone();
         m.integrate(&q0, &v, &mut q);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).unwrap();
         anchor_base(m, &mut q, &mut ws, &c, &toe);
         let mut fresh = Workspace::new(m);
-        forward_kinematics(m, &q, &mut fresh);
+        forward_kinematics(m, &q, &mut fresh).unwrap();
         let after = fresh.frame_pose(m, c.base);
         assert!((after.translation.vector - toe.translation.vector).norm() < 1e-9);
         assert!(after.rotation.angle_to(&toe.rotation) < 1e-9);

@@ -67,7 +67,7 @@ fn orientation_goals_are_met() {
         let m = random_chain(7, 500 + seed, Kinds::Ball, false);
         let tip = m.frame("tip").unwrap();
         let mut ws = Workspace::new(&m);
-        forward_kinematics(&m, &m.random(seed), &mut ws);
+        forward_kinematics(&m, &m.random(seed), &mut ws).unwrap();
         let pose = ws.frame_pose(&m, tip);
         for target in [Target::Pose(pose), Target::Orientation(pose.rotation)] {
             let mut p = Problem::from_names(&m, "base", &[("tip", target)]).unwrap();
@@ -190,7 +190,7 @@ fn bad_input_is_refused() {
 fn iteration_limit_and_time_budget_are_respected() {
     let m = random_chain(30, 9, Kinds::Mixed, false);
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &m.random(3), &mut ws);
+    forward_kinematics(&m, &m.random(3), &mut ws).unwrap();
     let t = ws.frame_position(&m, m.frame("tip").unwrap());
     let mut p = Problem::from_names(&m, "base", &[("tip", Target::Position(t))]).unwrap();
     p.options.position_tolerance = 1e-300;
@@ -276,7 +276,7 @@ fn course_task_a_converges_within_100_iterations() {
         let mut q = m.neutral();
         let r = Ccd::new().solve(m, &p, &mut ws, &mut q).unwrap();
         let mut fresh = Workspace::new(m);
-        forward_kinematics(m, &q, &mut fresh);
+        forward_kinematics(m, &q, &mut fresh).unwrap();
         let e = (fresh.frame_position(m, m.frame("lWrist_end").unwrap()) - target).norm();
         println!("task (a), base {base}: {r:?}, error {e:.2e} by forward kinematics");
         assert_eq!(r.status, Status::Converged, "{base}: {r:?}");
@@ -312,12 +312,12 @@ fn four_effector_humanoid_reaches_converge() {
         for (i, t) in targets.iter().enumerate() {
             p.set_target(i, Target::Position(*t)).unwrap();
         }
-        forward_kinematics(&m, &q0, &mut ws);
+        forward_kinematics(&m, &q0, &mut ws).unwrap();
         let (_, _, cost0) = p.errors(&m, &ws);
         let mut q = q0.clone();
         let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
         let mut fresh = Workspace::new(&m);
-        forward_kinematics(&m, &q, &mut fresh);
+        forward_kinematics(&m, &q, &mut fresh).unwrap();
         let (pe, _, cost) = p.errors(&m, &fresh);
         assert!(cost <= cost0, "seed {seed}");
         if r.status == Status::Converged {
@@ -341,7 +341,7 @@ fn each_pass_lowers_the_error() {
         for seed in 0..10 {
             let m = random_chain(8, 40 + seed, Kinds::Mixed, false);
             let mut ws = Workspace::new(&m);
-            forward_kinematics(&m, &m.random(seed), &mut ws);
+            forward_kinematics(&m, &m.random(seed), &mut ws).unwrap();
             let t = ws.frame_position(&m, m.frame("tip").unwrap());
             let mut p = Problem::from_names(&m, "base", &[("tip", Target::Position(t))]).unwrap();
             p.options.max_iterations = 1;
@@ -350,13 +350,13 @@ fn each_pass_lowers_the_error() {
             solver.relaxation = relaxation;
             solver.escapes = 0;
             let mut q = m.neutral();
-            forward_kinematics(&m, &q, &mut ws);
+            forward_kinematics(&m, &q, &mut ws).unwrap();
             let mut last = p.errors(&m, &ws).2;
             for pass in 0..20 {
                 let before = q.clone();
                 solver.solve(&m, &p, &mut ws, &mut q).unwrap();
                 let mut fresh = Workspace::new(&m);
-                forward_kinematics(&m, &q, &mut fresh);
+                forward_kinematics(&m, &q, &mut fresh).unwrap();
                 let cost = p.errors(&m, &fresh).2;
                 assert!(
                     cost <= last,

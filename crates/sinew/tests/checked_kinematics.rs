@@ -1,8 +1,8 @@
 //! The checked kinematics API: a configuration of the wrong length, a workspace of another model
-//! and joint or frame ids that are not the model's are errors, and a checked call on good input
-//! gives exactly what the unchecked one gives.
+//! and joint or frame ids that are not the model's are errors, and the call on good input gives
+//! the closed form.
 
-use sinew::kinematics::{KinematicsError, Workspace, forward_kinematics, try_forward_kinematics};
+use sinew::kinematics::{KinematicsError, Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::config::ConfigError;
 use sinew::model::{FrameId, JointId, JointKind, Model, ModelBuilder, ModelError};
@@ -26,7 +26,7 @@ fn wrong_length_configurations_are_errors() {
     for n in [0, 1, 3, 10] {
         let q = vec![0.1; n];
         assert_eq!(
-            try_forward_kinematics(&m, &q, &mut ws),
+            forward_kinematics(&m, &q, &mut ws),
             Err(KinematicsError::Config(ConfigError::Length {
                 expected: 2,
                 found: n
@@ -46,7 +46,7 @@ fn a_workspace_of_another_model_is_an_error() {
     let other = b.finish().unwrap();
     let mut ws = Workspace::new(&other);
     assert_eq!(
-        try_forward_kinematics(&m, &[0.0, 0.0], &mut ws),
+        forward_kinematics(&m, &[0.0, 0.0], &mut ws),
         Err(KinematicsError::Workspace {
             expected: 2,
             found: 1
@@ -72,7 +72,7 @@ fn out_of_range_ids_are_errors() {
     ));
     assert_eq!(m.try_joint(JointId(1)).unwrap().name, "j2");
     let mut ws = Workspace::new(&m);
-    try_forward_kinematics(&m, &[0.0, 0.0], &mut ws).unwrap();
+    forward_kinematics(&m, &[0.0, 0.0], &mut ws).unwrap();
     assert!(ws.try_joint_pose(&m, JointId(7)).is_err());
     assert!(ws.try_frame_pose(&m, FrameId(nf + 3)).is_err());
 }
@@ -85,7 +85,7 @@ fn the_checked_call_matches_the_closed_form() {
     let (a, b): (Real, Real) = (0.3, -0.8);
     let q = [a, b];
     let mut ws = Workspace::new(&m);
-    try_forward_kinematics(&m, &q, &mut ws).unwrap();
+    forward_kinematics(&m, &q, &mut ws).unwrap();
     let p = ws.try_frame_pose(&m, tip).unwrap().translation.vector;
     let want = Vec3::new(
         l1 * a.cos() + l2 * (a + b).cos(),
@@ -93,7 +93,38 @@ fn the_checked_call_matches_the_closed_form() {
         0.0,
     );
     assert!((p - want).norm() < 1e-12, "{p} vs {want}");
-    let mut ws2 = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut ws2);
-    assert_eq!(ws.world_from_joint, ws2.world_from_joint);
+}
+
+#[test]
+fn the_subtree_update_refuses_what_the_full_one_refuses_and_a_foreign_root() {
+    use sinew::kinematics::forward_kinematics_subtree;
+    let m = planar(1.0, 0.5);
+    let mut ws = Workspace::new(&m);
+    assert!(matches!(
+        forward_kinematics_subtree(&m, &[0.0], &mut ws, JointId(1)),
+        Err(KinematicsError::Config(ConfigError::Length {
+            expected: 2,
+            found: 1
+        }))
+    ));
+    assert!(matches!(
+        forward_kinematics_subtree(&m, &[0.0, 0.0], &mut ws, JointId(5)),
+        Err(KinematicsError::Model(ModelError::OutOfRange {
+            what: "joint",
+            index: 5,
+            ..
+        }))
+    ));
+    assert!(ws.world_from_joint.iter().all(|x| *x == Iso3::identity()));
+    // On good input: the second joint's sub-tree moved alone lands where the closed form says.
+    forward_kinematics(&m, &[0.3, 0.0], &mut ws).unwrap();
+    forward_kinematics_subtree(&m, &[0.3, -0.8], &mut ws, JointId(1)).unwrap();
+    let tip = ws.frame_position(&m, m.frame("tip").unwrap());
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let want = Vec3::new(
+        a.cos() + 0.5 * (a + b).cos(),
+        a.sin() + 0.5 * (a + b).sin(),
+        0.0,
+    );
+    assert!((tip - want).norm() < 1e-12, "{tip} vs {want}");
 }

@@ -67,7 +67,7 @@ impl Arm {
     fn pose(&mut self, x: &[Real]) -> Iso3 {
         let mut q = vec![0.0; self.model.nq()];
         self.serial.scatter(x, &mut q);
-        forward_kinematics(&self.model, &q, &mut self.ws);
+        forward_kinematics(&self.model, &q, &mut self.ws).unwrap();
         self.ws.frame_pose(&self.model, self.chain.base).inverse()
             * self.ws.frame_pose(&self.model, self.chain.effector)
     }

@@ -27,7 +27,7 @@ fn pose(model: &Model, chain: &Chain, serial: &SerialChain, x: &[Real]) -> Iso3 
     let mut q = model.neutral();
     serial.scatter(x, &mut q);
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &q, &mut ws);
+    forward_kinematics(model, &q, &mut ws).unwrap();
     ws.frame_pose(model, chain.base).inverse() * ws.frame_pose(model, chain.effector)
 }
 

@@ -46,7 +46,7 @@ fn frames(arm: &Arm, x: &[Real]) -> (Iso3, [Vec3; 3]) {
     let mut q = m.neutral();
     arm.serial.scatter(x, &mut q);
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     let base = ws.frame_pose(m, arm.chain.base).inverse();
     let at = |name: &str| {
         (base * ws.frame_pose(m, m.frame(name).unwrap()))

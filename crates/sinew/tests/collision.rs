@@ -73,7 +73,7 @@ fn g1_capsules_pair_arms_with_the_body_and_the_legs_with_each_other() {
     }
     // The neutral pose is clear by the default rule's own 1 cm.
     let mut ws = Workspace::new(&model);
-    forward_kinematics(&model, &model.neutral(), &mut ws);
+    forward_kinematics(&model, &model.neutral(), &mut ws).unwrap();
     let (d, _) = set.min_distance(&model, &ws).unwrap();
     assert!(d >= 0.01, "{d}");
     // The foot spheres of the URDF are there.
@@ -124,7 +124,7 @@ fn clearance_rows_match_finite_differences() {
             }
             let mut ws = Workspace::new(&model);
             let value = |q: &[Real], ws: &mut Workspace| {
-                forward_kinematics(&model, q, ws);
+                forward_kinematics(&model, q, ws).unwrap();
                 let mut e = [0.0];
                 let mut j = nalgebra::DMatrix::zeros(1, model.nv());
                 c.evaluate(&model, ws, q, &col_of, &mut e, &mut j.rows_mut(0, 1));
@@ -177,7 +177,7 @@ fn hand_through_torso(with_clearance: bool) -> (Model, CapsuleSet, Vec<Real>, Ve
     let mut solver = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
     let mut ws = Workspace::new(&model);
     let mut q = model.neutral();
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     solver.solve(&model, &problem, &mut ws, &mut q).unwrap();
     (model, set, q, target)
 }
@@ -187,7 +187,7 @@ fn a_hand_pulled_through_the_torso_stops_outside_it() {
     // Without the constraint the hand goes into the body (so the test below means something).
     let (model, set, q, target) = hand_through_torso(false);
     let mut ws = Workspace::new(&model);
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     let hand = model.frame("left_rubber_hand").unwrap();
     assert!((ws.frame_position(&model, hand) - target).norm() < 1e-3);
     let worst = set
@@ -201,7 +201,7 @@ fn a_hand_pulled_through_the_torso_stops_outside_it() {
     );
 
     let (model, set, q, _) = hand_through_torso(true);
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     assert!(model.within_limits(&q, 1e-9));
     for &(i, j) in &set.pairs {
         let d = sampled(&model, &ws, &set.capsules[i], &set.capsules[j]);
@@ -220,7 +220,7 @@ fn a_foot_pulled_below_the_ground_stops_on_it() {
     let base = model.frame("pelvis").unwrap();
     let foot = model.frame("left_ankle_roll_link").unwrap();
     let mut ws = Workspace::new(&model);
-    forward_kinematics(&model, &model.neutral(), &mut ws);
+    forward_kinematics(&model, &model.neutral(), &mut ws).unwrap();
     // The ground 5 cm above the neutral pose's sole, the target 10 cm below the ground.
     let sole = set
         .on_frame(foot)
@@ -247,7 +247,7 @@ fn a_foot_pulled_below_the_ground_stops_on_it() {
     let mut solver = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
     let mut q = model.neutral();
     solver.solve(&model, &problem, &mut ws, &mut q).unwrap();
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     assert!(model.within_limits(&q, 1e-9));
     // Every foot sphere of the URDF (its own numbers, read from the capsule set's ends) at or
     // above the ground.

@@ -58,7 +58,7 @@ fn run_holding(
     let turns = p.chains().iter().any(|c| c.base_joint.is_some());
     {
         let mut ws = Workspace::new(m);
-        forward_kinematics(m, &m.neutral(), &mut ws);
+        forward_kinematics(m, &m.neutral(), &mut ws).unwrap();
         let b = ws.frame_position(m, p.base());
         for (i, g) in goals.iter().enumerate() {
             let d = (g.target.position().unwrap() - b).norm();
@@ -71,11 +71,11 @@ fn run_holding(
     }
     let mut ws = Workspace::new(m);
     let mut q = m.neutral();
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     let base_before = ws.frame_pose(m, p.base());
     let r = solver.solve(m, &p, &mut ws, &mut q).unwrap();
     let mut ws2 = Workspace::new(m);
-    forward_kinematics(m, &q, &mut ws2);
+    forward_kinematics(m, &q, &mut ws2).unwrap();
     let base_after = ws2.frame_pose(m, p.base());
     assert!(
         (base_after.translation.vector - base_before.translation.vector).norm() < 1e-9,

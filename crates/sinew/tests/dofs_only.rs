@@ -173,7 +173,7 @@ fn assert_untouched(
     );
     // And the pose it reports is the pose it returned.
     let mut ws2 = Workspace::new(m);
-    forward_kinematics(m, &q, &mut ws2);
+    forward_kinematics(m, &q, &mut ws2).unwrap();
     let e = p.errors(m, &ws2);
     assert!(
         (e.0 - r.position_error).abs() <= 1e-9,
@@ -199,7 +199,7 @@ fn arm_problem(m: &Model, target: Vec3) -> Problem {
 /// A reachable target for the arm of [`body`] in `q0`'s frame of the root.
 fn arm_target(m: &Model, q0: &[Real]) -> Vec3 {
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q0, &mut ws);
+    forward_kinematics(m, q0, &mut ws).unwrap();
     let root = ws.joint_pose(m.joint_id("root").unwrap());
     (root * nalgebra::Point3::new(0.35, 0.55, 0.25)).coords
 }
@@ -280,7 +280,7 @@ fn the_arm_solver_leaves_the_fingers_alone() {
     for (k, x) in qt.iter_mut().enumerate().take(7) {
         *x += 0.3 * (k as Real + 1.0).sin();
     }
-    forward_kinematics(&m, &qt, &mut ws);
+    forward_kinematics(&m, &qt, &mut ws).unwrap();
     let f = m.frame("panda_hand").unwrap();
     let target = ws.frame_pose(&m, f);
     let p = Problem::new(
@@ -304,7 +304,7 @@ fn the_prior_solver_leaves_other_joints_alone() {
     let knee: JointId = m.joint_id("rKnee").unwrap();
     set_norm(&mut q0, m.joint(knee).q_index, 1.0 + 8e-7);
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q0, &mut ws);
+    forward_kinematics(m, &q0, &mut ws).unwrap();
     let hand = m.frame("lWrist").unwrap();
     let target = ws.frame_position(m, hand) + Vec3::new(0.05, 0.08, 0.04);
     let p = Problem::new(

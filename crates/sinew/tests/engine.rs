@@ -96,7 +96,7 @@ fn check_jacobian(model: &Model, task: &dyn Task, q: &[Real]) {
     let (nv, rows) = (model.nv(), task.rows());
     let col_of: Vec<usize> = (0..nv).collect();
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    forward_kinematics(model, q, &mut ws).unwrap();
     let mut e = vec![0.0; rows];
     let mut jac = DMatrix::zeros(rows, nv);
     task.evaluate(
@@ -118,7 +118,7 @@ fn check_jacobian(model: &Model, task: &dyn Task, q: &[Real]) {
         v[k] = -h;
         model.integrate(q, &v, &mut qm);
         for (qq, out) in [(&qp, &mut ep), (&qm, &mut em)] {
-            forward_kinematics(model, qq, &mut ws);
+            forward_kinematics(model, qq, &mut ws).unwrap();
             scratch.fill(0.0);
             task.evaluate(
                 model,
@@ -267,7 +267,7 @@ fn a_four_bar_linkage_closes_as_its_loop_equation_says() {
             let mut solver = Differential::new(StepRule::from_name(rule).unwrap());
             let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
             assert_eq!(r.status, Status::Converged, "{rule} t2 {t2}: {r:?}");
-            forward_kinematics(&m, &q, &mut ws);
+            forward_kinematics(&m, &q, &mut ws).unwrap();
             let gap = (ws.frame_position(&m, m.frame("coupler_end").unwrap())
                 - ws.frame_position(&m, m.frame("rocker_end").unwrap()))
             .norm();
@@ -319,10 +319,10 @@ fn two_hands_hold_one_bar_on_the_humanoid() {
         let mut q = m.neutral();
         let mut ws = Workspace::new(&m);
         let mut s = Differential::new(StepRule::from_name(rule).unwrap());
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
         assert_eq!(r.status, Status::Converged, "{rule}: {r:?}");
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let left = ws.frame_pose(&m, lh);
         assert!((left.translation.vector - target).norm() <= 1e-4);
         let held = left * nalgebra::Point3::from(bar);
@@ -379,7 +379,7 @@ mod limits_hold {
             let mut rng = sinew::math::Rng::new(seed);
             let goal_q = m.random_with(&mut rng);
             let mut ws = Workspace::new(m);
-            forward_kinematics(m, &goal_q, &mut ws);
+            forward_kinematics(m, &goal_q, &mut ws).unwrap();
             let tip_f = m.frame(tip).unwrap();
             let mut target = ws.frame_pose(m, tip_f);
             if seed % 3 == 0 {
@@ -449,7 +449,7 @@ fn velocity_limits_hold_on_a_tracking_sequence() {
     q[3] = -1.5;
     q[5] = 1.5;
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut ws);
+    forward_kinematics(&m, &q, &mut ws).unwrap();
     let centre = ws.frame_position(&m, tip);
     let dt = 1.0 / 60.0;
     let mut p = Problem::new(
@@ -547,7 +547,7 @@ fn priorities_work_with_every_rule() {
         let mid_alone = both.goal_error(&m, &ws, 1).position;
         let mut q2 = start.clone();
         s.solve(&m, &both, &mut ws, &mut q2).unwrap();
-        forward_kinematics(&m, &q2, &mut ws);
+        forward_kinematics(&m, &q2, &mut ws).unwrap();
         let tip_err = both.goal_error(&m, &ws, 0).position;
         let mid_err = both.goal_error(&m, &ws, 1).position;
         assert_eq!(r1.status, Status::Converged, "{rule}: {r1:?}");
@@ -583,7 +583,7 @@ fn a_posture_task_in_the_null_space_keeps_the_goal_and_pulls_the_rest() {
         let mut ws = Workspace::new(&m);
         let mut s = Differential::new(StepRule::from_name(rule).unwrap());
         s.solve(&m, &p, &mut ws, &mut q).unwrap();
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let err = p.goal_error(&m, &ws, 0).position;
         assert!(err <= 1e-4, "{rule}: tip off by {err}");
         // The posture pulls: the solution is nearer the reference than the start was.

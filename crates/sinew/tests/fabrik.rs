@@ -86,7 +86,7 @@ fn hinge_only_chains_are_refused() {
 fn forward_kinematics_reproduces_the_pass_positions() {
     let check = |m: &sinew::model::Model, p: &Problem, solver: &Fabrik, q: &[Real]| {
         let mut ws = Workspace::new(m);
-        forward_kinematics(m, q, &mut ws);
+        forward_kinematics(m, q, &mut ws).unwrap();
         assert!(!solver.joint_positions().is_empty());
         for (j, pos) in solver.joint_positions() {
             let fk = ws.joint_pose(*j).translation.vector;
@@ -161,7 +161,7 @@ fn unreachable_target_stretches_the_chain_toward_it() {
             // Hinges can only turn about their axes: stretched as far as they allow, and closer
             // than where the solve started.
             let mut ws0 = Workspace::new(&m);
-            forward_kinematics(&m, &m.random(seed), &mut ws0);
+            forward_kinematics(&m, &m.random(seed), &mut ws0).unwrap();
             let start = (ws0.frame_position(&m, m.frame("tip").unwrap()) - target).norm();
             assert!(r.position_error < start);
         }
@@ -175,7 +175,7 @@ fn orientation_goals_are_met() {
         let m = random_chain(7, 500 + seed, Kinds::Ball, false);
         let tip = m.frame("tip").unwrap();
         let mut ws = Workspace::new(&m);
-        forward_kinematics(&m, &m.random(seed), &mut ws);
+        forward_kinematics(&m, &m.random(seed), &mut ws).unwrap();
         let pose = ws.frame_pose(&m, tip);
         for target in [Target::Pose(pose), Target::Orientation(pose.rotation)] {
             let p = Problem::from_names(&m, "base", &[("tip", target)]).unwrap();
@@ -296,7 +296,7 @@ fn bad_input_is_refused() {
 fn iteration_limit_and_time_budget_are_respected() {
     let m = random_chain(30, 9, Kinds::Mixed, false);
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &m.random(3), &mut ws);
+    forward_kinematics(&m, &m.random(3), &mut ws).unwrap();
     let t = ws.frame_position(&m, m.frame("tip").unwrap());
     let mut p = Problem::from_names(&m, "base", &[("tip", Target::Position(t))]).unwrap();
     p.options.position_tolerance = 1e-300;
@@ -359,7 +359,7 @@ fn long_chain_poses_are_unit_and_finite() {
                 assert!((norm - 1.0).abs() < 1e-12, "{}: |q| = {norm}", j.name);
             }
             let mut fresh = Workspace::new(&m);
-            forward_kinematics(&m, &q, &mut fresh);
+            forward_kinematics(&m, &q, &mut fresh).unwrap();
             assert!(
                 (fresh.frame_position(&m, tip) - target).norm() <= p.options.position_tolerance
             );

@@ -179,7 +179,7 @@ impl Local {
 
 fn positions(model: &Model, q: &[f64]) -> HashMap<String, na::Vector3<f64>> {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    forward_kinematics(model, q, &mut ws).unwrap();
     model
         .joints()
         .iter()

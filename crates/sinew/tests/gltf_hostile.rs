@@ -39,7 +39,7 @@ fn tip_path(doc: &Value, frame_time: f64) -> Vec<[f64; 3]> {
         .iter()
         .map(|q| {
             let mut ws = Workspace::new(&g.model);
-            forward_kinematics(&g.model, q, &mut ws);
+            forward_kinematics(&g.model, q, &mut ws).unwrap();
             let p = ws.world_from_joint[tip.0].translation.vector;
             [p.x, p.y, p.z]
         })

@@ -34,7 +34,7 @@ const REST: &str = "0 0 0 0 0 0 0 0 0";
 /// Every frame's world position after forward kinematics of `q`.
 fn world_positions(m: &Model, q: &[f64]) -> Vec<[f64; 3]> {
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q, &mut ws);
+    forward_kinematics(m, q, &mut ws).unwrap();
     (0..m.frames().len())
         .map(|i| {
             let t = ws

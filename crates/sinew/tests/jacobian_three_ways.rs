@@ -87,7 +87,7 @@ fn random_unit(rng: &mut Rng) -> Vec3 {
 
 fn world_position(model: &Model, q: &[Real], f: FrameId) -> Vec3 {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    forward_kinematics(model, q, &mut ws).unwrap();
     ws.frame_position(model, f)
 }
 
@@ -462,7 +462,7 @@ fn generic_kinematics_match_the_library() {
             let mut q1 = q.clone();
             m.integrate(&q, &v, &mut q1);
             let mut ws = Workspace::new(m);
-            forward_kinematics(m, &q1, &mut ws);
+            forward_kinematics(m, &q1, &mut ws).unwrap();
             let world = autodiff::forward_kinematics(m, &autodiff::integrate_motions(m, &q, &v));
             for (i, x) in world.iter().enumerate() {
                 let y = &ws.world_from_joint[i];

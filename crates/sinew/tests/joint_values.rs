@@ -22,9 +22,9 @@ fn joint_values_round_trip_by_name_and_as_a_list() {
     let flat: Vec<f64> = values.iter().flat_map(|(_, v)| v.iter().copied()).collect();
     let from_list = m.config_from_list(&flat).unwrap();
     let (mut w0, mut w1) = (Workspace::new(m), Workspace::new(m));
-    forward_kinematics(m, &q0, &mut w0);
+    forward_kinematics(m, &q0, &mut w0).unwrap();
     for q in [&by_name, &from_list] {
-        forward_kinematics(m, q, &mut w1);
+        forward_kinematics(m, q, &mut w1).unwrap();
         for f in 0..m.frames().len() {
             let (a, b) = (w0.frame_pose(m, FrameId(f)), w1.frame_pose(m, FrameId(f)));
             assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);

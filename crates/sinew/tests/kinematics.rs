@@ -104,7 +104,7 @@ fn planar_two_link_matches_closed_form() {
     let mut rng = Rng::new(3);
     for _ in 0..1000 {
         let q = [rng.range(-3.2, 3.2), rng.range(-3.2, 3.2)];
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let p = ws.frame_position(&m, tip);
         let x = l1 * q[0].cos() + l2 * (q[0] + q[1]).cos();
         let y = l1 * q[0].sin() + l2 * (q[0] + q[1]).sin();
@@ -192,7 +192,7 @@ fn analytic_jacobian_matches_finite_differences() {
     let mut j = nalgebra::DMatrix::zeros(0, 0);
     for seed in 0..50 {
         let q = m.random(seed);
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         for c in &chains {
             chain_jacobian(&m, &ws, &q, c, &mut j);
             let fd = chain_jacobian_fd(&m, &q, c, 1e-6);
@@ -219,7 +219,7 @@ fn chain_through_the_root_keeps_the_base_fixed() {
     let toe = m.frame("toe").unwrap();
     let mut q = m.random(11);
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut ws);
+    forward_kinematics(&m, &q, &mut ws).unwrap();
     let base = ws.frame_pose(&m, toe);
     let hand_before = ws.frame_position(&m, c.effector);
     let mut rng = Rng::new(5);
@@ -232,7 +232,7 @@ fn chain_through_the_root_keeps_the_base_fixed() {
     }
     let q0 = q.clone();
     m.integrate(&q0, &v, &mut q);
-    forward_kinematics(&m, &q, &mut ws);
+    forward_kinematics(&m, &q, &mut ws).unwrap();
     anchor_base(&m, &mut q, &mut ws, &c, &base);
     let after = ws.frame_pose(&m, toe);
     assert!((after.translation.vector - base.translation.vector).norm() < 1e-9);
@@ -243,7 +243,7 @@ fn chain_through_the_root_keeps_the_base_fixed() {
     );
     // A fresh FK of the anchored q agrees with the incrementally updated workspace.
     let mut ws2 = Workspace::new(&m);
-    forward_kinematics(&m, &q, &mut ws2);
+    forward_kinematics(&m, &q, &mut ws2).unwrap();
     assert!((ws2.frame_pose(&m, toe).translation.vector - base.translation.vector).norm() < 1e-9);
 }
 
@@ -312,7 +312,7 @@ fn subtree_update_equals_full_forward_kinematics() {
     let mut part = Workspace::new(&m);
     for seed in 0..20 {
         let q0 = m.random(seed);
-        forward_kinematics(&m, &q0, &mut part);
+        forward_kinematics(&m, &q0, &mut part).unwrap();
         // Change only the joints of the shoulder's sub-tree, then update that sub-tree alone.
         let shoulder = m.joint_id("shoulder").unwrap();
         let q1 = m.random(seed + 100);
@@ -322,8 +322,8 @@ fn subtree_update_equals_full_forward_kinematics() {
             q[jt.q_index..jt.q_index + jt.kind.nq()]
                 .copy_from_slice(&q1[jt.q_index..jt.q_index + jt.kind.nq()]);
         }
-        forward_kinematics_subtree(&m, &q, &mut part, shoulder);
-        forward_kinematics(&m, &q, &mut full);
+        forward_kinematics_subtree(&m, &q, &mut part, shoulder).unwrap();
+        forward_kinematics(&m, &q, &mut full).unwrap();
         for (a, b) in full.world_from_joint.iter().zip(&part.world_from_joint) {
             assert!((a.translation.vector - b.translation.vector).norm() < 1e-12);
             assert!(a.rotation.angle_to(&b.rotation) < 1e-12);
@@ -343,8 +343,8 @@ fn a_scaled_model_is_the_same_motion_in_other_units() {
             let q = m.random(seed);
             let mut qs = q.clone();
             s.scale_config(&mut qs, factor);
-            forward_kinematics(&m, &q, &mut wa);
-            forward_kinematics(&s, &qs, &mut wb);
+            forward_kinematics(&m, &q, &mut wa).unwrap();
+            forward_kinematics(&s, &qs, &mut wb).unwrap();
             for (i, f) in m.frames().iter().enumerate() {
                 let fid = m.frame(&f.name).unwrap();
                 assert_eq!(fid.0, i);

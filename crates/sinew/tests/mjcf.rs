@@ -54,7 +54,7 @@ fn compare_with_mujoco(model_file: &str) -> (Real, Real, usize) {
         for (a, b) in back.iter().zip(&qpos) {
             assert!((a - b).abs() < 1e-12 || (a + b).abs() < 1e-12, "{a} vs {b}");
         }
-        forward_kinematics(model, &q, &mut ws);
+        forward_kinematics(model, &q, &mut ws).unwrap();
         for (kind, list) in [("bodies", &c["bodies"]), ("sites", &c["sites"])] {
             for (name, pose) in list.as_object().unwrap() {
                 let frame = if kind == "sites" {
@@ -174,7 +174,7 @@ fn equality_constraints_become_closures() {
     // Both hold in the file's pose, and not at another.
     let m = &load.model;
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &m.neutral(), &mut ws);
+    forward_kinematics(m, &m.neutral(), &mut ws).unwrap();
     for c in &load.closures {
         let e = c.error(m, &ws);
         assert!(e.distance < 1e-12 && e.angle < 1e-12, "{}: {e:?}", c.name);
@@ -182,7 +182,7 @@ fn equality_constraints_become_closures() {
     let mut q = m.neutral();
     let elbow = m.joint(m.joint_id("elbow").unwrap()).q_index;
     q[elbow] = 0.3;
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     assert!(load.closures[0].error(m, &ws).distance > 1e-3);
     assert!(load.closures[1].error(m, &ws).angle > 0.29);
 }
@@ -203,7 +203,7 @@ fn several_joints_in_one_body_turn_about_their_own_anchors() {
         .config_from_qpos(&[std::f64::consts::FRAC_PI_2, std::f64::consts::FRAC_PI_2])
         .unwrap();
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     // After a1 (90° about the origin of b at (1,0,0)): the anchor of a2 is at (1, 0.5, 0);
     // a2 turns the rest by 90° more about it: the site, 0.5 from the anchor along +y then
     // turned, ends at (0.5, 0.5, 0); b's origin, 0.5 behind the anchor, at (1.5, 0.5, 0).

@@ -158,7 +158,7 @@ fn world_pins_hold_on_every_pinned_frame_and_ease_in_and_out() {
     let m = &c.bvh.model;
     let hand = m.frame("lWrist").unwrap();
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &c.bvh.clip.frames[100], &mut ws);
+    forward_kinematics(m, &c.bvh.clip.frames[100], &mut ws).unwrap();
     let target = ws.frame_position(m, hand) + Vec3::new(0.05, 0.2, 0.25);
     let spec = EditSpec {
         pins: vec![PinSpec {
@@ -176,7 +176,7 @@ fn world_pins_hold_on_every_pinned_frame_and_ease_in_and_out() {
     // Outside the pinned frames the hand eases toward the target (over more frames the farther
     // it has to go) and back: the distance shrinks toward frame 60 and grows after frame 140.
     let dist = |f: usize, ws: &mut Workspace| {
-        forward_kinematics(m, &e.frames[f], ws);
+        forward_kinematics(m, &e.frames[f], ws).unwrap();
         (ws.frame_position(m, hand) - target).norm()
     };
     let before: Vec<Real> = (0..60).step_by(10).map(|f| dist(f, &mut ws)).collect();
@@ -190,7 +190,7 @@ fn world_pins_hold_on_every_pinned_frame_and_ease_in_and_out() {
     assert!(r.pops.is_empty(), "{:?}", r.pops);
     // An End Site below the hand is pinned through the arm too.
     let end = m.frame("lWrist_end").unwrap();
-    forward_kinematics(m, &c.bvh.clip.frames[100], &mut ws);
+    forward_kinematics(m, &c.bvh.clip.frames[100], &mut ws).unwrap();
     let t2 = ws.frame_position(m, end) + Vec3::new(0.0, 0.1, 0.1);
     let spec = EditSpec {
         pins: vec![PinSpec {
@@ -229,10 +229,10 @@ fn the_games105_lab_task_holds_the_hand_relative_to_the_walking_body() {
         let hand = m.frame("lWrist").unwrap();
         let hips = c.map.get(Role::Hips).unwrap();
         for f in [0, c.bvh.clip.len() - 1] {
-            forward_kinematics(m, &e.frames[f], &mut ws);
+            forward_kinematics(m, &e.frames[f], &mut ws).unwrap();
             let p = ws.frame_position(m, hand);
             assert!((p.y - 1.0).abs() < 1e-9);
-            forward_kinematics(m, &c.bvh.clip.frames[f], &mut ws);
+            forward_kinematics(m, &c.bvh.clip.frames[f], &mut ws).unwrap();
             let h = ws.joint_pose(hips).translation.vector;
             let flat = Vec3::new(p.x - h.x, 0.0, p.z - h.z).norm();
             assert!((flat - (0.25f64.hypot(0.35))).abs() < 1e-9, "{flat}");
@@ -295,9 +295,9 @@ fn contacts_land_on_a_raised_or_tilted_ground() {
             let k = usize::from(pc.point == FootPoint::Toe);
             for r in &pc.intervals {
                 let f = r.start;
-                forward_kinematics(m, &c.bvh.clip.frames[f], &mut ws);
+                forward_kinematics(m, &c.bvh.clip.frames[f], &mut ws).unwrap();
                 let clip_h = ws.frame_position(m, pc.frame).dot(&up) - pc.floor[f];
-                forward_kinematics(m, &e.frames[f], &mut ws);
+                forward_kinematics(m, &e.frames[f], &mut ws).unwrap();
                 let h = plane.height(&ws.frame_position(m, pc.frame));
                 // The first point of a foot to land is put on the ground; the second follows the
                 // rigid foot.
@@ -351,8 +351,8 @@ fn max_difference(m: &Model, a: &[Vec<Real>], b: &[Vec<Real>]) -> Real {
     let mut wb = Workspace::new(m);
     let mut d: Real = 0.0;
     for (qa, qb) in a.iter().zip(b) {
-        forward_kinematics(m, qa, &mut wa);
-        forward_kinematics(m, qb, &mut wb);
+        forward_kinematics(m, qa, &mut wa).unwrap();
+        forward_kinematics(m, qb, &mut wb).unwrap();
         for (x, y) in wa.world_from_joint.iter().zip(&wb.world_from_joint) {
             d = d.max((x.translation.vector - y.translation.vector).norm());
         }

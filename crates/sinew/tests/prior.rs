@@ -191,7 +191,7 @@ fn goals_at(model: &Model, ws: &Workspace, frames: &[String]) -> Vec<Goal> {
 /// Residual and Jacobian of a task at `q`, all tangent coordinates as columns.
 fn task_eval(task: &PriorTask, m: &Model, q: &[Real]) -> (Vec<Real>, nalgebra::DMatrix<Real>) {
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q, &mut ws);
+    forward_kinematics(m, q, &mut ws).unwrap();
     let col_of: Vec<usize> = (0..m.nv()).collect();
     let mut e = vec![0.0; task.rows()];
     let mut jac = nalgebra::DMatrix::zeros(task.rows(), m.nv());
@@ -277,7 +277,7 @@ fn jacobian_through_the_root_matches_finite_differences() {
     let hand = m.frame("rWrist_end").unwrap();
     let q0 = w.clip.frames[30].clone();
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q0, &mut ws);
+    forward_kinematics(m, &q0, &mut ws).unwrap();
     let target = ws.frame_position(m, hand);
     let problem = Problem::new(
         m,
@@ -306,7 +306,7 @@ fn jacobian_through_the_root_matches_finite_differences() {
                 d[col] = s;
                 let mut q = vec![0.0; m.nq()];
                 m.integrate(&q0, &d, &mut q);
-                forward_kinematics(m, &q, &mut ws);
+                forward_kinematics(m, &q, &mut ws).unwrap();
                 anchor_base(m, &mut q, &mut ws, &chain, &world_from_base);
                 rows[out] = task_eval(&task, m, &q).0;
             }
@@ -372,7 +372,7 @@ fn solving_with_the_prior_keeps_the_goals_within_tolerance() {
     for tol in [1e-3, 1e-4] {
         for f in [10, 70, 130] {
             let q_true = &w.clip.frames[f];
-            forward_kinematics(&w.model, q_true, &mut ws);
+            forward_kinematics(&w.model, q_true, &mut ws).unwrap();
             let goals = goals_at(&w.model, &ws, &eff.frames);
             let (m, mut problem) = world_problem(&w.model, goals);
             problem.options.position_tolerance = tol;
@@ -385,7 +385,7 @@ fn solving_with_the_prior_keeps_the_goals_within_tolerance() {
             let mut ws2 = Workspace::new(&m);
             let report = s.solve(&m, &problem, &mut ws2, &mut q).unwrap();
             assert_eq!(report.status, Status::Converged, "tol {tol} frame {f}");
-            forward_kinematics(&m, &q, &mut ws2);
+            forward_kinematics(&m, &q, &mut ws2).unwrap();
             for i in 0..problem.goals().len() {
                 assert!(problem.goal_error(&m, &ws2, i).position <= tol);
             }
@@ -409,7 +409,7 @@ fn a_prior_at_priority_one_leaves_the_goals_first() {
         (tip_effectors(&w.model, EffectorSet::Five).unwrap(), 50),
     ] {
         let mut ws = Workspace::new(&w.model);
-        forward_kinematics(&w.model, &w.clip.frames[f], &mut ws);
+        forward_kinematics(&w.model, &w.clip.frames[f], &mut ws).unwrap();
         let goals = goals_at(&w.model, &ws, &eff.frames);
         let (m, mut problem) = world_problem(&w.model, goals);
         problem.options.max_iterations = 200;
@@ -497,7 +497,7 @@ fn the_prior_task_allocates_nothing_per_solve() {
     let w = walk60();
     let eff = preset_effectors(&w.model, EffectorSet::Five).unwrap();
     let mut ws = Workspace::new(&w.model);
-    forward_kinematics(&w.model, &w.clip.frames[0], &mut ws);
+    forward_kinematics(&w.model, &w.clip.frames[0], &mut ws).unwrap();
     let goals = goals_at(&w.model, &ws, &eff.frames);
     let (m, mut problem) = world_problem(&w.model, goals);
     problem.options.position_tolerance = 1e-3;
@@ -508,7 +508,7 @@ fn the_prior_task_allocates_nothing_per_solve() {
     let mut q = w.clip.frames[0].clone();
     let mut total = 0;
     for f in 1..40 {
-        forward_kinematics(&m, &w.clip.frames[f], &mut ws2);
+        forward_kinematics(&m, &w.clip.frames[f], &mut ws2).unwrap();
         for i in 0..eff.frames.len() {
             let fr = problem.goals()[i].frame;
             problem
@@ -698,7 +698,7 @@ fn normal_equations_match_the_rows() {
                 let jtj = jac.transpose() * &jac;
                 let jte = jac.transpose() * nalgebra::DVector::from_column_slice(&e);
                 let mut ws = Workspace::new(m);
-                forward_kinematics(m, &q, &mut ws);
+                forward_kinematics(m, &q, &mut ws).unwrap();
                 let n = m.nv();
                 let col_of: Vec<usize> = (0..n).collect();
                 let mut a = vec![0.0; n * n];
@@ -743,7 +743,7 @@ fn the_prior_solver_meets_the_goals_and_matches_the_generic_solver() {
     let (mut qf, mut qg) = (w.clip.frames[0].clone(), w.clip.frames[0].clone());
     let (mut worse, mut total) = (0, 0);
     for f in (1..w.clip.frames.len()).step_by(2) {
-        forward_kinematics(&m, &w.clip.frames[f], &mut ws);
+        forward_kinematics(&m, &w.clip.frames[f], &mut ws).unwrap();
         for i in 0..eff.frames.len() {
             let fr = problem.goals()[i].frame;
             problem
@@ -831,7 +831,7 @@ proptest::proptest! {
         let eff = preset_effectors(&w.model, EffectorSet::Five).unwrap();
         let mut rng = Rng::new(seed);
         let mut ws = Workspace::new(&w.model);
-        forward_kinematics(&w.model, &w.clip.frames[frame % w.clip.frames.len()], &mut ws);
+        forward_kinematics(&w.model, &w.clip.frames[frame % w.clip.frames.len()], &mut ws).unwrap();
         let goals: Vec<Goal> = eff
             .frames
             .iter()

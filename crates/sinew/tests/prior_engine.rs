@@ -81,7 +81,7 @@ fn objective(m: &Model, p: &Problem, prior: &PriorTask, q: &[Real], ws: &mut Wor
         m.difference(REFERENCE.get().unwrap(), q, &mut d);
         0.5 * POSTURE * POSTURE * d.iter().map(|x| x * x).sum::<Real>()
     };
-    forward_kinematics(m, q, ws);
+    forward_kinematics(m, q, ws).unwrap();
     let goals: Real = p
         .goals()
         .iter()
@@ -162,7 +162,7 @@ fn compare(
     let mut solved = 0;
     for f in (4..clip.len()).step_by(9) {
         // Targets: the effectors of frame f; start: the pose four frames before.
-        forward_kinematics(m, &clip[f], ws);
+        forward_kinematics(m, &clip[f], ws).unwrap();
         for (i, &fr) in frames.iter().enumerate() {
             let t = ws.frame_position(m, fr);
             problem.set_target(i, Target::Position(t)).unwrap();
@@ -182,7 +182,7 @@ fn compare(
         let j0 = objective(m, &problem, check, start, ws);
         for (q, name) in [(&qn, "normal"), (&qr, "rows")] {
             // Forward kinematics of the result meets every goal.
-            forward_kinematics(m, q, ws);
+            forward_kinematics(m, q, ws).unwrap();
             for (g, &fr) in problem.goals().iter().zip(frames) {
                 let Target::Position(t) = g.target else {
                     unreachable!()

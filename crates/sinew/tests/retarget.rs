@@ -341,7 +341,7 @@ fn every_clip_onto_the_games105_character() {
         let mut worst = 0.0f64;
         let mut last = [None, None];
         for (f, q) in back.clip.frames.iter().enumerate() {
-            sinew::kinematics::forward_kinematics(m, q, &mut ws);
+            sinew::kinematics::forward_kinematics(m, q, &mut ws).unwrap();
             for (s, side) in sinew::humanoid::Side::BOTH.into_iter().enumerate() {
                 let foot = map.get(sinew::humanoid::Role::Foot(side)).unwrap();
                 let end = m.subtree_end(foot);

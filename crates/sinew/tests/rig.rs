@@ -287,7 +287,7 @@ fn the_preset_limits_every_role_and_hinges_bend_the_anatomical_way() {
             }
             // Knee: flexing rotates the shin backward; elbow: the forearm forward.
             let mut ws = Workspace::new(m);
-            forward_kinematics(m, &m.neutral(), &mut ws);
+            forward_kinematics(m, &m.neutral(), &mut ws).unwrap();
             for (mid, tip, wanted) in [
                 (Role::Shin(s), Role::Foot(s), -body.forward),
                 (Role::Forearm(s), Role::Hand(s), body.forward),
@@ -336,12 +336,12 @@ fn random_goals_checked(
     let tips: Vec<Role> = rig.limb_tips().collect();
     for &tip in &tips {
         let (u, mid, t) = rig.limb_joints(tip).unwrap();
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let turn =
             Quat::from_scaled_axis(Vec3::new(rng.normal(), rng.normal(), rng.normal()) * spread);
         let wu = ws.joint_pose(u).rotation;
         set_world_rotation(&m, &ws, &mut q, u, &(turn * wu));
-        forward_kinematics(&m, &q, &mut ws);
+        forward_kinematics(&m, &q, &mut ws).unwrap();
         let k = rig.hinge_axis(tip, &ws).unwrap();
         let (a, b, c) = (
             ws.joint_pose(u).translation.vector,
@@ -356,7 +356,7 @@ fn random_goals_checked(
         let wm = ws.joint_pose(mid).rotation;
         set_world_rotation(&m, &ws, &mut q, mid, &(bend * wm));
     }
-    forward_kinematics(&m, &q, &mut ws);
+    forward_kinematics(&m, &q, &mut ws).unwrap();
     let mut within = true;
     for &tip in &tips {
         let (u, _, t) = rig.limb_joints(tip).unwrap();
@@ -462,7 +462,7 @@ fn pull_drags_the_hips_to_an_unreachable_hand_target_and_a_fixed_root_refuses_it
     let hips = rig.map().get(Role::Hips).unwrap();
     let q0 = bvh.clip.frames[0].clone();
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     let hips0 = ws.joint_pose(hips).translation.vector;
     // 1 m in front of the hand: out of the arm's reach.
     let target = ws.joint_pose(hand).translation.vector + Vec3::new(0.0, 0.0, 1.0);
@@ -488,7 +488,7 @@ fn pull_drags_the_hips_to_an_unreachable_hand_target_and_a_fixed_root_refuses_it
     let limits = AnatomicalLimits::new(&m, &map, &LimitPreset::humanoid());
     let mut rig_v = Rig::new(&m, map.clone(), limits.clone(), desc).unwrap();
     let foot = map.get(Role::Foot(Side::Left)).unwrap();
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     let low = ws.joint_pose(foot).translation.vector + Vec3::new(0.0, -0.2, 0.0);
     *rig_v.goal_mut(Role::Foot(Side::Left)).unwrap() = EffectorGoal {
         pull: 1.0,
@@ -520,7 +520,7 @@ fn weights_blend_between_the_input_and_the_goal() {
     let hand = rig.map().get(Role::Hand(Side::Left)).unwrap();
     let q0 = bvh.clip.frames[0].clone();
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     let p0 = ws.joint_pose(hand).translation.vector;
     let target = p0 + Vec3::new(0.0, 0.15, 0.2);
     let mut dist = Vec::new();
@@ -542,7 +542,7 @@ fn weights_blend_between_the_input_and_the_goal() {
     );
     // A rotation goal on the wrist (within its limits) with weight 1 is met; weights outside
     // [0, 1] are refused.
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     let r = Quat::from_scaled_axis(Vec3::new(0.3, -0.2, 0.4)) * ws.joint_pose(hand).rotation;
     *rig.goal_mut(Role::Hand(Side::Left)).unwrap() = EffectorGoal {
         rotation: Some(r),
@@ -577,7 +577,7 @@ fn the_head_looks_at_a_point_within_its_angle_limit() {
     let map = rig.map().clone();
     let q0 = bvh.clip.frames[100].clone();
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     let head = ws
         .joint_pose(map.get(Role::Head).unwrap())
         .translation
@@ -622,9 +622,9 @@ fn every_spine_solver_reaches_a_chest_goal() {
         bent[low + 2],
     )) * Quat::from_scaled_axis(Vec3::new(0.25, 0.1, -0.15));
     bent[low..low + 4].copy_from_slice(&[r.i, r.j, r.k, r.w]);
-    forward_kinematics(&m, &bent, &mut ws);
+    forward_kinematics(&m, &bent, &mut ws).unwrap();
     let target = ws.joint_pose(chest).translation.vector;
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     for solver in [SpineSolver::Dls, SpineSolver::Ccd, SpineSolver::Fabrik] {
         let mut desc = RigDesc::humanoid();
         desc.stages[0] = StageDesc::Spine {
@@ -664,7 +664,7 @@ fn a_whole_body_pass_serves_a_pin_on_an_elbow() {
     let i = rig.add_pin(elbow).unwrap();
     let q0 = bvh.clip.frames[0].clone();
     let mut ws = Workspace::new(&m);
-    forward_kinematics(&m, &q0, &mut ws);
+    forward_kinematics(&m, &q0, &mut ws).unwrap();
     let target = ws.frame_position(&m, elbow) + Vec3::new(0.0, -0.03, 0.05);
     *rig.pin_mut(i).unwrap() = EffectorGoal::at(target);
     let mut q = q0.clone();

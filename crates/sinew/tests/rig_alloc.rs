@@ -41,7 +41,7 @@ fn solving_frames_after_warm_up_allocates_nothing() {
             .frames
             .iter()
             .map(|f| {
-                forward_kinematics(m, f, &mut ws);
+                forward_kinematics(m, f, &mut ws).unwrap();
                 let mut v: Vec<Vec3> = [
                     Role::Hand(Side::Left),
                     Role::Hand(Side::Right),

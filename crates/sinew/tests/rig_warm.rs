@@ -57,7 +57,7 @@ fn track(bvh: &Bvh) -> Tracking {
     let mut prev = bvh.clip.frames[0].clone();
     for (f, frame) in bvh.clip.frames.iter().enumerate() {
         // Targets the rig can reach: where it puts the hands and feet from the clip pose.
-        forward_kinematics(m, frame, &mut ws);
+        forward_kinematics(m, frame, &mut ws).unwrap();
         let body = map.body_frame(m);
         let look = ws.joint_pose(head).translation.vector + body.forward + body.left * 0.3;
         let clip_targets: Vec<Vec3> = tips

@@ -44,7 +44,7 @@ fn arm_round_trips(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> f64
     let mut ok = 0;
     for _ in 0..n {
         let q = m.random_with(&mut rng);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).unwrap();
         let target = ws.frame_pose(m, bf).inverse() * ws.frame_pose(m, tf);
         let r = ik.solve(&target, &mid, &mut out);
         // Independent check with the model's FK.
@@ -53,7 +53,7 @@ fn arm_round_trips(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> f64
             qs[m.joint(cj.joint).q_index] = out[k];
         }
         assert!(m.within_limits(&qs, 0.0), "limits");
-        forward_kinematics(m, &qs, &mut ws);
+        forward_kinematics(m, &qs, &mut ws).unwrap();
         let got = ws.frame_pose(m, bf).inverse() * ws.frame_pose(m, tf);
         let pe = (got.translation.vector - target.translation.vector).norm();
         let oe = got.rotation.angle_to(&target.rotation);
@@ -106,7 +106,7 @@ fn multi_goal_round_trips(m: &Model, base: &str, tips: &[&str], pose: bool, n: u
     let mut ok = 0;
     for _ in 0..n {
         let q = m.random_with(&mut rng);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).unwrap();
         let goals: Vec<Goal> = tips
             .iter()
             .map(|t| {
@@ -195,7 +195,7 @@ fn every_differential_rule_keeps_urdf_limits() {
     ] {
         for _ in 0..20 {
             let q = m.random_with(&mut rng);
-            forward_kinematics(&m, &q, &mut ws);
+            forward_kinematics(&m, &q, &mut ws).unwrap();
             // Targets partly outside the workspace push joints onto their limits.
             let mut x = ws.frame_pose(&m, tip);
             x.translation.vector *= rng.range(0.8, 1.6);

@@ -17,7 +17,7 @@ fn cassie() -> SdfLoad {
 /// The world pose of frame `name` at configuration `q`.
 fn pose(m: &Model, q: &[Real], name: &str) -> Iso3 {
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q, &mut ws);
+    forward_kinematics(m, q, &mut ws).unwrap();
     ws.frame_pose(m, m.frame(name).unwrap())
 }
 
@@ -50,7 +50,7 @@ fn cassie_has_its_tree_and_four_loops() {
     // Each loop holds where the file's pose has it.
     let ws = {
         let mut ws = Workspace::new(m);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).unwrap();
         ws
     };
     for c in &load.closures {
@@ -154,13 +154,13 @@ fn poses_relative_to_frames_axes_and_joint_kinds() {
     );
     // Each holds at rest and not once the wrist turns.
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q, &mut ws);
+    forward_kinematics(m, &q, &mut ws).unwrap();
     for c in &load.closures {
         let e = c.error(m, &ws);
         assert!(e.distance < 1e-12 && e.angle < 1e-12, "{}: {e:?}", c.name);
     }
     let mut q3 = q.clone();
     q3[m.joint(m.joint_id("wrist").unwrap()).q_index] = 0.2;
-    forward_kinematics(m, &q3, &mut ws);
+    forward_kinematics(m, &q3, &mut ws).unwrap();
     assert!(load.closures[1].error(m, &ws).angle > 0.19);
 }

@@ -145,7 +145,7 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
         let q = m.random_with(&mut rng);
         serial.gather(&q, &mut x);
         serial.forward(&x, &mut st);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).unwrap();
         let world_from_base = ws.frame_pose(m, chain.base);
         let rot = world_from_base.rotation;
         let want = world_from_base.inverse() * ws.frame_pose(m, chain.effector);
@@ -193,7 +193,7 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
         // another random configuration.
         let qt = m.random_with(&mut rng);
         let mut wt = Workspace::new(m);
-        forward_kinematics(m, &qt, &mut wt);
+        forward_kinematics(m, &qt, &mut wt).unwrap();
         let target = wt.frame_pose(m, chain.effector);
         let goal = Goal::new(chain.effector, Target::Pose(target));
         task.fill(0.0);

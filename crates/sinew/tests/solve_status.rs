@@ -106,7 +106,7 @@ fn a_solve_stuck_at_a_stop_says_stalled_and_an_escape_frees_it() {
         let mut q = m.neutral();
         let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
         assert_eq!(r.status, sinew::solver::Status::Converged, "{name}: {r:?}");
-        sinew::kinematics::forward_kinematics(&m, &q, &mut ws);
+        sinew::kinematics::forward_kinematics(&m, &q, &mut ws).unwrap();
         let e = (ws.frame_position(&m, tip) - target).norm();
         assert!(e <= p.options.position_tolerance, "{name}: {e}");
         assert!(m.within_limits(&q, 1e-9));

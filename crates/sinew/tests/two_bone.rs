@@ -485,7 +485,7 @@ fn solver_reaches_forward_kinematics_targets_with_ball_and_hinge_elbows() {
         let mut solver = TwoBone::new();
         for seed in 0..300 {
             let qt = m.random(seed);
-            forward_kinematics(&m, &qt, &mut ws);
+            forward_kinematics(&m, &qt, &mut ws).unwrap();
             let target = ws.frame_pose(&m, hand);
             p.set_target(0, Target::Pose(target)).unwrap();
             let mut q = m.random(seed + 1000);

@@ -57,7 +57,7 @@ fn config(m: &Model, values: &[(&str, Real)]) -> Vec<Real> {
 /// Pose of frame `tip` in frame `base` at `q`.
 fn relative_pose(m: &Model, q: &[Real], base: &str, tip: &str) -> Matrix4<Real> {
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, q, &mut ws);
+    forward_kinematics(m, q, &mut ws).unwrap();
     let b = ws.frame_pose(m, m.frame(base).unwrap());
     let t = ws.frame_pose(m, m.frame(tip).unwrap());
     (b.inverse() * t).to_homogeneous()
@@ -418,7 +418,7 @@ fn check_jacobian(m: &Model, chain: &Chain, what: &str) {
     assert!(chain.nv(m) > 0, "{what}");
     for seed in 0..20 {
         let q = m.random(seed);
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws).unwrap();
         chain_jacobian(m, &ws, &q, chain, &mut j);
         let fd = chain_jacobian_fd(m, &q, chain, 1e-6);
         let diff = (&j - &fd).abs().max();

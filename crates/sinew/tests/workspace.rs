@@ -150,7 +150,7 @@ fn the_ur5_reaches_within_the_sum_of_its_links_and_each_sample_has_its_solution(
     let mut q = model.neutral();
     serial.scatter(&map.reach_configuration, &mut q);
     let mut ws = Workspace::new(&model);
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     let tip = ws.frame_pose(&model, chain.base).inverse() * ws.frame_pose(&model, chain.effector);
     assert!((tip.translation.vector.norm() - map.reach).abs() < 1e-12);
     let counts = map.solutions.unwrap();

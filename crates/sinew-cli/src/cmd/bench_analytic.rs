@@ -190,7 +190,7 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
         let mut bad = 0;
         for s in sols.as_slice() {
             serial.scatter(&s.q[..n], &mut q);
-            forward_kinematics(&model, &q, &mut ws);
+            forward_kinematics(&model, &q, &mut ws)?;
             let x =
                 ws.frame_pose(&model, chain.base).inverse() * ws.frame_pose(&model, chain.effector);
             let dp = (x.translation.vector - t.pose.translation.vector).norm();

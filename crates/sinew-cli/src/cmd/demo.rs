@@ -126,8 +126,11 @@ fn humanoid_summary(h: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
         m.nq(),
         m.nv()
     )?;
-    let rest = frame_poses(m, &m.neutral());
-    let walk = h.clip_frame(0).map(|q| frame_poses(m, &q)).ok();
+    let rest = frame_poses(m, &m.neutral())?;
+    let walk = match h.clip_frame(0) {
+        Ok(q) => Some(frame_poses(m, &q)?),
+        Err(_) => None,
+    };
     writeln!(
         out,
         "  {:<16} {:>28}   {:>28}",
@@ -191,7 +194,7 @@ fn panda_summary(p: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
         "  {:<16} {:>28}",
         "frame [m]", "mid-point of the limits"
     )?;
-    let poses = frame_poses(m, &mid_limits(m));
+    let poses = frame_poses(m, &mid_limits(m))?;
     for name in ["panda_link4", "panda_link7", PANDA_TOOL] {
         if let Some(pose) = poses.iter().find(|x| x.name == name) {
             writeln!(out, "  {:<16} {:>28}", name, fmt3(&pose.position, 3))?;
@@ -364,7 +367,7 @@ fn panda_task(p: &Loaded, out: &mut dyn Write) -> Result<(), CliError> {
         .map_err(|e| CliError::other(format!("panda: {e}")))?;
     let q_target = panda_target_config(m);
     let mut ws = Workspace::new(m);
-    forward_kinematics(m, &q_target, &mut ws);
+    forward_kinematics(m, &q_target, &mut ws)?;
     let target = ws.frame_pose(m, tool);
     writeln!(
         out,

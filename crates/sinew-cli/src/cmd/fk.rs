@@ -36,7 +36,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
             _ => (model.neutral(), "rest pose".to_string()),
         },
     };
-    let poses = frame_poses(model, &q);
+    let poses = frame_poses(model, &q)?;
     if args.json {
         write_json(out, &PoseList { joints: poses })?;
         return Ok(Outcome::Done);

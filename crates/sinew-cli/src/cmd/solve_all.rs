@@ -179,7 +179,7 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
     .map_err(|e| CliError::input(format!("--all-solutions: {e}")))?;
 
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q0, &mut ws);
+    forward_kinematics(model, q0, &mut ws)?;
     let world_from_base = ws.frame_pose(model, chain.base);
     let target = world_from_base.inverse() * world_target;
     let mut hint = [0.0; 7];
@@ -247,7 +247,7 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
     let mut q = q0.to_vec();
     for s in &list {
         serial.scatter(&s.q[..n], &mut q);
-        forward_kinematics(model, &q, &mut ws);
+        forward_kinematics(model, &q, &mut ws)?;
         let reached = ws.frame_pose(model, chain.effector);
         out_list.push(SolutionJson {
             joint_values: JointValues(model.joint_values(&q)),

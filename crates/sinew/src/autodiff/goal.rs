@@ -103,7 +103,7 @@ pub fn goal_jacobian_fd(
     let cols = problem.dofs();
     let mut out = na::DMatrix::zeros(g.rows(), cols.len());
     let mut ws = Workspace::new(model);
-    kinematics::forward_kinematics(model, q, &mut ws);
+    kinematics::fk_trusted(model, q, &mut ws);
     let base = ws.frame_pose(model, problem.base());
     let mut qp = q.to_vec();
     let mut v = vec![0.0; model.nv()];
@@ -113,7 +113,7 @@ pub fn goal_jacobian_fd(
         for (sign, r) in [(1.0, &mut rp), (-1.0, &mut rm)] {
             v[vi] = sign * h;
             model.integrate(q, &v, &mut qp);
-            kinematics::forward_kinematics(model, &qp, &mut ws);
+            kinematics::fk_trusted(model, &qp, &mut ws);
             kinematics::anchor_base(model, &mut qp, &mut ws, chain, &base);
             task::goal_residual(model, &ws, g, r);
         }
@@ -135,7 +135,7 @@ pub fn goal_jacobian_analytic(
 ) -> na::DMatrix<Real> {
     let g = &problem.goals()[goal];
     let mut ws = Workspace::new(model);
-    kinematics::forward_kinematics(model, q, &mut ws);
+    kinematics::fk_trusted(model, q, &mut ws);
     let mut col_of = vec![NO_COLUMN; model.nv()];
     for (c, &v) in problem.dofs().iter().enumerate() {
         col_of[v] = c;

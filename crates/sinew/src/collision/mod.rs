@@ -63,7 +63,7 @@ pub mod geometry;
 pub use constraint::{Clearance, ClearanceOptions, MAX_ACTIVE, MAX_CAPSULES};
 pub use geometry::{Closest, capsule_distance, closest_segments};
 
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, JointId, Model};
 
@@ -279,7 +279,7 @@ impl CapsuleSet {
         };
         let mut ws = Workspace::new(model);
         let q0 = model.neutral();
-        forward_kinematics(model, &q0, &mut ws);
+        fk_trusted(model, &q0, &mut ws);
         self.pairs.clear();
         self.left_out.clear();
         let info: Vec<_> = self

@@ -2,7 +2,7 @@
 
 use super::layouts::{LAYOUTS, layout_unit};
 use super::{BodyFrame, HumanoidError, ROLE_COUNT, Role, Side};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, JointId, Model, ModelError};
 
@@ -261,7 +261,7 @@ impl HumanoidMap {
     /// The rest-pose body frame (see the [module docs](super)).
     pub fn body_frame(&self, model: &Model) -> BodyFrame {
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, &model.neutral(), &mut ws);
+        fk_trusted(model, &model.neutral(), &mut ws);
         let pos = |r: Role| {
             self.get(r)
                 .map(|j| ws.joint_pose(j).translation.vector)

@@ -39,7 +39,7 @@
 //! make the motion pop when a stage switches on).
 
 use crate::humanoid::{BodyFrame, HumanoidError, HumanoidMap, Role, Side, deg, end_point_frame};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::{Cone, LimitError, Limits};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{JointId, Model};
@@ -283,7 +283,7 @@ impl AnatomicalLimits {
     pub fn new(model: &Model, map: &HumanoidMap, preset: &LimitPreset) -> Self {
         let mut out = AnatomicalLimits::none(model);
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, &model.neutral(), &mut ws);
+        fk_trusted(model, &model.neutral(), &mut ws);
         let body = map.body_frame(model);
         let pos = |j: JointId| ws.joint_pose(j).translation.vector;
         // Rest world rotation of a joint's placement frame (the joint's own rest rotation, since

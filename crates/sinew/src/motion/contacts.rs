@@ -172,7 +172,7 @@ impl PointContacts {
 /// The rest hip-to-ankle length of the left leg [model units].
 pub fn leg_length(model: &Model, map: &HumanoidMap) -> Real {
     let mut ws = crate::kinematics::Workspace::new(model);
-    crate::kinematics::forward_kinematics(model, &model.neutral(), &mut ws);
+    crate::kinematics::fk_trusted(model, &model.neutral(), &mut ws);
     match (
         map.get(Role::Thigh(Side::Left)),
         map.get(Role::Foot(Side::Left)),
@@ -362,7 +362,7 @@ fn drift(speeds: &[Vec<Real>], n: usize, dt: Real, half_window: Real) -> Vec<Rea
 /// sub-trees), measured along the rest pose's up direction.
 pub fn point_clearance(model: &Model, map: &HumanoidMap) -> [Real; 2] {
     let mut ws = crate::kinematics::Workspace::new(model);
-    crate::kinematics::forward_kinematics(model, &model.neutral(), &mut ws);
+    crate::kinematics::fk_trusted(model, &model.neutral(), &mut ws);
     // The rest pose may use another up axis than the clip (a Z-up rest, a Y-up clip): measure
     // along the rest pose's own up.
     let rest_up = map.body_frame(model).up;

@@ -7,7 +7,7 @@
 use super::contacts::PointContacts;
 use super::positions_of;
 use crate::humanoid::{HumanoidMap, Role, Side};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::anatomical::{AnatomicalLimits, JointAnatomy, LimitPreset};
 use crate::math::{Real, Vec3, log_so3};
 use crate::model::{JointId, JointKind, Model};
@@ -203,7 +203,7 @@ pub fn bend_side(
     };
     let mut prev: Option<Real> = None;
     for q in frames {
-        forward_kinematics(model, q, &mut ws);
+        fk_trusted(model, q, &mut ws);
         let a = ws.joint_pose(upper).translation.vector;
         let b = ws.joint_pose(mid).translation.vector;
         let c = ws.joint_pose(tip).translation.vector;
@@ -291,7 +291,7 @@ pub struct TrackingRow {
 /// reach and back (about frames 60–70 % of the way).
 pub fn tracking_path(model: &Model, map: &HumanoidMap, frames: usize) -> Vec<Vec3> {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &model.neutral(), &mut ws);
+    fk_trusted(model, &model.neutral(), &mut ws);
     let body = map.body_frame(model);
     let pos = |r: Role| map.get(r).map(|j| ws.joint_pose(j).translation.vector);
     let s = pos(Role::UpperArm(Side::Left)).unwrap_or_default();
@@ -326,7 +326,7 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
     let elbow = map.require(Role::Forearm(Side::Left))?;
     let mut ws = Workspace::new(model);
     let q0 = model.neutral();
-    forward_kinematics(model, &q0, &mut ws);
+    fk_trusted(model, &q0, &mut ws);
     let s = ws.joint_pose(shoulder).translation.vector;
     let reach = (ws.joint_pose(elbow).translation.vector - s).norm()
         + (ws.joint_pose(hand).translation.vector - ws.joint_pose(elbow).translation.vector).norm();
@@ -362,7 +362,7 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
                 let t0 = Instant::now();
                 solve(p, &mut ws, &mut q);
                 times.push(t0.elapsed());
-                forward_kinematics(model, &q, &mut ws);
+                fk_trusted(model, &q, &mut ws);
                 if reachable[i] {
                     errs.push((ws.frame_position(model, eff) - p).norm());
                 }

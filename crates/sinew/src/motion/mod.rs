@@ -8,7 +8,7 @@ pub mod metrics;
 
 use crate::humanoid::{HumanoidMap, Role, nearest_axis};
 use crate::io::bvh::Clip;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, Model};
 
@@ -90,7 +90,7 @@ pub fn positions_of(model: &Model, qs: &[Vec<Real>], frames: &[FrameId]) -> Vec<
     let mut ws = Workspace::new(model);
     let mut out = vec![Vec::with_capacity(qs.len()); frames.len()];
     for q in qs {
-        forward_kinematics(model, q, &mut ws);
+        fk_trusted(model, q, &mut ws);
         for (k, f) in frames.iter().enumerate() {
             out[k].push(ws.frame_position(model, *f));
         }
@@ -108,7 +108,7 @@ pub fn estimate_up(model: &Model, map: &HumanoidMap, clip: &Clip) -> Vec3 {
     let mut ws = Workspace::new(model);
     let mut sum = Vec3::zeros();
     for q in &clip.frames {
-        forward_kinematics(model, q, &mut ws);
+        fk_trusted(model, q, &mut ws);
         let d = ws.joint_pose(t).translation.vector - ws.joint_pose(h).translation.vector;
         if d.norm() > 0.0 {
             sum += d.normalize();

@@ -26,7 +26,7 @@
 
 use super::{PosePrior, PriorError, PriorSolver, PriorTask};
 use crate::config::{quat_at, set_quat};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
 use crate::model::{FrameId, JointId, JointKind, Model};
 use crate::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, Target};
@@ -144,7 +144,7 @@ pub fn frame_tracks(model: &Model, clip: &[Vec<Real>], frames: &[FrameId]) -> Ve
     let mut ws = Workspace::new(model);
     clip.iter()
         .map(|q| {
-            forward_kinematics(model, q, &mut ws);
+            fk_trusted(model, q, &mut ws);
             frames
                 .iter()
                 .map(|f| ws.frame_position(model, *f))
@@ -158,7 +158,7 @@ pub fn frame_tracks(model: &Model, clip: &[Vec<Real>], frames: &[FrameId]) -> Ve
 /// the CMU skeleton unit of 1/0.45 inch = 5.644 cm) that makes it closest to 1.7 m.
 pub fn guess_metres_per_unit(model: &Model) -> Real {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &model.neutral(), &mut ws);
+    fk_trusted(model, &model.neutral(), &mut ws);
     let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
     for i in 0..model.frames().len() {
         let y = ws.frame_position(model, FrameId(i)).y;
@@ -373,7 +373,7 @@ pub fn place_pose(
     targets: &[Vec3],
 ) -> (Vec<Real>, Real) {
     let mut q = q.to_vec();
-    forward_kinematics(model, &q, ws);
+    fk_trusted(model, &q, ws);
     let a: Vec<Vec3> = frames
         .iter()
         .map(|f| ws.frame_position(model, *f))
@@ -544,7 +544,7 @@ pub fn evaluate(
             let mut targets = vec![Vec3::zeros(); su.frames.len()];
             let mut ranked: Vec<(Real, Vec<Real>)> = Vec::new();
             for q_true in &picked {
-                forward_kinematics(model, q_true, &mut ws_true);
+                fk_trusted(model, q_true, &mut ws_true);
                 for (i, f) in su.frames.iter().enumerate() {
                     targets[i] = ws_true.frame_position(model, *f);
                     problem.set_target(i, Target::Position(targets[i]))?;
@@ -593,7 +593,7 @@ pub fn evaluate(
                 if report.status == Status::Converged {
                     res.converged += 1.0;
                 }
-                forward_kinematics(model, &q, &mut ws);
+                fk_trusted(model, &q, &mut ws);
                 let nj = model.joints().len();
                 let mut pe = 0.0;
                 for j in 0..nj {

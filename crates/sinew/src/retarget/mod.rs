@@ -54,7 +54,7 @@ pub use scale::{Scale, Segments};
 
 use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::io::bvh::{Bvh, Clip};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Real, Vec3};
 use crate::model::{FrameId, JointKind, Model};
 
@@ -330,7 +330,7 @@ fn character_soles(
     rest: &[Real],
 ) -> [Vec<SolePoint>; 2] {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, rest, &mut ws);
+    fk_trusted(model, rest, &mut ws);
     Side::BOTH.map(|s| {
         let mut out = Vec::new();
         let (Some(foot), Some(ankle)) = (hm.get(Role::Foot(s)), body.get(KeyBody::Ankle(s))) else {

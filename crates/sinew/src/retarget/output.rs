@@ -10,7 +10,7 @@
 //! - **BVH**: a character target's configurations in its own hierarchy and channel layout.
 
 use super::{Target, TargetKind};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
 use std::io::{self, Write};
 
@@ -111,7 +111,7 @@ pub fn body_positions(target: &Target, frames: &[Vec<Real>]) -> (Vec<String>, Ve
     let pos = frames
         .iter()
         .map(|q| {
-            forward_kinematics(m, q, &mut ws);
+            fk_trusted(m, q, &mut ws);
             bodies
                 .iter()
                 .map(|&f| {

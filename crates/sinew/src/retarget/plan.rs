@@ -6,7 +6,7 @@ use super::scale::{Scale, Segments};
 use super::{RetargetError, RetargetOptions, Target};
 use crate::humanoid::{HumanoidMap, Side};
 use crate::io::bvh::Clip;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, Vec3};
 use crate::model::Model;
 use crate::motion::contacts::{ContactParams, detect_contacts, point_clearance};
@@ -94,10 +94,10 @@ impl Plan {
         let w = frame_rotation(&up_s, &fwd_s, &up, &fwd_t);
         // Rest poses.
         let mut ws_s = Workspace::new(model);
-        forward_kinematics(model, &src_rest, &mut ws_s);
+        fk_trusted(model, &src_rest, &mut ws_s);
         let tm = &target.model;
         let mut ws_t = Workspace::new(tm);
-        forward_kinematics(tm, &target.rest, &mut ws_t);
+        fk_trusted(tm, &target.rest, &mut ws_t);
         let rest_rot = |k: KeyBody| -> (Quat, Quat) {
             (
                 ws_s.frame_pose(model, src.frame(k)).rotation,
@@ -149,7 +149,7 @@ impl Plan {
         let mut pos: Vec<Vec<Vec3>> = vec![Vec::with_capacity(n); KeyBody::ALL.len()];
         let mut rot: Vec<Vec<Quat>> = vec![Vec::with_capacity(n); KeyBody::ALL.len()];
         for (f, q) in clip.frames.iter().enumerate() {
-            forward_kinematics(model, q, &mut ws);
+            fk_trusted(model, q, &mut ws);
             for &k in &keys {
                 let x = ws.frame_pose(model, src.frame(k));
                 pos[k.index()].push(w * x.translation.vector - up * floor[f]);

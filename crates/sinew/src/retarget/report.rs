@@ -7,7 +7,7 @@ use super::plan::Plan;
 use super::scale::Scale;
 use super::solve::sole_height;
 use crate::humanoid::Side;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
 use crate::model::{JointKind, JointLimit, Model};
 use std::time::Duration;
@@ -91,7 +91,7 @@ impl RetargetReport {
         let mut prev_feet: [Option<crate::math::Vec3>; 2] = [None, None];
         let up = target.up;
         for (f, q) in frames.iter().enumerate() {
-            forward_kinematics(m, q, &mut ws);
+            fk_trusted(m, q, &mut ws);
             let mut track = |i: usize, d: Real| {
                 sum += d;
                 count += 1;
@@ -181,7 +181,7 @@ impl RetargetReport {
         let min_capsule_distance = target.capsules.as_ref().map(|set| {
             let mut best = Real::INFINITY;
             for q in frames {
-                forward_kinematics(m, q, &mut ws);
+                fk_trusted(m, q, &mut ws);
                 for &(i, j) in &set.pairs {
                     let (a, b) = (&set.capsules[i], &set.capsules[j]);
                     let (a0, a1) = a.world(m, &ws);

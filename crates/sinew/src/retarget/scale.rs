@@ -2,7 +2,7 @@
 
 use super::mapping::{BodyMap, KeyBody};
 use crate::humanoid::Side;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
 use crate::model::Model;
 
@@ -21,7 +21,7 @@ impl Segments {
     /// Measured on `model` at configuration `q` (its rest pose) with the key bodies of `map`.
     pub fn measure(model: &Model, map: &BodyMap, q: &[Real]) -> Segments {
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, q, &mut ws);
+        fk_trusted(model, q, &mut ws);
         let p = |k: KeyBody| ws.frame_position(model, map.frame(k));
         let limb = |a: KeyBody, b: KeyBody, c: KeyBody| (p(a) - p(b)).norm() + (p(b) - p(c)).norm();
         let mean = |f: &dyn Fn(Side) -> Real| 0.5 * (f(Side::Left) + f(Side::Right));

@@ -4,7 +4,7 @@ use super::mapping::KeyBody;
 use super::plan::Plan;
 use super::{RetargetError, RetargetOptions, Target};
 use crate::humanoid::Side;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Real, Vec3};
 use crate::solver::{
     Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target as Tgt, VelocitySource,
@@ -295,7 +295,7 @@ impl<'t> FrameSolver<'t> {
     pub fn start(&mut self, plan: &Plan, q: &mut [Real]) {
         let m = &self.target.model;
         q.copy_from_slice(&self.target.rest);
-        forward_kinematics(m, q, &mut self.ws);
+        fk_trusted(m, q, &mut self.ws);
         if let Some(r) = self.target.root_joint() {
             let j = &m.joints()[r];
             let x_root = *self.ws.joint_pose(crate::model::JointId(r));
@@ -326,7 +326,7 @@ impl<'t> FrameSolver<'t> {
             q.copy_from_slice(&self.prev);
             self.set_frame(plan, f, lift)?;
             self.total_iterations += self.legs.solve(m, &mut self.ws, &self.prev, q)?;
-            forward_kinematics(m, q, &mut self.ws);
+            fk_trusted(m, q, &mut self.ws);
             let below = self.below_ground(plan.ground);
             if below.iter().all(|&b| b <= 0.0) || round == 3 {
                 break;
@@ -355,7 +355,7 @@ impl<'t> FrameSolver<'t> {
             for k in 0..3 {
                 q[i + k] += up[k];
             }
-            forward_kinematics(m, q, &mut self.ws);
+            fk_trusted(m, q, &mut self.ws);
             self.root_lifts += 1;
         }
         self.total_iterations += self.upper.solve(m, &mut self.ws, &self.prev, q)?;

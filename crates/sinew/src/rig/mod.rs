@@ -59,7 +59,7 @@ pub use desc::{PoleDesc, PullAxes, RigDesc, RootMode, SpineSolver, StageDesc};
 mod stage;
 
 use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Quat, Real, Vec3, angle_of, is_finite3};
 use crate::model::{FrameId, JointId, JointKind, Model};
 use crate::solver::SolveError;
@@ -277,7 +277,7 @@ impl Rig {
         let body = map.body_frame(&model);
         let hips = map.require(Role::Hips)?;
         let mut ws = Workspace::new(&model);
-        forward_kinematics(&model, &model.neutral(), &mut ws);
+        fk_trusted(&model, &model.neutral(), &mut ws);
         let pos = |j: JointId| ws.joint_pose(j).translation.vector;
         // A length scale: the rest leg length (hip to ankle), for tolerances and weights.
         let scale = {
@@ -698,7 +698,7 @@ impl Rig {
                 self.model.joints().len()
             )));
         }
-        forward_kinematics(&self.model, q, ws);
+        fk_trusted(&self.model, q, ws);
         self.last_whole_body_iterations = 0;
         let hips_offset = self.pull(ws, q);
         for k in 0..self.order.len() {

@@ -15,7 +15,7 @@ use super::boxstep::active_set;
 use super::lm::{self, Accept, Backend, Damping, Settings};
 use super::{Problem, SolveError, SolveReport, Solver, Status, Target};
 use crate::kinematics::serial::{MAX_SERIAL_DOF, SerialChain, SerialChainError, SerialState};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::linalg::{cholesky_solve, cholesky_solve_fixed};
 use crate::math::{Iso3, Mat3, Real, Rng, So3Log, Vec3};
 use crate::model::{Chain, Model};
@@ -596,7 +596,7 @@ impl Solver for ArmSolver {
         if let Some(b) = problem.options.time_budget {
             ik.options.time_budget = b;
         }
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         problem.start_errors(model, ws)?;
         let world_from_base = ws.frame_pose(model, chain.base);
         let target = world_from_base.inverse() * world_target;
@@ -606,7 +606,7 @@ impl Solver for ArmSolver {
         let mut out = [0.0; MAX_ARM_DOF];
         let r = ik.solve_seeded(&target, &seed[..n], &mut out[..n]);
         ik.chain.scatter(&out[..n], q);
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         let (status, pe, oe) = problem.classify(model, ws, r.status);
         Ok(SolveReport {
             status,

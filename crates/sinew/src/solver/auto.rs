@@ -47,7 +47,7 @@ use super::{
     Differential, Problem, Secondary, SolveError, SolveOptions, SolveReport, Solver, Status,
     StepRule, Target,
 };
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
 use crate::model::{Chain, Direction, FrameId, JointKind, Model};
 use crate::prior::{BoundFeatures, PriorSolver, PriorTask};
@@ -347,7 +347,7 @@ impl Solver for Auto {
         self.fell_back = false;
         problem.validate(model, q)?;
         if !self.key.fits(model, problem) {
-            forward_kinematics(model, q, ws);
+            fk_trusted(model, q, ws);
             self.inspect(model, problem, ws);
         }
         let (first, fallback) = self.order;
@@ -402,7 +402,7 @@ impl Solver for Auto {
             ),
             (Some(r1), fb) => {
                 q.copy_from_slice(&self.kept);
-                forward_kinematics(model, q, ws);
+                fk_trusted(model, q, ws);
                 let extra = fb.map_or(0, |r2| r2.iterations);
                 (
                     first,

@@ -12,7 +12,7 @@ use super::differential::Secondary;
 use super::lm::Backend;
 use super::step::{StepRule, thin_svd};
 use super::{BestTracker, Problem};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Real};
 use crate::model::{JointKind, Model};
 use crate::task::{Task, goal_jacobian, goal_residual};
@@ -98,7 +98,7 @@ impl ModelBackend<'_> {
     /// Forward kinematics of `q` (re-anchored), the stacked rows there, and their cost.
     pub(crate) fn relinearize(&mut self) -> Real {
         let (model, problem) = (self.model, self.problem);
-        forward_kinematics(model, self.q, self.ws);
+        fk_trusted(model, self.q, self.ws);
         problem.place_anchor(model, self.q, self.ws, &self.world_from_base);
         self.stack_current()
     }
@@ -250,7 +250,7 @@ impl Backend for ModelBackend<'_> {
                 &mut s.tmp,
             );
         }
-        forward_kinematics(model, &s.q_trial, self.ws);
+        fk_trusted(model, &s.q_trial, self.ws);
         problem.place_anchor(model, &mut s.q_trial, self.ws, &self.world_from_base);
         stack(
             model,
@@ -307,7 +307,7 @@ impl Backend for ModelBackend<'_> {
         s.escaper.escape(model, problem, self.ws, self.q, &s.best);
         if problem.limits.velocity().is_some() {
             keep_velocity(model, problem, &s.q_start, self.q, &s.cols, &mut s.tmp);
-            forward_kinematics(model, self.q, self.ws);
+            fk_trusted(model, self.q, self.ws);
         }
         problem.place_anchor(model, self.q, self.ws, &self.world_from_base);
         let cost = self.stack_current();

@@ -36,7 +36,7 @@ use super::{
     BestTracker, Escaper, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish,
     iteration_end,
 };
-use crate::kinematics::{Workspace, anchor_base, forward_kinematics};
+use crate::kinematics::{Workspace, anchor_base, fk_trusted};
 use crate::limit::{local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::rotation::{RotationFit, scale_rotation};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
@@ -158,7 +158,7 @@ impl<'a> StepContext<'a> {
 
     /// Ends a pass: forward kinematics of the changed `q`, the base put back where it was.
     pub(crate) fn end(&self, model: &Model, ws: &mut Workspace, q: &mut [Real]) {
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         if let Some(c) = self.anchor {
             reanchor(model, q, ws, c, &self.world_from_base);
         }
@@ -499,7 +499,7 @@ impl Pattern {
             problem
                 .limits
                 .project_cones(model, q, &mut self.trial, problem.dofs());
-            forward_kinematics(model, &self.trial, ws);
+            fk_trusted(model, &self.trial, ws);
             if let Some(c) = anchor {
                 reanchor(model, &mut self.trial, ws, c, world_from_base);
             }
@@ -521,7 +521,7 @@ impl Pattern {
                 .project_cones(model, q, &mut self.trial, problem.dofs());
             q.copy_from_slice(&self.trial);
         }
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         if let Some(c) = anchor {
             reanchor(model, q, ws, c, world_from_base);
         }
@@ -568,7 +568,7 @@ pub(crate) fn start_within_limits(
     world_from_base: &Iso3,
 ) {
     model.clamp_to_limits_dofs(q, problem.dofs());
-    forward_kinematics(model, q, ws);
+    fk_trusted(model, q, ws);
     if let Some(c) = problem.chains().iter().find(|c| c.anchor.is_some()) {
         reanchor(model, q, ws, c, world_from_base);
     }
@@ -600,7 +600,7 @@ impl Solver for Ccd {
             });
         }
         let opts = &problem.options;
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         let world_from_base = ws.frame_pose(model, problem.base());
         start_within_limits(model, problem, ws, q, &world_from_base);
         let (pe, oe, cost) = problem.start_errors(model, ws)?;
@@ -635,7 +635,7 @@ impl Solver for Ccd {
                     q,
                     problem.dofs(),
                 ) {
-                    forward_kinematics(model, q, ws);
+                    fk_trusted(model, q, ws);
                     if let Some(c) = anchor_chain {
                         reanchor(model, q, ws, c, &world_from_base);
                     }

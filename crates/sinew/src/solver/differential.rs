@@ -15,7 +15,7 @@ use super::backend::{ModelBackend, Scratch, all_tasks, keep_velocity};
 use super::lm::{self, Accept, Damping, Settings};
 use super::step::StepRule;
 use super::{Problem, SolveError, SolveReport, Solver, Status};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Real};
 use crate::model::Model;
 use crate::task::{NO_COLUMN, Task};
@@ -180,7 +180,7 @@ impl Differential {
             }
             // Re-draw the joints of the goals not met, starting from the best pose so far.
             trial.copy_from_slice(&best_q);
-            forward_kinematics(model, &trial, ws);
+            fk_trusted(model, &trial, ws);
             model.random_into(&mut rng, &mut draw);
             if problem.limits.velocity().is_some() {
                 // A restart stays within the speeds from the start pose.
@@ -245,7 +245,7 @@ impl Differential {
         if let Some(e) = failed {
             return Err(e);
         }
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         report.time = start.elapsed();
         Ok(report)
     }
@@ -386,7 +386,7 @@ impl Differential {
         }
         s.q_trial.clear();
         s.q_trial.extend_from_slice(q);
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         let world_from_base: Iso3 = ws.frame_pose(model, problem.base());
         problem.place_anchor(model, q, ws, &world_from_base);
         let (pe, oe, _) = problem.start_errors(model, ws)?;
@@ -423,7 +423,7 @@ impl Differential {
         if out.status != Some(Status::Converged) {
             q.copy_from_slice(&s.best.q);
         }
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         let (status, pe, oe) =
             problem.classify(model, ws, out.status.unwrap_or(Status::MaxIterations));
         Ok(SolveReport {

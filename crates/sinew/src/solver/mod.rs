@@ -14,7 +14,7 @@ pub mod closed_form;
 pub mod fabrik;
 pub mod method;
 
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
 pub use crate::model::BaseHold;
 use crate::model::{JointKind, Model};
@@ -264,7 +264,7 @@ impl Escaper {
     ) {
         self.count += 1;
         q.copy_from_slice(&best.q);
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         self.kick.iter_mut().for_each(|k| *k = false);
         let opts = &problem.options;
         for (i, c) in problem.chains().iter().enumerate() {
@@ -311,7 +311,7 @@ impl Escaper {
             .limits
             .project_cones(model, q, &mut self.q, &self.dofs);
         q.copy_from_slice(&self.q);
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
     }
 }
 
@@ -364,7 +364,7 @@ pub(crate) fn finish(
     start: std::time::Instant,
 ) -> SolveReport {
     q.copy_from_slice(&best.q);
-    forward_kinematics(model, q, ws);
+    fk_trusted(model, q, ws);
     let (status, pe, oe) = problem.classify(model, ws, stop);
     SolveReport {
         status,

@@ -1,7 +1,7 @@
 //! The Problem: goals, tasks, limits, base and options, validated once.
 
 use super::*;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Real, is_finite3, log_so3};
 use crate::model::{Chain, ChainError, FrameId, JointKind, Model, ModelError};
 
@@ -105,7 +105,7 @@ impl Problem {
         let mut anchor = None;
         let q0 = model.neutral();
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, &q0, &mut ws);
+        fk_trusted(model, &q0, &mut ws);
         for (index, g) in goals.iter().enumerate() {
             if g.frame.0 >= model.frames().len() {
                 return Err(Unsupported::FrameOutOfRange { index }.into());

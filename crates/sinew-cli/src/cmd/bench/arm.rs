@@ -103,7 +103,9 @@ pub(super) fn arm_success(
     target: &Iso3,
     ws: &mut Workspace,
 ) -> bool {
-    forward_kinematics(model, qfull, ws);
+    if forward_kinematics(model, qfull, ws).is_err() {
+        return false;
+    }
     let x = ws.frame_pose(model, chain.base).inverse() * ws.frame_pose(model, chain.effector);
     let pe = (x.translation.vector - target.translation.vector).norm();
     let oe = x.rotation.angle_to(&target.rotation);
@@ -192,7 +194,7 @@ pub(super) fn run_arm_generic(
     for (k, cj) in chain.joints.iter().enumerate() {
         q0[model.joint(cj.joint).q_index] = mid[k];
     }
-    forward_kinematics(model, &q0, &mut ws);
+    forward_kinematics(model, &q0, &mut ws)?;
     let world_from_base = ws.frame_pose(model, chain.base);
     let mut problem = Problem::new(
         model,

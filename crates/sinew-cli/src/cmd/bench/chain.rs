@@ -62,9 +62,8 @@ pub(super) fn run_long_chain(bar: &ProgressBar) -> Vec<Row> {
                 let clock = Instant::now();
                 let r = solver.solve(&m, &p, &mut ws, &mut q);
                 let dt = clock.elapsed();
-                forward_kinematics(&m, &q, &mut check);
-                let reached =
-                    (check.frame_position(&m, tip) - target).norm() <= opts.position_tolerance;
+                let reached = forward_kinematics(&m, &q, &mut check).is_ok()
+                    && (check.frame_position(&m, tip) - target).norm() <= opts.position_tolerance;
                 let converged = r.as_ref().is_ok_and(|r| r.status == Status::Converged);
                 let iterations = r.map_or(0, |r| r.iterations);
                 row.add(reached, converged, iterations, dt);
@@ -129,7 +128,7 @@ pub(super) fn chain_problems(n: usize, count: usize) -> (Model, Vec<(Problem, Ve
     let problems = (0..count)
         .map(|_| {
             let q = m.random_with(&mut rng);
-            forward_kinematics(&m, &q, &mut ws);
+            forward_kinematics(&m, &q, &mut ws).expect("a random configuration of the chain");
             let t = ws.frame_position(&m, tip);
             let p = Problem::new(
                 &m,

@@ -90,7 +90,7 @@ pub(super) fn run_prior(
                     .map_err(|e| err(e.to_string()))?;
                 let dt = clock.elapsed();
                 if pass > 0 {
-                    forward_kinematics(&model, q, &mut ws);
+                    forward_kinematics(&model, q, &mut ws)?;
                     let ok = frames.iter().zip(t).all(|(&f, p)| {
                         (ws.frame_position(&model, f) - p).norm()
                             <= problem.options.position_tolerance

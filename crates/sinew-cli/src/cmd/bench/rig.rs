@@ -62,7 +62,7 @@ pub(super) fn run_rig(
     // Reachable targets, and the look-at point ahead of the head, per frame.
     let mut frames = Vec::with_capacity(bvh.clip.len());
     for frame in &bvh.clip.frames {
-        forward_kinematics(m, frame, &mut ws);
+        forward_kinematics(m, frame, &mut ws)?;
         let body = map.body_frame(m);
         let look = ws.joint_pose(head).translation.vector + body.forward + body.left * 0.3;
         let clip_targets: Vec<Vec3> = tips
@@ -72,7 +72,7 @@ pub(super) fn run_rig(
         set_goals(&mut rig, &clip_targets, look)?;
         q.copy_from_slice(frame);
         rig.solve(&mut ws, &mut q).map_err(|e| err(e.to_string()))?;
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws)?;
         let reached: Vec<Vec3> = tips
             .iter()
             .map(|&j| ws.joint_pose(j).translation.vector)
@@ -101,7 +101,7 @@ pub(super) fn run_rig(
         let r = rig.solve(&mut ws, &mut q).map_err(|e| err(e.to_string()))?;
         let dt = clock.elapsed();
         // Checked by forward kinematics of the pose the rig returns.
-        forward_kinematics(m, &q, &mut ws);
+        forward_kinematics(m, &q, &mut ws)?;
         let ok = tips
             .iter()
             .zip(targets)

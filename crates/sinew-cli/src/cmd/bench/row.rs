@@ -97,9 +97,13 @@ pub(super) fn goals_met(
         p.options.position_tolerance,
         p.options.orientation_tolerance,
     );
-    forward_kinematics(model, start, ws);
+    if forward_kinematics(model, start, ws).is_err() {
+        return false;
+    }
     let base_before = ws.frame_pose(model, p.base());
-    forward_kinematics(model, q, ws);
+    if forward_kinematics(model, q, ws).is_err() {
+        return false;
+    }
     let base = ws.frame_pose(model, p.base());
     let held = (base.translation.vector - base_before.translation.vector).norm() <= tol_p
         && base.rotation.angle_to(&base_before.rotation) <= tol_o;

@@ -15,7 +15,7 @@ pub(super) fn humanoid_problems(
     let bf = model.frame(base).map_err(|e| err(e.to_string()))?;
     let rest = model.neutral();
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &rest, &mut ws);
+    forward_kinematics(model, &rest, &mut ws)?;
     let base_rest = ws.frame_pose(model, bf);
     let effs: Vec<_> = effectors
         .iter()
@@ -57,7 +57,7 @@ pub(super) fn humanoid_problems(
                     .copy_from_slice(&clip_q[j.q_index + from..j.q_index + j.kind.nq()]);
             }
         }
-        forward_kinematics(model, &q, &mut ws);
+        forward_kinematics(model, &q, &mut ws)?;
         anchor_base(model, &mut q, &mut ws, anchor_chain, &base_rest);
         let goals = effs
             .iter()

@@ -540,7 +540,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     };
 
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &q, &mut ws);
+    forward_kinematics(model, &q, &mut ws)?;
     let goals = goal_results(model, &ws, &args.goals, &args.orients);
     let attachments = attachment_results(model, &ws, &problem, &args.attach);
     let closures = crate::cmd::loops::results(&loaded, &ws);

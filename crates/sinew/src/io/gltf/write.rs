@@ -3,7 +3,7 @@
 
 use super::GltfFile;
 use crate::config::quat_at;
-use crate::kinematics::{Workspace, forward_kinematics, joint_motion};
+use crate::kinematics::{Workspace, fk_trusted, joint_motion};
 use crate::math::{Iso3, Quat, Real, Vec3};
 use crate::model::{JointKind, Model};
 use base64::Engine as _;
@@ -252,7 +252,7 @@ pub fn write_new(
     let mut bin = Bin::new(0, 0, 0, 0);
     // Inverse bind matrices of the rest (neutral) pose.
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &model.neutral(), &mut ws);
+    fk_trusted(model, &model.neutral(), &mut ws);
     let mut ibm = Vec::with_capacity(16 * nj);
     for j in 0..nj {
         let m = ws.world_from_joint[j].inverse().to_homogeneous();

@@ -3,7 +3,7 @@
 
 use super::{Fail, MAX_INCLUDES, MjcfJoint, MjcfLoad};
 use crate::io::xml::{self, Element, axis_angle, clip, iso, numbers, vec3};
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, UnitVec3, Vec3};
 use crate::model::{JointKind, JointLimit, MAX_DEPTH, ModelBuilder};
 use crate::task::{Closure, ClosureKind, ClosurePart, RelativeTarget};
@@ -1008,7 +1008,7 @@ pub(crate) fn build(
     } = w;
     let model = b.finish().map_err(Fail::Model)?;
     let mut ws = Workspace::new(&model);
-    forward_kinematics(&model, &model.neutral(), &mut ws);
+    fk_trusted(&model, &model.neutral(), &mut ws);
     let id = |n: &str| model.frame(n).expect("a frame added above");
     let closures = pending
         .into_iter()

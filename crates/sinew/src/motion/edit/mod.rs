@@ -32,7 +32,7 @@ use super::contacts::{
 use super::{Plane, PlaneError, estimate_up, heading};
 use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{FrameId, JointId, Model, ModelError};
@@ -546,7 +546,7 @@ pub fn edit_clip(
     let mut toe_pos = vec![Vec::with_capacity(n); feet.len()];
     let mut pin_clip_pos = vec![Vec::with_capacity(n); pins.len()];
     for q in &clip.frames {
-        forward_kinematics(model, q, &mut ws);
+        fk_trusted(model, q, &mut ws);
         clip_heading.push(heading(model, map, &ws, &up));
         for (i, p) in pins.iter().enumerate() {
             pin_clip_pos[i].push(ws.frame_position(model, p.frame));
@@ -676,7 +676,7 @@ pub fn edit_clip(
                 }
                 PinKind::Hips => {
                     if let crate::model::JointKind::Free = hips_joint.kind {
-                        forward_kinematics(model, &q, &mut ws);
+                        fk_trusted(model, &q, &mut ws);
                         let cur = ws.joint_pose(hips).translation.vector;
                         let delta = (target - cur) * w;
                         let pr = ws.placement_rotation(model, hips);

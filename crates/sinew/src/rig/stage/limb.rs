@@ -6,7 +6,7 @@ use super::super::limits::{JointAnatomy, project_cone_soft};
 use super::super::{EffectorGoal, PoleDesc, Rig, RigError};
 use super::{blend_rotation, require_ball, write_rotation};
 use crate::humanoid::Role;
-use crate::kinematics::{Workspace, forward_kinematics_subtree};
+use crate::kinematics::{Workspace, fk_subtree_trusted};
 use crate::math::{Quat, Real, Vec3, angle_of};
 use crate::model::{FrameId, JointId};
 use crate::solver::analytic::{Swivel, TwoBoneInput, two_bone};
@@ -270,7 +270,7 @@ impl Rig {
         write_rotation(model, q, upper, &lu);
         write_rotation(model, q, mid, &lm);
         write_rotation(model, q, tip, &lt);
-        forward_kinematics_subtree(model, q, ws, upper);
+        fk_subtree_trusted(model, q, ws, upper);
         self.limbs[i].reached = reached;
     }
 }

@@ -5,7 +5,7 @@ use super::super::limits::project_cone_soft;
 use super::super::{Rig, RigError};
 use super::{require_ball, write_rotation};
 use crate::humanoid::{self, Role, Side};
-use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
+use crate::kinematics::{Workspace, fk_subtree_trusted, fk_trusted};
 use crate::math::rotation::{rotation_between, scale_rotation};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::JointId;
@@ -102,7 +102,7 @@ impl Rig {
             }
         }
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, &model.neutral(), &mut ws);
+        fk_trusted(model, &model.neutral(), &mut ws);
         let fwd = |j: JointId| ws.joint_pose(j).rotation.inverse() * body.forward;
         let eyes = if eyes {
             Side::BOTH
@@ -192,7 +192,7 @@ impl Rig {
                 write_rotation(model, q, j, &local);
                 k = (k * pj) * local * wj.inverse();
             }
-            forward_kinematics_subtree(model, q, ws, joints[0]);
+            fk_subtree_trusted(model, q, ws, joints[0]);
         }
         // Eyes.
         let hf = ws.joint_pose(la.head).rotation * la.head_forward;
@@ -217,7 +217,7 @@ impl Rig {
                 local = project_cone_soft(lim, &local, &old);
             }
             write_rotation(model, q, e, &local);
-            forward_kinematics_subtree(model, q, ws, e);
+            fk_subtree_trusted(model, q, ws, e);
         }
     }
 }

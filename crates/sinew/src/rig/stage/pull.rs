@@ -3,7 +3,7 @@
 
 use super::super::{PullAxes, Rig, RootMode};
 use super::limb::Limb;
-use crate::kinematics::{Workspace, forward_kinematics_subtree};
+use crate::kinematics::{Workspace, fk_subtree_trusted};
 use crate::math::{Real, Vec3};
 use crate::model::JointKind;
 use crate::solver::analytic::{HingeGeometry, flexed_distance};
@@ -91,7 +91,7 @@ impl Rig {
                 for k in 0..3 {
                     q[i + k] += local[k];
                 }
-                forward_kinematics_subtree(&self.model, q, ws, self.hips);
+                fk_subtree_trusted(&self.model, q, ws, self.hips);
             }
         }
         delta

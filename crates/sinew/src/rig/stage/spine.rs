@@ -4,7 +4,7 @@
 use super::super::{EffectorGoal, Rig, RigError, SpineSolver, desc};
 use super::{Warm, blend_rotation, require_ball};
 use crate::humanoid::Role;
-use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
+use crate::kinematics::{Workspace, fk_subtree_trusted, fk_trusted};
 use crate::limit::local_rotation;
 use crate::math::{Quat, Real};
 use crate::model::JointId;
@@ -59,7 +59,7 @@ impl Rig {
         }
         let base = model.joint_frame(self.hips);
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, &model.neutral(), &mut ws);
+        fk_trusted(model, &model.neutral(), &mut ws);
         let length = (ws.joint_pose(chest).translation.vector
             - ws.joint_pose(self.hips).translation.vector)
             .norm()
@@ -166,7 +166,7 @@ impl Rig {
             SpineImpl::Fabrik(f) => f.solve(model, problem, ws, q)?,
         };
         // The solver kept the cones in every step; bring the sub-tree up to date.
-        forward_kinematics_subtree(model, q, ws, s.joints[0]);
+        fk_subtree_trusted(model, q, ws, s.joints[0]);
         s.warm.record(model, q, &s.joints, &s.before);
         Ok(())
     }

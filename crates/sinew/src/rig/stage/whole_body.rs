@@ -5,7 +5,7 @@
 use super::super::Rig;
 use super::super::RigError;
 use super::Warm;
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::local_rotation;
 use crate::math::{Quat, Real};
 use crate::model::{FrameId, JointId};
@@ -53,7 +53,7 @@ impl Rig {
         // hips out, so the body's core does not swing to serve a goal the limbs can reach.
         let base = model.joint_frame(self.hips);
         let mut ws = Workspace::new(model);
-        forward_kinematics(model, &model.neutral(), &mut ws);
+        fk_trusted(model, &model.neutral(), &mut ws);
         let mut goals = Vec::new();
         let mut slots = Vec::new();
         let pose_goal = |f: FrameId| Goal::new(f, Target::Pose(ws.frame_pose(model, f)));
@@ -248,7 +248,7 @@ impl Rig {
             self.prior = Some(p);
         }
         result?;
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         wb.warm.record(model, q, &wb.joints, &wb.before);
         Ok(())
     }

@@ -2,7 +2,7 @@
 
 use super::limb::{aim_upper, ball_bend, hinge_bend_angles};
 use super::soften_distance;
-use crate::kinematics::{Workspace, forward_kinematics, forward_kinematics_subtree};
+use crate::kinematics::{Workspace, fk_subtree_trusted, fk_trusted};
 use crate::limit::{set_ball_rotation, set_coordinate};
 use crate::math::{Quat, Real, Vec3, is_finite3};
 use crate::model::{ChainJoint, Direction, JointId, JointKind, Model};
@@ -187,7 +187,7 @@ impl TwoBone {
                     clamped |= crate::math::angle_of(&(got * wanted.inverse())) > 1e-12;
                 }
             }
-            forward_kinematics_subtree(model, q, ws, limb.mid);
+            fk_subtree_trusted(model, q, ws, limb.mid);
             let c1 = ws.frame_position(model, goal.frame);
             let r = aim_upper(&a, &b, &c1, &t_soft, &pole);
             let upper = model.joint(limb.upper);
@@ -195,7 +195,7 @@ impl TwoBone {
             let wanted = p.inverse() * r * ws.joint_pose(limb.upper).rotation;
             let got = set_ball_rotation(upper, q, &wanted);
             clamped |= crate::math::angle_of(&(got * wanted.inverse())) > 1e-12;
-            forward_kinematics_subtree(model, q, ws, limb.upper);
+            fk_subtree_trusted(model, q, ws, limb.upper);
         }
         if let (Some(tip), Some(r_t)) = (limb.tip, goal.target.orientation()) {
             clamped |= set_end_orientation(model, ws, q, tip, goal.frame, &r_t);
@@ -223,7 +223,7 @@ pub(crate) fn set_end_orientation(
     let p = ws.placement_rotation(model, tip);
     let wanted = p.inverse() * r_t * f.inverse();
     let got = set_ball_rotation(joint, q, &wanted);
-    forward_kinematics_subtree(model, q, ws, tip);
+    fk_subtree_trusted(model, q, ws, tip);
     crate::math::angle_of(&(got * wanted.inverse())) > 1e-12
 }
 
@@ -253,7 +253,7 @@ impl Solver for TwoBone {
             });
         }
         model.clamp_to_limits_dofs(q, problem.dofs());
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         let limb = classify(model, problem, ws)?;
         let opts = &problem.options;
         let goal = problem.goals()[0].clone();

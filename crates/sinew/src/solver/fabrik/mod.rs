@@ -42,7 +42,7 @@ use super::{
     BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, Unsupported, finish,
     iteration_end,
 };
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::{clamp_ball, local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::rotation::{RotationFit, rotation_between};
 use crate::math::{Quat, Real, Vec3};
@@ -639,7 +639,7 @@ impl Solver for Fabrik {
         problem.served_by("fabrik")?;
         self.build(model, problem)?;
         let opts = &problem.options;
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         let world_from_base = ws.frame_pose(model, problem.base());
         start_within_limits(model, problem, ws, q, &world_from_base);
         self.init(model, problem, ws, q);
@@ -684,7 +684,7 @@ impl Solver for Fabrik {
                     && problem
                         .limits
                         .project_cones(model, &self.prev, q, problem.dofs());
-                forward_kinematics(model, q, ws);
+                fk_trusted(model, q, ws);
                 if let Some(c) = anchor_chain {
                     reanchor(model, q, ws, c, &world_from_base);
                 }

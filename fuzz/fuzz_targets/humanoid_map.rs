@@ -6,7 +6,7 @@
 use libfuzzer_sys::fuzz_target;
 use sinew::kinematics::Workspace;
 use sinew::humanoid::HumanoidMap;
-use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
+use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{Rig, RigDesc};
 
 #[path = "common.rs"]

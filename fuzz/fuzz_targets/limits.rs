@@ -7,7 +7,7 @@ use libfuzzer_sys::fuzz_target;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Vec3;
 use sinew::humanoid::{HumanoidMap, Role, Side};
-use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
+use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{Rig, RigDesc};
 
 #[path = "common.rs"]

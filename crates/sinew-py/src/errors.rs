@@ -5,8 +5,8 @@
 
 use pyo3::PyErr;
 use pyo3::exceptions::{PyFileExistsError, PyFileNotFoundError, PyKeyError, PyValueError};
-use sinew::config::ConfigError;
 use sinew::io::FileError;
+use sinew::model::config::ConfigError;
 use sinew::model::{ChainError, ModelError};
 use sinew::prelude::SolveError;
 use std::path::Path;

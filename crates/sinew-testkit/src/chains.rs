@@ -3,7 +3,8 @@
 use sinew::kinematics::{Workspace, anchor_base, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Rng, Vec3, angle_of};
 use sinew::model::{Chain, JointKind, JointLimit, Model, ModelBuilder};
-use sinew::solver::{Goal, Problem, SolveOptions, Solver, Status, Target};
+use sinew::solver::{Problem, SolveOptions, Solver, Status};
+use sinew::task::goal::{Goal, Target};
 
 /// The joints of a [`random_chain`].
 #[derive(Clone, Copy, Debug)]

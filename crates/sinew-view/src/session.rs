@@ -9,8 +9,10 @@ use crate::protocol::{
 use crate::scene::{self, Scene};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3};
+use sinew::model::BaseHold;
 use sinew::model::{FrameId, JointLimit, Model, ModelError};
-use sinew::solver::{BaseHold, Goal, PriorThenGoals, Problem, SolveOptions, Target};
+use sinew::solver::{PriorThenGoals, Problem, SolveOptions};
+use sinew::task::goal::{Goal, Target};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
 use std::time::Duration;

@@ -11,7 +11,8 @@ use sinew::kinematics::{Workspace, chain_jacobian, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3};
 use sinew::model::{Chain, Model};
 use sinew::solver::arm::ArmIk;
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver};
+use sinew::task::goal::{Goal, Target};
 use std::hint::black_box;
 use std::path::Path;
 

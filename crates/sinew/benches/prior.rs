@@ -12,7 +12,8 @@ use sinew::kinematics::Workspace;
 use sinew::math::Iso3;
 use sinew::prior::eval::{EffectorSet, frame_tracks, preset_effectors};
 use sinew::prior::{PosePrior, PriorSolver, PriorTask};
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
+use sinew::task::goal::{Goal, Target};
 use std::path::Path;
 
 fn bench(c: &mut Criterion) {

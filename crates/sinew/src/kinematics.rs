@@ -2,9 +2,9 @@
 //! finite-difference Jacobian to check it against; [`serial`] is the same kinematics
 //! precomputed for a serial chain of one-DOF joints (the robot-arm backend).
 
-use crate::config::quat_at;
 use crate::math::{Iso3, Quat, Real, Vec3, log_so3};
 use crate::model::config::ConfigError;
+use crate::model::config::quat_at;
 use crate::model::{Chain, Direction, FrameId, JointId, JointKind, Model, ModelError};
 use nalgebra as na;
 

@@ -4,10 +4,6 @@
 
 pub mod autodiff;
 pub mod collision;
-/// Configurations and tangent steps, at their old path: they live in [`model::config`].
-pub mod config {
-    pub use crate::model::config::*;
-}
 pub mod humanoid;
 pub mod io;
 pub mod kinematics;
@@ -28,7 +24,9 @@ pub mod workspace;
 pub mod prelude {
     pub use crate::io::load_model;
     pub use crate::kinematics::{Workspace, forward_kinematics};
+    pub use crate::limit::{Limits, VelocitySource};
     pub use crate::math::{Iso3, Quat, Real, Vec3};
+    pub use crate::model::BaseHold;
     pub use crate::model::{Chain, FrameId, JointId, JointKind, JointLimit, Model, ModelBuilder};
     pub use crate::prior::{PosePrior, PriorTask};
     pub use crate::solver::analytic::TwoBone;
@@ -36,8 +34,9 @@ pub mod prelude {
     pub use crate::solver::ccd::Ccd;
     pub use crate::solver::fabrik::Fabrik;
     pub use crate::solver::{
-        Auto, Axes, BaseHold, Differential, Goal, Limits, PriorThenGoals, Problem, SolveError,
-        SolveOptions, SolveReport, Solver, Status, StepRule, Target, VelocitySource,
+        Auto, Differential, PriorThenGoals, Problem, SolveError, SolveOptions, SolveReport, Solver,
+        Status, StepRule,
     };
+    pub use crate::task::goal::{Axes, Goal, Target};
     pub use crate::task::{AnyTask, Damping, Posture, Relative, RelativeTarget};
 }

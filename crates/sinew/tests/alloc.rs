@@ -5,9 +5,8 @@
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, anchor_base, chain_jacobian, forward_kinematics};
 use sinew::model::Chain;
-use sinew::solver::{
-    Differential, Goal, Problem, Secondary, SolveOptions, Solver, StepRule, Target,
-};
+use sinew::solver::{Differential, Problem, Secondary, SolveOptions, Solver, StepRule};
+use sinew::task::goal::{Goal, Target};
 use sinew_testkit::alloc::allocations;
 use std::path::Path;
 
@@ -82,7 +81,7 @@ fn priorities_restarts_tasks_and_limits_allocate_nothing() {
     // relative task (a closed loop between the hands), damping toward the previous frame,
     // velocity limits, and restarts (five iterations an attempt end at the limit, so restarts
     // run; the test checks that they did).
-    use sinew::solver::VelocitySource;
+    use sinew::limit::VelocitySource;
     use sinew::task::{Damping, Posture, Relative, RelativeTarget};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh/games105_walk60.bvh");
     let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();

@@ -9,7 +9,8 @@ use sinew::model::{JointKind, Model, ModelBuilder};
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{Problem, Solver, Target};
+use sinew::solver::{Problem, Solver};
+use sinew::task::goal::Target;
 use sinew_testkit::alloc::allocations as allocations_during;
 use sinew_testkit::chains::{Kinds, LONG_CHAIN_TARGETS, body, random_chain, uniform_chain};
 

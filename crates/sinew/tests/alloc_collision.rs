@@ -4,7 +4,8 @@ use sinew::collision::{CapsuleSet, Clearance, ClearanceOptions};
 use sinew::io::urdf::{UrdfOptions, parse_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Vec3;
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
+use sinew::task::goal::{Goal, Target};
 use sinew_testkit::alloc::allocations;
 use std::sync::Arc;
 

@@ -14,7 +14,8 @@ use sinew::math::{Quat, Real, Vec3};
 use sinew::model::{JointId, JointKind, Model};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
+use sinew::task::goal::{Goal, Target};
 use std::path::Path;
 use std::sync::OnceLock;
 
@@ -179,8 +180,9 @@ proptest! {
 
 #[test]
 fn solvers_that_cannot_keep_cones_refuse_them_and_bad_cones_are_refused() {
+    use sinew::limit::{Cone, LimitError};
+    use sinew::solver::SolveError;
     use sinew::solver::analytic::TwoBone;
-    use sinew::solver::{Cone, LimitError, SolveError};
     let (bvh, limits) = walk();
     let m = &bvh.model;
     let base = m.frame("lTorso_Clavicle").unwrap();

@@ -4,7 +4,8 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Rng, Vec3};
 use sinew::model::{Chain, JointKind, JointLimit, Model, ModelBuilder};
 use sinew::solver::arm::{ArmIk, ArmSolver};
-use sinew::solver::{Goal, Problem, SolveOptions, Solver, Status, Target};
+use sinew::solver::{Problem, SolveOptions, Solver, Status};
+use sinew::task::goal::{Goal, Target};
 use sinew_testkit::alloc::allocs_here;
 
 #[global_allocator]

@@ -10,9 +10,9 @@ use sinew::math::{Iso3, Real, Vec3, angle_of};
 use sinew::model::{JointKind, JointLimit, Model, ModelBuilder};
 use sinew::prior::{PosePrior, PriorTask};
 use sinew::solver::{
-    Auto, AutoChoice, Goal, PriorThenGoals, Problem, SolveOptions, SolveReport, Solver, Status,
-    Target,
+    Auto, AutoChoice, PriorThenGoals, Problem, SolveOptions, SolveReport, Solver, Status,
 };
+use sinew::task::goal::{Goal, Target};
 use sinew_testkit::alloc::allocs_here;
 use std::path::{Path, PathBuf};
 

@@ -8,9 +8,8 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Vec3, log_so3};
 use sinew::model::{Chain, Model};
 use sinew::solver::ccd::Ccd;
-use sinew::solver::{
-    Auto, Axes, Differential, Goal, Problem, SolveError, SolveOptions, Solver, Status, Target,
-};
+use sinew::solver::{Auto, Differential, Problem, SolveError, SolveOptions, Solver, Status};
+use sinew::task::goal::{Axes, Goal, Target};
 use sinew::task::{goal_jacobian, goal_residual};
 use std::path::Path;
 

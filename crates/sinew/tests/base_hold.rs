@@ -13,9 +13,8 @@ use sinew::model::{BaseHold, Chain, JointKind, Model, ModelBuilder};
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{
-    Differential, Goal, Problem, SolveOptions, SolveReport, Solver, Status, StepRule, Target,
-};
+use sinew::solver::{Differential, Problem, SolveOptions, SolveReport, Solver, Status, StepRule};
+use sinew::task::goal::{Goal, Target};
 use std::path::Path;
 
 fn humanoid() -> Model {

@@ -5,7 +5,8 @@ use proptest::prelude::*;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Rng, Vec3, angle_of};
 use sinew::solver::ccd::Ccd;
-use sinew::solver::{Problem, SolveError, Solver, Status, Target};
+use sinew::solver::{Problem, SolveError, Solver, Status};
+use sinew::task::goal::Target;
 use sinew_testkit::chains::{
     Kinds, degenerate_chain_cases, on_ray, random_chain, solve_body, success_rate,
 };

@@ -7,8 +7,9 @@ use sinew::io::urdf::{UrdfOptions, parse_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Rng, Vec3};
 use sinew::model::Model;
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
 use sinew::task::Task;
+use sinew::task::goal::{Goal, Target};
 use std::sync::Arc;
 
 const G1: &str = include_str!("../../../data/urdf/unitree_g1_29dof.urdf");

@@ -15,10 +15,12 @@
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Vec3, angle_of};
+use sinew::model::BaseHold;
 use sinew::model::{JointKind, Model};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{BaseHold, Goal, Problem, SolveOptions, SolveReport, Solver, Status, Target};
+use sinew::solver::{Problem, SolveOptions, SolveReport, Solver, Status};
+use sinew::task::goal::{Goal, Target};
 use std::path::Path;
 
 fn humanoid() -> Model {

@@ -3,9 +3,8 @@
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
 use sinew::model::{JointKind, JointLimit, Model, ModelBuilder};
-use sinew::solver::{
-    Differential, Goal, Problem, Secondary, SolveOptions, Solver, Status, StepRule, Target,
-};
+use sinew::solver::{Differential, Problem, Secondary, SolveOptions, Solver, Status, StepRule};
+use sinew::task::goal::{Goal, Target};
 
 /// A serial chain of `n` revolute joints with alternating axes, random bone lengths.
 fn chain(n: usize, seed: u64, limited: bool) -> Model {

@@ -5,6 +5,7 @@
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::limit::VelocitySource;
 use sinew::math::{Iso3, Quat, Real, Vec3};
 use sinew::model::{BaseHold, JointId, JointKind, JointLimit, Model, ModelBuilder};
 use sinew::prior::{PosePrior, PriorSolver, PriorTask};
@@ -12,9 +13,8 @@ use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmSolver;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{
-    Auto, Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target, VelocitySource,
-};
+use sinew::solver::{Auto, Differential, Problem, SolveOptions, Solver, StepRule};
+use sinew::task::goal::{Goal, Target};
 use std::path::{Path, PathBuf};
 
 fn data(rel: &str) -> PathBuf {

@@ -7,12 +7,11 @@ use nalgebra::DMatrix;
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::limit::{Limits, VelocitySource};
 use sinew::math::{Iso3, Real, Rng, Vec3};
 use sinew::model::{JointKind, JointLimit, Model, ModelBuilder};
-use sinew::solver::{
-    Differential, Goal, Limits, Problem, SolveOptions, Solver, Status, StepRule, Target,
-    VelocitySource,
-};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, Status, StepRule};
+use sinew::task::goal::{Goal, Target};
 use sinew::task::{Damping, Posture, Relative, RelativeTarget, Task};
 use std::path::Path;
 

@@ -7,7 +7,8 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3, angle_of};
 use sinew::model::{JointKind, ModelBuilder};
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{Problem, SolveError, Solver, Status, Target, Unsupported};
+use sinew::solver::{Problem, SolveError, Solver, Status, Unsupported};
+use sinew::task::goal::Target;
 use sinew_testkit::chains::{
     Kinds, body, degenerate_chain_cases, on_ray, random_chain, solve_body, success_rate,
 };

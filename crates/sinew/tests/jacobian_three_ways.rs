@@ -11,7 +11,8 @@ use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
 use sinew::model::{Chain, ChainError, FrameId, JointKind, Model, ModelBuilder};
-use sinew::solver::{Goal, Problem, SolveOptions, Target};
+use sinew::solver::{Problem, SolveOptions};
+use sinew::task::goal::{Goal, Target};
 use sinew::task::goal_residual;
 use std::path::PathBuf;
 

@@ -1,10 +1,10 @@
 //! Joint values by name (the `joint_values` JSON form): read back, by name or as a flat list,
 //! they give the same pose, checked by forward kinematics of every frame.
 
-use sinew::config::ConfigError;
 use sinew::io::bvh::{BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::model::FrameId;
+use sinew::model::config::ConfigError;
 use std::path::Path;
 
 #[test]

@@ -3,7 +3,8 @@
 
 use sinew::math::{Real, Vec3};
 use sinew::model::{JointKind, ModelBuilder};
-use sinew::solver::{Problem, SolveError, Target};
+use sinew::solver::{Problem, SolveError};
+use sinew::task::goal::Target;
 
 fn two_goal_problem() -> (sinew::model::Model, Problem) {
     let mut b = ModelBuilder::new("arm");

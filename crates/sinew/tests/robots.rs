@@ -6,7 +6,8 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Rng};
 use sinew::model::{Chain, Model};
 use sinew::solver::arm::ArmIk;
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, Status};
+use sinew::task::goal::{Goal, Target};
 use std::path::Path;
 
 fn robot(file: &str) -> Model {

@@ -5,7 +5,8 @@ use sinew::io::sdf::{SdfLoad, SdfOptions, load_sdf, parse_sdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{JointKind, Model};
-use sinew::solver::{Goal, Problem, SolveOptions, Solver, Status, Target};
+use sinew::solver::{Problem, SolveOptions, Solver, Status};
+use sinew::task::goal::{Goal, Target};
 use sinew::task::{ClosureKind, add_closures};
 use std::path::PathBuf;
 

@@ -11,7 +11,7 @@ use sinew::kinematics::serial::{SerialChain, SerialChainError, SerialState};
 use sinew::kinematics::{Workspace, chain_jacobian, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, So3Log, Vec3};
 use sinew::model::{Chain, JointKind, JointLimit, Model, ModelBuilder};
-use sinew::solver::{Goal, Target};
+use sinew::task::goal::{Goal, Target};
 use sinew::task::{NO_COLUMN, goal_jacobian};
 use std::path::Path;
 

@@ -7,7 +7,8 @@ use sinew::model::{JointKind, ModelBuilder};
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{Differential, Problem, SolveError, Solver, StepRule, Target};
+use sinew::solver::{Differential, Problem, SolveError, Solver, StepRule};
+use sinew::task::goal::Target;
 
 #[test]
 fn overflowing_forward_kinematics_is_an_error_for_every_solver() {

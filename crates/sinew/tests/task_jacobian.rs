@@ -2,7 +2,8 @@
 
 use sinew::autodiff::{goal_jacobian_analytic, goal_jacobian_fd};
 use sinew::math::{Iso3, Rng, Vec3};
-use sinew::solver::{Goal, Problem, SolveOptions, Target};
+use sinew::solver::{Problem, SolveOptions};
+use sinew::task::goal::{Goal, Target};
 
 #[path = "kinematics.rs"]
 #[allow(dead_code)]

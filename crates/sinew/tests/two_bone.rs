@@ -8,7 +8,8 @@ use sinew::model::{JointKind, JointLimit, Model, ModelBuilder};
 use sinew::solver::analytic::{
     TwoBone, TwoBoneError, TwoBoneInput, TwoBoneOutput, two_bone, two_bone_2d,
 };
-use sinew::solver::{Goal, Problem, SolveError, SolveOptions, Solver, Status, Target};
+use sinew::solver::{Problem, SolveError, SolveOptions, Solver, Status};
+use sinew::task::goal::{Goal, Target};
 use std::f64::consts::PI;
 
 fn planar_fk(l1: Real, l2: Real, (t1, t2): (Real, Real)) -> (Real, Real) {

@@ -8,7 +8,8 @@ use crate::{CliError, CmdResult, Outcome};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Real, Vec3};
 use sinew::model::{JointKind, JointLimit, Model};
-use sinew::solver::{Goal, Problem, SolveOptions, Target};
+use sinew::solver::{Problem, SolveOptions};
+use sinew::task::goal::{Goal, Target};
 use std::io::Write;
 
 /// Run the built-in showcase: FK of the humanoid and the Panda, the GAMES-105 IK tasks with
@@ -26,7 +27,7 @@ const HUMANOID_FRAMES: [&str; 5] = [
 ];
 
 /// A course task: base frame and position goals. The base is held as `sinew solve` holds it by
-/// default ([`sinew::solver::BaseHold::Position`]): the root joint's position, with its rotation
+/// default ([`sinew::model::BaseHold::Position`]): the root joint's position, with its rotation
 /// the first joint of the chain, as in the course's path from the root to the hand; an End Site
 /// base (the planted toe) holds its pose.
 struct Task {

@@ -12,7 +12,8 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real};
 use sinew::model::Model;
 use sinew::solver::closed_form::{ClosedForm, Solution, Solutions};
-use sinew::solver::{Problem, SolveOptions, Target};
+use sinew::solver::{Problem, SolveOptions};
+use sinew::task::goal::Target;
 use std::io::Write;
 use std::time::Instant;
 

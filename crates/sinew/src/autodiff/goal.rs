@@ -7,7 +7,8 @@ use super::{Dual, Scalar};
 use crate::kinematics::{self, Workspace};
 use crate::math::{Iso3, Real, Vec3};
 use crate::model::Model;
-use crate::solver::{Goal, Problem, Target};
+use crate::solver::Problem;
+use crate::task::goal::{Goal, Target};
 use crate::task::{self, NO_COLUMN};
 use nalgebra as na;
 

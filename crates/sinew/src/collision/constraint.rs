@@ -93,7 +93,7 @@ struct FootRow {
 /// margin, and leaves once it is met: it never pulls a body toward another.
 ///
 /// At priority level 0 with the goals at level 1 or later (the default `priority` is 0, so set
-/// the goals' [`Goal::priority`](crate::solver::Goal::priority) to 1), the differential engine
+/// the goals' [`Goal::priority`](crate::task::goal::Goal::priority) to 1), the differential engine
 /// serves the active rows first and the goals only in their null space, and its cost weights
 /// level 0 by 1e4 over the next, so a Levenberg-Marquardt step that would cut into a capsule is
 /// rejected and shortened: the margins are what keep a step from reaching zero distance. On

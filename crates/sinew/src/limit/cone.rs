@@ -1,8 +1,8 @@
 //! Swing-twist cones on ball joints: the limit a [`Limits`](super::Limits) keeps on a joint the
 //! model itself does not limit (the rig's anatomical cones and hinges).
 
-use crate::config::swing_twist;
 use crate::math::{Quat, Real, Vec3};
+use crate::model::config::swing_twist;
 
 /// A swing-twist cone on a ball joint's local rotation `r` (directions in the joint's placement
 /// frame): the bone direction `r · bone` stays within `swing` of `centre`, and the twist of `r`

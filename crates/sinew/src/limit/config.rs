@@ -4,8 +4,8 @@
 //! The projections agree with [`Model::clamp_to_limits`](crate::model::Model::clamp_to_limits) (ranges clamped; swing and twist clamped
 //! separately), so a configuration built from them passes [`Model::within_limits`](crate::model::Model::within_limits).
 
-use crate::config::{quat_at, set_quat, swing_twist};
 use crate::math::{Quat, Real, exp_so3};
+use crate::model::config::{quat_at, set_quat, swing_twist};
 use crate::model::{Joint, JointKind, JointLimit};
 use std::f64::consts::{PI, TAU};
 

@@ -11,8 +11,8 @@
 //! - [`anatomical`]: [`AnatomicalLimits`](anatomical::AnatomicalLimits), a humanoid's cones and
 //!   hinges from a preset keyed by body part and the [humanoid map](crate::humanoid).
 //!
-//! The solver's input type is also at its old path, `sinew::solver::Limits` (and
-//! `sinew::solver::limits::…`); the rig's anatomical limits at `sinew::rig::limits::…`.
+//! The solver's input type is also at its old path, `sinew::limit::Limits` (and
+//! `sinew::limit::…`); the rig's anatomical limits at `sinew::limit::anatomical::…`.
 
 pub mod anatomical;
 pub mod cone;

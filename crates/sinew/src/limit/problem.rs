@@ -10,7 +10,7 @@
 //!
 //! - **Cones** ([`Cone`]): a swing-twist limit on a ball joint's local rotation that the model
 //!   itself does not carry, such as the rig's anatomical limits
-//!   ([`AnatomicalLimits`](crate::rig::limits::AnatomicalLimits)): the bone direction within an
+//!   ([`AnatomicalLimits`](crate::limit::anatomical::AnatomicalLimits)): the bone direction within an
 //!   angle of a centre direction, the twist about the bone within a range.
 //!
 //! The ranges and velocity bounds are boxes on the step, solved exactly by the engine's active-set
@@ -171,7 +171,7 @@ impl Limits {
                     JointKind::Free => joint.q_index + 3,
                     _ => joint.q_index,
                 };
-                crate::config::set_quat(q, qi, &Quat::new_normalize(c.into_inner()));
+                crate::model::config::set_quat(q, qi, &Quat::new_normalize(c.into_inner()));
                 moved = true;
             }
         }

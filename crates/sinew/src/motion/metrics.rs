@@ -10,11 +10,13 @@ use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::anatomical::{AnatomicalLimits, JointAnatomy, LimitPreset};
 use crate::math::{Real, Vec3, log_so3};
+use crate::model::BaseHold;
 use crate::model::{JointId, JointKind, Model};
 use crate::rig::{Rig, RigError};
 use crate::solver::ccd::Ccd;
 use crate::solver::fabrik::Fabrik;
-use crate::solver::{BaseHold, Differential, Goal, Problem, SolveOptions, Solver, Target};
+use crate::solver::{Differential, Problem, SolveOptions, Solver};
+use crate::task::goal::{Goal, Target};
 use std::time::{Duration, Instant};
 
 /// Horizontal foot slide during contacts.

@@ -25,11 +25,12 @@
 //! weight is in m^2 per nat.
 
 use super::{PosePrior, PriorError, PriorSolver, PriorTask};
-use crate::config::{quat_at, set_quat};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
+use crate::model::config::{quat_at, set_quat};
 use crate::model::{FrameId, JointId, JointKind, Model};
-use crate::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, Target};
+use crate::solver::{Differential, Problem, SolveOptions, Solver, Status};
+use crate::task::goal::{Goal, Target};
 
 /// A standard choice of effectors.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]

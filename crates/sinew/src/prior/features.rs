@@ -23,8 +23,8 @@
 //! is `d a / d g * [g]_x` since `g(R exp(v)) = g + g x v + O(v^2)`.
 
 use super::PriorError;
-use crate::config::quat_at;
 use crate::math::{Mat3, Quat, Real, Vec3, log_so3, so3_right_jacobian_inv};
+use crate::model::config::quat_at;
 use crate::model::{JointId, JointKind, Model};
 
 /// What one block of the feature vector describes.
@@ -330,11 +330,11 @@ impl BoundFeatures {
                 FeatureKind::Hinge => q[b.q] = x[o],
                 FeatureKind::Ball => {
                     let r = crate::math::exp_so3(&Vec3::new(x[o], x[o + 1], x[o + 2]));
-                    crate::config::set_quat(q, b.q, &r);
+                    crate::model::config::set_quat(q, b.q, &r);
                 }
                 FeatureKind::RootTilt => {
                     let r = crate::math::exp_so3(&Vec3::new(x[o], 0.0, x[o + 1]));
-                    crate::config::set_quat(q, b.q, &r);
+                    crate::model::config::set_quat(q, b.q, &r);
                 }
             }
         }

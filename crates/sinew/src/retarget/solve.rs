@@ -5,10 +5,10 @@ use super::plan::Plan;
 use super::{RetargetError, RetargetOptions, Target};
 use crate::humanoid::Side;
 use crate::kinematics::{Workspace, fk_trusted};
+use crate::limit::VelocitySource;
 use crate::math::{Iso3, Real, Vec3};
-use crate::solver::{
-    Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target as Tgt, VelocitySource,
-};
+use crate::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
+use crate::task::goal::{Goal, Target as Tgt};
 use crate::task::{AnyTask, Damping};
 
 /// One stage of a frame's solve: a problem over some of the degrees of freedom, its damping

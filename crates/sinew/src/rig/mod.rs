@@ -49,22 +49,17 @@
 
 pub mod desc;
 
-/// The anatomical limits, at their old path: they live in [`crate::limit::anatomical`].
-pub mod limits {
-    pub use crate::limit::anatomical::*;
-}
-
 pub use desc::{PoleDesc, PullAxes, RigDesc, RootMode, SpineSolver, StageDesc};
 
 mod stage;
 
 use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::kinematics::{Workspace, fk_trusted};
+use crate::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use crate::math::{Quat, Real, Vec3, angle_of, is_finite3};
 use crate::model::{FrameId, JointId, JointKind, Model};
 use crate::solver::SolveError;
 use crate::task::Task;
-use limits::{AnatomicalLimits, LimitPreset};
 use stage::limb::Limb;
 use stage::look_at::LookAt;
 use stage::spine::Spine;
@@ -95,10 +90,10 @@ pub enum RigError {
     Solve(#[from] SolveError),
     /// The anatomical limits do not fit a stage's problem.
     #[error(transparent)]
-    Limit(#[from] crate::solver::LimitError),
+    Limit(#[from] crate::limit::LimitError),
     /// The configuration does not fit the model.
     #[error(transparent)]
-    Config(#[from] crate::config::ConfigError),
+    Config(#[from] crate::model::config::ConfigError),
 }
 
 /// A goal for one effector: a limb tip (hand, foot) or the chest.

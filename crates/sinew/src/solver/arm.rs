@@ -13,12 +13,13 @@
 
 use super::boxstep::active_set;
 use super::lm::{self, Accept, Backend, Damping, Settings};
-use super::{Problem, SolveError, SolveReport, Solver, Status, Target};
+use super::{Problem, SolveError, SolveReport, Solver, Status};
 use crate::kinematics::serial::{MAX_SERIAL_DOF, SerialChain, SerialChainError, SerialState};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::linalg::{cholesky_solve, cholesky_solve_fixed};
 use crate::math::{Iso3, Mat3, Real, Rng, So3Log, Vec3};
 use crate::model::{Chain, Model};
+use crate::task::goal::Target;
 use std::time::{Duration, Instant};
 
 mod seed;

@@ -45,12 +45,13 @@ use super::analytic::TwoBone;
 use super::arm::{ArmOptions, ArmSolver, MAX_ARM_DOF};
 use super::{
     Differential, Problem, Secondary, SolveError, SolveOptions, SolveReport, Solver, Status,
-    StepRule, Target,
+    StepRule,
 };
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
 use crate::model::{Chain, Direction, FrameId, JointKind, Model};
 use crate::prior::{BoundFeatures, PriorSolver, PriorTask};
+use crate::task::goal::Target;
 use std::time::Instant;
 
 /// A solver [`Auto`] can run.

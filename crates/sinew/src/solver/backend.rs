@@ -440,17 +440,17 @@ pub(crate) fn keep_velocity(
                 q[qi] = q_start[qi] + d[0];
             }
             JointKind::Spherical => {
-                let r = crate::config::quat_at(q_start, qi)
+                let r = crate::model::config::quat_at(q_start, qi)
                     * crate::math::exp_so3(&crate::math::Vec3::new(d[0], d[1], d[2]));
-                crate::config::set_quat(q, qi, &r);
+                crate::model::config::set_quat(q, qi, &r);
             }
             JointKind::Free => {
                 for a in 0..3 {
                     q[qi + a] = q_start[qi + a] + d[a];
                 }
-                let r = crate::config::quat_at(q_start, qi + 3)
+                let r = crate::model::config::quat_at(q_start, qi + 3)
                     * crate::math::exp_so3(&crate::math::Vec3::new(d[3], d[4], d[5]));
-                crate::config::set_quat(q, qi + 3, &r);
+                crate::model::config::set_quat(q, qi + 3, &r);
             }
             JointKind::Fixed => {}
         }

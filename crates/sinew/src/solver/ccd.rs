@@ -33,14 +33,14 @@
 //! stays where it was.
 
 use super::{
-    BestTracker, Escaper, Goal, Problem, SolveError, SolveReport, Solver, Status, Target, finish,
-    iteration_end,
+    BestTracker, Escaper, Problem, SolveError, SolveReport, Solver, Status, finish, iteration_end,
 };
 use crate::kinematics::{Workspace, anchor_base, fk_trusted};
 use crate::limit::{local_rotation, set_ball_rotation, set_coordinate};
 use crate::math::rotation::{RotationFit, scale_rotation};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
 use crate::model::{Chain, ChainJoint, Direction, JointKind, Model};
+use crate::task::goal::{Goal, Target};
 use nalgebra as na;
 use std::time::Instant;
 

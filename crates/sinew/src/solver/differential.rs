@@ -3,7 +3,7 @@
 //! [`Differential`] holds the options and runs the one [engine](super::lm) over the model
 //! backend ([`super::backend`]). Each iteration: forward kinematics, stack every goal's and
 //! task's weighted residual `e` and Jacobian `J` (columns: the problem's DOFs), take one step
-//! `dq` by the [`StepRule`] within the problem's [`Limits`](super::Limits) (an exact active-set
+//! `dq` by the [`StepRule`] within the problem's [`Limits`](crate::limit::Limits) (an exact active-set
 //! step on the box they give; priority levels one after another, each in the null space of the
 //! levels before, by the same rule), add the secondary objectives in the null space of the goals
 //! (scaled to stay within the box), integrate, re-anchor the base, check convergence and stall,

@@ -1,6 +1,6 @@
 //! Misuse of a solver, and the reasons a solver cannot serve a problem.
 
-use super::LimitError;
+use crate::limit::LimitError;
 use crate::math::Real;
 use crate::model::{ChainError, ModelError};
 
@@ -15,7 +15,7 @@ pub enum SolveError {
     Chain(#[from] ChainError),
     /// The configuration is not valid for the model.
     #[error(transparent)]
-    Config(#[from] crate::config::ConfigError),
+    Config(#[from] crate::model::config::ConfigError),
     /// A target has NaN or infinite numbers.
     #[error("goal {index} ('{frame}'): the target has a NaN or infinite number")]
     BadTarget {

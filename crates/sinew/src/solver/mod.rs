@@ -2,7 +2,7 @@
 //!
 //! A [`Problem`] holds the goals (position, orientation, full pose or aim, each with a weight,
 //! on any joint or frame), the base frame that stays fixed (a joint base by its position, its own
-//! rotation free, unless [`BaseHold::Pose`] holds its whole frame), and the [`SolveOptions`]. It is
+//! rotation free, unless [`BaseHold::Pose`](crate::model::BaseHold::Pose) holds its whole frame), and the [`SolveOptions`]. It is
 //! validated once, outside the per-frame loop; targets are then updated in place with
 //! [`Problem::set_target`]. A [`Solver`] updates the configuration in place and returns a
 //! [`SolveReport`]: `Err` only for misuse (NaN target, size mismatch); not converging is a
@@ -16,7 +16,6 @@ pub mod method;
 
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
-pub use crate::model::BaseHold;
 use crate::model::{JointKind, Model};
 use std::time::Duration;
 
@@ -26,20 +25,13 @@ mod backend;
 mod boxstep;
 pub use auto::{Auto, AutoChoice, PriorThenGoals};
 pub mod differential;
-/// The limits of a problem, at their old path: they live in [`crate::limit`].
-pub mod limits {
-    pub use crate::limit::problem::*;
-    pub use crate::limit::{Cone, VelocityLimits, VelocitySource};
-}
 mod lm;
 mod step;
 pub use differential::{Differential, Secondary};
-pub use limits::{Cone, LimitError, Limits, VelocityLimits, VelocitySource};
 pub use step::StepRule;
 mod error;
 
 mod problem;
-pub use crate::task::goal::{Axes, Goal, GoalError, Target};
 pub use error::{SolveError, Unsupported};
 pub use problem::Problem;
 

@@ -2,8 +2,11 @@
 
 use super::*;
 use crate::kinematics::{Workspace, fk_trusted};
+use crate::limit::Limits;
 use crate::math::{Iso3, Real, is_finite3, log_so3};
+use crate::model::BaseHold;
 use crate::model::{Chain, ChainError, FrameId, JointKind, Model, ModelError};
+use crate::task::goal::{Axes, Goal, GoalError, Target};
 
 /// Refuses goal weights that are negative, NaN or infinite.
 fn check_weights(index: usize, position: Real, orientation: Real) -> Result<(), SolveError> {

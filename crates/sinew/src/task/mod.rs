@@ -25,15 +25,13 @@ pub use pull::{Damping, Posture, PullError};
 pub use relative::{Relative, RelativeError, RelativeTarget};
 
 use crate::kinematics::{Workspace, joint_columns};
-use crate::math::{Mat3, Real, log_so3};
+use crate::math::{Mat3, Real, log_so3, so3_left_jacobian_inv};
 use crate::model::{Chain, Direction, Model};
 use goal::{Goal, Target};
 use nalgebra as na;
 
 /// Marks a tangent index that has no column in a stacked Jacobian.
 pub const NO_COLUMN: usize = usize::MAX;
-
-pub use crate::math::so3_left_jacobian_inv;
 
 /// Writes the goal's weighted residual `f(q)` into `out[..goal.rows()]`. Call after forward
 /// kinematics.

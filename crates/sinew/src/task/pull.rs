@@ -7,9 +7,10 @@
 //! a free joint's rotation) `r = log(R_ref^T R)` moves by `J_r^{-1}(r) dv` under the solver's
 //! right-multiplied step `R exp(dv)`, so its block is `w_i J_r^{-1}(r)`: exact, not the identity.
 
-use super::{NO_COLUMN, Task, so3_left_jacobian_inv};
+use super::{NO_COLUMN, Task};
 use crate::kinematics::Workspace;
 use crate::math::Real;
+use crate::math::so3_left_jacobian_inv;
 use crate::model::{JointKind, Model, ModelError};
 use nalgebra as na;
 
@@ -18,7 +19,7 @@ use nalgebra as na;
 pub enum PullError {
     /// The reference configuration does not fit the model.
     #[error(transparent)]
-    Config(#[from] crate::config::ConfigError),
+    Config(#[from] crate::model::config::ConfigError),
     /// A weight is negative, NaN or infinite.
     #[error("{what}: weights must be finite and >= 0, got {value}")]
     BadWeight {
@@ -89,10 +90,12 @@ impl Posture {
     /// Changes the reference in place (no allocation). The length must be the model's nq.
     pub fn set_reference(&mut self, reference: &[Real]) -> Result<(), PullError> {
         if reference.len() != self.nq || reference.iter().any(|x| !x.is_finite()) {
-            return Err(PullError::Config(crate::config::ConfigError::Length {
-                expected: self.nq,
-                found: reference.len(),
-            }));
+            return Err(PullError::Config(
+                crate::model::config::ConfigError::Length {
+                    expected: self.nq,
+                    found: reference.len(),
+                },
+            ));
         }
         self.reference.copy_from_slice(reference);
         Ok(())
@@ -176,10 +179,12 @@ impl Damping {
     /// Changes the previous solution in place (no allocation).
     pub fn set_previous(&mut self, previous: &[Real]) -> Result<(), PullError> {
         if previous.len() != self.previous.len() || previous.iter().any(|x| !x.is_finite()) {
-            return Err(PullError::Config(crate::config::ConfigError::Length {
-                expected: self.previous.len(),
-                found: previous.len(),
-            }));
+            return Err(PullError::Config(
+                crate::model::config::ConfigError::Length {
+                    expected: self.previous.len(),
+                    found: previous.len(),
+                },
+            ));
         }
         self.previous.copy_from_slice(previous);
         Ok(())
@@ -266,7 +271,8 @@ fn rotation_rows(
     jac: &mut na::DMatrixViewMut<Real>,
 ) {
     let r = crate::math::log_so3(
-        &(crate::config::quat_at(reference, i).inverse() * crate::config::quat_at(q, i)),
+        &(crate::model::config::quat_at(reference, i).inverse()
+            * crate::model::config::quat_at(q, i)),
     );
     // d log(R_ref^T R exp(dv)) = J_r^{-1}(r) dv, and J_r^{-1}(r) = J_l^{-1}(-r).
     let m = so3_left_jacobian_inv(&(-r));

@@ -10,8 +10,9 @@
 //! origin and of the point carried by B; the orientation rows are
 //! `J_l^{-1}(r) w_A - J_r^{-1}(r) w_B` with `w_A`, `w_B` the frames' angular velocity columns.
 
-use super::{NO_COLUMN, Task, so3_left_jacobian_inv};
+use super::{NO_COLUMN, Task};
 use crate::kinematics::{Workspace, joint_columns};
+use crate::math::so3_left_jacobian_inv;
 use crate::math::{Iso3, Real, Vec3, is_finite3, log_so3};
 use crate::model::{Chain, ChainError, Direction, FrameId, Model};
 use nalgebra as na;

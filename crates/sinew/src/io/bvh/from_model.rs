@@ -199,10 +199,12 @@ pub fn transfer_frames(from: &Model, to: &Model, frames: &[Vec<Real>]) -> Vec<Ve
                 let m = joint.parent_from_joint.inverse() * local;
                 let i = joint.q_index;
                 match joint.kind {
-                    JointKind::Spherical => crate::config::set_quat(&mut out, i, &m.rotation),
+                    JointKind::Spherical => {
+                        crate::model::config::set_quat(&mut out, i, &m.rotation)
+                    }
                     JointKind::Free => {
                         out[i..i + 3].copy_from_slice(m.translation.vector.as_slice());
-                        crate::config::set_quat(&mut out, i + 3, &m.rotation);
+                        crate::model::config::set_quat(&mut out, i + 3, &m.rotation);
                     }
                     _ => {}
                 }

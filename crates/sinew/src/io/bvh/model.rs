@@ -29,8 +29,8 @@
 //! than [`MAX_REACH`](crate::model::MAX_REACH) from the root.
 
 use super::{BvhDocument, BvhError, Channel, euler_to_rotation, rotation_to_euler};
-use crate::config::{quat_at, set_quat};
 use crate::math::{Iso3, Real, Vec3};
+use crate::model::config::{quat_at, set_quat};
 use crate::model::{JointId, JointKind, Model, ModelBuilder, ModelError};
 use std::path::{Path, PathBuf};
 

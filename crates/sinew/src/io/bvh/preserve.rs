@@ -129,7 +129,7 @@ pub fn document_preserving(
             };
             match writer {
                 Writer::Ball { q: i, axes } => {
-                    let r = crate::config::quat_at(q, *i);
+                    let r = crate::model::config::quat_at(q, *i);
                     write_rot(row, rotation_to_euler(*axes, &r, near_angles(o)));
                 }
                 Writer::Free { q: i, axes } => {
@@ -138,7 +138,7 @@ pub fn document_preserving(
                             *slot = q[i + c.axis()] / bvh.scale;
                         }
                     }
-                    let r = crate::config::quat_at(q, i + 3);
+                    let r = crate::model::config::quat_at(q, i + 3);
                     write_rot(row, rotation_to_euler(*axes, &r, near_angles(o)));
                 }
                 Writer::General => {

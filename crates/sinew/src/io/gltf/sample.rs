@@ -1,9 +1,9 @@
 //! An animation's channels sampled on one time grid into configurations.
 
 use super::{GltfError, JointNode, MAX_CLIP_VALUES, MAX_FRAMES, Sampling, data};
-use crate::config::set_quat;
 use crate::io::bvh::Clip;
 use crate::math::{Quat, Real, Vec3};
+use crate::model::config::set_quat;
 use crate::model::{JointKind, Model};
 use gltf::accessor::Dimensions;
 use gltf::animation::{Interpolation, Property};

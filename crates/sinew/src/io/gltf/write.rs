@@ -2,9 +2,9 @@
 //! GLB.
 
 use super::GltfFile;
-use crate::config::quat_at;
 use crate::kinematics::{Workspace, fk_trusted, joint_motion};
 use crate::math::{Iso3, Quat, Real, Vec3};
+use crate::model::config::quat_at;
 use crate::model::{JointKind, Model};
 use base64::Engine as _;
 use serde_json::{Value, json};

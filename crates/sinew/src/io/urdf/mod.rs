@@ -38,7 +38,7 @@
 //!
 //! A moving joint's `<limit velocity>` (when positive) is kept as
 //! [`Joint::velocity_limit`](crate::model::Joint::velocity_limit), the bound that
-//! [`Limits::velocity`](crate::solver::Limits) uses by default.
+//! [`Limits::velocity`](crate::limit::Limits) uses by default.
 //!
 //! A revolute or prismatic joint without a `<limit>` element (which the URDF specification does
 //! not allow) is loaded unlimited, and the report says so. `urdf-rs` reads a missing `<limit>`

@@ -2,11 +2,11 @@
 //! automatic from the input pose) and the anatomical hinge (the knee and elbow bend one way only,
 //! within their flexion range).
 
-use super::super::limits::{JointAnatomy, project_cone_soft};
 use super::super::{EffectorGoal, PoleDesc, Rig, RigError};
 use super::{blend_rotation, require_ball, write_rotation};
 use crate::humanoid::Role;
 use crate::kinematics::{Workspace, fk_subtree_trusted};
+use crate::limit::anatomical::{JointAnatomy, project_cone_soft};
 use crate::math::{Quat, Real, Vec3, angle_of};
 use crate::model::{FrameId, JointId};
 use crate::solver::analytic::{Swivel, TwoBoneInput, two_bone};

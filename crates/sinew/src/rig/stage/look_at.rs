@@ -1,11 +1,11 @@
 //! The look-at stage: the neck and head turn so that the head faces a point, within an angle of
 //! the chest's forward direction, and the eyes follow within their own angle.
 
-use super::super::limits::project_cone_soft;
 use super::super::{Rig, RigError};
 use super::{require_ball, write_rotation};
 use crate::humanoid::{self, Role, Side};
 use crate::kinematics::{Workspace, fk_subtree_trusted, fk_trusted};
+use crate::limit::anatomical::project_cone_soft;
 use crate::math::rotation::{rotation_between, scale_rotation};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::JointId;

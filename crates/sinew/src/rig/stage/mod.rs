@@ -11,11 +11,11 @@ pub(super) mod spine;
 pub(super) mod whole_body;
 
 use super::RigError;
-use super::limits::AnatomicalLimits;
-use crate::config::set_quat;
+use crate::limit::anatomical::AnatomicalLimits;
 use crate::limit::local_rotation;
 use crate::math::rotation::scale_rotation;
 use crate::math::{Quat, Real};
+use crate::model::config::set_quat;
 use crate::model::{JointId, JointKind, Model};
 
 /// Writes the local rotation of a ball or free joint.

@@ -7,12 +7,12 @@ use crate::humanoid::Role;
 use crate::kinematics::{Workspace, fk_subtree_trusted, fk_trusted};
 use crate::limit::local_rotation;
 use crate::math::{Quat, Real};
+use crate::model::BaseHold;
 use crate::model::JointId;
 use crate::solver::ccd::Ccd;
 use crate::solver::fabrik::Fabrik;
-use crate::solver::{
-    BaseHold, Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target,
-};
+use crate::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
+use crate::task::goal::{Goal, Target};
 
 #[derive(Debug)]
 pub(in crate::rig) enum SpineImpl {

@@ -8,10 +8,10 @@ use super::Warm;
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::local_rotation;
 use crate::math::{Quat, Real};
+use crate::model::BaseHold;
 use crate::model::{FrameId, JointId};
-use crate::solver::{
-    BaseHold, Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target,
-};
+use crate::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
+use crate::task::goal::{Goal, Target};
 
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub(in crate::rig) enum Slot {

@@ -7,8 +7,9 @@ use crate::limit::{set_ball_rotation, set_coordinate};
 use crate::math::{Quat, Real, Vec3, is_finite3};
 use crate::model::{ChainJoint, Direction, JointId, JointKind, Model};
 use crate::solver::{
-    BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, Unsupported, finish,
+    BestTracker, Problem, SolveError, SolveReport, Solver, Status, Unsupported, finish,
 };
+use crate::task::goal::Target;
 use nalgebra as na;
 use std::time::Instant;
 

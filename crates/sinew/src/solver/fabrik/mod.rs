@@ -39,7 +39,7 @@
 
 use super::ccd::{reanchor, start_within_limits};
 use super::{
-    BestTracker, Problem, SolveError, SolveReport, Solver, Status, Target, Unsupported, finish,
+    BestTracker, Problem, SolveError, SolveReport, Solver, Status, Unsupported, finish,
     iteration_end,
 };
 use crate::kinematics::{Workspace, fk_trusted};
@@ -47,6 +47,7 @@ use crate::limit::{clamp_ball, local_rotation, set_ball_rotation, set_coordinate
 use crate::math::rotation::{RotationFit, rotation_between};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{ChainJoint, Direction, JointId, JointKind, Model};
+use crate::task::goal::Target;
 use nalgebra as na;
 use std::time::Instant;
 

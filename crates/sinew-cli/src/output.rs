@@ -243,3 +243,18 @@ pub fn fmt_err(e: Real) -> String {
         format!("{e:.1e}")
     }
 }
+
+/// Joint values by name, serialised as one JSON object in model order.
+#[derive(Debug)]
+pub struct JointValues(pub Vec<(String, Vec<Real>)>);
+
+impl Serialize for JointValues {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = ser.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}

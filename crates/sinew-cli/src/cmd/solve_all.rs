@@ -2,17 +2,19 @@
 //! closed-form solution of a 6R arm, or of a 7R arm with one joint held (at a value, or swept
 //! over its limits).
 
-use crate::cmd::solve::{Args, JointValues, build_goals};
 use crate::models::Loaded;
+use crate::output::JointValues;
 use crate::output::{fmt_err, fmt_us, table_name, tidy_us, write_json};
 use crate::{CliError, CmdResult, Outcome};
 use serde::Serialize;
 use sinew::kinematics::serial::SerialChain;
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real};
+use sinew::model::BaseHold;
 use sinew::model::Model;
 use sinew::solver::closed_form::{ClosedForm, Solution, Solutions};
 use sinew::solver::{Problem, SolveOptions};
+use sinew::task::goal::Goal;
 use sinew::task::goal::Target;
 use std::io::Write;
 use std::time::Instant;
@@ -106,10 +108,25 @@ struct AllJson {
     solutions: Vec<SolutionJson>,
 }
 
-/// Runs `solve --all-solutions` (the other solve flags were checked by clap to be absent).
-pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> CmdResult {
+/// What `solve --all-solutions` needs from the command line (the other solve flags were checked
+/// by clap to be absent).
+pub struct Request<'a> {
+    /// The goals, merged per frame (`--goal` and `--orient`).
+    pub goals: Vec<Goal>,
+    /// `--base`, or the model's default base.
+    pub base: Option<&'a str>,
+    /// `--hold-base`.
+    pub hold: BaseHold,
+    /// `--free`.
+    pub free: Option<&'a FreeArg>,
+    /// `--json`.
+    pub json: bool,
+}
+
+/// Runs `solve --all-solutions`.
+pub fn run(args: &Request, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> CmdResult {
     let model = loaded.model();
-    let goals = build_goals(model, &args.goals, &args.orients)?;
+    let goals = &args.goals;
     let [goal] = goals.as_slice() else {
         return Err(CliError::input(format!(
             "--all-solutions takes one pose goal (a --goal and an --orient on the same frame); got {} goals",
@@ -121,7 +138,7 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
             "--all-solutions needs a pose goal: a --goal and an --orient on the same frame",
         ));
     };
-    let base = match &args.base {
+    let base = match args.base {
         Some(name) => model
             .frame(name)
             .map_err(|e| CliError::input(format!("--base {name}: {e}")))?,
@@ -132,14 +149,14 @@ pub fn run(args: &Args, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) -> Cm
         base,
         goals.clone(),
         SolveOptions::default(),
-        args.hold_base.into(),
+        args.hold,
     )
     .map_err(crate::cmd::method::solve_error)?;
     let chain = &problem.chains()[0];
     let serial = SerialChain::new(model, chain)
         .map_err(|e| CliError::input(format!("--all-solutions: {e}")))?;
     // Index 7 stands for the elbow's swivel angle (`--free swivel[=VALUE]`).
-    let free = match (&args.free, serial.dof()) {
+    let free = match (args.free, serial.dof()) {
         (Some(f), 7) if names_swivel(model, &serial, &f.joint) => Some((7, f.value)),
         (Some(f), 7) => {
             let k = (0..7)

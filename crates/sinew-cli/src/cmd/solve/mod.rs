@@ -4,6 +4,7 @@ use crate::cmd::convert::Kind;
 pub use crate::cmd::method::{Method, run_method, solve_error};
 use crate::files::Output;
 use crate::models::{self, Loaded};
+use crate::output::JointValues;
 use crate::output::{
     FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, table_name,
     vec3, write_json, write_pose_table,
@@ -340,21 +341,6 @@ fn start_configuration(loaded: &Loaded, from: &StartPose) -> Result<Vec<Real>, C
     Ok(q)
 }
 
-/// Joint values by name, serialised as one JSON object in model order.
-#[derive(Debug)]
-pub struct JointValues(pub Vec<(String, Vec<Real>)>);
-
-impl Serialize for JointValues {
-    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeMap;
-        let mut m = ser.serialize_map(Some(self.0.len()))?;
-        for (k, v) in &self.0 {
-            m.serialize_entry(k, v)?;
-        }
-        m.end()
-    }
-}
-
 /// The file `solve --out FILE.json` writes.
 #[derive(Serialize, Debug)]
 struct JointValuesFile<'a> {
@@ -465,7 +451,15 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let model = loaded.model();
     if args.all_solutions {
         let q = start_configuration(&loaded, &args.from)?;
-        return crate::cmd::solve_all::run(&args, &loaded, &q, out);
+        let goals = build_goals(model, &args.goals, &args.orients)?;
+        let request = crate::cmd::solve_all::Request {
+            goals,
+            base: args.base.as_deref(),
+            hold: args.hold_base.into(),
+            free: args.free.as_ref(),
+            json: args.json,
+        };
+        return crate::cmd::solve_all::run(&request, &loaded, &q, out);
     }
     let output = match &args.out {
         Some(path) => {

@@ -1,5 +1,5 @@
 //! The command line and the viewer run one solver policy (`sinew::solver::Auto`,
-//! `sinew::solver::PriorThenGoals`): the same problem, from the same start with the same
+//! `sinew::prior::PriorThenGoals`): the same problem, from the same start with the same
 //! options, gives the same pose in `sinew solve --json` and in the viewer's `solved` reply.
 
 use serde_json::{Value, json};

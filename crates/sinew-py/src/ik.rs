@@ -12,8 +12,8 @@ use sinew::prelude::*;
 use sinew::task::RelativeTarget;
 use std::sync::Arc;
 
-/// A method by name: the library's names and policies ([`sinew::solver::method`]).
-use sinew::solver::method::Method;
+/// A method by name: the library's names and policies ([`sinew::method`]).
+use sinew::method::Method;
 
 fn parse_method(name: &str) -> PyResult<Method> {
     Method::from_name(name).map_err(|e| value(format!("method: {e}")))
@@ -425,8 +425,8 @@ fn run(
     let model = &*s.model;
     let ran = match &s.prior {
         Some((prior, w)) => {
-            use sinew::solver::method::MethodError;
-            sinew::solver::method::solve_with_prior(s.method, model, problem, prior, *w, ws, &mut q)
+            use sinew::method::MethodError;
+            sinew::method::solve_with_prior(s.method, model, problem, prior, *w, ws, &mut q)
                 .map_err(|e| match e {
                     MethodError::Solve(e) => e,
                     e => SolveError::BadOption {
@@ -435,7 +435,7 @@ fn run(
                     },
                 })?
         }
-        None => sinew::solver::method::solve_by(s.method, model, problem, ws, &mut q)?,
+        None => sinew::method::solve_by(s.method, model, problem, ws, &mut q)?,
     };
     Ok(Solved {
         q,

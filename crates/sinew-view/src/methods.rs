@@ -5,11 +5,12 @@ use crate::scene::{PriorSetup, Scene};
 use sinew::math::Real;
 use sinew::model::Model;
 use sinew::prior::PriorTask;
+use sinew::prior::PriorThenGoals;
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmSolver;
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{Auto, Differential, PriorThenGoals, Problem, Solver, StepRule};
+use sinew::solver::{Auto, Differential, Problem, Solver, StepRule};
 
 /// Solver options after validation.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -10,6 +10,7 @@ pub mod kinematics;
 pub mod limit;
 pub mod linalg;
 pub mod math;
+pub mod method;
 pub mod model;
 pub mod motion;
 pub mod prior;
@@ -28,14 +29,14 @@ pub mod prelude {
     pub use crate::math::{Iso3, Quat, Real, Vec3};
     pub use crate::model::BaseHold;
     pub use crate::model::{Chain, FrameId, JointId, JointKind, JointLimit, Model, ModelBuilder};
-    pub use crate::prior::{PosePrior, PriorTask};
+    pub use crate::prior::{PosePrior, PriorTask, PriorThenGoals};
     pub use crate::solver::analytic::TwoBone;
     pub use crate::solver::arm::ArmSolver;
     pub use crate::solver::ccd::Ccd;
     pub use crate::solver::fabrik::Fabrik;
     pub use crate::solver::{
-        Auto, Differential, PriorThenGoals, Problem, SolveError, SolveOptions, SolveReport, Solver,
-        Status, StepRule,
+        Auto, Differential, Problem, SolveError, SolveOptions, SolveReport, Solver, Status,
+        StepRule,
     };
     pub use crate::task::goal::{Axes, Goal, Target};
     pub use crate::task::{AnyTask, Damping, Posture, Relative, RelativeTarget};

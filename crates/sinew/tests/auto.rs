@@ -8,10 +8,8 @@ use sinew::io::urdf::{UrdfOptions, load_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Vec3, angle_of};
 use sinew::model::{JointKind, JointLimit, Model, ModelBuilder};
-use sinew::prior::{PosePrior, PriorTask};
-use sinew::solver::{
-    Auto, AutoChoice, PriorThenGoals, Problem, SolveOptions, SolveReport, Solver, Status,
-};
+use sinew::prior::{PosePrior, PriorTask, PriorThenGoals};
+use sinew::solver::{Auto, AutoChoice, Problem, SolveOptions, SolveReport, Solver, Status};
 use sinew::task::goal::{Goal, Target};
 use sinew_testkit::alloc::allocs_here;
 use std::path::{Path, PathBuf};

@@ -1,12 +1,12 @@
 //! The `--method` names of the command line (a clap value enum, so that `--help` lists them)
 //! and the solves they run: every decision (which solver, `auto`'s choice, the iteration limit)
-//! is the library's, [`sinew::solver::method`].
+//! is the library's, [`sinew::method`].
 
 use crate::CliError;
 use crate::models::Loaded;
 use sinew::kinematics::Workspace;
 use sinew::math::Real;
-use sinew::solver::method::{Method as LibMethod, solve_by};
+use sinew::method::{Method as LibMethod, solve_by};
 use sinew::solver::{Problem, SolveError, SolveReport, Solver};
 
 /// The solvers `--method` can name.

@@ -24,7 +24,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 /// The default weight of a prior in a solve [m^2 per nat].
-const DEFAULT_WEIGHT_M2: Real = sinew::solver::method::DEFAULT_PRIOR_WEIGHT_M2;
+const DEFAULT_WEIGHT_M2: Real = sinew::method::DEFAULT_PRIOR_WEIGHT_M2;
 
 /// Fit pose priors to BVH clips and evaluate them on held-out clips.
 #[derive(clap::Args, Debug)]
@@ -380,7 +380,7 @@ pub fn solve_with_prior(
     weight: Option<Real>,
     q: &mut [Real],
 ) -> Result<(Method, bool, SolveReport), CliError> {
-    use sinew::solver::method::{MethodError, solve_with_prior as solve_prior_first};
+    use sinew::method::{MethodError, solve_with_prior as solve_prior_first};
     let model = loaded.model();
     let prior = load_prior(prior)?;
     let mut ws = Workspace::new(model);

@@ -49,12 +49,14 @@ pub mod mirror;
 pub mod mixture;
 pub mod solve;
 pub mod task;
+mod then_goals;
 
 pub use features::{BoundFeatures, FeatureKind, FeatureLayout, FeatureSpec};
 pub use mirror::MirrorMap;
 pub use mixture::{EmIteration, FitOptions, FitReport, Mixture, Shrinkage};
 pub use solve::PriorSolver;
 pub use task::PriorTask;
+pub use then_goals::PriorThenGoals;
 
 use crate::math::Real;
 use crate::model::Model;

@@ -12,7 +12,6 @@ pub mod analytic;
 pub mod ccd;
 pub mod closed_form;
 pub mod fabrik;
-pub mod method;
 
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
@@ -23,7 +22,7 @@ pub mod arm;
 pub mod auto;
 mod backend;
 mod boxstep;
-pub use auto::{Auto, AutoChoice, PriorThenGoals};
+pub use auto::{Auto, AutoChoice};
 pub mod differential;
 mod lm;
 mod step;

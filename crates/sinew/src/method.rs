@@ -15,18 +15,19 @@
 //!   ([`guess_metres_per_unit`](crate::prior::eval::guess_metres_per_unit)), so one weight means
 //!   the same on every skeleton.
 
-use super::analytic::TwoBone;
-use super::arm::ArmSolver;
-use super::ccd::Ccd;
-use super::fabrik::Fabrik;
-use super::{
-    Auto, AutoChoice, Differential, PriorThenGoals, Problem, SolveError, SolveOptions, SolveReport,
-    Solver, StepRule,
-};
 use crate::kinematics::Workspace;
 use crate::math::Real;
 use crate::model::Model;
+use crate::prior::PriorThenGoals;
 use crate::prior::{PosePrior, PriorError, PriorTask};
+use crate::solver::analytic::TwoBone;
+use crate::solver::arm::ArmSolver;
+use crate::solver::ccd::Ccd;
+use crate::solver::fabrik::Fabrik;
+use crate::solver::{
+    Auto, AutoChoice, Differential, Problem, SolveError, SolveOptions, SolveReport, Solver,
+    StepRule,
+};
 
 /// The names of the solvers that are not step rules.
 const SOLVERS: [&str; 5] = ["auto", "two-bone", "ccd", "fabrik", "arm"];

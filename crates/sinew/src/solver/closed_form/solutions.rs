@@ -1,0 +1,129 @@
+//! The solutions of one pose ([`Solutions`]), their limits and the seed they are moved toward.
+
+use super::*;
+
+/// One solution.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Solution {
+    /// The chain's joint values (the first [`Solutions::dof`]); a revolute joint is moved by
+    /// whole turns into its limits where it can be, else kept in `(-pi, pi]`.
+    pub q: [Real; MAX_CLOSED_DOF],
+    /// Every joint within its limits.
+    pub within_limits: bool,
+    /// A joint was left free (the pose lies on a continuum of solutions); it took the hint.
+    pub singular: bool,
+}
+
+/// Every solution of one pose (no allocation).
+#[derive(Clone, Debug)]
+pub struct Solutions {
+    pub(super) items: [Solution; MAX_SOLUTIONS],
+    pub(super) len: usize,
+    pub(super) dof: usize,
+}
+
+impl Default for Solutions {
+    fn default() -> Self {
+        Solutions {
+            items: [Solution {
+                q: [0.0; MAX_CLOSED_DOF],
+                within_limits: false,
+                singular: false,
+            }; MAX_SOLUTIONS],
+            len: 0,
+            dof: 6,
+        }
+    }
+}
+
+impl Solutions {
+    /// The solutions found.
+    pub fn as_slice(&self) -> &[Solution] {
+        &self.items[..self.len]
+    }
+    /// How many.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// True when the target is out of reach.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// Joints per solution.
+    pub fn dof(&self) -> usize {
+        self.dof
+    }
+
+    /// The solution nearest `seed` (sum of squared joint differences), within `limits` first
+    /// (one `(lower, upper)` per joint); each joint moved by whole turns toward the seed as far
+    /// as the limits allow. Writes it into `out` (length [`dof`](Self::dof)) and returns its
+    /// index and whether it is within the limits, `None` when there is no solution.
+    pub fn nearest(
+        &self,
+        seed: &[Real],
+        limits: &[(Real, Real)],
+        out: &mut [Real],
+    ) -> Option<(usize, bool)> {
+        let n = self.dof;
+        let mut best: Option<(bool, Real, usize)> = None;
+        let mut q = [0.0; MAX_CLOSED_DOF];
+        for (i, s) in self.as_slice().iter().enumerate() {
+            let mut d = 0.0;
+            let mut inside = true;
+            for k in 0..n {
+                q[k] = toward(s.q[k], seed[k], limits[k]);
+                inside &= q[k] >= limits[k].0 && q[k] <= limits[k].1;
+                d += (q[k] - seed[k]).powi(2);
+            }
+            let better = match best {
+                None => true,
+                Some((was_inside, bd, _)) => {
+                    (inside && !was_inside) || (inside == was_inside && d < bd)
+                }
+            };
+            if better {
+                best = Some((inside, d, i));
+                out[..n].copy_from_slice(&q[..n]);
+            }
+        }
+        best.map(|b| (b.2, b.0))
+    }
+}
+
+/// `x` moved by whole turns as near `seed` as the limits `(lo, hi)` allow (when `x` has a turn
+/// within them; else as near `seed` as it goes).
+fn toward(x: Real, seed: Real, (lo, hi): (Real, Real)) -> Real {
+    if !seed.is_finite() {
+        return x;
+    }
+    let mut y = x + TAU * ((seed - x) / TAU).round();
+    if y > hi && y - TAU >= lo {
+        y -= TAU * ((y - hi) / TAU).ceil();
+    } else if y < lo && y + TAU <= hi {
+        y += TAU * ((lo - y) / TAU).ceil();
+    }
+    if y < lo || y > hi {
+        // No turn of x is within the limits: keep the nearest to the seed.
+        x + TAU * ((seed - x) / TAU).round()
+    } else {
+        y
+    }
+}
+
+/// `x` moved by whole turns into `(lo, hi)` when a turn of it is there (the one nearest `x`
+/// itself), else `x`.
+pub(super) fn into_limits(x: Real, (lo, hi): (Real, Real)) -> (Real, bool) {
+    if x >= lo && x <= hi {
+        return (x, true);
+    }
+    let up = x + TAU * ((lo - x) / TAU).ceil();
+    if up >= lo && up <= hi {
+        return (up, true);
+    }
+    (x, false)
+}
+
+/// True when two configurations agree to [`DUPLICATE`] in every joint (modulo whole turns).
+pub(super) fn same(a: &[Real], b: &[Real]) -> bool {
+    a.iter().zip(b).all(|(x, y)| wrap(x - y).abs() <= DUPLICATE)
+}

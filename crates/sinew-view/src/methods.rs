@@ -2,15 +2,10 @@
 
 use crate::protocol::{MethodInfo, Refusal};
 use crate::scene::{PriorSetup, Scene};
+use sinew::kinematics::Workspace;
 use sinew::math::Real;
-use sinew::model::Model;
-use sinew::prior::PriorTask;
-use sinew::prior::PriorThenGoals;
-use sinew::solver::analytic::TwoBone;
-use sinew::solver::arm::ArmSolver;
-use sinew::solver::ccd::Ccd;
-use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{Auto, Differential, Problem, Solver, StepRule};
+use sinew::method::{Method, solve_by, solve_with_prior};
+use sinew::solver::{Problem, SolveReport, StepRule};
 
 /// Solver options after validation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -19,34 +14,24 @@ pub(crate) struct Resolved {
     pub angle_tolerance: Real,
     pub max_iterations: usize,
     pub damping: Real,
+    /// The pose prior's weight [m² per nat], converted to the model's units by the library.
     pub prior_weight: Real,
 }
 
-/// How a method is made.
+/// What runs a method: the library's method of that name ([`Method::from_name`]), the
+/// library's pose-prior policy ([`sinew::method::solve_with_prior`]) on Levenberg-Marquardt, or
+/// nothing in this build.
 #[derive(Copy, Clone, Debug, PartialEq)]
-enum Make {
-    /// A differential solver with this step rule name.
-    Differential(&'static str),
-    /// The robot-arm pose solver.
-    Arm,
-    /// The library's choice of solver ([`Auto`]).
-    Auto,
-    /// The library's pose-prior policy ([`PriorThenGoals`]) on Levenberg-Marquardt.
+enum Kind {
+    Library,
     Prior,
-    /// Analytic two-bone IK.
-    TwoBone,
-    /// Cyclic coordinate descent.
-    Ccd,
-    /// FABRIK.
-    Fabrik,
-    /// Not in this build.
     Missing,
 }
 
 struct Entry {
     id: &'static str,
     label: &'static str,
-    make: Make,
+    kind: Kind,
     note: &'static str,
     options: &'static [&'static str],
 }
@@ -58,7 +43,7 @@ const METHODS: &[Entry] = &[
     Entry {
         id: "auto",
         label: "Auto (as sinew solve)",
-        make: Make::Auto,
+        kind: Kind::Library,
         note: "two-bone for one position goal on a limb of two bones, the arm solver for one pose \
                goal on a chain of one-DOF joints, else Levenberg-Marquardt (with a pull toward the \
                rest pose for a character); two-bone or arm falls back to Levenberg-Marquardt when \
@@ -68,93 +53,93 @@ const METHODS: &[Entry] = &[
     Entry {
         id: "two-bone",
         label: "Two-bone (analytic)",
-        make: Make::TwoBone,
+        kind: Kind::Library,
         note: "one position goal on a limb of two bones: put the base on the limb's upper joint (shoulder, hip), which turns",
         options: &["tolerance"],
     },
     Entry {
         id: "ccd",
         label: "CCD",
-        make: Make::Ccd,
+        kind: Kind::Library,
         note: "position and pose goals; one joint at a time",
         options: TOL,
     },
     Entry {
         id: "fabrik",
         label: "FABRIK",
-        make: Make::Fabrik,
+        kind: Kind::Library,
         note: "position goals; joint positions moved along the chain, then turned into angles",
         options: TOL,
     },
     Entry {
         id: "jt",
         label: "Jacobian transpose",
-        make: Make::Differential("jt"),
+        kind: Kind::Library,
         note: "any goals; slow near the target",
         options: TOL,
     },
     Entry {
         id: "pinv",
         label: "Pseudoinverse",
-        make: Make::Differential("pinv"),
+        kind: Kind::Library,
         note: "any goals; unstable near singularities",
         options: TOL,
     },
     Entry {
         id: "dls",
         label: "Damped least squares",
-        make: Make::Differential("dls"),
+        kind: Kind::Library,
         note: "any goals; damping = lambda",
         options: TOL_DAMP,
     },
     Entry {
         id: "dls-adaptive",
         label: "DLS, adaptive damping",
-        make: Make::Differential("dls-adaptive"),
+        kind: Kind::Library,
         note: "any goals; damping = largest lambda",
         options: TOL_DAMP,
     },
     Entry {
         id: "sdls",
         label: "Selectively damped LS",
-        make: Make::Differential("sdls"),
+        kind: Kind::Library,
         note: "any goals",
         options: TOL,
     },
     Entry {
         id: "lm",
         label: "Levenberg-Marquardt",
-        make: Make::Differential("lm"),
+        kind: Kind::Library,
         note: "any goals; damping = starting lambda",
         options: TOL_DAMP,
     },
     Entry {
         id: "gn",
         label: "Gauss-Newton",
-        make: Make::Differential("gn"),
+        kind: Kind::Library,
         note: "any goals",
         options: TOL,
     },
     Entry {
         id: "gd",
         label: "Gradient descent",
-        make: Make::Differential("gd"),
+        kind: Kind::Library,
         note: "any goals",
         options: TOL,
     },
     Entry {
         id: "arm",
         label: "Arm (LM with restarts)",
-        make: Make::Arm,
+        kind: Kind::Library,
         note: "one pose goal (position and rotation) on a serial chain of one-DOF joints",
         options: &["tolerance", "angle_tolerance"],
     },
     Entry {
         id: "prior",
         label: "LM with pose prior",
-        make: Make::Prior,
+        kind: Kind::Prior,
         note: "Levenberg-Marquardt plus the pose prior's negative log-likelihood, weighted by the \
-               prior weight [model units^2 per nat], on every joint the prior covers, for 3/4 of \
+               prior weight [m^2 per nat, converted by the model's guessed unit], on every joint the prior covers, for 3/4 of \
                the iterations; then, if a goal is still missed, Levenberg-Marquardt without the \
                prior from that pose for the rest (goals first, as `sinew solve --prior` does)",
         options: &[
@@ -168,7 +153,7 @@ const METHODS: &[Entry] = &[
     Entry {
         id: "rig",
         label: "Full-body rig",
-        make: Make::Missing,
+        kind: Kind::Missing,
         note: "not in this build: needs sinew::rig",
         options: &[],
     },
@@ -176,10 +161,10 @@ const METHODS: &[Entry] = &[
 
 /// Whether `m` can run on `scene`, and what the page should say about it.
 fn availability(m: &Entry, scene: &Scene) -> (bool, String) {
-    match (m.make, &scene.prior) {
-        (Make::Missing, _) => (false, m.note.to_string()),
-        (Make::Prior, Err(why)) => (false, format!("no pose prior: {why}")),
-        (Make::Prior, Ok(p)) => (true, format!("{}; prior: {}", m.note, p.label)),
+    match (m.kind, &scene.prior) {
+        (Kind::Missing, _) => (false, m.note.to_string()),
+        (Kind::Prior, Err(why)) => (false, format!("no pose prior: {why}")),
+        (Kind::Prior, Ok(p)) => (true, format!("{}; prior: {}", m.note, p.label)),
         _ => (true, m.note.to_string()),
     }
 }
@@ -201,20 +186,20 @@ pub(crate) fn list(scene: &Scene) -> Vec<MethodInfo> {
         .collect()
 }
 
-/// True for the method that uses the pose prior.
-pub(crate) fn uses_prior(id: &str) -> bool {
-    METHODS.iter().any(|m| m.id == id && m.make == Make::Prior)
-}
-
 /// True when the method's iterations can be replayed one count at a time (it honours
-/// `max_iterations` exactly and restarts nothing on a clock).
+/// `max_iterations` exactly and restarts nothing on a clock): every library method but `auto`
+/// and `arm`, and the prior.
 pub(crate) fn replayable(id: &str) -> bool {
     METHODS.iter().any(|m| {
         m.id == id
-            && matches!(
-                m.make,
-                Make::Differential(_) | Make::Prior | Make::TwoBone | Make::Ccd | Make::Fabrik
-            )
+            && match m.kind {
+                Kind::Prior => true,
+                Kind::Library => !matches!(
+                    Method::from_name(id),
+                    Ok(Method::Auto | Method::Arm) | Err(_)
+                ),
+                Kind::Missing => false,
+            }
     })
 }
 
@@ -239,84 +224,45 @@ pub(crate) fn check(id: &str, scene: &Scene) -> Result<(), Refusal> {
     entry(id, scene).map(|_| ())
 }
 
-/// A solver made for a request: [`Auto`] says afterwards which solver it ran.
-pub(crate) enum Made {
-    /// The `auto` method.
-    Auto(Box<Auto>),
-    /// Every other method.
-    Other(Box<dyn Solver>),
-}
-
-impl Made {
-    /// The solver to run.
-    pub fn solver(&mut self) -> &mut dyn Solver {
-        match self {
-            Made::Auto(a) => a.as_mut(),
-            Made::Other(s) => s.as_mut(),
-        }
-    }
-    /// What `auto` ran in its last solve (`None` for the other methods).
-    pub fn ran(&self) -> Option<&'static str> {
-        match self {
-            Made::Auto(a) => a.used().map(|c| c.name()),
-            Made::Other(_) => None,
-        }
-    }
-}
-
-/// A fresh solver for `id` with the options applied, for `problem` on `model`.
-pub(crate) fn make(
+/// Solves `problem` from `q` (updated in place) with the method `id` and the options, through
+/// the library ([`sinew::method::solve_by`], [`sinew::method::solve_with_prior`]); returns the
+/// report and, for `auto`, the solver it chose.
+pub(crate) fn solve(
     id: &str,
     opts: &Resolved,
     scene: &Scene,
-    model: &Model,
     problem: &Problem,
-) -> Result<Made, Refusal> {
+    ws: &mut Workspace,
+    q: &mut [Real],
+) -> Result<(SolveReport, Option<&'static str>), Refusal> {
     let m = entry(id, scene)?;
-    let other = |s: Box<dyn Solver>| Ok(Made::Other(s));
-    match m.make {
-        Make::Missing => Err(Refusal::new(format!(
+    let model = &scene.main.model;
+    let refuse = |e: &dyn std::fmt::Display| Refusal::new(e.to_string());
+    match m.kind {
+        Kind::Missing => Err(Refusal::new(format!(
             "method '{id}' is not available: {}",
             m.note
         ))),
-        Make::Auto => Ok(Made::Auto(Box::default())),
-        Make::Arm => other(Box::<ArmSolver>::default()),
-        Make::TwoBone => other(Box::new(TwoBone::new())),
-        Make::Ccd => other(Box::new(Ccd::new())),
-        Make::Fabrik => other(Box::new(Fabrik::new())),
-        Make::Prior => {
+        Kind::Prior => {
             let p: &PriorSetup = scene
                 .prior
                 .as_ref()
                 .map_err(|why| Refusal::new(format!("no pose prior: {why}")))?;
-            let task = PriorTask::from_parts(
-                p.features.clone(),
-                std::sync::Arc::clone(&p.mixture),
-                opts.prior_weight,
-            )
-            .map_err(|e| Refusal::new(e.to_string()))?;
-            let rule = StepRule::LevenbergMarquardt {
+            let lm = Method::Differential(StepRule::LevenbergMarquardt {
                 lambda0: opts.damping,
-            };
-            other(Box::new(PriorThenGoals::new(model, problem, task, rule)))
+            });
+            let ran = solve_with_prior(lm, model, problem, &p.prior, opts.prior_weight, ws, q)
+                .map_err(|e| refuse(&e))?;
+            Ok((ran.report, None))
         }
-        Make::Differential(name) => {
-            let rule = match StepRule::from_name(name) {
-                Some(StepRule::Dls { .. }) => StepRule::Dls {
-                    lambda: opts.damping,
-                },
-                Some(StepRule::DlsAdaptive { gain, min, .. }) => StepRule::DlsAdaptive {
-                    gain,
-                    min: min.min(opts.damping),
-                    max: opts.damping,
-                },
-                Some(StepRule::LevenbergMarquardt { .. }) => StepRule::LevenbergMarquardt {
-                    lambda0: opts.damping,
-                },
-                Some(r) => r,
-                None => return Err(Refusal::new(format!("method '{id}' has no step rule"))),
+        Kind::Library => {
+            let method = match Method::from_name(id).map_err(|e| refuse(&e))? {
+                Method::Differential(rule) => Method::Differential(rule.with_damping(opts.damping)),
+                other => other,
             };
-            other(Box::new(Differential::new(rule)))
+            let ran = solve_by(method, model, problem, ws, q).map_err(|e| refuse(&e))?;
+            let chose = (method == Method::Auto).then(|| ran.method.name());
+            Ok((ran.report, chose))
         }
     }
 }

@@ -166,7 +166,8 @@ pub struct OptionsSpec {
     /// Damping of the damped methods (DLS: `lambda`; adaptive DLS: its largest `lambda`;
     /// LM: the starting `lambda`) [1].
     pub damping: Option<f64>,
-    /// Weight of the pose prior [1], for the methods that use one.
+    /// Weight of the pose prior [m² per nat] (the command line's `--prior-weight`), for the
+    /// methods that use one.
     pub prior_weight: Option<f64>,
 }
 
@@ -238,7 +239,7 @@ pub struct DefaultOptions {
     pub max_iterations: u64,
     /// Damping [1].
     pub damping: f64,
-    /// Pose prior weight [1].
+    /// Pose prior weight [m² per nat], converted to the model's units by its guessed unit.
     pub prior_weight: f64,
 }
 

@@ -12,8 +12,7 @@ use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{FrameId, JointKind, JointLimit, Model};
 use sinew::motion::contacts::{ContactParams, detect_contacts, leg_length};
 use sinew::motion::estimate_up;
-use sinew::prior::mixture::Mixture;
-use sinew::prior::{BoundFeatures, PosePrior};
+use sinew::prior::PosePrior;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -80,8 +79,8 @@ pub(crate) struct ClipTrack {
 pub(crate) struct PriorSetup {
     /// Where it came from (`humanoid` for the built-in one, or the file) and its kind.
     pub label: String,
-    pub features: BoundFeatures,
-    pub mixture: Arc<Mixture>,
+    /// The prior (checked to bind to the model); the library binds it for each solve.
+    pub prior: Arc<PosePrior>,
 }
 
 /// The model being solved and the clips shown with it.
@@ -94,11 +93,10 @@ pub struct Scene {
 }
 
 fn bind_prior(label: &str, prior: &PosePrior, model: &Model) -> Result<PriorSetup, String> {
-    let features = prior.bind(model).map_err(|e| e.to_string())?;
+    prior.bind(model).map_err(|e| e.to_string())?;
     Ok(PriorSetup {
         label: format!("{label} ({})", prior.name()),
-        features,
-        mixture: Arc::new(prior.mixture().clone()),
+        prior: Arc::new(prior.clone()),
     })
 }
 

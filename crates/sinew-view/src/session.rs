@@ -11,7 +11,6 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3};
 use sinew::model::BaseHold;
 use sinew::model::{FrameId, JointLimit, Model, ModelError};
-use sinew::prior::PriorThenGoals;
 use sinew::solver::{Problem, SolveOptions};
 use sinew::task::goal::{Goal, Target};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -87,7 +86,7 @@ impl Session {
             max_iterations: 100,
             damping: 0.05 * size,
             // The command's default for metres: 1e-6 m^2 per nat.
-            prior_weight: 1e-6,
+            prior_weight: sinew::method::DEFAULT_PRIOR_WEIGHT_M2,
         }
     }
 
@@ -419,12 +418,6 @@ impl Session {
         };
         let mut problem = Problem::with_base_hold(model, base, goals, options, hold)
             .map_err(|e| Refusal::new(e.to_string()))?;
-        if methods::uses_prior(&s.method)
-            && let Ok(p) = &scene.prior
-        {
-            // The prior shapes every joint it covers, not only the goals' chains.
-            PriorThenGoals::cover(model, &mut problem, &p.features);
-        }
 
         let q0 = self.q.clone();
         let (report, q, ran) = run(&scene, &problem, &s.method, &opts, &q0, &mut self.ws)?;
@@ -499,15 +492,9 @@ fn run(
     q0: &[Real],
     ws: &mut Workspace,
 ) -> Result<(sinew::solver::SolveReport, Vec<Real>, Option<&'static str>), Refusal> {
-    let model = &scene.main.model;
     let mut q = q0.to_vec();
     let outcome = catch_unwind(AssertUnwindSafe(|| {
-        let mut made = methods::make(method, opts, scene, model, problem)?;
-        let report = made
-            .solver()
-            .solve(model, problem, ws, &mut q)
-            .map_err(|e| Refusal::new(e.to_string()))?;
-        Ok((report, made.ran()))
+        methods::solve(method, opts, scene, problem, ws, &mut q)
     }));
     match outcome {
         Ok(Ok((report, ran))) if q.iter().all(|x| x.is_finite()) => Ok((report, q, ran)),

@@ -66,6 +66,23 @@ impl StepRule {
             StepRule::GradientDescent { .. } => "gd",
         }
     }
+    /// The rule with its damping set to `damping`: `lambda` of `dls`, the largest lambda of
+    /// `dls-adaptive` (its smallest kept at most that), the starting lambda of `lm`; the rules
+    /// without damping are returned as they are.
+    pub fn with_damping(self, damping: Real) -> StepRule {
+        match self {
+            StepRule::Dls { .. } => StepRule::Dls { lambda: damping },
+            StepRule::DlsAdaptive { gain, min, .. } => StepRule::DlsAdaptive {
+                gain,
+                min: min.min(damping),
+                max: damping,
+            },
+            StepRule::LevenbergMarquardt { .. } => {
+                StepRule::LevenbergMarquardt { lambda0: damping }
+            }
+            r => r,
+        }
+    }
     /// The rule of that short name with default parameters.
     pub fn from_name(name: &str) -> Option<StepRule> {
         Some(match name {

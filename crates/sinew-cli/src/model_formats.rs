@@ -13,19 +13,13 @@ pub fn mjcf(path: &Path, label: &str) -> Result<Loaded, CliError> {
     };
     let load = load_mjcf(path, &opts)
         .map_err(|e| crate::files::load_error("cannot load MJCF model", &e))?;
-    let mut notes = Vec::new();
-    for (what, frame) in &load.renamed {
-        notes.push(format!("{what} is the frame '{frame}'"));
-    }
-    for i in &load.ignored {
-        notes.push(format!("ignored: {i}"));
-    }
-    Ok(Loaded {
-        label: label.to_string(),
-        source: Source::Mjcf(Box::new(load.model)),
-        notes,
-        closures: load.closures,
-    })
+    Ok(loaded(
+        label,
+        Source::Mjcf(Box::new(load.model)),
+        &load.renamed,
+        &load.ignored,
+        load.closures,
+    ))
 }
 
 /// Loads an SDF file.
@@ -36,17 +30,31 @@ pub fn sdf(path: &Path, label: &str) -> Result<Loaded, CliError> {
     };
     let load =
         load_sdf(path, &opts).map_err(|e| crate::files::load_error("cannot load SDF model", &e))?;
-    let mut notes = Vec::new();
-    for (what, frame) in &load.renamed {
-        notes.push(format!("{what} is the frame '{frame}'"));
-    }
-    for i in &load.ignored {
-        notes.push(format!("ignored: {i}"));
-    }
-    Ok(Loaded {
+    Ok(loaded(
+        label,
+        Source::Sdf(Box::new(load.model)),
+        &load.renamed,
+        &load.ignored,
+        load.closures,
+    ))
+}
+
+/// The loaded model with the loader's report as notes (renamed frames, ignored elements).
+fn loaded(
+    label: &str,
+    source: Source,
+    renamed: &[(String, String)],
+    ignored: &[String],
+    closures: Vec<sinew::task::Closure>,
+) -> Loaded {
+    let renamed = renamed
+        .iter()
+        .map(|(what, frame)| format!("{what} is the frame '{frame}'"));
+    let ignored = ignored.iter().map(|i| format!("ignored: {i}"));
+    Loaded {
         label: label.to_string(),
-        source: Source::Sdf(Box::new(load.model)),
-        notes,
-        closures: load.closures,
-    })
+        source,
+        notes: renamed.chain(ignored).collect(),
+        closures,
+    }
 }

@@ -10,6 +10,20 @@ use sinew::math::{Quat, Vec3};
 mod common;
 use common::{code, repo, scratch, sinew, stderr};
 
+/// `sinew workspace MODEL --samples N [EXTRA...] -o OUT`.
+fn workspace(
+    model: &str,
+    samples: usize,
+    out: &std::path::Path,
+    extra: &[&str],
+) -> std::process::Output {
+    let samples = samples.to_string();
+    let mut args = vec!["workspace", model, "--samples", &samples];
+    args.extend_from_slice(extra);
+    args.extend(["-o", out.to_str().unwrap()]);
+    sinew(&args)
+}
+
 fn json_of(o: &std::process::Output) -> Value {
     assert_eq!(code(o), 0, "stderr: {}", stderr(o));
     serde_json::from_slice(&o.stdout).expect("one JSON object")
@@ -19,14 +33,7 @@ fn json_of(o: &std::process::Output) -> Value {
 fn the_numbers_are_written_as_json_and_never_over_a_file_without_force() {
     let dir = scratch("json");
     let out = dir.join("ur5.json");
-    let o = sinew(&[
-        "workspace",
-        "ur5",
-        "--samples",
-        "3000",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = workspace("ur5", 3000, &out, &[]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let j: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     assert_eq!(j["samples"], 3000);
@@ -68,26 +75,11 @@ fn the_numbers_are_written_as_json_and_never_over_a_file_without_force() {
 
     // Again without --force: refused, the file kept.
     let before = std::fs::read(&out).unwrap();
-    let o = sinew(&[
-        "workspace",
-        "ur5",
-        "--samples",
-        "10",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = workspace("ur5", 10, &out, &[]);
     assert_eq!(code(&o), 2);
     assert!(stderr(&o).contains("--force"), "{}", stderr(&o));
     assert_eq!(std::fs::read(&out).unwrap(), before);
-    let o = sinew(&[
-        "workspace",
-        "ur5",
-        "--samples",
-        "10",
-        "--force",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = workspace("ur5", 10, &out, &["--force"]);
     assert_eq!(code(&o), 0);
     let j: Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
     assert_eq!(j["samples"], 10);
@@ -97,14 +89,7 @@ fn the_numbers_are_written_as_json_and_never_over_a_file_without_force() {
 fn the_slices_are_a_png_picture() {
     let dir = scratch("png");
     let out = dir.join("iiwa.png");
-    let o = sinew(&[
-        "workspace",
-        "iiwa",
-        "--samples",
-        "4000",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = workspace("iiwa", 4000, &out, &[]);
     assert_eq!(code(&o), 0, "{}", stderr(&o));
     let file = std::fs::File::open(&out).unwrap();
     let mut reader = png::Decoder::new(std::io::BufReader::new(file))

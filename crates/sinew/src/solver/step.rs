@@ -369,3 +369,23 @@ pub(crate) struct Lin {
     pub(crate) s: Vec<Real>,
     pub(crate) tmp: Vec<Real>,
 }
+
+#[cfg(test)]
+mod damping_tests {
+    use super::StepRule;
+
+    #[test]
+    fn with_damping_sets_the_damping_of_the_damped_rules_only() {
+        let d = |n: &str| StepRule::from_name(n).unwrap().with_damping(0.25);
+        assert_eq!(d("dls"), StepRule::Dls { lambda: 0.25 });
+        assert_eq!(d("lm"), StepRule::LevenbergMarquardt { lambda0: 0.25 });
+        let StepRule::DlsAdaptive { min, max, .. } = d("dls-adaptive") else {
+            panic!("dls-adaptive changed kind")
+        };
+        assert_eq!(max, 0.25);
+        assert!(min <= max);
+        for n in ["jt", "pinv", "sdls", "gn", "gd"] {
+            assert_eq!(d(n), StepRule::from_name(n).unwrap(), "{n}");
+        }
+    }
+}

@@ -57,10 +57,15 @@ pub fn assert_lines_in(text: &str, message: &str) {
 pub fn assert_closures_finite(m: &Model, closures: &[sinew::task::Closure]) {
     let mut ws = Workspace::new(m);
     for q in [m.neutral(), m.random(1)] {
-        forward_kinematics(m, &q, &mut ws).expect("forward kinematics of a configuration of the model");
+        forward_kinematics(m, &q, &mut ws)
+            .expect("forward kinematics of a configuration of the model");
         for c in closures {
             let e = c.error(m, &ws);
-            assert!(e.distance.is_finite() && e.angle.is_finite(), "loop {}: {e:?}", c.name);
+            assert!(
+                e.distance.is_finite() && e.angle.is_finite(),
+                "loop {}: {e:?}",
+                c.name
+            );
         }
     }
     if let Some(base) = (0..m.frames().len()).find(|&i| m.frames()[i].joint.is_none()) {

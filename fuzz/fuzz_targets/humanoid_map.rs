@@ -4,8 +4,8 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use sinew::kinematics::Workspace;
 use sinew::humanoid::HumanoidMap;
+use sinew::kinematics::Workspace;
 use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{Rig, RigDesc};
 

@@ -4,10 +4,10 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use sinew::kinematics::{Workspace, forward_kinematics};
-use sinew::math::Vec3;
 use sinew::humanoid::{HumanoidMap, Role, Side};
+use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
+use sinew::math::Vec3;
 use sinew::rig::{Rig, RigDesc};
 
 #[path = "common.rs"]

@@ -4,9 +4,9 @@
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
-use sinew::kinematics::Workspace;
 use sinew::humanoid::HumanoidMap;
-use sinew::rig::limits::{AnatomicalLimits, LimitPreset};
+use sinew::kinematics::Workspace;
+use sinew::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use sinew::rig::{Rig, RigDesc};
 
 #[path = "common.rs"]

@@ -2,7 +2,7 @@
 
 use crate::CliError;
 use serde::Serialize;
-use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::kinematics::{KinematicsError, Workspace, forward_kinematics};
 use sinew::math::{Quat, Real, Vec3};
 use sinew::model::Model;
 use std::io::Write;
@@ -56,10 +56,10 @@ pub fn canonical_wxyz(q: [Real; 4]) -> [Real; 4] {
 
 /// Forward kinematics of `q`, then the world pose of every frame of the model (each joint's own
 /// frame first, in joint order, then End Sites, links and tool frames).
-pub fn frame_poses(model: &Model, q: &[Real]) -> Vec<FramePose> {
+pub fn frame_poses(model: &Model, q: &[Real]) -> Result<Vec<FramePose>, KinematicsError> {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
-    frame_poses_of(model, &ws)
+    forward_kinematics(model, q, &mut ws)?;
+    Ok(frame_poses_of(model, &ws))
 }
 
 /// The world pose of every frame from a workspace whose forward kinematics is current.
@@ -241,5 +241,20 @@ pub fn fmt_err(e: Real) -> String {
         "0".to_string()
     } else {
         format!("{e:.1e}")
+    }
+}
+
+/// Joint values by name, serialised as one JSON object in model order.
+#[derive(Debug)]
+pub struct JointValues(pub Vec<(String, Vec<Real>)>);
+
+impl Serialize for JointValues {
+    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = ser.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
     }
 }

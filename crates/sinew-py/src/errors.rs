@@ -5,8 +5,8 @@
 
 use pyo3::PyErr;
 use pyo3::exceptions::{PyFileExistsError, PyFileNotFoundError, PyKeyError, PyValueError};
-use sinew::config::ConfigError;
 use sinew::io::FileError;
+use sinew::model::config::ConfigError;
 use sinew::model::{ChainError, ModelError};
 use sinew::prelude::SolveError;
 use std::path::Path;
@@ -28,6 +28,17 @@ pub fn model(e: ModelError) -> PyErr {
 pub fn config(e: ConfigError) -> PyErr {
     match e {
         ConfigError::UnknownJoint { .. } => PyKeyError::new_err(e.to_string()),
+        e => value(e.to_string()),
+    }
+}
+
+/// A kinematics error: a configuration or an id that is not the model's is a `ValueError`
+/// (an unknown name a `KeyError`, as for [`model`]).
+pub fn kinematics(e: sinew::kinematics::KinematicsError) -> PyErr {
+    use sinew::kinematics::KinematicsError;
+    match e {
+        KinematicsError::Config(c) => config(c),
+        KinematicsError::Model(m) => model(m),
         e => value(e.to_string()),
     }
 }

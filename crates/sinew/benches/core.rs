@@ -11,7 +11,8 @@ use sinew::kinematics::{Workspace, chain_jacobian, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3};
 use sinew::model::{Chain, Model};
 use sinew::solver::arm::ArmIk;
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver};
+use sinew::task::goal::{Goal, Target};
 use std::hint::black_box;
 use std::path::Path;
 
@@ -76,7 +77,7 @@ fn bench(c: &mut Criterion) {
     let mut j = nalgebra::DMatrix::zeros(6, 7);
     c.bench_function("jacobian/panda fk+tip jacobian", |b| {
         b.iter(|| {
-            forward_kinematics(&pm, black_box(&pq), &mut pws);
+            forward_kinematics(&pm, black_box(&pq), &mut pws).unwrap();
             chain_jacobian(&pm, &pws, &pq, &pchain, &mut j);
         })
     });
@@ -84,7 +85,7 @@ fn bench(c: &mut Criterion) {
     let mut hj = nalgebra::DMatrix::zeros(6, hchain.nv(&hm));
     c.bench_function("jacobian/humanoid toe->wrist fk+jacobian", |b| {
         b.iter(|| {
-            forward_kinematics(&hm, black_box(&hq), &mut hws);
+            forward_kinematics(&hm, black_box(&hq), &mut hws).unwrap();
             chain_jacobian(&hm, &hws, &hq, &hchain, &mut hj);
         })
     });

@@ -19,7 +19,8 @@ use sinew::model::{JointKind, Model, ModelBuilder};
 use sinew::solver::analytic::{TwoBone, TwoBoneInput, two_bone};
 use sinew::solver::ccd::Ccd;
 use sinew::solver::fabrik::Fabrik;
-use sinew::solver::{Goal, Problem, SolveOptions, Solver, Target};
+use sinew::solver::{Problem, SolveOptions, Solver};
+use sinew::task::goal::{Goal, Target};
 use sinew_testkit::chains::{Kinds, random_chain};
 use std::hint::black_box;
 use std::path::Path;
@@ -34,7 +35,7 @@ fn fk_targets(m: &Model, frame: &str, count: u64, seed: u64, pose: bool) -> Vec<
     let f = m.frame(frame).unwrap();
     (0..count)
         .map(|k| {
-            forward_kinematics(m, &m.random(seed + k), &mut ws);
+            forward_kinematics(m, &m.random(seed + k), &mut ws).unwrap();
             let x = ws.frame_pose(m, f);
             if pose {
                 Target::Pose(x)

@@ -4,16 +4,13 @@
 
 pub mod autodiff;
 pub mod collision;
-/// Configurations and tangent steps, at their old path: they live in [`model::config`].
-pub mod config {
-    pub use crate::model::config::*;
-}
 pub mod humanoid;
 pub mod io;
 pub mod kinematics;
 pub mod limit;
 pub mod linalg;
 pub mod math;
+pub mod method;
 pub mod model;
 pub mod motion;
 pub mod prior;
@@ -28,16 +25,19 @@ pub mod workspace;
 pub mod prelude {
     pub use crate::io::load_model;
     pub use crate::kinematics::{Workspace, forward_kinematics};
+    pub use crate::limit::{Limits, VelocitySource};
     pub use crate::math::{Iso3, Quat, Real, Vec3};
+    pub use crate::model::BaseHold;
     pub use crate::model::{Chain, FrameId, JointId, JointKind, JointLimit, Model, ModelBuilder};
-    pub use crate::prior::{PosePrior, PriorTask};
+    pub use crate::prior::{PosePrior, PriorTask, PriorThenGoals};
     pub use crate::solver::analytic::TwoBone;
     pub use crate::solver::arm::ArmSolver;
     pub use crate::solver::ccd::Ccd;
     pub use crate::solver::fabrik::Fabrik;
     pub use crate::solver::{
-        Auto, Axes, BaseHold, Differential, Goal, Limits, PriorThenGoals, Problem, SolveError,
-        SolveOptions, SolveReport, Solver, Status, StepRule, Target, VelocitySource,
+        Auto, Differential, Problem, SolveError, SolveOptions, SolveReport, Solver, Status,
+        StepRule,
     };
+    pub use crate::task::goal::{Axes, Goal, Target};
     pub use crate::task::{AnyTask, Damping, Posture, Relative, RelativeTarget};
 }

@@ -4,7 +4,8 @@ use sinew::collision::{CapsuleSet, Clearance, ClearanceOptions};
 use sinew::io::urdf::{UrdfOptions, parse_urdf};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::Vec3;
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, StepRule, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, StepRule};
+use sinew::task::goal::{Goal, Target};
 use sinew_testkit::alloc::allocations;
 use std::sync::Arc;
 
@@ -34,7 +35,7 @@ fn solves_with_clearance_allocate_nothing() {
     let mut s = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
     let mut ws = Workspace::new(&model);
     let mut q = model.neutral();
-    forward_kinematics(&model, &q, &mut ws);
+    forward_kinematics(&model, &q, &mut ws).unwrap();
     s.solve(&model, &p, &mut ws, &mut q).unwrap();
     let q0 = model.neutral();
     let n = allocations(|| {

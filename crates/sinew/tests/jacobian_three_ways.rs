@@ -11,7 +11,8 @@ use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
 use sinew::model::{Chain, ChainError, FrameId, JointKind, Model, ModelBuilder};
-use sinew::solver::{Goal, Problem, SolveOptions, Target};
+use sinew::solver::{Problem, SolveOptions};
+use sinew::task::goal::{Goal, Target};
 use sinew::task::goal_residual;
 use std::path::PathBuf;
 
@@ -87,7 +88,7 @@ fn random_unit(rng: &mut Rng) -> Vec3 {
 
 fn world_position(model: &Model, q: &[Real], f: FrameId) -> Vec3 {
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, q, &mut ws);
+    forward_kinematics(model, q, &mut ws).unwrap();
     ws.frame_position(model, f)
 }
 
@@ -462,7 +463,7 @@ fn generic_kinematics_match_the_library() {
             let mut q1 = q.clone();
             m.integrate(&q, &v, &mut q1);
             let mut ws = Workspace::new(m);
-            forward_kinematics(m, &q1, &mut ws);
+            forward_kinematics(m, &q1, &mut ws).unwrap();
             let world = autodiff::forward_kinematics(m, &autodiff::integrate_motions(m, &q, &v));
             for (i, x) in world.iter().enumerate() {
                 let y = &ws.world_from_joint[i];

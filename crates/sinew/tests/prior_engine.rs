@@ -9,8 +9,9 @@ use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::Model;
 use sinew::prior::eval::{EffectorSet, preset_effectors};
 use sinew::prior::{PosePrior, PriorSolver, PriorTask};
-use sinew::solver::{Differential, Goal, Problem, SolveOptions, Solver, Status, StepRule, Target};
+use sinew::solver::{Differential, Problem, SolveOptions, Solver, Status, StepRule};
 use sinew::task::Task;
+use sinew::task::goal::{Goal, Target};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
@@ -81,7 +82,7 @@ fn objective(m: &Model, p: &Problem, prior: &PriorTask, q: &[Real], ws: &mut Wor
         m.difference(REFERENCE.get().unwrap(), q, &mut d);
         0.5 * POSTURE * POSTURE * d.iter().map(|x| x * x).sum::<Real>()
     };
-    forward_kinematics(m, q, ws);
+    forward_kinematics(m, q, ws).unwrap();
     let goals: Real = p
         .goals()
         .iter()
@@ -162,7 +163,7 @@ fn compare(
     let mut solved = 0;
     for f in (4..clip.len()).step_by(9) {
         // Targets: the effectors of frame f; start: the pose four frames before.
-        forward_kinematics(m, &clip[f], ws);
+        forward_kinematics(m, &clip[f], ws).unwrap();
         for (i, &fr) in frames.iter().enumerate() {
             let t = ws.frame_position(m, fr);
             problem.set_target(i, Target::Position(t)).unwrap();
@@ -182,7 +183,7 @@ fn compare(
         let j0 = objective(m, &problem, check, start, ws);
         for (q, name) in [(&qn, "normal"), (&qr, "rows")] {
             // Forward kinematics of the result meets every goal.
-            forward_kinematics(m, q, ws);
+            forward_kinematics(m, q, ws).unwrap();
             for (g, &fr) in problem.goals().iter().zip(frames) {
                 let Target::Position(t) = g.target else {
                     unreachable!()

@@ -8,7 +8,8 @@ use sinew::model::{JointKind, JointLimit, Model, ModelBuilder};
 use sinew::solver::analytic::{
     TwoBone, TwoBoneError, TwoBoneInput, TwoBoneOutput, two_bone, two_bone_2d,
 };
-use sinew::solver::{Goal, Problem, SolveError, SolveOptions, Solver, Status, Target};
+use sinew::solver::{Problem, SolveError, SolveOptions, Solver, Status};
+use sinew::task::goal::{Goal, Target};
 use std::f64::consts::PI;
 
 fn planar_fk(l1: Real, l2: Real, (t1, t2): (Real, Real)) -> (Real, Real) {
@@ -485,7 +486,7 @@ fn solver_reaches_forward_kinematics_targets_with_ball_and_hinge_elbows() {
         let mut solver = TwoBone::new();
         for seed in 0..300 {
             let qt = m.random(seed);
-            forward_kinematics(&m, &qt, &mut ws);
+            forward_kinematics(&m, &qt, &mut ws).unwrap();
             let target = ws.frame_pose(&m, hand);
             p.set_target(0, Target::Pose(target)).unwrap();
             let mut q = m.random(seed + 1000);

@@ -2,7 +2,7 @@
 //!
 //! A [`Problem`] holds the goals (position, orientation, full pose or aim, each with a weight,
 //! on any joint or frame), the base frame that stays fixed (a joint base by its position, its own
-//! rotation free, unless [`BaseHold::Pose`] holds its whole frame), and the [`SolveOptions`]. It is
+//! rotation free, unless [`BaseHold::Pose`](crate::model::BaseHold::Pose) holds its whole frame), and the [`SolveOptions`]. It is
 //! validated once, outside the per-frame loop; targets are then updated in place with
 //! [`Problem::set_target`]. A [`Solver`] updates the configuration in place and returns a
 //! [`SolveReport`]: `Err` only for misuse (NaN target, size mismatch); not converging is a
@@ -12,11 +12,9 @@ pub mod analytic;
 pub mod ccd;
 pub mod closed_form;
 pub mod fabrik;
-pub mod method;
 
-use crate::kinematics::{Workspace, forward_kinematics};
+use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
-pub use crate::model::BaseHold;
 use crate::model::{JointKind, Model};
 use std::time::Duration;
 
@@ -24,22 +22,15 @@ pub mod arm;
 pub mod auto;
 mod backend;
 mod boxstep;
-pub use auto::{Auto, AutoChoice, PriorThenGoals};
+pub use auto::{Auto, AutoChoice};
 pub mod differential;
-/// The limits of a problem, at their old path: they live in [`crate::limit`].
-pub mod limits {
-    pub use crate::limit::problem::*;
-    pub use crate::limit::{Cone, VelocityLimits, VelocitySource};
-}
 mod lm;
 mod step;
 pub use differential::{Differential, Secondary};
-pub use limits::{Cone, LimitError, Limits, VelocityLimits, VelocitySource};
 pub use step::StepRule;
 mod error;
 
 mod problem;
-pub use crate::task::goal::{Axes, Goal, GoalError, Target};
 pub use error::{SolveError, Unsupported};
 pub use problem::Problem;
 
@@ -264,7 +255,7 @@ impl Escaper {
     ) {
         self.count += 1;
         q.copy_from_slice(&best.q);
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
         self.kick.iter_mut().for_each(|k| *k = false);
         let opts = &problem.options;
         for (i, c) in problem.chains().iter().enumerate() {
@@ -311,7 +302,7 @@ impl Escaper {
             .limits
             .project_cones(model, q, &mut self.q, &self.dofs);
         q.copy_from_slice(&self.q);
-        forward_kinematics(model, q, ws);
+        fk_trusted(model, q, ws);
     }
 }
 
@@ -364,7 +355,7 @@ pub(crate) fn finish(
     start: std::time::Instant,
 ) -> SolveReport {
     q.copy_from_slice(&best.q);
-    forward_kinematics(model, q, ws);
+    fk_trusted(model, q, ws);
     let (status, pe, oe) = problem.classify(model, ws, stop);
     SolveReport {
         status,

@@ -66,6 +66,23 @@ impl StepRule {
             StepRule::GradientDescent { .. } => "gd",
         }
     }
+    /// The rule with its damping set to `damping`: `lambda` of `dls`, the largest lambda of
+    /// `dls-adaptive` (its smallest kept at most that), the starting lambda of `lm`; the rules
+    /// without damping are returned as they are.
+    pub fn with_damping(self, damping: Real) -> StepRule {
+        match self {
+            StepRule::Dls { .. } => StepRule::Dls { lambda: damping },
+            StepRule::DlsAdaptive { gain, min, .. } => StepRule::DlsAdaptive {
+                gain,
+                min: min.min(damping),
+                max: damping,
+            },
+            StepRule::LevenbergMarquardt { .. } => {
+                StepRule::LevenbergMarquardt { lambda0: damping }
+            }
+            r => r,
+        }
+    }
     /// The rule of that short name with default parameters.
     pub fn from_name(name: &str) -> Option<StepRule> {
         Some(match name {
@@ -351,4 +368,24 @@ pub(crate) struct Lin {
     pub(crate) v: Vec<Real>,
     pub(crate) s: Vec<Real>,
     pub(crate) tmp: Vec<Real>,
+}
+
+#[cfg(test)]
+mod damping_tests {
+    use super::StepRule;
+
+    #[test]
+    fn with_damping_sets_the_damping_of_the_damped_rules_only() {
+        let d = |n: &str| StepRule::from_name(n).unwrap().with_damping(0.25);
+        assert_eq!(d("dls"), StepRule::Dls { lambda: 0.25 });
+        assert_eq!(d("lm"), StepRule::LevenbergMarquardt { lambda0: 0.25 });
+        let StepRule::DlsAdaptive { min, max, .. } = d("dls-adaptive") else {
+            panic!("dls-adaptive changed kind")
+        };
+        assert_eq!(max, 0.25);
+        assert!(min <= max);
+        for n in ["jt", "pinv", "sdls", "gn", "gd"] {
+            assert_eq!(d(n), StepRule::from_name(n).unwrap(), "{n}");
+        }
+    }
 }

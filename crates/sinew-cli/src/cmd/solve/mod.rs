@@ -4,6 +4,7 @@ use crate::cmd::convert::Kind;
 pub use crate::cmd::method::{Method, run_method, solve_error};
 use crate::files::Output;
 use crate::models::{self, Loaded};
+use crate::output::JointValues;
 use crate::output::{
     FramePose, canonical_wxyz, fmt_err, fmt_us, fmt3, fmt4, frame_poses_of, quat_wxyz, table_name,
     vec3, write_json, write_pose_table,
@@ -15,9 +16,12 @@ pub use report::{GoalJson, SolveJson};
 use report::{attachment_results, goal_results};
 use serde::Serialize;
 use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::limit::VelocitySource;
 use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
+use sinew::model::BaseHold;
 use sinew::model::{FrameId, Model};
-use sinew::solver::{BaseHold, Goal, Problem, SolveOptions, Status, Target, VelocitySource};
+use sinew::solver::{Problem, SolveOptions, Status};
+use sinew::task::goal::{Goal, Target};
 use sinew::task::{AnyTask, Relative, RelativeTarget};
 use std::io::Write;
 use std::path::PathBuf;
@@ -337,21 +341,6 @@ fn start_configuration(loaded: &Loaded, from: &StartPose) -> Result<Vec<Real>, C
     Ok(q)
 }
 
-/// Joint values by name, serialised as one JSON object in model order.
-#[derive(Debug)]
-pub struct JointValues(pub Vec<(String, Vec<Real>)>);
-
-impl Serialize for JointValues {
-    fn serialize<S: serde::Serializer>(&self, ser: S) -> Result<S::Ok, S::Error> {
-        use serde::ser::SerializeMap;
-        let mut m = ser.serialize_map(Some(self.0.len()))?;
-        for (k, v) in &self.0 {
-            m.serialize_entry(k, v)?;
-        }
-        m.end()
-    }
-}
-
 /// The file `solve --out FILE.json` writes.
 #[derive(Serialize, Debug)]
 struct JointValuesFile<'a> {
@@ -462,7 +451,15 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let model = loaded.model();
     if args.all_solutions {
         let q = start_configuration(&loaded, &args.from)?;
-        return crate::cmd::solve_all::run(&args, &loaded, &q, out);
+        let goals = build_goals(model, &args.goals, &args.orients)?;
+        let request = crate::cmd::solve_all::Request {
+            goals,
+            base: args.base.as_deref(),
+            hold: args.hold_base.into(),
+            free: args.free.as_ref(),
+            json: args.json,
+        };
+        return crate::cmd::solve_all::run(&request, &loaded, &q, out);
     }
     let output = match &args.out {
         Some(path) => {
@@ -540,7 +537,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     };
 
     let mut ws = Workspace::new(model);
-    forward_kinematics(model, &q, &mut ws);
+    forward_kinematics(model, &q, &mut ws)?;
     let goals = goal_results(model, &ws, &args.goals, &args.orients);
     let attachments = attachment_results(model, &ws, &problem, &args.attach);
     let closures = crate::cmd::loops::results(&loaded, &ws);

@@ -388,13 +388,6 @@ fn every_written_file_passes_the_khronos_validator_and_plays_in_three_js_as_sine
     // three.js: world positions of every joint at a few frame times equal sinew's.
     for (file, anim) in &files {
         let f = file.to_str().unwrap();
-        // A known defect, open: the edited RiggedFigure (whose animation also has scale keys,
-        // kept as they were) plays 0.29 units away from sinew's forward kinematics in three.js.
-        // It passes the validator above; the position check is not made on it until fixed.
-        if file.file_name().is_some_and(|n| n == "RiggedFigure-0.gltf") {
-            eprintln!("three.js: {f}: position check not made (known open defect)");
-            continue;
-        }
         let info: Value = serde_json::from_str(&run_ok(&[
             "info",
             f,
@@ -413,6 +406,8 @@ fn every_written_file_passes_the_khronos_validator_and_plays_in_three_js_as_sine
             },
         )
         .unwrap();
+        // For a two-frame clip (RiggedFigure) the last time comes twice: three.js must pose a
+        // time again after its clamped action has reached the end.
         let picks: Vec<usize> = [0, n / 2, n.saturating_sub(1)].into_iter().collect();
         let times: Vec<String> = picks
             .iter()

@@ -37,6 +37,9 @@ action.clampWhenFinished = true;
 action.play();
 const poses = [];
 for (const t of times.map(Number)) {
+  // A clamped action that reached its end is paused, and a paused action does not advance:
+  // `mixer.setTime` alone would then pose every later time at 0. Each time starts afresh.
+  action.reset();
   mixer.setTime(t);
   scene.updateMatrixWorld(true);
   const pose = {};

@@ -312,3 +312,54 @@ fn bench_retarget_prints_frames_per_second_on_one_and_two_threads() {
         assert!(r["frames_per_second_median"].as_f64().unwrap() > 0.0);
     }
 }
+
+/// The CSV rows of a retarget output (header skipped).
+fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect()
+}
+
+#[test]
+fn a_glb_written_from_a_bvh_clip_retargets_onto_g1_as_the_bvh_does() {
+    let dir = scratch("glb-source");
+    let src = clip("games105_run_forward.bvh");
+    let glb = dir.join("run.glb");
+    let o = sinew(&["convert", &src, "-o", s(&glb)]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let mut outs = Vec::new();
+    for (input, name) in [(src.as_str(), "from-bvh.csv"), (s(&glb), "from-glb.csv")] {
+        let out = dir.join(name);
+        let o = sinew(&["retarget", input, "-o", s(&out), "--to", "g1", "--json"]);
+        assert_eq!(o.status.code(), Some(0), "{input}: {}", text(&o.stderr));
+        let v: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+        assert_eq!(v["joint_limit_violations"], 0, "{input}: {v}");
+        assert_eq!(v["velocity_limit_violations"], 0, "{input}: {v}");
+        // No sole below the ground (the solve lifts the robot by any dip left).
+        let pen = v["ground_penetration_mm"].as_f64().unwrap();
+        assert!(pen <= 1e-9, "{input}: ground penetration {pen} mm");
+        assert_eq!(v["frames"], 45, "{input}: {v}");
+        outs.push(csv_rows(&out));
+    }
+    // The GLB holds the clip in 32-bit floats: its values are the BVH's to a relative 6e-8
+    // (about 1e-5 cm on coordinates of a few hundred cm, 1e-7 rad on angles). The robot's
+    // motion is then the BVH's to that rounding times the solve's sensitivity (bounded here by
+    // 100: a joint value moves at most 100 times what the key bodies' targets move).
+    let (a, b) = (&outs[0], &outs[1]);
+    assert_eq!(a.len(), b.len());
+    let mut worst: f64 = 0.0;
+    for (ra, rb) in a.iter().zip(b) {
+        assert_eq!(ra.len(), rb.len());
+        for (x, y) in ra.iter().zip(rb) {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    eprintln!("largest difference between the two retargets: {worst:e}");
+    assert!(
+        worst <= 1e-5,
+        "the GLB's retarget differs from the BVH's by {worst}"
+    );
+}

@@ -749,3 +749,50 @@ fn the_pose_prior_method_pulls_toward_trained_poses() {
         "{e}"
     );
 }
+
+#[test]
+fn a_glb_clip_shows_as_the_bvh_it_was_written_from() {
+    let repo = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let src = repo.join("data/bvh/games105_run_forward.bvh");
+    let bvh =
+        sinew::io::bvh::load_bvh(&src, &sinew::io::bvh::BvhOptions::default()).expect("loads");
+    let bytes =
+        sinew::io::gltf::write_new(&bvh.model, &bvh.clip.frames, bvh.clip.frame_time, "run")
+            .expect("writes");
+    let dir = std::env::temp_dir().join(format!("sinew-view-glb-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let glb = dir.join("run.glb");
+    std::fs::write(&glb, bytes).unwrap();
+    let mut from_bvh = connect(start_with(src.to_str().unwrap()));
+    let mut from_glb = connect(start_with(glb.to_str().unwrap()));
+    let (mb, rest) = load(&mut from_bvh);
+    let (mg, _) = load(&mut from_glb);
+    assert_eq!(mg["clips"][0]["frames"], bvh.clip.frames.len());
+    let names = |m: &Value| -> Vec<String> {
+        m["skeleton"]["joints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|j| j["name"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(names(&mb), names(&mg));
+    // The GLB holds 32-bit floats: positions agree to their precision of the figure's size.
+    let size = (0..names(&mb).len())
+        .map(|j| dist(position_of(&rest["pose"], j), [0.0; 3]))
+        .fold(1.0, f64::max);
+    for f in [0, 22, 44] {
+        let mut poses = Vec::new();
+        for ws in [&mut from_bvh, &mut from_glb] {
+            send(ws, &json!({"type": "clip_frame", "frame": f}));
+            let r = recv_type(ws, "clip_frame");
+            assert_eq!(r["clips"][0]["frame"], f);
+            poses.push(r["clips"][0]["pose"].clone());
+        }
+        for j in 0..names(&mb).len() {
+            let d = dist(position_of(&poses[0], j), position_of(&poses[1], j));
+            assert!(d <= 1e-5 * size, "frame {f}, joint {j}: {d}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -1,4 +1,4 @@
-//! `sinew retarget`: human motion (BVH) onto a humanoid robot (URDF, built-in `g1`) or another
+//! `sinew retarget`: human motion (BVH, glTF or GLB) onto a humanoid robot (URDF, built-in `g1`) or another
 //! character (BVH, built-in `humanoid`), frame by frame on the solve engine.
 
 use crate::files::Output;
@@ -8,8 +8,9 @@ use indicatif::{ProgressBar, ProgressDrawTarget};
 use rayon::prelude::*;
 use serde::Serialize;
 use sinew::humanoid::HumanoidMap;
-use sinew::io::bvh::{Bvh, BvhOptions, load_bvh};
+use sinew::io::bvh::{BvhOptions, Clip, load_bvh};
 use sinew::math::Real;
+use sinew::model::Model;
 use sinew::retarget::{
     RetargetOptions, RetargetReport, Retargeted, Source, Target, TargetFormat, TargetLoad, output,
 };
@@ -22,7 +23,9 @@ use std::path::{Path, PathBuf};
 /// velocity limits hard. Writes .csv, .npz (robots) or .bvh (characters) by OUT's extension.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// A BVH clip, or a folder of them (then OUT is a folder, created when missing).
+    /// A BVH, glTF or GLB clip of a humanoid, or a folder of them (then OUT is a folder,
+    /// created when missing). A glTF file's clip is its first animation (or `--animation`) on
+    /// its first skin (or `--skin`).
     pub source: PathBuf,
     /// Where to write: a .csv, .npz or .bvh file; for a folder SOURCE a folder (the clips keep
     /// their names, with the extension of --format).
@@ -111,7 +114,8 @@ fn load_target(args: &Args) -> Result<Target, CliError> {
 /// One clip to retarget.
 struct Job {
     input: PathBuf,
-    bvh: Bvh,
+    model: Model,
+    clip: Clip,
     map: HumanoidMap,
     out: Output,
     format: Format,
@@ -146,26 +150,36 @@ fn format_of(ext: &str, target: &Target, what: &str) -> Result<Format, CliError>
     }
 }
 
-fn load_source(path: &Path) -> Result<(Bvh, HumanoidMap), CliError> {
-    let opts = BvhOptions {
-        max_file_size: crate::files::max_file_size(),
-        ..BvhOptions::default()
+/// Whether a folder's file is a clip to retarget (.bvh, .gltf or .glb).
+fn is_clip_file(p: &Path) -> bool {
+    p.is_file() && crate::cmd::convert::kind_of(p).is_some()
+}
+
+/// Reads a source clip (BVH, or glTF/GLB through the glTF reader, with this run's `--skin` and
+/// `--animation`) and finds its humanoid roles.
+fn load_source(path: &Path) -> Result<(Model, Clip, HumanoidMap), CliError> {
+    let what = format!("source '{}'", path.display());
+    let (model, clip) = match crate::cmd::convert::kind_of(path) {
+        Some(crate::cmd::convert::Kind::Gltf | crate::cmd::convert::Kind::Glb) => {
+            let g = sinew::io::gltf::load_gltf(path, &crate::models::gltf_options())
+                .map_err(|e| crate::files::load_error(&what, &e))?;
+            (g.model, g.clip)
+        }
+        _ => {
+            let opts = BvhOptions {
+                max_file_size: crate::files::max_file_size(),
+                ..BvhOptions::default()
+            };
+            let bvh = load_bvh(path, &opts).map_err(|e| crate::files::load_error(&what, &e))?;
+            (bvh.model, bvh.clip)
+        }
     };
-    let bvh = load_bvh(path, &opts)
-        .map_err(|e| crate::files::load_error(&format!("source '{}'", path.display()), &e))?;
-    let map = HumanoidMap::detect(&bvh.model).map_err(|e| {
-        CliError::input(format!(
-            "source '{}': no recognisable humanoid: {e}",
-            path.display()
-        ))
-    })?;
-    if bvh.clip.is_empty() {
-        return Err(CliError::input(format!(
-            "source '{}': the clip has no frames",
-            path.display()
-        )));
+    let map = HumanoidMap::detect(&model)
+        .map_err(|e| CliError::input(format!("{what}: no recognisable humanoid: {e}")))?;
+    if clip.is_empty() {
+        return Err(CliError::input(format!("{what}: the clip has no frames")));
     }
-    Ok((bvh, map))
+    Ok((model, clip, map))
 }
 
 /// The report of one clip, as JSON.
@@ -352,12 +366,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         let mut inputs: Vec<PathBuf> = std::fs::read_dir(&args.source)
             .map_err(|e| CliError::input(format!("{}: {e}", args.source.display())))?
             .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|p| p.is_file() && p.extension().is_some_and(|e| e.eq_ignore_ascii_case("bvh")))
+            .filter(|p| is_clip_file(p))
             .collect();
         inputs.sort();
         if inputs.is_empty() {
             return Err(CliError::input(format!(
-                "{}: no .bvh files in the folder",
+                "{}: no .bvh, .gltf or .glb files in the folder",
                 args.source.display()
             )));
         }
@@ -376,7 +390,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
             })?;
         }
         for input in inputs {
-            let (bvh, map) = load_source(&input)?;
+            let (model, clip, map) = load_source(&input)?;
             let name = input
                 .file_stem()
                 .map(|s| s.to_string_lossy().into_owned())
@@ -385,7 +399,8 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
             let out = Output::new("-o", &path, args.force)?;
             jobs.push(Job {
                 input,
-                bvh,
+                model,
+                clip,
                 map,
                 out,
                 format,
@@ -398,11 +413,12 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
             .map(|e| e.to_string_lossy().into_owned())
             .unwrap_or_default();
         let format = format_of(&ext, &target, "-o")?;
-        let (bvh, map) = load_source(&args.source)?;
+        let (model, clip, map) = load_source(&args.source)?;
         let out = Output::new("-o", &args.output, args.force)?;
         jobs.push(Job {
             input: args.source.clone(),
-            bvh,
+            model,
+            clip,
             map,
             out,
             format,
@@ -429,8 +445,8 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         jobs.par_iter()
             .map(|job| {
                 let src = Source {
-                    model: &job.bvh.model,
-                    clip: &job.bvh.clip,
+                    model: &job.model,
+                    clip: &job.clip,
                     map: &job.map,
                 };
                 let r = sinew::retarget::retarget(src, &target, &opts)

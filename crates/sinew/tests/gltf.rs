@@ -385,3 +385,145 @@ fn joints_named_by_nodes_with_the_skin_hierarchy_and_kept_inverse_bind_matrices(
         }
     }
 }
+
+/// Little-endian bytes of 32-bit floats.
+fn f32_bytes(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// A two-joint skin (`root` at the origin, `child` 1 m up, a frame `tip` 1 m along the child's
+/// x axis) whose inverse bind matrices and two animation outputs are sparse accessors (glTF 2.0
+/// §3.6.2.3): the matrices and the child's rotation keys over a base buffer view, the root's
+/// translation keys without one (a base of zeros). `indices` are the u8 sparse indices of the
+/// rotation keys.
+fn sparse_file(rotation_indices: [u8; 1]) -> Vec<u8> {
+    let id = [
+        1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.,
+    ];
+    let mut ibm_child = id;
+    ibm_child[13] = -1.0;
+    let s = std::f32::consts::FRAC_1_SQRT_2;
+    // (bytes, what) in the buffer, each 4-byte aligned.
+    let parts: Vec<Vec<u8>> = vec![
+        f32_bytes(&[id, id].concat()), // 0: IBM base
+        vec![1, 0, 0, 0],              // 1: IBM index (u8)
+        f32_bytes(&ibm_child),         // 2: IBM value
+        f32_bytes(&[0.0, 0.5, 1.0]),   // 3: key times
+        f32_bytes(&[0., 0., 0., 1., 0., 0., 0., 1., 0., 0., 0., 1.]), // 4: rotation base
+        vec![rotation_indices[0], 0, 0, 0], // 5: rotation index
+        f32_bytes(&[0., 0., s, s]),    // 6: rotation value
+        [1u16.to_le_bytes(), 2u16.to_le_bytes()].concat(), // 7: translation indices
+        f32_bytes(&[0., 0., 1., 0., 0., 2.]), // 8: translation values
+    ];
+    let mut bin = Vec::new();
+    let mut views = Vec::new();
+    for p in &parts {
+        views
+            .push(serde_json::json!({"buffer": 0, "byteOffset": bin.len(), "byteLength": p.len()}));
+        bin.extend_from_slice(p);
+    }
+    // The index views hold 1 or 2 bytes per index (the rest is padding).
+    views[1]["byteLength"] = 1.into();
+    views[5]["byteLength"] = 1.into();
+    views[7]["byteLength"] = 4.into();
+    let uri = format!(
+        "data:application/octet-stream;base64,{}",
+        base64::engine::general_purpose::STANDARD.encode(&bin)
+    );
+    let doc = serde_json::json!({
+        "asset": {"version": "2.0"},
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [
+            {"name": "root", "children": [1]},
+            {"name": "child", "translation": [0.0, 1.0, 0.0], "children": [2]},
+            {"name": "tip", "translation": [1.0, 0.0, 0.0]}
+        ],
+        "skins": [{"joints": [0, 1], "inverseBindMatrices": 0}],
+        "buffers": [{"byteLength": bin.len(), "uri": uri}],
+        "bufferViews": views,
+        "accessors": [
+            {"bufferView": 0, "componentType": 5126, "count": 2, "type": "MAT4",
+             "sparse": {"count": 1,
+                        "indices": {"bufferView": 1, "componentType": 5121},
+                        "values": {"bufferView": 2}}},
+            {"bufferView": 3, "componentType": 5126, "count": 3, "type": "SCALAR",
+             "min": [0.0], "max": [1.0]},
+            {"bufferView": 4, "componentType": 5126, "count": 3, "type": "VEC4",
+             "sparse": {"count": 1,
+                        "indices": {"bufferView": 5, "componentType": 5121},
+                        "values": {"bufferView": 6}}},
+            {"componentType": 5126, "count": 3, "type": "VEC3",
+             "sparse": {"count": 2,
+                        "indices": {"bufferView": 7, "componentType": 5123},
+                        "values": {"bufferView": 8}}}
+        ],
+        "animations": [{
+            "channels": [
+                {"sampler": 0, "target": {"node": 1, "path": "rotation"}},
+                {"sampler": 1, "target": {"node": 0, "path": "translation"}}
+            ],
+            "samplers": [
+                {"input": 1, "output": 2, "interpolation": "LINEAR"},
+                {"input": 1, "output": 3, "interpolation": "LINEAR"}
+            ]
+        }]
+    });
+    serde_json::to_vec(&doc).unwrap()
+}
+
+#[test]
+fn sparse_accessors_replace_the_listed_elements_of_their_base_or_of_zeros() {
+    let dir = std::env::temp_dir().join(format!("sinew-gltf-sparse-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("sparse.gltf");
+    std::fs::write(&path, sparse_file([2])).unwrap();
+    let g = load_gltf(&path, &GltfOptions::default()).unwrap();
+    // Inverse bind matrices: the base's identity for the root, the replaced one for the child.
+    let mut child = [
+        1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.,
+    ];
+    assert_eq!(g.inverse_bind_matrices[0], child);
+    child[13] = -1.0;
+    assert_eq!(g.inverse_bind_matrices[1], child);
+    // Keys at 0, 0.5 and 1 s are the frames. The root's translation keys are zeros but for
+    // elements 1 and 2, (0, 0, 1) and (0, 0, 2); the child's rotation keys the base's identity
+    // but for element 2, a quarter turn about z (tip at x 1 m from the child goes to y).
+    assert_eq!(g.clip.frames.len(), 3);
+    let tip = g.model.frame("tip").unwrap();
+    let want = [
+        ([0.0, 1.0, 0.0], [1.0, 1.0, 0.0]),
+        ([0.0, 1.0, 1.0], [1.0, 1.0, 1.0]),
+        ([0.0, 1.0, 2.0], [0.0, 2.0, 2.0]),
+    ];
+    for (k, (c, t)) in want.iter().enumerate() {
+        let q = &g.clip.frames[k];
+        let p = positions(&g.model, q);
+        let mut ws = Workspace::new(&g.model);
+        forward_kinematics(&g.model, q, &mut ws);
+        let at = ws.frame_position(&g.model, tip);
+        // The values are 32-bit floats (sin 45° to its precision).
+        assert!(
+            (p["child"] - na::Vector3::from(*c)).norm() < 1e-6,
+            "frame {k}: {}",
+            p["child"]
+        );
+        assert!(
+            (at - na::Vector3::from(*t)).norm() < 1e-6,
+            "frame {k}: tip {at}"
+        );
+    }
+
+    // Sparse indices must strictly increase and lie below the count: index 3 of 3 keys is
+    // refused, naming the accessor.
+    let bad = dir.join("bad.gltf");
+    std::fs::write(&bad, sparse_file([3])).unwrap();
+    let e = load_gltf(&bad, &GltfOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("accessors[2]") && e.contains("sparse index 3"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

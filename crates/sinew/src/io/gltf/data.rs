@@ -216,10 +216,59 @@ pub(crate) fn read_floats(
     Ok(v)
 }
 
+/// The bytes of `count` elements of `elem` bytes, `stride` apart, from `offset` in `view`:
+/// every byte checked to lie inside the view and its buffer (`what` begins the errors).
+fn view_bytes<'b>(
+    view: &gltf::buffer::View<'_>,
+    offset: usize,
+    count: usize,
+    elem: usize,
+    buffers: &'b [Vec<u8>],
+    what: &str,
+) -> Result<(&'b [u8], usize), String> {
+    let buffer = &buffers[view.buffer().index()];
+    let declared = view.buffer().length().min(buffer.len());
+    let view_end = view
+        .offset()
+        .checked_add(view.length())
+        .filter(|&e| e <= declared)
+        .ok_or_else(|| {
+            format!(
+                "{what}its bufferViews[{}] (bytes {} + {}) lies beyond its buffer of {} bytes",
+                view.index(),
+                view.offset(),
+                view.length(),
+                declared
+            )
+        })?;
+    let stride = view.stride().unwrap_or(elem);
+    if stride < elem {
+        return Err(format!(
+            "{what}its bufferView's byteStride {stride} is smaller than one element ({elem} bytes)"
+        ));
+    }
+    // Last byte needed, checked for overflow before anything is allocated.
+    count
+        .checked_sub(1)
+        .and_then(|c| c.checked_mul(stride))
+        .and_then(|x| x.checked_add(elem))
+        .and_then(|x| x.checked_add(offset))
+        .filter(|&n| n <= view.length())
+        .ok_or_else(|| {
+            format!(
+                "{what}{count} elements of {elem} bytes (stride {stride}, offset {offset}) do not fit in its bufferViews[{}] of {} bytes",
+                view.index(),
+                view.length()
+            )
+        })?;
+    Ok((&buffer[view.offset()..view_end], stride))
+}
+
 /// Reads an accessor of type `want` as `f32` values (count × components, row by row). Float
 /// components are read as they are; with `normalized_ok`, normalized integer components too
-/// (as glTF defines for rotations). Every byte read is checked to lie inside the buffer view
-/// and the buffer; every value is checked finite.
+/// (as glTF defines for rotations). A sparse accessor (glTF 2.0 §3.6.2.3) is its base (the
+/// buffer view's elements, or zeros without one) with the listed elements replaced. Every byte
+/// read is checked to lie inside its buffer view and buffer; every value is checked finite.
 fn read_values(
     file: &Path,
     acc: &gltf::Accessor<'_>,
@@ -259,75 +308,121 @@ fn read_values(
             ));
         }
     };
-    if acc.sparse().is_some() {
-        return Err(bad(
-            "is sparse; sparse animation and skin accessors are not supported".into(),
-        ));
-    }
     let count = acc.count();
-    let elem = comps * size;
-    let Some(view) = acc.view() else {
-        return Err(bad(
-            "has no bufferView (an all-zero accessor), which animations and skins cannot use"
-                .into(),
-        ));
-    };
-    let buffer = &buffers[view.buffer().index()];
-    let declared = view.buffer().length().min(buffer.len());
-    let view_end = view
-        .offset()
-        .checked_add(view.length())
-        .filter(|&e| e <= declared)
-        .ok_or_else(|| {
-            bad(format!(
-                "its bufferViews[{}] (bytes {} + {}) lies beyond its buffer of {} bytes",
-                view.index(),
-                view.offset(),
-                view.length(),
-                declared
-            ))
-        })?;
-    let stride = view.stride().unwrap_or(elem);
-    if stride < elem {
-        return Err(bad(format!(
-            "its bufferView's byteStride {stride} is smaller than one element ({elem} bytes)"
-        )));
-    }
     if count == 0 {
         return Err(bad("has count 0".into()));
     }
-    // Last byte needed, checked for overflow before anything is allocated.
-    let need = (count - 1)
-        .checked_mul(stride)
-        .and_then(|x| x.checked_add(elem))
-        .and_then(|x| x.checked_add(acc.offset()))
-        .filter(|&n| n <= view.length())
-        .ok_or_else(|| {
-            bad(format!(
-                "{count} elements of {elem} bytes (stride {stride}, offset {}) do not fit in its bufferViews[{}] of {} bytes",
-                acc.offset(),
-                view.index(),
-                view.length()
-            ))
-        })?;
-    let data = &buffer[view.offset()..view_end];
-    debug_assert!(need <= data.len());
-    let mut out = Vec::with_capacity(count * comps);
-    for i in 0..count {
-        let start = acc.offset() + i * stride;
+    let elem = comps * size;
+    // One element's components from its bytes.
+    let decode = |b: &[u8], out: &mut Vec<f32>| {
         for c in 0..comps {
-            let b = &data[start + c * size..start + (c + 1) * size];
-            let v = match norm {
+            let b = &b[c * size..(c + 1) * size];
+            out.push(match norm {
                 None => f32::from_le_bytes([b[0], b[1], b[2], b[3]]),
                 Some(f) => f(b),
-            };
-            if !v.is_finite() {
-                return Err(bad(format!(
-                    "element {i} has a value that is not finite ({v})"
-                )));
+            });
+        }
+    };
+    let mut out = Vec::with_capacity(count * comps);
+    match acc.view() {
+        Some(view) => {
+            let (data, stride) =
+                view_bytes(&view, acc.offset(), count, elem, buffers, "").map_err(bad)?;
+            for i in 0..count {
+                let start = acc.offset() + i * stride;
+                decode(&data[start..start + elem], &mut out);
             }
-            out.push(v);
+        }
+        None if acc.sparse().is_some() => out.resize(count * comps, 0.0),
+        None => {
+            return Err(bad(
+                "has no bufferView (an all-zero accessor), which animations and skins cannot use"
+                    .into(),
+            ));
         }
     }
+    if let Some(sparse) = acc.sparse() {
+        apply_sparse(&sparse, count, elem, &decode, &mut out, buffers).map_err(bad)?;
+    }
+    if let Some(k) = out.iter().position(|v| !v.is_finite()) {
+        return Err(bad(format!(
+            "element {} has a value that is not finite ({})",
+            k / comps,
+            out[k]
+        )));
+    }
     Ok(out)
+}
+
+/// Replaces the elements a sparse accessor lists (`count` elements of `elem` bytes in all):
+/// its indices strictly increasing and below `count`, its values tightly packed.
+fn apply_sparse(
+    sparse: &gltf::accessor::sparse::Sparse<'_>,
+    count: usize,
+    elem: usize,
+    decode: &dyn Fn(&[u8], &mut Vec<f32>),
+    out: &mut [f32],
+    buffers: &[Vec<u8>],
+) -> Result<(), String> {
+    use gltf::accessor::sparse::IndexType;
+    let n = sparse.count();
+    if n == 0 || n > count {
+        return Err(format!(
+            "is sparse with {n} replaced elements, where 1 to {count} (its count) are allowed"
+        ));
+    }
+    let indices = sparse.indices();
+    let isize = match indices.index_type() {
+        IndexType::U8 => 1,
+        IndexType::U16 => 2,
+        IndexType::U32 => 4,
+    };
+    let iview = indices.view();
+    let vview = sparse.values().view();
+    for (v, size) in [(&iview, isize), (&vview, elem)] {
+        if v.stride().is_some_and(|s| s != size) {
+            return Err(format!(
+                "is sparse over bufferViews[{}], which has a byteStride (sparse data is tightly packed)",
+                v.index()
+            ));
+        }
+    }
+    let (idata, _) = view_bytes(
+        &iview,
+        indices.offset(),
+        n,
+        isize,
+        buffers,
+        "its sparse indices: ",
+    )?;
+    let (vdata, _) = view_bytes(
+        &vview,
+        sparse.values().offset(),
+        n,
+        elem,
+        buffers,
+        "its sparse values: ",
+    )?;
+    let comps = out.len() / count;
+    let mut prev: Option<usize> = None;
+    let mut value = Vec::with_capacity(comps);
+    for k in 0..n {
+        let b = &idata[indices.offset() + k * isize..indices.offset() + (k + 1) * isize];
+        let i = match isize {
+            1 => b[0] as usize,
+            2 => u16::from_le_bytes([b[0], b[1]]) as usize,
+            _ => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize,
+        };
+        if i >= count || prev.is_some_and(|p| i <= p) {
+            return Err(format!(
+                "has sparse index {i} (entry {k}); the indices must strictly increase and stay below its count {count}"
+            ));
+        }
+        prev = Some(i);
+        let start = sparse.values().offset() + k * elem;
+        value.clear();
+        decode(&vdata[start..start + elem], &mut value);
+        out[i * comps..(i + 1) * comps].copy_from_slice(&value);
+    }
+    Ok(())
 }

@@ -379,7 +379,7 @@ fn files_larger_than_the_limit_are_not_read() {
     )
     .map(|_| ())
     .unwrap_err();
-    assert!(matches!(e, MjcfError::File(_)), "{e}");
+    assert!(matches!(e, MjcfError::File { .. }), "{e}");
     // The limit holds for the main file and its includes together.
     std::fs::write(
         dir.join("part.xml"),
@@ -394,7 +394,7 @@ fn files_larger_than_the_limit_are_not_read() {
     let e = load_mjcf(&main, &MjcfOptions { max_file_size: 900 })
         .map(|_| ())
         .unwrap_err();
-    assert!(matches!(e, MjcfError::File(_)), "{e}");
+    assert!(matches!(e, MjcfError::File { .. }), "{e}");
     assert!(
         load_mjcf(
             &main,
@@ -414,5 +414,5 @@ fn files_larger_than_the_limit_are_not_read() {
     )
     .map(|_| ())
     .unwrap_err();
-    assert!(matches!(e, SdfError::File(_)), "{e}");
+    assert!(matches!(e, SdfError::File { .. }), "{e}");
 }

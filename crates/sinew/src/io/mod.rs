@@ -31,14 +31,10 @@ pub enum LoadError {
     #[cfg(feature = "gltf")]
     #[error(transparent)]
     Gltf(#[from] gltf::GltfError),
-    /// An MJCF file that failed to load.
-    #[cfg(feature = "mjcf")]
+    /// An MJCF or SDF file that failed to load (its format named in the error).
+    #[cfg(any(feature = "mjcf", feature = "sdf"))]
     #[error(transparent)]
-    Mjcf(#[from] mjcf::MjcfError),
-    /// An SDF file that failed to load.
-    #[cfg(feature = "sdf")]
-    #[error(transparent)]
-    Sdf(#[from] sdf::SdfError),
+    Xml(#[from] xml::XmlModelError),
     /// A file name whose extension names no format sinew reads.
     #[error("{0}: expected a .bvh, .urdf, .xml (MJCF), .mjcf, .sdf, .gltf or .glb file")]
     UnknownKind(String),

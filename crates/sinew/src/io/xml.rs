@@ -1,10 +1,13 @@
 //! The XML reading the MJCF and SDF loaders share: `roxmltree` parses (it refuses a DTD, so
 //! entity expansion bombs and external entities never get in), with a bound on the number of
 //! nodes and on the nesting depth; the document becomes a small owned tree of elements, each
-//! with its line, that the loaders walk.
+//! with its line, that the loaders walk. The loaders' errors ([`XmlModelError`]) and the
+//! helpers that make them live here too.
 
-use crate::math::{Iso3, Quat, Real, Vec3};
+use crate::math::{Iso3, Quat, Real, UnitVec3, Vec3};
+use crate::model::ModelError;
 use nalgebra as na;
+use std::path::PathBuf;
 
 /// Deepest element nesting the MJCF and SDF readers accept; deeper documents are refused with
 /// an error naming the line.
@@ -202,4 +205,155 @@ pub(crate) fn quoted<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
         .map(|n| format!("'{}'", clip(n)))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// The XML model formats, named in errors.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum XmlFormat {
+    /// MuJoCo's MJCF.
+    Mjcf,
+    /// Gazebo's SDF.
+    Sdf,
+}
+
+impl std::fmt::Display for XmlFormat {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            XmlFormat::Mjcf => "MJCF",
+            XmlFormat::Sdf => "SDF",
+        })
+    }
+}
+
+/// Errors in loading an MJCF or SDF model (the type of both
+/// [`MjcfError`](crate::io::mjcf::MjcfError) and [`SdfError`](crate::io::sdf::SdfError)). Each
+/// names the file (or the format, for a string) and, where there is one, the line.
+#[derive(Debug, thiserror::Error)]
+pub enum XmlModelError {
+    /// The file or an included file could not be read, is not a regular file, or the files
+    /// are larger than the size limit.
+    #[error("cannot read {format} file: {source}")]
+    File {
+        /// The format read.
+        format: XmlFormat,
+        /// Why.
+        #[source]
+        source: crate::io::FileError,
+    },
+    /// Not UTF-8, not XML, or not a document of the format.
+    #[error("{}: not a valid {format} document: {message}", origin(.format, .path))]
+    Parse {
+        /// The format read.
+        format: XmlFormat,
+        /// The file (the included one, for an error in it); `None` for a string.
+        path: Option<PathBuf>,
+        /// What is wrong, with the line.
+        message: String,
+    },
+    /// A description sinew cannot load.
+    #[error("{}: {message}", origin(.format, .path))]
+    Structure {
+        /// The format read.
+        format: XmlFormat,
+        /// The file; `None` for a string.
+        path: Option<PathBuf>,
+        /// What is wrong, with the line and the element's name.
+        message: String,
+    },
+    /// The model builder refused the result.
+    #[error("{}: {source}", origin(.format, .path))]
+    Model {
+        /// The format read.
+        format: XmlFormat,
+        /// The main file; `None` for a string.
+        path: Option<PathBuf>,
+        /// The builder's error.
+        #[source]
+        source: ModelError,
+    },
+}
+
+fn origin(format: &XmlFormat, path: &Option<PathBuf>) -> String {
+    match path {
+        Some(p) => format!("{format} file '{}'", p.display()),
+        None => format.to_string(),
+    }
+}
+
+/// An error before the file name is attached: the index of the file it is in (the loader's
+/// list of files; 0 is the main file).
+pub(crate) enum Fail {
+    Parse(usize, String),
+    Structure(usize, String),
+    Model(ModelError),
+    File(crate::io::FileError),
+}
+
+impl Fail {
+    /// The error, with the file of its index in `names` (none for a string).
+    pub(crate) fn attach(self, format: XmlFormat, names: &[PathBuf]) -> XmlModelError {
+        let path = |i: usize| names.get(i).cloned();
+        match self {
+            Fail::Parse(i, message) => XmlModelError::Parse {
+                format,
+                path: path(i),
+                message,
+            },
+            Fail::Structure(i, message) => XmlModelError::Structure {
+                format,
+                path: path(i),
+                message,
+            },
+            Fail::Model(source) => XmlModelError::Model {
+                format,
+                path: path(0),
+                source,
+            },
+            Fail::File(source) => XmlModelError::File { format, source },
+        }
+    }
+}
+
+/// A malformed value of element `el`: the line and the tag.
+pub(crate) fn parse_at(el: &Element, m: impl std::fmt::Display) -> Fail {
+    Fail::Parse(el.file, format!("line {}: <{}>: {m}", el.line, el.tag))
+}
+
+/// A description sinew cannot load, at element `el`'s line.
+pub(crate) fn structure_at(el: &Element, m: impl std::fmt::Display) -> Fail {
+    Fail::Structure(el.file, format!("line {}: {m}", el.line))
+}
+
+/// Joint `name`'s axis `v` (of element `el`) as a unit vector; a zero or NaN axis is refused.
+pub(crate) fn unit_axis(el: &Element, name: &str, v: Vec3) -> Result<UnitVec3, Fail> {
+    let n = v.norm();
+    if n.is_nan() || n <= 1e-12 {
+        return Err(structure_at(
+            el,
+            format!("joint '{name}': the axis has zero length"),
+        ));
+    }
+    Ok(UnitVec3::new_normalize(v / v.amax()))
+}
+
+/// The text of file `index`'s bytes: UTF-16 (by its byte order mark) and invalid UTF-8 are
+/// refused.
+pub(crate) fn decode_text(bytes: Vec<u8>, index: usize) -> Result<String, Fail> {
+    if bytes.starts_with(&[0xff, 0xfe]) || bytes.starts_with(&[0xfe, 0xff]) {
+        return Err(Fail::Parse(
+            index,
+            "line 1: the file is UTF-16 text (it starts with a UTF-16 byte order mark); save \
+             it as UTF-8"
+                .into(),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        Fail::Parse(
+            index,
+            format!(
+                "the file is not valid UTF-8 (at byte {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
 }

@@ -48,6 +48,8 @@
 
 mod data;
 mod sample;
+mod tree;
+mod trs;
 mod write;
 
 pub use write::{GltfWriteError, write_new};
@@ -58,6 +60,7 @@ use crate::model::{JointKind, Model, ModelBuilder, ModelError};
 use nalgebra as na;
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
+use trs::{Trs, node_place, node_trs, uniform};
 
 /// Largest number of frames a clip read from a glTF file may have (after resampling).
 pub const MAX_FRAMES: usize = 1_000_000;
@@ -265,103 +268,6 @@ fn parse_error(path: &Path, e: impl std::fmt::Display) -> GltfError {
     }
 }
 
-/// A node's rest transform as translation, rotation and scale, checked.
-struct Trs {
-    t: Vec3,
-    r: Quat,
-    s: Vec3,
-}
-
-fn node_trs(file: &Path, node: &gltf::Node<'_>) -> Result<Trs, GltfError> {
-    let place = node_place(node);
-    let bad = |m: String| GltfError::invalid(file.to_path_buf(), &place, m);
-    let v3 = |a: [f32; 3]| Vec3::new(a[0] as Real, a[1] as Real, a[2] as Real);
-    let trs = match node.transform() {
-        gltf::scene::Transform::Decomposed {
-            translation,
-            rotation,
-            scale,
-        } => {
-            let all = translation.iter().chain(&rotation).chain(&scale);
-            if all.clone().any(|v| !v.is_finite()) {
-                return Err(bad(
-                    "its translation, rotation or scale is not finite".into()
-                ));
-            }
-            let q = na::Quaternion::new(
-                rotation[3] as Real,
-                rotation[0] as Real,
-                rotation[1] as Real,
-                rotation[2] as Real,
-            );
-            if q.norm() < 1e-6 {
-                return Err(bad("its rotation quaternion has length zero".into()));
-            }
-            Trs {
-                t: v3(translation),
-                r: Quat::from_quaternion(q),
-                s: v3(scale),
-            }
-        }
-        gltf::scene::Transform::Matrix { matrix } => {
-            if matrix.iter().flatten().any(|v| !v.is_finite()) {
-                return Err(bad("its matrix has a value that is not finite".into()));
-            }
-            let m = na::Matrix4::from_fn(|r, c| matrix[c][r] as Real);
-            decompose(&m).map_err(|e| bad(format!("its matrix {e}")))?
-        }
-    };
-    Ok(trs)
-}
-
-/// Splits an affine matrix into translation, rotation and (positive) scale.
-fn decompose(m: &na::Matrix4<Real>) -> Result<Trs, String> {
-    let last = m.row(3);
-    if (last - na::RowVector4::new(0.0, 0.0, 0.0, 1.0)).abs().max() > 1e-6 {
-        return Err("is not affine (its last row is not 0 0 0 1)".into());
-    }
-    let lin: na::Matrix3<Real> = m.fixed_view::<3, 3>(0, 0).into_owned();
-    let s = Vec3::new(
-        lin.column(0).norm(),
-        lin.column(1).norm(),
-        lin.column(2).norm(),
-    );
-    if !s.iter().all(|v| v.is_finite() && *v > 1e-12) {
-        return Err("has a zero or unusable scale".into());
-    }
-    let rot = na::Matrix3::from_columns(&[
-        lin.column(0) / s.x,
-        lin.column(1) / s.y,
-        lin.column(2) / s.z,
-    ]);
-    if (rot.transpose() * rot - na::Matrix3::identity())
-        .abs()
-        .max()
-        > 1e-4
-    {
-        return Err("has shear (its axes are not perpendicular)".into());
-    }
-    if rot.determinant() < 0.0 {
-        return Err("mirrors (negative determinant)".into());
-    }
-    let r = Quat::from_rotation_matrix(&na::Rotation3::from_matrix_unchecked(rot));
-    let t = Vec3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]);
-    Ok(Trs { t, r, s })
-}
-
-fn node_place(node: &gltf::Node<'_>) -> String {
-    match node.name() {
-        Some(n) => format!("nodes[{}] '{n}'", node.index()),
-        None => format!("nodes[{}]", node.index()),
-    }
-}
-
-/// The uniform scale of `s`, or `None` when it is not uniform and positive.
-fn uniform(s: &Vec3) -> Option<Real> {
-    let m = s.max();
-    (s.min() > 0.0 && (m - s.min()) <= 1e-5 * m).then_some(s.x)
-}
-
 fn read(
     bytes: &[u8],
     file: &Path,
@@ -406,72 +312,7 @@ fn read(
     let nodes: Vec<gltf::Node<'_>> = doc.nodes().collect();
     let n = nodes.len();
 
-    // The node tree: one parent per node, no cycle, bounded depth.
-    let mut parent: Vec<Option<usize>> = vec![None; n];
-    for node in &nodes {
-        for c in node.children() {
-            let ci = c.index();
-            if ci == node.index() {
-                return Err(GltfError::invalid(
-                    file.to_path_buf(),
-                    &node_place(node),
-                    "lists itself as a child (a cycle in the node tree)",
-                ));
-            }
-            if let Some(p) = parent[ci] {
-                return Err(GltfError::invalid(
-                    file.to_path_buf(),
-                    &node_place(&nodes[ci]),
-                    format!(
-                        "is a child of nodes[{p}] and of nodes[{}]; glTF nodes form a tree (one parent each)",
-                        node.index()
-                    ),
-                ));
-            }
-            parent[ci] = Some(node.index());
-        }
-    }
-    // Depths, each walk up stopped past MAX_DEPTH (so n nodes cost at most n * MAX_DEPTH steps);
-    // a walk that goes that far is on a cycle or too deep, told apart once.
-    let mut depth: Vec<usize> = vec![0; n];
-    for i in 0..n {
-        let mut d = 0;
-        let mut k = i;
-        while let Some(p) = parent[k] {
-            d += 1;
-            k = p;
-            if d + 1 > crate::model::MAX_DEPTH {
-                break;
-            }
-        }
-        if d + 1 > crate::model::MAX_DEPTH {
-            let mut seen = HashSet::new();
-            let mut k = i;
-            let mut cycle = false;
-            while let Some(p) = parent[k] {
-                if !seen.insert(p) {
-                    cycle = true;
-                    break;
-                }
-                k = p;
-            }
-            let message = if cycle {
-                "is on a cycle of the node tree (following its parents never reaches a root)"
-                    .to_string()
-            } else {
-                format!(
-                    "is more than {} levels deep in the node tree, more than supported",
-                    crate::model::MAX_DEPTH
-                )
-            };
-            return Err(GltfError::invalid(
-                file.to_path_buf(),
-                &node_place(&nodes[i]),
-                message,
-            ));
-        }
-        depth[i] = d;
-    }
+    let (parent, depth) = tree::node_tree(file, &nodes)?;
 
     // The skin.
     let skins: Vec<gltf::Skin<'_>> = doc.skins().collect();

@@ -498,19 +498,16 @@ fn matrix_to_trs(node: &mut Value) {
     if v.len() != 16 {
         return;
     }
-    let col = |c: usize| Vec3::new(v[4 * c], v[4 * c + 1], v[4 * c + 2]);
-    let s = [col(0).norm(), col(1).norm(), col(2).norm()];
-    if s.iter().any(|x| !(x.is_finite() && *x > 0.0)) {
+    let Ok(trs) = super::trs::decompose(&nalgebra::Matrix4::from_column_slice(&v)) else {
         return;
-    }
-    let r = crate::math::Mat3::from_columns(&[col(0) / s[0], col(1) / s[1], col(2) / s[2]]);
-    let q = Quat::from_matrix(&r);
+    };
     if let Value::Object(m) = node {
         m.remove("matrix");
     }
-    node["translation"] = json!([v[12], v[13], v[14]]);
+    let (t, q, s) = (trs.t, trs.r, trs.s);
+    node["translation"] = json!([t.x, t.y, t.z]);
     node["rotation"] = json!([q.i, q.j, q.k, q.w]);
-    node["scale"] = json!(s);
+    node["scale"] = json!([s.x, s.y, s.z]);
 }
 
 /// Removes `byteStride` from buffer views read by animation samplers or inverse bind matrices

@@ -76,10 +76,12 @@
 //! - [`MjcfError::Model`]: anything the model builder refuses (a zero axis, an unordered
 //!   range, a model without joints, placements beyond [`MAX_REACH`](crate::model::MAX_REACH)).
 
+mod attrs;
 mod build;
+mod files;
 
 use crate::math::Real;
-use crate::model::{JointId, Model, ModelError};
+use crate::model::{JointId, Model};
 use crate::task::Closure;
 use std::path::{Path, PathBuf};
 
@@ -219,55 +221,13 @@ fn quat_xyzw(v: &[Real]) -> Option<crate::math::Quat> {
     (n.is_finite() && n > 1e-12).then(|| crate::math::Quat::from_quaternion(q))
 }
 
-/// Errors in loading an MJCF model. Each names the file (or `MJCF` for a string) and, where
-/// there is one, the line.
-#[derive(Debug, thiserror::Error)]
-pub enum MjcfError {
-    /// The file or an included file could not be read, is not a regular file, or the files
-    /// are larger than [`MjcfOptions::max_file_size`].
-    #[error("cannot read MJCF file: {0}")]
-    File(#[source] crate::io::FileError),
-    /// Not UTF-8, not XML, not MJCF (see the [module docs](self)).
-    #[error("{}: not a valid MJCF document: {message}", origin(.path))]
-    Parse {
-        /// The file (the included one, for an error in it); `None` for [`parse_mjcf`].
-        path: Option<PathBuf>,
-        /// What is wrong, with the line.
-        message: String,
-    },
-    /// A description sinew cannot load (see the [module docs](self)).
-    #[error("{}: {message}", origin(.path))]
-    Structure {
-        /// The file; `None` for [`parse_mjcf`].
-        path: Option<PathBuf>,
-        /// What is wrong, with the line and the element's name.
-        message: String,
-    },
-    /// The model builder refused the result.
-    #[error("{}: {source}", origin(.path))]
-    Model {
-        /// The main file; `None` for [`parse_mjcf`].
-        path: Option<PathBuf>,
-        /// The builder's error.
-        #[source]
-        source: ModelError,
-    },
-}
+/// Errors in loading an MJCF model (the type shared with SDF, [`XmlFormat::Mjcf`] in each).
+/// Each names the file (or `MJCF` for a string) and, where there is one, the line.
+pub type MjcfError = crate::io::xml::XmlModelError;
 
-fn origin(path: &Option<PathBuf>) -> String {
-    match path {
-        Some(p) => format!("MJCF file '{}'", p.display()),
-        None => "MJCF".to_string(),
-    }
-}
+pub use crate::io::xml::XmlFormat;
 
-/// An error before the file name is attached: the index of the file it is in.
-pub(crate) enum Fail {
-    Parse(usize, String),
-    Structure(usize, String),
-    Model(ModelError),
-    File(crate::io::FileError),
-}
+use crate::io::xml::Fail;
 
 /// Loads the MJCF file at `path` and its includes. See the [module docs](self).
 ///
@@ -278,7 +238,7 @@ pub(crate) enum Fail {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn load_mjcf(path: &Path, opts: &MjcfOptions) -> Result<MjcfLoad, MjcfError> {
-    let mut files = build::Files::new(Some(path), opts.max_file_size);
+    let mut files = files::Files::new(Some(path), opts.max_file_size);
     let result = files
         .read_main()
         .and_then(|root| build::build(root, &mut files, stem(path)));
@@ -299,7 +259,7 @@ pub fn load_mjcf(path: &Path, opts: &MjcfOptions) -> Result<MjcfLoad, MjcfError>
 /// assert!(load.model.frame("bob").is_ok());
 /// ```
 pub fn parse_mjcf(xml: &str, opts: &MjcfOptions) -> Result<MjcfLoad, MjcfError> {
-    let mut files = build::Files::new(None, opts.max_file_size);
+    let mut files = files::Files::new(None, opts.max_file_size);
     let result = crate::io::xml::parse(xml, 0)
         .map_err(|m| Fail::Parse(0, m))
         .and_then(|root| build::build(root, &mut files, None));
@@ -311,20 +271,5 @@ fn stem(path: &Path) -> Option<String> {
 }
 
 fn attach(f: Fail, names: &[PathBuf]) -> MjcfError {
-    let path = |i: usize| names.get(i).cloned();
-    match f {
-        Fail::Parse(i, message) => MjcfError::Parse {
-            path: path(i),
-            message,
-        },
-        Fail::Structure(i, message) => MjcfError::Structure {
-            path: path(i),
-            message,
-        },
-        Fail::Model(source) => MjcfError::Model {
-            path: path(0),
-            source,
-        },
-        Fail::File(e) => MjcfError::File(e),
-    }
+    f.attach(XmlFormat::Mjcf, names)
 }

@@ -4,7 +4,7 @@
 //! wrist (link 6), whose origins are where axes 1 and 2, 3 and 4, 5 and 6 meet; every solution
 //! at that angle reaches the pose (1e-10 m, 1e-10 rad), has that angle, and `q` is among them.
 
-use sinew::io::urdf::{UrdfOptions, load_urdf};
+use sinew::io::urdf::{UrdfOptions, load_urdf, parse_urdf};
 use sinew::kinematics::serial::{SerialChain, SerialState};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
@@ -470,4 +470,103 @@ fn a_swivel_solve_allocates_nothing() {
     });
     assert_eq!(n, 0);
     assert_eq!(sols.len(), 8);
+}
+
+/// The data/urdf iiwa with axis 6 moved by `shift` [m] along link 5's x (across axes 5 and 6):
+/// the wrist's axes miss each other by that much, within the recognition's tolerance
+/// (`LENGTH_TOL` of the arm's size, 1.3e-9 m) but far beyond rounding, so every closed-form
+/// solution is off by about `shift` and must be refined.
+fn iiwa_with_axis_6_moved(shift: Real) -> Arm {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/urdf/kuka_iiwa14.urdf");
+    let text = std::fs::read_to_string(p).unwrap();
+    let at = text.find("name=\"lbr_iiwa_joint_6\"").unwrap();
+    let old = "xyz=\"0 0 0.2155\"";
+    let k = at + text[at..].find(old).unwrap();
+    let moved = format!(
+        "{}xyz=\"{shift:e} 0 0.2155\"{}",
+        &text[..k],
+        &text[k + old.len()..]
+    );
+    let model = parse_urdf(&moved, &UrdfOptions::default()).unwrap().model;
+    let chain = Chain::by_name(&model, "lbr_iiwa_link_0", "lbr_iiwa_link_7").unwrap();
+    let serial = SerialChain::new(&model, &chain).unwrap();
+    Arm {
+        model,
+        chain,
+        serial,
+    }
+}
+
+/// Every solution at `psi` reaches `target` (by the model's own forward kinematics) to 1e-10 m
+/// and 1e-10 rad and, unless singular, has the swivel angle `psi` to 1e-9 rad.
+fn check_kept(arm: &Arm, ik: &ClosedForm, target: &Iso3, psi: Real, sols: &Solutions, what: &str) {
+    for s in sols.as_slice() {
+        let (x, _) = frames(arm, &s.q[..7]);
+        let dp = (x.translation.vector - target.translation.vector).norm();
+        let da = (x.rotation.inverse() * target.rotation).angle();
+        assert!(
+            dp <= 1e-10 && da <= 1e-10,
+            "{what}: {s:?}: {dp:e} m {da:e} rad"
+        );
+        if !s.singular {
+            let kept = wrapped(ik.swivel_of(&s.q[..7]).unwrap() - psi).abs();
+            assert!(kept <= 1e-9, "{what}: {s:?}: swivel off by {kept:e} rad");
+        }
+    }
+}
+
+#[test]
+fn refined_solutions_keep_their_swivel_angle_and_reach_the_pose() {
+    for (label, arm) in [
+        ("data/urdf iiwa", iiwa()),
+        ("axis 6 moved by 4e-10 m", iiwa_with_axis_6_moved(4e-10)),
+        ("axis 6 moved by -9e-10 m", iiwa_with_axis_6_moved(-9e-10)),
+    ] {
+        let ik = ClosedForm::with_swivel(&arm.serial).unwrap();
+        if label.starts_with("axis") {
+            // Its closed form misses by far more than rounding: every solution is refined.
+            assert!(ik.refines(), "{label}");
+        }
+        let mut rng = Rng::new(21);
+        let mut sols = Solutions::default();
+        let mut counted = 0;
+        for i in 0..1500 {
+            let q = random_within(&arm.serial, &mut rng);
+            let (target, _) = frames(&arm, &q);
+            // The pose's own angle (q is then among the solutions), and another one.
+            let own = ik.swivel_of(&q).unwrap();
+            ik.solve_at(&target, own, None, &mut sols);
+            check_kept(
+                &arm,
+                &ik,
+                &target,
+                own,
+                &sols,
+                &format!("{label}: pose {i}"),
+            );
+            if regular(&q) {
+                assert!(
+                    sols.as_slice()
+                        .iter()
+                        .any(|s| (0..7).all(|k| wrapped(s.q[k] - q[k]).abs() < 1e-6)),
+                    "{label}: pose {i}: {q:?} not among {:?}",
+                    sols.as_slice()
+                );
+            }
+            counted += sols.len();
+            let psi = rng.range(-PI, PI);
+            ik.solve_at(&target, psi, Some(&q), &mut sols);
+            check_kept(
+                &arm,
+                &ik,
+                &target,
+                psi,
+                &sols,
+                &format!("{label}: pose {i} at {psi}"),
+            );
+            counted += sols.len();
+        }
+        // The refinement keeps solutions, it does not drop them: most poses have eight.
+        assert!(counted >= 3000 * 6, "{label}: {counted} solutions");
+    }
 }

@@ -28,11 +28,12 @@
 //! the parameter over its range and keeps the solutions within the limits.
 //!
 //! A recognised geometry is exact only to [`ANGLE_TOL`] and [`LENGTH_TOL`]; when the closed
-//! form's solutions are off by more than [`EXACT`] of the arm's size ([`SWIVEL_EXACT`] for the
-//! swivel form), each solution is refined by Newton steps on the chain's own forward
-//! kinematics.
+//! form's solutions are off by more than [`EXACT`] of the arm's size, each solution is refined by
+//! Newton steps on the chain's own forward kinematics, with the held joint or the swivel angle
+//! kept.
 
 pub mod geometry;
+mod refine;
 pub mod spherical;
 pub mod swivel;
 pub mod ur;
@@ -40,6 +41,7 @@ pub mod ur;
 use crate::kinematics::serial::{SerialChain, SerialState};
 use crate::math::{Iso3, Mat3, Real, Vec3};
 use geometry::wrap;
+use refine::{Held, refine_swivel};
 use spherical::SphericalWrist;
 use std::f64::consts::{PI, TAU};
 use swivel::{Raw7, Swivel};
@@ -61,14 +63,6 @@ pub const LENGTH_TOL: Real = 1e-9;
 /// [m/m, rad] is used as it is; beyond, each solution is refined by Newton steps with the held
 /// joint kept.
 pub const EXACT: Real = 1e-12;
-
-/// [`EXACT`] for the swivel form ([`ClosedForm::with_swivel`]), whose solutions are not
-/// refined below it: a Newton step that keeps the swivel angle is not implemented (a step of
-/// all seven joints would move along the self-motion). Ten times inside the 1e-10 m the tests
-/// ask of a 1 m arm, and below what a URDF whose angles are written to 11 digits
-/// (`1.57079632679`) defines: the iiwa's axes miss the ideal shoulder and wrist points by
-/// about 1e-12 m, and its swivel solutions reach their targets to about 2e-12 m.
-pub const SWIVEL_EXACT: Real = 1e-11;
 
 /// Two solutions within this angle [rad] in every joint are one (near a double root the two
 /// roots are only known to about the square root of the rounding error).
@@ -606,12 +600,7 @@ impl ClosedForm {
             };
             self.solve_raw(&t, value, None, false, &mut sols);
             for s in sols.as_slice() {
-                let tol = if self.swivel.is_some() {
-                    SWIVEL_EXACT
-                } else {
-                    EXACT
-                };
-                if self.error(&t, &s.q[..n]) > tol * self.arm.size().max(1.0) {
+                if self.error(&t, &s.q[..n]) > EXACT * self.arm.size().max(1.0) {
                     return false;
                 }
             }
@@ -740,7 +729,7 @@ impl ClosedForm {
                 for k in 0..7 {
                     q[k] = wrap(raw.q[i][k]);
                 }
-                self.accept(t, q, raw.singular[i], refine, None, out);
+                self.accept(t, q, raw.singular[i], refine, Held::Swivel(value), out);
             }
             return;
         }
@@ -779,7 +768,7 @@ impl ClosedForm {
                     j += 1;
                 }
             }
-            self.accept(t, q, raw.singular[i], refine, skip, out);
+            self.accept(t, q, raw.singular[i], refine, Held::joint(skip), out);
         }
     }
 
@@ -792,11 +781,11 @@ impl ClosedForm {
         mut q: [Real; MAX_CLOSED_DOF],
         singular: bool,
         refine: bool,
-        skip: Option<usize>,
+        held: Held,
         out: &mut Solutions,
     ) {
         let n = self.arm.n;
-        if refine && !self.refine(t, &mut q[..n], skip) {
+        if refine && !self.refine(t, &mut q[..n], held) {
             return;
         }
         if out.as_slice().iter().any(|s| same(&s.q[..n], &q[..n])) {
@@ -816,10 +805,17 @@ impl ClosedForm {
         out.len += 1;
     }
 
-    /// Newton steps on the chain's own kinematics (the free joint held); false when the
-    /// solution does not settle within rounding of the target (it was a solution of the
-    /// recognised geometry only).
-    fn refine(&self, t: &Iso3, q: &mut [Real], skip: Option<usize>) -> bool {
+    /// Newton steps on the chain's own kinematics (the free joint held, or the swivel angle
+    /// kept); false when the solution does not settle within rounding of the target (it was a
+    /// solution of the recognised geometry only).
+    fn refine(&self, t: &Iso3, q: &mut [Real], held: Held) -> bool {
+        if let (Held::Swivel(psi), Some(sw)) = (held, &self.swivel) {
+            return refine_swivel(self, sw, t, q, psi);
+        }
+        let skip = match held {
+            Held::Joint(k) => Some(k),
+            _ => None,
+        };
         let n = self.arm.n;
         let mut st = SerialState::default();
         let tr = *t.rotation.to_rotation_matrix().matrix();
@@ -832,24 +828,6 @@ impl ClosedForm {
                 return true;
             }
             let e = nalgebra::Vector6::new(ep.x, ep.y, ep.z, eo.x, eo.y, eo.z);
-            if skip.is_none() && n == 7 {
-                // Nothing held (the swivel form): the minimum-norm step J^T (J J^T)^-1 e.
-                let mut j7 = nalgebra::SMatrix::<Real, 6, 7>::zeros();
-                for k in 0..7 {
-                    let (lin, ang) = self.chain.column(&st, k);
-                    j7.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
-                    j7.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
-                }
-                let jjt: nalgebra::Matrix6<Real> = j7 * j7.transpose();
-                let Some(y) = jjt.lu().solve(&e) else {
-                    break;
-                };
-                let dq = j7.transpose() * y;
-                for k in 0..7 {
-                    q[k] += dq[k];
-                }
-                continue;
-            }
             let mut jac = nalgebra::Matrix6::<Real>::zeros();
             let mut cols = [0usize; 6];
             let mut c = 0;

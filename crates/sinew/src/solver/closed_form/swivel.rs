@@ -217,6 +217,56 @@ impl Swivel {
         wrap(n2.dot(&c).atan2(n1.dot(&c)))
     }
 
+    /// The swivel angle of `q` (as [`angle_of`](Self::angle_of)) and its derivative by each of
+    /// the seven joints, or `None` where the angle is not a smooth function of `q`: the elbow
+    /// within [`STRETCHED`] of stretched or folded, the wrist at the shoulder point or on axis
+    /// 1's line (where the reference half-plane jumps).
+    ///
+    /// With `x = E - S` and `v = W - S` (both turned by joints 1-3 about lines through `S`, `v`
+    /// also by joint 4 about its axis through `E`), `e = v / |v|`, `c` the unit part of `x`
+    /// across `e` and `n1`, `n2 = e x n1` the reference directions (`n1` the unit part of `r`
+    /// across `e`), the angle moves by the turn of `c` about `e` less that of `n1`:
+    /// `dpsi = (dx . (e x c) - (e . x) dv . (e x c) / |v|) / |x_perp| + (e . r) dv . n2 / (|r_perp| |v|)`.
+    pub fn angle_gradient(&self, q: &[Real]) -> Option<(Real, [Real; 7])> {
+        let h = &self.h;
+        let r1 = rot(&h[0], q[0]);
+        let r12 = r1 * rot(&h[1], q[1]);
+        let r = r12 * rot(&h[2], q[2]);
+        let (s4, c4) = q[3].sin_cos();
+        let local = self.u + rotate_cs(&h[3], c4, s4, &self.b);
+        let vn = local.norm();
+        if vn <= TINY * (self.u.norm() + self.b.norm()) || self.stretched(vn) {
+            return None;
+        }
+        let v = r * local;
+        let x = r * self.u;
+        let e = v / vn;
+        let xp = x - e * e.dot(&x);
+        let xpn = xp.norm();
+        let rp = self.reference - e * e.dot(&self.reference);
+        let rpn = rp.norm();
+        if xpn <= TINY * self.u.norm() || rpn <= super::ANGLE_TOL {
+            return None;
+        }
+        let c = xp / xpn;
+        let n1 = rp / rpn;
+        let n2 = e.cross(&n1);
+        let psi = wrap(n2.dot(&c).atan2(n1.dot(&c)));
+        let ec = e.cross(&c);
+        let (ex, er) = (e.dot(&x), e.dot(&self.reference));
+        let axes = [h[0], r1 * h[1], r12 * h[2], r * h[3]];
+        let mut g = [0.0; 7];
+        for (k, w) in axes.iter().enumerate() {
+            let (dx, dv) = if k < 3 {
+                (w.cross(&x), w.cross(&v))
+            } else {
+                (Vec3::zeros(), w.cross(&(v - x)))
+            };
+            g[k] = (dx.dot(&ec) - ex * dv.dot(&ec) / vn) / xpn + er * dv.dot(&n2) / (rpn * vn);
+        }
+        Some((psi, g))
+    }
+
     /// Every solution for the tip pose `(rt, tt)` at the swivel angle `psi`, with `hint` giving
     /// the value of a joint that a singular pose leaves free.
     pub fn solve(&self, rt: &Mat3, tt: &Vec3, psi: Real, hint: &[Real; 7], out: &mut Raw7) {

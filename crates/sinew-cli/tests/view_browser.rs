@@ -196,6 +196,21 @@ fn the_retarget_view_works_in_a_real_browser() {
     );
 }
 
+/// `sinew view iiwa --workspace`: the workspace cloud drawn with one point per sample and
+/// coloured by dexterity (`crates/sinew-view/web/test/workspace.mjs`).
+#[test]
+fn the_workspace_cloud_is_drawn_in_a_real_browser() {
+    if browser_skipped() {
+        return;
+    }
+    run_page(
+        &["iiwa", "--workspace", "--samples", "3000"],
+        "workspace.mjs",
+        "workspace.png",
+        None,
+    );
+}
+
 /// Without a browser: `sinew view --port 0` listens on 127.0.0.1 only, prints its URL and serves
 /// the page, or, in a build without the page, exits 2 saying what is missing.
 #[test]
@@ -359,4 +374,22 @@ fn a_network_host_is_served_with_a_warning_and_loopback_without() {
     assert!(url.starts_with("http://127.0.0.1:"), "{url}");
     assert!(!lines.iter().any(|l| l.contains("warning")), "{lines:?}");
     drop(server);
+}
+
+/// `--workspace` mistakes are usage errors before the server starts: a URDF without `--tip`,
+/// an unknown tip, too many samples, and the chain flags without `--workspace`.
+#[test]
+fn bad_workspace_options_are_usage_errors() {
+    let (code, err) = view_exit(&["data/urdf/kuka_iiwa14.urdf", "--workspace", "--port", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--workspace needs --tip"), "{err}");
+    let (code, err) = view_exit(&["iiwa", "--workspace", "--tip", "nope", "--port", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("nope"), "{err}");
+    let (code, err) = view_exit(&["iiwa", "--workspace", "--samples", "100001", "--port", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--samples"), "{err}");
+    let (code, err) = view_exit(&["iiwa", "--tip", "lbr_iiwa_link_7", "--port", "0"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--workspace"), "{err}");
 }

@@ -49,6 +49,7 @@
 #![deny(unsafe_code)]
 
 mod assets;
+mod cloud;
 mod methods;
 pub mod protocol;
 mod retarget;
@@ -56,6 +57,7 @@ mod scene;
 mod server;
 mod session;
 
+pub use cloud::{MAX_VIEW_SAMPLES, WorkspaceSpec};
 pub use scene::{BUILTINS, LoadError, Scene};
 pub use server::{HEAD_TIMEOUT, IDLE_CLOSE_CODE, Limits, Server};
 
@@ -85,6 +87,8 @@ pub struct ViewOptions {
     pub port: u16,
     /// Connection limits and the idle timeout of WebSocket sessions.
     pub limits: Limits,
+    /// A workspace cloud to sample and draw ([`Scene::with_workspace`]).
+    pub workspace: Option<WorkspaceSpec>,
 }
 
 impl Default for ViewOptions {
@@ -98,6 +102,7 @@ impl Default for ViewOptions {
             host: "127.0.0.1".into(),
             port: 0,
             limits: Limits::default(),
+            workspace: None,
         }
     }
 }
@@ -195,6 +200,10 @@ pub fn serve(opts: &ViewOptions) -> Result<(), ViewError> {
     .map_err(ViewError::Load)?;
     let scene = match &opts.prior {
         Some(p) => scene.with_prior(p).map_err(ViewError::Load)?,
+        None => scene,
+    };
+    let scene = match &opts.workspace {
+        Some(w) => scene.with_workspace(w).map_err(ViewError::Load)?,
         None => scene,
     };
     let label = scene.label().to_string();

@@ -17,6 +17,7 @@
 //! | `reset` | | `pose` (the start pose) |
 //! | `clip_frame` | `frame` | `clip_frame` (every clip's pose at that frame, with foot contacts) |
 //! | `use_clip_frame` | `frame` | `pose` (the main clip's frame as the pose to solve from) |
+//! | `workspace` | | `workspace` (the cloud the viewer was started with, `sinew view --workspace`) |
 //! | `heartbeat` | | none: it only keeps the connection open |
 //!
 //! # Idle connections
@@ -29,8 +30,8 @@
 //! # Replies (server to page)
 //!
 //! `model` (the skeleton, the methods with their availability, the default options, the clips),
-//! `pose`, `solved`, `clip_frame`, `error` (`message`, and `near`: existing names close to an
-//! unknown one). See [`Reply`].
+//! `pose`, `solved`, `clip_frame`, `workspace` ([`WorkspaceCloud`]), `error` (`message`, and
+//! `near`: existing names close to an unknown one). See [`Reply`].
 //!
 //! # Coalescing
 //!
@@ -73,13 +74,18 @@ pub enum Request {
     UseClipFrame(FrameRequest),
     /// Keeps the connection from being closed as idle; not answered.
     Heartbeat(Plain),
+    /// Asks for the workspace cloud.
+    Workspace(Plain),
 }
 
 impl Request {
     /// The request's `seq`, if any.
     pub fn seq(&self) -> Option<u64> {
         match self {
-            Request::Load(p) | Request::Reset(p) | Request::Heartbeat(p) => p.seq,
+            Request::Load(p)
+            | Request::Reset(p)
+            | Request::Heartbeat(p)
+            | Request::Workspace(p) => p.seq,
             Request::Solve(s) => s.seq,
             Request::SetJoint(s) => s.seq,
             Request::ClipFrame(f) | Request::UseClipFrame(f) => f.seq,
@@ -369,6 +375,18 @@ pub enum Reply {
         clips: Vec<ClipInfo>,
         /// How contacts are detected (none without a clip or a humanoid skeleton).
         contact_rule: Option<ContactRule>,
+        /// True when a workspace cloud was sampled (ask for it with `workspace`).
+        #[serde(default)]
+        workspace: bool,
+        /// Counts.
+        stats: Stats,
+    },
+    /// The workspace cloud.
+    Workspace {
+        /// Echo of the request.
+        seq: Option<u64>,
+        /// The cloud.
+        cloud: WorkspaceCloud,
         /// Counts.
         stats: Stats,
     },
@@ -440,6 +458,40 @@ pub enum Reply {
         /// Counts.
         stats: Stats,
     },
+}
+
+/// The sampled workspace of a chain's tip ([`sinew::workspace::sample`], as `sinew workspace`
+/// samples it), in the model's world frame: one entry per sampled configuration in every list.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorkspaceCloud {
+    /// The chain's base frame.
+    pub base: String,
+    /// The chain's tip frame.
+    pub tip: String,
+    /// Configurations sampled within the joint limits.
+    pub samples: usize,
+    /// The sampler's seed.
+    pub seed: u64,
+    /// The base frame's world pose at the start pose, `[x, y, z, qx, qy, qz, qw]`, which
+    /// carries the samples from the base frame into the world.
+    pub base_pose: [f64; 7],
+    /// The tip's position of each sample in the world [model units].
+    pub points: Vec<[f64; 3]>,
+    /// The manipulability of each sample (the product of the tip Jacobian's singular values).
+    pub manipulability: Vec<f64>,
+    /// The largest of them.
+    pub manipulability_max: f64,
+    /// The closed form's geometry, when the chain has one.
+    pub method: Option<String>,
+    /// With a closed form: the number of its solutions for each sample's tip pose (a 7R arm at
+    /// the sample's own swivel angle or held joint's value).
+    pub solutions: Option<Vec<u8>>,
+    /// With a closed form: how many of them are within the joint limits.
+    pub within_limits: Option<Vec<u8>>,
+    /// The largest distance of a sample from the base frame's origin [model units].
+    pub reach: f64,
+    /// The voxel estimate of the volume [model units^3].
+    pub volume: f64,
 }
 
 /// One clip's pose in a `clip_frame` reply.

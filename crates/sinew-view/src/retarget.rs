@@ -151,6 +151,7 @@ impl Scene {
             main,
             clips: vec![robot, src_track],
             prior: Err("no pose prior is loaded for a retarget target".into()),
+            workspace: None,
         })
     }
 }

@@ -89,6 +89,9 @@ pub struct Scene {
     pub(crate) clips: Vec<ClipTrack>,
     /// The pose prior for the `prior` method, or why there is none.
     pub(crate) prior: Result<PriorSetup, String>,
+    /// The workspace cloud of the `workspace` request, when one was sampled
+    /// ([`Scene::with_workspace`]).
+    pub(crate) workspace: Option<Arc<crate::protocol::WorkspaceCloud>>,
 }
 
 fn bind_prior(label: &str, prior: &PosePrior, model: &Model) -> Result<PriorSetup, String> {
@@ -287,7 +290,12 @@ impl Scene {
             }),
             Err(e) => Err(format!("the built-in prior could not be read: {e}")),
         };
-        Ok(Scene { main, clips, prior })
+        Ok(Scene {
+            main,
+            clips,
+            prior,
+            workspace: None,
+        })
     }
 
     /// Uses the pose prior `spec` (`humanoid` for the built-in one, or a prior file from
@@ -311,6 +319,7 @@ impl Scene {
             main: character_of_robot(label, model),
             clips: Vec::new(),
             prior: Err("no pose prior is loaded for this robot".into()),
+            workspace: None,
         }
     }
 
@@ -442,7 +451,7 @@ fn v3(v: &Vec3) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-fn iso7(x: &Iso3) -> [f64; 7] {
+pub(crate) fn iso7(x: &Iso3) -> [f64; 7] {
     let t = x.translation.vector;
     let r = x.rotation.coords;
     [t.x, t.y, t.z, r[0], r[1], r[2], r[3]]

@@ -196,6 +196,7 @@ impl Session {
                     options: self.defaults(),
                     clips: scene.clip_infos(),
                     contact_rule: scene.contact_rule(),
+                    workspace: scene.workspace.is_some(),
                     stats: self.stats,
                 };
                 Ok(vec![model, self.pose_reply(p.seq)])
@@ -221,6 +222,18 @@ impl Session {
                 Ok(vec![self.pose_reply(f.seq)])
             }
             Request::Heartbeat(_) => Ok(Vec::new()),
+            Request::Workspace(p) => {
+                let cloud = self.scene.workspace.as_ref().ok_or_else(|| {
+                    Refusal::new(
+                        "no workspace was sampled: start the viewer with --workspace (and --tip)",
+                    )
+                })?;
+                Ok(vec![Reply::Workspace {
+                    seq: p.seq,
+                    cloud: (**cloud).clone(),
+                    stats: self.stats,
+                }])
+            }
             Request::Solve(s) => Ok(vec![self.solve(&s)?]),
             Request::SetJoint(s) => {
                 self.set_joint(&s)?;

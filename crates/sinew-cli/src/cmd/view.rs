@@ -1,7 +1,7 @@
 //! `sinew view [MODEL]`: the interactive viewer in a browser (see the `sinew-view` crate).
 
 use crate::{CliError, CmdResult, Outcome};
-use sinew_view::{ViewError, ViewOptions};
+use sinew_view::{MAX_VIEW_SAMPLES, ViewError, ViewOptions, WorkspaceSpec};
 use std::io::{ErrorKind, Write};
 use std::path::PathBuf;
 
@@ -29,6 +29,25 @@ pub struct Args {
     /// `sinew prior fit` [default: the built-in one, when it fits the model].
     #[arg(long, value_name = "FILE|humanoid")]
     pub prior: Option<String>,
+    /// Draw the workspace of a chain's tip as a point cloud, coloured by dexterity: the sample
+    /// `sinew workspace` takes (same chain, samples and seed), in the model's world frame.
+    #[arg(long, conflicts_with = "retarget")]
+    pub workspace: bool,
+    /// The workspace chain's base frame [default for a built-in arm: its own; else the
+    /// model's root link].
+    #[arg(long, requires = "workspace")]
+    pub base: Option<String>,
+    /// The workspace chain's tip frame [default for a built-in arm: its own].
+    #[arg(long, requires = "workspace")]
+    pub tip: Option<String>,
+    /// Configurations the workspace samples, 1 to 100000.
+    #[arg(long, default_value_t = 20_000, requires = "workspace", allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::whole(s, 1, MAX_VIEW_SAMPLES as u64).map(|n| n as usize))]
+    pub samples: usize,
+    /// The workspace sampler's seed.
+    #[arg(long, default_value_t = 1, requires = "workspace", allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::whole(s, 0, u64::MAX))]
+    pub seed: u64,
     /// Port to listen on; 0 picks a free one (the URL is printed).
     #[arg(long, default_value_t = 8088)]
     pub port: u16,
@@ -40,6 +59,24 @@ pub struct Args {
 
 /// Starts the server and serves until the process is stopped.
 pub fn run(args: Args, _out: &mut dyn Write) -> CmdResult {
+    let workspace = if args.workspace {
+        let model = args.model.as_deref().unwrap_or("humanoid");
+        let arm = crate::cmd::workspace::builtin_chain(model)
+            .filter(|_| crate::models::is_builtin_name(model, model));
+        let Some(tip) = args.tip.clone().or(arm.map(|a| a.1.to_string())) else {
+            return Err(CliError::input(
+                "--workspace needs --tip (the chain's tip frame)",
+            ));
+        };
+        Some(WorkspaceSpec {
+            base: args.base.clone().or(arm.map(|a| a.0.to_string())),
+            tip,
+            samples: args.samples,
+            seed: args.seed,
+        })
+    } else {
+        None
+    };
     let opts = ViewOptions {
         model: args.model,
         clip: args.clip,
@@ -48,6 +85,7 @@ pub fn run(args: Args, _out: &mut dyn Write) -> CmdResult {
         prior: args.prior,
         host: args.host,
         port: args.port,
+        workspace,
         ..ViewOptions::default()
     };
     match sinew_view::serve(&opts) {

@@ -73,7 +73,7 @@ const GAP: u32 = 12;
 const BAR: u32 = 16;
 
 /// The built-in arms' chains.
-fn builtin_chain(name: &str) -> Option<(&'static str, &'static str)> {
+pub(crate) fn builtin_chain(name: &str) -> Option<(&'static str, &'static str)> {
     crate::cmd::bench::ARMS
         .iter()
         .find(|a| a.0 == name)

@@ -5,6 +5,7 @@ import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { TransformControls } from 'three/examples/jsm/controls/TransformControls.js';
 import { SkeletonView } from './skeleton.js';
 import { drawPlot } from './plot.js';
+import { cloudPoints, recolour, legend } from './cloud.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -34,6 +35,7 @@ const state = {
   clip: { playing: false, frame: 0, time: 0, requested: -1, inflight: false },
   sliders: new Map(), // joint name -> pending value
   fps: 0, // frames drawn per second, over the last 60 frames
+  workspace: null, // the `workspace` reply's cloud
 };
 
 // ---- three.js scene ----------------------------------------------------------------------
@@ -184,6 +186,9 @@ function onReply(msg) {
       onPose(msg.pose);
       showResult(msg);
       break;
+    case 'workspace':
+      onWorkspace(msg.cloud);
+      break;
     case 'clip_frame':
       state.clip.inflight = false;
       state.lastClip = msg;
@@ -259,7 +264,34 @@ function onModel(m) {
   buildSliders(m);
   buildClips(m);
   frameCamera(m);
+  if (m.workspace) send({ type: 'workspace', seq: ++state.seq });
 }
+
+// ---- the workspace cloud ---------------------------------------------------------------------
+let cloud = null; // THREE.Points of state.workspace
+
+function onWorkspace(c) {
+  state.workspace = c;
+  if (cloud) {
+    root.remove(cloud);
+    cloud.geometry.dispose();
+  }
+  const colour = $('workspace-colour');
+  colour.querySelector('option[value="solutions"]').disabled = !c.solutions;
+  if (!c.solutions) colour.value = 'manipulability';
+  cloud = cloudPoints(c, state.model.size, colour.value);
+  cloud.visible = $('show-workspace').checked;
+  root.add(cloud);
+  $('workspace-legend').textContent = legend(c, colour.value);
+  $('workspace-section').hidden = false;
+}
+
+$('show-workspace').addEventListener('change', (e) => { if (cloud) cloud.visible = e.target.checked; });
+$('workspace-colour').addEventListener('change', (e) => {
+  if (!cloud) return;
+  recolour(cloud, state.workspace, e.target.value);
+  $('workspace-legend').textContent = legend(state.workspace, e.target.value);
+});
 
 function frameCamera(m) {
   camera.near = m.size * 0.01;
@@ -740,6 +772,17 @@ window.__sinew = {
     return a ? a.count / 2 : 0;
   },
   clipViews: () => clipViews.length,
+  // Points of the workspace cloud in the scene (0 when none is drawn), and whether it shows.
+  workspacePoints: () => {
+    let n = 0;
+    root.traverse((o) => {
+      if (o.isPoints && o.name === 'workspace') n += o.geometry.getAttribute('position').count;
+    });
+    return n;
+  },
+  workspaceVisible: () => !!cloud && cloud.visible,
+  // The colour of workspace point i, [r, g, b] in 0..1.
+  workspaceColour: (i) => (cloud ? [0, 1, 2].map((k) => cloud.geometry.getAttribute('color').array[3 * i + k]) : null),
   frames: () => (state.model ? frameNames() : []),
   // Screen position (CSS pixels) of a frame of the main skeleton.
   screenOf(name) {

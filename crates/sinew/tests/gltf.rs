@@ -500,7 +500,7 @@ fn sparse_accessors_replace_the_listed_elements_of_their_base_or_of_zeros() {
         let q = &g.clip.frames[k];
         let p = positions(&g.model, q);
         let mut ws = Workspace::new(&g.model);
-        forward_kinematics(&g.model, q, &mut ws);
+        forward_kinematics(&g.model, q, &mut ws).unwrap();
         let at = ws.frame_position(&g.model, tip);
         // The values are 32-bit floats (sin 45° to its precision).
         assert!(

@@ -6,8 +6,8 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::{JointKind, Model};
 use sinew::solver::{Problem, SolveOptions, Solver, Status};
+use sinew::task::ClosureKind;
 use sinew::task::goal::{Goal, Target};
-use sinew::task::{ClosureKind, add_closures};
 use std::path::PathBuf;
 
 fn cassie() -> SdfLoad {
@@ -84,7 +84,7 @@ fn a_solve_with_the_loops_places_the_foot_and_keeps_them_closed() {
         SolveOptions::default(),
     )
     .unwrap();
-    add_closures(m, &mut problem, &load.closures).unwrap();
+    problem.add_closures(m, &load.closures).unwrap();
     let mut q = m.neutral();
     let mut ws = Workspace::new(m);
     let report = sinew::solver::Differential::lm()

@@ -1,5 +1,5 @@
 //! The closed loops of a model in `solve` and `info`: every solve carries one relative task per
-//! loop constraint ([`sinew::task::add_closures`]), and reports how far each loop is from
+//! loop constraint ([`Problem::add_closures`]), and reports how far each loop is from
 //! closed.
 
 use crate::CliError;
@@ -11,7 +11,8 @@ use sinew::solver::Problem;
 
 /// Adds the tasks of the model's loops to `problem` (after the goals and attachments).
 pub fn add(loaded: &Loaded, problem: &mut Problem) -> Result<(), CliError> {
-    sinew::task::add_closures(loaded.model(), problem, &loaded.closures)
+    problem
+        .add_closures(loaded.model(), &loaded.closures)
         .map(|_| ())
         .map_err(|e| CliError::input(format!("cannot hold the model's loops: {e}")))
 }

@@ -28,9 +28,11 @@ mod lm;
 mod step;
 pub use differential::{Differential, Secondary};
 pub use step::StepRule;
+mod closures;
 mod error;
 
 mod problem;
+pub use closures::ClosureTaskError;
 pub use error::{SolveError, Unsupported};
 pub use problem::Problem;
 

@@ -1,7 +1,7 @@
 //! The closed loops of a model: what a tree of joints cannot hold by itself. An SDF joint whose
 //! child already has a parent, an MJCF `<equality>` `connect` or `weld`: each is a [`Closure`],
 //! one or two [`Relative`] tasks that a solve carries beside its goals so that the loop stays
-//! closed ([`add_closures`]).
+//! closed ([`Problem::add_closures`](crate::solver::Problem::add_closures)).
 //!
 //! | kind | what holds | tasks |
 //! |---|---|---|
@@ -13,7 +13,6 @@ use super::{Relative, RelativeError, RelativeTarget};
 use crate::kinematics::Workspace;
 use crate::math::Real;
 use crate::model::{FrameId, Model};
-use crate::solver::{Problem, SolveError};
 
 /// What a loop closure holds (see the [module docs](self)).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -107,39 +106,4 @@ impl Closure {
         }
         e
     }
-}
-
-/// Adds the relative tasks of every closure to `problem` (after what it has), so that a solve
-/// keeps the model's loops closed; returns the index of each closure's first task.
-pub fn add_closures(
-    model: &Model,
-    problem: &mut Problem,
-    closures: &[Closure],
-) -> Result<Vec<usize>, ClosureTaskError> {
-    let mut first = Vec::with_capacity(closures.len());
-    for c in closures {
-        let tasks = c
-            .tasks(model, problem.base())
-            .map_err(|e| ClosureTaskError::Relative(c.name.clone(), e))?;
-        let mut index = None;
-        for t in tasks {
-            let i = problem
-                .add_task(model, t)
-                .map_err(|e| ClosureTaskError::Problem(c.name.clone(), Box::new(e)))?;
-            index.get_or_insert(i);
-        }
-        first.push(index.unwrap_or(problem.tasks().len()));
-    }
-    Ok(first)
-}
-
-/// Why the tasks of a closure could not be added to a problem.
-#[derive(Debug, thiserror::Error)]
-pub enum ClosureTaskError {
-    /// A relative task could not be made (a frame cannot be reached from the base).
-    #[error("loop '{0}': {1}")]
-    Relative(String, #[source] RelativeError),
-    /// The problem refused the task.
-    #[error("loop '{0}': {1}")]
-    Problem(String, #[source] Box<SolveError>),
 }

@@ -18,9 +18,7 @@ mod closure;
 pub mod goal;
 mod pull;
 mod relative;
-pub use closure::{
-    Closure, ClosureError, ClosureKind, ClosurePart, ClosureTaskError, add_closures,
-};
+pub use closure::{Closure, ClosureError, ClosureKind, ClosurePart};
 pub use pull::{Damping, Posture, PullError};
 pub use relative::{Relative, RelativeError, RelativeTarget};
 

@@ -3,7 +3,8 @@
 //! An interactive viewer for sinew: a local web server whose page draws the model with three.js
 //! (bones, joints, frames, a ground grid, an orbit camera, joint-limit arcs and cones), lets you
 //! drag any number of targets with a gizmo, pick the base joint and the method and its options,
-//! plays BVH clips with their foot contacts, and moves robot joints with sliders.
+//! plays BVH clips with their foot contacts, moves robot joints with sliders, and draws a
+//! chain's sampled workspace as a point cloud coloured by dexterity ([`Scene::with_workspace`]).
 //!
 //! ```no_run
 //! let opts = sinew_view::ViewOptions::default(); // the built-in humanoid on 127.0.0.1

@@ -45,14 +45,26 @@ export function cloudPoints(cloud, size, mode) {
   return points;
 }
 
-// Colours the points by `mode` ('manipulability' or 'solutions').
+// Colours the points by `mode` ('manipulability' or 'solutions'). Viridis is given in sRGB;
+// vertex colours are linear (three.js converts its output to sRGB).
 export function recolour(points, cloud, mode) {
   const col = points.geometry.getAttribute('color');
+  const c = new THREE.Color();
   for (let i = 0; i < cloud.points.length; i++) {
     const [r, g, b] = viridis(shade(cloud, mode, i));
-    col.setXYZ(i, r, g, b);
+    c.setRGB(r, g, b, THREE.SRGBColorSpace);
+    col.setXYZ(i, c.r, c.g, c.b);
   }
   col.needsUpdate = true;
+}
+
+// The sRGB colour of point i, [r, g, b] in 0..1.
+export function colourOf(points, i) {
+  const col = points.geometry.getAttribute('color');
+  const c = new THREE.Color().setRGB(col.getX(i), col.getY(i), col.getZ(i));
+  const out = {};
+  c.getRGB(out, THREE.SRGBColorSpace);
+  return [out.r, out.g, out.b];
 }
 
 // The legend under the controls.

@@ -5,7 +5,7 @@ import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { TransformControls } from 'three/examples/jsm/controls/TransformControls.js';
 import { SkeletonView } from './skeleton.js';
 import { drawPlot } from './plot.js';
-import { cloudPoints, recolour, legend } from './cloud.js';
+import { cloudPoints, recolour, legend, colourOf } from './cloud.js';
 
 const $ = (id) => document.getElementById(id);
 
@@ -781,8 +781,8 @@ window.__sinew = {
     return n;
   },
   workspaceVisible: () => !!cloud && cloud.visible,
-  // The colour of workspace point i, [r, g, b] in 0..1.
-  workspaceColour: (i) => (cloud ? [0, 1, 2].map((k) => cloud.geometry.getAttribute('color').array[3 * i + k]) : null),
+  // The colour of workspace point i, [r, g, b] in 0..1 (sRGB).
+  workspaceColour: (i) => (cloud ? colourOf(cloud, i) : null),
   frames: () => (state.model ? frameNames() : []),
   // Screen position (CSS pixels) of a frame of the main skeleton.
   screenOf(name) {

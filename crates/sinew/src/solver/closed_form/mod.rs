@@ -69,9 +69,10 @@ pub const ANGLE_TOL: Real = 1e-9;
 pub const LENGTH_TOL: Real = 1e-9;
 
 /// A closed form whose solutions reach their targets within this fraction of the arm's size
-/// [m/m, rad] is used as it is; beyond, each solution is refined by Newton steps with the held
-/// joint kept.
-pub const EXACT: Real = 1e-12;
+/// [m/m, rad] is used as it is (ten times under the 1e-10 every solution is held to; a URDF's
+/// rounded angles leave about 2e-12 m on the iiwa); beyond, each solution is refined by Newton
+/// steps with the held joint or the swivel angle kept.
+pub const EXACT: Real = 1e-11;
 
 /// Two solutions within this angle [rad] in every joint are one (near a double root the two
 /// roots are only known to about the square root of the rounding error).

@@ -312,3 +312,83 @@ fn bench_retarget_prints_frames_per_second_on_one_and_two_threads() {
         assert!(r["frames_per_second_median"].as_f64().unwrap() > 0.0);
     }
 }
+
+#[test]
+fn a_capsule_file_replaces_the_derived_capsules_and_a_bad_one_exits_2_naming_it() {
+    let dir = scratch("capsules");
+    let out = dir.join("walk.csv");
+    // Two capsules: the left forearm and the right one, far apart in every pose of a walk
+    // (each at least a shoulder width from the other), and their pair.
+    let good = dir.join("good.json");
+    std::fs::write(
+        &good,
+        r#"{"capsules": [
+            {"name": "l_forearm", "frame": "left_elbow_link", "a": [0, 0, 0], "b": [0.1, 0, 0], "radius": 0.03},
+            {"name": "r_forearm", "frame": "right_elbow_link", "a": [0, 0, 0], "b": [0.1, 0, 0], "radius": 0.03}
+        ], "pairs": [["l_forearm", "r_forearm"]]}"#,
+    )
+    .unwrap();
+    let o = sinew(&[
+        "retarget",
+        &clip("games105_idle.bvh"),
+        "-o",
+        s(&out),
+        "--to",
+        "g1",
+        "--capsules",
+        s(&good),
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let v: Value = serde_json::from_str(&text(&o.stdout)).unwrap();
+    let d = v["min_capsule_distance_m"].as_f64().unwrap();
+    assert!(d >= 0.0, "{v}");
+    // A capsule on a frame the G1 does not have, a negative radius, a pair naming an unknown
+    // capsule, a file that is not JSON: exit 2 naming the entry, nothing written.
+    let bad_cases = [
+        (
+            r#"{"capsules": [{"name": "stray", "frame": "no_such_link", "a": [0,0,0], "b": [0,0,0.1], "radius": 0.02}]}"#,
+            "stray",
+        ),
+        (
+            r#"{"capsules": [{"name": "thin", "frame": "torso_link", "a": [0,0,0], "b": [0,0,0.1], "radius": -0.02}]}"#,
+            "thin",
+        ),
+        (
+            r#"{"capsules": [{"name": "one", "frame": "torso_link", "a": [0,0,0], "b": [0,0,0.1], "radius": 0.02}], "pairs": [["one", "ghost"]]}"#,
+            "ghost",
+        ),
+        (r#"{"capsules": [ {"name": "#, "line 1"),
+    ];
+    for (i, (body, needle)) in bad_cases.iter().enumerate() {
+        let bad = dir.join(format!("bad{i}.json"));
+        std::fs::write(&bad, body).unwrap();
+        let out = dir.join(format!("bad{i}.csv"));
+        let o = sinew(&[
+            "retarget",
+            &clip("games105_idle.bvh"),
+            "-o",
+            s(&out),
+            "--to",
+            "g1",
+            "--capsules",
+            s(&bad),
+        ]);
+        assert_input_error(&o, &["--capsules", needle]);
+        assert!(!out.exists(), "{} was written", out.display());
+    }
+    // A character has no self-collision model to replace.
+    let out = dir.join("char.bvh");
+    let o = sinew(&[
+        "retarget",
+        &clip("games105_idle.bvh"),
+        "-o",
+        s(&out),
+        "--to",
+        "humanoid",
+        "--capsules",
+        s(&good),
+    ]);
+    assert_input_error(&o, &["--capsules", "character"]);
+    assert!(!out.exists());
+}

@@ -36,6 +36,10 @@ pub struct Args {
     /// the target.
     #[arg(long = "map", value_name = "FILE")]
     pub map: Option<PathBuf>,
+    /// A capsule file (JSON, the format of `sinew::collision`) replacing the self-collision
+    /// capsules derived from a robot's URDF.
+    #[arg(long = "capsules", value_name = "FILE")]
+    pub capsules: Option<PathBuf>,
     /// Add a free joint above the root of a URDF whose root link is fixed.
     #[arg(long)]
     pub floating_base: bool,
@@ -70,8 +74,25 @@ pub struct Args {
     pub force: bool,
 }
 
-/// The target as loaded for the command.
+/// The target as loaded for the command, with the capsules of `--capsules` when given.
 fn load_target(args: &Args) -> Result<Target, CliError> {
+    let mut target = load_target_model(args)?;
+    if let Some(p) = &args.capsules {
+        let text = crate::files::read_text(p, "--capsules")?;
+        if !target.is_robot() {
+            return Err(CliError::input(format!(
+                "--capsules: the target '{}' is a character, which has no self-collision model",
+                args.to
+            )));
+        }
+        let set = sinew::collision::CapsuleSet::from_json(&target.model, &text)
+            .map_err(|e| CliError::input(format!("--capsules {}: {e}", p.display())))?;
+        target.capsules = Some(set);
+    }
+    Ok(target)
+}
+
+fn load_target_model(args: &Args) -> Result<Target, CliError> {
     let to = args.to.as_str();
     let map_text = match &args.map {
         Some(p) => Some(crate::files::read_text(p, "--map")?),

@@ -107,6 +107,8 @@ struct FootRow {
 pub struct Clearance {
     caps: Vec<Cap>,
     pairs: Vec<PairRow>,
+    /// The capsules some pair uses (each once).
+    paired: Vec<usize>,
     feet: Vec<FootRow>,
     options: ClearanceOptions,
     model_name: String,
@@ -221,9 +223,13 @@ impl Clearance {
                 });
             }
         }
+        let mut paired: Vec<usize> = set.pairs.iter().flat_map(|&(i, j)| [i, j]).collect();
+        paired.sort_unstable();
+        paired.dedup();
         Ok(Clearance {
             caps,
             pairs,
+            paired,
             feet: foot_rows,
             options,
             model_name: model.name().to_string(),
@@ -276,6 +282,33 @@ impl Clearance {
             .fold(Real::INFINITY, Real::min)
     }
 
+    /// The deepest overlap over the pairs (kinematics current): the most negative signed pair
+    /// distance, or 0 when no pair overlaps. Pairs whose bounding spheres are apart are not
+    /// measured exactly.
+    pub fn deepest_overlap(&self, model: &Model, ws: &Workspace) -> Real {
+        let mut worst: Real = 0.0;
+        for p in &self.pairs {
+            let (ci, cj) = (&self.caps[p.i], &self.caps[p.j]);
+            let (a1, b1) = self.world(model, ws, p.i);
+            let (a2, b2) = self.world(model, ws, p.j);
+            let reach = ci.bound + cj.bound;
+            if (0.5 * (a1 + b1 - a2 - b2)).norm_squared() >= reach * reach {
+                continue;
+            }
+            let d = closest_segments(&a1, &b1, &a2, &b2).distance - ci.radius - cj.radius;
+            worst = worst.min(d);
+        }
+        worst
+    }
+
+    /// The same constraints with another row weight (checked like [`ClearanceOptions::weight`]).
+    pub fn with_weight(&self, weight: Real) -> Result<Clearance, CollisionError> {
+        finite_nonneg("weight", weight)?;
+        let mut c = self.clone();
+        c.options.weight = weight;
+        Ok(c)
+    }
+
     /// The lowest foot point's height above the ground (kinematics current), `INFINITY`
     /// without feet.
     pub fn min_foot_height(&self, model: &Model, ws: &Workspace) -> Real {
@@ -325,17 +358,17 @@ impl Task for Clearance {
             }
             picked[at] = (v, w);
         };
-        // World ends of every capsule, once.
+        // World ends of the capsules the pairs use, once.
         let mut ends = [(Vec3::zeros(), Vec3::zeros()); MAX_CAPSULES];
-        for (c, end) in ends.iter_mut().enumerate().take(self.caps.len()) {
-            *end = self.world(model, ws, c);
+        for &c in &self.paired {
+            ends[c] = self.world(model, ws, c);
         }
         for (k, p) in self.pairs.iter().enumerate() {
-            // Bounding spheres first: most pairs are far apart.
+            // Bounding spheres first (squared, no root): most pairs are far apart.
             let (ci, cj) = (&self.caps[p.i], &self.caps[p.j]);
             let ((a1, b1), (a2, b2)) = (ends[p.i], ends[p.j]);
-            let gap = (0.5 * (a1 + b1 - a2 - b2)).norm() - ci.bound - cj.bound;
-            if gap >= o.pair_margin {
+            let reach = ci.bound + cj.bound + o.pair_margin;
+            if (0.5 * (a1 + b1 - a2 - b2)).norm_squared() >= reach * reach {
                 continue;
             }
             // Then the shorter one's bounding sphere against the longer one's segment.

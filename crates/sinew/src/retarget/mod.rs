@@ -34,8 +34,10 @@
 //! ground in the first, the arms' and torso's pairs (arms against the torso, pelvis, legs and
 //! each other) in the second. They are on the stage's one level with the goals, weighted far
 //! above them (a penalty, not a strict priority: the engine's strict levels would take a
-//! singular-value decomposition per step), so the report measures the smallest distance over
-//! every default pair on every frame.
+//! singular-value decomposition per step). A stage whose solve leaves one of its pairs
+//! overlapping is solved again from the same start with the rows ten, then a hundred times
+//! heavier ([`FrameSolver::resolved`](solve::FrameSolver::resolved) counts these), and the report
+//! measures the smallest distance over every pair on every frame.
 
 #[cfg(all(feature = "urdf", feature = "serde"))]
 pub mod load;

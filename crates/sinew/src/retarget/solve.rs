@@ -17,7 +17,13 @@ struct Stage {
     problem: Problem,
     solver: Differential,
     iterations: usize,
+    /// The stage's clearance task at its weight and at [`HEAVIER`] times it, each time more
+    /// (the index of the task in the problem with it).
+    clearance: Option<(usize, [std::sync::Arc<crate::collision::Clearance>; 3])>,
 }
+
+/// How much heavier the clearance rows get each time a solve leaves a capsule pair overlapping.
+const HEAVIER: Real = 10.0;
 
 impl Stage {
     fn new(
@@ -45,10 +51,18 @@ impl Stage {
         };
         let mut problem = Problem::with_base_hold(m, base, goals, options, hold)?;
         problem.add_task(m, Damping::new(m, rest, damping).map_err(bad_task)?)?;
+        let mut heavier = None;
         if let Some((set, feet, opts)) = clearance {
-            let c = crate::collision::Clearance::new(m, &problem, &set, &feet, opts)
-                .map_err(|e| RetargetError::Collision(e.to_string()))?;
-            problem.add_task(m, AnyTask::Other(std::sync::Arc::new(c)))?;
+            let err = |e: crate::collision::CollisionError| RetargetError::Collision(e.to_string());
+            let c =
+                crate::collision::Clearance::new(m, &problem, &set, &feet, opts).map_err(err)?;
+            let c1 = c.with_weight(opts.weight * HEAVIER).map_err(err)?;
+            let c2 = c
+                .with_weight(opts.weight * HEAVIER * HEAVIER)
+                .map_err(err)?;
+            let c = std::sync::Arc::new(c);
+            let index = problem.add_task(m, AnyTask::Other(c.clone()))?;
+            heavier = Some((index, [c, std::sync::Arc::new(c1), std::sync::Arc::new(c2)]));
         }
         let mut solver = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
         solver.escapes = 0;
@@ -57,7 +71,31 @@ impl Stage {
             problem,
             solver,
             iterations,
+            clearance: heavier,
         })
+    }
+
+    /// The deepest capsule overlap of the stage's pairs (kinematics current; 0: none).
+    fn overlap(&self, m: &crate::model::Model, ws: &Workspace) -> Real {
+        self.clearance
+            .as_ref()
+            .map_or(0.0, |(_, c)| c[0].deepest_overlap(m, ws))
+    }
+
+    /// Puts the clearance rows at weight step `k` (0: their own weight). Allocates nothing.
+    fn set_clearance_weight(&mut self, k: usize) {
+        if let Some((i, c)) = &self.clearance
+            && let Some(t) = self.problem.task_mut(*i)
+        {
+            *t = AnyTask::Other(c[k].clone());
+        }
+    }
+
+    /// Whether the rows can be made heavier than step `k`.
+    fn can_weigh_more(&self, k: usize) -> bool {
+        self.clearance
+            .as_ref()
+            .is_some_and(|(_, c)| k + 1 < c.len())
     }
 
     fn solve(
@@ -113,6 +151,10 @@ pub struct FrameSolver<'t> {
     pub root_lifts: usize,
     /// Iterations over the whole clip.
     pub total_iterations: usize,
+    /// Stage solves done again with heavier clearance rows because a capsule pair overlapped.
+    pub resolved: usize,
+    /// The configuration after the first stage of the current frame.
+    legs_done: Vec<Real>,
 }
 
 impl<'t> FrameSolver<'t> {
@@ -233,10 +275,12 @@ impl<'t> FrameSolver<'t> {
             velocity: opts.velocity_limits,
             dt: 1.0 / fps,
             secondary,
+            legs_done: rest.clone(),
             prev: rest,
             raised: 0,
             root_lifts: 0,
             total_iterations: 0,
+            resolved: 0,
         })
     }
 
@@ -321,6 +365,55 @@ impl<'t> FrameSolver<'t> {
     /// for frame 0), in place. Allocates nothing.
     pub fn frame(&mut self, plan: &Plan, f: usize, q: &mut [Real]) -> Result<(), RetargetError> {
         let m = &self.target.model;
+        // Self-collision: a stage whose solve leaves a capsule pair of its own overlapping is
+        // solved again from the same start with its clearance rows ten times heavier, then a
+        // hundred times (the rows are a penalty on the goals' level; see the module docs).
+        let mut k = 0;
+        loop {
+            self.legs.set_clearance_weight(k);
+            self.solve_legs(plan, f, q)?;
+            if self.legs.overlap(m, &self.ws) >= 0.0 || !self.legs.can_weigh_more(k) {
+                break;
+            }
+            k += 1;
+            self.resolved += 1;
+        }
+        if k > 0 {
+            self.legs.set_clearance_weight(0);
+        }
+        self.legs_done.copy_from_slice(q);
+        let mut k = 0;
+        loop {
+            self.upper.set_clearance_weight(k);
+            self.total_iterations += self.upper.solve(m, &mut self.ws, &self.prev, q)?;
+            forward_kinematics(m, q, &mut self.ws);
+            if self.upper.overlap(m, &self.ws) >= 0.0 || !self.upper.can_weigh_more(k) {
+                break;
+            }
+            k += 1;
+            self.resolved += 1;
+            q.copy_from_slice(&self.legs_done);
+            forward_kinematics(m, q, &mut self.ws);
+        }
+        if k > 0 {
+            self.upper.set_clearance_weight(0);
+        }
+        if f == 0 {
+            self.legs.set_iterations(1);
+            self.upper.set_iterations(1);
+            if self.velocity && m.joints().iter().any(|j| j.velocity_limit.is_some()) {
+                self.legs.set_velocity(m, self.dt)?;
+                self.upper.set_velocity(m, self.dt)?;
+            }
+        }
+        self.prev.copy_from_slice(q);
+        Ok(())
+    }
+
+    /// The first stage of frame `f` from the previous frame: the legs' solve, soles below the
+    /// ground raised and solved again, then the whole robot lifted by what remains.
+    fn solve_legs(&mut self, plan: &Plan, f: usize, q: &mut [Real]) -> Result<(), RetargetError> {
+        let m = &self.target.model;
         let mut lift = [0.0; 2];
         for round in 0..4 {
             q.copy_from_slice(&self.prev);
@@ -358,16 +451,6 @@ impl<'t> FrameSolver<'t> {
             forward_kinematics(m, q, &mut self.ws);
             self.root_lifts += 1;
         }
-        self.total_iterations += self.upper.solve(m, &mut self.ws, &self.prev, q)?;
-        if f == 0 {
-            self.legs.set_iterations(1);
-            self.upper.set_iterations(1);
-            if self.velocity && m.joints().iter().any(|j| j.velocity_limit.is_some()) {
-                self.legs.set_velocity(m, self.dt)?;
-                self.upper.set_velocity(m, self.dt)?;
-            }
-        }
-        self.prev.copy_from_slice(q);
         Ok(())
     }
 }

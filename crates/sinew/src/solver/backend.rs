@@ -51,6 +51,12 @@ pub(crate) struct Scratch {
     /// (first row, row count, priority) of each goal, then of each task with rows.
     pub(crate) rows_of_level: Vec<(usize, usize, u8)>,
     pub(crate) best: BestTracker,
+    /// The current point's joint poses, Jacobian and residual while a trial is evaluated: a
+    /// trial swaps them out (no copy) and a rejected one swaps them back instead of evaluating
+    /// the current point again.
+    pub(crate) held_joints: Vec<Iso3>,
+    pub(crate) held_jac: na::DMatrix<Real>,
+    pub(crate) held_e: Vec<Real>,
 }
 
 /// Every task of a solve: the solver's own, the extra one, then the problem's.
@@ -92,17 +98,12 @@ pub(crate) struct ModelBackend<'a> {
     pub(crate) oe: Real,
     /// The last step was zero.
     pub(crate) frozen: bool,
+    /// A trial was evaluated and neither accepted nor rejected yet (its rows are current, the
+    /// current point's are held aside).
+    pub(crate) trial_pending: bool,
 }
 
 impl ModelBackend<'_> {
-    /// Forward kinematics of `q` (re-anchored), the stacked rows there, and their cost.
-    pub(crate) fn relinearize(&mut self) -> Real {
-        let (model, problem) = (self.model, self.problem);
-        forward_kinematics(model, self.q, self.ws);
-        problem.place_anchor(model, self.q, self.ws, &self.world_from_base);
-        self.stack_current()
-    }
-
     /// The stacked rows of the current pose (kinematics current) and their cost.
     pub(crate) fn stack_current(&mut self) -> Real {
         let s = &mut *self.s;
@@ -162,8 +163,10 @@ impl ModelBackend<'_> {
                 }
             }
         }
-        for t in
-            all_tasks(self.tasks, self.extra, self.problem).filter_map(|t| t.normal_equations())
+        // Only in the normal-equation form are these tasks' rows left out of the stack.
+        for t in all_tasks(self.tasks, self.extra, self.problem)
+            .filter(|_| self.normal)
+            .filter_map(|t| t.normal_equations())
         {
             t.add_normal_equations(
                 self.model, self.ws, self.q, &s.col_of, n, &mut s.na, &mut s.nb,
@@ -187,7 +190,21 @@ impl Backend for ModelBackend<'_> {
             s.step.lo[c] = lo;
             s.step.hi[c] = hi;
         }
-        let ok = if self.normal {
+        // The damped least-squares rules on one level with more rows than columns solve
+        // `(J^T J + l I) dq = -J^T e`: formed once per step from each row's nonzero columns
+        // (a goal's rows touch only its chain, a damping row one column) and reused by every
+        // pass of the box's active set, instead of `J^T J` of the dense rows again per pass.
+        let normal_form = self.normal
+            || (self.levels.0 == self.levels.1
+                && self.m > n
+                && self.secondary.is_empty()
+                && matches!(
+                    self.rule,
+                    StepRule::Dls { .. }
+                        | StepRule::DlsAdaptive { .. }
+                        | StepRule::LevenbergMarquardt { .. }
+                ));
+        let ok = if normal_form {
             self.normal_step(damping)
         } else {
             let damping = if self.levels.0 == self.levels.1 {
@@ -250,6 +267,15 @@ impl Backend for ModelBackend<'_> {
                 &mut s.tmp,
             );
         }
+        // The current point's linearisation is set aside for a rejection (every joint pose, row
+        // and entry is written again below).
+        // A line search's later trials overwrite the earlier trial's, not the current point's.
+        if !self.trial_pending {
+            std::mem::swap(&mut self.ws.world_from_joint, &mut s.held_joints);
+            std::mem::swap(&mut s.jac, &mut s.held_jac);
+            std::mem::swap(&mut s.e, &mut s.held_e);
+            self.trial_pending = true;
+        }
         forward_kinematics(model, &s.q_trial, self.ws);
         problem.place_anchor(model, &mut s.q_trial, self.ws, &self.world_from_base);
         stack(
@@ -269,6 +295,7 @@ impl Backend for ModelBackend<'_> {
 
     fn accept(&mut self, _cost: Real) {
         // The trial's kinematics and rows are current already.
+        self.trial_pending = false;
         self.q.copy_from_slice(&self.s.q_trial);
         let errs = self.problem.errors(self.model, self.ws);
         self.pe = errs.0;
@@ -280,7 +307,13 @@ impl Backend for ModelBackend<'_> {
     }
 
     fn reject(&mut self) {
-        self.relinearize();
+        // Back to the current point's kinematics and rows, set aside by the trial.
+        let s = &mut *self.s;
+        if std::mem::take(&mut self.trial_pending) {
+            std::mem::swap(&mut self.ws.world_from_joint, &mut s.held_joints);
+            std::mem::swap(&mut s.jac, &mut s.held_jac);
+            std::mem::swap(&mut s.e, &mut s.held_e);
+        }
     }
 
     fn converged(&self) -> bool {

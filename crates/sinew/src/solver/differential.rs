@@ -371,6 +371,14 @@ impl Differential {
         }
         s.e.clear();
         s.e.resize(m, 0.0);
+        if s.held_jac.shape() != (m, n) {
+            s.held_jac = na::DMatrix::zeros(m, n);
+        }
+        s.held_e.clear();
+        s.held_e.resize(m, 0.0);
+        s.held_joints.clear();
+        s.held_joints
+            .resize(ws.world_from_joint.len(), Iso3::identity());
         for buf in [&mut s.grad, &mut s.a, &mut s.nb] {
             buf.clear();
             buf.resize(n, 0.0);
@@ -412,6 +420,7 @@ impl Differential {
             pe,
             oe,
             frozen: false,
+            trial_pending: false,
         };
         let cost = b.stack_current();
         b.s.best.reset(b.q, cost);

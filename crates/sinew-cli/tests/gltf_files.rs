@@ -2,13 +2,17 @@
 //! every joint on every frame kept), edits written back keeping the rest of the file, every
 //! written file checked by the Khronos glTF validator (npm `gltf-validator`, pinned in
 //! `tests/gltf_js/package.json`) and played by three.js's GLTFLoader (the viewer's three.js),
-//! whose world positions must equal `sinew fk`'s.
+//! in Node.js and in a page of Debian's headless Chromium, whose world positions must equal
+//! `sinew fk`'s.
 //!
 //! The npm packages are installed when missing (`npm ci`, as the browser test does); without
-//! Node.js and npm the validator and three.js tests fail saying so.
+//! Node.js and npm the validator and three.js tests fail saying so. The Chromium test follows the
+//! viewer's browser tests (`tests/common/browser.rs`): Chromium installed when missing, a failure
+//! saying what is missing otherwise, `SINEW_SKIP_BROWSER=1` to skip it.
 
 mod common;
 
+use common::browser::{browser_skipped, ensure_chromium, ensure_node_modules};
 use common::{code, repo, scratch, sinew, stderr, stdout};
 use serde_json::Value;
 use sinew::io::bvh::{BvhOptions, load_bvh};
@@ -316,6 +320,34 @@ fn written_files(dir: &Path) -> Vec<(PathBuf, usize)> {
         solved.to_str().unwrap(),
     ]);
     out.push((solved, 0));
+    // An edit of a glTF into a glTF: the figure's left hand pinned, with the roles given.
+    let map = dir.join("figure-map.json");
+    std::fs::write(
+        &map,
+        r#"{"layout": "rigged-figure", "roles": {
+            "hips": "torso_joint_1", "spine": "torso_joint_2", "chest": "torso_joint_3",
+            "neck": "neck_joint_1", "head": "neck_joint_2",
+            "left_upper_arm": "arm_joint_L_1", "left_forearm": "arm_joint_L_2",
+            "left_hand": "arm_joint_L_3", "right_upper_arm": "arm_joint_R_1",
+            "right_forearm": "arm_joint_R_2", "right_hand": "arm_joint_R_3",
+            "left_thigh": "leg_joint_L_1", "left_shin": "leg_joint_L_2",
+            "left_foot": "leg_joint_L_3", "left_toe": "leg_joint_L_5",
+            "right_thigh": "leg_joint_R_1", "right_shin": "leg_joint_R_2",
+            "right_foot": "leg_joint_R_3", "right_toe": "leg_joint_R_5"}}"#,
+    )
+    .unwrap();
+    let fig_edited = dir.join("figure-edited.gltf");
+    run_ok(&[
+        "edit",
+        fig.to_str().unwrap(),
+        "-o",
+        fig_edited.to_str().unwrap(),
+        "--map",
+        map.to_str().unwrap(),
+        "--pin",
+        "arm_joint_L_3=0.3,0.75,0.15",
+    ]);
+    out.push((fig_edited, 0));
     let edited = dir.join("walk-edited.glb");
     run_ok(&[
         "edit",
@@ -387,48 +419,80 @@ fn every_written_file_passes_the_khronos_validator_and_plays_in_three_js_as_sine
 
     // three.js: world positions of every joint at a few frame times equal sinew's.
     for (file, anim) in &files {
-        let f = file.to_str().unwrap();
-        let info: Value = serde_json::from_str(&run_ok(&[
-            "info",
-            f,
-            "--json",
-            "--animation",
-            &anim.to_string(),
-        ]))
-        .unwrap();
-        let n = info["clip"]["frames"].as_u64().unwrap() as usize;
-        let dt = info["clip"]["frame_time"].as_f64().unwrap();
-        let g = load_gltf(
-            file,
-            &GltfOptions {
-                animation: Some(AnimationRef::Index(*anim)),
-                ..GltfOptions::default()
-            },
-        )
-        .unwrap();
-        // For a two-frame clip (RiggedFigure) the last time comes twice: three.js must pose a
-        // time again after its clamped action has reached the end.
-        let picks: Vec<usize> = [0, n / 2, n.saturating_sub(1)].into_iter().collect();
-        let times: Vec<String> = picks
-            .iter()
-            .map(|&k| (g.start_time + k as f64 * dt).to_string())
-            .collect();
+        let plan = play_plan(file, *anim);
         let mut args = vec![
             js.join("play.mjs").to_string_lossy().into_owned(),
-            f.to_string(),
+            plan.file.clone(),
             anim.to_string(),
         ];
-        args.extend(times.iter().cloned());
+        args.extend(plan.times.iter().map(f64::to_string));
         let o = Command::new("node").args(&args).output().unwrap();
         assert!(
             o.status.success(),
-            "three.js on {f}: {}",
+            "three.js on {}: {}",
+            plan.file,
             String::from_utf8_lossy(&o.stderr)
         );
         let played: Value = serde_json::from_slice(&o.stdout).unwrap();
-        let size = figure_size(&g.model, &g.clip.frames[0]);
+        plan.assert_played_as_sinew_computes(&played, "three.js");
+    }
+}
+
+/// The frame times a written file is played at by three.js, and what sinew computes there.
+struct PlayPlan {
+    file: String,
+    anim: usize,
+    /// Frame indices: first, middle, last.
+    picks: Vec<usize>,
+    /// Their times in the file's animation.
+    times: Vec<f64>,
+    /// The figure's size, for the 32-bit float bound.
+    size: f64,
+}
+
+fn play_plan(file: &Path, anim: usize) -> PlayPlan {
+    let f = file.to_str().unwrap();
+    let info: Value = serde_json::from_str(&run_ok(&[
+        "info",
+        f,
+        "--json",
+        "--animation",
+        &anim.to_string(),
+    ]))
+    .unwrap();
+    let n = info["clip"]["frames"].as_u64().unwrap() as usize;
+    let dt = info["clip"]["frame_time"].as_f64().unwrap();
+    let g = load_gltf(
+        file,
+        &GltfOptions {
+            animation: Some(AnimationRef::Index(anim)),
+            ..GltfOptions::default()
+        },
+    )
+    .unwrap();
+    // For a two-frame clip (RiggedFigure) the last time comes twice: three.js must pose a
+    // time again after its clamped action has reached the end.
+    let picks: Vec<usize> = vec![0, n / 2, n.saturating_sub(1)];
+    let times = picks
+        .iter()
+        .map(|&k| g.start_time + k as f64 * dt)
+        .collect();
+    PlayPlan {
+        file: f.to_string(),
+        anim,
+        picks,
+        times,
+        size: figure_size(&g.model, &g.clip.frames[0]),
+    }
+}
+
+impl PlayPlan {
+    /// `played` (`{"poses": [{name: [x, y, z]}]}`, one pose per time) has every joint where
+    /// `sinew fk --json --frame K` puts it.
+    fn assert_played_as_sinew_computes(&self, played: &Value, who: &str) {
+        let f = &self.file;
         let mut worst: f64 = 0.0;
-        for (i, &k) in picks.iter().enumerate() {
+        for (i, &k) in self.picks.iter().enumerate() {
             let fk: Value = serde_json::from_str(&run_ok(&[
                 "fk",
                 f,
@@ -436,13 +500,13 @@ fn every_written_file_passes_the_khronos_validator_and_plays_in_three_js_as_sine
                 "--frame",
                 &k.to_string(),
                 "--animation",
-                &anim.to_string(),
+                &self.anim.to_string(),
             ]))
             .unwrap();
             for j in fk["joints"].as_array().unwrap() {
                 let name = j["name"].as_str().unwrap();
                 let Some(p3) = played["poses"][i].get(name) else {
-                    panic!("{f}: three.js has no node {name}");
+                    panic!("{f}: {who} has no node {name}");
                 };
                 let a: Vec<f64> = j["position"]
                     .as_array()
@@ -461,12 +525,59 @@ fn every_written_file_passes_the_khronos_validator_and_plays_in_three_js_as_sine
         }
         // three.js interpolates in 32-bit floats (times and values): positions agree to f32
         // precision of the figure's size along a chain.
-        let bound = 1e-5 * size.max(1.0);
+        let bound = 1e-5 * self.size.max(1.0);
         assert!(
             worst <= bound,
-            "{f}: three.js differs from sinew fk by {worst} (bound {bound})"
+            "{f}: {who} differs from sinew fk by {worst} (bound {bound})"
         );
-        eprintln!("three.js: {f}: largest difference from sinew fk {worst:.2e}");
+        eprintln!("{who}: {f}: largest difference from sinew fk {worst:.2e}");
+    }
+}
+
+/// The same files played by three.js's GLTFLoader in a page of Debian's headless Chromium
+/// (`tests/gltf_js/play_browser.mjs`, with the viewer's pinned three.js and playwright-core, as
+/// the viewer's browser tests): every joint where `sinew fk` puts it. `SINEW_SKIP_BROWSER=1`
+/// skips it, as it does those.
+#[test]
+fn every_written_file_plays_in_three_js_in_a_real_browser_as_sinew_computes() {
+    if browser_skipped() {
+        return;
+    }
+    let web = repo().join("crates/sinew-view/web");
+    ensure_chromium();
+    ensure_node_modules(&web);
+    let dir = scratch("gltf-browser");
+    let plans: Vec<PlayPlan> = written_files(&dir)
+        .iter()
+        .map(|(f, a)| play_plan(f, *a))
+        .collect();
+    let mut args = vec![
+        js_dir()
+            .join("play_browser.mjs")
+            .to_string_lossy()
+            .into_owned(),
+    ];
+    for p in &plans {
+        args.push(p.file.clone());
+        args.push(p.anim.to_string());
+        let times: Vec<String> = p.times.iter().map(f64::to_string).collect();
+        args.push(times.join(","));
+    }
+    let o = Command::new("node").args(&args).output().unwrap();
+    assert!(
+        o.status.success(),
+        "three.js in Chromium: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = String::from_utf8(o.stdout).unwrap();
+    let played: Vec<Value> = text
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(played.len(), plans.len(), "{text}");
+    for (p, out) in plans.iter().zip(&played) {
+        assert_eq!(out["file"].as_str(), Some(p.file.as_str()));
+        p.assert_played_as_sinew_computes(out, "three.js in Chromium");
     }
 }
 

@@ -13,7 +13,9 @@ use std::process::{Child, Command, Stdio};
 use std::sync::mpsc;
 use std::time::Duration;
 
-const CHROMIUM: &str = "/usr/bin/chromium";
+mod common;
+
+use common::browser::{browser_skipped, ensure_chromium, ensure_node_modules};
 
 /// Kills the server when the test ends, however it ends.
 struct Server(Child);
@@ -23,65 +25,6 @@ impl Drop for Server {
         let _ = self.0.kill();
         let _ = self.0.wait();
     }
-}
-
-fn runs(program: &str, args: &[&str]) -> bool {
-    Command::new(program)
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .is_ok_and(|s| s.success())
-}
-
-fn skip_hint() -> &'static str {
-    "set SINEW_SKIP_BROWSER=1 to skip this test"
-}
-
-fn ensure_chromium() {
-    if Path::new(CHROMIUM).exists() {
-        return;
-    }
-    if !runs("apt-get", &["--version"]) {
-        panic!(
-            "{CHROMIUM} is missing and apt-get is not available to install Debian's chromium; \
-             install Chromium at {CHROMIUM}, or {}",
-            skip_hint()
-        );
-    }
-    eprintln!("installing Debian's chromium (apt-get update && apt-get install -y chromium)");
-    let ok = runs("apt-get", &["update", "-qq"])
-        && Command::new("apt-get")
-            .args(["install", "-y", "-qq", "chromium"])
-            .env("DEBIAN_FRONTEND", "noninteractive")
-            .status()
-            .is_ok_and(|s| s.success());
-    if !ok || !Path::new(CHROMIUM).exists() {
-        panic!(
-            "could not install Debian's chromium with apt-get (root is needed); install it, or {}",
-            skip_hint()
-        );
-    }
-}
-
-fn ensure_node_modules(web: &Path) {
-    if !runs("node", &["--version"]) || !runs("npm", &["--version"]) {
-        panic!(
-            "Node.js and npm are needed for the browser test (and to build the viewer's page); \
-             install them, or {}",
-            skip_hint()
-        );
-    }
-    if web.join("node_modules").join("playwright-core").is_dir() {
-        return;
-    }
-    eprintln!("running npm ci in {}", web.display());
-    let ok = Command::new("npm")
-        .args(["ci", "--no-audit", "--no-fund", "--loglevel=error"])
-        .current_dir(web)
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(ok, "npm ci failed in {}; {}", web.display(), skip_hint());
 }
 
 /// Starts `sinew view ARGS --port 0`, runs `node test/SCRIPT URL SHOT` in the page's folder and
@@ -158,14 +101,6 @@ fn run_page(view_args: &[&str], script: &str, shot_name: &str, doc: Option<&str>
         "the browser test {script} failed:\n{text}"
     );
     assert!(shot.exists(), "no screenshot at {}", shot.display());
-}
-
-fn browser_skipped() -> bool {
-    let skip = std::env::var("SINEW_SKIP_BROWSER").as_deref() == Ok("1");
-    if skip {
-        eprintln!("browser test skipped: SINEW_SKIP_BROWSER=1");
-    }
-    skip
 }
 
 #[test]

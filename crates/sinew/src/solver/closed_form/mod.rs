@@ -28,7 +28,8 @@
 //! the parameter over its range and keeps the solutions within the limits.
 //!
 //! A recognised geometry is exact only to [`ANGLE_TOL`] and [`LENGTH_TOL`]; when the closed
-//! form's solutions are off by more than [`EXACT`] of the arm's size, each solution is refined by
+//! form's solutions are off by more than [`EXACT`] of the arm's size ([`SWIVEL_EXACT`] for the
+//! swivel form), each solution is refined by
 //! Newton steps on the chain's own forward kinematics, with the held joint or the swivel angle
 //! kept.
 
@@ -69,10 +70,15 @@ pub const ANGLE_TOL: Real = 1e-9;
 pub const LENGTH_TOL: Real = 1e-9;
 
 /// A closed form whose solutions reach their targets within this fraction of the arm's size
-/// [m/m, rad] is used as it is (ten times under the 1e-10 every solution is held to; a URDF's
-/// rounded angles leave about 2e-12 m on the iiwa); beyond, each solution is refined by Newton
-/// steps with the held joint or the swivel angle kept.
-pub const EXACT: Real = 1e-11;
+/// [m/m, rad] is used as it is; beyond, each solution is refined by Newton steps with the held
+/// joint kept.
+pub const EXACT: Real = 1e-12;
+
+/// [`EXACT`] for the swivel form: ten times under the 1e-10 every solution is held to. A URDF's
+/// rounded angles leave about 2e-12 m on the iiwa, which would otherwise send every swivel
+/// solution through Newton steps (they keep the swivel angle, and cost ten times the closed
+/// form).
+pub const SWIVEL_EXACT: Real = 1e-11;
 
 /// Two solutions within this angle [rad] in every joint are one (near a double root the two
 /// roots are only known to about the square root of the rounding error).
@@ -237,7 +243,12 @@ impl ClosedForm {
             };
             self.solve_raw(&t, value, None, false, &mut sols);
             for s in sols.as_slice() {
-                if self.error(&t, &s.q[..n]) > EXACT * self.arm.size().max(1.0) {
+                let tol = if self.swivel.is_some() {
+                    SWIVEL_EXACT
+                } else {
+                    EXACT
+                };
+                if self.error(&t, &s.q[..n]) > tol * self.arm.size().max(1.0) {
                     return false;
                 }
             }

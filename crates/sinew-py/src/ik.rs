@@ -13,7 +13,7 @@ use sinew::task::RelativeTarget;
 use std::sync::Arc;
 
 /// A method by name: the library's names and policies ([`sinew::method`]).
-use sinew::method::Method;
+use sinew::method::{Method, SolverCache};
 
 fn parse_method(name: &str) -> PyResult<Method> {
     Method::from_name(name).map_err(|e| value(format!("method: {e}")))
@@ -420,6 +420,7 @@ fn run(
     s: &Setup,
     problem: &Problem,
     ws: &mut Workspace,
+    cache: &mut SolverCache,
     mut q: Vec<Real>,
 ) -> Result<Solved, SolveError> {
     let model = &*s.model;
@@ -435,7 +436,7 @@ fn run(
                     },
                 })?
         }
-        None => sinew::method::solve_by(s.method, model, problem, ws, &mut q)?,
+        None => cache.solve_by(s.method, model, problem, ws, &mut q)?,
     };
     Ok(Solved {
         q,
@@ -607,7 +608,15 @@ impl PyModel {
         let solved = py
             .detach(|| {
                 let mut ws = Workspace::new(&s.model);
-                run(&s, &s.problem, &mut ws, q)
+                // One cache per model, for `ik` called in a loop (a second thread calling `ik`
+                // on the same model meanwhile gets a fresh one).
+                let mut kept = self.solvers.try_lock();
+                let mut fresh = SolverCache::new();
+                let cache = match kept.as_deref_mut() {
+                    Ok(c) => c,
+                    Err(_) => &mut fresh,
+                };
+                run(&s, &s.problem, &mut ws, cache, q)
             })
             .map_err(errors::solve)?;
         let r = solved.report;
@@ -714,14 +723,24 @@ impl PyModel {
         let s = setup(py, self, vec![Goal::new(f, first)], &o)?;
         let results: Vec<Result<Solved, SolveError>> = py.detach(|| {
             let work = || {
+                // A few pieces per worker: each piece makes its solvers once (the arm's closed
+                // form costs about a hundred solves' time to prepare).
+                let piece = list.len().div_ceil(4 * rayon::current_num_threads()).max(1);
                 list.par_iter()
                     .enumerate()
+                    .with_min_len(piece)
                     .map_init(
-                        || (s.problem.clone(), Workspace::new(&s.model)),
-                        |(problem, ws), (i, t)| {
+                        || {
+                            (
+                                s.problem.clone(),
+                                Workspace::new(&s.model),
+                                SolverCache::new(),
+                            )
+                        },
+                        |(problem, ws, cache), (i, t)| {
                             problem.set_target(0, *t)?;
                             let q = starts[if starts.len() == 1 { 0 } else { i }].clone();
-                            run(&s, problem, ws, q)
+                            run(&s, problem, ws, cache, q)
                         },
                     )
                     .collect()

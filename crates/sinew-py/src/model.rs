@@ -97,7 +97,7 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
             },
             _ => {
                 return Err(value(format!(
-                    "'{arg}': expected a .bvh, .urdf, .gltf, .glb, .xml or .mjcf (MJCF) or .sdf \
+                    "'{arg}': expected a .bvh, .urdf, .gltf, .glb, MJCF (.xml, .mjcf) or .sdf \
                      file, or a built-in ({})",
                     sinew::io::builtin::names()
                 )));
@@ -191,6 +191,8 @@ pub struct PyModel {
     pub base: FrameId,
     pub label: String,
     pub is_robot: bool,
+    /// The solvers `ik` keeps between calls ([`sinew::method::SolverCache`]).
+    pub solvers: std::sync::Mutex<sinew::method::SolverCache>,
 }
 
 impl PyModel {
@@ -201,6 +203,7 @@ impl PyModel {
             base,
             label,
             is_robot,
+            solvers: Default::default(),
         }
     }
 

@@ -160,7 +160,7 @@ def test_malformed_files_are_value_errors_with_the_file_and_line(tmp_path):
     assert str(prior) in str(e.value)
     other = tmp_path / "model.obj"
     other.write_text("v 0 0 0\n")
-    with pytest.raises(ValueError, match=r"\.bvh or \.urdf"):
+    with pytest.raises(ValueError, match=r"\.bvh, \.urdf, .*\.sdf"):
         sinew.load(str(other))
     with pytest.raises(ValueError):
         sinew.load(str(tmp_path))

@@ -174,6 +174,45 @@ pub struct Ran {
     pub report: SolveReport,
 }
 
+/// Solvers kept between solves, for a front end that solves many problems in a row on one
+/// thread (a Python `ik` loop, one worker of a batch): [`solve_by`]'s calls, but `auto` keeps
+/// its solvers, so their precomputation (the arm's closed form, buffers) is made once per chain
+/// instead of once per solve. Every solve starts afresh otherwise (the same answer as
+/// [`solve_by`]: random restarts are drawn from the same seed each time).
+#[derive(Debug, Default)]
+pub struct SolverCache {
+    auto: Option<Auto>,
+}
+
+impl SolverCache {
+    /// An empty cache.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// [`solve_by`] with the solvers kept in this cache.
+    pub fn solve_by(
+        &mut self,
+        method: Method,
+        model: &Model,
+        problem: &Problem,
+        ws: &mut Workspace,
+        q: &mut [Real],
+    ) -> Result<Ran, SolveError> {
+        if method != Method::Auto {
+            return solve_by(method, model, problem, ws, q);
+        }
+        let auto = self.auto.get_or_insert_with(Auto::new);
+        let report = auto.solve(model, problem, ws, q)?;
+        let (method, pulls_posture) = auto.used().map_or((Method::Auto, false), Method::of_auto);
+        Ok(Ran {
+            method,
+            pulls_posture,
+            report,
+        })
+    }
+}
+
 /// Solves `problem` from `q` (updated in place) with `method`.
 pub fn solve_by(
     method: Method,

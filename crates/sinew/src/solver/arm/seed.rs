@@ -44,11 +44,18 @@ impl AnalyticSeed {
         self.ik = match chain.dof() {
             6 => ClosedForm::new(chain).ok(),
             7 => ClosedForm::with_swivel(chain).ok().or_else(|| {
-                let forms: Vec<ClosedForm> = (0..7)
-                    .filter_map(|k| ClosedForm::with_free(chain, k).ok())
-                    .collect();
-                let exact = forms.iter().position(|f| !f.refines());
-                forms.into_iter().nth(exact.unwrap_or(0))
+                // The first joint whose holding leaves an exact form, else the first that
+                // leaves any.
+                let mut first = None;
+                for k in 0..7 {
+                    if let Ok(f) = ClosedForm::with_free(chain, k) {
+                        if !f.refines() {
+                            return Some(f);
+                        }
+                        first.get_or_insert(f);
+                    }
+                }
+                first
             }),
             _ => None,
         };

@@ -12,7 +12,7 @@
 
 mod common;
 
-use common::browser::{browser_skipped, ensure_chromium, ensure_node_modules};
+use common::browser::{browser_skipped, ensure_chromium, ensure_node_modules, ensure_npm};
 use common::{code, repo, scratch, sinew, stderr, stdout};
 use serde_json::Value;
 use sinew::io::bvh::{BvhOptions, load_bvh};
@@ -246,30 +246,6 @@ fn an_edited_animation_is_replaced_and_everything_else_is_kept() {
         );
         assert_eq!(other.inverse_bind_matrices, orig.inverse_bind_matrices);
     }
-}
-
-fn runs(program: &str, args: &[&str]) -> bool {
-    Command::new(program)
-        .args(args)
-        .output()
-        .is_ok_and(|o| o.status.success())
-}
-
-/// `npm ci` in `dir` unless `probe` is installed there.
-fn ensure_npm(dir: &Path, probe: &str) {
-    assert!(
-        runs("node", &["--version"]) && runs("npm", &["--version"]),
-        "Node.js and npm are needed to run the glTF validator and three.js"
-    );
-    if dir.join("node_modules").join(probe).is_dir() {
-        return;
-    }
-    let ok = Command::new("npm")
-        .args(["ci", "--no-audit", "--no-fund", "--loglevel=error"])
-        .current_dir(dir)
-        .status()
-        .is_ok_and(|s| s.success());
-    assert!(ok, "npm ci failed in {}", dir.display());
 }
 
 fn js_dir() -> PathBuf {

@@ -6,13 +6,10 @@ use sinew_view::protocol::MAX_MESSAGE_BYTES;
 use sinew_view::{Scene, Server};
 use std::io::Write;
 use std::net::{SocketAddr, TcpStream};
-use std::time::Duration;
-use tungstenite::{Message, WebSocket, stream::MaybeTlsStream};
+use tungstenite::Message;
 
 mod common;
-use common::{get, http};
-
-type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
+use common::{Ws, connect, get, http, recv, send};
 
 fn start() -> SocketAddr {
     let scene = Scene::load(None, None, None).expect("the built-in humanoid loads");
@@ -20,28 +17,6 @@ fn start() -> SocketAddr {
     let addr = server.local_addr().unwrap();
     server.spawn();
     addr
-}
-
-fn connect(addr: SocketAddr) -> Ws {
-    let (ws, _) = tungstenite::connect(format!("ws://{addr}/ws")).expect("connect");
-    if let MaybeTlsStream::Plain(s) = ws.get_ref() {
-        s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    }
-    ws
-}
-
-fn send(ws: &mut Ws, v: &Value) {
-    ws.send(Message::text(v.to_string())).unwrap();
-}
-
-fn recv(ws: &mut Ws) -> Value {
-    loop {
-        match ws.read().expect("a reply") {
-            Message::Text(t) => return serde_json::from_str(t.as_str()).unwrap(),
-            Message::Close(c) => panic!("closed: {c:?}"),
-            _ => {}
-        }
-    }
 }
 
 /// Reads replies until one of `kind` arrives.

@@ -10,40 +10,16 @@ use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::model::Chain;
 use sinew::workspace::{WorkspaceOptions, sample};
 use sinew_view::{Scene, Server, WorkspaceSpec};
-use std::net::{SocketAddr, TcpStream};
+use std::net::SocketAddr;
 use std::path::Path;
-use std::time::Duration;
-use tungstenite::{Message, WebSocket, stream::MaybeTlsStream};
-
-type Ws = WebSocket<MaybeTlsStream<TcpStream>>;
+mod common;
+use common::{connect, recv, send};
 
 fn start(scene: Scene) -> SocketAddr {
     let server = Server::bind(scene, "127.0.0.1", 0).expect("bind");
     let addr = server.local_addr().unwrap();
     server.spawn();
     addr
-}
-
-fn connect(addr: SocketAddr) -> Ws {
-    let (ws, _) = tungstenite::connect(format!("ws://{addr}/ws")).expect("connect");
-    if let MaybeTlsStream::Plain(s) = ws.get_ref() {
-        s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
-    }
-    ws
-}
-
-fn send(ws: &mut Ws, v: &Value) {
-    ws.send(Message::text(v.to_string())).unwrap();
-}
-
-fn recv(ws: &mut Ws) -> Value {
-    loop {
-        match ws.read().expect("a reply") {
-            Message::Text(t) => return serde_json::from_str(t.as_str()).unwrap(),
-            Message::Close(c) => panic!("closed: {c:?}"),
-            _ => {}
-        }
-    }
 }
 
 fn iiwa_file() -> std::path::PathBuf {

@@ -199,15 +199,21 @@ impl SolverCache {
         ws: &mut Workspace,
         q: &mut [Real],
     ) -> Result<Ran, SolveError> {
-        if method != Method::Auto {
-            return solve_by(method, model, problem, ws, q);
-        }
-        let auto = self.auto.get_or_insert_with(Auto::new);
-        let report = auto.solve(model, problem, ws, q)?;
-        let (method, pulls_posture) = auto.used().map_or((Method::Auto, false), Method::of_auto);
+        let Some(mut solver) = method.solver() else {
+            let auto = self.auto.get_or_insert_with(Auto::new);
+            let report = auto.solve(model, problem, ws, q)?;
+            let (method, pulls_posture) =
+                auto.used().map_or((Method::Auto, false), Method::of_auto);
+            return Ok(Ran {
+                method,
+                pulls_posture,
+                report,
+            });
+        };
+        let report = solver.solve(model, problem, ws, q)?;
         Ok(Ran {
             method,
-            pulls_posture,
+            pulls_posture: false,
             report,
         })
     }
@@ -221,22 +227,7 @@ pub fn solve_by(
     ws: &mut Workspace,
     q: &mut [Real],
 ) -> Result<Ran, SolveError> {
-    let Some(mut solver) = method.solver() else {
-        let mut auto = Auto::new();
-        let report = auto.solve(model, problem, ws, q)?;
-        let (method, pulls_posture) = auto.used().map_or((Method::Auto, false), Method::of_auto);
-        return Ok(Ran {
-            method,
-            pulls_posture,
-            report,
-        });
-    };
-    let report = solver.solve(model, problem, ws, q)?;
-    Ok(Ran {
-        method,
-        pulls_posture: false,
-        report,
-    })
+    SolverCache::new().solve_by(method, model, problem, ws, q)
 }
 
 /// The prior's weight in the model's units [model units² per nat] for `weight_m2` [m² per nat],

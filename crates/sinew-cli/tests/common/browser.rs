@@ -50,23 +50,29 @@ pub fn ensure_chromium() {
 
 /// `npm ci` in the viewer page's folder `web` unless its packages are installed.
 pub fn ensure_node_modules(web: &Path) {
+    ensure_npm(web, "playwright-core");
+}
+
+/// `npm ci` in `dir` (a folder with a pinned `package-lock.json`) unless the package `probe` is
+/// installed there; fails saying what is missing.
+pub fn ensure_npm(dir: &Path, probe: &str) {
     if !runs("node", &["--version"]) || !runs("npm", &["--version"]) {
         panic!(
-            "Node.js and npm are needed for the browser test (and to build the viewer's page); \
-             install them, or {}",
+            "Node.js and npm are needed for the browser, validator and three.js tests (and to \
+             build the viewer's page); install them, or {}",
             skip_hint()
         );
     }
-    if web.join("node_modules").join("playwright-core").is_dir() {
+    if dir.join("node_modules").join(probe).is_dir() {
         return;
     }
-    eprintln!("running npm ci in {}", web.display());
+    eprintln!("running npm ci in {}", dir.display());
     let ok = Command::new("npm")
         .args(["ci", "--no-audit", "--no-fund", "--loglevel=error"])
-        .current_dir(web)
+        .current_dir(dir)
         .status()
         .is_ok_and(|s| s.success());
-    assert!(ok, "npm ci failed in {}; {}", web.display(), skip_hint());
+    assert!(ok, "npm ci failed in {}; {}", dir.display(), skip_hint());
 }
 
 /// `SINEW_SKIP_BROWSER=1` is set (said on standard error).

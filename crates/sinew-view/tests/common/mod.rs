@@ -38,3 +38,32 @@ pub fn get(addr: SocketAddr, path: &str) -> (u16, String) {
         &format!("GET {path} HTTP/1.1\r\nHost: {addr}\r\n\r\n"),
     )
 }
+
+/// A WebSocket client of the viewer over loopback.
+pub type Ws = tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>;
+
+/// Opens the viewer's WebSocket at `addr`; a read waits at most 60 s (a hung server fails the
+/// test instead of stalling it).
+pub fn connect(addr: SocketAddr) -> Ws {
+    let (ws, _) = tungstenite::connect(format!("ws://{addr}/ws")).expect("connect");
+    if let tungstenite::stream::MaybeTlsStream::Plain(s) = ws.get_ref() {
+        s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
+    }
+    ws
+}
+
+/// Sends one JSON message.
+pub fn send(ws: &mut Ws, v: &serde_json::Value) {
+    ws.send(tungstenite::Message::text(v.to_string())).unwrap();
+}
+
+/// The next JSON message (pings and other frames skipped); panics when the server closes.
+pub fn recv(ws: &mut Ws) -> serde_json::Value {
+    loop {
+        match ws.read().expect("a reply") {
+            tungstenite::Message::Text(t) => return serde_json::from_str(t.as_str()).unwrap(),
+            tungstenite::Message::Close(c) => panic!("closed: {c:?}"),
+            _ => {}
+        }
+    }
+}

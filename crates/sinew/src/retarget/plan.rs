@@ -33,6 +33,11 @@ pub struct Plan {
     pub feet: [Vec<Iso3>; 2],
     /// Whether the foot is planted on each frame, left and right.
     pub planted: [Vec<bool>; 2],
+    /// How firmly each foot's pose is held on each frame, left and right: 1 while planted,
+    /// easing to 0 over [`Plan::HOLD_RAMP`] seconds before a landing and after a lift-off, 0 in
+    /// mid-swing. A held foot outweighs the pelvis (a planted foot must not slide); a swinging
+    /// one gives way to it (a swing target out of the leg's reach must not drag the pelvis).
+    pub hold: [Vec<Real>; 2],
     /// Position targets of the secondary key bodies per frame, in [`Plan::SECONDARY`] order
     /// (a `None` body, such as a missing head, has no column).
     pub secondary: Vec<(KeyBody, Vec<Vec3>)>,
@@ -55,6 +60,9 @@ impl Plan {
         KeyBody::Knee(Side::Right),
         KeyBody::Head,
     ];
+
+    /// Seconds over which a foot's hold eases between planted and swinging.
+    pub const HOLD_RAMP: Real = 0.1;
 
     /// Plans `clip` of the source character (`model`, `hm`, its key bodies `src`) onto `target`.
     pub fn new(
@@ -261,6 +269,11 @@ impl Plan {
             }
             x
         });
+        let ramp = Plan::HOLD_RAMP / clip.frame_time.max(1e-9);
+        let hold = [
+            hold_weights(&planted[0], ramp),
+            hold_weights(&planted[1], ramp),
+        ];
         Ok(Plan {
             n,
             scale,
@@ -271,6 +284,7 @@ impl Plan {
             torso,
             feet,
             planted,
+            hold,
             secondary,
             world: w,
             up,
@@ -316,6 +330,30 @@ fn yaw_of(r: &Quat, up: &Vec3, forward: &Vec3) -> Quat {
         return Quat::identity();
     }
     rotation_between(forward, &fh.normalize())
+}
+
+/// Per frame, how firmly a foot is held: `1` on a planted frame, and off contact a smooth step
+/// from 1 down to 0 over `ramp` frames of distance to the nearest planted frame.
+fn hold_weights(planted: &[bool], ramp: Real) -> Vec<Real> {
+    let n = planted.len();
+    // Frames to the nearest planted frame, by a forward and a backward pass.
+    let mut dist = vec![Real::INFINITY; n];
+    let mut last = Real::INFINITY;
+    for f in 0..n {
+        last = if planted[f] { 0.0 } else { last + 1.0 };
+        dist[f] = last;
+    }
+    last = Real::INFINITY;
+    for f in (0..n).rev() {
+        last = if planted[f] { 0.0 } else { last + 1.0 };
+        dist[f] = dist[f].min(last);
+    }
+    dist.iter()
+        .map(|&d| {
+            let t = (1.0 - d / ramp.max(1.0)).clamp(0.0, 1.0);
+            t * t * (3.0 - 2.0 * t)
+        })
+        .collect()
 }
 
 /// Foot poses over a clip: held where each contact segment landed (flat: the rest rotation
@@ -399,4 +437,29 @@ fn hold_feet(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::hold_weights;
+
+    #[test]
+    fn a_foot_is_held_fully_on_contact_and_eases_off_over_the_ramp() {
+        // Planted on 0..3 and 20..24, swinging between; a ramp of 4 frames.
+        let planted: Vec<bool> = (0..24).map(|f| !(3..20).contains(&f)).collect();
+        let h = hold_weights(&planted, 4.0);
+        for (f, (&p, &w)) in planted.iter().zip(&h).enumerate() {
+            assert!((0.0..=1.0).contains(&w), "frame {f}: {w}");
+            assert_eq!(p, w == 1.0, "frame {f}: planted {p}, hold {w}");
+        }
+        // Four frames or more from any contact: mid-swing.
+        assert!(h[6..=16].iter().all(|&w| w == 0.0), "{h:?}");
+        // Falling after the lift-off, rising before the landing, strictly.
+        assert!(h[2..=6].windows(2).all(|w| w[1] < w[0]), "{h:?}");
+        assert!(h[16..=20].windows(2).all(|w| w[1] > w[0]), "{h:?}");
+        // The smooth step's value one frame from contact: 1 - 3 (1/4)^2 + 2 (1/4)^3.
+        let t: f64 = 0.75;
+        assert!((h[3] - t * t * (3.0 - 2.0 * t)).abs() < 1e-15);
+        assert!((h[19] - h[3]).abs() < 1e-15);
+    }
 }

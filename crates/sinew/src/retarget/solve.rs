@@ -152,12 +152,14 @@ impl<'t> FrameSolver<'t> {
                 Tgt::Pose(plan.feet[1][0]),
             ),
         ];
-        // The feet weigh more than the pelvis: when a leg cannot reach, the pelvis gives way
-        // rather than a planted foot.
-        for (i, g) in legs.iter_mut().enumerate() {
-            let (wpos, wrot) = if i == 0 { (1.0, 0.2) } else { (500.0, 20.0) };
-            g.position_weight = wpos * wp;
-            g.orientation_weight = wrot;
+        // A planted foot weighs more than the pelvis: when a leg cannot reach, the pelvis gives
+        // way rather than a planted foot. The feet's weights of each frame follow the plan's
+        // hold (`set_frame`).
+        legs[0].position_weight = PELVIS_WEIGHT.0 * wp;
+        legs[0].orientation_weight = PELVIS_WEIGHT.1;
+        for g in &mut legs[1..3] {
+            g.position_weight = HELD_FOOT.0 * wp;
+            g.orientation_weight = HELD_FOOT.1;
         }
         let mut torso = Goal::new(map.frame(KeyBody::Torso), Tgt::Orientation(plan.torso[0]));
         torso.orientation_weight = 0.5;
@@ -275,12 +277,15 @@ impl<'t> FrameSolver<'t> {
 
     fn set_frame(&mut self, plan: &Plan, f: usize, lift: [Real; 2]) -> Result<(), RetargetError> {
         let up = self.target.up;
+        let wp = 1.0 / plan.segments.1.leg.max(1e-9);
         let p = &mut self.legs.problem;
         p.set_target(0, Tgt::Pose(plan.pelvis[f]))?;
         for s in 0..2 {
             let mut x = plan.feet[s][f];
             x.translation.vector += up * lift[s];
             p.set_target(1 + s, Tgt::Pose(x))?;
+            let (pos, rot) = foot_weights(plan.hold[s][f]);
+            p.set_weights(1 + s, pos * wp, rot)?;
         }
         self.upper
             .problem
@@ -422,6 +427,27 @@ impl<'t> FrameSolver<'t> {
         }
         Ok(())
     }
+}
+
+/// The pelvis goal's weights: position (per leg length) and orientation.
+const PELVIS_WEIGHT: (Real, Real) = (1.0, 0.2);
+/// A planted foot's weights: far above the pelvis', so that a planted foot does not slide.
+const HELD_FOOT: (Real, Real) = (500.0, 20.0);
+/// A foot's weights in mid-swing. The position keeps the planted weight (a swinging foot
+/// follows its target, and the ground and the other foot are not crossed). The orientation
+/// drops to the pelvis' own: a swing foot turned beyond what the ankle's limits allow (toes
+/// pointed in a kick) otherwise tilted the pelvis by up to 0.9 rad to give the foot its turn,
+/// and released it in a few frames when the foot came back (the pops of the 120 fps clips).
+const SWING_FOOT: (Real, Real) = (500.0, 0.2);
+
+/// The weights (position per leg length, orientation) of a foot held by `hold` (1 planted, 0
+/// in mid-swing; [`Plan::hold`]): geometric between the swing's and the planted foot's.
+fn foot_weights(hold: Real) -> (Real, Real) {
+    let mix = |a: Real, b: Real| a * (b / a).powf(hold.clamp(0.0, 1.0));
+    (
+        mix(SWING_FOOT.0, HELD_FOOT.0),
+        mix(SWING_FOOT.1, HELD_FOOT.1),
+    )
 }
 
 /// Capsule pairs closer than this (times the leg length) enter a stage's steps as hard

@@ -266,34 +266,10 @@ pub struct JointInfo {
     pub limit: Option<LimitInfo>,
 }
 
-/// A joint limit in the `model` reply.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum LimitInfo {
-    /// `lower <= q <= upper` [rad or model units].
-    Range {
-        /// Lower bound.
-        lower: f64,
-        /// Upper bound.
-        upper: f64,
-    },
-    /// A swing cone about `axis` (placement frame) and a twist range [rad].
-    SwingTwist {
-        /// Twist axis.
-        axis: [f64; 3],
-        /// Largest swing [rad].
-        swing: f64,
-        /// Smallest twist [rad].
-        twist_min: f64,
-        /// Largest twist [rad].
-        twist_max: f64,
-    },
-    /// A ball joint's total rotation angle at most `max` [rad], about any axis.
-    RotationAngle {
-        /// Largest rotation angle [rad].
-        max: f64,
-    },
-}
+/// A joint limit in the `model` reply: an object tagged by `kind` (`range` with `lower`,
+/// `upper`; `swing_twist` with `axis`, `swing`, `twist_min`, `twist_max`; `rotation_angle` with
+/// `max`), the library's own form of a limit.
+pub use sinew::model::LimitSummary as LimitInfo;
 
 /// A frame that is not a joint's own frame.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -1,9 +1,7 @@
 //! What the server shows: the model being solved, and the clips played beside it, each with
 //! its foot contacts found once at load time.
 
-use crate::protocol::{
-    ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Refusal, Skeleton,
-};
+use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, Pose, Refusal, Skeleton};
 use sinew::humanoid::HumanoidMap;
 use sinew::io::bvh::{Bvh, BvhOptions, Clip, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf};
@@ -503,25 +501,7 @@ pub(crate) fn skeleton(model: &Model) -> Skeleton {
                 _ => None,
             },
             q_index: j.q_index,
-            limit: match &j.limit {
-                JointLimit::None => None,
-                JointLimit::Range { lower, upper } => Some(LimitInfo::Range {
-                    lower: *lower,
-                    upper: *upper,
-                }),
-                JointLimit::SwingTwist {
-                    axis,
-                    swing,
-                    twist_min,
-                    twist_max,
-                } => Some(LimitInfo::SwingTwist {
-                    axis: v3(&axis.into_inner()),
-                    swing: *swing,
-                    twist_min: *twist_min,
-                    twist_max: *twist_max,
-                }),
-                JointLimit::RotationAngle { max } => Some(LimitInfo::RotationAngle { max: *max }),
-            },
+            limit: j.limit.summary(),
         })
         .collect();
     let nj = model.joints().len();

@@ -5,7 +5,7 @@ use crate::output::{CUT_NOTE, is_cut, pad, quat_wxyz, table_name, vec3, write_js
 use crate::{CmdResult, Outcome};
 use serde::Serialize;
 use sinew::math::Real;
-use sinew::model::{FrameId, JointKind, JointLimit, Model};
+use sinew::model::{FrameId, JointKind, JointLimit, LimitSummary, Model};
 use std::io::Write;
 
 /// Show a model's joint tree: kinds, degrees of freedom, limits, bone lengths, frames, clip.
@@ -55,16 +55,18 @@ pub struct JointJson {
     /// Motion axis of a revolute or prismatic joint (placement frame), else null.
     pub axis: Option<[Real; 3]>,
     /// Limits (radians for angles, model units for lengths), null when unlimited.
-    pub limit: Option<LimitJson>,
+    #[serde(serialize_with = "write_limit")]
+    pub limit: Option<LimitSummary>,
     /// Placement translation in the parent's frame [model units]; its norm is the bone length.
     pub offset: [Real; 3],
     /// Placement rotation in the parent's frame `[w, x, y, z]`.
     pub rotation: [Real; 4],
 }
 
-/// A joint limit in `info --json`.
-#[derive(Serialize, Debug)]
-#[serde(untagged)]
+/// How `info --json` writes a joint limit ([`LimitSummary`]): untagged, the variant told by its
+/// keys, a rotation-angle limit's bound as `max_angle`.
+#[derive(Serialize)]
+#[serde(remote = "LimitSummary", untagged)]
 pub enum LimitJson {
     /// A range of a one-DOF joint [rad] or [model units].
     Range {
@@ -87,8 +89,16 @@ pub enum LimitJson {
     /// A limit on a ball joint's total rotation angle, about any axis [rad].
     RotationAngle {
         /// Largest rotation angle.
-        max_angle: Real,
+        #[serde(rename = "max_angle")]
+        max: Real,
     },
+}
+
+/// Writes an optional limit in the form of [`LimitJson`], null when unlimited.
+fn write_limit<S: serde::Serializer>(l: &Option<LimitSummary>, s: S) -> Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct Json<'a>(#[serde(with = "LimitJson")] &'a LimitSummary);
+    l.as_ref().map(Json).serialize(s)
 }
 
 /// A frame in `info --json`.
@@ -111,28 +121,6 @@ pub struct ClipJson {
     pub frame_time: Real,
 }
 
-fn limit_json(l: &JointLimit) -> Option<LimitJson> {
-    match l {
-        JointLimit::None => None,
-        JointLimit::Range { lower, upper } => Some(LimitJson::Range {
-            lower: *lower,
-            upper: *upper,
-        }),
-        JointLimit::SwingTwist {
-            axis,
-            swing,
-            twist_min,
-            twist_max,
-        } => Some(LimitJson::SwingTwist {
-            axis: vec3(axis),
-            swing: *swing,
-            twist_min: *twist_min,
-            twist_max: *twist_max,
-        }),
-        JointLimit::RotationAngle { max } => Some(LimitJson::RotationAngle { max_angle: *max }),
-    }
-}
-
 fn axis_of(kind: &JointKind) -> Option<[Real; 3]> {
     match kind {
         JointKind::Revolute { axis } | JointKind::Prismatic { axis } => Some(vec3(axis)),
@@ -152,7 +140,7 @@ pub fn info_json(loaded: &Loaded) -> InfoJson {
             kind: j.kind.name(),
             dof: j.kind.nv(),
             axis: axis_of(&j.kind),
-            limit: limit_json(&j.limit),
+            limit: j.limit.summary(),
             offset: vec3(&j.parent_from_joint.translation.vector),
             rotation: quat_wxyz(&j.parent_from_joint.rotation),
         })
@@ -398,5 +386,51 @@ fn tree_label(depth: usize, name: &str) -> String {
         format!("{}{name}", "  ".repeat(depth))
     } else {
         format!("{}[{depth}] {name}", "  ".repeat(MAX_INDENT))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sinew::math::{UnitVec3, Vec3};
+
+    /// Each kind of limit writes the keys README.md's `info --json` section names, in its order.
+    #[test]
+    fn limits_write_in_the_documented_form() {
+        #[derive(Serialize)]
+        struct Joint {
+            #[serde(serialize_with = "write_limit")]
+            limit: Option<LimitSummary>,
+        }
+        let cases = [
+            (JointLimit::None, r#"{"limit":null}"#),
+            (
+                JointLimit::Range {
+                    lower: -1.0,
+                    upper: 0.5,
+                },
+                r#"{"limit":{"lower":-1.0,"upper":0.5}}"#,
+            ),
+            (
+                JointLimit::SwingTwist {
+                    axis: UnitVec3::new_normalize(Vec3::new(0.0, 0.0, 2.0)),
+                    swing: 0.5,
+                    twist_min: -0.25,
+                    twist_max: 0.75,
+                },
+                r#"{"limit":{"axis":[0.0,0.0,1.0],"swing":0.5,"twist_min":-0.25,"twist_max":0.75}}"#,
+            ),
+            (
+                JointLimit::RotationAngle { max: 1.5 },
+                r#"{"limit":{"max_angle":1.5}}"#,
+            ),
+        ];
+        for (limit, want) in cases {
+            let got = serde_json::to_string(&Joint {
+                limit: limit.summary(),
+            })
+            .unwrap();
+            assert_eq!(got, want, "{limit:?}");
+        }
     }
 }

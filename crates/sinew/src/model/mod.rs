@@ -27,6 +27,7 @@ mod dofs;
 mod floating;
 mod limit;
 pub use floating::FLOATING_BASE_JOINT;
+pub use limit::LimitSummary;
 
 /// Largest distance, in model units, that a model may place any joint or frame from the root of
 /// its tree at rest: the sum along the chain of the lengths of the placements (and of the largest

@@ -575,8 +575,7 @@ impl Solver for ArmSolver {
         ws: &mut Workspace,
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
-        problem.validate(model, q)?;
-        problem.served_by("arm")?;
+        problem.validate_for("arm", model, q)?;
         let [goal] = problem.goals() else {
             return Err(super::Unsupported::ArmGoalCount.into());
         };

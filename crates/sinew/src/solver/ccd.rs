@@ -583,8 +583,7 @@ impl Solver for Ccd {
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
-        problem.validate(model, q)?;
-        problem.served_by("ccd")?;
+        problem.validate_for("ccd", model, q)?;
         if let Some(cap) = self.max_step
             && !(cap.is_finite() && cap > 0.0)
         {

@@ -404,6 +404,18 @@ impl Problem {
         Ok(())
     }
 
+    /// The first checks of a solver that serves goals within the model's ranges only (`ccd`,
+    /// `fabrik`, `two-bone`, `arm`): [`Problem::validate`], then [`Problem::served_by`].
+    pub(crate) fn validate_for(
+        &self,
+        solver: &'static str,
+        model: &Model,
+        q: &mut [Real],
+    ) -> Result<(), SolveError> {
+        self.validate(model, q)?;
+        self.served_by(solver)
+    }
+
     /// True when some position target lies out of its chain's reach, the one test every solver
     /// uses for [`Status::Unreachable`]: measured from the chain's first pivot (rigid with the
     /// base), the target is farther than the links' summed lengths, or nearer than the longest

@@ -237,8 +237,7 @@ impl Solver for TwoBone {
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
-        problem.validate(model, q)?;
-        problem.served_by("two-bone")?;
+        problem.validate_for("two-bone", model, q)?;
         if !(0.0..=1.0).contains(&self.soften) {
             return Err(SolveError::BadOption {
                 name: "soften",

@@ -640,8 +640,7 @@ impl Solver for Fabrik {
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
-        problem.validate(model, q)?;
-        problem.served_by("fabrik")?;
+        problem.validate_for("fabrik", model, q)?;
         self.build(model, problem)?;
         let opts = &problem.options;
         fk_trusted(model, q, ws);

@@ -58,19 +58,7 @@ pub fn free_sin_cos(t: Real) -> (Real, Real) {
 #[inline]
 pub fn rot(k: &Vec3, angle: Real) -> Mat3 {
     let (s, c) = angle.sin_cos();
-    let t = 1.0 - c;
-    let (x, y, z) = (k.x, k.y, k.z);
-    Mat3::new(
-        c + x * x * t,
-        x * y * t - z * s,
-        x * z * t + y * s,
-        y * x * t + z * s,
-        c + y * y * t,
-        y * z * t - x * s,
-        z * x * t - y * s,
-        z * y * t + x * s,
-        c + z * z * t,
-    )
+    rot_cs(k, c, s)
 }
 
 /// The vector `p` turned by `angle` about the unit axis `k`.

@@ -211,19 +211,11 @@ impl RetargetReport {
             scale: plan.scale,
             frames: frames.len(),
             fps,
-            tracking_mean_cm: if count > 0 {
-                100.0 * unit * sum / count as Real
-            } else {
-                0.0
-            },
+            tracking_mean_cm: mean_in(100.0 * unit, sum, count),
             tracking_max_cm: 100.0 * unit * max,
             tracking_by_body,
             contact_frames,
-            foot_slide_mean_mm: if slide_n > 0 {
-                1000.0 * unit * slide_sum / slide_n as Real
-            } else {
-                0.0
-            },
+            foot_slide_mean_mm: mean_in(1000.0 * unit, slide_sum, slide_n),
             foot_slide_max_mm: 1000.0 * unit * slide_max,
             ground_penetration_mm: 1000.0 * unit * pen.max(0.0),
             limit_violations,
@@ -239,4 +231,9 @@ impl RetargetReport {
             raised_frames: 0,
         }
     }
+}
+
+/// The mean of `n` values summing to `sum`, times `scale` (`scale * sum / n`), 0 when `n` is 0.
+fn mean_in(scale: Real, sum: Real, n: usize) -> Real {
+    if n > 0 { scale * sum / n as Real } else { 0.0 }
 }

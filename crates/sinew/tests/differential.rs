@@ -2,7 +2,7 @@
 
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
-use sinew::model::{JointKind, JointLimit, Model, ModelBuilder};
+use sinew::model::{FrameId, JointKind, JointLimit, Model, ModelBuilder};
 use sinew::solver::{Differential, Problem, Secondary, SolveOptions, Solver, Status, StepRule};
 use sinew::task::goal::{Goal, Target};
 
@@ -41,6 +41,17 @@ fn chain(n: usize, seed: u64, limited: bool) -> Model {
     b.finish().unwrap()
 }
 
+/// The problem of reaching `goals` from the chain's `base` frame.
+fn from_base(m: &Model, goals: Vec<Goal>, opts: SolveOptions) -> Problem {
+    Problem::new(m, m.frame("base").unwrap(), goals, opts).unwrap()
+}
+
+/// Where frame `f` is at `q` (forward kinematics into `ws`).
+fn position_at(m: &Model, ws: &mut Workspace, q: &[Real], f: FrameId) -> Vec3 {
+    forward_kinematics(m, q, ws).unwrap();
+    ws.frame_position(m, f).unwrap()
+}
+
 fn all_rules() -> Vec<StepRule> {
     StepRule::NAMES
         .iter()
@@ -57,23 +68,15 @@ fn every_rule_reaches_random_targets() {
         for t in 0..trials {
             let m = chain(7, t, true);
             let mut ws = Workspace::new(&m);
-            let goal_q = m.random(1000 + t);
-            forward_kinematics(&m, &goal_q, &mut ws).unwrap();
             let tip = m.frame("tip").unwrap();
-            let target = ws.frame_position(&m, tip).unwrap();
+            let target = position_at(&m, &mut ws, &m.random(1000 + t), tip);
             let slow = matches!(rule, StepRule::Transpose | StepRule::GradientDescent { .. });
             let opts = SolveOptions {
                 max_iterations: if slow { 2000 } else { 200 },
                 stall_window: 50,
                 ..Default::default()
             };
-            let p = Problem::new(
-                &m,
-                m.frame("base").unwrap(),
-                vec![Goal::new(tip, Target::Position(target))],
-                opts,
-            )
-            .unwrap();
+            let p = from_base(&m, vec![Goal::new(tip, Target::Position(target))], opts);
             let mut q = m.neutral();
             let mut solver = Differential::new(rule);
             let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
@@ -113,16 +116,14 @@ fn pose_goal_with_lm() {
         let gq = m.random_with(&mut rng);
         forward_kinematics(&m, &gq, &mut ws).unwrap();
         let x = ws.frame_pose(&m, tip).unwrap();
-        let p = Problem::new(
+        let p = from_base(
             &m,
-            m.frame("base").unwrap(),
             vec![Goal::new(tip, Target::Pose(x))],
             SolveOptions {
                 max_iterations: 300,
                 ..Default::default()
             },
-        )
-        .unwrap();
+        );
         let mut q = m.neutral();
         let r = Differential::lm().solve(&m, &p, &mut ws, &mut q).unwrap();
         if r.status == Status::Converged {
@@ -141,13 +142,11 @@ fn unreachable_target_is_reported_with_closest_pose() {
     let m = chain(5, 2, false);
     let tip = m.frame("tip").unwrap();
     let target = Vec3::new(10.0, 3.0, 0.0);
-    let p = Problem::new(
+    let p = from_base(
         &m,
-        m.frame("base").unwrap(),
         vec![Goal::new(tip, Target::Position(target))],
         SolveOptions::default(),
-    )
-    .unwrap();
+    );
     for rule in all_rules() {
         let mut ws = Workspace::new(&m);
         let mut q = m.neutral();
@@ -188,17 +187,14 @@ fn singular_stretched_arm_gives_no_nan() {
     let tip = m.frame("tip").unwrap();
     let mut ws = Workspace::new(&m);
     let q0 = m.neutral(); // straight along y: singular
-    forward_kinematics(&m, &q0, &mut ws).unwrap();
-    let p_tip = ws.frame_position(&m, tip).unwrap();
+    let p_tip = position_at(&m, &mut ws, &q0, tip);
     // Target just past the stretched tip, along the singular direction.
     let target = p_tip * 1.0001;
-    let p = Problem::new(
+    let p = from_base(
         &m,
-        m.frame("base").unwrap(),
         vec![Goal::new(tip, Target::Position(target))],
         SolveOptions::default(),
-    )
-    .unwrap();
+    );
     for rule in [
         StepRule::from_name("dls").unwrap(),
         StepRule::from_name("sdls").unwrap(),
@@ -220,21 +216,13 @@ fn null_space_rest_bias_keeps_the_goal_and_improves_posture() {
     let m = chain(8, 9, false);
     let tip = m.frame("tip").unwrap();
     let mut ws = Workspace::new(&m);
-    let gq = m.random(77);
-    forward_kinematics(&m, &gq, &mut ws).unwrap();
-    let target = ws.frame_position(&m, tip).unwrap();
+    let target = position_at(&m, &mut ws, &m.random(77), tip);
     let opts = SolveOptions {
         max_iterations: 300,
         stall_window: 300,
         ..Default::default()
     };
-    let p = Problem::new(
-        &m,
-        m.frame("base").unwrap(),
-        vec![Goal::new(tip, Target::Position(target))],
-        opts,
-    )
-    .unwrap();
+    let p = from_base(&m, vec![Goal::new(tip, Target::Position(target))], opts);
     let rest = m.neutral();
     let mut plain = Differential::new(StepRule::Dls { lambda: 0.05 });
     let mut q1 = m.random(5);
@@ -270,9 +258,7 @@ fn strict_priority_keeps_primary_goal() {
     let tip = m.frame("tip").unwrap();
     let mid = m.frame("j4").unwrap();
     let mut ws = Workspace::new(&m);
-    let gq = m.random(8);
-    forward_kinematics(&m, &gq, &mut ws).unwrap();
-    let t_tip = ws.frame_position(&m, tip).unwrap();
+    let t_tip = position_at(&m, &mut ws, &m.random(8), tip);
     let t_mid = ws.frame_position(&m, mid).unwrap() + Vec3::new(0.3, 0.2, -0.1);
     let mut g2 = Goal::new(mid, Target::Position(t_mid));
     g2.priority = 1;
@@ -281,13 +267,11 @@ fn strict_priority_keeps_primary_goal() {
         stall_window: 200,
         ..Default::default()
     };
-    let p = Problem::new(
+    let p = from_base(
         &m,
-        m.frame("base").unwrap(),
         vec![Goal::new(tip, Target::Position(t_tip)), g2],
         opts.clone(),
-    )
-    .unwrap();
+    );
     let mut q = m.neutral();
     Differential::dls(0.05)
         .solve(&m, &p, &mut ws, &mut q)
@@ -296,13 +280,7 @@ fn strict_priority_keeps_primary_goal() {
     let e_tip = (ws.frame_position(&m, tip).unwrap() - t_tip).norm();
     let e_mid = (ws.frame_position(&m, mid).unwrap() - t_mid).norm();
     // Primary alone:
-    let p1 = Problem::new(
-        &m,
-        m.frame("base").unwrap(),
-        vec![Goal::new(tip, Target::Position(t_tip))],
-        opts,
-    )
-    .unwrap();
+    let p1 = from_base(&m, vec![Goal::new(tip, Target::Position(t_tip))], opts);
     let mut q1 = m.neutral();
     Differential::dls(0.05)
         .solve(&m, &p1, &mut ws, &mut q1)
@@ -361,13 +339,11 @@ fn swing_twist_limits_hold_for_every_rule() {
                 rng.range(0.0, 1.8),
                 rng.range(-1.0, 1.0),
             );
-            let p = Problem::new(
+            let p = from_base(
                 &m,
-                m.frame("base").unwrap(),
                 vec![Goal::new(tip, Target::Position(t))],
                 SolveOptions::default(),
-            )
-            .unwrap();
+            );
             let mut q = m.neutral();
             Differential::new(rule)
                 .solve(&m, &p, &mut ws, &mut q)

@@ -56,6 +56,17 @@ fn pose_at(m: &Model, q: &[Real], f: sinew::model::FrameId) -> Iso3 {
 }
 
 /// A configuration inside the Panda's limits, and one near it.
+/// One goal on the panda's `tool` frame from its base link, default options.
+fn panda_problem(m: &Model, tool: sinew::model::FrameId, target: Target) -> Problem {
+    Problem::new(
+        m,
+        m.frame("panda_link0").unwrap(),
+        vec![Goal::new(tool, target)],
+        SolveOptions::default(),
+    )
+    .unwrap()
+}
+
 const PANDA_A: [Real; 7] = [0.4, -0.3, 0.2, -1.9, 0.3, 1.6, 0.5];
 const PANDA_B: [Real; 7] = [0.6, -0.1, 0.0, -1.6, 0.5, 1.9, 0.3];
 
@@ -155,13 +166,7 @@ fn a_urdf_arm_with_one_pose_goal_takes_the_arm_solver() {
     let tool = m.frame("panda_hand_tcp").unwrap();
     // The tool pose of a configuration inside the limits, from the rest pose.
     let target = pose_at(&m, &panda_at(&m, PANDA_A), tool);
-    let p = Problem::new(
-        &m,
-        m.frame("panda_link0").unwrap(),
-        vec![Goal::new(tool, Target::Pose(target))],
-        SolveOptions::default(),
-    )
-    .unwrap();
+    let p = panda_problem(&m, tool, Target::Pose(target));
     let mut q = m.neutral();
     m.clamp_to_limits(&mut q);
     let (used, fell_back, r) = solve_auto(&mut Auto::new(), &m, &p, &mut q);
@@ -170,13 +175,7 @@ fn a_urdf_arm_with_one_pose_goal_takes_the_arm_solver() {
     assert_reached(&m, &p, &q);
     // A position goal alone is not for the arm solver: plain Levenberg-Marquardt (a robot has
     // no ball joint, so no posture pull).
-    let p = Problem::new(
-        &m,
-        m.frame("panda_link0").unwrap(),
-        vec![Goal::new(tool, Target::Position(target.translation.vector))],
-        SolveOptions::default(),
-    )
-    .unwrap();
+    let p = panda_problem(&m, tool, Target::Position(target.translation.vector));
     let mut q = m.neutral();
     m.clamp_to_limits(&mut q);
     let (used, fell_back, r) = solve_auto(&mut Auto::new(), &m, &p, &mut q);
@@ -274,13 +273,7 @@ fn an_arm_solve_that_misses_falls_back_to_lm() {
     let m = panda();
     let tool = m.frame("panda_hand_tcp").unwrap();
     let target = pose_at(&m, &panda_at(&m, PANDA_B), tool);
-    let p = Problem::new(
-        &m,
-        m.frame("panda_link0").unwrap(),
-        vec![Goal::new(tool, Target::Pose(target))],
-        SolveOptions::default(),
-    )
-    .unwrap();
+    let p = panda_problem(&m, tool, Target::Pose(target));
     // One attempt of one iteration from the start itself (not from the closed form, which
     // would reach it at once): the arm solver cannot get there; LM then does.
     let mut auto = Auto::new();
@@ -368,13 +361,7 @@ fn auto_allocates_nothing_after_the_first_solve() {
         ),
         (
             &arm,
-            Problem::new(
-                &arm,
-                arm.frame("panda_link0").unwrap(),
-                vec![Goal::new(tool, near(0.3))],
-                SolveOptions::default(),
-            )
-            .unwrap(),
+            panda_problem(&arm, tool, near(0.3)),
             q0.clone(),
             near(0.5),
             AutoChoice::Arm,

@@ -466,6 +466,14 @@ fn arm(hinge: Option<JointLimit>, shoulder_limit: JointLimit) -> Model {
     b.finish().unwrap()
 }
 
+/// Where joint `name` is in the last forward kinematics of `ws`.
+fn joint_position(m: &Model, ws: &Workspace, name: &str) -> Vec3 {
+    ws.joint_pose(m.joint_id(name).unwrap())
+        .unwrap()
+        .translation
+        .vector
+}
+
 fn problem(m: &Model, effector: &str, target: Target) -> Problem {
     Problem::new(
         m,
@@ -554,16 +562,8 @@ fn solver_unreachable_target_stretches_the_limb() {
     let mut q = m.random(3);
     let r = TwoBone::new().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!(r.status, Status::Unreachable);
-    let s = ws
-        .joint_pose(m.joint_id("shoulder").unwrap())
-        .unwrap()
-        .translation
-        .vector;
-    let e = ws
-        .joint_pose(m.joint_id("elbow").unwrap())
-        .unwrap()
-        .translation
-        .vector;
+    let s = joint_position(&m, &ws, "shoulder");
+    let e = joint_position(&m, &ws, "elbow");
     let h = ws.frame_position(&m, m.frame("hand").unwrap()).unwrap();
     let dir = (target - s).normalize();
     assert!((e - (s + dir * 0.3)).norm() < 1e-9 && (h - (s + dir * 0.55)).norm() < 1e-9);
@@ -657,11 +657,7 @@ fn solver_target_inside_the_folded_reach_is_unreachable() {
     let mut q = m.random(4);
     let r = TwoBone::new().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!(r.status, Status::Unreachable);
-    let s = ws
-        .joint_pose(m.joint_id("shoulder").unwrap())
-        .unwrap()
-        .translation
-        .vector;
+    let s = joint_position(&m, &ws, "shoulder");
     let h = ws.frame_position(&m, m.frame("hand").unwrap()).unwrap();
     assert!(((h - s).norm() - 0.05).abs() < 1e-9, "{}", (h - s).norm());
     assert!(q.iter().all(|x| x.is_finite()));

@@ -68,10 +68,7 @@ pub fn load_clip(py: Python<'_>, path_or_builtin: &Bound<'_, PyAny>) -> PyResult
         (b, humanoid_bvh().to_string())
     } else {
         errors::require_exists(path)?;
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(|e| e.to_ascii_lowercase());
+        let ext = sinew::io::lowercase_extension(path);
         if ext.as_deref() != Some("bvh") {
             return Err(value(format!("'{arg}': a clip is a .bvh file")));
         }

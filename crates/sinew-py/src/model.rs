@@ -68,10 +68,7 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
         b.map_err(value)?
     } else {
         errors::require_exists(path)?;
-        let ext = path
-            .extension()
-            .and_then(|e| e.to_str())
-            .map(|e| e.to_ascii_lowercase());
+        let ext = sinew::io::lowercase_extension(path);
         match ext.as_deref() {
             Some("bvh") => {
                 let b = load_bvh(path, &BvhOptions::default()).map_err(|e| value(e.to_string()))?;

@@ -431,10 +431,7 @@ fn gltf_as_bvh(path: &Path) -> Result<Bvh, LoadError> {
 }
 
 fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {
-    let ext = p
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = sinew::io::lowercase_extension(p).unwrap_or_default();
     if !matches!(ext.as_str(), "bvh" | "gltf" | "glb") {
         return Err(LoadError(format!(
             "{}: a clip must be a .bvh, .gltf or .glb file",

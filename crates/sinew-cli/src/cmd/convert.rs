@@ -68,11 +68,7 @@ pub fn kind_of(path: &Path) -> Option<Kind> {
     if path.as_os_str() == "-" {
         return Some(Kind::Bvh);
     }
-    match path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .as_deref()
-    {
+    match sinew::io::lowercase_extension(path).as_deref() {
         Some("bvh") => Some(Kind::Bvh),
         Some("glb") => Some(Kind::Glb),
         Some("gltf") => Some(Kind::Gltf),

@@ -89,11 +89,7 @@ pub fn run(a: Args, out: &mut dyn Write) -> CmdResult {
             let kind = if p.as_os_str() == "-" {
                 Kind::Json
             } else {
-                match p
-                    .extension()
-                    .map(|e| e.to_string_lossy().to_ascii_lowercase())
-                    .as_deref()
-                {
+                match sinew::io::lowercase_extension(p).as_deref() {
                     Some("json") => Kind::Json,
                     Some("png") => Kind::Png,
                     _ => {

@@ -241,10 +241,7 @@ pub fn resolve(arg: &str) -> Result<Loaded, CliError> {
     if std::fs::symlink_metadata(path).is_err() {
         return Err(unknown(arg));
     }
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase());
-    match ext.as_deref() {
+    match sinew::io::lowercase_extension(path).as_deref() {
         Some("bvh") => {
             let opts = BvhOptions {
                 max_file_size: crate::files::max_file_size(),

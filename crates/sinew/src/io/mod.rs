@@ -40,17 +40,21 @@ pub enum LoadError {
     UnknownKind(String),
 }
 
+/// A path's extension in lower case (`Model.BVH` gives `bvh`), `None` without one or when it is
+/// not UTF-8: what the loaders and the tools pick a file's format by.
+pub fn lowercase_extension(path: &std::path::Path) -> Option<String> {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase())
+}
+
 /// Loads the kinematic model of a `.bvh`, `.urdf`, MJCF (`.xml`, `.mjcf`), `.sdf`, `.gltf` or
 /// `.glb` file (by its extension, any case) with the default options: the one-line start of most
 /// programs. Use [`bvh::load_bvh`], [`urdf::load_urdf`], [`mjcf::load_mjcf`], [`sdf::load_sdf`]
 /// or [`gltf::load_gltf`] for the clip, the loops, the load report or other options.
 pub fn load_model(path: impl AsRef<std::path::Path>) -> Result<crate::model::Model, LoadError> {
     let path = path.as_ref();
-    let ext = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase());
-    match ext.as_deref() {
+    match lowercase_extension(path).as_deref() {
         Some("bvh") => Ok(bvh::load_bvh(path, &bvh::BvhOptions::default())?.model),
         #[cfg(feature = "urdf")]
         Some("urdf") => Ok(urdf::load_urdf(path, &urdf::UrdfOptions::default())?.model),

@@ -39,15 +39,43 @@ pub enum PullError {
     },
 }
 
+/// What both pulls hold and check: the configuration pulled toward (of the model's nq values,
+/// checked), the overall weight and the priority level.
+#[derive(Clone, Debug, PartialEq)]
+struct Pull {
+    toward: Vec<Real>,
+    weight: Real,
+    priority: u8,
+}
+
+impl Pull {
+    /// A pull toward `toward` (checked against `model`, its quaternions normalised) with
+    /// `weight` (named `what` in its error), at priority 0.
+    fn new(model: &Model, toward: &[Real], weight: Real, what: &str) -> Result<Pull, PullError> {
+        let mut r = toward.to_vec();
+        model.check_config(&mut r)?;
+        check_weight(what, weight)?;
+        Ok(Pull {
+            toward: r,
+            weight,
+            priority: 0,
+        })
+    }
+    /// Changes the weight (named `what` in its error).
+    fn set_weight(&mut self, what: &str, weight: Real) -> Result<(), PullError> {
+        check_weight(what, weight)?;
+        self.weight = weight;
+        Ok(())
+    }
+}
+
 /// Posture: pull toward a reference configuration, `w · w_i (q ⊖ q_ref)_i`, with one weight per
 /// tangent coordinate (1 unless set). At priority 0 with a small weight it regularises the goals;
 /// at priority 1 it acts only in the goals' null space.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Posture {
-    reference: Vec<Real>,
+    pull: Pull,
     weights: Vec<Real>,
-    weight: Real,
-    priority: u8,
     nq: usize,
 }
 
@@ -83,20 +111,15 @@ fn check_weight(what: &str, value: Real) -> Result<(), PullError> {
 impl Posture {
     /// A pull toward `reference` (length nq, checked against `model`) with overall `weight`.
     pub fn new(model: &Model, reference: &[Real], weight: Real) -> Result<Posture, PullError> {
-        let mut r = reference.to_vec();
-        model.check_config(&mut r)?;
-        check_weight("posture weight", weight)?;
         Ok(Posture {
-            reference: r,
+            pull: Pull::new(model, reference, weight, "posture weight")?,
             weights: vec![1.0; model.nv()],
-            weight,
-            priority: 0,
             nq: model.nq(),
         })
     }
     /// The same at priority level `priority` (0 first).
     pub fn with_priority(mut self, priority: u8) -> Posture {
-        self.priority = priority;
+        self.pull.priority = priority;
         self
     }
     /// Sets the weight of every tangent coordinate of joint `name` (0 leaves it free).
@@ -113,21 +136,19 @@ impl Posture {
     }
     /// Changes the reference in place (no allocation). The length must be the model's nq.
     pub fn set_reference(&mut self, reference: &[Real]) -> Result<(), PullError> {
-        set_config(&mut self.reference, reference)
+        set_config(&mut self.pull.toward, reference)
     }
     /// Changes the overall weight.
     pub fn set_weight(&mut self, weight: Real) -> Result<(), PullError> {
-        check_weight("posture weight", weight)?;
-        self.weight = weight;
-        Ok(())
+        self.pull.set_weight("posture weight", weight)
     }
     /// The reference configuration.
     pub fn reference(&self) -> &[Real] {
-        &self.reference
+        &self.pull.toward
     }
     /// The overall weight.
     pub fn weight(&self) -> Real {
-        self.weight
+        self.pull.weight
     }
 }
 
@@ -136,7 +157,7 @@ impl Task for Posture {
         self.weights.len()
     }
     fn priority(&self) -> u8 {
-        self.priority
+        self.pull.priority
     }
     fn fits(&self, model: &Model) -> bool {
         model.nq() == self.nq && model.nv() == self.weights.len()
@@ -150,12 +171,13 @@ impl Task for Posture {
         e: &mut [Real],
         jac: &mut na::DMatrixViewMut<Real>,
     ) {
+        let p = &self.pull;
         pull_rows(
             model,
             q,
-            &self.reference,
+            &p.toward,
             Some(&self.weights),
-            self.weight,
+            p.weight,
             col_of,
             e,
             jac,
@@ -167,39 +189,30 @@ impl Task for Posture {
 /// the previous solution before each frame's solve with [`Damping::set_previous`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct Damping {
-    previous: Vec<Real>,
-    weight: Real,
-    priority: u8,
+    pull: Pull,
     nv: usize,
 }
 
 impl Damping {
     /// Damping toward `previous` (length nq, checked) with `weight`.
     pub fn new(model: &Model, previous: &[Real], weight: Real) -> Result<Damping, PullError> {
-        let mut p = previous.to_vec();
-        model.check_config(&mut p)?;
-        check_weight("damping weight", weight)?;
         Ok(Damping {
-            previous: p,
-            weight,
-            priority: 0,
+            pull: Pull::new(model, previous, weight, "damping weight")?,
             nv: model.nv(),
         })
     }
     /// The same at priority level `priority`.
     pub fn with_priority(mut self, priority: u8) -> Damping {
-        self.priority = priority;
+        self.pull.priority = priority;
         self
     }
     /// Changes the previous solution in place (no allocation).
     pub fn set_previous(&mut self, previous: &[Real]) -> Result<(), PullError> {
-        set_config(&mut self.previous, previous)
+        set_config(&mut self.pull.toward, previous)
     }
     /// Changes the weight.
     pub fn set_weight(&mut self, weight: Real) -> Result<(), PullError> {
-        check_weight("damping weight", weight)?;
-        self.weight = weight;
-        Ok(())
+        self.pull.set_weight("damping weight", weight)
     }
 }
 
@@ -208,10 +221,10 @@ impl Task for Damping {
         self.nv
     }
     fn priority(&self) -> u8 {
-        self.priority
+        self.pull.priority
     }
     fn fits(&self, model: &Model) -> bool {
-        model.nq() == self.previous.len() && model.nv() == self.nv
+        model.nq() == self.pull.toward.len() && model.nv() == self.nv
     }
     fn evaluate(
         &self,
@@ -222,7 +235,8 @@ impl Task for Damping {
         e: &mut [Real],
         jac: &mut na::DMatrixViewMut<Real>,
     ) {
-        pull_rows(model, q, &self.previous, None, self.weight, col_of, e, jac);
+        let p = &self.pull;
+        pull_rows(model, q, &p.toward, None, p.weight, col_of, e, jac);
     }
 }
 

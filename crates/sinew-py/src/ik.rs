@@ -296,25 +296,20 @@ fn setup(py: Python<'_>, m: &PyModel, goals: Vec<Goal>, o: &Options<'_, '_>) -> 
     {
         let t = t?;
         if let Ok(p) = t.cast::<PyPosture>() {
+            // The weight was checked when the Posture was made: only `q_ref` can be refused.
             let p = p.get();
-            let mut q = p.q_ref.clone();
-            model
-                .check_config(&mut q)
+            let task = Posture::new(model, &p.q_ref, p.weight)
                 .map_err(|e| value(format!("Posture q_ref: {e}")))?;
-            let task = Posture::new(model, &q, p.weight)
-                .map_err(|e| value(e.to_string()))?
-                .with_priority(p.priority);
-            problem.add_task(model, task).map_err(errors::solve)?;
+            problem
+                .add_task(model, task.with_priority(p.priority))
+                .map_err(errors::solve)?;
         } else if let Ok(d) = t.cast::<PyDamping>() {
             let d = d.get();
-            let mut q = d.q_prev.clone();
-            model
-                .check_config(&mut q)
+            let task = Damping::new(model, &d.q_prev, d.weight)
                 .map_err(|e| value(format!("Damping q_prev: {e}")))?;
-            let task = Damping::new(model, &q, d.weight)
-                .map_err(|e| value(e.to_string()))?
-                .with_priority(d.priority);
-            problem.add_task(model, task).map_err(errors::solve)?;
+            problem
+                .add_task(model, task.with_priority(d.priority))
+                .map_err(errors::solve)?;
         } else if let Ok(a) = t.cast::<PyAttach>() {
             let a = a.get();
             let fa = m.frame_id(&a.a)?;

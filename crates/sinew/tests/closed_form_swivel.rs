@@ -110,6 +110,27 @@ fn random_within(serial: &SerialChain, rng: &mut Rng) -> Vec<Real> {
 
 /// Every solution reaches `target` by the model's forward kinematics, all are finite and no two
 /// are one; returns whether `q` is among them.
+/// The iiwa, its swivel closed form, a generator seeded with `seed` and an empty solution set:
+/// the set-up of the random-pose tests.
+fn iiwa_swivel(seed: u64) -> (Arm, ClosedForm, Rng, Solutions) {
+    let arm = iiwa();
+    let ik = ClosedForm::with_swivel(&arm.serial).unwrap();
+    (arm, ik, Rng::new(seed), Solutions::default())
+}
+
+/// Every solution that is not singular has the swivel angle `psi` (measured from its frames).
+fn assert_at_angle(arm: &Arm, sols: &Solutions, psi: Real, what: &str) {
+    for s in sols.as_slice() {
+        let (_, p) = frames(arm, &s.q[..7]);
+        if !s.singular {
+            assert!(
+                wrapped(sew_angle(p) - psi).abs() <= angle_tol(p),
+                "{what}: {s:?}"
+            );
+        }
+    }
+}
+
 fn check(arm: &Arm, target: &Iso3, sols: &Solutions, q: &[Real], what: &str) -> bool {
     let list = sols.as_slice();
     assert!(list.len() <= 8, "{what}: {} solutions", list.len());
@@ -157,10 +178,7 @@ fn the_iiwa_is_recognised_and_the_angle_is_the_sew_angle() {
 
 #[test]
 fn every_solution_at_a_poses_own_swivel_angle_reaches_it_and_q_is_among_them() {
-    let arm = iiwa();
-    let ik = ClosedForm::with_swivel(&arm.serial).unwrap();
-    let mut rng = Rng::new(5);
-    let mut sols = Solutions::default();
+    let (arm, ik, mut rng, mut sols) = iiwa_swivel(5);
     for i in 0..3000 {
         let q = random_within(&arm.serial, &mut rng);
         let (target, pts) = frames(&arm, &q);
@@ -176,25 +194,14 @@ fn every_solution_at_a_poses_own_swivel_angle_reaches_it_and_q_is_among_them() {
         if sols.as_slice().iter().all(|s| !s.singular) {
             assert_eq!(sols.len(), 8, "pose {i}: {q:?}");
         }
-        for s in sols.as_slice() {
-            let (_, p) = frames(&arm, &s.q[..7]);
-            if !s.singular {
-                assert!(
-                    wrapped(sew_angle(p) - psi).abs() <= angle_tol(p),
-                    "pose {i}: {s:?}"
-                );
-            }
-        }
+        assert_at_angle(&arm, &sols, psi, &format!("pose {i}"));
         assert!(sols.as_slice().iter().any(|s| s.within_limits));
     }
 }
 
 #[test]
 fn other_swivel_angles_of_the_same_pose_reach_it_too() {
-    let arm = iiwa();
-    let ik = ClosedForm::with_swivel(&arm.serial).unwrap();
-    let mut rng = Rng::new(8);
-    let mut sols = Solutions::default();
+    let (arm, ik, mut rng, mut sols) = iiwa_swivel(8);
     for i in 0..300 {
         let q = random_within(&arm.serial, &mut rng);
         let (target, _) = frames(&arm, &q);
@@ -202,21 +209,13 @@ fn other_swivel_angles_of_the_same_pose_reach_it_too() {
         ik.solve_at(&target, psi, Some(&q), &mut sols);
         check(&arm, &target, &sols, &q, &format!("pose {i} at {psi}"));
         assert!(!sols.is_empty());
-        for s in sols.as_slice() {
-            let (_, p) = frames(&arm, &s.q[..7]);
-            if !s.singular {
-                assert!(wrapped(sew_angle(p) - psi).abs() <= angle_tol(p));
-            }
-        }
+        assert_at_angle(&arm, &sols, psi, &format!("pose {i} at {psi}"));
     }
 }
 
 #[test]
 fn a_stretched_elbow_has_four_solutions_and_beyond_it_none() {
-    let arm = iiwa();
-    let ik = ClosedForm::with_swivel(&arm.serial).unwrap();
-    let mut rng = Rng::new(21);
-    let mut sols = Solutions::default();
+    let (arm, ik, mut rng, mut sols) = iiwa_swivel(21);
     for i in 0..200 {
         let mut q = random_within(&arm.serial, &mut rng);
         q[3] = 0.0;
@@ -324,10 +323,7 @@ fn the_wrist_on_the_shoulders_axis_has_eight_solutions_at_every_angle() {
 /// sign of joint `k` are one continuum. Every solution is one of these, on the continuum of the
 /// configuration that made the pose.
 fn lined_up(k: usize) {
-    let arm = iiwa();
-    let ik = ClosedForm::with_swivel(&arm.serial).unwrap();
-    let mut rng = Rng::new(31 + k as u64);
-    let mut sols = Solutions::default();
+    let (arm, ik, mut rng, mut sols) = iiwa_swivel(31 + k as u64);
     let (a, b) = (k - 1, k + 1);
     for i in 0..200 {
         let mut q = random_within(&arm.serial, &mut rng);

@@ -63,32 +63,22 @@ pub struct JointJson {
     pub rotation: [Real; 4],
 }
 
-/// How `info --json` writes a joint limit ([`LimitSummary`]): untagged, the variant told by its
-/// keys, a rotation-angle limit's bound as `max_angle`.
+/// How `info --json` writes a joint limit ([`LimitSummary`], whose fields it names): untagged,
+/// the variant told by its keys, a rotation-angle limit's bound as `max_angle`.
 #[derive(Serialize)]
 #[serde(remote = "LimitSummary", untagged)]
 pub enum LimitJson {
-    /// A range of a one-DOF joint [rad] or [model units].
-    Range {
-        /// Lower bound.
-        lower: Real,
-        /// Upper bound.
-        upper: Real,
-    },
-    /// A swing-twist cone of a ball joint [rad].
+    /// `{"lower", "upper"}`: a range of a one-DOF joint [rad] or [model units].
+    Range { lower: Real, upper: Real },
+    /// `{"axis", "swing", "twist_min", "twist_max"}`: a swing-twist cone of a ball joint [rad].
     SwingTwist {
-        /// Twist axis (child frame).
         axis: [Real; 3],
-        /// Largest swing angle.
         swing: Real,
-        /// Smallest twist angle.
         twist_min: Real,
-        /// Largest twist angle.
         twist_max: Real,
     },
-    /// A limit on a ball joint's total rotation angle, about any axis [rad].
+    /// `{"max_angle"}`: a limit on a ball joint's total rotation angle, about any axis [rad].
     RotationAngle {
-        /// Largest rotation angle.
         #[serde(rename = "max_angle")]
         max: Real,
     },

@@ -4,6 +4,23 @@ import * as THREE from 'three';
 
 const UP = new THREE.Vector3(0, 1, 0);
 
+// A vector perpendicular to the unit `axis`, not normalised: x × axis, or y × axis when the
+// axis is near x.
+function perpendicular(axis) {
+  const u = new THREE.Vector3(1, 0, 0).cross(axis);
+  return u.length() > 1e-3 ? u : new THREE.Vector3(0, 1, 0).cross(axis);
+}
+
+// A triangle fan: `pts` holds the apex, then the n + 1 points of the rim (x, y, z each).
+function fanMesh(pts, n, material) {
+  const idx = [];
+  for (let k = 1; k <= n; k++) idx.push(0, k, k + 1);
+  const g = new THREE.BufferGeometry();
+  g.setAttribute('position', new THREE.Float32BufferAttribute(pts, 3));
+  g.setIndex(idx);
+  return new THREE.Mesh(g, material);
+}
+
 function poseOf(a) {
   return {
     p: new THREE.Vector3(a[0], a[1], a[2]),
@@ -171,7 +188,7 @@ export class SkeletonView {
       if (j.limit.kind === 'range' && j.kind === 'revolute' && j.axis) {
         const axis = new THREE.Vector3(...j.axis).normalize();
         let u = off ? off.clone().sub(axis.clone().multiplyScalar(off.dot(axis))) : new THREE.Vector3();
-        if (u.length() < 1e-9) u = new THREE.Vector3(1, 0, 0).cross(axis).length() > 1e-3 ? new THREE.Vector3(1, 0, 0).cross(axis) : new THREE.Vector3(0, 1, 0).cross(axis);
+        if (u.length() < 1e-9) u = perpendicular(axis);
         u.normalize();
         const lo = Math.max(j.limit.lower, -Math.PI * 4), hi = Math.min(j.limit.upper, Math.PI * 4);
         const n = 48;
@@ -181,12 +198,7 @@ export class SkeletonView {
           const v = u.clone().applyAxisAngle(axis, t).multiplyScalar(r);
           pts.push(v.x, v.y, v.z);
         }
-        const idx = [];
-        for (let k = 1; k <= n; k++) idx.push(0, k, k + 1);
-        const g = new THREE.BufferGeometry();
-        g.setAttribute('position', new THREE.Float32BufferAttribute(pts, 3));
-        g.setIndex(idx);
-        holder.add(new THREE.Mesh(g, fan));
+        holder.add(fanMesh(pts, n, fan));
         const ng = new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(), u.clone().multiplyScalar(r * 1.15)]);
         needle = new THREE.Line(ng, line);
         needle.userData = { axis, q: j.q_index };
@@ -210,7 +222,7 @@ export class SkeletonView {
         // about the bone, apex at the joint, half-angle max (opening backward past 90°).
         const a = Math.min(Math.max(j.limit.max, 0.01), Math.PI);
         const axis = off && len > 1e-9 ? off.clone().normalize() : UP.clone();
-        const u = new THREE.Vector3(1, 0, 0).cross(axis).length() > 1e-3 ? new THREE.Vector3(1, 0, 0).cross(axis).normalize() : new THREE.Vector3(0, 1, 0).cross(axis).normalize();
+        const u = perpendicular(axis).normalize();
         const w = axis.clone().cross(u);
         const n = 32;
         const pts = [0, 0, 0];
@@ -222,12 +234,7 @@ export class SkeletonView {
             .multiplyScalar(r);
           pts.push(v.x, v.y, v.z);
         }
-        const idx = [];
-        for (let k = 1; k <= n; k++) idx.push(0, k, k + 1);
-        const g = new THREE.BufferGeometry();
-        g.setAttribute('position', new THREE.Float32BufferAttribute(pts, 3));
-        g.setIndex(idx);
-        holder.add(new THREE.Mesh(g, cone));
+        holder.add(fanMesh(pts, n, cone));
       } else return;
       this.limits.add(holder);
       this.limitViews.push({ i, kind: j.limit.kind, holder, needle });

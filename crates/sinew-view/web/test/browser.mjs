@@ -7,24 +7,7 @@
 // effector onto the target, switches the method and checks that it still converges, checks
 // that the page logged no console errors, checks that it sends heartbeats, and saves a
 // screenshot. Exits non-zero on failure.
-import { chromium } from 'playwright-core';
-import { mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
-import { join } from 'node:path';
-
-const [url, shot] = process.argv.slice(2);
-if (!url || !shot) {
-  console.error('usage: node test/browser.mjs URL SCREENSHOT.png');
-  process.exit(2);
-}
-const executablePath = process.env.CHROMIUM ?? '/usr/bin/chromium';
-const profile = mkdtempSync(join(tmpdir(), 'sinew-view-chromium-'));
-const consoleErrors = [];
-let browser;
-
-function fail(msg) {
-  throw new Error(msg);
-}
+import { fail, runPageTest } from './page.mjs';
 
 function dist(a, b) {
   return Math.hypot(a[0] - b[0], a[1] - b[1], a[2] - b[2]);
@@ -47,35 +30,7 @@ async function drag(page, from, dx, dy, steps) {
   await page.mouse.up();
 }
 
-async function main() {
-  // A fresh profile directory (Playwright passes it as --user-data-dir).
-  browser = await chromium.launchPersistentContext(profile, {
-    executablePath,
-    headless: true,
-    viewport: { width: 1360, height: 900 },
-    args: [
-      '--headless',
-      '--no-sandbox',
-      '--disable-gpu',
-      '--use-gl=angle',
-      '--use-angle=swiftshader',
-      '--enable-unsafe-swiftshader',
-      '--disable-background-networking',
-      '--disable-component-update',
-      '--disable-sync',
-      '--no-first-run',
-      '--disable-quic',
-    ],
-  });
-  const page = browser.pages()[0] ?? (await browser.newPage());
-  page.on('console', (m) => {
-    if (m.type() === 'error') consoleErrors.push(m.text());
-  });
-  page.on('pageerror', (e) => consoleErrors.push(`page error: ${e.message}`));
-  await page.goto(url);
-  await page.waitForFunction(() => window.__sinew && window.__sinew.state.ready, null, { timeout: 20000 })
-    .catch(() => fail('the page did not load the model'));
-
+await runPageTest({ script: 'browser.mjs', viewport: { width: 1360, height: 900 }, what: 'model' }, async (page, shot) => {
   // Click the left wrist to select it, then add a target on it with the button.
   const joint = 'lWrist';
   const p = await page.evaluate((n) => window.__sinew.screenOf(n), joint);
@@ -154,19 +109,8 @@ async function main() {
   if (connection !== 'connected') fail(`after a heartbeat the page says '${connection}'`);
   console.log(`heartbeat: sent from a ${from}, still ${connection}`);
 
-  if (consoleErrors.length) fail(`console errors:\n  ${consoleErrors.join('\n  ')}`);
   const serverErrors = await page.evaluate(() => window.__sinew.state.errors);
   if (serverErrors.length) fail(`the server refused requests: ${JSON.stringify(serverErrors)}`);
   console.log(`screenshot: ${shot}`);
-}
-
-try {
-  await main();
-  console.log('browser test passed');
-} catch (e) {
-  console.error(`browser test failed: ${e.message}`);
-  process.exitCode = 1;
-} finally {
-  if (browser) await browser.close().catch(() => {});
-  rmSync(profile, { recursive: true, force: true });
-}
+  return 'browser test passed';
+});

@@ -4,6 +4,7 @@
 import { readFile } from 'node:fs/promises';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
+import { samplePoses } from './sample.mjs';
 
 // three.js's FileLoader (data: URI buffers) reports progress with the browser's ProgressEvent.
 globalThis.ProgressEvent ??= class ProgressEvent extends Event {
@@ -25,30 +26,4 @@ const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byt
 const loader = new GLTFLoader();
 loader.register(() => ({ name: 'sinew_no_images', loadTexture: () => Promise.resolve(new THREE.Texture()) }));
 const gltf = await new Promise((ok, fail) => loader.parse(buffer, '', ok, fail));
-const scene = gltf.scene;
-const clip = gltf.animations[Number(animation)];
-if (!clip) throw new Error(`no animation ${animation} (the file has ${gltf.animations.length})`);
-const mixer = new THREE.AnimationMixer(scene);
-const action = mixer.clipAction(clip);
-// Sample within the clip: at its end time hold the last key (a repeating action would wrap to
-// the first frame there).
-action.setLoop(THREE.LoopOnce, 1);
-action.clampWhenFinished = true;
-action.play();
-const poses = [];
-for (const t of times.map(Number)) {
-  // A clamped action that reached its end is paused, and a paused action does not advance:
-  // `mixer.setTime` alone would then pose every later time at 0. Each time starts afresh.
-  action.reset();
-  mixer.setTime(t);
-  scene.updateMatrixWorld(true);
-  const pose = {};
-  scene.traverse((o) => {
-    if (o.name && !o.isMesh) {
-      const p = new THREE.Vector3().setFromMatrixPosition(o.matrixWorld);
-      pose[o.userData.name ?? o.name] = [p.x, p.y, p.z];
-    }
-  });
-  poses.push(pose);
-}
-console.log(JSON.stringify({ duration: clip.duration, tracks: clip.tracks.length, poses }));
+console.log(JSON.stringify(samplePoses(THREE, gltf, Number(animation), times.map(Number))));

@@ -7,14 +7,13 @@
 // Usage: node play_browser.mjs FILE ANIMATION T1,T2,... [FILE ANIMATION TIMES ...]
 // Exits non-zero on any failure (a load error, a page error, a missing animation).
 import { readFile } from 'node:fs/promises';
-import { mkdtempSync, rmSync } from 'node:fs';
-import { tmpdir } from 'node:os';
 import path from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const web = path.join(here, '../../../sinew-view/web/node_modules');
-const { chromium } = await import(pathToFileURL(path.join(web, 'playwright-core/index.mjs')));
+// The viewer's tests' launcher (it imports playwright-core from the viewer's node_modules).
+const { withChromium } = await import(pathToFileURL(path.join(here, '../../../sinew-view/web/test/page.mjs')));
 
 const args = process.argv.slice(2);
 if (args.length === 0 || args.length % 3 !== 0) {
@@ -27,12 +26,13 @@ for (let i = 0; i < args.length; i += 3) {
 }
 
 // Pages and files come from an origin that only exists in this page's routes: three.js from
-// the viewer's node_modules, file i (and the buffers beside it) under /file<i>/.
+// the viewer's node_modules, sample.mjs from beside this script, file i (and the buffers beside
+// it) under /file<i>/.
 const origin = 'http://sinew.test';
 const page_html = `<!doctype html><html><head><script type="importmap">
 {"imports": {"three": "/three/build/three.module.js", "three/addons/": "/three/examples/jsm/"}}
 </script></head><body></body></html>`;
-const types = { '.js': 'text/javascript', '.glb': 'model/gltf-binary', '.gltf': 'model/gltf+json', '.bin': 'application/octet-stream', '.png': 'image/png', '.jpg': 'image/jpeg' };
+const types = { '.js': 'text/javascript', '.mjs': 'text/javascript', '.glb': 'model/gltf-binary', '.gltf': 'model/gltf+json', '.bin': 'application/octet-stream', '.png': 'image/png', '.jpg': 'image/jpeg' };
 
 async function serve(route) {
   const url = new URL(route.request().url());
@@ -41,6 +41,7 @@ async function serve(route) {
   let file;
   if (p === '/') return route.fulfill({ status: 200, contentType: 'text/html', body: page_html });
   if (p.startsWith('/three/')) file = path.join(web, 'three', p.slice('/three/'.length));
+  if (p === '/sample.mjs') file = path.join(here, 'sample.mjs');
   const m = /^\/file(\d+)\/([^/]+)$/.exec(p);
   if (m && jobs[Number(m[1])]) file = path.join(path.dirname(jobs[Number(m[1])].file), m[2]);
   if (!file || file.split(path.sep).includes('..')) return route.fulfill({ status: 404, body: 'not found' });
@@ -52,71 +53,23 @@ async function serve(route) {
   }
 }
 
-const executablePath = process.env.CHROMIUM ?? '/usr/bin/chromium';
-const profile = mkdtempSync(path.join(tmpdir(), 'sinew-gltf-chromium-'));
-const errors = [];
-let browser;
-
-async function main() {
-  browser = await chromium.launchPersistentContext(profile, {
-    executablePath,
-    headless: true,
-    args: [
-      '--headless', '--no-sandbox', '--disable-gpu', '--disable-background-networking',
-      '--disable-component-update', '--disable-sync', '--no-first-run', '--disable-quic',
-    ],
+try {
+  await withChromium({ webgl: false, profile: 'sinew-gltf-chromium-' }, async (page, errors) => {
+    await page.route('**/*', serve);
+    await page.goto(`${origin}/`);
+    for (const [i, job] of jobs.entries()) {
+      const url = `${origin}/file${i}/${encodeURIComponent(path.basename(job.file))}`;
+      const played = await page.evaluate(async ({ url, animation, times }) => {
+        const THREE = await import('three');
+        const { GLTFLoader } = await import('three/addons/loaders/GLTFLoader.js');
+        const { samplePoses } = await import('/sample.mjs');
+        return samplePoses(THREE, await new GLTFLoader().loadAsync(url), animation, times);
+      }, { url, animation: job.animation, times: job.times });
+      if (errors.length) throw new Error(`${job.file}: page errors: ${errors.join('; ')}`);
+      console.log(JSON.stringify({ file: job.file, ...played }));
+    }
   });
-  const page = browser.pages()[0] ?? (await browser.newPage());
-  page.on('console', (m) => {
-    if (m.type() === 'error') errors.push(m.text());
-  });
-  page.on('pageerror', (e) => errors.push(`page error: ${e.message}`));
-  await page.route('**/*', serve);
-  await page.goto(`${origin}/`);
-  for (const [i, job] of jobs.entries()) {
-    const url = `${origin}/file${i}/${encodeURIComponent(path.basename(job.file))}`;
-    const played = await page.evaluate(async ({ url, animation, times }) => {
-      const THREE = await import('three');
-      const { GLTFLoader } = await import('three/addons/loaders/GLTFLoader.js');
-      const gltf = await new GLTFLoader().loadAsync(url);
-      const scene = gltf.scene;
-      const clip = gltf.animations[animation];
-      if (!clip) throw new Error(`no animation ${animation} (the file has ${gltf.animations.length})`);
-      const mixer = new THREE.AnimationMixer(scene);
-      const action = mixer.clipAction(clip);
-      // As play.mjs: hold the last key at the clip's end, and start afresh at each time.
-      action.setLoop(THREE.LoopOnce, 1);
-      action.clampWhenFinished = true;
-      action.play();
-      const poses = [];
-      for (const t of times) {
-        action.reset();
-        mixer.setTime(t);
-        scene.updateMatrixWorld(true);
-        const pose = {};
-        scene.traverse((o) => {
-          if (o.name && !o.isMesh) {
-            const p = new THREE.Vector3().setFromMatrixPosition(o.matrixWorld);
-            pose[o.userData.name ?? o.name] = [p.x, p.y, p.z];
-          }
-        });
-        poses.push(pose);
-      }
-      return { duration: clip.duration, tracks: clip.tracks.length, poses };
-    }, { url, animation: job.animation, times: job.times });
-    if (errors.length) throw new Error(`${job.file}: page errors: ${errors.join('; ')}`);
-    console.log(JSON.stringify({ file: job.file, ...played }));
-  }
+} catch (e) {
+  console.error(e.message);
+  process.exitCode = 1;
 }
-
-main()
-  .then(async () => {
-    await browser.close();
-    rmSync(profile, { recursive: true, force: true });
-  })
-  .catch(async (e) => {
-    console.error(e.message);
-    if (browser) await browser.close().catch(() => {});
-    rmSync(profile, { recursive: true, force: true });
-    process.exit(1);
-  });

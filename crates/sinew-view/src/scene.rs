@@ -584,7 +584,7 @@ mod tests {
         let l = sinew::io::mjcf::parse_mjcf(xml, &Default::default()).unwrap();
         let sk = skeleton(&l.model);
         let j = sk.joints.iter().find(|j| j.name == "ball").unwrap();
-        let v = serde_json::to_value(&j.limit).unwrap();
+        let v = serde_json::to_value(j.limit).unwrap();
         // What the page's limit drawing reads: kind and the largest angle [rad].
         assert_eq!(v["kind"], "rotation_angle");
         assert!((v["max"].as_f64().unwrap() - 30f64.to_radians()).abs() < 1e-15);

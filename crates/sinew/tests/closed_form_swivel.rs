@@ -9,7 +9,7 @@ use sinew::kinematics::serial::{SerialChain, SerialState};
 use sinew::kinematics::{Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real, Rng, Vec3};
 use sinew::model::{Chain, Model};
-use sinew::solver::closed_form::{ClosedForm, ClosedFormError, DUPLICATE, Solutions};
+use sinew::solver::closed_form::{ClosedForm, ClosedFormError, DUPLICATE, Solution, Solutions};
 use std::f64::consts::{PI, TAU};
 use std::path::Path;
 
@@ -110,6 +110,17 @@ fn random_within(serial: &SerialChain, rng: &mut Rng) -> Vec<Real> {
 
 /// Every solution reaches `target` by the model's forward kinematics, all are finite and no two
 /// are one; returns whether `q` is among them.
+/// Solution `s` reaches `target` by the model's own forward kinematics, to 1e-10 m and 1e-10 rad.
+fn assert_reaches(arm: &Arm, target: &Iso3, s: &Solution, what: &str) {
+    let (x, _) = frames(arm, &s.q[..7]);
+    let dp = (x.translation.vector - target.translation.vector).norm();
+    let da = (x.rotation.inverse() * target.rotation).angle();
+    assert!(
+        dp <= 1e-10 && da <= 1e-10,
+        "{what}: {s:?}: {dp:e} m {da:e} rad"
+    );
+}
+
 /// The iiwa, its swivel closed form, a generator seeded with `seed` and an empty solution set:
 /// the set-up of the random-pose tests.
 fn iiwa_swivel(seed: u64) -> (Arm, ClosedForm, Rng, Solutions) {
@@ -136,13 +147,7 @@ fn check(arm: &Arm, target: &Iso3, sols: &Solutions, q: &[Real], what: &str) -> 
     assert!(list.len() <= 8, "{what}: {} solutions", list.len());
     for (i, s) in list.iter().enumerate() {
         assert!(s.q[..7].iter().all(|x| x.is_finite()), "{what}: {s:?}");
-        let (x, _) = frames(arm, &s.q[..7]);
-        let dp = (x.translation.vector - target.translation.vector).norm();
-        let da = (x.rotation.inverse() * target.rotation).angle();
-        assert!(
-            dp <= 1e-10 && da <= 1e-10,
-            "{what}: {s:?}: {dp:e} m {da:e} rad"
-        );
+        assert_reaches(arm, target, s, what);
         for t in &list[..i] {
             assert!(
                 (0..7).any(|k| wrapped(s.q[k] - t.q[k]).abs() > DUPLICATE),
@@ -497,13 +502,7 @@ fn iiwa_with_axis_6_moved(shift: Real) -> Arm {
 /// and 1e-10 rad and, unless singular, has the swivel angle `psi` to 1e-9 rad.
 fn check_kept(arm: &Arm, ik: &ClosedForm, target: &Iso3, psi: Real, sols: &Solutions, what: &str) {
     for s in sols.as_slice() {
-        let (x, _) = frames(arm, &s.q[..7]);
-        let dp = (x.translation.vector - target.translation.vector).norm();
-        let da = (x.rotation.inverse() * target.rotation).angle();
-        assert!(
-            dp <= 1e-10 && da <= 1e-10,
-            "{what}: {s:?}: {dp:e} m {da:e} rad"
-        );
+        assert_reaches(arm, target, s, what);
         if !s.singular {
             let kept = wrapped(ik.swivel_of(&s.q[..7]).unwrap() - psi).abs();
             assert!(kept <= 1e-9, "{what}: {s:?}: swivel off by {kept:e} rad");

@@ -1,9 +1,7 @@
 //! What the server shows: the model being solved, and the clips played beside it, each with
 //! its foot contacts found once at load time.
 
-use crate::protocol::{
-    ClipInfo, ContactRule, FrameInfo, JointInfo, LimitInfo, Pose, Refusal, Skeleton,
-};
+use crate::protocol::{ClipInfo, ContactRule, FrameInfo, JointInfo, Pose, Refusal, Skeleton};
 use sinew::humanoid::HumanoidMap;
 use sinew::io::bvh::{Bvh, BvhOptions, Clip, load_bvh};
 use sinew::io::urdf::{UrdfOptions, load_urdf};
@@ -433,10 +431,7 @@ fn gltf_as_bvh(path: &Path) -> Result<Bvh, LoadError> {
 }
 
 fn load_clip_file(p: &Path) -> Result<(Character, Bvh), LoadError> {
-    let ext = p
-        .extension()
-        .map(|e| e.to_string_lossy().to_ascii_lowercase())
-        .unwrap_or_default();
+    let ext = sinew::io::lowercase_extension(p).unwrap_or_default();
     if !matches!(ext.as_str(), "bvh" | "gltf" | "glb") {
         return Err(LoadError(format!(
             "{}: a clip must be a .bvh, .gltf or .glb file",
@@ -503,25 +498,7 @@ pub(crate) fn skeleton(model: &Model) -> Skeleton {
                 _ => None,
             },
             q_index: j.q_index,
-            limit: match &j.limit {
-                JointLimit::None => None,
-                JointLimit::Range { lower, upper } => Some(LimitInfo::Range {
-                    lower: *lower,
-                    upper: *upper,
-                }),
-                JointLimit::SwingTwist {
-                    axis,
-                    swing,
-                    twist_min,
-                    twist_max,
-                } => Some(LimitInfo::SwingTwist {
-                    axis: v3(&axis.into_inner()),
-                    swing: *swing,
-                    twist_min: *twist_min,
-                    twist_max: *twist_max,
-                }),
-                JointLimit::RotationAngle { max } => Some(LimitInfo::RotationAngle { max: *max }),
-            },
+            limit: j.limit.summary(),
         })
         .collect();
     let nj = model.joints().len();
@@ -607,7 +584,7 @@ mod tests {
         let l = sinew::io::mjcf::parse_mjcf(xml, &Default::default()).unwrap();
         let sk = skeleton(&l.model);
         let j = sk.joints.iter().find(|j| j.name == "ball").unwrap();
-        let v = serde_json::to_value(&j.limit).unwrap();
+        let v = serde_json::to_value(j.limit).unwrap();
         // What the page's limit drawing reads: kind and the largest angle [rad].
         assert_eq!(v["kind"], "rotation_angle");
         assert!((v["max"].as_f64().unwrap() - 30f64.to_radians()).abs() < 1e-15);

@@ -36,11 +36,11 @@ fuzz_target!(|data: &[u8]| {
         let mut q = m.neutral();
         match m.set_joint_values(&mut q, &values) {
             Ok(()) => {
-                m.clamp_joints_reporting(&mut q);
+                m.clamp_joints_reporting(&mut q).unwrap();
                 common::assert_finite_fk(m, &q);
                 // What was set reads back as joint values of the same joints.
-                let back = m.joint_values(&q);
-                assert_eq!(back.len(), m.joint_values(&m.neutral()).len());
+                let back = m.joint_values(&q).unwrap();
+                assert_eq!(back.len(), m.joint_values(&m.neutral()).unwrap().len());
             }
             Err(e) => assert!(!e.to_string().is_empty()),
         }

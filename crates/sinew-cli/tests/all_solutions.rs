@@ -61,7 +61,7 @@ fn check(model: &Model, frame: &str, p: [f64; 3], wxyz: [f64; 4], j: &Value) -> 
         assert!(dp < 1e-10 && da < 1e-10, "{s}: {dp:e} m, {da:e} rad");
         assert_eq!(
             s["within_limits"].as_bool().unwrap(),
-            model.within_limits(&q, 0.0),
+            model.within_limits(&q, 0.0).unwrap(),
             "{s}"
         );
     }

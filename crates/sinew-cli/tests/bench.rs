@@ -355,7 +355,7 @@ fn bench_arm_counts_success_by_forward_kinematics_of_the_returned_configuration(
             ws.frame_pose(&m, base).unwrap().inverse() * ws.frame_pose(&m, chain.effector).unwrap();
         let pe = (x.translation.vector - target.translation.vector).norm();
         let oe = x.rotation.angle_to(&target.rotation);
-        let good = pe < 1e-5 && oe < 1e-4 && m.within_limits(&q, 0.0);
+        let good = pe < 1e-5 && oe < 1e-4 && m.within_limits(&q, 0.0).unwrap();
         if i == 5 {
             assert!(!good && cells[1] != "converged", "the far target: {row}");
         }

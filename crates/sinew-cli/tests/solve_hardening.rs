@@ -411,5 +411,5 @@ fn bad_from_inputs_are_refused() {
     );
     let m = urdf("franka_panda.urdf");
     let q = config_of(&m, &json(&o)["joint_values"]);
-    assert!(m.within_limits(&q, 1e-12));
+    assert!(m.within_limits(&q, 1e-12).unwrap());
 }

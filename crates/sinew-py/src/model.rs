@@ -31,10 +31,11 @@ pub fn default_base(model: &Model, is_robot: bool) -> FrameId {
     if is_robot && let Some(i) = model.frames().iter().position(|f| f.joint.is_none()) {
         return FrameId(i);
     }
-    match model.roots().next() {
-        Some(root) => model.joint_frame(root),
-        None => FrameId(0),
-    }
+    model
+        .roots()
+        .next()
+        .and_then(|root| model.joint_frame(root).ok())
+        .unwrap_or(FrameId(0))
 }
 
 fn load_builtin(name: &str) -> Option<Result<Loaded, String>> {
@@ -345,7 +346,7 @@ impl PyModel {
         if !(tol.is_finite() && tol >= 0.0) {
             return Err(value(format!("tol: must be finite and >= 0, got {tol}")));
         }
-        Ok(self.model.within_limits(&q, tol))
+        self.model.within_limits(&q, tol).map_err(errors::config)
     }
     /// fk(q, frame=None) -> ndarray
     ///
@@ -407,7 +408,7 @@ impl PyModel {
         let mut jac = vec![0.0; 6 * nv];
         match base {
             None => {
-                let mut j = m.frame_joint(f);
+                let mut j = m.frame_joint(f).map_err(errors::model)?;
                 while let Some(id) = j {
                     let joint = m.joint(id).map_err(errors::model)?;
                     let v0 = joint.v_index;
@@ -416,7 +417,8 @@ impl PyModel {
                             jac[r * nv + v0 + k] = lin[r];
                             jac[(r + 3) * nv + v0 + k] = ang[r];
                         }
-                    });
+                    })
+                    .map_err(errors::kinematics)?;
                     j = joint.parent;
                 }
             }

@@ -296,7 +296,7 @@ pub fn solve_body(
                 && angle_of(&(after.rotation * toe_pose.rotation.inverse())) < 1e-9,
             "seed {seed}: the toe moved"
         );
-        assert!(m.within_limits(&q, 1e-9), "seed {seed}");
+        assert!(m.within_limits(&q, 1e-9).unwrap(), "seed {seed}");
         total += 1;
         ok += usize::from(r.status == Status::Converged);
     }
@@ -490,7 +490,7 @@ pub fn limits_hold(
     let mut ws = Workspace::new(&m);
     let mut q = m.random(seed + 1);
     let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
-    if !m.within_limits(&q, 1e-9) {
+    if !m.within_limits(&q, 1e-9).unwrap() {
         return Err(format!("limits broken: {q:?}"));
     }
     if !q.iter().all(|v| v.is_finite()) || !r.position_error.is_finite() {

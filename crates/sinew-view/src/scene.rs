@@ -184,7 +184,7 @@ pub(crate) fn character_of_bvh(label: &str, model: &Model, start: &[Real]) -> Ch
     let base = model
         .roots()
         .next()
-        .map(|r| model.joint_frame(r))
+        .and_then(|r| model.joint_frame(r).ok())
         .unwrap_or(FrameId(0));
     let size = pose_size(&model, &start);
     Character {
@@ -206,13 +206,15 @@ pub(crate) fn character_of_robot(label: &str, model: Model) -> Character {
             start[j.q_index] = 0.5 * (lower + upper);
         }
     }
-    model.clamp_to_limits(&mut start);
+    model
+        .clamp_to_limits(&mut start)
+        .expect("neutral() has the model's length");
     let base = model
         .frames()
         .iter()
         .position(|f| f.joint.is_none())
         .map(FrameId)
-        .or_else(|| model.roots().next().map(|r| model.joint_frame(r)))
+        .or_else(|| model.roots().next().and_then(|r| model.joint_frame(r).ok()))
         .unwrap_or(FrameId(0));
     let size = pose_size(&model, &start);
     Character {
@@ -554,12 +556,12 @@ pub(crate) fn pose(model: &Model, q: &[Real], ws: &mut Workspace) -> Result<Pose
         .enumerate()
         .map(|(i, j)| {
             if j.limit == JointLimit::None {
-                return None;
+                return Ok(None);
             }
-            let motion = joint_motion(&j.kind, &q[j.q_index..]);
-            Some(iso7(&(ws.world_from_joint[i] * motion.inverse())))
+            let motion = joint_motion(&j.kind, &q[j.q_index..])?;
+            Ok(Some(iso7(&(ws.world_from_joint[i] * motion.inverse()))))
         })
-        .collect();
+        .collect::<Result<_, Refusal>>()?;
     Ok(Pose {
         joints,
         frames,

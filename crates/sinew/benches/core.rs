@@ -84,7 +84,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     let hchain = Chain::by_name(&hm, "lToeJoint_end", "lWrist_end").unwrap();
-    let mut hj = nalgebra::DMatrix::zeros(6, hchain.nv(&hm));
+    let mut hj = nalgebra::DMatrix::zeros(6, hchain.nv(&hm).unwrap());
     c.bench_function("jacobian/humanoid toe->wrist fk+jacobian", |b| {
         b.iter(|| {
             forward_kinematics(&hm, black_box(&hq), &mut hws).unwrap();

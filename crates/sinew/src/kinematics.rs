@@ -33,6 +33,16 @@ pub enum KinematicsError {
     /// [`KinematicsError::Model`]).
     #[error(transparent)]
     Chain(ChainError),
+    /// Fewer coordinates than a joint of this kind takes ([`joint_motion`]).
+    #[error("a {kind} joint takes {expected} coordinates, got {found}")]
+    JointCoordinates {
+        /// The kind's name ([`JointKind::name`]).
+        kind: &'static str,
+        /// Its [`JointKind::nq`].
+        expected: usize,
+        /// How many were given.
+        found: usize,
+    },
     /// A goal index that is not the problem's.
     #[error("goal index {index} is out of range: the problem has {count} goals")]
     Goal {
@@ -144,8 +154,17 @@ impl Workspace {
     /// world rotation times its placement rotation, so that the joint's world rotation is this
     /// times its local rotation. A world correction `R` of the joint is applied to its local
     /// rotation `L` as `P⁻¹ · R · P · L`.
+    /// A workspace of another model or a `j` that is not the model's is refused as an error.
     #[inline]
-    pub fn placement_rotation(&self, model: &Model, j: JointId) -> Quat {
+    pub fn placement_rotation(&self, model: &Model, j: JointId) -> Result<Quat, KinematicsError> {
+        self.check(model)?;
+        model.joint(j)?;
+        Ok(self.placement_rotation_at(model, j))
+    }
+    /// [`Workspace::placement_rotation`] for ids that came from `model`, with the workspace made
+    /// for it (the library's own loops).
+    #[inline]
+    pub(crate) fn placement_rotation_at(&self, model: &Model, j: JointId) -> Quat {
         let joint = model.joint_at(j);
         match joint.parent {
             Some(p) => self.world_from_joint[p.0].rotation * joint.parent_from_joint.rotation,
@@ -154,9 +173,31 @@ impl Workspace {
     }
 }
 
-/// The motion of a joint for its coordinates `qj` (`q[q_index ..]`).
+/// Checks that `len` coordinates are enough for a joint of this kind ([`JointKind::nq`]).
 #[inline]
-pub fn joint_motion(kind: &JointKind, qj: &[Real]) -> Iso3 {
+pub(crate) fn check_joint_coordinates(kind: &JointKind, len: usize) -> Result<(), KinematicsError> {
+    if len >= kind.nq() {
+        Ok(())
+    } else {
+        Err(KinematicsError::JointCoordinates {
+            kind: kind.name(),
+            expected: kind.nq(),
+            found: len,
+        })
+    }
+}
+
+/// The motion of a joint for its coordinates `qj` (`q[q_index ..]`: the first
+/// [`JointKind::nq`] values are read; fewer is [`KinematicsError::JointCoordinates`]).
+#[inline]
+pub fn joint_motion(kind: &JointKind, qj: &[Real]) -> Result<Iso3, KinematicsError> {
+    check_joint_coordinates(kind, qj.len())?;
+    Ok(joint_motion_at(kind, qj))
+}
+
+/// [`joint_motion`] for coordinates the library took from a checked configuration.
+#[inline]
+pub(crate) fn joint_motion_at(kind: &JointKind, qj: &[Real]) -> Iso3 {
     match kind {
         JointKind::Fixed => Iso3::identity(),
         JointKind::Revolute { axis } => Iso3::from_parts(
@@ -177,7 +218,7 @@ pub fn joint_motion(kind: &JointKind, qj: &[Real]) -> Iso3 {
 #[inline]
 fn update_joint(model: &Model, q: &[Real], ws: &mut Workspace, i: usize) {
     let j = &model.joints()[i];
-    let local = j.parent_from_joint * joint_motion(&j.kind, &q[j.q_index..]);
+    let local = j.parent_from_joint * joint_motion_at(&j.kind, &q[j.q_index..]);
     ws.world_from_joint[i] = match j.parent {
         Some(p) => ws.world_from_joint[p.0] * local,
         None => local,
@@ -255,7 +296,7 @@ pub(crate) fn fk_subtree_trusted(model: &Model, q: &[Real], ws: &mut Workspace, 
 
 #[inline]
 fn fk_subtree_unchecked(model: &Model, q: &[Real], ws: &mut Workspace, root: JointId) {
-    for i in root.0..model.subtree_end(root) {
+    for i in root.0..model.subtree_end_at(root) {
         update_joint(model, q, ws, i);
     }
 }
@@ -263,7 +304,9 @@ fn fk_subtree_unchecked(model: &Model, q: &[Real], ws: &mut Workspace, root: Joi
 /// Calls `f(k, linear, angular)` for each degree of freedom `k` of joint `j`: the world-frame
 /// velocity of the world point `p` (linear) and the angular velocity (angular) per unit of the
 /// tangent coordinate `v[v_index + k]`. A revolute joint gives `(a x (p - o), a)`; a ball joint
-/// three such columns with the axes of its own frame; a prismatic joint `(a, 0)`.
+/// three such columns with the axes of its own frame; a prismatic joint `(a, 0)`. Call after
+/// [`forward_kinematics`]. A `q` of the wrong length, a workspace of another model or a `j` that
+/// is not the model's is refused as an error (`f` is not called).
 #[inline]
 pub fn joint_columns(
     model: &Model,
@@ -271,9 +314,26 @@ pub fn joint_columns(
     q: &[Real],
     j: JointId,
     p: &Vec3,
+    f: impl FnMut(usize, Vec3, Vec3),
+) -> Result<(), KinematicsError> {
+    check_fk_input(model, q, ws)?;
+    model.joint(j)?;
+    joint_columns_at(model, ws, q, j, p, f);
+    Ok(())
+}
+
+/// [`joint_columns`] for the library's own loops, whose `q`, workspace and `j` come from the
+/// model (checked where they entered).
+#[inline]
+pub(crate) fn joint_columns_at(
+    model: &Model,
+    ws: &Workspace,
+    q: &[Real],
+    j: JointId,
+    p: &Vec3,
     mut f: impl FnMut(usize, Vec3, Vec3),
 ) {
-    let joint = &model.joints()[j.0];
+    let joint = model.joint_at(j);
     let x = &ws.world_from_joint[j.0];
     let o = x.translation.vector;
     let r = p - o;
@@ -323,7 +383,7 @@ pub fn chain_jacobian(
     out: &mut na::DMatrix<Real>,
 ) -> Result<(), KinematicsError> {
     check_chain_input(model, q, ws, chain)?;
-    let n = chain.nv(model);
+    let n = chain.nv_at(model);
     if out.shape() != (6, n) {
         *out = na::DMatrix::zeros(6, n);
     }
@@ -331,10 +391,10 @@ pub fn chain_jacobian(
     let mut col = 0;
     for cj in &chain.joints {
         let s = if cj.dir == Direction::Up { -1.0 } else { 1.0 };
-        joint_columns(model, ws, q, cj.joint, &p, |k, lin, ang| {
+        joint_columns_at(model, ws, q, cj.joint, &p, |k, lin, ang| {
             let c = col + k;
             // A DOF the chain holds (a free base joint's translation) moves nothing.
-            let s = if chain.moves_dof(model, cj.joint, k) {
+            let s = if chain.moves_dof_at(model, cj.joint, k) {
                 s
             } else {
                 0.0
@@ -404,7 +464,7 @@ pub fn chain_jacobian_fd(
 ) -> Result<na::DMatrix<Real>, KinematicsError> {
     let mut ws = Workspace::new(model);
     check_chain_input(model, q, &ws, chain)?;
-    let n = chain.nv(model);
+    let n = chain.nv_at(model);
     let mut out = na::DMatrix::zeros(6, n);
     fk_trusted(model, q, &mut ws);
     let base = ws.frame_pose_at(model, chain.base);
@@ -412,7 +472,7 @@ pub fn chain_jacobian_fd(
     let mut qp = q.to_vec();
     let mut col = 0;
     let eval = |v: &[Real], qp: &mut Vec<Real>, ws: &mut Workspace| {
-        model.integrate(q, v, qp);
+        model.integrate_at(q, v, qp);
         fk_trusted(model, qp, ws);
         anchor_base_trusted(model, qp, ws, chain, &base);
         ws.frame_pose_at(model, chain.effector)
@@ -420,7 +480,7 @@ pub fn chain_jacobian_fd(
     for cj in &chain.joints {
         let joint = model.joint_at(cj.joint);
         for k in 0..joint.kind.nv() {
-            if !chain.moves_dof(model, cj.joint, k) {
+            if !chain.moves_dof_at(model, cj.joint, k) {
                 col += 1;
                 continue;
             }

@@ -20,7 +20,7 @@ fn per_frame_work_allocates_nothing() {
     let m = &bvh.model;
     let mut ws = Workspace::new(m);
     let chain = Chain::by_name(m, "lToeJoint_end", "lWrist_end").unwrap();
-    let mut j = nalgebra::DMatrix::zeros(6, chain.nv(m));
+    let mut j = nalgebra::DMatrix::zeros(6, chain.nv(m).unwrap());
     let mut q = bvh.clip.frames[10].clone();
     forward_kinematics(m, &q, &mut ws).unwrap();
     let base = ws.frame_pose(m, chain.base).unwrap();

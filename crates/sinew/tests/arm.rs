@@ -111,7 +111,7 @@ fn round_trips_succeed_within_limits() {
         // Check the answer with the model's own FK.
         let mut qs = m.neutral();
         qs.copy_from_slice(&out);
-        assert!(m.within_limits(&qs, 0.0));
+        assert!(m.within_limits(&qs, 0.0).unwrap());
         forward_kinematics(&m, &qs, &mut ws).unwrap();
         let got = ws.frame_pose(&m, tool).unwrap();
         let pe = (got.translation.vector - target.translation.vector).norm();
@@ -151,7 +151,7 @@ fn unreachable_pose_reports_and_stays_finite() {
     let mut ws = Workspace::new(&m);
     let rep = ArmSolver::default().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!(rep.status, Status::Unreachable);
-    assert!(m.within_limits(&q, 0.0));
+    assert!(m.within_limits(&q, 0.0).unwrap());
     // NaN seeds are ignored, not propagated.
     let r = ik.solve(&far, &[Real::NAN; 7], &mut out);
     assert!(out.iter().all(|x| x.is_finite()) && r.position_error.is_finite());
@@ -321,7 +321,7 @@ fn the_arm_backend_is_checked_by_the_model_fk_with_limits_binding() {
             let mut qs = m.neutral();
             ik.chain().scatter(&out, &mut qs);
             assert!(
-                m.within_limits(&qs, 0.0),
+                m.within_limits(&qs, 0.0).unwrap(),
                 "{damping:?} target {i}: outside the limits"
             );
             forward_kinematics(&m, &qs, &mut ws).unwrap();
@@ -376,6 +376,6 @@ fn a_time_budget_past_the_clock_is_no_deadline() {
         let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
         assert!(r.status != Status::TimedOut, "{r:?}");
         forward_kinematics(&m, &q, &mut ws).unwrap();
-        assert!(m.within_limits(&q, 0.0) && q.iter().all(|v| v.is_finite()));
+        assert!(m.within_limits(&q, 0.0).unwrap() && q.iter().all(|v| v.is_finite()));
     }
 }

@@ -72,7 +72,7 @@ fn run(urdf: &str, base: &str, tip: &str, csv: &str) -> (usize, usize, usize) {
             * ws.frame_pose(&model, chain.effector).unwrap();
         let pe = (x.translation.vector - pose.translation.vector).norm();
         let oe = x.rotation.angle_to(&pose.rotation);
-        let good = pe < 1e-5 && oe < 1e-4 && model.within_limits(&q, 0.0);
+        let good = pe < 1e-5 && oe < 1e-4 && model.within_limits(&q, 0.0).unwrap();
         assert_eq!(good, r.status == Status::Converged, "{urdf}: {r:?}");
         ok += usize::from(good);
         no_iterations += usize::from(r.iterations == 0);

@@ -36,7 +36,7 @@ fn panda() -> Model {
 /// The Panda at these seven arm joint values (the gripper at its lower limit).
 fn panda_at(m: &Model, arm: [Real; 7]) -> Vec<Real> {
     let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    m.clamp_to_limits(&mut q).unwrap();
     for (j, x) in m
         .joints()
         .iter()
@@ -163,7 +163,7 @@ fn a_urdf_arm_with_one_pose_goal_takes_the_arm_solver() {
     )
     .unwrap();
     let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    m.clamp_to_limits(&mut q).unwrap();
     let (used, fell_back, r) = solve_auto(&mut Auto::new(), &m, &p, &mut q);
     assert_eq!((used, fell_back), (AutoChoice::Arm, false));
     assert_eq!(r.status, Status::Converged);
@@ -178,7 +178,7 @@ fn a_urdf_arm_with_one_pose_goal_takes_the_arm_solver() {
     )
     .unwrap();
     let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    m.clamp_to_limits(&mut q).unwrap();
     let (used, fell_back, r) = solve_auto(&mut Auto::new(), &m, &p, &mut q);
     assert_eq!((used, fell_back), (AutoChoice::Lm, false));
     assert_eq!(r.status, Status::Converged);

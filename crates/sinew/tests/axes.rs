@@ -21,7 +21,7 @@ fn panda() -> Model {
 /// A bent configuration of the Panda (arm joints `arm`, the gripper at its lower limit).
 fn panda_at(m: &Model, arm: [f64; 7]) -> Vec<f64> {
     let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    m.clamp_to_limits(&mut q).unwrap();
     for (j, x) in m
         .joints()
         .iter()
@@ -56,7 +56,7 @@ fn a_free_position_axis_is_left_free_and_the_others_are_met() {
     let p = Problem::new(&m, base, vec![goal], SolveOptions::default()).unwrap();
     let mut ws = Workspace::new(&m);
     let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    m.clamp_to_limits(&mut q).unwrap();
     let r = Differential::lm().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!(r.status, Status::Converged, "{r:?}");
     let mut fresh = Workspace::new(&m);
@@ -68,7 +68,7 @@ fn a_free_position_axis_is_left_free_and_the_others_are_met() {
     // The reported error is the masked one, not the 3-D distance.
     assert!((r.position_error - (dx * dx + dy * dy).sqrt()).abs() < 1e-12);
     assert!(dz.abs() > 10.0 * tol, "z was not free: {dz}");
-    assert!(m.within_limits(&q, 1e-9));
+    assert!(m.within_limits(&q, 1e-9).unwrap());
 }
 
 #[test]
@@ -119,7 +119,7 @@ fn masked_rows_are_zero_and_the_rest_match_finite_differences() {
     let nv = m.nv();
     let col_of: Vec<usize> = (0..nv).collect();
     let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    m.clamp_to_limits(&mut q).unwrap();
     let mut ws = Workspace::new(&m);
     forward_kinematics(&m, &q, &mut ws).unwrap();
     let mut e = [0.0; 6];
@@ -136,9 +136,9 @@ fn masked_rows_are_zero_and_the_rest_match_finite_differences() {
     for k in 0..nv {
         let mut v = vec![0.0; nv];
         v[k] = h;
-        m.integrate(&q, &v, &mut qp);
+        m.integrate(&q, &v, &mut qp).unwrap();
         v[k] = -h;
-        m.integrate(&q, &v, &mut qm);
+        m.integrate(&q, &v, &mut qm).unwrap();
         let (mut ep, mut em) = ([0.0; 6], [0.0; 6]);
         forward_kinematics(&m, &qp, &mut ws).unwrap();
         goal_residual(&m, &ws, &goal, &mut ep);
@@ -165,7 +165,7 @@ fn free_axes_are_refused_where_they_cannot_be_served() {
     let p = Problem::new(&m, base, vec![goal], SolveOptions::default()).unwrap();
     let mut ws = Workspace::new(&m);
     let mut q = m.neutral();
-    m.clamp_to_limits(&mut q);
+    m.clamp_to_limits(&mut q).unwrap();
     let before = q.clone();
     assert!(matches!(
         Ccd::new().solve(&m, &p, &mut ws, &mut q),

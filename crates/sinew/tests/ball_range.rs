@@ -163,7 +163,7 @@ fn every_solver_keeps_a_ball_joint_within_its_rotation_angle() {
         ran += 1;
         let a = shoulder_angle(m, &q);
         assert!(a <= max + 1e-9, "{name}: {}°", a.to_degrees());
-        assert!(m.within_limits(&q, 1e-9), "{name}");
+        assert!(m.within_limits(&q, 1e-9).unwrap(), "{name}");
         forward_kinematics(m, &q, &mut ws).unwrap();
         let d = (ws.frame_position(m, tip).unwrap() - target).norm();
         eprintln!(
@@ -313,13 +313,13 @@ proptest! {
         let angle = angle_from_wxyz(q[3], q[0], q[1], q[2]);
         prop_assert!((angle - a).abs() < 1e-7);
         if (a - max).abs() > 1e-9 {
-            prop_assert_eq!(m.within_limits(&q, 0.0), a <= max);
+            prop_assert_eq!(m.within_limits(&q, 0.0).unwrap(), a <= max);
         }
         let before = q.clone();
-        m.clamp_to_limits(&mut q);
+        m.clamp_to_limits(&mut q).unwrap();
         let c = angle_from_wxyz(q[3], q[0], q[1], q[2]);
         prop_assert!(c <= max + 1e-9, "clamped to {c} > {max}");
-        prop_assert!(m.within_limits(&q, 1e-9));
+        prop_assert!(m.within_limits(&q, 1e-9).unwrap());
         if a <= max {
             // Within the limit: untouched, bit for bit.
             prop_assert_eq!(&q, &before);

@@ -118,7 +118,7 @@ fn a_shoulder_base_turns_the_shoulder_and_holds_its_position() {
                 assert_eq!(q[s.clone()], q0[s], "{name}: {} changed", j.name);
             }
         }
-        assert!(m.within_limits(&q, 1e-9), "{name}");
+        assert!(m.within_limits(&q, 1e-9).unwrap(), "{name}");
     }
 }
 
@@ -324,7 +324,7 @@ fn frames_without_a_dof_of_their_own_hold_their_pose_in_both_modes() {
     assert_eq!(a.chains(), p.chains());
     assert_eq!(a.dofs(), p.dofs());
     let mut q0 = m.neutral();
-    m.clamp_to_limits(&mut q0);
+    m.clamp_to_limits(&mut q0).unwrap();
     let mut lm = Differential::new(StepRule::from_name("lm").unwrap());
     let (ra, qa, start, end) = solve(&m, &mut lm, &a, &q0);
     let (rp, qp, _, _) = solve(&m, &mut lm, &p, &q0);

@@ -371,7 +371,7 @@ fn toe_to_wrist_chain_runs_up_through_the_root_and_keeps_the_toe() {
             }
         }
         let q0 = q.clone();
-        m.integrate(&q0, &v, &mut q);
+        m.integrate(&q0, &v, &mut q).unwrap();
         forward_kinematics(m, &q, &mut ws).unwrap();
         anchor_base(m, &mut q, &mut ws, &c, &toe).unwrap();
         let mut fresh = Workspace::new(m);

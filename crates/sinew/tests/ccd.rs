@@ -124,7 +124,7 @@ fn step_cap_limits_each_joint_turn() {
         .unwrap();
     assert_eq!(r.iterations, 1);
     let mut v = vec![0.0; m.nv()];
-    m.difference(&q0, &q, &mut v);
+    m.difference(&q0, &q, &mut v).unwrap();
     for k in 0..6 {
         let w = Vec3::new(v[3 * k], v[3 * k + 1], v[3 * k + 2]);
         assert!(w.norm() <= 0.01 + 1e-12, "joint {k}: {}", w.norm());
@@ -183,7 +183,7 @@ fn iteration_limit_and_time_budget_are_respected() {
     let mut q = m.neutral();
     let r = Ccd::new().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!((r.status, r.iterations), (Status::TimedOut, 1));
-    assert!(m.within_limits(&q, 1e-9) && q.iter().all(|x| x.is_finite()));
+    assert!(m.within_limits(&q, 1e-9).unwrap() && q.iter().all(|x| x.is_finite()));
 }
 
 #[test]

@@ -145,9 +145,9 @@ fn clearance_rows_match_finite_differences() {
             for v in 0..model.nv() {
                 let mut dv = vec![0.0; model.nv()];
                 dv[v] = h;
-                model.integrate(&q, &dv, &mut qp);
+                model.integrate(&q, &dv, &mut qp).unwrap();
                 dv[v] = -h;
-                model.integrate(&q, &dv, &mut qm);
+                model.integrate(&q, &dv, &mut qm).unwrap();
                 let fd = (value(&qp, &mut ws).0 - value(&qm, &mut ws).0) / (2.0 * h);
                 let an = jac[(0, v)];
                 assert!(
@@ -209,7 +209,7 @@ fn a_hand_pulled_through_the_torso_stops_outside_it() {
 
     let (model, set, q, _) = hand_through_torso(true);
     forward_kinematics(&model, &q, &mut ws).unwrap();
-    assert!(model.within_limits(&q, 1e-9));
+    assert!(model.within_limits(&q, 1e-9).unwrap());
     for &(i, j) in &set.pairs {
         let d = sampled(&model, &ws, &set.capsules[i], &set.capsules[j]);
         assert!(
@@ -255,7 +255,7 @@ fn a_foot_pulled_below_the_ground_stops_on_it() {
     let mut q = model.neutral();
     solver.solve(&model, &problem, &mut ws, &mut q).unwrap();
     forward_kinematics(&model, &q, &mut ws).unwrap();
-    assert!(model.within_limits(&q, 1e-9));
+    assert!(model.within_limits(&q, 1e-9).unwrap());
     // Every foot sphere of the URDF (its own numbers, read from the capsule set's ends) at or
     // above the ground.
     for i in set.on_frame(foot) {

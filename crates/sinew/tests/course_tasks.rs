@@ -89,7 +89,7 @@ fn run_holding(
         let e = (ws2.frame_position(m, g.frame).unwrap() - g.target.position().unwrap()).norm();
         assert!(e < 1e-4, "{}: {e}", m.frame_info(g.frame).unwrap().name);
     }
-    assert!(m.within_limits(&q, 1e-9));
+    assert!(m.within_limits(&q, 1e-9).unwrap());
     assert_eq!(r.status, Status::Converged);
     (r, q)
 }

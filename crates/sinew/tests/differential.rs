@@ -77,7 +77,11 @@ fn every_rule_reaches_random_targets() {
             let mut q = m.neutral();
             let mut solver = Differential::new(rule);
             let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
-            assert!(m.within_limits(&q, 1e-9), "{}: limits", rule.name());
+            assert!(
+                m.within_limits(&q, 1e-9).unwrap(),
+                "{}: limits",
+                rule.name()
+            );
             assert!(q.iter().all(|x| x.is_finite()));
             if r.status == Status::Converged {
                 ok += 1;
@@ -372,7 +376,7 @@ fn swing_twist_limits_hold_for_every_rule() {
             Differential::new(rule)
                 .solve(&m, &p, &mut ws, &mut q)
                 .unwrap();
-            assert!(m.within_limits(&q, 1e-9), "{}: {q:?}", rule.name());
+            assert!(m.within_limits(&q, 1e-9).unwrap(), "{}: {q:?}", rule.name());
             assert!(q.iter().all(|x| x.is_finite()));
         }
     }

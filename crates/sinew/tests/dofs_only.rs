@@ -121,7 +121,7 @@ fn body_start(m: &Model) -> Vec<Real> {
     q[qi("shoulder")..qi("shoulder") + 4].copy_from_slice(&[s.i, s.j, s.k, s.w]);
     q[qi("elbow")] = 0.9;
     assert!(
-        !m.within_limits(&q, 1e-9),
+        !m.within_limits(&q, 1e-9).unwrap(),
         "the start is outside the limits"
     );
     q
@@ -184,7 +184,7 @@ fn assert_untouched(
 
 /// A position goal on the hand from the root's frame, its whole pose held: the chain is the arm.
 fn arm_problem(m: &Model, target: Vec3) -> Problem {
-    let base = m.joint_frame(m.joint_id("root").unwrap());
+    let base = m.joint_frame(m.joint_id("root").unwrap()).unwrap();
     let hand = m.frame("hand").unwrap();
     Problem::with_base_hold(
         m,
@@ -243,8 +243,8 @@ fn ccd_fabrik_two_bone_and_auto_leave_other_joints_alone() {
     assert_untouched("fabrik", &mut Fabrik::new(), &m, &p, &q0);
     assert_untouched("auto", &mut Auto::new(), &m, &p, &q0);
     // Two-bone: the wrist is the tip joint at the goal frame's origin.
-    let base = m.joint_frame(m.joint_id("root").unwrap());
-    let wrist = m.joint_frame(m.joint_id("wrist").unwrap());
+    let base = m.joint_frame(m.joint_id("root").unwrap()).unwrap();
+    let wrist = m.joint_frame(m.joint_id("wrist").unwrap()).unwrap();
     let p = Problem::with_base_hold(
         &m,
         base,

@@ -104,9 +104,9 @@ fn check_jacobian(model: &Model, task: &dyn Task, q: &[Real]) {
     for k in 0..nv {
         let mut v = vec![0.0; nv];
         v[k] = h;
-        model.integrate(q, &v, &mut qp);
+        model.integrate(q, &v, &mut qp).unwrap();
         v[k] = -h;
-        model.integrate(q, &v, &mut qm);
+        model.integrate(q, &v, &mut qm).unwrap();
         for (qq, out) in [(&qp, &mut ep), (&qm, &mut em)] {
             forward_kinematics(model, qq, &mut ws).unwrap();
             scratch.fill(0.0);
@@ -410,7 +410,7 @@ mod limits_hold {
             if vel {
                 let speeds = p.limits.velocity().unwrap().max.clone();
                 let mut d = vec![0.0; m.nv()];
-                m.difference(&start, &q, &mut d);
+                m.difference(&start, &q, &mut d).unwrap();
                 for (i, (x, v)) in d.iter().zip(&speeds).enumerate() {
                     prop_assert!(x.abs() <= v * dt + 1e-12, "coordinate {i}: moved {x}, allowed {}", v * dt);
                 }
@@ -466,7 +466,7 @@ fn velocity_limits_hold_on_a_tracking_sequence() {
         let target = centre + Vec3::new(0.25 * t.cos() - 0.25, 0.25 * t.sin(), 0.0);
         p.set_target(0, Target::Position(target)).unwrap();
         let r = s.solve(&m, &p, &mut ws, &mut q).unwrap();
-        m.difference(&prev, &q, &mut d);
+        m.difference(&prev, &q, &mut d).unwrap();
         for (i, (x, v)) in d.iter().zip(&speeds).enumerate() {
             assert!(
                 x.abs() <= v * dt + 1e-12,

@@ -289,7 +289,7 @@ fn iteration_limit_and_time_budget_are_respected() {
     let mut q = m.neutral();
     let r = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!((r.status, r.iterations), (Status::TimedOut, 1));
-    assert!(m.within_limits(&q, 1e-9) && q.iter().all(|x| x.is_finite()));
+    assert!(m.within_limits(&q, 1e-9).unwrap() && q.iter().all(|x| x.is_finite()));
 }
 
 #[test]

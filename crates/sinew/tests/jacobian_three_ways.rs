@@ -462,10 +462,12 @@ fn generic_kinematics_match_the_library() {
             let q = m.random(seed);
             let v: Vec<Real> = (0..m.nv()).map(|_| rng.normal() * 0.5).collect();
             let mut q1 = q.clone();
-            m.integrate(&q, &v, &mut q1);
+            m.integrate(&q, &v, &mut q1).unwrap();
             let mut ws = Workspace::new(m);
             forward_kinematics(m, &q1, &mut ws).unwrap();
-            let world = autodiff::forward_kinematics(m, &autodiff::integrate_motions(m, &q, &v));
+            let world =
+                autodiff::forward_kinematics(m, &autodiff::integrate_motions(m, &q, &v).unwrap())
+                    .unwrap();
             for (i, x) in world.iter().enumerate() {
                 let y = &ws.world_from_joint[i];
                 let x = x.to_iso();
@@ -493,7 +495,7 @@ fn generic_kinematics_match_the_library() {
                 g.orientation_weight = 1.1;
                 let mut expected = [0.0; 6];
                 goal_residual(m, &ws, &g, &mut expected);
-                let got = autodiff::goal_residual(m, &world, &g);
+                let got = autodiff::goal_residual(m, &world, &g).unwrap();
                 assert_eq!(got.len(), g.rows());
                 for r in 0..g.rows() {
                     assert!(

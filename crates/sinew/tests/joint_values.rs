@@ -13,7 +13,7 @@ fn joint_values_round_trip_by_name_and_as_a_list() {
     let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
     let m = &bvh.model;
     let q0 = bvh.clip.frames[40].clone();
-    let values = m.joint_values(&q0);
+    let values = m.joint_values(&q0).unwrap();
     // A free root (7 values), ball joints (4 values each).
     assert_eq!(values[0].1.len(), 7);
     assert!(values[1..].iter().all(|(_, v)| v.len() == 4));

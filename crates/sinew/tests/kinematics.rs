@@ -173,10 +173,12 @@ fn depth_first_order_and_subtrees() {
         }
     }
     let root = m.joint_id("root").unwrap();
-    assert_eq!(m.subtree_end(root), m.joints().len());
+    assert_eq!(m.subtree_end(root).unwrap(), m.joints().len());
     let knee = m.joint_id("knee").unwrap();
     let ankle = m.joint_id("ankle").unwrap();
-    assert!(m.is_ancestor_or_self(knee, ankle) && !m.is_ancestor_or_self(ankle, knee));
+    assert!(
+        m.is_ancestor_or_self(knee, ankle).unwrap() && !m.is_ancestor_or_self(ankle, knee).unwrap()
+    );
 }
 
 #[test]
@@ -231,7 +233,7 @@ fn chain_through_the_root_keeps_the_base_fixed() {
         }
     }
     let q0 = q.clone();
-    m.integrate(&q0, &v, &mut q);
+    m.integrate(&q0, &v, &mut q).unwrap();
     forward_kinematics(&m, &q, &mut ws).unwrap();
     anchor_base(&m, &mut q, &mut ws, &c, &base).unwrap();
     let after = ws.frame_pose(&m, toe).unwrap();
@@ -280,7 +282,7 @@ fn random_configurations_respect_limits() {
     let m = b.finish().unwrap();
     for seed in 0..500 {
         let q = m.random(seed);
-        assert!(m.within_limits(&q, 1e-9), "{q:?}");
+        assert!(m.within_limits(&q, 1e-9).unwrap(), "{q:?}");
     }
 }
 
@@ -292,15 +294,15 @@ proptest! {
         let mut rng = Rng::new(seed + 1);
         let v: Vec<Real> = (0..m.nv()).map(|_| rng.range(-1.0, 1.0) * scale).collect();
         let mut q1 = vec![0.0; m.nq()];
-        m.integrate(&q0, &v, &mut q1);
+        m.integrate(&q0, &v, &mut q1).unwrap();
         let mut back = vec![0.0; m.nv()];
-        m.difference(&q0, &q1, &mut back);
+        m.difference(&q0, &q1, &mut back).unwrap();
         // Rotation steps up to pi in angle come back exactly; larger ones wrap.
         for (a, b) in v.iter().zip(&back) {
             prop_assert!((a - b).abs() < 1e-9, "{a} vs {b}");
         }
         let mut q2 = vec![0.0; m.nq()];
-        m.integrate(&q0, &back, &mut q2);
+        m.integrate(&q0, &back, &mut q2).unwrap();
         for (a, b) in q1.iter().zip(&q2) {
             prop_assert!((a - b).abs() < 1e-9);
         }
@@ -320,7 +322,7 @@ fn subtree_update_equals_full_forward_kinematics() {
         let shoulder = m.joint_id("shoulder").unwrap();
         let q1 = m.random(seed + 100);
         let mut q = q0.clone();
-        for j in shoulder.0..m.subtree_end(shoulder) {
+        for j in shoulder.0..m.subtree_end(shoulder).unwrap() {
             let jt = &m.joints()[j];
             q[jt.q_index..jt.q_index + jt.kind.nq()]
                 .copy_from_slice(&q1[jt.q_index..jt.q_index + jt.kind.nq()]);
@@ -345,7 +347,7 @@ fn a_scaled_model_is_the_same_motion_in_other_units() {
         for seed in 0..20 {
             let q = m.random(seed);
             let mut qs = q.clone();
-            s.scale_config(&mut qs, factor);
+            s.scale_config(&mut qs, factor).unwrap();
             forward_kinematics(&m, &q, &mut wa).unwrap();
             forward_kinematics(&s, &qs, &mut wb).unwrap();
             for (i, f) in m.frames().iter().enumerate() {

@@ -216,7 +216,7 @@ fn gradient_and_jacobian_match_finite_differences() {
                 *x = 0.05 * rng.normal();
             }
             let mut q = vec![0.0; m.nq()];
-            m.integrate(&w.clip.frames[f], &v, &mut q);
+            m.integrate(&w.clip.frames[f], &v, &mut q).unwrap();
             let (e, jac) = task_eval(&task, m, &q);
             let cost = 0.5 * e.iter().map(|x| x * x).sum::<Real>();
             assert!((cost - task.objective(&q)).abs() < 1e-9 * (1.0 + cost));
@@ -228,9 +228,9 @@ fn gradient_and_jacobian_match_finite_differences() {
                 d[k] = h;
                 let mut qp = vec![0.0; m.nq()];
                 let mut qm = vec![0.0; m.nq()];
-                m.integrate(&q, &d, &mut qp);
+                m.integrate(&q, &d, &mut qp).unwrap();
                 d[k] = -h;
-                m.integrate(&q, &d, &mut qm);
+                m.integrate(&q, &d, &mut qm).unwrap();
                 let fd = (task.objective(&qp) - task.objective(&qm)) / (2.0 * h);
                 assert!(
                     (fd - grad[k]).abs() < 1e-5 * (1.0 + grad[k].abs()),
@@ -306,7 +306,7 @@ fn jacobian_through_the_root_matches_finite_differences() {
                 let mut d = vec![0.0; m.nv()];
                 d[col] = s;
                 let mut q = vec![0.0; m.nq()];
-                m.integrate(&q0, &d, &mut q);
+                m.integrate(&q0, &d, &mut q).unwrap();
                 forward_kinematics(m, &q, &mut ws).unwrap();
                 anchor_base(m, &mut q, &mut ws, &chain, &world_from_base).unwrap();
                 rows[out] = task_eval(&task, m, &q).0;
@@ -694,7 +694,7 @@ fn normal_equations_match_the_rows() {
                     *x = 0.05 * rng.normal();
                 }
                 let mut q = vec![0.0; m.nq()];
-                m.integrate(&w.clip.frames[f], &v, &mut q);
+                m.integrate(&w.clip.frames[f], &v, &mut q).unwrap();
                 let (e, jac) = task_eval(&task, m, &q);
                 let jtj = jac.transpose() * &jac;
                 let jte = jac.transpose() * nalgebra::DVector::from_column_slice(&e);
@@ -760,7 +760,7 @@ fn the_prior_solver_meets_the_goals_and_matches_the_generic_solver() {
         let rg = generic.solve(&m, &problem, &mut ws, &mut qg).unwrap();
         assert_eq!(rf.status, Status::Converged, "frame {f}");
         assert!(rf.position_error <= 1e-3);
-        assert!(m.within_limits(&qf, 1e-9));
+        assert!(m.within_limits(&qf, 1e-9).unwrap());
         assert_eq!(rg.status, Status::Converged);
         let (of, og) = (objective.objective(&qf), objective.objective(&qg));
         if of > og + 1e-3 * og.abs().max(1e-9) {
@@ -813,7 +813,7 @@ fn the_prior_solver_refuses_priorities_and_bad_targets() {
     let mut q = w.clip.frames[0].clone();
     let r = s.solve(&m, &problem, &mut ws, &mut q).unwrap();
     assert_eq!(r.status, Status::Unreachable);
-    assert!(q.iter().all(|x| x.is_finite()) && m.within_limits(&q, 1e-9));
+    assert!(q.iter().all(|x| x.is_finite()) && m.within_limits(&q, 1e-9).unwrap());
 }
 
 proptest::proptest! {

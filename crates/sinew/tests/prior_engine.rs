@@ -79,7 +79,7 @@ fn objective(m: &Model, p: &Problem, prior: &PriorTask, q: &[Real], ws: &mut Wor
         0.0
     } else {
         let mut d = vec![0.0; m.nv()];
-        m.difference(REFERENCE.get().unwrap(), q, &mut d);
+        m.difference(REFERENCE.get().unwrap(), q, &mut d).unwrap();
         0.5 * POSTURE * POSTURE * d.iter().map(|x| x * x).sum::<Real>()
     };
     forward_kinematics(m, q, ws).unwrap();
@@ -194,7 +194,7 @@ fn compare(
                     "{name} {f}: {err}"
                 );
             }
-            assert!(m.within_limits(q, 1e-9));
+            assert!(m.within_limits(q, 1e-9).unwrap());
             let j = objective(m, &problem, check, q, ws);
             assert!(
                 j < j0,

@@ -344,7 +344,7 @@ fn every_clip_onto_the_games105_character() {
             sinew::kinematics::forward_kinematics(m, q, &mut ws).unwrap();
             for (s, side) in sinew::humanoid::Side::BOTH.into_iter().enumerate() {
                 let foot = map.get(sinew::humanoid::Role::Foot(side)).unwrap();
-                let end = m.subtree_end(foot);
+                let end = m.subtree_end(foot).unwrap();
                 for (i, fr) in m.frames().iter().enumerate() {
                     if fr.joint.is_some_and(|j| j.0 >= foot.0 && j.0 < end) {
                         let p = ws.frame_position(m, sinew::model::FrameId(i)).unwrap();

@@ -28,7 +28,9 @@ fn solving_frames_after_warm_up_allocates_nothing() {
         let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
         let desc = RigDesc::humanoid().with_whole_body(0.05, 10);
         let mut rig = Rig::new(m, map.clone(), limits, desc).unwrap();
-        let elbow = m.joint_frame(map.get(Role::Forearm(Side::Right)).unwrap());
+        let elbow = m
+            .joint_frame(map.get(Role::Forearm(Side::Right)).unwrap())
+            .unwrap();
         let pin = rig.add_pin(elbow).unwrap();
         rig.set_effector(Role::Hand(Side::Left), m.frame(hand_end).unwrap())
             .unwrap();

@@ -53,7 +53,7 @@ fn arm_round_trips(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> f64
         for (k, cj) in chain.joints.iter().enumerate() {
             qs[m.joint(cj.joint).unwrap().q_index] = out[k];
         }
-        assert!(m.within_limits(&qs, 0.0), "limits");
+        assert!(m.within_limits(&qs, 0.0).unwrap(), "limits");
         forward_kinematics(m, &qs, &mut ws).unwrap();
         let got = ws.frame_pose(m, bf).unwrap().inverse() * ws.frame_pose(m, tf).unwrap();
         let pe = (got.translation.vector - target.translation.vector).norm();
@@ -135,7 +135,7 @@ fn multi_goal_round_trips(m: &Model, base: &str, tips: &[&str], pose: bool, n: u
         solver.restarts = 20;
         let mut qs = m.neutral();
         let r = solver.solve(m, &p, &mut ws, &mut qs).unwrap();
-        assert!(m.within_limits(&qs, 1e-12));
+        assert!(m.within_limits(&qs, 1e-12).unwrap());
         assert!(qs.iter().all(|x| x.is_finite()));
         let done = r.status == Status::Converged;
         ok += usize::from(done);
@@ -201,7 +201,7 @@ fn every_differential_rule_keeps_urdf_limits() {
             let mut qs = m.neutral();
             let mut s = Differential::new(sinew::solver::StepRule::from_name(name).unwrap());
             s.solve(&m, &p, &mut ws, &mut qs).unwrap();
-            assert!(m.within_limits(&qs, 1e-12), "{name}: {qs:?}");
+            assert!(m.within_limits(&qs, 1e-12).unwrap(), "{name}: {qs:?}");
         }
     }
     let _: Real = 0.0;

@@ -134,8 +134,8 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
     let mut st = SerialState::default();
     let mut rng = Rng::new(seed);
     let mut x = vec![0.0; serial.dof()];
-    let mut geometric = DMatrix::zeros(6, chain.nv(m));
-    let mut task = DMatrix::zeros(6, chain.nv(m));
+    let mut geometric = DMatrix::zeros(6, chain.nv(m).unwrap());
+    let mut task = DMatrix::zeros(6, chain.nv(m).unwrap());
     // Chain columns in chain order, for goal_jacobian.
     let mut col_of = vec![NO_COLUMN; m.nv()];
     for (k, cj) in chain.joints.iter().enumerate() {

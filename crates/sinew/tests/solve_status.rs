@@ -110,6 +110,6 @@ fn a_solve_stuck_at_a_stop_says_stalled_and_an_escape_frees_it() {
         sinew::kinematics::forward_kinematics(&m, &q, &mut ws).unwrap();
         let e = (ws.frame_position(&m, tip).unwrap() - target).norm();
         assert!(e <= p.options.position_tolerance, "{name}: {e}");
-        assert!(m.within_limits(&q, 1e-9));
+        assert!(m.within_limits(&q, 1e-9).unwrap());
     }
 }

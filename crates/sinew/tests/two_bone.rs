@@ -530,7 +530,7 @@ fn solver_respects_limits_and_says_so() {
         p.set_target(0, Target::Position(t)).unwrap();
         let mut q = m.neutral();
         let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
-        assert!(m.within_limits(&q, 1e-9), "{q:?}");
+        assert!(m.within_limits(&q, 1e-9).unwrap(), "{q:?}");
         assert!(q.iter().all(|x| x.is_finite()));
         match r.status {
             Status::Converged => {

@@ -203,7 +203,7 @@ fn anymal_link_names_clash_with_joint_names() {
     // The renamed link moves with the fixed joint whose child it is in the file, the joint
     // of the same name stays a revolute joint.
     let link = m.frame("LF_HAA_link").unwrap();
-    let attached = m.frame_joint(link).unwrap();
+    let attached = m.frame_joint(link).unwrap().unwrap();
     assert_eq!(m.joint(attached).unwrap().name, "base_LF_HAA");
     let haa = m.joint_id("LF_HAA").unwrap();
     assert!(matches!(
@@ -421,7 +421,7 @@ fn rpy_is_fixed_axis_roll_then_pitch_then_yaw() {
 fn check_jacobian(m: &Model, chain: &Chain, what: &str) {
     let mut ws = Workspace::new(m);
     let mut j = DMatrix::zeros(0, 0);
-    assert!(chain.nv(m) > 0, "{what}");
+    assert!(chain.nv(m).unwrap() > 0, "{what}");
     for seed in 0..20 {
         let q = m.random(seed);
         forward_kinematics(m, &q, &mut ws).unwrap();
@@ -456,7 +456,11 @@ fn jacobians_match_finite_differences() {
     for (file, base, tip, dof) in cases {
         let load = load(file);
         let chain = Chain::by_name(&load.model, base, tip).unwrap();
-        assert_eq!(chain.nv(&load.model), dof, "{file}: {base} -> {tip}");
+        assert_eq!(
+            chain.nv(&load.model).unwrap(),
+            dof,
+            "{file}: {base} -> {tip}"
+        );
         check_jacobian(&load.model, &chain, &format!("{file}: {base} -> {tip}"));
     }
 }
@@ -467,7 +471,11 @@ fn g1_root_is_fixed_so_chains_cannot_run_up_from_a_foot() {
     let m = &load.model;
     assert!(m.joints().iter().all(|j| j.kind != JointKind::Free));
     let root = m.frame("pelvis").unwrap();
-    assert_eq!(m.frame_joint(root), None, "pelvis is fixed in the world");
+    assert_eq!(
+        m.frame_joint(root).unwrap(),
+        None,
+        "pelvis is fixed in the world"
+    );
     let err = Chain::by_name(m, "left_ankle_roll_link", "right_rubber_hand").unwrap_err();
     assert!(
         matches!(&err, ChainError::NoAnchor { base, effector }
@@ -943,9 +951,9 @@ fn model_built_from_urdf_is_the_same_as_one_built_by_hand() {
     let names: Vec<&str> = m.joints().iter().map(|j| j.name.as_str()).collect();
     assert_eq!(names, ["to_r", "to_l", "to_ll"]);
     let root = m.frame("root").unwrap();
-    assert_eq!(m.frame_joint(root), None);
+    assert_eq!(m.frame_joint(root).unwrap(), None);
     assert_eq!(
-        m.frame_joint(m.frame("ll").unwrap()),
+        m.frame_joint(m.frame("ll").unwrap()).unwrap(),
         m.joint_id("to_ll").ok()
     );
     assert_eq!(

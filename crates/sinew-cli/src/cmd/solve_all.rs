@@ -8,7 +8,7 @@ use crate::output::{fmt_err, fmt_us, table_name, tidy_us, write_json};
 use crate::{CliError, CmdResult, Outcome};
 use serde::Serialize;
 use sinew::kinematics::serial::SerialChain;
-use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::kinematics::{KinematicsError, Workspace, forward_kinematics};
 use sinew::math::{Iso3, Real};
 use sinew::model::BaseHold;
 use sinew::model::Model;
@@ -278,7 +278,7 @@ pub fn run(args: &Request, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) ->
         forward_kinematics(model, &q, &mut ws)?;
         let reached = ws.frame_pose(model, chain.effector)?;
         out_list.push(SolutionJson {
-            joint_values: JointValues(model.joint_values(&q)),
+            joint_values: JointValues(model.joint_values(&q).map_err(KinematicsError::from)?),
             within_limits: s.within_limits,
             singular: s.singular,
             swivel: ik.swivel_of(&s.q[..n]),

@@ -164,7 +164,7 @@ impl Loaded {
             .roots()
             .next()
             .expect("a model has at least one joint");
-        model.joint_frame(root)
+        model.joint_frame(root).unwrap_or(FrameId(0))
     }
     /// The configuration of clip frame `index`, or an error naming the clip length.
     pub fn clip_frame(&self, index: usize) -> Result<Vec<Real>, CliError> {

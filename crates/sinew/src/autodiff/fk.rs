@@ -5,6 +5,8 @@ use super::so3::*;
 use super::{M3, Scalar, V3};
 use crate::kinematics::KinematicsError;
 use crate::math::{Iso3, Real};
+#[cfg(doc)]
+use crate::model::config::ConfigError;
 use crate::model::{Chain, FrameId, JointId, JointKind, Model};
 use nalgebra as na;
 
@@ -78,8 +80,16 @@ impl<T: Scalar> Pose<T> {
 }
 
 /// The motion of a joint for its coordinates `qj` (`q[q_index ..]`, quaternions unit), the
-/// generic twin of [`crate::kinematics::joint_motion`].
-pub fn joint_motion<T: Scalar>(kind: &JointKind, qj: &[T]) -> Pose<T> {
+/// generic twin of [`crate::kinematics::joint_motion`]: fewer than the kind's
+/// [`JointKind::nq`] values is refused ([`KinematicsError::JointCoordinates`]).
+pub fn joint_motion<T: Scalar>(kind: &JointKind, qj: &[T]) -> Result<Pose<T>, KinematicsError> {
+    crate::kinematics::check_joint_coordinates(kind, qj.len())?;
+    Ok(joint_motion_at(kind, qj))
+}
+
+/// [`joint_motion`] for coordinates the library took from a checked configuration.
+#[inline]
+pub(crate) fn joint_motion_at<T: Scalar>(kind: &JointKind, qj: &[T]) -> Pose<T> {
     match kind {
         JointKind::Fixed => Pose::identity(),
         JointKind::Revolute { axis } => Pose {
@@ -104,8 +114,20 @@ pub fn joint_motion<T: Scalar>(kind: &JointKind, qj: &[T]) -> Pose<T> {
 /// The motion of every joint at the configuration `q ⊕ v`, for a tangent step `v` (length
 /// `nv`) of any scalar: one-DOF joints at `q_k + v_k`, ball rotations `R exp(v)`, free joints
 /// translated by `v[0..3]` in their placement frame and rotated by `R exp(v[3..6])`, as in
-/// [`Model::integrate`].
-pub fn integrate_motions<T: Scalar>(model: &Model, q: &[Real], v: &[T]) -> Vec<Pose<T>> {
+/// [`Model::integrate`]. A `q` or `v` of the wrong length is refused
+/// ([`KinematicsError::Config`]: [`ConfigError::Length`] or [`ConfigError::TangentLength`]).
+pub fn integrate_motions<T: Scalar>(
+    model: &Model,
+    q: &[Real],
+    v: &[T],
+) -> Result<Vec<Pose<T>>, KinematicsError> {
+    model.check_q(q)?;
+    model.check_v_len(v.len())?;
+    Ok(integrate_motions_at(model, q, v))
+}
+
+/// [`integrate_motions`] for a `q` and `v` of the model's lengths (checked by the caller).
+pub(crate) fn integrate_motions_at<T: Scalar>(model: &Model, q: &[Real], v: &[T]) -> Vec<Pose<T>> {
     model
         .joints()
         .iter()
@@ -115,17 +137,17 @@ pub fn integrate_motions<T: Scalar>(model: &Model, q: &[Real], v: &[T]) -> Vec<P
             match j.kind {
                 JointKind::Fixed => Pose::identity(),
                 JointKind::Revolute { .. } | JointKind::Prismatic { .. } => {
-                    joint_motion(&j.kind, &[lifted[0] + v[s]])
+                    joint_motion_at(&j.kind, &[lifted[0] + v[s]])
                 }
                 JointKind::Spherical => {
-                    let m = joint_motion(&j.kind, &lifted);
+                    let m = joint_motion_at(&j.kind, &lifted);
                     Pose {
                         rotation: mat_mul(&m.rotation, &exp_so3(&[v[s], v[s + 1], v[s + 2]])),
                         translation: m.translation,
                     }
                 }
                 JointKind::Free => {
-                    let m = joint_motion(&j.kind, &lifted);
+                    let m = joint_motion_at(&j.kind, &lifted);
                     Pose {
                         rotation: mat_mul(&m.rotation, &exp_so3(&[v[s + 3], v[s + 4], v[s + 5]])),
                         translation: vadd(&m.translation, &[v[s], v[s + 1], v[s + 2]]),
@@ -138,7 +160,26 @@ pub fn integrate_motions<T: Scalar>(model: &Model, q: &[Real], v: &[T]) -> Vec<P
 
 /// World pose of every joint for the joint motions `motions` (one per joint):
 /// `world_from_joint[j] = world_from_joint[parent] * parent_from_joint * motion[j]`.
-pub fn forward_kinematics<T: Scalar>(model: &Model, motions: &[Pose<T>]) -> Vec<Pose<T>> {
+/// `motions` not of the model's joint count is refused ([`KinematicsError::Workspace`]).
+pub fn forward_kinematics<T: Scalar>(
+    model: &Model,
+    motions: &[Pose<T>],
+) -> Result<Vec<Pose<T>>, KinematicsError> {
+    check_poses(model, &[motions.len()])?;
+    Ok(forward_kinematics_at(model, motions))
+}
+
+/// Checks that every length of `lengths` (of `motions`, `world`) is the model's joint count.
+fn check_poses(model: &Model, lengths: &[usize]) -> Result<(), KinematicsError> {
+    let expected = model.joints().len();
+    match lengths.iter().find(|&&found| found != expected) {
+        Some(&found) => Err(KinematicsError::Workspace { expected, found }),
+        None => Ok(()),
+    }
+}
+
+/// [`forward_kinematics`] for motions of the model's joint count (checked by the caller).
+pub(crate) fn forward_kinematics_at<T: Scalar>(model: &Model, motions: &[Pose<T>]) -> Vec<Pose<T>> {
     let mut world = vec![Pose::identity(); model.joints().len()];
     update_joints(model, motions, &mut world, 0..model.joints().len());
     world
@@ -161,17 +202,45 @@ pub(super) fn update_joints<T: Scalar>(
 }
 
 /// Recomputes the world poses of the sub-tree of `root` (its ancestors' poses must be current).
+/// `motions` or `world` not of the model's joint count ([`KinematicsError::Workspace`]) or a
+/// `root` that is not the model's ([`KinematicsError::Model`]) is refused (nothing is written).
 pub fn forward_kinematics_subtree<T: Scalar>(
     model: &Model,
     motions: &[Pose<T>],
     world: &mut [Pose<T>],
     root: JointId,
-) {
-    update_joints(model, motions, world, root.0..model.subtree_end(root));
+) -> Result<(), KinematicsError> {
+    check_poses(model, &[motions.len(), world.len()])?;
+    model.joint(root)?;
+    forward_kinematics_subtree_at(model, motions, world, root);
+    Ok(())
 }
 
-/// World pose of a frame, from the joint poses of [`forward_kinematics`].
-pub fn frame_pose<T: Scalar>(model: &Model, world: &[Pose<T>], f: FrameId) -> Pose<T> {
+/// [`forward_kinematics_subtree`] for poses and a root of the model (checked by the caller).
+pub(crate) fn forward_kinematics_subtree_at<T: Scalar>(
+    model: &Model,
+    motions: &[Pose<T>],
+    world: &mut [Pose<T>],
+    root: JointId,
+) {
+    update_joints(model, motions, world, root.0..model.subtree_end_at(root));
+}
+
+/// World pose of a frame, from the joint poses of [`forward_kinematics`]. `world` not of the
+/// model's joint count ([`KinematicsError::Workspace`]) or an `f` that is not the model's
+/// ([`KinematicsError::Model`]) is refused.
+pub fn frame_pose<T: Scalar>(
+    model: &Model,
+    world: &[Pose<T>],
+    f: FrameId,
+) -> Result<Pose<T>, KinematicsError> {
+    check_poses(model, &[world.len()])?;
+    model.frame_info(f)?;
+    Ok(frame_pose_at(model, world, f))
+}
+
+/// [`frame_pose`] for joint poses and a frame of the model (checked by the caller).
+pub(crate) fn frame_pose_at<T: Scalar>(model: &Model, world: &[Pose<T>], f: FrameId) -> Pose<T> {
     let fr = model.frame_at(f);
     let placement = Pose::from_iso(&fr.joint_from_frame);
     match fr.joint {
@@ -193,12 +262,7 @@ pub fn anchor_base<T: Scalar>(
     chain: &Chain,
     world_from_base: &Pose<T>,
 ) -> Result<(), KinematicsError> {
-    let expected = model.joints().len();
-    for found in [motions.len(), world.len()] {
-        if found != expected {
-            return Err(KinematicsError::Workspace { expected, found });
-        }
-    }
+    check_poses(model, &[motions.len(), world.len()])?;
     chain.check(model)?;
     anchor_base_trusted(model, motions, world, chain, world_from_base);
     Ok(())
@@ -213,7 +277,7 @@ pub(crate) fn anchor_base_trusted<T: Scalar>(
     world_from_base: &Pose<T>,
 ) {
     let Some(a) = chain.anchor else { return };
-    let current = frame_pose(model, world, chain.base);
+    let current = frame_pose_at(model, world, chain.base);
     let correction = world_from_base.compose(&current.inverse());
     let joint = model.joint_at(a);
     let placement = Pose::from_iso(&joint.parent_from_joint);
@@ -225,5 +289,5 @@ pub(crate) fn anchor_base_trusted<T: Scalar>(
         .inverse()
         .compose(&correction)
         .compose(&world[a.0]);
-    forward_kinematics_subtree(model, motions, world, a);
+    forward_kinematics_subtree_at(model, motions, world, a);
 }

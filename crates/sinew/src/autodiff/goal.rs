@@ -14,9 +14,21 @@ use nalgebra as na;
 
 /// The goal's weighted residual `f(q)` (length [`Goal::rows`]) for the joint poses `world`, the
 /// generic twin of [`crate::task::goal_residual`]: `w_p (p - p_t)`, `w_o log(R R_t^T)`, both,
-/// or `w_o (R a - d)` with `d` the unit direction to the aim point.
-pub fn goal_residual<T: Scalar>(model: &Model, world: &[Pose<T>], goal: &Goal) -> Vec<T> {
-    let x = frame_pose(model, world, goal.frame);
+/// or `w_o (R a - d)` with `d` the unit direction to the aim point. `world` not of the model's
+/// joint count ([`KinematicsError::Workspace`]) or a goal on a frame that is not the model's
+/// ([`KinematicsError::Model`]) is refused.
+pub fn goal_residual<T: Scalar>(
+    model: &Model,
+    world: &[Pose<T>],
+    goal: &Goal,
+) -> Result<Vec<T>, KinematicsError> {
+    frame_pose(model, world, goal.frame)?;
+    Ok(goal_residual_at(model, world, goal))
+}
+
+/// [`goal_residual`] for joint poses and a goal of the model (checked by the caller).
+pub(crate) fn goal_residual_at<T: Scalar>(model: &Model, world: &[Pose<T>], goal: &Goal) -> Vec<T> {
+    let x = frame_pose_at(model, world, goal.frame);
     let p = x.translation;
     let (wp, wo) = (
         k::<T>(goal.position_weight),
@@ -68,8 +80,8 @@ pub fn goal_jacobian_autodiff(
     let chain = &problem.chains()[goal];
     let dofs = problem.dofs();
     let zero = vec![0.0; model.nv()];
-    let world0 = forward_kinematics(model, &integrate_motions(model, q, &zero));
-    let base0 = frame_pose(model, &world0, problem.base());
+    let world0 = forward_kinematics_at(model, &integrate_motions_at(model, q, &zero));
+    let base0 = frame_pose_at(model, &world0, problem.base());
     let base = Pose {
         rotation: base0.rotation.map(|r| r.map(Dual::constant)),
         translation: base0.translation.map(Dual::constant),
@@ -78,11 +90,11 @@ pub fn goal_jacobian_autodiff(
     let mut v = vec![Dual::constant(0.0); model.nv()];
     for (c, &vi) in dofs.iter().enumerate() {
         v[vi] = Dual::variable(0.0);
-        let mut motions = integrate_motions(model, q, &v);
+        let mut motions = integrate_motions_at(model, q, &v);
         v[vi] = Dual::constant(0.0);
-        let mut world = forward_kinematics(model, &motions);
+        let mut world = forward_kinematics_at(model, &motions);
         anchor_base_trusted(model, &mut motions, &mut world, chain, &base);
-        for (r, e) in goal_residual(model, &world, g).iter().enumerate() {
+        for (r, e) in goal_residual_at(model, &world, g).iter().enumerate() {
             out[(r, c)] = e.eps;
         }
     }
@@ -115,7 +127,7 @@ pub fn goal_jacobian_fd(
     for (c, &vi) in cols.iter().enumerate() {
         for (sign, r) in [(1.0, &mut rp), (-1.0, &mut rm)] {
             v[vi] = sign * h;
-            model.integrate(q, &v, &mut qp);
+            model.integrate_at(q, &v, &mut qp);
             kinematics::fk_trusted(model, &qp, &mut ws);
             kinematics::anchor_base_trusted(model, &mut qp, &mut ws, chain, &base);
             task::goal_residual(model, &ws, g, r);

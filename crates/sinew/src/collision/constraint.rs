@@ -2,7 +2,7 @@
 //! and heights, kept by an active set.
 
 use super::{CapsuleSet, CollisionError, closest_segments, finite_nonneg};
-use crate::kinematics::{Workspace, joint_columns};
+use crate::kinematics::{Workspace, joint_columns_at};
 use crate::math::{Real, Vec3};
 use crate::model::{Chain, Direction, FrameId, JointId, Model};
 use crate::solver::Problem;
@@ -435,7 +435,7 @@ impl Clearance {
         for (joints, point, sign) in [(&p.joints_i, c1, 1.0), (&p.joints_j, c2, -1.0)] {
             for &j in joints.iter() {
                 let v0 = model.joint_at(j).v_index;
-                joint_columns(model, ws, q, j, &point, |kk, lin, _| {
+                joint_columns_at(model, ws, q, j, &point, |kk, lin, _| {
                     let c = col_of[v0 + kk];
                     if c != NO_COLUMN {
                         put(c, sign * scale * dir.dot(&lin));
@@ -536,7 +536,7 @@ impl Task for Clearance {
                     for cj in &f.chain.joints {
                         let s = if cj.dir == Direction::Up { -1.0 } else { 1.0 };
                         let v0 = model.joint_at(cj.joint).v_index;
-                        joint_columns(model, ws, q, cj.joint, &p, |kk, lin, _| {
+                        joint_columns_at(model, ws, q, cj.joint, &p, |kk, lin, _| {
                             let c = col_of[v0 + kk];
                             if c != NO_COLUMN {
                                 jac[(row, c)] += s * w * o.up.dot(&lin);

@@ -218,8 +218,8 @@ impl CapsuleSet {
     /// Replaces the pairs with the default rule of the [module docs](self).
     pub fn default_pairs(&mut self, model: &Model) {
         // The body of a joint: its nearest moving ancestor-or-self.
-        let body = |f: FrameId| model.moving_ancestor(model.frame_at(f).joint);
-        let moving_parent = |j: JointId| model.moving_ancestor(model.joints()[j.0].parent);
+        let body = |f: FrameId| model.moving_ancestor_at(model.frame_at(f).joint);
+        let moving_parent = |j: JointId| model.moving_ancestor_at(model.joints()[j.0].parent);
         // Branch: a body with two or more moving subtrees (the root counts as one).
         let is_branch = |j: JointId| {
             // Count the moving subtrees below j, through fixed joints too.

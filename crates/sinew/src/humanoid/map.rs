@@ -183,7 +183,7 @@ impl HumanoidMap {
             if a == b && allow_equal {
                 return Ok(());
             }
-            if a == b || !model.is_ancestor_or_self(a, b) {
+            if a == b || !model.is_ancestor_or_self_at(a, b) {
                 return Err(HumanoidError::Structure(format!(
                     "'{lower}' ({}) must lie below '{upper}' ({}) in the joint tree",
                     name(b),
@@ -210,7 +210,7 @@ impl HumanoidMap {
             below(Role::Head, Role::Eye(s), false)?;
             // The legs must not hang below the spine (a leg under the chest is a mislabel).
             if let (Some(sp), Some(th)) = (self.get(Role::Spine), self.get(Role::Thigh(s)))
-                && model.is_ancestor_or_self(sp, th)
+                && model.is_ancestor_or_self_at(sp, th)
             {
                 return Err(HumanoidError::Structure(format!(
                     "'{}' ({}) lies below the spine ({}); a thigh must branch off the hips",
@@ -283,7 +283,7 @@ impl HumanoidMap {
     /// End Site (or its first child joint).
     pub fn toe_frame(&self, model: &Model, side: Side) -> Option<FrameId> {
         if let Some(t) = self.get(Role::Toe(side)) {
-            return Some(model.joint_frame(t));
+            return Some(model.joint_frame_at(t));
         }
         let foot = self.get(Role::Foot(side))?;
         end_point_frame(model, foot)
@@ -317,7 +317,7 @@ pub(crate) fn end_point_frame(model: &Model, j: JointId) -> Option<FrameId> {
 
 /// Joints from `a` down to `b` (both included), or `None` when `b` is not below `a`.
 pub(crate) fn path_down(model: &Model, a: JointId, b: JointId) -> Option<Vec<JointId>> {
-    if !model.is_ancestor_or_self(a, b) {
+    if !model.is_ancestor_or_self_at(a, b) {
         return None;
     }
     let mut out = vec![b];

@@ -297,7 +297,7 @@ impl AnatomicalLimits {
                 return d.normalize();
             }
             // First descendant frame away from the pivot.
-            let end = model.subtree_end(j);
+            let end = model.subtree_end_at(j);
             for f in model.frames() {
                 if let Some(fj) = f.joint
                     && fj.0 >= j.0
@@ -415,7 +415,7 @@ impl AnatomicalLimits {
                 };
                 let axis_w = hinge_axis_rest(&pos(a), &pos(b), &pos(c), &body, knee);
                 // The hinge axis lives in the middle joint's placement frame.
-                let pr = ws.placement_rotation(model, b);
+                let pr = ws.placement_rotation_at(model, b);
                 set(
                     b,
                     Some(JointAnatomy::Hinge {

@@ -215,8 +215,15 @@ impl Chain {
 
     /// False only for the DOFs of `joint` that the chain holds: the translation (`k < 3`) of a
     /// free joint that is the chain's [`base_joint`](Chain::base_joint). Every other DOF of a
-    /// chain joint moves.
-    pub fn moves_dof(&self, model: &Model, joint: JointId, k: usize) -> bool {
+    /// chain joint moves. [`ModelError::OutOfRange`] when `joint` is not one of `model`'s.
+    pub fn moves_dof(&self, model: &Model, joint: JointId, k: usize) -> Result<bool, ModelError> {
+        model.joint(joint)?;
+        Ok(self.moves_dof_at(model, joint, k))
+    }
+
+    /// [`Chain::moves_dof`] for a chain and joint of `model` (checked where they entered).
+    #[inline]
+    pub(crate) fn moves_dof_at(&self, model: &Model, joint: JointId, k: usize) -> bool {
         self.base_joint != Some(joint) || rotation_dofs(&model.joints[joint.0].kind).contains(&k)
     }
 
@@ -250,7 +257,17 @@ impl Chain {
 
     /// Number of degrees of freedom along the chain (each joint's all, a held translation of a
     /// free [`base_joint`](Chain::base_joint) included: the Jacobian keeps one column per DOF).
-    pub fn nv(&self, model: &Model) -> usize {
+    /// [`ModelError::OutOfRange`] for a chain with a joint that is not one of `model`'s.
+    pub fn nv(&self, model: &Model) -> Result<usize, ModelError> {
+        self.joints
+            .iter()
+            .map(|c| model.joint(c.joint).map(|j| j.kind.nv()))
+            .sum()
+    }
+
+    /// [`Chain::nv`] for a chain of `model` (checked where it entered).
+    #[inline]
+    pub(crate) fn nv_at(&self, model: &Model) -> usize {
         self.joints
             .iter()
             .map(|c| model.joints[c.joint.0].kind.nv())

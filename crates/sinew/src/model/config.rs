@@ -16,6 +16,14 @@ pub enum ConfigError {
         /// Length given.
         found: usize,
     },
+    /// A tangent step (`v`, length `nv`) of the wrong length.
+    #[error("tangent step has {found} values, the model has {expected} degrees of freedom")]
+    TangentLength {
+        /// nv of the model.
+        expected: usize,
+        /// Length given.
+        found: usize,
+    },
     /// NaN or infinite value.
     #[error("configuration value {index} (joint '{joint}') is not finite")]
     NotFinite {
@@ -142,13 +150,20 @@ impl Model {
     /// A random configuration drawn from `rng` (see [`Model::random`]).
     pub fn random_with(&self, rng: &mut Rng) -> Vec<Real> {
         let mut q = vec![0.0; self.nq];
-        self.random_into(rng, &mut q);
+        self.random_into_at(rng, &mut q);
         q
     }
 
     /// A random configuration drawn from `rng` into `q` (length nq), as [`Model::random_with`]
-    /// without allocating.
-    pub fn random_into(&self, rng: &mut Rng, q: &mut [Real]) {
+    /// without allocating. A `q` of the wrong length is refused (nothing is drawn or written).
+    pub fn random_into(&self, rng: &mut Rng, q: &mut [Real]) -> Result<(), ConfigError> {
+        self.check_q(q)?;
+        self.random_into_at(rng, q);
+        Ok(())
+    }
+
+    /// [`Model::random_into`] for a `q` of length nq (the library's own buffers).
+    pub(crate) fn random_into_at(&self, rng: &mut Rng, q: &mut [Real]) {
         for j in &self.joints {
             match j.kind {
                 JointKind::Spherical => set_quat(q, j.q_index, &Quat::identity()),
@@ -183,17 +198,42 @@ impl Model {
                 (JointKind::Fixed, _) => {}
             }
         }
-        self.clamp_to_limits(q);
+        self.clamp_to_limits_at(q);
     }
 
     /// `q_out = q ⊕ v`: moves `q` by the tangent step `v` (rotations through the exponential map).
-    pub fn integrate(&self, q: &[Real], v: &[Real], q_out: &mut [Real]) {
-        q_out.copy_from_slice(q);
-        self.integrate_in_place(q_out, v, 1.0);
+    /// A `q` or `q_out` of the wrong length ([`ConfigError::Length`]) or a `v` of the wrong
+    /// length ([`ConfigError::TangentLength`]) is refused (nothing is written).
+    pub fn integrate(&self, q: &[Real], v: &[Real], q_out: &mut [Real]) -> Result<(), ConfigError> {
+        self.check_q(q)?;
+        self.check_v(v)?;
+        self.check_q(q_out)?;
+        self.integrate_at(q, v, q_out);
+        Ok(())
     }
 
-    /// `q = q ⊕ (scale * v)`, in place.
-    pub fn integrate_in_place(&self, q: &mut [Real], v: &[Real], scale: Real) {
+    /// [`Model::integrate`] for vectors of the model's lengths (the library's own loops).
+    #[inline]
+    pub(crate) fn integrate_at(&self, q: &[Real], v: &[Real], q_out: &mut [Real]) {
+        q_out.copy_from_slice(q);
+        self.integrate_in_place_at(q_out, v, 1.0);
+    }
+
+    /// `q = q ⊕ (scale * v)`, in place; refuses what [`Model::integrate`] refuses.
+    pub fn integrate_in_place(
+        &self,
+        q: &mut [Real],
+        v: &[Real],
+        scale: Real,
+    ) -> Result<(), ConfigError> {
+        self.check_q(q)?;
+        self.check_v(v)?;
+        self.integrate_in_place_at(q, v, scale);
+        Ok(())
+    }
+
+    /// [`Model::integrate_in_place`] for vectors of the model's lengths.
+    pub(crate) fn integrate_in_place_at(&self, q: &mut [Real], v: &[Real], scale: Real) {
         for j in &self.joints {
             let (i, k) = (j.q_index, j.v_index);
             match j.kind {
@@ -230,8 +270,19 @@ impl Model {
     }
 
     /// The step `v` with `integrate(q0, v) == q1` (rotations through the logarithm, so each
-    /// rotational part has angle at most pi).
-    pub fn difference(&self, q0: &[Real], q1: &[Real], v: &mut [Real]) {
+    /// rotational part has angle at most pi). A `q0` or `q1` of the wrong length
+    /// ([`ConfigError::Length`]) or a `v` of the wrong length ([`ConfigError::TangentLength`]) is
+    /// refused (nothing is written).
+    pub fn difference(&self, q0: &[Real], q1: &[Real], v: &mut [Real]) -> Result<(), ConfigError> {
+        self.check_q(q0)?;
+        self.check_q(q1)?;
+        self.check_v(v)?;
+        self.difference_at(q0, q1, v);
+        Ok(())
+    }
+
+    /// [`Model::difference`] for vectors of the model's lengths (the library's own loops).
+    pub(crate) fn difference_at(&self, q0: &[Real], q1: &[Real], v: &mut [Real]) {
         for j in &self.joints {
             let (i, k) = (j.q_index, j.v_index);
             match j.kind {
@@ -254,25 +305,29 @@ impl Model {
 
     /// The values of every moving joint of `q` by name, in model order: one number for a
     /// revolute or prismatic joint, `[w, x, y, z]` for a ball joint, `[x, y, z, w, x, y, z]` for a
-    /// free joint (translation, then rotation). Fixed joints are left out.
-    pub fn joint_values(&self, q: &[Real]) -> Vec<(String, Vec<Real>)> {
-        self.joints
+    /// free joint (translation, then rotation). Fixed joints are left out. A `q` of the wrong
+    /// length is refused.
+    pub fn joint_values(&self, q: &[Real]) -> Result<Vec<(String, Vec<Real>)>, ConfigError> {
+        self.check_q(q)?;
+        Ok(self
+            .joints
             .iter()
             .filter(|j| j.kind.nq() > 0)
             .map(|j| (j.name.clone(), joint_values_of(j, q)))
-            .collect()
+            .collect())
     }
 
     /// The configuration with the given joints set from their values (the layout of
     /// [`Model::joint_values`]); the joints not listed keep their value in `q`. Unknown names,
     /// a wrong number of values, NaN or infinity, and rotations far from unit length (off by more
     /// than 1e-3; nearer ones are renormalised) are errors naming the joint. Limits are not
-    /// applied (see [`Model::clamp_joints_reporting`]).
+    /// applied (see [`Model::clamp_joints_reporting`]). A `q` of the wrong length is refused.
     pub fn set_joint_values(
         &self,
         q: &mut [Real],
         values: &[(String, Vec<Real>)],
     ) -> Result<(), ConfigError> {
+        self.check_q(q)?;
         for (name, v) in values {
             let Some(j) = self
                 .joints
@@ -323,8 +378,10 @@ impl Model {
         Ok(q)
     }
 
-    /// Clamps `q` to the joint limits and returns the names of the joints that moved.
-    pub fn clamp_joints_reporting(&self, q: &mut [Real]) -> Vec<String> {
+    /// Clamps `q` to the joint limits and returns the names of the joints that moved. A `q` of
+    /// the wrong length is refused (nothing is written).
+    pub fn clamp_joints_reporting(&self, q: &mut [Real]) -> Result<Vec<String>, ConfigError> {
+        self.check_q(q)?;
         let mut moved = Vec::new();
         for j in &self.joints {
             let before: Vec<Real> = q[j.q_index..j.q_index + j.kind.nq()].to_vec();
@@ -337,7 +394,7 @@ impl Model {
                 moved.push(j.name.clone());
             }
         }
-        moved
+        Ok(moved)
     }
 
     fn near_moving_joints(&self, name: &str, n: usize) -> Vec<String> {
@@ -373,6 +430,24 @@ impl Model {
             Err(ConfigError::Length {
                 expected: self.nq,
                 found: q.len(),
+            })
+        }
+    }
+
+    /// Checks the length of a tangent step `v` only (`nv`), as [`Model::check_q`] does for `q`.
+    #[inline]
+    pub fn check_v(&self, v: &[Real]) -> Result<(), ConfigError> {
+        self.check_v_len(v.len())
+    }
+
+    #[inline]
+    pub(crate) fn check_v_len(&self, len: usize) -> Result<(), ConfigError> {
+        if len == self.nv {
+            Ok(())
+        } else {
+            Err(ConfigError::TangentLength {
+                expected: self.nv,
+                found: len,
             })
         }
     }
@@ -416,8 +491,15 @@ impl Model {
         }
     }
 
-    /// True when `q` satisfies every joint limit to within `tol`.
-    pub fn within_limits(&self, q: &[Real], tol: Real) -> bool {
+    /// True when `q` satisfies every joint limit to within `tol`. A `q` of the wrong length is
+    /// refused.
+    pub fn within_limits(&self, q: &[Real], tol: Real) -> Result<bool, ConfigError> {
+        self.check_q(q)?;
+        Ok(self.within_limits_at(q, tol))
+    }
+
+    /// [`Model::within_limits`] for a `q` of length nq.
+    pub(crate) fn within_limits_at(&self, q: &[Real], tol: Real) -> bool {
         self.joints.iter().all(|j| match (&j.kind, &j.limit) {
             (_, JointLimit::None) => true,
             (_, JointLimit::Range { lower, upper }) => {
@@ -443,8 +525,16 @@ impl Model {
     }
 
     /// Projects `q` onto the joint limits (ranges clamped; swing and twist clamped separately; a
-    /// ball joint's total rotation angle shrunk about the same axis).
-    pub fn clamp_to_limits(&self, q: &mut [Real]) {
+    /// ball joint's total rotation angle shrunk about the same axis). A `q` of the wrong length is
+    /// refused (nothing is written).
+    pub fn clamp_to_limits(&self, q: &mut [Real]) -> Result<(), ConfigError> {
+        self.check_q(q)?;
+        self.clamp_to_limits_at(q);
+        Ok(())
+    }
+
+    /// [`Model::clamp_to_limits`] for a `q` of length nq.
+    pub(crate) fn clamp_to_limits_at(&self, q: &mut [Real]) {
         for j in &self.joints {
             self.clamp_joint(j, q);
         }

@@ -292,11 +292,26 @@ impl Model {
         &self.frames
     }
     /// End (exclusive) of the sub-tree of `j`: its descendants are `j.0 + 1 .. subtree_end(j)`.
-    pub fn subtree_end(&self, j: JointId) -> usize {
+    /// [`ModelError::OutOfRange`] when `j` is not one of this model's joints.
+    pub fn subtree_end(&self, j: JointId) -> Result<usize, ModelError> {
+        self.joint(j)?;
+        Ok(self.subtree_end_at(j))
+    }
+    /// [`Model::subtree_end`] for ids that came from this model (see `Model::joint_at`).
+    #[inline]
+    pub(crate) fn subtree_end_at(&self, j: JointId) -> usize {
         self.subtree_end[j.0]
     }
-    /// True when `a` is `b` or an ancestor of `b`.
-    pub fn is_ancestor_or_self(&self, a: JointId, b: JointId) -> bool {
+    /// True when `a` is `b` or an ancestor of `b`; [`ModelError::OutOfRange`] when either is
+    /// not one of this model's joints (`a` checked first).
+    pub fn is_ancestor_or_self(&self, a: JointId, b: JointId) -> Result<bool, ModelError> {
+        self.joint(a)?;
+        self.joint(b)?;
+        Ok(self.is_ancestor_or_self_at(a, b))
+    }
+    /// [`Model::is_ancestor_or_self`] for ids that came from this model (see `Model::joint_at`).
+    #[inline]
+    pub(crate) fn is_ancestor_or_self_at(&self, a: JointId, b: JointId) -> bool {
         a.0 <= b.0 && b.0 < self.subtree_end[a.0]
     }
     /// The frame of that name (a joint's own frame, an end site, a link, a tool frame).
@@ -320,8 +335,15 @@ impl Model {
             }),
         }
     }
-    /// The frame of joint `j` (same name as the joint).
-    pub fn joint_frame(&self, j: JointId) -> FrameId {
+    /// The frame of joint `j` (same name as the joint), or [`ModelError::OutOfRange`] when `j`
+    /// is not one of this model's joints.
+    pub fn joint_frame(&self, j: JointId) -> Result<FrameId, ModelError> {
+        self.joint(j)?;
+        Ok(self.joint_frame_at(j))
+    }
+    /// [`Model::joint_frame`] for ids that came from this model (see `Model::joint_at`).
+    #[inline]
+    pub(crate) fn joint_frame_at(&self, j: JointId) -> FrameId {
         FrameId(j.0)
     }
     /// The same model with every length multiplied by `factor` (joint placements, frame
@@ -353,8 +375,16 @@ impl Model {
     }
 
     /// Multiplies the length coordinates of configuration `q` (free-joint translations and
-    /// prismatic positions) by `factor`, in place: the configuration of [`Model::scaled`].
-    pub fn scale_config(&self, q: &mut [Real], factor: Real) {
+    /// prismatic positions) by `factor`, in place: the configuration of [`Model::scaled`]. A `q`
+    /// of the wrong length is refused (nothing is written).
+    pub fn scale_config(&self, q: &mut [Real], factor: Real) -> Result<(), config::ConfigError> {
+        self.check_q(q)?;
+        self.scale_config_at(q, factor);
+        Ok(())
+    }
+
+    /// [`Model::scale_config`] for a `q` of length nq.
+    pub(crate) fn scale_config_at(&self, q: &mut [Real], factor: Real) {
         for j in &self.joints {
             match j.kind {
                 JointKind::Free => q[j.q_index..j.q_index + 3]
@@ -370,12 +400,26 @@ impl Model {
     pub fn near_names(&self, name: &str, n: usize) -> Vec<String> {
         nearest_names(name, self.frames.iter().map(|f| f.name.as_str()), n)
     }
-    /// The joint a frame moves with (`None`: fixed in the world).
-    pub fn frame_joint(&self, f: FrameId) -> Option<JointId> {
+    /// The joint a frame moves with (`None`: fixed in the world), or [`ModelError::OutOfRange`]
+    /// when `f` is not one of this model's frames.
+    pub fn frame_joint(&self, f: FrameId) -> Result<Option<JointId>, ModelError> {
+        Ok(self.frame_info(f)?.joint)
+    }
+    /// [`Model::frame_joint`] for ids that came from this model (see `Model::joint_at`).
+    #[inline]
+    pub(crate) fn frame_joint_at(&self, f: FrameId) -> Option<JointId> {
         self.frames[f.0].joint
     }
-    /// The nearest ancestor-or-self of `j` that has degrees of freedom, if any.
-    pub fn moving_ancestor(&self, mut j: Option<JointId>) -> Option<JointId> {
+    /// The nearest ancestor-or-self of `j` that has degrees of freedom, if any;
+    /// [`ModelError::OutOfRange`] when `j` is not one of this model's joints.
+    pub fn moving_ancestor(&self, j: Option<JointId>) -> Result<Option<JointId>, ModelError> {
+        if let Some(id) = j {
+            self.joint(id)?;
+        }
+        Ok(self.moving_ancestor_at(j))
+    }
+    /// [`Model::moving_ancestor`] for ids that came from this model (see `Model::joint_at`).
+    pub(crate) fn moving_ancestor_at(&self, mut j: Option<JointId>) -> Option<JointId> {
         while let Some(id) = j {
             if self.joints[id.0].kind.nv() > 0 {
                 return Some(id);
@@ -396,11 +440,8 @@ impl Model {
         if self.by_name.contains_key(name) {
             return Err(ModelError::DuplicateName(name.to_string()));
         }
-        if joint.is_some_and(|j| j.0 >= self.joints.len()) {
-            return Err(ModelError::BadValue {
-                name: name.to_string(),
-                what: "joint id out of range".into(),
-            });
+        if let Some(j) = joint {
+            self.joint(j)?;
         }
         let mut m = self.clone();
         m.by_name.insert(name.to_string(), FrameId(m.frames.len()));

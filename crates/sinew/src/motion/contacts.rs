@@ -187,7 +187,7 @@ pub fn leg_length(model: &Model, map: &HumanoidMap) -> Real {
 
 /// The frames of the heel and toe points of a foot.
 pub fn foot_point_frames(model: &Model, map: &HumanoidMap, side: Side) -> Option<[FrameId; 2]> {
-    let heel = model.joint_frame(map.get(Role::Foot(side))?);
+    let heel = model.joint_frame_at(map.get(Role::Foot(side))?);
     let toe = map.toe_frame(model, side)?;
     Some([heel, toe])
 }
@@ -372,7 +372,7 @@ pub fn point_clearance(model: &Model, map: &HumanoidMap) -> [Real; 2] {
         let Some(foot) = map.get(Role::Foot(side)) else {
             continue;
         };
-        let end = model.subtree_end(foot);
+        let end = model.subtree_end_at(foot);
         let mut sole = Real::INFINITY;
         for f in model.frames() {
             if let Some(j) = f.joint

@@ -209,7 +209,7 @@ pub fn bend_side(
         let a = ws.joint_pose_at(upper).translation.vector;
         let b = ws.joint_pose_at(mid).translation.vector;
         let c = ws.joint_pose_at(tip).translation.vector;
-        let k = ws.placement_rotation(model, mid) * axis;
+        let k = ws.placement_rotation_at(model, mid) * axis;
         let np = (c - a).cross(&k);
         let l1 = (b - a).norm().max(1e-300);
         let margin = if np.norm() > 1e-12 {
@@ -342,8 +342,8 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
         .into_iter()
         .filter(|j| *j != chest)
         .collect();
-    let base = model.joint_frame(chest);
-    let eff = model.joint_frame(hand);
+    let base = model.joint_frame_at(chest);
+    let eff = model.joint_frame_at(hand);
     let limits = AnatomicalLimits::new(model, &map, &LimitPreset::humanoid());
     let elbow_axis = match limits.get(elbow) {
         Some(JointAnatomy::Hinge { axis, .. }) => *axis,

@@ -97,7 +97,7 @@ pub fn preset_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, Pr
         let j = map
             .require(r)
             .map_err(|e| PriorError::Unsupported(e.to_string()))?;
-        frames.push(model.frames()[model.joint_frame(j).0].name.clone());
+        frames.push(model.frames()[model.joint_frame_at(j).0].name.clone());
     }
     Ok(Effectors {
         frames,
@@ -440,7 +440,7 @@ fn setup(model: &Model, eff: &Effectors) -> Result<Setup, PriorError> {
         frames.push(model.frame(f)?);
     }
     if eff.root_position {
-        frames.push(model.joint_frame(root));
+        frames.push(model.joint_frame_at(root));
     }
     Ok(Setup {
         model,
@@ -504,7 +504,7 @@ pub fn evaluate(
             .take(opts.max_frames.unwrap_or(usize::MAX))
             .map(|q| {
                 let mut q = q.clone();
-                model.scale_config(&mut q, mpu);
+                model.scale_config_at(&mut q, mpu);
                 q
             })
             .collect();

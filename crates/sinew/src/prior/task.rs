@@ -38,7 +38,7 @@ use super::PosePrior;
 use super::PriorError;
 use super::features::BoundFeatures;
 use super::mixture::Mixture;
-use crate::kinematics::{Workspace, joint_columns};
+use crate::kinematics::{Workspace, joint_columns_at};
 use crate::math::{Mat3, Real, Vec3};
 use crate::model::{JointId, Model};
 use crate::solver::Problem;
@@ -163,7 +163,7 @@ impl PriorTask {
         if self.features.joint(rb) != anchor {
             return self;
         }
-        let mut j = model.frame_joint(problem.base());
+        let mut j = model.frame_joint_at(problem.base());
         while let Some(id) = j {
             if id == anchor {
                 break;
@@ -249,7 +249,7 @@ impl PriorTask {
                     continue;
                 }
                 let mut axis = Vec3::zeros();
-                joint_columns(model, ws, q, j, &Vec3::zeros(), |kk, _, ang| {
+                joint_columns_at(model, ws, q, j, &Vec3::zeros(), |kk, _, ang| {
                     if kk == k {
                         axis = ang;
                     }

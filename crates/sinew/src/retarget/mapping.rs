@@ -152,7 +152,7 @@ impl BodyMap {
                     .or_else(|| map.get(Role::Neck)),
                 k => map.get(k.role()),
             };
-            out.set(k, j.map(|j| model.joint_frame(j)));
+            out.set(k, j.map(|j| model.joint_frame_at(j)));
         }
         out
     }
@@ -242,7 +242,7 @@ impl BodyMap {
                 (Some(u), Some(l)) => match (model.frame_at(u).joint, model.frame_at(l).joint) {
                     (None, _) => true,
                     (Some(_), None) => false,
-                    (Some(a), Some(b)) => model.is_ancestor_or_self(a, b),
+                    (Some(a), Some(b)) => model.is_ancestor_or_self_at(a, b),
                 },
                 _ => true,
             }

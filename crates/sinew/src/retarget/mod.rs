@@ -339,7 +339,7 @@ fn character_soles(
             return vec![(Vec3::zeros(), 0.0)];
         };
         let x_ankle = ws.frame_pose_at(model, ankle);
-        let end = model.subtree_end(foot);
+        let end = model.subtree_end_at(foot);
         for (i, f) in model.frames().iter().enumerate() {
             if let Some(j) = f.joint
                 && j.0 >= foot.0
@@ -524,10 +524,10 @@ pub fn resample(model: &Model, clip: &Clip, fps: Real) -> Clip {
             let t = (k as Real / fps / dt).min((n - 1) as Real);
             let i = (t.floor() as usize).min(n - 2);
             let a = t - i as Real;
-            model.difference(&clip.frames[i], &clip.frames[i + 1], &mut v);
+            model.difference_at(&clip.frames[i], &clip.frames[i + 1], &mut v);
             v.iter_mut().for_each(|x| *x *= a);
             let mut q = vec![0.0; model.nq()];
-            model.integrate(&clip.frames[i], &v, &mut q);
+            model.integrate_at(&clip.frames[i], &v, &mut q);
             q
         })
         .collect();

@@ -148,7 +148,7 @@ impl RetargetReport {
                 continue;
             }
             d.rotate_right(1);
-            m.difference(&frames[f - 1], q, &mut d[0]);
+            m.difference_at(&frames[f - 1], q, &mut d[0]);
             for j in m.joints() {
                 // A joint's change: the angle of a ball joint's turn, a one-DOF joint's value
                 // (the floating base's is not a joint's).

@@ -443,7 +443,7 @@ fn split_pairs(
     let m = &target.model;
     let below = |k: KeyBody, f: crate::model::FrameId| -> bool {
         match (m.frame_at(target.map.frame(k)).joint, m.frame_at(f).joint) {
-            (Some(a), Some(b)) => m.is_ancestor_or_self(a, b),
+            (Some(a), Some(b)) => m.is_ancestor_or_self_at(a, b),
             _ => false,
         }
     };

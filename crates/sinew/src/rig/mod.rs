@@ -403,7 +403,7 @@ impl Rig {
                 }
                 // A stage must not move the ancestors of an earlier stage's effector.
                 for (earlier, e) in &effectors {
-                    if rig.model.is_ancestor_or_self(j, *e) {
+                    if rig.model.is_ancestor_or_self_at(j, *e) {
                         return Err(RigError::Contradiction(format!(
                             "{label} moves '{}', which carries the effector '{}' of the earlier {earlier}; list {label} first",
                             rig.model.joint_at(j).name,
@@ -487,7 +487,7 @@ impl Rig {
     pub fn hinge_axis(&self, tip: Role, ws: &Workspace) -> Option<Vec3> {
         let l = self.limbs.iter().find(|l| l.tip_role == tip)?;
         let (k, _, _) = l.hinge?;
-        Some(ws.placement_rotation(&self.model, l.mid) * k)
+        Some(ws.placement_rotation_at(&self.model, l.mid) * k)
     }
 
     /// The goal of a limb tip (`Hand`, `Foot` roles) or of the chest (`Chest`, with a spine
@@ -524,8 +524,8 @@ impl Rig {
         };
         let ok = frame.0 < model.frames().len()
             && model
-                .frame_joint(frame)
-                .is_some_and(|j| model.is_ancestor_or_self(self.limbs[i].tip, j));
+                .frame_joint_at(frame)
+                .is_some_and(|j| model.is_ancestor_or_self_at(self.limbs[i].tip, j));
         if !ok {
             return Err(RigError::BadGoal(format!(
                 "the effector of '{tip}' must be a frame on '{}' or below it",
@@ -722,7 +722,7 @@ impl Rig {
             }
         }
         if let Some(s) = &mut self.spine {
-            let f = self.model.joint_frame(s.chest);
+            let f = self.model.joint_frame_at(s.chest);
             let (pe, re) = goal_error(&self.model, ws, f, s.chest, &s.goal);
             s.error = (pe, re);
             if s.goal.active() {
@@ -732,7 +732,7 @@ impl Rig {
         }
         for (f, g) in &self.pins {
             if g.active() {
-                let j = self.model.frame_joint(*f).unwrap_or(self.hips);
+                let j = self.model.frame_joint_at(*f).unwrap_or(self.hips);
                 let (pe, re) = goal_error(&self.model, ws, *f, j, g);
                 report.position_error = report.position_error.max(pe);
                 report.rotation_error = report.rotation_error.max(re);

@@ -261,7 +261,7 @@ impl Backend for ModelBackend<'_> {
         let (model, problem, n) = (self.model, self.problem, self.n);
         let s = &mut *self.s;
         if problem.limits.velocity().is_some() {
-            model.difference(&s.q_start, self.q, &mut s.moved);
+            model.difference_at(&s.q_start, self.q, &mut s.moved);
         }
         for c in 0..n {
             let v = s.cols[c];
@@ -549,7 +549,7 @@ fn apply_step(
     for (c, &vi) in cols.iter().enumerate() {
         v[vi] = dq[c] * scale;
     }
-    model.integrate(q, v, q_out);
+    model.integrate_at(q, v, q_out);
     // One-DOF ranges are kept by the step itself (this only removes rounding); a ball joint's
     // swing-twist cone is not a box, and is kept by projecting back onto it.
     if problem.limits.configuration {
@@ -575,7 +575,7 @@ pub(crate) fn keep_velocity(
     };
     tmp.clear();
     tmp.resize(model.nv(), 0.0);
-    model.difference(q_start, q, tmp);
+    model.difference_at(q_start, q, tmp);
     let mut last = usize::MAX;
     for &v in cols {
         let ji = model.joint_of_dof(v);
@@ -641,7 +641,7 @@ fn null_space_secondary(
     if let Some((rest, gain)) = &sec.rest {
         s.tmp.clear();
         s.tmp.resize(model.nv(), 0.0);
-        model.difference(rest, q, &mut s.tmp);
+        model.difference_at(rest, q, &mut s.tmp);
         for (c, &v) in s.cols.iter().enumerate() {
             s.grad[c] += gain * s.tmp[v];
         }

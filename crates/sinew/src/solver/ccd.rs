@@ -476,7 +476,7 @@ impl Pattern {
         }
         self.v.resize(model.nv(), 0.0);
         self.trial.resize(model.nq(), 0.0);
-        model.difference(&self.prev, q, &mut self.v);
+        model.difference_at(&self.prev, q, &mut self.v);
         // Only the problem's DOFs move (a joint off the chains whose quaternion is a little off
         // unit length differs from itself by rounding).
         let dofs = problem.dofs();
@@ -494,7 +494,7 @@ impl Pattern {
         let (mut best, mut best_scale, mut scale) = (errors, 0.0, 1.0);
         for _ in 0..Self::MAX_DOUBLINGS {
             self.trial.copy_from_slice(q);
-            model.integrate_in_place(&mut self.trial, &self.v, scale);
+            model.integrate_in_place_at(&mut self.trial, &self.v, scale);
             model.clamp_to_limits_dofs(&mut self.trial, problem.dofs());
             problem
                 .limits
@@ -514,7 +514,7 @@ impl Pattern {
         if best_scale > 0.0 {
             // The pose tried at that scale.
             self.trial.copy_from_slice(q);
-            model.integrate_in_place(&mut self.trial, &self.v, best_scale);
+            model.integrate_in_place_at(&mut self.trial, &self.v, best_scale);
             model.clamp_to_limits_dofs(&mut self.trial, problem.dofs());
             problem
                 .limits

@@ -186,7 +186,7 @@ impl Differential {
             // Re-draw the joints of the goals not met, starting from the best pose so far.
             trial.copy_from_slice(&best_q);
             fk_trusted(model, &trial, ws);
-            model.random_into(&mut rng, &mut draw);
+            model.random_into_at(&mut rng, &mut draw);
             if problem.limits.velocity().is_some() {
                 // A restart stays within the speeds from the start pose.
                 let mut tmp = std::mem::take(&mut self.s.tmp);
@@ -210,7 +210,7 @@ impl Differential {
                 for cj in &c.joints {
                     let j = model.joint_at(cj.joint);
                     // A free base joint keeps its held translation: only its rotation is drawn.
-                    let from = if c.moves_dof(model, cj.joint, 0) {
+                    let from = if c.moves_dof_at(model, cj.joint, 0) {
                         0
                     } else {
                         3

@@ -299,7 +299,7 @@ impl Escaper {
                 None => self.rng.range(-a, a),
             };
         }
-        model.integrate(q, &self.v, &mut self.q);
+        model.integrate_at(q, &self.v, &mut self.q);
         model.clamp_to_limits_dofs(&mut self.q, &self.dofs);
         problem
             .limits

@@ -142,7 +142,7 @@ impl Problem {
             for cj in &c.joints {
                 let j = model.joint_at(cj.joint);
                 for k in 0..j.kind.nv() {
-                    if c.moves_dof(model, cj.joint, k) {
+                    if c.moves_dof_at(model, cj.joint, k) {
                         moving[j.v_index + k] = true;
                     }
                 }
@@ -198,14 +198,15 @@ impl Problem {
         }
         // Without an anchor nothing re-places the base, so the joints it moves with (its own
         // joint and every ancestor) stay as they are.
-        let base_joint = model.frame_joint(self.base);
+        let base_joint = model.frame_joint_at(self.base);
         let turned = self.chains.iter().find_map(|c| c.base_joint);
         for &j in joints {
             if Some(j) == self.anchor || j.0 >= model.joints().len() {
                 continue;
             }
             let joint = model.joint_at(j);
-            if self.anchor.is_none() && base_joint.is_some_and(|b| model.is_ancestor_or_self(j, b))
+            if self.anchor.is_none()
+                && base_joint.is_some_and(|b| model.is_ancestor_or_self_at(j, b))
             {
                 // The base joint's own rotation, when the chains turn it, leaves the base's
                 // position where it is.

@@ -22,7 +22,7 @@ pub use closure::{Closure, ClosureError, ClosureKind, ClosurePart};
 pub use pull::{Damping, Posture, PullError};
 pub use relative::{Relative, RelativeError, RelativeTarget};
 
-use crate::kinematics::{Workspace, joint_columns};
+use crate::kinematics::{Workspace, joint_columns_at};
 use crate::math::{Mat3, Real, log_so3, so3_left_jacobian_inv};
 use crate::model::{Chain, Direction, Model};
 use goal::{Goal, Target};
@@ -111,7 +111,7 @@ pub fn goal_jacobian(
     for cj in &chain.joints {
         let s = if cj.dir == Direction::Up { -1.0 } else { 1.0 };
         let v0 = model.joint_at(cj.joint).v_index;
-        joint_columns(model, ws, q, cj.joint, &p, |k, lin, ang| {
+        joint_columns_at(model, ws, q, cj.joint, &p, |k, lin, ang| {
             let c = col_of[v0 + k];
             if c == NO_COLUMN {
                 return;

@@ -11,7 +11,7 @@
 //! `J_l^{-1}(r) w_A - J_r^{-1}(r) w_B` with `w_A`, `w_B` the frames' angular velocity columns.
 
 use super::{NO_COLUMN, Task};
-use crate::kinematics::{Workspace, joint_columns};
+use crate::kinematics::{Workspace, joint_columns_at};
 use crate::math::so3_left_jacobian_inv;
 use crate::math::{Iso3, Real, Vec3, is_finite3, log_so3};
 use crate::model::{Chain, ChainError, Direction, FrameId, Model};
@@ -175,7 +175,7 @@ fn chain_columns(
     for cj in &chain.joints {
         let s = if cj.dir == Direction::Up { -1.0 } else { 1.0 };
         let v0 = model.joint_at(cj.joint).v_index;
-        joint_columns(model, ws, q, cj.joint, p, |k, lin, ang| {
+        joint_columns_at(model, ws, q, cj.joint, p, |k, lin, ang| {
             let c = col_of[v0 + k];
             if c != NO_COLUMN {
                 f(c, lin * s, ang * s);

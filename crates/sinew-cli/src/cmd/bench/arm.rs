@@ -115,7 +115,7 @@ pub(super) fn arm_success(
     let x = base.inverse() * tip;
     let pe = (x.translation.vector - target.translation.vector).norm();
     let oe = x.rotation.angle_to(&target.rotation);
-    pe < 1e-5 && oe < 1e-4 && model.within_limits(qfull, 0.0)
+    pe < 1e-5 && oe < 1e-4 && model.within_limits(qfull, 0.0).unwrap_or(false)
 }
 
 pub(super) fn urdf_model(xml: &str, name: &str) -> Result<Model, CliError> {

@@ -128,5 +128,5 @@ pub(super) fn goals_met(
             }
         }
     });
-    held && met && model.within_limits(q, 1e-9)
+    held && met && model.within_limits(q, 1e-9).unwrap_or(false)
 }

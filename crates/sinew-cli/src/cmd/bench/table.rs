@@ -48,7 +48,7 @@ pub(super) fn humanoid_problems(
             for cj in &c.joints {
                 let j = model.joint(cj.joint)?;
                 // A free base joint keeps its rest translation: the base stays put.
-                let from = if c.moves_dof(model, cj.joint, 0) {
+                let from = if c.moves_dof(model, cj.joint, 0)? {
                     0
                 } else {
                     3

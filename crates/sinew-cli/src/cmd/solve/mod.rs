@@ -15,7 +15,7 @@ mod report;
 pub use report::{GoalJson, SolveJson};
 use report::{attachment_results, goal_results};
 use serde::Serialize;
-use sinew::kinematics::{Workspace, forward_kinematics};
+use sinew::kinematics::{KinematicsError, Workspace, forward_kinematics};
 use sinew::limit::VelocitySource;
 use sinew::math::{Iso3, Quat, Real, Vec3, angle_of};
 use sinew::model::BaseHold;
@@ -330,7 +330,9 @@ fn start_configuration(loaded: &Loaded, from: &StartPose) -> Result<Vec<Real>, C
             q
         }
     };
-    let moved = model.clamp_joints_reporting(&mut q);
+    let moved = model
+        .clamp_joints_reporting(&mut q)
+        .map_err(|e| CliError::input(format!("--from: {e}")))?;
     if !moved.is_empty() {
         let _ = writeln!(
             std::io::stderr(),
@@ -543,7 +545,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let attachments = attachment_results(model, &ws, &problem, &args.attach);
     let closures = crate::cmd::loops::results(&loaded, &ws);
     let joints = frame_poses_of(model, &ws)?;
-    let joint_values = JointValues(model.joint_values(&q));
+    let joint_values = JointValues(model.joint_values(&q).map_err(KinematicsError::from)?);
 
     if let (Some(output), Some(path)) = (&output, &args.out) {
         if is_json_out(path) {

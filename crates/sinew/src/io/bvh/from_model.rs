@@ -1,7 +1,7 @@
 //! Any model and clip as a BVH document (for converting glTF or URDF motion to BVH).
 
 use super::{BvhDocument, BvhJoint, Channel, rotation_to_euler};
-use crate::kinematics::joint_motion;
+use crate::kinematics::joint_motion_at;
 use crate::math::Real;
 use crate::model::{JointKind, Model};
 
@@ -103,7 +103,7 @@ pub fn document_from_model(
         layout.push((moves, turns));
     }
     let own: std::collections::HashSet<usize> = (0..model.joints().len())
-        .map(|j| model.joint_frame(crate::model::JointId(j)).0)
+        .map(|j| model.joint_frame_at(crate::model::JointId(j)).0)
         .collect();
     for (f, fr) in model.frames().iter().enumerate() {
         if let (false, Some(j)) = (own.contains(&f), fr.joint) {
@@ -133,7 +133,7 @@ pub fn document_from_model(
             });
         }
         for (j, joint) in model.joints().iter().enumerate() {
-            let local = joint.parent_from_joint * joint_motion(&joint.kind, &q[joint.q_index..]);
+            let local = joint.parent_from_joint * joint_motion_at(&joint.kind, &q[joint.q_index..]);
             let (moves, turns) = layout[j];
             if moves {
                 let d = local.translation.vector - joint.parent_from_joint.translation.vector;
@@ -198,7 +198,7 @@ pub fn transfer_frames(from: &Model, to: &Model, frames: &[Vec<Real>]) -> Vec<Ve
             for (j, joint) in to.joints().iter().enumerate() {
                 let Some(k) = map[j] else { continue };
                 let f = &from.joints()[k];
-                let local = f.parent_from_joint * joint_motion(&f.kind, &q[f.q_index..]);
+                let local = f.parent_from_joint * joint_motion_at(&f.kind, &q[f.q_index..]);
                 let m = joint.parent_from_joint.inverse() * local;
                 let i = joint.q_index;
                 match joint.kind {

@@ -2,7 +2,7 @@
 //! GLB.
 
 use super::GltfFile;
-use crate::kinematics::{Workspace, fk_trusted, joint_motion};
+use crate::kinematics::{Workspace, fk_trusted, joint_motion_at};
 use crate::math::{Iso3, Quat, Real, Vec3};
 use crate::model::config::quat_at;
 use crate::model::{JointKind, Model};
@@ -214,7 +214,7 @@ pub fn write_new(
     check_frames(model, frames, frame_time)?;
     let nj = model.joints().len();
     let own: HashSet<usize> = (0..nj)
-        .map(|j| model.joint_frame(crate::model::JointId(j)).0)
+        .map(|j| model.joint_frame_at(crate::model::JointId(j)).0)
         .collect();
     let mut nodes: Vec<Value> = Vec::new();
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); nj];
@@ -282,7 +282,7 @@ pub fn write_new(
                 JointKind::Free => (true, true),
             };
             let local = |q: &Vec<Real>| {
-                joint.parent_from_joint * joint_motion(&joint.kind, &q[joint.q_index..])
+                joint.parent_from_joint * joint_motion_at(&joint.kind, &q[joint.q_index..])
             };
             if moves {
                 let out: Vec<f32> = frames

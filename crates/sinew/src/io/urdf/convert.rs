@@ -3,7 +3,7 @@
 
 use super::scan::Lines;
 use super::{Fail, LinkNameClash, MimicPolicy, UrdfLoad, UrdfOptions, quoted, structure};
-use crate::kinematics::joint_motion;
+use crate::kinematics::joint_motion_at;
 use crate::math::{Iso3, Quat, Real, UnitVec3, Vec3};
 use crate::model::{JointKind, JointLimit, MAX_DEPTH, ModelBuilder, ModelError};
 use nalgebra as na;
@@ -491,7 +491,7 @@ pub(super) fn convert(
         };
         match frozen.get(&ji) {
             Some(&value) => {
-                let at = origin * joint_motion(&kind, &[value]);
+                let at = origin * joint_motion_at(&kind, &[value]);
                 b.joint(&j.name, parent, JointKind::Fixed, at);
             }
             None => {

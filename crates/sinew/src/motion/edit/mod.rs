@@ -465,15 +465,15 @@ pub fn edit_clip(
         if let Some(fs) = &p.frames {
             fs.check(n)?;
         }
-        let Some(j) = model.frame_joint(frame) else {
+        let Some(j) = model.frame_joint_at(frame) else {
             return Err(EditError::FixedPin(p.joint.clone()));
         };
-        let kind = if frame == model.joint_frame(hips) {
+        let kind = if frame == model.joint_frame_at(hips) {
             PinKind::Hips
         } else if let Some(tip) = probe.limb_tips().find(|t| {
             probe
                 .limb_joints(*t)
-                .is_some_and(|(_, _, tj)| model.is_ancestor_or_self(tj, j))
+                .is_some_and(|(_, _, tj)| model.is_ancestor_or_self_at(tj, j))
         }) {
             PinKind::Limb(tip)
         } else {
@@ -679,7 +679,7 @@ pub fn edit_clip(
                         fk_trusted(model, &q, &mut ws);
                         let cur = ws.joint_pose_at(hips).translation.vector;
                         let delta = (target - cur) * w;
-                        let pr = ws.placement_rotation(model, hips);
+                        let pr = ws.placement_rotation_at(model, hips);
                         let local = pr.inverse() * delta;
                         for a in 0..3 {
                             q[hips_joint.q_index + a] += local[a];

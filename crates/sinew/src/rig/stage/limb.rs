@@ -49,8 +49,10 @@ impl Rig {
         let (_, u) = self.role(upper)?;
         let (_, m) = self.role(mid)?;
         let (tip_role, t) = self.role(tip)?;
-        let chain_ok =
-            u != m && m != t && model.is_ancestor_or_self(u, m) && model.is_ancestor_or_self(m, t);
+        let chain_ok = u != m
+            && m != t
+            && model.is_ancestor_or_self_at(u, m)
+            && model.is_ancestor_or_self_at(m, t);
         if !chain_ok {
             return Err(RigError::Contradiction(format!(
                 "limb '{name}': '{upper}' ({}), '{mid}' ({}) and '{tip}' ({}) are not a chain down the joint tree",
@@ -94,7 +96,7 @@ impl Rig {
             upper: u,
             mid: m,
             tip: t,
-            effector: model.joint_frame(t),
+            effector: model.joint_frame_at(t),
             hinge,
             pole,
             soften,
@@ -113,7 +115,7 @@ impl Rig {
         t: &Vec3,
         tip_rotation: &Quat,
     ) -> Vec3 {
-        if l.effector == self.model.joint_frame(l.tip) {
+        if l.effector == self.model.joint_frame_at(l.tip) {
             return *t;
         }
         let x = ws.joint_pose_at(l.tip);
@@ -141,9 +143,9 @@ impl Rig {
         );
         let (wu, wm, wt) = (xu.rotation, xm.rotation, xt.rotation);
         let (pu, pm, pt) = (
-            ws.placement_rotation(model, l.upper),
-            ws.placement_rotation(model, l.mid),
-            ws.placement_rotation(model, l.tip),
+            ws.placement_rotation_at(model, l.upper),
+            ws.placement_rotation_at(model, l.mid),
+            ws.placement_rotation_at(model, l.tip),
         );
         let hinge = l.hinge.map(|(k, lo, hi)| (pm * k, lo, hi));
         // The limb bends within its hinge's flexion range (without a hinge, in its bend plane,
@@ -210,7 +212,7 @@ impl Rig {
         let mut r_mid = Quat::identity();
         let mut reached = true;
         if let Some(t) = g.position.filter(|_| wp > 0.0) {
-            let offset_effector = l.effector != model.joint_frame(l.tip);
+            let offset_effector = l.effector != model.joint_frame_at(l.tip);
             // An effector off the tip joint whose rotation follows the limb is rigid on the lower
             // bone: solve the limb out to the effector point directly. With a rotation goal the
             // offset turns with the goal's blend: iterate to the fixed point.

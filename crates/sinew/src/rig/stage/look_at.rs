@@ -54,7 +54,7 @@ impl Rig {
             ));
         }
         for w in list.windows(2) {
-            if !(w[0] != w[1] && model.is_ancestor_or_self(w[0], w[1])) {
+            if !(w[0] != w[1] && model.is_ancestor_or_self_at(w[0], w[1])) {
                 return Err(RigError::Contradiction(format!(
                     "look_at: '{}' is not above '{}'",
                     model.joint_at(w[0]).name,
@@ -175,7 +175,7 @@ impl Rig {
                 let share = if pass == 0 { la.shares[idx] } else { 1.0 };
                 let last = idx + 1 == joints.len();
                 let wj = ws.joint_pose_at(j).rotation;
-                let pj = ws.placement_rotation(model, j);
+                let pj = ws.placement_rotation_at(model, j);
                 // The head's forward after the corrections so far.
                 let c = if last {
                     rotation_between(&(k * f0), &(total * f0))
@@ -210,7 +210,7 @@ impl Rig {
             }
             let f0 = x.rotation * fwd;
             let c = scale_rotation(&rotation_between(&f0, &dir), w);
-            let pj = ws.placement_rotation(model, e);
+            let pj = ws.placement_rotation_at(model, e);
             let old = pj.inverse() * x.rotation;
             let mut local = pj.inverse() * (c * x.rotation);
             if let Some(lim) = self.limits.get(e) {

@@ -22,7 +22,7 @@ impl Rig {
         let (u, w) = ((b - a).normalize(), (c - b).normalize());
         let (phi, lo, l2p, l2o) = match l.hinge {
             Some((k, lo, _)) => {
-                let kw = ws.placement_rotation(&self.model, l.mid) * k;
+                let kw = ws.placement_rotation_at(&self.model, l.mid) * k;
                 let g = HingeGeometry::new(&u, &w, &kw);
                 (g.theta, lo, l2 * g.cs, l2 * g.s)
             }
@@ -85,7 +85,7 @@ impl Rig {
         if delta.norm() > 0.0 {
             let joint = self.model.joint_at(self.hips);
             if let JointKind::Free = joint.kind {
-                let p = ws.placement_rotation(&self.model, self.hips);
+                let p = ws.placement_rotation_at(&self.model, self.hips);
                 let local = p.inverse() * delta;
                 let i = joint.q_index;
                 for k in 0..3 {

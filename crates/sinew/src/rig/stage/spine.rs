@@ -57,7 +57,7 @@ impl Rig {
                 desc::MAX_ITERATIONS
             )));
         }
-        let base = model.joint_frame(self.hips);
+        let base = model.joint_frame_at(self.hips);
         let mut ws = Workspace::new(model);
         fk_trusted(model, &model.neutral(), &mut ws);
         let length = (ws.joint_pose_at(chest).translation.vector
@@ -66,7 +66,7 @@ impl Rig {
             .max(1e-6 * self.scale)
             .max(1e-12);
         let chest_pose = ws.joint_pose_at(chest);
-        let mut goal = Goal::new(model.joint_frame(chest), Target::Pose(*chest_pose));
+        let mut goal = Goal::new(model.joint_frame_at(chest), Target::Pose(*chest_pose));
         goal.position_weight = 1.0 / length;
         let options = SolveOptions {
             position_tolerance: 1e-5 * length,

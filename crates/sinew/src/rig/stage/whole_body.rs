@@ -51,7 +51,7 @@ impl Rig {
         let model = &self.model;
         // The hips move only by the pull stage: the whole-body pass turns the joints from the
         // hips out, so the body's core does not swing to serve a goal the limbs can reach.
-        let base = model.joint_frame(self.hips);
+        let base = model.joint_frame_at(self.hips);
         let mut ws = Workspace::new(model);
         fk_trusted(model, &model.neutral(), &mut ws);
         let mut goals = Vec::new();
@@ -62,11 +62,11 @@ impl Rig {
             slots.push(Slot::Limb(i));
         }
         if let Some(s) = &self.spine {
-            goals.push(pose_goal(model.joint_frame(s.chest)));
+            goals.push(pose_goal(model.joint_frame_at(s.chest)));
             slots.push(Slot::Chest);
         }
         if let Some(la) = &self.look_at {
-            let f = model.joint_frame(la.head);
+            let f = model.joint_frame_at(la.head);
             goals.push(Goal::new(
                 f,
                 Target::Aim {
@@ -156,7 +156,7 @@ impl Rig {
                 Slot::Limb(k) => (self.limbs[k].effector, self.limbs[k].goal),
                 Slot::Chest => {
                     let s = self.spine.as_ref().expect("a chest slot has a spine");
-                    (model.joint_frame(s.chest), s.goal)
+                    (model.joint_frame_at(s.chest), s.goal)
                 }
                 Slot::Pin(k) => self.pins[k],
                 Slot::Head => {
@@ -190,7 +190,7 @@ impl Rig {
                 }
             };
             let x = ws.frame_pose_at(model, frame);
-            let j = model.frame_joint(frame);
+            let j = model.frame_joint_at(frame);
             let jr = j
                 .map(|j| ws.joint_pose_at(j).rotation)
                 .unwrap_or_else(Quat::identity);

@@ -182,7 +182,7 @@ impl TwoBone {
                 }
                 _ => {
                     let bend = ball_bend(&a, &b, &c, d, &t_soft, &pole);
-                    let p = ws.placement_rotation(model, limb.mid);
+                    let p = ws.placement_rotation_at(model, limb.mid);
                     let wanted = p.inverse() * bend * w_mid;
                     let got = set_ball_rotation(mid, q, &wanted);
                     clamped |= crate::math::angle_of(&(got * wanted.inverse())) > 1e-12;
@@ -192,7 +192,7 @@ impl TwoBone {
             let c1 = ws.frame_position_at(model, goal.frame);
             let r = aim_upper(&a, &b, &c1, &t_soft, &pole);
             let upper = model.joint_at(limb.upper);
-            let p = ws.placement_rotation(model, limb.upper);
+            let p = ws.placement_rotation_at(model, limb.upper);
             let wanted = p.inverse() * r * ws.joint_pose_at(limb.upper).rotation;
             let got = set_ball_rotation(upper, q, &wanted);
             clamped |= crate::math::angle_of(&(got * wanted.inverse())) > 1e-12;
@@ -221,7 +221,7 @@ pub(crate) fn set_end_orientation(
     }
     let w = ws.joint_pose_at(tip).rotation;
     let f = w.inverse() * ws.frame_pose_at(model, frame).rotation;
-    let p = ws.placement_rotation(model, tip);
+    let p = ws.placement_rotation_at(model, tip);
     let wanted = p.inverse() * r_t * f.inverse();
     let got = set_ball_rotation(joint, q, &wanted);
     fk_subtree_trusted(model, q, ws, tip);

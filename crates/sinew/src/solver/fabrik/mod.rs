@@ -268,7 +268,7 @@ impl Fabrik {
             let n = self.nodes[i];
             let j = n.cj.joint;
             let w = ws.world_from_joint[j.0];
-            let pl = ws.placement_rotation(model, j);
+            let pl = ws.placement_rotation_at(model, j);
             let (s_par, p_par) = if n.parent == NONE {
                 (Quat::identity(), Vec3::zeros())
             } else {

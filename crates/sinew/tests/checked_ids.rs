@@ -2,12 +2,16 @@
 //! accessor that takes a `JointId` or `FrameId` (`Model::joint`, `Model::frame_info`,
 //! `Workspace::joint_pose`, `frame_pose`, `frame_position`) and every Jacobian function
 //! (`chain_jacobian`, `chain_jacobian_fd`, `anchor_base`, the `autodiff` goal Jacobians) on an
-//! id out of range, a foreign model's id or chain, and a configuration of the wrong length.
+//! id out of range, a foreign model's id or chain, and a configuration of the wrong length; and
+//! the same of the tree queries (`Model::subtree_end`, `is_ancestor_or_self`, `joint_frame`,
+//! `frame_joint`, `moving_ancestor`, `Workspace::placement_rotation`, `Chain::nv`, `moves_dof`),
+//! `joint_columns`, `joint_motion`, the `autodiff` kinematics and the configuration functions
+//! (`Model::integrate`, `difference`, `joint_values`, `within_limits`, …).
 
 use sinew::autodiff;
 use sinew::kinematics::{
     KinematicsError, SerialChain, SerialChainError, Workspace, anchor_base, chain_jacobian,
-    chain_jacobian_fd, forward_kinematics,
+    chain_jacobian_fd, forward_kinematics, joint_columns, joint_motion,
 };
 use sinew::math::{Iso3, Real, Vec3};
 use sinew::model::config::ConfigError;
@@ -398,4 +402,427 @@ fn goal_jacobians_refuse_a_goal_or_problem_that_is_not_the_models() {
     assert!((&an - &want).abs().max() < 1e-12, "{an} vs {want}");
     assert!((&ad - &want).abs().max() < 1e-12, "{ad} vs {want}");
     assert!((&fd - &want).abs().max() < 1e-8, "{fd} vs {want}");
+}
+
+/// A joint id past the end of the two-joint arm, and one of the five-joint arm's (`j4`).
+fn bad_joints() -> [(JointId, usize); 3] {
+    let big = planar(5);
+    [
+        (JointId(2), 2),
+        (JointId(usize::MAX), usize::MAX),
+        (big.joint_id("j4").unwrap(), 4),
+    ]
+}
+
+#[test]
+fn subtree_and_ancestry_refuse_foreign_joints_and_follow_the_parents_otherwise() {
+    let m = planar(3);
+    let big = planar(5);
+    let foreign = big.joint_id("j4").unwrap();
+    for (id, index) in [
+        (JointId(3), 3),
+        (JointId(usize::MAX), usize::MAX),
+        (foreign, 4),
+    ] {
+        let want = out_of_range("joint", index, 3);
+        assert_eq!(m.subtree_end(id).unwrap_err(), want);
+        assert_eq!(m.is_ancestor_or_self(id, JointId(0)).unwrap_err(), want);
+        assert_eq!(m.is_ancestor_or_self(JointId(0), id).unwrap_err(), want);
+    }
+    // Both ids bad: the first is named.
+    assert_eq!(
+        m.is_ancestor_or_self(JointId(7), JointId(9)).unwrap_err(),
+        out_of_range("joint", 7, 3)
+    );
+    // In range: the answers of walking up the parents.
+    let ancestor = |a: JointId, b: JointId| {
+        let mut j = Some(b);
+        while let Some(id) = j {
+            if id == a {
+                return true;
+            }
+            j = m.joint(id).unwrap().parent;
+        }
+        false
+    };
+    for a in 0..3 {
+        let descendants = (0..3)
+            .filter(|&b| b != a && ancestor(JointId(a), JointId(b)))
+            .count();
+        assert_eq!(m.subtree_end(JointId(a)).unwrap(), a + 1 + descendants);
+        for b in 0..3 {
+            assert_eq!(
+                m.is_ancestor_or_self(JointId(a), JointId(b)).unwrap(),
+                ancestor(JointId(a), JointId(b)),
+                "{a} {b}"
+            );
+        }
+    }
+}
+
+#[test]
+fn frame_and_joint_lookups_refuse_foreign_ids() {
+    let m = planar(2);
+    let big = planar(5);
+    for (id, index) in bad_joints() {
+        let want = out_of_range("joint", index, 2);
+        assert_eq!(m.joint_frame(id).unwrap_err(), want);
+        assert_eq!(m.moving_ancestor(Some(id)).unwrap_err(), want);
+    }
+    for (id, index) in [
+        (FrameId(3), 3),
+        (FrameId(usize::MAX), usize::MAX),
+        (big.frame("tip").unwrap(), 5),
+    ] {
+        assert_eq!(
+            m.frame_joint(id).unwrap_err(),
+            out_of_range("frame", index, 3)
+        );
+    }
+    // In range: the frame of a joint is the frame of its name, the joint of a frame is its
+    // record's, and a moving joint is its own moving ancestor.
+    let j1 = m.joint_id("j1").unwrap();
+    assert_eq!(m.joint_frame(j1).unwrap(), m.frame("j1").unwrap());
+    let tip = m.frame("tip").unwrap();
+    assert_eq!(
+        m.frame_joint(tip).unwrap(),
+        m.frame_info(tip).unwrap().joint
+    );
+    assert_eq!(m.frame_joint(tip).unwrap(), Some(j1));
+    assert_eq!(m.moving_ancestor(Some(j1)).unwrap(), Some(j1));
+    assert_eq!(m.moving_ancestor(None).unwrap(), None);
+    // with_frame refuses a foreign joint with the same error.
+    assert_eq!(
+        m.with_frame("extra", Some(JointId(4)), Iso3::identity())
+            .unwrap_err(),
+        out_of_range("joint", 4, 2)
+    );
+}
+
+#[test]
+fn placement_rotation_refuses_foreign_joints_and_gives_the_closed_form() {
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let (m, ws) = two_joint_at(&[a, b]);
+    for (id, index) in bad_joints() {
+        assert_eq!(
+            ws.placement_rotation(&m, id).unwrap_err(),
+            KinematicsError::Model(out_of_range("joint", index, 2))
+        );
+    }
+    let other = Workspace::new(&planar(3));
+    assert_eq!(
+        other.placement_rotation(&m, JointId(0)).unwrap_err(),
+        KinematicsError::Workspace {
+            expected: 2,
+            found: 3
+        }
+    );
+    // The root's placement is its own (identity); j1's is j0's world rotation, about z by a.
+    let rz = |t: Real| nalgebra::UnitQuaternion::from_axis_angle(&Vec3::z_axis(), t);
+    let p0 = ws.placement_rotation(&m, JointId(0)).unwrap();
+    let p1 = ws.placement_rotation(&m, JointId(1)).unwrap();
+    assert!(p0.angle_to(&rz(0.0)) < 1e-12);
+    assert!(p1.angle_to(&rz(a)) < 1e-12, "{p1:?}");
+    // And the placement times the local rotation is the world rotation.
+    let world = ws.joint_pose(JointId(1)).unwrap().rotation;
+    assert!((p1 * rz(b)).angle_to(&world) < 1e-12);
+}
+
+#[test]
+fn joint_columns_refuse_foreign_joints_and_wrong_lengths_and_give_the_closed_form() {
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let q = [a, b];
+    let (m, ws) = two_joint_at(&q);
+    let tip = ws.frame_position(&m, m.frame("tip").unwrap()).unwrap();
+    let mut calls = 0;
+    for (id, index) in bad_joints() {
+        assert_eq!(
+            joint_columns(&m, &ws, &q, id, &tip, |_, _, _| calls += 1).unwrap_err(),
+            KinematicsError::Model(out_of_range("joint", index, 2))
+        );
+    }
+    for n in [0, 1, 3] {
+        assert_eq!(
+            joint_columns(&m, &ws, &vec![0.0; n], JointId(0), &tip, |_, _, _| calls +=
+                1)
+            .unwrap_err(),
+            wrong_length(2, n)
+        );
+    }
+    let other = Workspace::new(&planar(3));
+    assert_eq!(
+        joint_columns(&m, &other, &q, JointId(0), &tip, |_, _, _| calls += 1).unwrap_err(),
+        KinematicsError::Workspace {
+            expected: 2,
+            found: 3
+        }
+    );
+    assert_eq!(calls, 0, "a refused call calls nothing");
+    // In range: the tip's velocity per unit of each angle, z x (tip - joint origin).
+    let (s1, c1, s12, c12) = (a.sin(), a.cos(), (a + b).sin(), (a + b).cos());
+    let want = [
+        Vec3::new(-s1 - s12, c1 + c12, 0.0),
+        Vec3::new(-s12, c12, 0.0),
+    ];
+    for (j, want) in want.iter().enumerate() {
+        let mut got = Vec::new();
+        joint_columns(&m, &ws, &q, JointId(j), &tip, |k, lin, ang| {
+            got.push((k, lin, ang))
+        })
+        .unwrap();
+        assert_eq!(got.len(), 1);
+        let (k, lin, ang) = got[0];
+        assert_eq!(k, 0);
+        assert!((lin - want).norm() < 1e-12, "{lin} vs {want}");
+        assert!((ang - Vec3::z()).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn joint_motion_refuses_too_few_coordinates_and_gives_the_rotation_otherwise() {
+    let z = JointKind::Revolute {
+        axis: Vec3::z_axis(),
+    };
+    assert_eq!(
+        joint_motion(&z, &[]).unwrap_err(),
+        KinematicsError::JointCoordinates {
+            kind: "revolute",
+            expected: 1,
+            found: 0
+        }
+    );
+    assert_eq!(
+        joint_motion(&JointKind::Free, &[0.0; 6]).unwrap_err(),
+        KinematicsError::JointCoordinates {
+            kind: "free",
+            expected: 7,
+            found: 6
+        }
+    );
+    assert_eq!(
+        autodiff::joint_motion(&JointKind::Spherical, &[0.0; 3]).unwrap_err(),
+        KinematicsError::JointCoordinates {
+            kind: "spherical",
+            expected: 4,
+            found: 3
+        }
+    );
+    // Only the first nq values are read: a tail of q is fine.
+    let t: Real = 0.7;
+    let x = joint_motion(&z, &[t, 99.0]).unwrap();
+    let (c, s) = (t.cos(), t.sin());
+    let r = x.rotation.to_rotation_matrix();
+    let want = nalgebra::Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0);
+    assert!((r.matrix() - want).abs().max() < 1e-12);
+    assert_eq!(x.translation.vector, Vec3::zeros());
+    let g = autodiff::joint_motion(&z, &[t]).unwrap();
+    assert!(
+        (nalgebra::Matrix3::from_fn(|i, j| g.rotation[i][j]) - want)
+            .abs()
+            .max()
+            < 1e-12
+    );
+    // A fixed joint takes no coordinates.
+    assert_eq!(
+        joint_motion(&JointKind::Fixed, &[]).unwrap(),
+        Iso3::identity()
+    );
+}
+
+#[test]
+fn chain_dof_queries_refuse_a_foreign_chain_or_joint() {
+    let m = planar(2);
+    let big = planar(5);
+    let foreign = Chain::by_name(&big, "j0", "tip").unwrap();
+    // Its third joint (j2) is the first the small model lacks.
+    assert_eq!(foreign.nv(&m).unwrap_err(), out_of_range("joint", 2, 2));
+    let chain = Chain::by_name(&m, "j0", "tip").unwrap();
+    for (id, index) in bad_joints() {
+        assert_eq!(
+            chain.moves_dof(&m, id, 0).unwrap_err(),
+            out_of_range("joint", index, 2)
+        );
+    }
+    // In range: one column per revolute joint below the held base frame j0 (j1..), every
+    // one moving.
+    assert_eq!(chain.nv(&m).unwrap(), 1);
+    assert_eq!(foreign.nv(&big).unwrap(), 4);
+    for cj in &chain.joints {
+        assert!(chain.moves_dof(&m, cj.joint, 0).unwrap());
+    }
+}
+
+#[test]
+fn autodiff_kinematics_refuse_foreign_ids_and_wrong_lengths() {
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let q = [a, b];
+    let (m, ws) = two_joint_at(&q);
+    let big = planar(5);
+    let zero = vec![0.0; m.nv()];
+    let motions = autodiff::integrate_motions(&m, &q, &zero).unwrap();
+    let world = autodiff::forward_kinematics(&m, &motions).unwrap();
+    // Wrong lengths of q, v and the poses.
+    assert_eq!(
+        autodiff::integrate_motions(&m, &[0.0; 3], &zero).unwrap_err(),
+        wrong_length(2, 3)
+    );
+    assert_eq!(
+        autodiff::integrate_motions(&m, &q, &[0.0; 1]).unwrap_err(),
+        KinematicsError::Config(ConfigError::TangentLength {
+            expected: 2,
+            found: 1
+        })
+    );
+    let short = vec![autodiff::Pose::<Real>::identity(); 1];
+    let workspace = |found| KinematicsError::Workspace { expected: 2, found };
+    assert_eq!(
+        autodiff::forward_kinematics(&m, &short).unwrap_err(),
+        workspace(1)
+    );
+    let tip = m.frame("tip").unwrap();
+    assert_eq!(
+        autodiff::frame_pose(&m, &short, tip).unwrap_err(),
+        workspace(1)
+    );
+    // Foreign frames and joints.
+    for (f, index) in [
+        (FrameId(3), 3),
+        (FrameId(usize::MAX), usize::MAX),
+        (big.frame("tip").unwrap(), 5),
+    ] {
+        let want = KinematicsError::Model(out_of_range("frame", index, 3));
+        assert_eq!(autodiff::frame_pose(&m, &world, f).unwrap_err(), want);
+        let goal = Goal::new(f, Target::Position(Vec3::zeros()));
+        assert_eq!(
+            autodiff::goal_residual(&m, &world, &goal).unwrap_err(),
+            want
+        );
+    }
+    let mut w = world.clone();
+    for (id, index) in bad_joints() {
+        assert_eq!(
+            autodiff::forward_kinematics_subtree(&m, &motions, &mut w, id).unwrap_err(),
+            KinematicsError::Model(out_of_range("joint", index, 2))
+        );
+    }
+    let mut w_short = short.clone();
+    assert_eq!(
+        autodiff::forward_kinematics_subtree(&m, &motions, &mut w_short, JointId(0)).unwrap_err(),
+        workspace(1)
+    );
+    assert_eq!(w, world, "a refused call writes nothing");
+    // In range: the tip agrees with the checked forward kinematics, and the residual is the
+    // weighted difference to the target.
+    let x = autodiff::frame_pose(&m, &world, tip).unwrap().to_iso();
+    let want = ws.frame_pose(&m, tip).unwrap();
+    assert!((x.translation.vector - want.translation.vector).norm() < 1e-12);
+    assert!(x.rotation.angle_to(&want.rotation) < 1e-12);
+    let target = Vec3::new(0.5, 0.5, 0.0);
+    let mut goal = Goal::new(tip, Target::Position(target));
+    goal.position_weight = 2.0;
+    let r = autodiff::goal_residual(&m, &world, &goal).unwrap();
+    let closed = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
+    let e = (closed - target) * 2.0;
+    assert!(
+        (Vec3::new(r[0], r[1], r[2]) - e).norm() < 1e-12,
+        "{r:?} vs {e}"
+    );
+    // The sub-tree of j1 after a change of j1's angle: as a whole forward kinematics.
+    let q2 = [a, b + 0.4];
+    let motions2 = autodiff::integrate_motions(&m, &q2, &zero).unwrap();
+    autodiff::forward_kinematics_subtree(&m, &motions2, &mut w, JointId(1)).unwrap();
+    let full = autodiff::forward_kinematics(&m, &motions2).unwrap();
+    for (x, y) in w.iter().zip(&full) {
+        assert!((x.to_iso().translation.vector - y.to_iso().translation.vector).norm() < 1e-12);
+    }
+}
+
+#[test]
+fn configuration_functions_refuse_wrong_lengths_and_write_nothing() {
+    let m = planar(2);
+    let tangent = |found| ConfigError::TangentLength { expected: 2, found };
+    let length = |found| ConfigError::Length { expected: 2, found };
+    let q = [0.3, -0.8];
+    let v = [0.1, 0.2];
+    for n in [0, 1, 3] {
+        let bad = vec![0.5; n];
+        let mut out = vec![7.0; n];
+        let mut out2 = [7.0; 2];
+        assert_eq!(m.integrate(&bad, &v, &mut out2).unwrap_err(), length(n));
+        assert_eq!(m.integrate(&q, &bad, &mut out2).unwrap_err(), tangent(n));
+        assert_eq!(m.integrate(&q, &v, &mut out).unwrap_err(), length(n));
+        assert_eq!(m.difference(&bad, &q, &mut out2).unwrap_err(), length(n));
+        assert_eq!(m.difference(&q, &bad, &mut out2).unwrap_err(), length(n));
+        assert_eq!(m.difference(&q, &q, &mut out).unwrap_err(), tangent(n));
+        assert_eq!(
+            m.integrate_in_place(&mut out, &v, 1.0).unwrap_err(),
+            length(n)
+        );
+        let mut q_copy = q;
+        assert_eq!(
+            m.integrate_in_place(&mut q_copy, &bad, 1.0).unwrap_err(),
+            tangent(n)
+        );
+        assert_eq!(m.joint_values(&bad).unwrap_err(), length(n));
+        assert_eq!(
+            m.set_joint_values(&mut out, &[("j0".into(), vec![1.0])])
+                .unwrap_err(),
+            length(n)
+        );
+        assert_eq!(m.clamp_joints_reporting(&mut out).unwrap_err(), length(n));
+        assert_eq!(m.within_limits(&bad, 0.0).unwrap_err(), length(n));
+        assert_eq!(m.clamp_to_limits(&mut out).unwrap_err(), length(n));
+        let mut rng = sinew::math::Rng::new(1);
+        assert_eq!(m.random_into(&mut rng, &mut out).unwrap_err(), length(n));
+        assert_eq!(m.scale_config(&mut out, 2.0).unwrap_err(), length(n));
+        assert_eq!(out, vec![7.0; n], "a refused call writes nothing");
+        assert_eq!(out2, [7.0; 2]);
+        assert_eq!(q_copy, q);
+    }
+    // In range: revolute coordinates add and subtract.
+    let mut q1 = [0.0; 2];
+    m.integrate(&q, &v, &mut q1).unwrap();
+    assert_eq!(q1, [q[0] + v[0], q[1] + v[1]]);
+    let mut back = [0.0; 2];
+    m.difference(&q, &q1, &mut back).unwrap();
+    assert!((back[0] - v[0]).abs() < 1e-15 && (back[1] - v[1]).abs() < 1e-15);
+    let values = m.joint_values(&q).unwrap();
+    assert_eq!(
+        values,
+        vec![("j0".into(), vec![q[0]]), ("j1".into(), vec![q[1]])]
+    );
+    assert!(m.within_limits(&q, 0.0).unwrap());
+}
+
+#[test]
+fn limits_on_a_limited_arm_are_checked_against_the_range() {
+    let mut b = ModelBuilder::new("limited");
+    b.joint_with_limit(
+        "j0",
+        None,
+        JointKind::Revolute {
+            axis: Vec3::z_axis(),
+        },
+        Iso3::identity(),
+        sinew::model::JointLimit::Range {
+            lower: -0.5,
+            upper: 0.5,
+        },
+    );
+    let m = b.finish().unwrap();
+    assert!(m.within_limits(&[0.4], 0.0).unwrap());
+    assert!(!m.within_limits(&[0.6], 0.0).unwrap());
+    let mut q = [0.6];
+    assert_eq!(m.clamp_joints_reporting(&mut q).unwrap(), vec!["j0"]);
+    assert_eq!(q, [0.5]);
+    let mut q = [-0.9];
+    m.clamp_to_limits(&mut q).unwrap();
+    assert_eq!(q, [-0.5]);
+    assert_eq!(
+        m.within_limits(&[0.0, 0.0], 0.0).unwrap_err(),
+        ConfigError::Length {
+            expected: 1,
+            found: 2
+        }
+    );
 }

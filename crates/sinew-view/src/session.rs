@@ -462,7 +462,8 @@ impl Session {
             .iter()
             .enumerate()
             .map(|(i, g)| {
-                let e = problem.goal_error(model, &self.ws, i);
+                let e = problem.goal_error(model, &self.ws, i)?;
+                let reach = problem.reach(i).map_err(|e| Refusal::new(e.to_string()))?;
                 let at = self.ws.frame_position(model, g.frame)?;
                 Ok(TargetResult {
                     frame: model.frame_info(g.frame)?.name.clone(),
@@ -470,7 +471,7 @@ impl Session {
                     orientation_error: e.orientation,
                     reached: e.position <= opts.tolerance && e.orientation <= opts.angle_tolerance,
                     unreachable: g.target.position().is_some_and(|p| {
-                        (p - base_p).norm() > problem.reach(i) * (1.0 + 1e-9) + opts.tolerance
+                        (p - base_p).norm() > reach * (1.0 + 1e-9) + opts.tolerance
                     }),
                     position: [at.x, at.y, at.z],
                 })

@@ -45,7 +45,7 @@ fn bench(c: &mut Criterion) {
     let mut problem = Problem::new(&model, model.frame("world").unwrap(), goals, options).unwrap();
     let task = PriorTask::new(&prior, &model, 1e-6).unwrap();
     let joints: Vec<_> = task.features().joints().collect();
-    problem.move_joints(&model, &joints);
+    problem.move_joints(&model, &joints).unwrap();
     let mut group = c.benchmark_group("prior");
     // (prior, task tolerance): the default waits for the prior to settle; INFINITY stops as soon
     // as the goals are met (the warm start carries the prior's shaping from frame to frame).

@@ -43,6 +43,16 @@ pub enum KinematicsError {
         /// How many were given.
         found: usize,
     },
+    /// A buffer the caller gave that is too small for what is written into it.
+    #[error("the {what} holds {found}, {needed} are needed")]
+    Buffer {
+        /// Which buffer.
+        what: &'static str,
+        /// How many entries are written.
+        needed: usize,
+        /// How many it has.
+        found: usize,
+    },
     /// A goal index that is not the problem's.
     #[error("goal index {index} is out of range: the problem has {count} goals")]
     Goal {

@@ -124,8 +124,8 @@ fn masked_rows_are_zero_and_the_rest_match_finite_differences() {
     forward_kinematics(&m, &q, &mut ws).unwrap();
     let mut e = [0.0; 6];
     let mut jac = DMatrix::zeros(6, nv);
-    goal_residual(&m, &ws, &goal, &mut e);
-    goal_jacobian(&m, &ws, &q, &goal, &chain, &col_of, &mut jac, 0);
+    goal_residual(&m, &ws, &goal, &mut e).unwrap();
+    goal_jacobian(&m, &ws, &q, &goal, &chain, &col_of, &mut jac, 0).unwrap();
     let free = [1usize, 3];
     for r in free {
         assert_eq!(e[r], 0.0);
@@ -141,9 +141,9 @@ fn masked_rows_are_zero_and_the_rest_match_finite_differences() {
         m.integrate(&q, &v, &mut qm).unwrap();
         let (mut ep, mut em) = ([0.0; 6], [0.0; 6]);
         forward_kinematics(&m, &qp, &mut ws).unwrap();
-        goal_residual(&m, &ws, &goal, &mut ep);
+        goal_residual(&m, &ws, &goal, &mut ep).unwrap();
         forward_kinematics(&m, &qm, &mut ws).unwrap();
-        goal_residual(&m, &ws, &goal, &mut em);
+        goal_residual(&m, &ws, &goal, &mut em).unwrap();
         for r in 0..6 {
             let fd = (ep[r] - em[r]) / (2.0 * h);
             assert!(

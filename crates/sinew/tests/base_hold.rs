@@ -206,7 +206,7 @@ fn a_free_root_base_turns_and_keeps_its_translation() {
     assert!(!position.dofs().iter().any(|&d| (v..v + 3).contains(&d)));
     assert!(!pose.dofs().iter().any(|&d| (v..v + 6).contains(&d)));
     // Reach from the root's origin: both links.
-    assert!((position.reach(0) - 2.0).abs() < 1e-12);
+    assert!((position.reach(0).unwrap() - 2.0).abs() < 1e-12);
     for (name, mut solver) in solvers() {
         if name == "two-bone" {
             continue; // a free upper joint is no two-bone limb
@@ -267,7 +267,11 @@ fn reach_is_measured_from_the_turning_base_joint() {
             options(),
         )
         .unwrap();
-        assert!((p.reach(0) - arm).abs() < 1e-12, "{} vs {arm}", p.reach(0));
+        assert!(
+            (p.reach(0).unwrap() - arm).abs() < 1e-12,
+            "{} vs {arm}",
+            p.reach(0).unwrap()
+        );
         for (name, mut solver) in solvers() {
             let (r, _, _, end) = solve(&m, solver.as_mut(), &p, &m.neutral());
             if name == "gd" && want == Status::Converged {

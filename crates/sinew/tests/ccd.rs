@@ -57,7 +57,7 @@ fn unreachable_target_stretches_the_chain_toward_it() {
         let r = Ccd::new().solve(&m, &p, &mut ws, &mut q).unwrap();
         assert_eq!(r.status, Status::Unreachable);
         assert!(on_ray(&m, &ws, &target, 1e-6), "seed {seed}: {r:?}");
-        let reach = p.reach(0);
+        let reach = p.reach(0).unwrap();
         assert!((r.position_error - (20.0 - reach)).abs() < 1e-9);
     }
 }

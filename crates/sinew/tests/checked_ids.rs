@@ -20,6 +20,7 @@ use sinew::model::{
 };
 use sinew::solver::{Problem, SolveOptions};
 use sinew::task::goal::{Goal, Target};
+use sinew::task::{goal_jacobian, goal_residual};
 
 /// `n` revolute joints about z in a row, each link 1 long (the first at the origin), and a
 /// `tip` frame one link past the last joint. Frames: the joints' own (ids 0..n), then `tip`.
@@ -825,4 +826,176 @@ fn limits_on_a_limited_arm_are_checked_against_the_range() {
             found: 2
         }
     );
+}
+
+#[test]
+fn task_rows_refuse_foreign_goals_workspaces_and_short_buffers() {
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let q = [a, b];
+    let (m, ws) = two_joint_at(&q);
+    let big = planar(5);
+    let tip = m.frame("tip").unwrap();
+    let target = Vec3::new(0.5, 0.5, 0.0);
+    let goal = Goal::new(tip, Target::Position(target));
+    let chain = Chain::with_hold(&m, m.frame("j0").unwrap(), tip, BaseHold::Position).unwrap();
+    let col_of = [0, 1];
+    let mut out = [7.0; 3];
+    let mut jac = nalgebra::DMatrix::zeros(3, 2);
+    // A goal on the big model's tip.
+    let foreign = Goal::new(big.frame("tip").unwrap(), Target::Position(target));
+    let want = KinematicsError::Model(out_of_range("frame", 5, 3));
+    assert_eq!(
+        goal_residual(&m, &ws, &foreign, &mut out).unwrap_err(),
+        want
+    );
+    assert_eq!(
+        goal_jacobian(&m, &ws, &q, &foreign, &chain, &col_of, &mut jac, 0).unwrap_err(),
+        want
+    );
+    // A workspace of another model, a short residual buffer.
+    let other = Workspace::new(&planar(3));
+    assert_eq!(
+        goal_residual(&m, &other, &goal, &mut out).unwrap_err(),
+        KinematicsError::Workspace {
+            expected: 2,
+            found: 3
+        }
+    );
+    assert_eq!(
+        goal_residual(&m, &ws, &goal, &mut [0.0; 2]).unwrap_err(),
+        KinematicsError::Buffer {
+            what: "residual",
+            needed: 3,
+            found: 2
+        }
+    );
+    // The Jacobian: a wrong q, a foreign chain, a column map of the wrong length, rows past
+    // the matrix, a column past it.
+    assert_eq!(
+        goal_jacobian(&m, &ws, &[0.0; 3], &goal, &chain, &col_of, &mut jac, 0).unwrap_err(),
+        wrong_length(2, 3)
+    );
+    let big_chain = Chain::by_name(&big, "j0", "j4").unwrap();
+    assert_eq!(
+        goal_jacobian(&m, &ws, &q, &goal, &big_chain, &col_of, &mut jac, 0).unwrap_err(),
+        KinematicsError::Model(out_of_range("frame", 4, 3))
+    );
+    assert_eq!(
+        goal_jacobian(&m, &ws, &q, &goal, &chain, &[0], &mut jac, 0).unwrap_err(),
+        KinematicsError::Buffer {
+            what: "column map (one entry per tangent coordinate)",
+            needed: 2,
+            found: 1
+        }
+    );
+    assert_eq!(
+        goal_jacobian(&m, &ws, &q, &goal, &chain, &col_of, &mut jac, 1).unwrap_err(),
+        KinematicsError::Buffer {
+            what: "Jacobian's rows",
+            needed: 4,
+            found: 3
+        }
+    );
+    assert_eq!(
+        goal_jacobian(&m, &ws, &q, &goal, &chain, &[0, 5], &mut jac, 0).unwrap_err(),
+        KinematicsError::Buffer {
+            what: "Jacobian's columns",
+            needed: 6,
+            found: 2
+        }
+    );
+    assert_eq!(out, [7.0; 3], "a refused call writes nothing");
+    assert!(jac.iter().all(|&x| x == 0.0));
+    // In range: the residual and Jacobian of the closed form.
+    goal_residual(&m, &ws, &goal, &mut out).unwrap();
+    let closed = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
+    assert!((Vec3::from(out) - (closed - target)).norm() < 1e-12);
+    goal_jacobian(&m, &ws, &q, &goal, &chain, &col_of, &mut jac, 0).unwrap();
+    let want = nalgebra::DMatrix::from_row_slice(
+        3,
+        2,
+        &[
+            -a.sin() - (a + b).sin(),
+            -(a + b).sin(),
+            a.cos() + (a + b).cos(),
+            (a + b).cos(),
+            0.0,
+            0.0,
+        ],
+    );
+    assert!((&jac - &want).abs().max() < 1e-12, "{jac} vs {want}");
+}
+
+#[test]
+fn problem_queries_refuse_goal_indices_foreign_workspaces_and_joints() {
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let (m, ws) = two_joint_at(&[a, b]);
+    let mut p = tip_problem(&m);
+    for i in [1, usize::MAX] {
+        assert_eq!(
+            p.reach(i).unwrap_err(),
+            sinew::solver::SolveError::NoGoal { index: i, goals: 1 }
+        );
+        assert_eq!(
+            p.goal_error(&m, &ws, i).unwrap_err(),
+            KinematicsError::Goal { index: i, count: 1 }
+        );
+    }
+    let other = Workspace::new(&planar(3));
+    assert_eq!(
+        p.goal_error(&m, &other, 0).unwrap_err(),
+        KinematicsError::Workspace {
+            expected: 2,
+            found: 3
+        }
+    );
+    // A problem of the big model asked about the small one: its tip is not the small model's.
+    let big = planar(5);
+    let foreign = tip_problem(&big);
+    assert_eq!(
+        foreign.goal_error(&m, &ws, 0).unwrap_err(),
+        KinematicsError::Model(out_of_range("frame", 5, 3))
+    );
+    let dofs = p.dofs().to_vec();
+    for (id, index) in bad_joints() {
+        assert_eq!(
+            p.move_joints(&m, &[JointId(0), id]).unwrap_err(),
+            out_of_range("joint", index, 2)
+        );
+    }
+    assert_eq!(p.dofs(), dofs, "a refused call changes nothing");
+    let mut q = [a, b];
+    let mut w = ws.clone();
+    assert_eq!(
+        p.place_anchor(&m, &mut [0.0; 3], &mut w, &Iso3::identity())
+            .unwrap_err(),
+        wrong_length(2, 3)
+    );
+    let mut other = other;
+    assert_eq!(
+        p.place_anchor(&m, &mut q, &mut other, &Iso3::identity())
+            .unwrap_err(),
+        KinematicsError::Workspace {
+            expected: 2,
+            found: 3
+        }
+    );
+    assert_eq!(
+        foreign
+            .place_anchor(&m, &mut q, &mut w, &Iso3::identity())
+            .unwrap_err(),
+        KinematicsError::Model(out_of_range("frame", 5, 3))
+    );
+    // In range: the arm reaches 2 from its first joint, and the error is the distance of the
+    // closed-form tip from the target.
+    assert!((p.reach(0).unwrap() - 2.0).abs() < 1e-12);
+    let tip = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
+    let e = p.goal_error(&m, &ws, 0).unwrap();
+    assert!((e.position - (tip - Vec3::new(0.5, 0.5, 0.0)).norm()).abs() < 1e-12);
+    assert_eq!(e.orientation, 0.0);
+    // No anchor on this arm: placing it changes nothing.
+    p.place_anchor(&m, &mut q, &mut w, &Iso3::identity())
+        .unwrap();
+    assert_eq!(q, [a, b]);
+    p.move_joints(&m, &[JointId(0), JointId(1)]).unwrap();
 }

@@ -101,7 +101,7 @@ fn clearance_rows_match_finite_differences() {
     let all: Vec<_> = (0..model.joints().len())
         .map(sinew::model::JointId)
         .collect();
-    problem.move_joints(&model, &all);
+    problem.move_joints(&model, &all).unwrap();
     let col_of: Vec<usize> = (0..model.nv()).collect();
     let mut rng = Rng::new(5);
     let mut checked = 0;

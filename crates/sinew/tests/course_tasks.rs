@@ -67,7 +67,7 @@ fn run_holding(
             println!(
                 "{base} -> {}: target {d:.4} from the base, chain reach {:.4}",
                 m.frame_info(g.frame).unwrap().name,
-                p.reach(i)
+                p.reach(i).unwrap()
             );
         }
     }

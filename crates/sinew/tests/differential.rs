@@ -160,7 +160,7 @@ fn unreachable_target_is_reported_with_closest_pose() {
             .unwrap();
         assert_eq!(r.status, Status::Unreachable, "{}", rule.name());
         forward_kinematics(&m, &q, &mut ws).unwrap();
-        let reach = p.reach(0);
+        let reach = p.reach(0).unwrap();
         let dist = (ws.frame_position(&m, tip).unwrap() - target).norm();
         // Closest possible distance is |target| - reach; the solver must get near it.
         if !matches!(

@@ -537,12 +537,12 @@ fn priorities_work_with_every_rule() {
         let mut s = Differential::new(StepRule::from_name(rule).unwrap());
         let mut q1 = start.clone();
         let r1 = s.solve(&m, &alone, &mut ws, &mut q1).unwrap();
-        let mid_alone = both.goal_error(&m, &ws, 1).position;
+        let mid_alone = both.goal_error(&m, &ws, 1).unwrap().position;
         let mut q2 = start.clone();
         s.solve(&m, &both, &mut ws, &mut q2).unwrap();
         forward_kinematics(&m, &q2, &mut ws).unwrap();
-        let tip_err = both.goal_error(&m, &ws, 0).position;
-        let mid_err = both.goal_error(&m, &ws, 1).position;
+        let tip_err = both.goal_error(&m, &ws, 0).unwrap().position;
+        let mid_err = both.goal_error(&m, &ws, 1).unwrap().position;
         assert_eq!(r1.status, Status::Converged, "{rule}: {r1:?}");
         assert!(
             tip_err <= 1e-4,
@@ -577,7 +577,7 @@ fn a_posture_task_in_the_null_space_keeps_the_goal_and_pulls_the_rest() {
         let mut s = Differential::new(StepRule::from_name(rule).unwrap());
         s.solve(&m, &p, &mut ws, &mut q).unwrap();
         forward_kinematics(&m, &q, &mut ws).unwrap();
-        let err = p.goal_error(&m, &ws, 0).position;
+        let err = p.goal_error(&m, &ws, 0).unwrap().position;
         assert!(err <= 1e-4, "{rule}: tip off by {err}");
         // The posture pulls: the solution is nearer the reference than the start was.
         let dist = |x: &[Real]| {

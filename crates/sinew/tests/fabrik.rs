@@ -158,7 +158,7 @@ fn unreachable_target_stretches_the_chain_toward_it() {
         assert_eq!(r.status, Status::Unreachable);
         if let Kinds::Ball = kinds {
             assert!(on_ray(&m, &ws, &target, 1e-6), "seed {seed}: {r:?}");
-            assert!((r.position_error - (20.0 - p.reach(0))).abs() < 1e-9);
+            assert!((r.position_error - (20.0 - p.reach(0).unwrap())).abs() < 1e-9);
         } else {
             // Hinges can only turn about their axes: stretched as far as they allow, and closer
             // than where the solve started.

@@ -494,7 +494,7 @@ fn generic_kinematics_match_the_library() {
                 g.position_weight = 0.9;
                 g.orientation_weight = 1.1;
                 let mut expected = [0.0; 6];
-                goal_residual(m, &ws, &g, &mut expected);
+                goal_residual(m, &ws, &g, &mut expected).unwrap();
                 let got = autodiff::goal_residual(m, &world, &g).unwrap();
                 assert_eq!(got.len(), g.rows());
                 for r in 0..g.rows() {

@@ -174,7 +174,7 @@ fn world_problem(model: &Model, goals: Vec<Goal>) -> (Model, Problem) {
     let base = m.frame("world").unwrap();
     let mut p = Problem::new(&m, base, goals, SolveOptions::default()).unwrap();
     let all: Vec<_> = (0..m.joints().len()).map(sinew::model::JointId).collect();
-    p.move_joints(&m, &all);
+    p.move_joints(&m, &all).unwrap();
     (m, p)
 }
 
@@ -388,7 +388,7 @@ fn solving_with_the_prior_keeps_the_goals_within_tolerance() {
             assert_eq!(report.status, Status::Converged, "tol {tol} frame {f}");
             forward_kinematics(&m, &q, &mut ws2).unwrap();
             for i in 0..problem.goals().len() {
-                assert!(problem.goal_error(&m, &ws2, i).position <= tol);
+                assert!(problem.goal_error(&m, &ws2, i).unwrap().position <= tol);
             }
             // The prior made the pose more likely than goals alone would.
             let mut plain = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });

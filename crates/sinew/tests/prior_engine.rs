@@ -118,7 +118,7 @@ fn the_prior_through_the_engine_matches_its_rows_form() {
     let mut problem = Problem::new(&m, m.frame("world").unwrap(), goals, options).unwrap();
     let task = || PriorTask::new(&prior, &m, 1e-6).unwrap();
     let joints: Vec<_> = task().features().joints().collect();
-    problem.move_joints(&m, &joints);
+    problem.move_joints(&m, &joints).unwrap();
     let check = task();
     let mut normal = PriorSolver::new(task());
     let mut rows = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-6 });

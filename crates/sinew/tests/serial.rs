@@ -197,7 +197,7 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
         let target = wt.frame_pose(m, chain.effector).unwrap();
         let goal = Goal::new(chain.effector, Target::Pose(target));
         task.fill(0.0);
-        goal_jacobian(m, &ws, &q, &goal, &chain, &col_of, &mut task, 0);
+        goal_jacobian(m, &ws, &q, &goal, &chain, &col_of, &mut task, 0).unwrap();
         let base_target = (world_from_base.inverse() * target).rotation;
         let err = st.tip_rotation * base_target.to_rotation_matrix().matrix().transpose();
         let log = So3Log::of_matrix(&err);

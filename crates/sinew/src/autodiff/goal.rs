@@ -130,7 +130,7 @@ pub fn goal_jacobian_fd(
             model.integrate_at(q, &v, &mut qp);
             kinematics::fk_trusted(model, &qp, &mut ws);
             kinematics::anchor_base_trusted(model, &mut qp, &mut ws, chain, &base);
-            task::goal_residual(model, &ws, g, r);
+            task::goal_residual_at(model, &ws, g, r);
         }
         v[vi] = 0.0;
         for r in 0..g.rows() {
@@ -157,7 +157,7 @@ pub fn goal_jacobian_analytic(
         col_of[v] = c;
     }
     let mut j = na::DMatrix::zeros(g.rows(), problem.dofs().len());
-    task::goal_jacobian(
+    task::goal_jacobian_at(
         model,
         &ws,
         q,

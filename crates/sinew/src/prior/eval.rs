@@ -525,7 +525,7 @@ pub fn evaluate(
                 Method::Prior(p) => {
                     let task = PriorTask::new(p, model, opts.prior_weight_m2)?;
                     let joints: Vec<JointId> = task.features().joints().collect();
-                    problem.move_joints(model, &joints);
+                    problem.move_joints_at(model, &joints);
                     let mut s = PriorSolver::new(task.anchored(model, &problem));
                     s.lambda0 = opts.lm_lambda0;
                     s.task_tolerance = opts.task_tolerance;

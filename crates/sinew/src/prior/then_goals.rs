@@ -42,7 +42,7 @@ impl PriorThenGoals {
     /// ([`Problem::move_joints`]): call before [`PriorThenGoals::new`].
     pub fn cover(model: &Model, problem: &mut Problem, features: &BoundFeatures) {
         let joints: Vec<_> = features.joints().collect();
-        problem.move_joints(model, &joints);
+        problem.move_joints_at(model, &joints);
     }
 
     /// The policy for `problem` (already [covered](PriorThenGoals::cover)): `task` is anchored to

@@ -15,7 +15,7 @@ use super::{BestTracker, Problem};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Real};
 use crate::model::{JointKind, Model};
-use crate::task::{Task, goal_jacobian, goal_residual};
+use crate::task::{Task, goal_jacobian_at, goal_residual_at};
 use nalgebra as na;
 
 /// The backend's reusable buffers (sized on first use, no allocation after).
@@ -401,7 +401,7 @@ impl Backend for ModelBackend<'_> {
             scale *= 0.5;
         }
         let s = &mut *self.s;
-        problem.place_anchor(model, &mut s.q_trial, self.ws, &self.world_from_base);
+        problem.place_anchor_at(model, &mut s.q_trial, self.ws, &self.world_from_base);
         stack(
             model,
             problem,
@@ -471,7 +471,7 @@ impl Backend for ModelBackend<'_> {
             keep_velocity(model, problem, &s.q_start, self.q, &s.cols, &mut s.tmp);
             fk_trusted(model, self.q, self.ws);
         }
-        problem.place_anchor(model, self.q, self.ws, &self.world_from_base);
+        problem.place_anchor_at(model, self.q, self.ws, &self.world_from_base);
         let cost = self.stack_current();
         if self.hard {
             self.s.probe_now = self.probe_hard();
@@ -505,8 +505,8 @@ fn stack(
     let mut row = 0;
     jac.fill(0.0);
     for (g, c) in problem.goals().iter().zip(problem.chains()) {
-        goal_residual(model, ws, g, &mut e[row..]);
-        goal_jacobian(model, ws, q, g, c, col_of, jac, row);
+        goal_residual_at(model, ws, g, &mut e[row..]);
+        goal_jacobian_at(model, ws, q, g, c, col_of, jac, row);
         row += g.rows();
     }
     for t in all_tasks(tasks, extra, problem) {

@@ -201,7 +201,7 @@ impl Differential {
                 self.s.tmp = tmp;
             }
             for (i, c) in problem.chains().iter().enumerate() {
-                let e = problem.goal_error(model, ws, i);
+                let e = problem.goal_error_at(model, ws, i);
                 if e.position <= problem.options.position_tolerance
                     && e.orientation <= problem.options.orientation_tolerance
                 {
@@ -411,7 +411,7 @@ impl Differential {
         s.q_trial.extend_from_slice(q);
         fk_trusted(model, q, ws);
         let world_from_base: Iso3 = ws.frame_pose_at(model, problem.base());
-        problem.place_anchor(model, q, ws, &world_from_base);
+        problem.place_anchor_at(model, q, ws, &world_from_base);
         let (pe, oe, _) = problem.start_errors(model, ws)?;
         s.escaper.begin(model, self.restart_seed);
         let settings = self.settings(problem, has_tasks, start);

@@ -262,7 +262,7 @@ impl Escaper {
         self.kick.iter_mut().for_each(|k| *k = false);
         let opts = &problem.options;
         for (i, c) in problem.chains().iter().enumerate() {
-            let e = problem.goal_error(model, ws, i);
+            let e = problem.goal_error_at(model, ws, i);
             if e.position <= opts.position_tolerance && e.orientation <= opts.orientation_tolerance
             {
                 continue;

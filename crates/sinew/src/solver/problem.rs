@@ -1,7 +1,7 @@
 //! The Problem: goals, tasks, limits, base and options, validated once.
 
 use super::*;
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::limit::Limits;
 use crate::math::{Iso3, Real, is_finite3, log_so3};
 use crate::model::BaseHold;
@@ -190,8 +190,23 @@ impl Problem {
     /// legs when only the hands have targets. The anchor joint (when the problem has one) is left
     /// out, since it is placed to hold the base; without an anchor, so are the base joint's
     /// ancestors (moving them would move the base) and the base's own joint, except for its
-    /// rotation when the chains turn it ([`BaseHold::Position`]).
-    pub fn move_joints(&mut self, model: &Model, joints: &[crate::model::JointId]) {
+    /// rotation when the chains turn it ([`BaseHold::Position`]). A joint that is not the
+    /// model's is refused ([`ModelError::OutOfRange`]; nothing changes).
+    pub fn move_joints(
+        &mut self,
+        model: &Model,
+        joints: &[crate::model::JointId],
+    ) -> Result<(), ModelError> {
+        for &j in joints {
+            model.joint(j)?;
+        }
+        model.frame_info(self.base)?;
+        self.move_joints_at(model, joints);
+        Ok(())
+    }
+
+    /// [`Problem::move_joints`] for joints of the model the problem was made for.
+    pub(crate) fn move_joints_at(&mut self, model: &Model, joints: &[crate::model::JointId]) {
         let mut moving = vec![false; model.nv()];
         for &v in &self.dofs {
             moving[v] = true;
@@ -306,8 +321,27 @@ impl Problem {
     }
     /// Re-places the anchor joint so that the base frame stays at `world_from_base`, when a chain
     /// runs up through the hierarchy ([`anchor_base`](crate::kinematics::anchor_base)); nothing
-    /// otherwise. `ws` holds the kinematics of `q` before and after.
+    /// otherwise. `ws` holds the kinematics of `q` before and after. A `q` of the wrong length,
+    /// a workspace of another model or a problem whose chains are not the model's is refused
+    /// (nothing is written).
     pub fn place_anchor(
+        &self,
+        model: &Model,
+        q: &mut [Real],
+        ws: &mut Workspace,
+        world_from_base: &Iso3,
+    ) -> Result<(), KinematicsError> {
+        model.check_q(q)?;
+        ws.check(model)?;
+        for c in self.chains.iter().chain(&self.loop_chains) {
+            c.check(model)?;
+        }
+        self.place_anchor_at(model, q, ws, world_from_base);
+        Ok(())
+    }
+
+    /// [`Problem::place_anchor`] for a `q` and workspace of the model (the solvers' loops).
+    pub(crate) fn place_anchor_at(
         &self,
         model: &Model,
         q: &mut [Real],
@@ -330,8 +364,12 @@ impl Problem {
     }
     /// Largest distance from the base frame that goal `i`'s frame can reach [model units]: the sum
     /// of the link lengths along its chain (prismatic joints at their farthest).
-    pub fn reach(&self, i: usize) -> Real {
-        self.reach[i]
+    /// [`SolveError::NoGoal`] when there is no goal `i`.
+    pub fn reach(&self, i: usize) -> Result<Real, SolveError> {
+        self.reach.get(i).copied().ok_or(SolveError::NoGoal {
+            index: i,
+            goals: self.goals.len(),
+        })
     }
 
     /// Changes the target of goal `i` in place. NaN or infinite numbers are refused.
@@ -480,8 +518,28 @@ impl Problem {
         (status, pe, oe)
     }
 
-    /// Error of goal `i` at the current FK.
-    pub fn goal_error(&self, model: &Model, ws: &Workspace, i: usize) -> GoalError {
+    /// Error of goal `i` at the current FK. Refused: a goal index out of range
+    /// ([`KinematicsError::Goal`]), a workspace of another model, or a goal frame that is not the
+    /// model's (a problem made for another model).
+    pub fn goal_error(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        i: usize,
+    ) -> Result<GoalError, KinematicsError> {
+        let Some(g) = self.goals.get(i) else {
+            return Err(KinematicsError::Goal {
+                index: i,
+                count: self.goals.len(),
+            });
+        };
+        ws.check(model)?;
+        model.frame_info(g.frame)?;
+        Ok(self.goal_error_at(model, ws, i))
+    }
+
+    /// [`Problem::goal_error`] for a goal of the problem and a workspace of its model.
+    pub(crate) fn goal_error_at(&self, model: &Model, ws: &Workspace, i: usize) -> GoalError {
         let g = &self.goals[i];
         let x = ws.frame_pose_at(model, g.frame);
         let (pm, om) = (g.axes.position, g.axes.orientation);
@@ -520,7 +578,7 @@ impl Problem {
     pub fn errors(&self, model: &Model, ws: &Workspace) -> (Real, Real, Real) {
         let (mut p, mut o, mut cost) = (0.0 as Real, 0.0 as Real, 0.0);
         for i in 0..self.goals.len() {
-            let e = self.goal_error(model, ws, i);
+            let e = self.goal_error_at(model, ws, i);
             let g = &self.goals[i];
             p = nan_max(p, e.position);
             o = nan_max(o, e.orientation);

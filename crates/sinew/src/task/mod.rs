@@ -22,7 +22,7 @@ pub use closure::{Closure, ClosureError, ClosureKind, ClosurePart};
 pub use pull::{Damping, Posture, PullError};
 pub use relative::{Relative, RelativeError, RelativeTarget};
 
-use crate::kinematics::{Workspace, joint_columns_at};
+use crate::kinematics::{KinematicsError, Workspace, joint_columns_at};
 use crate::math::{Mat3, Real, log_so3, so3_left_jacobian_inv};
 use crate::model::{Chain, Direction, Model};
 use goal::{Goal, Target};
@@ -32,8 +32,38 @@ use nalgebra as na;
 pub const NO_COLUMN: usize = usize::MAX;
 
 /// Writes the goal's weighted residual `f(q)` into `out[..goal.rows()]`. Call after forward
-/// kinematics.
-pub fn goal_residual(model: &Model, ws: &Workspace, goal: &Goal, out: &mut [Real]) {
+/// kinematics. A workspace of another model, a goal on a frame that is not the model's or an
+/// `out` shorter than [`Goal::rows`] ([`KinematicsError::Buffer`]) is refused (nothing is
+/// written).
+pub fn goal_residual(
+    model: &Model,
+    ws: &Workspace,
+    goal: &Goal,
+    out: &mut [Real],
+) -> Result<(), KinematicsError> {
+    ws.check(model)?;
+    model.frame_info(goal.frame)?;
+    check_buffer("residual", goal.rows(), out.len())?;
+    goal_residual_at(model, ws, goal, out);
+    Ok(())
+}
+
+/// Refuses a buffer of `found` entries where `needed` are written.
+fn check_buffer(what: &'static str, needed: usize, found: usize) -> Result<(), KinematicsError> {
+    if found >= needed {
+        Ok(())
+    } else {
+        Err(KinematicsError::Buffer {
+            what,
+            needed,
+            found,
+        })
+    }
+}
+
+/// [`goal_residual`] for a workspace, goal and buffer of the model (the solvers' loops).
+#[inline]
+pub(crate) fn goal_residual_at(model: &Model, ws: &Workspace, goal: &Goal, out: &mut [Real]) {
     let x = ws.frame_pose_at(model, goal.frame);
     let p = x.translation.vector;
     let (wp, wo) = (goal.position_weight, goal.orientation_weight);
@@ -65,9 +95,49 @@ pub fn goal_residual(model: &Model, ws: &Workspace, goal: &Goal, out: &mut [Real
 
 /// Writes the goal's weighted Jacobian rows into `jac` at rows `row ..row + goal.rows()`, columns
 /// `col_of[v_index]` (tangent indices mapped to [`NO_COLUMN`] are skipped). Only the chain's
-/// columns are written: zero the block first. Call after forward kinematics.
+/// columns are written: zero the block first. Call after forward kinematics. Refused as an
+/// error (nothing is written): a `q` of the wrong length, a workspace of another model, a goal
+/// frame or chain that is not the model's, a `col_of` other than one entry per tangent
+/// coordinate, and a `jac` without the rows `row .. row + goal.rows()` or a column `col_of`
+/// names ([`KinematicsError::Buffer`]).
 #[allow(clippy::too_many_arguments)]
 pub fn goal_jacobian(
+    model: &Model,
+    ws: &Workspace,
+    q: &[Real],
+    goal: &Goal,
+    chain: &Chain,
+    col_of: &[usize],
+    jac: &mut na::DMatrix<Real>,
+    row: usize,
+) -> Result<(), KinematicsError> {
+    model.check_q(q)?;
+    ws.check(model)?;
+    model.frame_info(goal.frame)?;
+    chain.check(model)?;
+    if col_of.len() != model.nv() {
+        return Err(KinematicsError::Buffer {
+            what: "column map (one entry per tangent coordinate)",
+            needed: model.nv(),
+            found: col_of.len(),
+        });
+    }
+    check_buffer(
+        "Jacobian's rows",
+        row.saturating_add(goal.rows()),
+        jac.nrows(),
+    )?;
+    if let Some(&c) = col_of.iter().filter(|&&c| c != NO_COLUMN).max() {
+        check_buffer("Jacobian's columns", c.saturating_add(1), jac.ncols())?;
+    }
+    goal_jacobian_at(model, ws, q, goal, chain, col_of, jac, row);
+    Ok(())
+}
+
+/// [`goal_jacobian`] for inputs of the model, sized by the solver (its loops).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn goal_jacobian_at(
     model: &Model,
     ws: &Workspace,
     q: &[Real],

@@ -47,7 +47,9 @@ pub(super) fn run_prior(
         Problem::new(&model, world, goals, options).map_err(|e| err(e.to_string()))?;
     let task = || PriorTask::new(&prior, &model, 1e-6).map_err(|e| err(e.to_string()));
     let joints: Vec<_> = task()?.features().joints().collect();
-    problem.move_joints(&model, &joints);
+    problem
+        .move_joints(&model, &joints)
+        .map_err(|e| err(e.to_string()))?;
     let label = format!(
         "full-body solve with the gmm-8 pose prior: walk, {} effectors, warm from the last frame, 1 mm",
         frames.len()

@@ -63,7 +63,7 @@ fn bench(c: &mut Criterion) {
     let pq = {
         let ik = ArmIk::new(&pm, &pchain).unwrap();
         let mut mid = vec![0.0; 7];
-        ik.mid_configuration(&mut mid);
+        ik.mid_configuration(&mut mid).unwrap();
         let mut q = pm.neutral();
         q[..7].copy_from_slice(&mid);
         q
@@ -111,7 +111,7 @@ fn bench(c: &mut Criterion) {
     // The arm fast path on the shared target set, cycling over targets.
     let mut ik = ArmIk::new(&pm, &pchain).unwrap();
     let mut mid = vec![0.0; 7];
-    ik.mid_configuration(&mut mid);
+    ik.mid_configuration(&mut mid).unwrap();
     let mut out = vec![0.0; 7];
     let mut i = 0;
     c.bench_function(
@@ -119,7 +119,7 @@ fn bench(c: &mut Criterion) {
         |b| {
             b.iter(|| {
                 i = (i + 1) % tgt.len();
-                ik.solve(&tgt[i].1, &mid, &mut out)
+                ik.solve(&tgt[i].1, &mid, &mut out).unwrap()
             })
         },
     );

@@ -43,6 +43,22 @@ pub enum KinematicsError {
         /// How many were given.
         found: usize,
     },
+    /// A chain joint index past a [`SerialChain`]'s joints.
+    #[error("chain joint {index} is out of range: the chain has {count} moving joints")]
+    ChainJoint {
+        /// The index given.
+        index: usize,
+        /// The chain's moving joints ([`SerialChain::dof`]).
+        count: usize,
+    },
+    /// Chain coordinates of other than one value per joint of a [`SerialChain`].
+    #[error("the chain takes {expected} coordinates (one per moving joint), got {found}")]
+    ChainCoordinates {
+        /// The chain's [`SerialChain::dof`].
+        expected: usize,
+        /// How many were given.
+        found: usize,
+    },
     /// A buffer the caller gave that is too small for what is written into it.
     #[error("the {what} holds {found}, {needed} are needed")]
     Buffer {

@@ -189,8 +189,8 @@ pub struct WorkspaceMap {
 
 /// The sampling range of joint `k`.
 fn range(chain: &SerialChain, k: usize) -> Result<(Real, Real), WorkspaceError> {
-    let (lo, hi) = chain.limits(k);
-    if chain.is_prismatic(k) {
+    let (lo, hi) = chain.limits_at(k);
+    if chain.is_prismatic_at(k) {
         if !(lo.is_finite() && hi.is_finite()) {
             return Err(WorkspaceError::Unbounded(k));
         }
@@ -209,7 +209,7 @@ fn manipulability(chain: &SerialChain, st: &SerialState) -> Real {
     let n = chain.dof();
     let mut j = nalgebra::DMatrix::<Real>::zeros(6, n);
     for k in 0..n {
-        let (lin, ang) = chain.column(st, k);
+        let (lin, ang) = chain.column_at(st, k);
         j.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
         j.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
     }
@@ -278,7 +278,7 @@ pub fn sample(
         for (x, &(lo, hi)) in q.iter_mut().zip(&ranges) {
             *x = rng.range(lo, hi);
         }
-        chain.forward(&q, &mut st);
+        chain.forward_at(&q, &mut st);
         let p = st.tip_position;
         if !p.iter().all(|x| x.is_finite()) {
             return Err(WorkspaceError::NonFinite);

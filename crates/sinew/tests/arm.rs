@@ -95,7 +95,7 @@ fn round_trips_succeed_within_limits() {
     let tool = m.frame("tool").unwrap();
     let mut rng = Rng::new(5);
     let mut mid = vec![0.0; 7];
-    ik.mid_configuration(&mut mid);
+    ik.mid_configuration(&mut mid).unwrap();
     let mut out = vec![0.0; 7];
     let mut ok = 0;
     let n = 300;
@@ -104,10 +104,10 @@ fn round_trips_succeed_within_limits() {
         forward_kinematics(&m, &q, &mut ws).unwrap();
         let target = ws.frame_pose(&m, tool).unwrap();
         // The solver's own FK agrees with the model's.
-        let mine = ik.forward(&q);
+        let mine = ik.forward(&q).unwrap();
         assert!((mine.translation.vector - target.translation.vector).norm() < 1e-12);
         assert!(mine.rotation.angle_to(&target.rotation) < 1e-12);
-        let r = ik.solve(&target, &mid, &mut out);
+        let r = ik.solve(&target, &mid, &mut out).unwrap();
         // Check the answer with the model's own FK.
         let mut qs = m.neutral();
         qs.copy_from_slice(&out);
@@ -132,7 +132,7 @@ fn unreachable_pose_reports_and_stays_finite() {
     ik.options.time_budget = std::time::Duration::from_millis(2);
     let far = Iso3::new(Vec3::new(5.0, 0.0, 0.0), Vec3::zeros());
     let mut out = vec![0.0; 7];
-    let r = ik.solve(&far, &[0.0; 7], &mut out);
+    let r = ik.solve(&far, &[0.0; 7], &mut out).unwrap();
     assert_ne!(r.status, Status::Converged);
     assert!(out.iter().all(|x| x.is_finite()));
     // Through the common interface the status is Unreachable.
@@ -153,11 +153,13 @@ fn unreachable_pose_reports_and_stays_finite() {
     assert_eq!(rep.status, Status::Unreachable);
     assert!(m.within_limits(&q, 0.0).unwrap());
     // NaN seeds are ignored, not propagated.
-    let r = ik.solve(&far, &[Real::NAN; 7], &mut out);
+    let r = ik.solve(&far, &[Real::NAN; 7], &mut out).unwrap();
     assert!(out.iter().all(|x| x.is_finite()) && r.position_error.is_finite());
     // A NaN target: no state is better than another, nothing converges, the seed comes back.
     let seed = [0.3; 7];
-    let r = ik.solve(&Iso3::translation(Real::NAN, 0.0, 0.0), &seed, &mut out);
+    let r = ik
+        .solve(&Iso3::translation(Real::NAN, 0.0, 0.0), &seed, &mut out)
+        .unwrap();
     assert_ne!(r.status, Status::Converged);
     assert_eq!(out, seed);
 }
@@ -225,10 +227,10 @@ fn solving_allocates_nothing() {
         .collect();
     let mut out = vec![0.0; 7];
     let seed = vec![0.1; 7];
-    ik.solve(&targets[0], &seed, &mut out);
+    ik.solve(&targets[0], &seed, &mut out).unwrap();
     let before = allocs_here();
     for t in &targets {
-        ik.solve(t, &seed, &mut out);
+        ik.solve(t, &seed, &mut out).unwrap();
     }
     let after = allocs_here();
     assert_eq!(after - before, 0, "allocations during solves");
@@ -239,7 +241,7 @@ fn solving_allocates_nothing() {
     ik.options.time_budget = std::time::Duration::from_secs(10);
     let far = Iso3::new(Vec3::new(5.0, 0.0, 0.0), Vec3::new(0.3, 0.0, 0.0));
     let before = allocs_here();
-    let r = ik.solve(&far, &seed, &mut out);
+    let r = ik.solve(&far, &seed, &mut out).unwrap();
     let after = allocs_here();
     assert_eq!(r.attempts, 20, "{r:?}");
     assert_ne!(r.status, Status::Converged);
@@ -299,27 +301,27 @@ fn the_arm_backend_is_checked_by_the_model_fk_with_limits_binding() {
         for i in 0..total {
             let mut q = m.random_with(&mut rng);
             let mut x = vec![0.0; n];
-            ik.chain().gather(&q, &mut x);
+            ik.chain().gather(&q, &mut x).unwrap();
             if i % 2 == 0 {
                 // One joint at a stop.
                 let k = i / 2 % n;
-                let (lo, hi) = ik.limits(k);
+                let (lo, hi) = ik.limits(k).unwrap();
                 x[k] = if i % 4 == 0 { lo } else { hi };
-                ik.chain().scatter(&x, &mut q);
+                ik.chain().scatter(&x, &mut q).unwrap();
             }
             forward_kinematics(&m, &q, &mut ws).unwrap();
             let target = ws.frame_pose(&m, tip).unwrap();
             // Seeds at the other end of every range.
             let seed: Vec<Real> = (0..n)
                 .map(|k| {
-                    let (lo, hi) = ik.limits(k);
+                    let (lo, hi) = ik.limits(k).unwrap();
                     if x[k] > 0.5 * (lo + hi) { lo } else { hi }
                 })
                 .collect();
             let mut out = vec![0.0; n];
-            let r = ik.solve(&target, &seed, &mut out);
+            let r = ik.solve(&target, &seed, &mut out).unwrap();
             let mut qs = m.neutral();
-            ik.chain().scatter(&out, &mut qs);
+            ik.chain().scatter(&out, &mut qs).unwrap();
             assert!(
                 m.within_limits(&qs, 0.0).unwrap(),
                 "{damping:?} target {i}: outside the limits"

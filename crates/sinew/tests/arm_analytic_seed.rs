@@ -58,15 +58,15 @@ fn run(urdf: &str, base: &str, tip: &str, csv: &str) -> (usize, usize, usize) {
     ik.options.time_budget = std::time::Duration::from_millis(200);
     let n = ik.dof();
     let mut mid = vec![0.0; n];
-    ik.mid_configuration(&mut mid);
+    ik.mid_configuration(&mut mid).unwrap();
     let mut out = vec![0.0; n];
     let mut ws = Workspace::new(&model);
     let mut q = model.neutral();
     let (mut ok, mut no_iterations, mut total) = (0, 0, 0);
     for (pose, _) in targets(csv, n) {
-        let r = ik.solve_seeded(&pose, &mid, &mut out);
+        let r = ik.solve_seeded(&pose, &mid, &mut out).unwrap();
         let serial = ik.chain();
-        serial.scatter(&out, &mut q);
+        serial.scatter(&out, &mut q).unwrap();
         forward_kinematics(&model, &q, &mut ws).unwrap();
         let x = ws.frame_pose(&model, chain.base).unwrap().inverse()
             * ws.frame_pose(&model, chain.effector).unwrap();

@@ -999,3 +999,110 @@ fn problem_queries_refuse_goal_indices_foreign_workspaces_and_joints() {
     assert_eq!(q, [a, b]);
     p.move_joints(&m, &[JointId(0), JointId(1)]).unwrap();
 }
+
+/// The two-joint planar arm with a world frame at the origin, and its chain from the world to
+/// the tip (both joints, revolute about z, links 1 long).
+fn planar_world() -> (Model, Chain) {
+    let m = planar(2)
+        .with_frame("world", None, Iso3::identity())
+        .unwrap();
+    let chain = Chain::by_name(&m, "world", "tip").unwrap();
+    assert_eq!(chain.joints.len(), 2);
+    (m, chain)
+}
+
+#[test]
+fn serial_chain_queries_refuse_indices_and_lengths_and_give_the_closed_form() {
+    let (m, chain) = planar_world();
+    let serial = SerialChain::new(&m, &chain).unwrap();
+    assert_eq!(serial.dof(), 2);
+    let bad_index = |index| KinematicsError::ChainJoint { index, count: 2 };
+    let coords = |found| KinematicsError::ChainCoordinates { expected: 2, found };
+    let mut st = sinew::kinematics::SerialState::default();
+    for k in [2, usize::MAX] {
+        assert_eq!(serial.limits(k).unwrap_err(), bad_index(k));
+        assert_eq!(serial.is_prismatic(k).unwrap_err(), bad_index(k));
+        assert_eq!(serial.joint(k).unwrap_err(), bad_index(k));
+        assert_eq!(serial.column(&st, k).unwrap_err(), bad_index(k));
+    }
+    // Chain coordinates of the wrong length, and a configuration of another model (the big
+    // arm's five values).
+    let mut q = [7.0; 2];
+    let mut big_q = [7.0; 5];
+    for n in [0, 1, 3] {
+        let mut x = vec![7.0; n];
+        assert_eq!(serial.forward(&x, &mut st).unwrap_err(), coords(n));
+        assert_eq!(serial.tip_pose(&x).unwrap_err(), coords(n));
+        assert_eq!(serial.gather(&q, &mut x).unwrap_err(), coords(n));
+        assert_eq!(serial.scatter(&x, &mut q).unwrap_err(), coords(n));
+        assert_eq!(x, vec![7.0; n]);
+    }
+    let mut x = [7.0; 2];
+    assert_eq!(
+        serial.gather(&big_q, &mut x).unwrap_err(),
+        wrong_length(2, 5)
+    );
+    assert_eq!(
+        serial.scatter(&[0.1, 0.2], &mut big_q).unwrap_err(),
+        wrong_length(2, 5)
+    );
+    assert_eq!(
+        (q, x, big_q),
+        ([7.0; 2], [7.0; 2], [7.0; 5]),
+        "nothing written"
+    );
+    // In range: the model's joints, no limits, revolute, and the closed form's tip and columns.
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    assert_eq!(serial.joint(1).unwrap(), m.joint_id("j1").unwrap());
+    assert_eq!(
+        serial.limits(0).unwrap(),
+        (Real::NEG_INFINITY, Real::INFINITY)
+    );
+    assert!(!serial.is_prismatic(1).unwrap());
+    serial.scatter(&[a, b], &mut q).unwrap();
+    assert_eq!(q, [a, b]);
+    serial.gather(&q, &mut x).unwrap();
+    assert_eq!(x, [a, b]);
+    serial.forward(&x, &mut st).unwrap();
+    let tip = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
+    assert!((st.tip_position - tip).norm() < 1e-12);
+    assert!((serial.tip_pose(&x).unwrap().translation.vector - tip).norm() < 1e-12);
+    let (lin, ang) = serial.column(&st, 1).unwrap();
+    assert!((lin - Vec3::new(-(a + b).sin(), (a + b).cos(), 0.0)).norm() < 1e-12);
+    assert!((ang - Vec3::z()).norm() < 1e-12);
+}
+
+#[test]
+fn arm_solver_refuses_seeds_and_outputs_of_the_wrong_length() {
+    let (m, chain) = planar_world();
+    let mut ik = sinew::solver::arm::ArmIk::new(&m, &chain).unwrap();
+    let coords = |found| KinematicsError::ChainCoordinates { expected: 2, found };
+    let target = Iso3::translation(1.0, 1.0, 0.0);
+    for n in [0, 1, 3] {
+        let mut v = vec![7.0; n];
+        let mut out = [7.0; 2];
+        assert_eq!(ik.mid_configuration(&mut v).unwrap_err(), coords(n));
+        assert_eq!(ik.forward(&v).unwrap_err(), coords(n));
+        assert_eq!(ik.solve(&target, &v, &mut out).unwrap_err(), coords(n));
+        assert_eq!(
+            ik.solve(&target, &[0.1, 0.2], &mut v).unwrap_err(),
+            coords(n)
+        );
+        assert_eq!(
+            ik.solve_seeded(&target, &v, &mut out).unwrap_err(),
+            coords(n)
+        );
+        assert_eq!((v, out), (vec![7.0; n], [7.0; 2]), "nothing written");
+    }
+    assert_eq!(
+        ik.limits(2).unwrap_err(),
+        KinematicsError::ChainJoint { index: 2, count: 2 }
+    );
+    // In range: the tip of the closed form at the mid configuration (no limits: zeros).
+    let mut mid = [7.0; 2];
+    ik.mid_configuration(&mut mid).unwrap();
+    assert_eq!(mid, [0.0, 0.0]);
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let tip = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
+    assert!((ik.forward(&[a, b]).unwrap().translation.vector - tip).norm() < 1e-12);
+}

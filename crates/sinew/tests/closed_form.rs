@@ -66,7 +66,7 @@ impl Arm {
     /// forward kinematics.
     fn pose(&mut self, x: &[Real]) -> Iso3 {
         let mut q = vec![0.0; self.model.nq()];
-        self.serial.scatter(x, &mut q);
+        self.serial.scatter(x, &mut q).unwrap();
         forward_kinematics(&self.model, &q, &mut self.ws).unwrap();
         self.ws
             .frame_pose(&self.model, self.chain.base)
@@ -109,7 +109,7 @@ fn check_solutions(arm: &mut Arm, target: &Iso3, sols: &Solutions, what: &str) -
         }
         // The limits flag says what it says.
         let inside = (0..n).all(|k| {
-            let (lo, hi) = arm.serial.limits(k);
+            let (lo, hi) = arm.serial.limits(k).unwrap();
             s.q[k] >= lo && s.q[k] <= hi
         });
         assert_eq!(inside, s.within_limits, "{what}: {s:?}");
@@ -297,7 +297,7 @@ fn the_chooser_takes_the_nearest_solution_within_the_limits() {
     let ik = ClosedForm::new(&arm.serial).unwrap();
     let mut sols = Solutions::default();
     let q = [0.4, -1.1, 1.3, -0.6, 0.9, 0.8];
-    let target = arm.serial.tip_pose(&q);
+    let target = arm.serial.tip_pose(&q).unwrap();
     ik.solve(&target, None, &mut sols);
     let mut out = [0.0; 6];
     let seed = [0.45, -1.0, 1.2, -0.5, 1.0, 0.7];

@@ -25,7 +25,7 @@ fn arm(file: &str, base: &str, tip: &str) -> (Model, Chain, SerialChain) {
 
 fn pose(model: &Model, chain: &Chain, serial: &SerialChain, x: &[Real]) -> Iso3 {
     let mut q = model.neutral();
-    serial.scatter(x, &mut q);
+    serial.scatter(x, &mut q).unwrap();
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &q, &mut ws).unwrap();
     ws.frame_pose(model, chain.base).unwrap().inverse()
@@ -40,7 +40,7 @@ fn wrapped(x: Real) -> Real {
 fn random_within(serial: &SerialChain, rng: &mut Rng) -> Vec<Real> {
     (0..serial.dof())
         .map(|k| {
-            let (lo, hi) = serial.limits(k);
+            let (lo, hi) = serial.limits(k).unwrap();
             rng.range(lo.max(-PI), hi.min(PI))
         })
         .collect()
@@ -161,7 +161,7 @@ fn a_sweep_of_the_held_joint_finds_solutions_within_the_limits() {
             for s in &list {
                 assert!(s.within_limits);
                 for k in 0..7 {
-                    let (lo, hi) = serial.limits(k);
+                    let (lo, hi) = serial.limits(k).unwrap();
                     assert!(s.q[k] >= lo && s.q[k] <= hi, "{file}: {s:?}");
                 }
                 let x = pose(&model, &chain, &serial, &s.q[..7]);

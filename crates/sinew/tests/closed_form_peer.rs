@@ -71,7 +71,7 @@ fn solution_counts_equal_ik_geo_on_the_recorded_poses() {
         }
         let (_, model, chain, serial, ik, ws) = current.as_mut().unwrap();
         let mut q = vec![0.0; model.nq()];
-        serial.scatter(&v[..6], &mut q);
+        serial.scatter(&v[..6], &mut q).unwrap();
         forward_kinematics(model, &q, ws).unwrap();
         let pose = ws.frame_pose(model, chain.base).unwrap().inverse()
             * ws.frame_pose(model, chain.effector).unwrap();

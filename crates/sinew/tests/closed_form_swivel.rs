@@ -44,7 +44,7 @@ fn iiwa() -> Arm {
 fn frames(arm: &Arm, x: &[Real]) -> (Iso3, [Vec3; 3]) {
     let m = &arm.model;
     let mut q = m.neutral();
-    arm.serial.scatter(x, &mut q);
+    arm.serial.scatter(x, &mut q).unwrap();
     let mut ws = Workspace::new(m);
     forward_kinematics(m, &q, &mut ws).unwrap();
     let base = ws.frame_pose(m, arm.chain.base).unwrap().inverse();
@@ -102,7 +102,7 @@ fn wrapped(x: Real) -> Real {
 fn random_within(serial: &SerialChain, rng: &mut Rng) -> Vec<Real> {
     (0..serial.dof())
         .map(|k| {
-            let (lo, hi) = serial.limits(k);
+            let (lo, hi) = serial.limits(k).unwrap();
             rng.range(lo.max(-PI), hi.min(PI))
         })
         .collect()
@@ -271,7 +271,8 @@ fn the_wrist_on_the_shoulders_axis_has_eight_solutions_at_every_angle() {
     let wrist_x = |q2: Real, q4: Real| {
         let mut st = SerialState::default();
         arm.serial
-            .forward(&[0.0, q2, 0.0, q4, 0.0, 0.0, 0.0], &mut st);
+            .forward(&[0.0, q2, 0.0, q4, 0.0, 0.0, 0.0], &mut st)
+            .unwrap();
         st.origin[5].x
     };
     let mut rng = Rng::new(4);
@@ -402,7 +403,7 @@ fn a_swivel_sweep_finds_solutions_within_the_limits() {
         for (psi, s) in &list {
             assert!(s.within_limits);
             for k in 0..7 {
-                let (lo, hi) = arm.serial.limits(k);
+                let (lo, hi) = arm.serial.limits(k).unwrap();
                 assert!(s.q[k] >= lo && s.q[k] <= hi, "{s:?}");
             }
             let (x, p) = frames(&arm, &s.q[..7]);

@@ -40,14 +40,14 @@ fn arm_round_trips(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> f64
     let mut rng = Rng::new(seed);
     let dof = ik.dof();
     let mut mid = vec![0.0; dof];
-    ik.mid_configuration(&mut mid);
+    ik.mid_configuration(&mut mid).unwrap();
     let mut out = vec![0.0; dof];
     let mut ok = 0;
     for _ in 0..n {
         let q = m.random_with(&mut rng);
         forward_kinematics(m, &q, &mut ws).unwrap();
         let target = ws.frame_pose(m, bf).unwrap().inverse() * ws.frame_pose(m, tf).unwrap();
-        let r = ik.solve(&target, &mid, &mut out);
+        let r = ik.solve(&target, &mid, &mut out).unwrap();
         // Independent check with the model's FK.
         let mut qs = q.clone();
         for (k, cj) in chain.joints.iter().enumerate() {

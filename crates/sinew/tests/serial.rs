@@ -143,14 +143,14 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
     }
     for _ in 0..n {
         let q = m.random_with(&mut rng);
-        serial.gather(&q, &mut x);
-        serial.forward(&x, &mut st);
+        serial.gather(&q, &mut x).unwrap();
+        serial.forward(&x, &mut st).unwrap();
         forward_kinematics(m, &q, &mut ws).unwrap();
         let world_from_base = ws.frame_pose(m, chain.base).unwrap();
         let rot = world_from_base.rotation;
         let want = world_from_base.inverse() * ws.frame_pose(m, chain.effector).unwrap();
         // The pose, by the state and by tip_pose.
-        for got in [st.tip_pose(), serial.tip_pose(&x)] {
+        for got in [st.tip_pose(), serial.tip_pose(&x).unwrap()] {
             let dp = (got.translation.vector - want.translation.vector).norm();
             let da = got.rotation.angle_to(&want.rotation);
             assert!(
@@ -166,7 +166,7 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
                 k => panic!("unexpected {k:?}"),
             };
             let mut o = (world_from_base * nalgebra::Point3::from(st.origin[k])).coords;
-            if serial.is_prismatic(k) {
+            if serial.is_prismatic(k).unwrap() {
                 // The origin before the joint's own travel.
                 o += rot * st.axis[k] * x[k];
             }
@@ -179,7 +179,7 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
         // Geometric Jacobian columns against chain_jacobian (world coordinates).
         chain_jacobian(m, &ws, &q, &chain, &mut geometric).unwrap();
         for k in 0..serial.dof() {
-            let (lin, ang) = serial.column(&st, k);
+            let (lin, ang) = serial.column(&st, k).unwrap();
             let g = geometric.column(k);
             let dl = (rot * lin - Vec3::new(g[0], g[1], g[2])).norm();
             let da = (rot * ang - Vec3::new(g[3], g[4], g[5])).norm();
@@ -207,7 +207,7 @@ fn cross_check(m: &Model, base: &str, tip: &str, n: usize, seed: u64) -> usize {
         }
         let jl = log.left_jacobian_inv();
         for k in 0..serial.dof() {
-            let (lin, ang) = serial.column(&st, k);
+            let (lin, ang) = serial.column(&st, k).unwrap();
             let t = task.column(k);
             let dl = (rot * lin - Vec3::new(t[0], t[1], t[2])).norm();
             let da = (rot * (jl * ang) - Vec3::new(t[3], t[4], t[5])).norm();

@@ -123,7 +123,7 @@ fn the_ur5_reaches_within_the_sum_of_its_links_and_each_sample_has_its_solution(
     // the tip is never farther from the base origin than the sum of those distances.
     let links = |q: &[Real]| {
         let mut st = SerialState::default();
-        serial.forward(q, &mut st);
+        serial.forward(q, &mut st).unwrap();
         let mut sum = st.origin[0].norm();
         for k in 1..6 {
             sum += (st.origin[k] - st.origin[k - 1]).norm();
@@ -148,7 +148,7 @@ fn the_ur5_reaches_within_the_sum_of_its_links_and_each_sample_has_its_solution(
     }
     // The reach is the distance of the configuration it names, by the generic kinematics.
     let mut q = model.neutral();
-    serial.scatter(&map.reach_configuration, &mut q);
+    serial.scatter(&map.reach_configuration, &mut q).unwrap();
     let mut ws = Workspace::new(&model);
     forward_kinematics(&model, &q, &mut ws).unwrap();
     let tip = ws.frame_pose(&model, chain.base).unwrap().inverse()

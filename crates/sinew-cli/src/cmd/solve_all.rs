@@ -30,7 +30,13 @@ pub const SWIVEL: &str = "swivel";
 /// is named so.
 pub fn names_swivel(model: &Model, serial: &SerialChain, name: &str) -> bool {
     name == SWIVEL
-        && !(0..serial.dof()).any(|k| model.joint(serial.joint(k)).is_ok_and(|j| j.name == name))
+        && !(0..serial.dof()).any(|k| {
+            serial
+                .joint(k)
+                .ok()
+                .and_then(|id| model.joint(id).ok())
+                .is_some_and(|j| j.name == name)
+        })
 }
 
 /// The names of a serial chain's joints, in chain order.
@@ -39,7 +45,8 @@ pub fn serial_joint_names(
     serial: &SerialChain,
 ) -> Result<Vec<String>, sinew::model::ModelError> {
     (0..serial.dof())
-        .map(|k| Ok(model.joint(serial.joint(k))?.name.clone()))
+        .filter_map(|k| serial.joint(k).ok())
+        .map(|id| Ok(model.joint(id)?.name.clone()))
         .collect()
 }
 
@@ -211,7 +218,7 @@ pub fn run(args: &Request, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) ->
     let world_from_base = ws.frame_pose(model, chain.base)?;
     let target = world_from_base.inverse() * world_target;
     let mut hint = [0.0; 7];
-    serial.gather(q0, &mut hint[..serial.dof()]);
+    serial.gather(q0, &mut hint[..serial.dof()])?;
 
     let free_name = |k: usize| {
         if k == 7 {
@@ -246,7 +253,7 @@ pub fn run(args: &Request, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) ->
             let (lo, hi) = if k == 7 {
                 (-std::f64::consts::PI, std::f64::consts::PI)
             } else {
-                serial.limits(k)
+                serial.limits(k)?
             };
             let (lo, hi) = if lo.is_finite() && hi.is_finite() {
                 (lo, hi)
@@ -274,7 +281,7 @@ pub fn run(args: &Request, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) ->
     let mut out_list = Vec::with_capacity(list.len());
     let mut q = q0.to_vec();
     for s in &list {
-        serial.scatter(&s.q[..n], &mut q);
+        serial.scatter(&s.q[..n], &mut q)?;
         forward_kinematics(model, &q, &mut ws)?;
         let reached = ws.frame_pose(model, chain.effector)?;
         out_list.push(SolutionJson {

@@ -15,7 +15,9 @@
 //! [`chain_jacobian`](super::chain_jacobian) on the model, expressed in the base frame
 //! (`tests/serial.rs` checks it on the benchmark robots).
 
+use super::KinematicsError;
 use crate::math::{Iso3, Mat3, Quat, Real, Vec3};
+use crate::model::config::ConfigError;
 use crate::model::{Chain, Direction, JointId, JointKind, JointLimit, Model};
 use nalgebra as na;
 
@@ -70,6 +72,9 @@ struct Link {
 #[derive(Clone, Debug)]
 pub struct SerialChain {
     links: Vec<Link>,
+    /// The model's configuration length (what [`SerialChain::gather`] and
+    /// [`SerialChain::scatter`] index).
+    nq: usize,
     tip_rot: Mat3,
     tip_trans: Vec3,
 }
@@ -136,6 +141,7 @@ impl SerialChain {
     pub fn new(model: &Model, chain: &Chain) -> Result<SerialChain, SerialChainError> {
         let mut out = SerialChain {
             links: Vec::with_capacity(chain.joints.len()),
+            nq: model.nq(),
             tip_rot: Mat3::identity(),
             tip_trans: Vec3::zeros(),
         };
@@ -148,6 +154,7 @@ impl SerialChain {
     /// chain is left without joints.
     pub fn rebuild(&mut self, model: &Model, chain: &Chain) -> Result<(), SerialChainError> {
         self.links.clear();
+        self.nq = model.nq();
         let r = self.fill(model, chain);
         if r.is_err() {
             self.links.clear();
@@ -242,31 +249,101 @@ impl SerialChain {
         self.links.len()
     }
 
-    /// Lower and upper limit of joint `k` (infinite when the joint has none).
-    pub fn limits(&self, k: usize) -> (Real, Real) {
+    /// Chain joint `k`'s link, or [`KinematicsError::ChainJoint`] past the chain's joints.
+    #[inline]
+    fn link(&self, k: usize) -> Result<&Link, KinematicsError> {
+        self.links.get(k).ok_or(KinematicsError::ChainJoint {
+            index: k,
+            count: self.links.len(),
+        })
+    }
+
+    /// Refuses chain coordinates other than one per joint.
+    #[inline]
+    fn check_x(&self, x: &[Real]) -> Result<(), KinematicsError> {
+        if x.len() == self.links.len() {
+            Ok(())
+        } else {
+            Err(KinematicsError::ChainCoordinates {
+                expected: self.links.len(),
+                found: x.len(),
+            })
+        }
+    }
+
+    /// Refuses a model configuration of other than the model's length.
+    #[inline]
+    fn check_q(&self, q: &[Real]) -> Result<(), KinematicsError> {
+        if q.len() == self.nq {
+            Ok(())
+        } else {
+            Err(ConfigError::Length {
+                expected: self.nq,
+                found: q.len(),
+            }
+            .into())
+        }
+    }
+
+    /// Lower and upper limit of joint `k` (infinite when the joint has none), or
+    /// [`KinematicsError::ChainJoint`] when the chain has no joint `k`.
+    pub fn limits(&self, k: usize) -> Result<(Real, Real), KinematicsError> {
+        self.link(k).map(|l| (l.lower, l.upper))
+    }
+
+    /// [`SerialChain::limits`] for `k < dof` (the library's own loops).
+    #[inline]
+    pub(crate) fn limits_at(&self, k: usize) -> (Real, Real) {
         (self.links[k].lower, self.links[k].upper)
     }
 
-    /// True when joint `k` is prismatic (else revolute).
-    pub fn is_prismatic(&self, k: usize) -> bool {
+    /// True when joint `k` is prismatic (else revolute); an error like [`SerialChain::limits`]'s.
+    pub fn is_prismatic(&self, k: usize) -> Result<bool, KinematicsError> {
+        self.link(k).map(|l| l.prismatic)
+    }
+
+    /// [`SerialChain::is_prismatic`] for `k < dof`.
+    #[inline]
+    pub(crate) fn is_prismatic_at(&self, k: usize) -> bool {
         self.links[k].prismatic
     }
 
-    /// The model joint of chain joint `k`.
-    pub fn joint(&self, k: usize) -> JointId {
-        self.links[k].joint
+    /// The model joint of chain joint `k`; an error like [`SerialChain::limits`]'s.
+    pub fn joint(&self, k: usize) -> Result<JointId, KinematicsError> {
+        self.link(k).map(|l| l.joint)
     }
 
     /// Copies the chain's coordinates out of the model configuration `q` into `out`
-    /// (length [`dof`](Self::dof)).
-    pub fn gather(&self, q: &[Real], out: &mut [Real]) {
+    /// (length [`dof`](Self::dof)). A `q` other than the model's length
+    /// ([`KinematicsError::Config`]) or an `out` of other than `dof` values
+    /// ([`KinematicsError::ChainCoordinates`]) is refused (nothing is written).
+    pub fn gather(&self, q: &[Real], out: &mut [Real]) -> Result<(), KinematicsError> {
+        self.check_q(q)?;
+        self.check_x(out)?;
+        self.gather_at(q, out);
+        Ok(())
+    }
+
+    /// [`SerialChain::gather`] for a `q` of the model (the library's own loops).
+    #[inline]
+    pub(crate) fn gather_at(&self, q: &[Real], out: &mut [Real]) {
         for (o, l) in out.iter_mut().zip(&self.links) {
             *o = q[l.q_index];
         }
     }
 
-    /// Writes the chain's coordinates `x` into the model configuration `q`.
-    pub fn scatter(&self, x: &[Real], q: &mut [Real]) {
+    /// Writes the chain's coordinates `x` (length [`dof`](Self::dof)) into the model
+    /// configuration `q`; refuses what [`SerialChain::gather`] refuses.
+    pub fn scatter(&self, x: &[Real], q: &mut [Real]) -> Result<(), KinematicsError> {
+        self.check_x(x)?;
+        self.check_q(q)?;
+        self.scatter_at(x, q);
+        Ok(())
+    }
+
+    /// [`SerialChain::scatter`] for a `q` of the model (the library's own loops).
+    #[inline]
+    pub(crate) fn scatter_at(&self, x: &[Real], q: &mut [Real]) {
         for (v, l) in x.iter().zip(&self.links) {
             q[l.q_index] = *v;
         }
@@ -274,9 +351,18 @@ impl SerialChain {
 
     /// Forward kinematics for the chain coordinates `x` (length [`dof`](Self::dof)): the
     /// effector's pose and each joint's origin and axis, in the base frame, in one pass.
-    /// Allocates nothing.
+    /// Allocates nothing. An `x` of another length is refused
+    /// ([`KinematicsError::ChainCoordinates`]; `st` is left as it is).
     #[inline]
-    pub fn forward(&self, x: &[Real], st: &mut SerialState) {
+    pub fn forward(&self, x: &[Real], st: &mut SerialState) -> Result<(), KinematicsError> {
+        self.check_x(x)?;
+        self.forward_at(x, st);
+        Ok(())
+    }
+
+    /// [`SerialChain::forward`] for `dof` coordinates (the library's own loops).
+    #[inline]
+    pub(crate) fn forward_at(&self, x: &[Real], st: &mut SerialState) {
         let mut r = Mat3::identity();
         let mut p = Vec3::zeros();
         for (k, l) in self.links.iter().enumerate() {
@@ -299,18 +385,33 @@ impl SerialChain {
         st.tip_rotation = r * self.tip_rot;
     }
 
-    /// The effector's pose in the base frame for the chain coordinates `x`.
-    pub fn tip_pose(&self, x: &[Real]) -> Iso3 {
+    /// The effector's pose in the base frame for the chain coordinates `x`; refuses what
+    /// [`SerialChain::forward`] refuses.
+    pub fn tip_pose(&self, x: &[Real]) -> Result<Iso3, KinematicsError> {
+        self.check_x(x)?;
+        Ok(self.tip_pose_at(x))
+    }
+
+    /// [`SerialChain::tip_pose`] for `dof` coordinates.
+    pub(crate) fn tip_pose_at(&self, x: &[Real]) -> Iso3 {
         let mut st = SerialState::default();
-        self.forward(x, &mut st);
+        self.forward_at(x, &mut st);
         st.tip_pose()
     }
 
     /// Column `k` of the effector's geometric Jacobian after [`forward`](Self::forward): the
     /// linear and angular velocity of the effector frame, in the base frame, per unit of joint
     /// `k`'s coordinate (`(a x (p - o), a)` for a revolute joint, `(a, 0)` for a prismatic one).
+    /// [`KinematicsError::ChainJoint`] when the chain has no joint `k`.
     #[inline]
-    pub fn column(&self, st: &SerialState, k: usize) -> (Vec3, Vec3) {
+    pub fn column(&self, st: &SerialState, k: usize) -> Result<(Vec3, Vec3), KinematicsError> {
+        self.link(k)?;
+        Ok(self.column_at(st, k))
+    }
+
+    /// [`SerialChain::column`] for `k < dof` (the library's own loops).
+    #[inline]
+    pub(crate) fn column_at(&self, st: &SerialState, k: usize) -> (Vec3, Vec3) {
         let a = st.axis[k];
         if self.links[k].prismatic {
             (a, Vec3::zeros())

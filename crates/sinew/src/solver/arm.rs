@@ -15,7 +15,7 @@ use super::boxstep::active_set;
 use super::lm::{self, Accept, Backend, Damping, Settings};
 use super::{Problem, SolveError, SolveReport, Solver, Status};
 use crate::kinematics::serial::{MAX_SERIAL_DOF, SerialChain, SerialChainError, SerialState};
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::linalg::{cholesky_solve, cholesky_solve_fixed};
 use crate::math::{Iso3, Mat3, Real, Rng, So3Log, Vec3};
 use crate::model::{Chain, Model};
@@ -174,25 +174,42 @@ impl ArmIk {
         self.chain.dof()
     }
 
-    /// Lower and upper limit of chain joint `i`.
-    pub fn limits(&self, i: usize) -> (Real, Real) {
+    /// Lower and upper limit of chain joint `i` ([`KinematicsError::ChainJoint`] past the
+    /// chain's joints).
+    pub fn limits(&self, i: usize) -> Result<(Real, Real), KinematicsError> {
         self.chain.limits(i)
     }
 
-    /// The mid-point of the limits (0 for an unlimited joint), into `out` (length [`dof`](Self::dof)).
-    pub fn mid_configuration(&self, out: &mut [Real]) {
+    /// Refuses chain coordinates of other than [`dof`](Self::dof) values.
+    pub(super) fn check_x(&self, x: &[Real]) -> Result<(), KinematicsError> {
+        if x.len() == self.dof() {
+            Ok(())
+        } else {
+            Err(KinematicsError::ChainCoordinates {
+                expected: self.dof(),
+                found: x.len(),
+            })
+        }
+    }
+
+    /// The mid-point of the limits (0 for an unlimited joint), into `out` (length
+    /// [`dof`](Self::dof); another length is refused and nothing is written).
+    pub fn mid_configuration(&self, out: &mut [Real]) -> Result<(), KinematicsError> {
+        self.check_x(out)?;
         for (k, o) in out.iter_mut().enumerate().take(self.dof()) {
-            let (lo, hi) = self.chain.limits(k);
+            let (lo, hi) = self.chain.limits_at(k);
             *o = if lo.is_finite() && hi.is_finite() {
                 0.5 * (lo + hi)
             } else {
                 0.0
             };
         }
+        Ok(())
     }
 
-    /// Pose of the tip in the chain's base frame for the chain configuration `q`.
-    pub fn forward(&self, q: &[Real]) -> Iso3 {
+    /// Pose of the tip in the chain's base frame for the chain configuration `q` (length
+    /// [`dof`](Self::dof); [`KinematicsError::ChainCoordinates`] otherwise).
+    pub fn forward(&self, q: &[Real]) -> Result<Iso3, KinematicsError> {
         self.chain.tip_pose(q)
     }
 
@@ -223,7 +240,7 @@ impl ArmIk {
         jac: &mut [[Real; 6]],
     ) -> [Real; 6] {
         for (k, col) in jac.iter_mut().enumerate().take(chain.dof()) {
-            let (lin, ang) = chain.column(st, k);
+            let (lin, ang) = chain.column_at(st, k);
             let ang = res.jl * ang * wo;
             *col = [lin.x, lin.y, lin.z, ang.x, ang.y, ang.z];
         }
@@ -307,8 +324,26 @@ impl ArmIk {
 
     /// Solves for the tip pose `base_from_target` (in the chain's base frame), starting from the
     /// chain configuration `seed` (length [`dof`](Self::dof)); writes the best configuration found
-    /// into `out`. Allocates nothing.
-    pub fn solve(&mut self, base_from_target: &Iso3, seed: &[Real], out: &mut [Real]) -> ArmReport {
+    /// into `out`. Allocates nothing. A `seed` or `out` of other than `dof` values is refused
+    /// ([`KinematicsError::ChainCoordinates`]; nothing is written).
+    pub fn solve(
+        &mut self,
+        base_from_target: &Iso3,
+        seed: &[Real],
+        out: &mut [Real],
+    ) -> Result<ArmReport, KinematicsError> {
+        self.check_x(seed)?;
+        self.check_x(out)?;
+        Ok(self.solve_at(base_from_target, seed, out))
+    }
+
+    /// [`ArmIk::solve`] for a `seed` and `out` of `dof` values (the library's own callers).
+    pub(crate) fn solve_at(
+        &mut self,
+        base_from_target: &Iso3,
+        seed: &[Real],
+        out: &mut [Real],
+    ) -> ArmReport {
         let start = Instant::now();
         let n = self.dof();
         // Restarts are drawn afresh for each solve: the answer depends on its inputs only.
@@ -354,7 +389,7 @@ impl ArmIk {
             window_cost: 0.0,
         };
         for k in 0..n {
-            let (lo, hi) = b.chain.limits(k);
+            let (lo, hi) = b.chain.limits_at(k);
             let s = if seed[k].is_finite() { seed[k] } else { 0.0 };
             b.q[k] = s.clamp(lo, hi);
         }
@@ -366,9 +401,9 @@ impl ArmIk {
             attempts += 1;
             if attempts > 1 {
                 for k in 0..n {
-                    let (lower, upper) = b.chain.limits(k);
+                    let (lower, upper) = b.chain.limits_at(k);
                     // Revolute joints repeat every turn: draw within one turn of the range.
-                    let (lo, hi) = if b.chain.is_prismatic(k) {
+                    let (lo, hi) = if b.chain.is_prismatic_at(k) {
                         (lower.max(-1e3), upper.min(1e3))
                     } else {
                         (
@@ -448,7 +483,7 @@ impl ArmBackend<'_> {
     /// Starts an attempt from `q`; its cost `0.5 |e|^2`.
     fn begin(&mut self) -> Real {
         self.chain
-            .forward(&self.q[..self.n], &mut self.states[self.cur]);
+            .forward_at(&self.q[..self.n], &mut self.states[self.cur]);
         self.res = ArmIk::residual(&self.states[self.cur], &self.t_p, &self.t_r, self.wo);
         self.window_cost = self.res.cost;
         self.keep_current();
@@ -478,7 +513,7 @@ impl Backend for ArmBackend<'_> {
         // The box of the joint limits around q.
         let (mut lo, mut hi) = ([0.0; MAX_ARM_DOF], [0.0; MAX_ARM_DOF]);
         for k in 0..n {
-            let (l, h) = self.chain.limits(k);
+            let (l, h) = self.chain.limits_at(k);
             lo[k] = (l - self.q[k]).min(0.0);
             hi[k] = (h - self.q[k]).max(0.0);
         }
@@ -515,11 +550,12 @@ impl Backend for ArmBackend<'_> {
     fn trial(&mut self, scale: Real) -> Real {
         let n = self.n;
         for k in 0..n {
-            let (lo, hi) = self.chain.limits(k);
+            let (lo, hi) = self.chain.limits_at(k);
             self.trial[k] = (self.q[k] + scale * self.dq[k]).clamp(lo, hi);
         }
         let next = 1 - self.cur;
-        self.chain.forward(&self.trial[..n], &mut self.states[next]);
+        self.chain
+            .forward_at(&self.trial[..n], &mut self.states[next]);
         self.res_trial = ArmIk::residual(&self.states[next], &self.t_p, &self.t_r, self.wo);
         0.5 * self.res_trial.cost
     }
@@ -603,10 +639,10 @@ impl Solver for ArmSolver {
         let target = world_from_base.inverse() * world_target;
         let n = ik.dof();
         let mut seed = [0.0; MAX_ARM_DOF];
-        ik.chain.gather(q, &mut seed[..n]);
+        ik.chain.gather_at(q, &mut seed[..n]);
         let mut out = [0.0; MAX_ARM_DOF];
-        let r = ik.solve_seeded(&target, &seed[..n], &mut out[..n]);
-        ik.chain.scatter(&out[..n], q);
+        let r = ik.solve_seeded_at(&target, &seed[..n], &mut out[..n]);
+        ik.chain.scatter_at(&out[..n], q);
         fk_trusted(model, q, ws);
         let (status, pe, oe) = problem.classify(model, ws, r.status);
         Ok(SolveReport {

@@ -122,7 +122,13 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
         }
         (Some(f), 7) => {
             let k = (0..7)
-                .find(|&k| model.joint(serial.joint(k)).is_ok_and(|j| j.name == f.joint))
+                .find(|&k| {
+                    serial
+                        .joint(k)
+                        .ok()
+                        .and_then(|id| model.joint(id).ok())
+                        .is_some_and(|j| j.name == f.joint)
+                })
                 .ok_or_else(|| {
                     CliError::input(format!("--free {}: not one of the chain's joints", f.joint))
                 })?;
@@ -189,7 +195,7 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
         // The check, after the clock: generic forward kinematics of every solution.
         let mut bad = 0;
         for s in sols.as_slice() {
-            serial.scatter(&s.q[..n], &mut q);
+            serial.scatter(&s.q[..n], &mut q)?;
             forward_kinematics(&model, &q, &mut ws)?;
             let x = ws.frame_pose(&model, chain.base)?.inverse()
                 * ws.frame_pose(&model, chain.effector)?;
@@ -228,7 +234,7 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
     }
     let free_name = match held {
         Some((7, _)) => Some(crate::cmd::solve_all::SWIVEL.to_string()),
-        Some((k, _)) => Some(model.joint(serial.joint(k))?.name.clone()),
+        Some((k, _)) => Some(model.joint(serial.joint(k)?)?.name.clone()),
         None => None,
     };
     if a.json {

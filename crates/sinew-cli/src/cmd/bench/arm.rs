@@ -143,7 +143,7 @@ pub(super) fn run_arm(
     ik.options.analytic_seed = analytic_seed;
     let n = ik.dof();
     let mut mid = vec![0.0; n];
-    ik.mid_configuration(&mut mid);
+    ik.mid_configuration(&mut mid)?;
     let mut out = vec![0.0; n];
     let mut ws = Workspace::new(model);
     let mut qfull = model.neutral();
@@ -158,7 +158,7 @@ pub(super) fn run_arm(
             )));
         }
         let clock = Instant::now();
-        let r = ik.solve_seeded(&t.pose, seed, &mut out);
+        let r = ik.solve_seeded(&t.pose, seed, &mut out)?;
         let dt = clock.elapsed();
         for (k, cj) in chain.joints.iter().enumerate() {
             qfull[model.joint(cj.joint)?.q_index] = out[k];
@@ -195,7 +195,7 @@ pub(super) fn run_arm_generic(
     let mut ik = ArmIk::new(model, chain).map_err(|e| CliError::input(format!("{label}: {e}")))?;
     ik.options.time_budget = budget;
     let mut mid = vec![0.0; ik.dof()];
-    ik.mid_configuration(&mut mid);
+    ik.mid_configuration(&mut mid)?;
     let mut q0 = model.neutral();
     for (k, cj) in chain.joints.iter().enumerate() {
         q0[model.joint(cj.joint)?.q_index] = mid[k];

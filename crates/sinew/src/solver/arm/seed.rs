@@ -7,6 +7,7 @@
 //! values stepping away from it on both sides until one does.
 
 use super::{ArmIk, ArmReport};
+use crate::kinematics::KinematicsError;
 use crate::kinematics::serial::SerialChain;
 use crate::math::{Iso3, Real};
 use crate::solver::closed_form::{ClosedForm, MAX_CLOSED_DOF, Poe, Solutions};
@@ -33,7 +34,7 @@ impl AnalyticSeed {
         };
         let mut limits = [(0.0, 0.0); MAX_CLOSED_DOF];
         for (k, l) in limits.iter_mut().enumerate().take(chain.dof()) {
-            *l = chain.limits(k);
+            *l = chain.limits_at(k);
         }
         if let Some((p, l)) = &self.key
             && *p == poe
@@ -128,15 +129,28 @@ impl ArmIk {
     /// [`solve`](Self::solve), started from the closed-form solution nearest `seed` within the
     /// limits when the chain has a closed form and
     /// [`ArmOptions::analytic_seed`](super::ArmOptions::analytic_seed) is on (else from `seed`).
-    /// The report's time includes the closed form's.
+    /// The report's time includes the closed form's. Refuses what [`solve`](Self::solve)
+    /// refuses.
     pub fn solve_seeded(
+        &mut self,
+        base_from_target: &Iso3,
+        seed: &[Real],
+        out: &mut [Real],
+    ) -> Result<ArmReport, KinematicsError> {
+        self.check_x(seed)?;
+        self.check_x(out)?;
+        Ok(self.solve_seeded_at(base_from_target, seed, out))
+    }
+
+    /// [`ArmIk::solve_seeded`] for a `seed` and `out` of `dof` values.
+    pub(crate) fn solve_seeded_at(
         &mut self,
         base_from_target: &Iso3,
         seed: &[Real],
         out: &mut [Real],
     ) -> ArmReport {
         if !self.options.analytic_seed {
-            return self.solve(base_from_target, seed, out);
+            return self.solve_at(base_from_target, seed, out);
         }
         let start = Instant::now();
         self.analytic.refresh(&self.chain);
@@ -144,12 +158,12 @@ impl ArmIk {
         let mut start_q = [0.0; MAX_CLOSED_DOF];
         if n <= MAX_CLOSED_DOF && self.analytic.nearest(base_from_target, seed, &mut start_q) {
             let before = start.elapsed();
-            let mut r = self.solve(base_from_target, &start_q[..n], out);
+            let mut r = self.solve_at(base_from_target, &start_q[..n], out);
             r.time += before;
             return r;
         }
         let before = start.elapsed();
-        let mut r = self.solve(base_from_target, seed, out);
+        let mut r = self.solve_at(base_from_target, seed, out);
         r.time += before;
         r
     }

@@ -177,7 +177,7 @@ impl ClosedForm {
     fn unplanned(chain: &SerialChain, arm: Poe, free: Option<usize>) -> ClosedForm {
         let mut limits = [(Real::NEG_INFINITY, Real::INFINITY); MAX_CLOSED_DOF];
         for (k, l) in limits.iter_mut().enumerate().take(arm.n) {
-            *l = chain.limits(k);
+            *l = chain.limits_at(k);
         }
         ClosedForm {
             chain: chain.clone(),
@@ -236,7 +236,7 @@ impl ClosedForm {
         let mut sols = Solutions::default();
         for _ in 0..8 {
             let q: [Real; MAX_CLOSED_DOF] = std::array::from_fn(|_| rng.range(-PI, PI));
-            let t = self.chain.tip_pose(&q[..n]);
+            let t = self.chain.tip_pose_at(&q[..n]);
             let value = match &self.swivel {
                 Some(sw) => sw.angle_of(&q),
                 None => q.get(self.free.unwrap_or(0)).copied().unwrap_or(0.0),
@@ -258,7 +258,7 @@ impl ClosedForm {
 
     /// The larger of the position error [m] and the rotation error [rad] of `q` against `t`.
     fn error(&self, t: &Iso3, q: &[Real]) -> Real {
-        let p = self.chain.tip_pose(q);
+        let p = self.chain.tip_pose_at(q);
         let dp = (p.translation.vector - t.translation.vector).norm();
         let da = (p.rotation.inverse() * t.rotation).angle();
         dp.max(da)
@@ -483,7 +483,7 @@ impl ClosedForm {
         let tr = *t.rotation.to_rotation_matrix().matrix();
         let tol = 1e-13 * self.arm.size().max(1.0);
         for _ in 0..4 {
-            self.chain.forward(q, &mut st);
+            self.chain.forward_at(q, &mut st);
             let ep = t.translation.vector - st.tip_position;
             let eo = crate::math::So3Log::of_matrix(&(tr * st.tip_rotation.transpose())).phi;
             if ep.norm() <= tol && eo.norm() <= tol {
@@ -497,7 +497,7 @@ impl ClosedForm {
                 if Some(k) == skip {
                     continue;
                 }
-                let (lin, ang) = self.chain.column(&st, k);
+                let (lin, ang) = self.chain.column_at(&st, k);
                 jac.fixed_view_mut::<3, 1>(0, c).copy_from(&lin);
                 jac.fixed_view_mut::<3, 1>(3, c).copy_from(&ang);
                 cols[c] = k;

@@ -28,11 +28,11 @@ impl Poe {
                 dof: n,
             });
         }
-        if let Some(index) = (0..n).find(|&k| chain.is_prismatic(k)) {
+        if let Some(index) = (0..n).find(|&k| chain.is_prismatic_at(k)) {
             return Err(ClosedFormError::Prismatic { index });
         }
         let mut st = SerialState::default();
-        chain.forward(&[0.0; MAX_CLOSED_DOF][..n], &mut st);
+        chain.forward_at(&[0.0; MAX_CLOSED_DOF][..n], &mut st);
         let mut out = Poe {
             n,
             h: [Vec3::zeros(); MAX_CLOSED_DOF],

@@ -59,7 +59,7 @@ pub(super) fn refine_swivel(
     let size = cf.arm.size().max(1.0);
     let tol = 1e-13 * size;
     for _ in 0..4 {
-        cf.chain.forward(q, &mut st);
+        cf.chain.forward_at(q, &mut st);
         let ep = t.translation.vector - st.tip_position;
         let eo = crate::math::So3Log::of_matrix(&(tr * st.tip_rotation.transpose())).phi;
         let grad = sw.angle_gradient(q);
@@ -69,7 +69,7 @@ pub(super) fn refine_swivel(
         }
         let mut a = SMatrix::<Real, 7, 7>::zeros();
         for k in 0..7 {
-            let (lin, ang) = cf.chain.column(&st, k);
+            let (lin, ang) = cf.chain.column_at(&st, k);
             a.fixed_view_mut::<3, 1>(0, k).copy_from(&lin);
             a.fixed_view_mut::<3, 1>(3, k).copy_from(&ang);
         }

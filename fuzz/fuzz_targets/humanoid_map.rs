@@ -26,7 +26,7 @@ fuzz_target!(|data: &[u8]| {
     for (_, j) in map.roles() {
         assert!(j.0 < m.joints().len());
     }
-    let body = map.body_frame(m);
+    let body = map.body_frame(m).expect("a map read for the model names its joints");
     let text = format!("{body:?}");
     assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
     let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());

@@ -32,7 +32,7 @@ fn targets(bvh: &Bvh, map: &HumanoidMap, scale: Real) -> Vec<[Vec3; 6]> {
         .iter()
         .map(|q| {
             forward_kinematics(m, q, &mut ws).unwrap();
-            let body = map.body_frame(m);
+            let body = map.body_frame(m).unwrap();
             let mut t = [Vec3::zeros(); 6];
             for (k, r) in EFFECTORS.iter().enumerate() {
                 let p = ws

@@ -1106,3 +1106,69 @@ fn arm_solver_refuses_seeds_and_outputs_of_the_wrong_length() {
     let tip = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
     assert!((ik.forward(&[a, b]).unwrap().translation.vector - tip).norm() < 1e-12);
 }
+
+#[test]
+fn humanoid_map_queries_refuse_a_map_with_foreign_joints() {
+    use sinew::humanoid::{HumanoidError, HumanoidMap, Role, Side};
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh/games105_walk60.bvh");
+    let bvh = sinew::io::bvh::load_bvh(&path, &sinew::io::bvh::BvhOptions::default()).unwrap();
+    let m = &bvh.model;
+    let map = HumanoidMap::detect(m).unwrap();
+    let n = m.joints().len();
+    // A joint of a bigger model, past this one's joints.
+    let big = planar(n + 5);
+    let foreign = big.joint_id(&format!("j{}", n + 2)).unwrap();
+    let mut bad = map.clone();
+    bad.set(Role::Head, Some(foreign));
+    let want = HumanoidError::UnknownJoint {
+        role: Role::Head.name(),
+        error: out_of_range("joint", n + 2, n),
+    };
+    assert_eq!(bad.check_joints(m).unwrap_err(), want);
+    assert_eq!(bad.body_frame(m).unwrap_err(), want);
+    assert_eq!(bad.spine_joints(m).unwrap_err(), want);
+    assert_eq!(bad.neck_joints(m).unwrap_err(), want);
+    assert_eq!(
+        bad.path(m, Role::Hips, Role::Foot(Side::Left)).unwrap_err(),
+        want
+    );
+    assert_eq!(bad.toe_frame(m, Side::Left).unwrap_err(), want);
+    assert_eq!(bad.hand_tip_frame(m, Side::Left).unwrap_err(), want);
+    // An index out of range on its own.
+    bad.set(Role::Head, Some(JointId(usize::MAX)));
+    assert_eq!(
+        bad.body_frame(m).unwrap_err(),
+        HumanoidError::UnknownJoint {
+            role: Role::Head.name(),
+            error: out_of_range("joint", usize::MAX, n),
+        }
+    );
+    // The model's own map: the body's up is the rest pose's hips-to-head direction, and the
+    // path from the hips to a foot follows the foot's parents.
+    let mut ws = Workspace::new(m);
+    forward_kinematics(m, &m.neutral(), &mut ws).unwrap();
+    let at = |r: Role| {
+        ws.joint_pose(map.get(r).unwrap())
+            .unwrap()
+            .translation
+            .vector
+    };
+    let up = (at(Role::Head) - at(Role::Hips)).normalize();
+    let body = map.body_frame(m).unwrap();
+    assert!((body.up - up).norm() < 1e-12, "{} vs {up}", body.up);
+    let (hips, foot) = (
+        map.get(Role::Hips).unwrap(),
+        map.get(Role::Foot(Side::Left)).unwrap(),
+    );
+    let mut up_the_tree = vec![foot];
+    while *up_the_tree.last().unwrap() != hips {
+        let j = *up_the_tree.last().unwrap();
+        up_the_tree.push(m.joint(j).unwrap().parent.unwrap());
+    }
+    up_the_tree.reverse();
+    assert_eq!(
+        map.path(m, Role::Hips, Role::Foot(Side::Left)).unwrap(),
+        Some(up_the_tree)
+    );
+}

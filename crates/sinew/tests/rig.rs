@@ -157,7 +157,7 @@ fn check_layouts(cases: &[LayoutCase]) {
         // Every detected map builds the default rig.
         Rig::humanoid(m).unwrap_or_else(|e| panic!("{}: {e}", m.name()));
         // The body frame is orthonormal and the left thigh lies on the left.
-        let body = map.body_frame(m);
+        let body = map.body_frame(m).unwrap();
         assert!((body.up.cross(&body.forward) - body.left).norm() < 1e-9);
     }
 }
@@ -269,7 +269,7 @@ fn the_preset_limits_every_role_and_hinges_bend_the_anatomical_way() {
         let m = &bvh.model;
         let map = HumanoidMap::detect(m).unwrap();
         let lim = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
-        let body = map.body_frame(m);
+        let body = map.body_frame(m).unwrap();
         for s in Side::BOTH {
             for r in [
                 Role::Thigh(s),
@@ -446,7 +446,7 @@ fn joints_outside_every_stage_keep_their_values() {
         let (a, b, c) = rig.limb_joints(tip).unwrap();
         moved.extend([a, b, c]);
     }
-    moved.extend(map.neck_joints(&m));
+    moved.extend(map.neck_joints(&m).unwrap());
     moved.extend(
         [Role::Eye(Side::Left), Role::Eye(Side::Right)]
             .iter()
@@ -592,7 +592,7 @@ fn the_head_looks_at_a_point_within_its_angle_limit() {
         .unwrap()
         .translation
         .vector;
-    let body = map.body_frame(&m);
+    let body = map.body_frame(&m).unwrap();
     // A point ahead and to the left, within the limit: met.
     let target = head + (body.forward + body.left * 0.5 + body.up * 0.2) * 100.0;
     rig.set_look_at(Some(target), 1.0);
@@ -648,7 +648,7 @@ fn every_spine_solver_reaches_a_chest_goal() {
         let r = rig.solve(&mut ws, &mut q).unwrap();
         assert!(r.position_error < 1e-4, "{solver:?}: {r:?}");
         // Only the spine moved.
-        let spine = map.spine_joints(&m);
+        let spine = map.spine_joints(&m).unwrap();
         for (i, j) in m.joints().iter().enumerate() {
             if !spine.contains(&JointId(i)) {
                 let s = j.q_index..j.q_index + j.kind.nq();

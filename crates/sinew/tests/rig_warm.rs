@@ -58,7 +58,7 @@ fn track(bvh: &Bvh) -> Tracking {
     for (f, frame) in bvh.clip.frames.iter().enumerate() {
         // Targets the rig can reach: where it puts the hands and feet from the clip pose.
         forward_kinematics(m, frame, &mut ws).unwrap();
-        let body = map.body_frame(m);
+        let body = map.body_frame(m).unwrap();
         let look = ws.joint_pose(head).unwrap().translation.vector + body.forward + body.left * 0.3;
         let clip_targets: Vec<Vec3> = tips
             .iter()

@@ -236,30 +236,78 @@ impl HumanoidMap {
         Ok(())
     }
 
+    /// Refuses a map with a joint that is not one of `model`'s (a map made for another model):
+    /// [`HumanoidError::UnknownJoint`] with [`ModelError::OutOfRange`], naming the first role.
+    pub fn check_joints(&self, model: &Model) -> Result<(), HumanoidError> {
+        for (role, j) in self.roles() {
+            if let Err(error) = model.joint(j) {
+                return Err(HumanoidError::UnknownJoint {
+                    role: role.name(),
+                    error,
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// The joints from `lower` up to `upper` (both included), ordered from `upper` down; `None`
-    /// when either role is unmapped or `lower` is not below `upper`.
-    pub fn path(&self, model: &Model, upper: Role, lower: Role) -> Option<Vec<JointId>> {
+    /// when either role is unmapped or `lower` is not below `upper`. A map with joints that are
+    /// not `model`'s is refused ([`HumanoidMap::check_joints`]).
+    pub fn path(
+        &self,
+        model: &Model,
+        upper: Role,
+        lower: Role,
+    ) -> Result<Option<Vec<JointId>>, HumanoidError> {
+        self.check_joints(model)?;
+        Ok(self.path_at(model, upper, lower))
+    }
+
+    /// [`HumanoidMap::path`] for a map of `model` (validated where it entered).
+    pub(crate) fn path_at(&self, model: &Model, upper: Role, lower: Role) -> Option<Vec<JointId>> {
         let (a, b) = (self.get(upper)?, self.get(lower)?);
         path_down(model, a, b)
     }
 
-    /// The joints of the spine chain, from the `spine` joint up to the `chest` joint.
-    pub fn spine_joints(&self, model: &Model) -> Vec<JointId> {
-        self.path(model, Role::Spine, Role::Chest)
+    /// The joints of the spine chain, from the `spine` joint up to the `chest` joint; refuses
+    /// what [`HumanoidMap::path`] refuses.
+    pub fn spine_joints(&self, model: &Model) -> Result<Vec<JointId>, HumanoidError> {
+        self.check_joints(model)?;
+        Ok(self.spine_joints_at(model))
+    }
+
+    /// [`HumanoidMap::spine_joints`] for a map of `model`.
+    pub(crate) fn spine_joints_at(&self, model: &Model) -> Vec<JointId> {
+        self.path_at(model, Role::Spine, Role::Chest)
             .unwrap_or_default()
     }
 
     /// The joints of the neck chain, from `neck` (or the head when there is no neck) up to the
-    /// head.
-    pub fn neck_joints(&self, model: &Model) -> Vec<JointId> {
+    /// head; refuses what [`HumanoidMap::path`] refuses.
+    pub fn neck_joints(&self, model: &Model) -> Result<Vec<JointId>, HumanoidError> {
+        self.check_joints(model)?;
+        Ok(self.neck_joints_at(model))
+    }
+
+    /// [`HumanoidMap::neck_joints`] for a map of `model`.
+    pub(crate) fn neck_joints_at(&self, model: &Model) -> Vec<JointId> {
         match self.get(Role::Neck) {
-            Some(_) => self.path(model, Role::Neck, Role::Head).unwrap_or_default(),
+            Some(_) => self
+                .path_at(model, Role::Neck, Role::Head)
+                .unwrap_or_default(),
             None => self.get(Role::Head).into_iter().collect(),
         }
     }
 
-    /// The rest-pose body frame (see the [module docs](super)).
-    pub fn body_frame(&self, model: &Model) -> BodyFrame {
+    /// The rest-pose body frame (see the [module docs](super)); refuses what
+    /// [`HumanoidMap::path`] refuses.
+    pub fn body_frame(&self, model: &Model) -> Result<BodyFrame, HumanoidError> {
+        self.check_joints(model)?;
+        Ok(self.body_frame_at(model))
+    }
+
+    /// [`HumanoidMap::body_frame`] for a map of `model`.
+    pub(crate) fn body_frame_at(&self, model: &Model) -> BodyFrame {
         let mut ws = Workspace::new(model);
         fk_trusted(model, &model.neutral(), &mut ws);
         let pos = |r: Role| {
@@ -280,8 +328,14 @@ impl HumanoidMap {
     }
 
     /// The frame of a foot's toe point: the toe joint's frame when mapped, else the foot's first
-    /// End Site (or its first child joint).
-    pub fn toe_frame(&self, model: &Model, side: Side) -> Option<FrameId> {
+    /// End Site (or its first child joint); refuses what [`HumanoidMap::path`] refuses.
+    pub fn toe_frame(&self, model: &Model, side: Side) -> Result<Option<FrameId>, HumanoidError> {
+        self.check_joints(model)?;
+        Ok(self.toe_frame_at(model, side))
+    }
+
+    /// [`HumanoidMap::toe_frame`] for a map of `model`.
+    pub(crate) fn toe_frame_at(&self, model: &Model, side: Side) -> Option<FrameId> {
         if let Some(t) = self.get(Role::Toe(side)) {
             return Some(model.joint_frame_at(t));
         }
@@ -289,8 +343,19 @@ impl HumanoidMap {
         end_point_frame(model, foot)
     }
 
-    /// The frame at the tip of the hand (its End Site or first child), for reach and look-at.
-    pub fn hand_tip_frame(&self, model: &Model, side: Side) -> Option<FrameId> {
+    /// The frame at the tip of the hand (its End Site or first child), for reach and look-at;
+    /// refuses what [`HumanoidMap::path`] refuses.
+    pub fn hand_tip_frame(
+        &self,
+        model: &Model,
+        side: Side,
+    ) -> Result<Option<FrameId>, HumanoidError> {
+        self.check_joints(model)?;
+        Ok(self.hand_tip_frame_at(model, side))
+    }
+
+    /// [`HumanoidMap::hand_tip_frame`] for a map of `model`.
+    pub(crate) fn hand_tip_frame_at(&self, model: &Model, side: Side) -> Option<FrameId> {
         end_point_frame(model, self.get(Role::Hand(side))?)
     }
 }

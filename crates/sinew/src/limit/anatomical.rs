@@ -284,7 +284,7 @@ impl AnatomicalLimits {
         let mut out = AnatomicalLimits::none(model);
         let mut ws = Workspace::new(model);
         fk_trusted(model, &model.neutral(), &mut ws);
-        let body = map.body_frame(model);
+        let body = map.body_frame_at(model);
         let pos = |j: JointId| ws.joint_pose_at(j).translation.vector;
         // Rest world rotation of a joint's placement frame (the joint's own rest rotation, since
         // the motion is the identity at neutral).
@@ -353,7 +353,7 @@ impl AnatomicalLimits {
             }
         };
         // Spine chain: every joint below the chest gets "spine", the chest "chest".
-        let spine = map.spine_joints(model);
+        let spine = map.spine_joints_at(model);
         let chest = map.get(Role::Chest);
         let above_chest = map.get(Role::Neck).or(map.get(Role::Head)).map(pos);
         for (i, &j) in spine.iter().enumerate() {
@@ -361,7 +361,7 @@ impl AnatomicalLimits {
             let part = if Some(j) == chest { "chest" } else { "spine" };
             set(j, cone_for(part, None, j, next));
         }
-        let neck = map.neck_joints(model);
+        let neck = map.neck_joints_at(model);
         let head = map.get(Role::Head);
         for (i, &j) in neck.iter().enumerate() {
             if Some(j) == head {
@@ -378,9 +378,9 @@ impl AnatomicalLimits {
             let sided = [
                 (Role::Clavicle(s), role_pos(Role::UpperArm(s))),
                 (Role::UpperArm(s), role_pos(Role::Forearm(s))),
-                (Role::Hand(s), frame_pos(map.hand_tip_frame(model, s))),
+                (Role::Hand(s), frame_pos(map.hand_tip_frame_at(model, s))),
                 (Role::Thigh(s), role_pos(Role::Shin(s))),
-                (Role::Foot(s), frame_pos(map.toe_frame(model, s))),
+                (Role::Foot(s), frame_pos(map.toe_frame_at(model, s))),
                 (
                     Role::Toe(s),
                     map.get(Role::Toe(s))

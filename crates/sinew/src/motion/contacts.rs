@@ -188,7 +188,7 @@ pub fn leg_length(model: &Model, map: &HumanoidMap) -> Real {
 /// The frames of the heel and toe points of a foot.
 pub fn foot_point_frames(model: &Model, map: &HumanoidMap, side: Side) -> Option<[FrameId; 2]> {
     let heel = model.joint_frame_at(map.get(Role::Foot(side))?);
-    let toe = map.toe_frame(model, side)?;
+    let toe = map.toe_frame_at(model, side)?;
     Some([heel, toe])
 }
 
@@ -365,7 +365,7 @@ pub fn point_clearance(model: &Model, map: &HumanoidMap) -> [Real; 2] {
     crate::kinematics::fk_trusted(model, &model.neutral(), &mut ws);
     // The rest pose may use another up axis than the clip (a Z-up rest, a Y-up clip): measure
     // along the rest pose's own up.
-    let rest_up = map.body_frame(model).up;
+    let rest_up = map.body_frame_at(model).up;
     let mut out = [0.0; 2];
     let mut count = [0usize; 2];
     for side in Side::BOTH {

@@ -294,7 +294,7 @@ pub struct TrackingRow {
 pub fn tracking_path(model: &Model, map: &HumanoidMap, frames: usize) -> Vec<Vec3> {
     let mut ws = Workspace::new(model);
     fk_trusted(model, &model.neutral(), &mut ws);
-    let body = map.body_frame(model);
+    let body = map.body_frame_at(model);
     let pos = |r: Role| map.get(r).map(|j| ws.joint_pose_at(j).translation.vector);
     let s = pos(Role::UpperArm(Side::Left)).unwrap_or_default();
     let e = pos(Role::Forearm(Side::Left)).unwrap_or_default();

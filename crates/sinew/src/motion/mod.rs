@@ -115,7 +115,7 @@ pub fn estimate_up(model: &Model, map: &HumanoidMap, clip: &Clip) -> Vec3 {
         }
     }
     if sum.norm() < 1e-9 {
-        sum = map.body_frame(model).up;
+        sum = map.body_frame_at(model).up;
     }
     nearest_axis(&sum)
 }
@@ -124,7 +124,7 @@ pub fn estimate_up(model: &Model, map: &HumanoidMap, clip: &Clip) -> Vec3 {
 /// forward and left directions turned by the hips' rotation and flattened onto the ground (unit).
 /// `ws` holds the pose's forward kinematics.
 pub fn heading(model: &Model, map: &HumanoidMap, ws: &Workspace, up: &Vec3) -> (Vec3, Vec3, Vec3) {
-    let body = map.body_frame(model);
+    let body = map.body_frame_at(model);
     let hips = map.get(Role::Hips).expect("a validated map has hips");
     let x = ws.joint_pose_at(hips);
     let p = x.translation.vector;

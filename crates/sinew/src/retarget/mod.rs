@@ -257,7 +257,7 @@ impl Target {
         };
         let body = BodyMap::from_humanoid(model, &hm);
         body.check(&format!("target '{}'", model.name()))?;
-        let bf = hm.body_frame(model);
+        let bf = hm.body_frame_at(model);
         let up = crate::humanoid::nearest_axis(&bf.up);
         let fwd = bf.forward - up * up.dot(&bf.forward);
         let forward = if fwd.norm() > 1e-9 {

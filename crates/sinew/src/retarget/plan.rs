@@ -84,7 +84,7 @@ impl Plan {
         }
         // The world: the source's up and rest forward onto the target's.
         let up_s = crate::motion::estimate_up(model, hm, clip);
-        let bf = hm.body_frame(model);
+        let bf = hm.body_frame_at(model);
         let mut fwd_s = bf.forward - up_s * up_s.dot(&bf.forward);
         if fwd_s.norm() < 1e-9 {
             fwd_s = crate::solver::analytic::any_perpendicular(&up_s);

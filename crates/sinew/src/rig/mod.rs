@@ -269,7 +269,7 @@ impl Rig {
             }
         }
         let model = model.clone();
-        let body = map.body_frame(&model);
+        let body = map.body_frame_at(&model);
         let hips = map.require(Role::Hips)?;
         let mut ws = Workspace::new(&model);
         fk_trusted(&model, &model.neutral(), &mut ws);

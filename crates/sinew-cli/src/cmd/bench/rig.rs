@@ -63,7 +63,7 @@ pub(super) fn run_rig(
     let mut frames = Vec::with_capacity(bvh.clip.len());
     for frame in &bvh.clip.frames {
         forward_kinematics(m, frame, &mut ws)?;
-        let body = map.body_frame(m);
+        let body = map.body_frame(m).map_err(|e| err(e.to_string()))?;
         let look = ws.joint_pose(head)?.translation.vector + body.forward + body.left * 0.3;
         let clip_targets: Vec<Vec3> = tips
             .iter()

@@ -537,7 +537,7 @@ pub fn edit_clip(
         .iter()
         .filter_map(|&s| {
             let foot = map.get(Role::Foot(s))?;
-            Some((s, foot, map.toe_frame(model, s)?))
+            Some((s, foot, map.toe_frame_at(model, s)?))
         })
         .collect();
     let mut clip_heading = Vec::with_capacity(n);

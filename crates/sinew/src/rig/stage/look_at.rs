@@ -40,7 +40,7 @@ impl Rig {
         let head = self.map.require(Role::Head)?;
         let chest = self.map.require(Role::Chest)?;
         let list: Vec<JointId> = if joints.is_empty() {
-            self.map.neck_joints(model)
+            self.map.neck_joints_at(model)
         } else {
             let mut v = Vec::with_capacity(joints.len());
             for r in joints {

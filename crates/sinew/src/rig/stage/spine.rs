@@ -41,7 +41,7 @@ impl Rig {
         iterations: usize,
     ) -> Result<Spine, RigError> {
         let model = &self.model;
-        let joints = self.map.spine_joints(model);
+        let joints = self.map.spine_joints_at(model);
         let chest = self.map.require(Role::Chest)?;
         if joints.is_empty() {
             return Err(RigError::Contradiction(

@@ -32,7 +32,7 @@ fn bench(c: &mut Criterion) {
     let frames: Vec<_> = eff.frames.iter().map(|n| model.frame(n).unwrap()).collect();
     // Targets of every frame, from the true poses.
     let mut ws = Workspace::new(&model);
-    let targets = frame_tracks(&model, &bvh.clip.frames, &frames);
+    let targets = frame_tracks(&model, &bvh.clip.frames, &frames).unwrap();
     let goals = frames
         .iter()
         .zip(&targets[0])

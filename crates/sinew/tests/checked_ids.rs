@@ -1172,3 +1172,50 @@ fn humanoid_map_queries_refuse_a_map_with_foreign_joints() {
         Some(up_the_tree)
     );
 }
+
+#[test]
+fn frame_tracks_refuse_foreign_frames_and_wrong_lengths_and_follow_the_closed_form() {
+    let m = planar(2);
+    let big = planar(5);
+    let tip = m.frame("tip").unwrap();
+    let qs = vec![vec![0.3, -0.8], vec![1.0, 0.5]];
+    for (f, index) in [
+        (FrameId(3), 3),
+        (FrameId(usize::MAX), usize::MAX),
+        (big.frame("tip").unwrap(), 5),
+    ] {
+        let want = KinematicsError::Model(out_of_range("frame", index, 3));
+        assert_eq!(
+            sinew::motion::positions_of(&m, &qs, &[tip, f]).unwrap_err(),
+            want
+        );
+        assert_eq!(
+            sinew::prior::eval::frame_tracks(&m, &qs, &[tip, f]).unwrap_err(),
+            want
+        );
+    }
+    let bad = vec![vec![0.3, -0.8], vec![0.0; 5]];
+    assert_eq!(
+        sinew::motion::positions_of(&m, &bad, &[tip]).unwrap_err(),
+        wrong_length(2, 5)
+    );
+    assert_eq!(
+        sinew::prior::eval::frame_tracks(&m, &bad, &[tip]).unwrap_err(),
+        wrong_length(2, 5)
+    );
+    // In range: the tip of each configuration, out[frame][configuration] and
+    // out[configuration][frame].
+    let closed = |q: &[Real]| {
+        Vec3::new(
+            q[0].cos() + (q[0] + q[1]).cos(),
+            q[0].sin() + (q[0] + q[1]).sin(),
+            0.0,
+        )
+    };
+    let by_frame = sinew::motion::positions_of(&m, &qs, &[tip]).unwrap();
+    let by_q = sinew::prior::eval::frame_tracks(&m, &qs, &[tip]).unwrap();
+    for (i, q) in qs.iter().enumerate() {
+        assert!((by_frame[0][i] - closed(q)).norm() < 1e-12);
+        assert!((by_q[i][0] - closed(q)).norm() < 1e-12);
+    }
+}

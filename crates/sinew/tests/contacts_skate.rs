@@ -81,7 +81,7 @@ fn slide(
     up: &Vec3,
 ) -> (Real, Real, usize) {
     let ids: Vec<_> = c.iter().map(|p| p.frame).collect();
-    let pos = positions_of(model, frames, &ids);
+    let pos = positions_of(model, frames, &ids).unwrap();
     let (mut sum, mut max, mut n) = (0.0, 0.0 as Real, 0);
     for (i, p) in c.iter().enumerate() {
         for r in &p.intervals {

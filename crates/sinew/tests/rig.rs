@@ -17,6 +17,16 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// The local rotation of ball joint `j` in `q`, from its values `w, x, y, z`
+/// (`Model::joint_values`).
+fn ball_rotation(m: &Model, j: JointId, q: &[Real]) -> Quat {
+    let name = &m.joint(j).unwrap().name;
+    let values = m.joint_values(q).unwrap();
+    let (_, v) = values.iter().find(|(n, _)| n == name).unwrap();
+    assert_eq!(v.len(), 4, "'{name}' is a ball joint");
+    Quat::new_normalize(nalgebra::Quaternion::new(v[0], v[1], v[2], v[3]))
+}
+
 fn load(rel: &str) -> Bvh {
     load_bvh(&repo().join(rel), &BvhOptions::default()).expect("repository clip loads")
 }
@@ -370,7 +380,7 @@ fn random_goals_checked(
         let (u, _, t) = rig.limb_joints(tip).unwrap();
         let p = ws.joint_pose(t).unwrap().translation.vector;
         *rig.goal_mut(tip).unwrap() = EffectorGoal::at(p);
-        let r = sinew::limit::local_rotation(m.joint(u).unwrap(), &q);
+        let r = ball_rotation(&m, u, &q);
         within &= rig.limits().within(u, &r, 0.0);
     }
     (q0, within)
@@ -601,12 +611,7 @@ fn the_head_looks_at_a_point_within_its_angle_limit() {
     assert!(r.look_at_error < 1e-3, "{r:?}");
     // The eyes were turned too.
     let eye = map.get(Role::Eye(Side::Left)).unwrap();
-    assert!(
-        angle_of(
-            &(sinew::limit::local_rotation(m.joint(eye).unwrap(), &q)
-                * sinew::limit::local_rotation(m.joint(eye).unwrap(), &q0).inverse())
-        ) < 1.0
-    );
+    assert!(angle_of(&(ball_rotation(&m, eye, &q) * ball_rotation(&m, eye, &q0).inverse())) < 1.0);
     // A point behind: the head stops at 75 degrees from the chest's forward direction.
     rig.set_look_at(Some(head - body.forward * 100.0 + body.left * 10.0), 1.0);
     let mut q = q0.clone();

@@ -1,4 +1,5 @@
-//! Joint-limit helpers shared by the analytic and heuristic solvers: projecting a joint's local
+//! Joint-limit helpers shared by the analytic and heuristic solvers (crate-private: they read
+//! `q` at a joint's indices unchecked): projecting a joint's local
 //! motion onto what its [`JointLimit`] allows, and writing a local rotation into `q` within limits.
 //!
 //! The projections are those of [`JointLimit`] (ranges clamped; swing and twist clamped
@@ -11,7 +12,7 @@ use crate::model::config::{quat_at, set_quat};
 use crate::model::{Joint, JointKind, JointLimit};
 
 /// The rotational part of a joint's motion in `q` (identity for fixed and prismatic joints).
-pub fn local_rotation(joint: &Joint, q: &[Real]) -> Quat {
+pub(crate) fn local_rotation(joint: &Joint, q: &[Real]) -> Quat {
     match &joint.kind {
         JointKind::Revolute { axis } => Quat::from_axis_angle(axis, q[joint.q_index]),
         JointKind::Spherical => quat_at(q, joint.q_index),
@@ -23,7 +24,7 @@ pub fn local_rotation(joint: &Joint, q: &[Real]) -> Quat {
 /// Writes the local rotation `r` of a ball (spherical) joint, or the rotational part of a free
 /// joint, into `q`, projected onto the joint's limit. Returns the rotation written. Other kinds
 /// are left unchanged (and `r` returned).
-pub fn set_ball_rotation(joint: &Joint, q: &mut [Real], r: &Quat) -> Quat {
+pub(crate) fn set_ball_rotation(joint: &Joint, q: &mut [Real], r: &Quat) -> Quat {
     let r = Quat::new_normalize(r.into_inner());
     match joint.kind {
         JointKind::Spherical => {
@@ -41,7 +42,7 @@ pub fn set_ball_rotation(joint: &Joint, q: &mut [Real], r: &Quat) -> Quat {
 
 /// Sets a one-DOF joint's coordinate to `x` clamped to its range; an unlimited revolute angle is
 /// wrapped into `(-pi, pi]`. Returns the value written.
-pub fn set_coordinate(joint: &Joint, q: &mut [Real], x: Real) -> Real {
+pub(crate) fn set_coordinate(joint: &Joint, q: &mut [Real], x: Real) -> Real {
     let v = match (&joint.kind, &joint.limit) {
         (JointKind::Revolute { .. }, JointLimit::None) => wrap_angle(x),
         (_, limit) => limit.clamp_coordinate(x),

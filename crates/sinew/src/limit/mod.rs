@@ -21,6 +21,6 @@ pub mod problem;
 pub mod velocity;
 
 pub use cone::Cone;
-pub use config::{local_rotation, set_ball_rotation, set_coordinate};
+pub(crate) use config::{local_rotation, set_ball_rotation, set_coordinate};
 pub use problem::{LimitError, Limits};
 pub use velocity::{VelocityLimits, VelocitySource};

@@ -37,7 +37,7 @@
 //! drift from jumping there. (A ground plane given to the editor moves the contacts onto it;
 //! detection always looks at the clip as it is.)
 
-use super::positions;
+use super::positions_at;
 use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
 use crate::math::{Real, Vec3};
@@ -224,7 +224,7 @@ pub fn detect_contacts(
         }
     }
     let ids: Vec<FrameId> = frames.iter().map(|f| f.2).collect();
-    let pos = positions(model, clip, &ids);
+    let pos = positions_at(model, clip, &ids);
     // Floor level per point kind and frame: the 5 % height quantile of both feet's points of that
     // kind within a sliding window, so a floor that slopes or steps is followed.
     let half = ((params.floor_window / dt).round() as usize).max(1);

@@ -5,7 +5,7 @@
 //! Angles are in radians, per frame (`/frame`, `/frame²`, `/frame³`); lengths in model units.
 
 use super::contacts::PointContacts;
-use super::positions_of;
+use super::positions_of_at;
 use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::anatomical::{AnatomicalLimits, JointAnatomy, LimitPreset};
@@ -40,7 +40,7 @@ pub fn foot_skate(
     up: &Vec3,
 ) -> Skate {
     let ids: Vec<_> = contacts.iter().map(|c| c.frame).collect();
-    let pos = positions_of(model, frames, &ids);
+    let pos = positions_of_at(model, frames, &ids);
     let (mut sum, mut max, mut count) = (0.0, 0.0 as Real, 0usize);
     for (k, c) in contacts.iter().enumerate() {
         for r in &c.intervals {

@@ -8,7 +8,7 @@ pub mod metrics;
 
 use crate::humanoid::{HumanoidMap, Role, nearest_axis};
 use crate::io::bvh::Clip;
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, Model};
 
@@ -80,13 +80,54 @@ impl Plane {
 }
 
 /// The world positions of `frames` over every clip frame: `out[k][f]` is frame `frames[k]` at clip
-/// frame `f`.
-pub fn positions(model: &Model, clip: &Clip, frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+/// frame `f`. Refuses what [`positions_of`] refuses.
+pub fn positions(
+    model: &Model,
+    clip: &Clip,
+    frames: &[FrameId],
+) -> Result<Vec<Vec<Vec3>>, KinematicsError> {
     positions_of(model, &clip.frames, frames)
 }
 
-/// The world positions of `frames` over configurations `qs`.
-pub fn positions_of(model: &Model, qs: &[Vec<Real>], frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+/// [`positions`] for a clip and frames of the model (checked where they entered).
+pub(crate) fn positions_at(model: &Model, clip: &Clip, frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+    positions_of_at(model, &clip.frames, frames)
+}
+
+/// The world positions of `frames` over configurations `qs`. A frame that is not the model's
+/// or a configuration of the wrong length is refused ([`KinematicsError::Model`],
+/// [`KinematicsError::Config`]).
+pub fn positions_of(
+    model: &Model,
+    qs: &[Vec<Real>],
+    frames: &[FrameId],
+) -> Result<Vec<Vec<Vec3>>, KinematicsError> {
+    check_tracks(model, qs, frames)?;
+    Ok(positions_of_at(model, qs, frames))
+}
+
+/// Checks the configurations and frame ids of [`positions_of`] and
+/// [`crate::prior::eval::frame_tracks`].
+pub(crate) fn check_tracks(
+    model: &Model,
+    qs: &[Vec<Real>],
+    frames: &[FrameId],
+) -> Result<(), KinematicsError> {
+    for &f in frames {
+        model.frame_info(f)?;
+    }
+    for q in qs {
+        model.check_q(q)?;
+    }
+    Ok(())
+}
+
+/// [`positions_of`] for configurations and frames of the model.
+pub(crate) fn positions_of_at(
+    model: &Model,
+    qs: &[Vec<Real>],
+    frames: &[FrameId],
+) -> Vec<Vec<Vec3>> {
     let mut ws = Workspace::new(model);
     let mut out = vec![Vec::with_capacity(qs.len()); frames.len()];
     for q in qs {

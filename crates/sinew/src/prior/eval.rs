@@ -25,7 +25,7 @@
 //! weight is in m^2 per nat.
 
 use super::{PosePrior, PriorError, PriorSolver, PriorTask};
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
 use crate::model::config::{quat_at, set_quat};
 use crate::model::{FrameId, JointId, JointKind, Model};
@@ -140,10 +140,17 @@ pub fn tip_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, Prior
 }
 
 /// The world positions of `frames` on every configuration of `clip`: `out[i][j]` is frame `j`
-/// on configuration `i` (the targets of a tracking run).
-pub fn frame_tracks(model: &Model, clip: &[Vec<Real>], frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+/// on configuration `i` (the targets of a tracking run). A frame that is not the model's or a
+/// configuration of the wrong length is refused.
+pub fn frame_tracks(
+    model: &Model,
+    clip: &[Vec<Real>],
+    frames: &[FrameId],
+) -> Result<Vec<Vec<Vec3>>, KinematicsError> {
+    crate::motion::check_tracks(model, clip, frames)?;
     let mut ws = Workspace::new(model);
-    clip.iter()
+    Ok(clip
+        .iter()
         .map(|q| {
             fk_trusted(model, q, &mut ws);
             frames
@@ -151,7 +158,7 @@ pub fn frame_tracks(model: &Model, clip: &[Vec<Real>], frames: &[FrameId]) -> Ve
                 .map(|f| ws.frame_position_at(model, *f))
                 .collect()
         })
-        .collect()
+        .collect())
 }
 
 /// A guess of the model's length unit [m per model unit] from its rest height (lowest to highest

@@ -33,7 +33,7 @@ pub(super) fn run_prior(
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| err(e.to_string()))?;
     let mut ws = Workspace::new(&model);
-    let targets = frame_tracks(&model, &bvh.clip.frames, &frames);
+    let targets = frame_tracks(&model, &bvh.clip.frames, &frames)?;
     let goals = frames
         .iter()
         .map(|f| Goal::new(*f, Target::Position(Vec3::zeros())))

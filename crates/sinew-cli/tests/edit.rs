@@ -57,9 +57,12 @@ fn a_clip_is_edited_and_written_in_its_own_layout() {
         .iter()
         .position(|j| j.name == "torso_head")
         .unwrap();
-    let (o0, n) = (a.channel_offset(h), a.joints[h].channels.len());
+    let (o0, n) = (a.channel_offset(h).unwrap(), a.joints[h].channels.len());
     for f in 0..a.num_frames {
-        assert_eq!(a.frame(f)[o0..o0 + n], b.frame(f)[o0..o0 + n]);
+        assert_eq!(
+            a.frame(f).unwrap()[o0..o0 + n],
+            b.frame(f).unwrap()[o0..o0 + n]
+        );
     }
     // Text report.
     let out2 = dir.join("walk_ground.bvh");

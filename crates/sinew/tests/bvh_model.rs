@@ -41,7 +41,7 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
 
 /// Every joint's world position per the BVH definition, with plain 4x4 matrices.
 fn reference_fk(doc: &BvhDocument, frame: usize) -> Vec<Vec3> {
-    let row = doc.frame(frame);
+    let row = doc.frame(frame).unwrap();
     let mut world: Vec<Matrix4<f64>> = Vec::with_capacity(doc.joints.len());
     let mut ch = 0;
     for j in &doc.joints {

@@ -77,7 +77,7 @@ fn check_file(path: &Path) {
     assert_eq!(doc.num_frames, frames, "{name}: frames");
     assert_eq!(doc.frame_time, frame_time, "{name}: frame time");
     assert_eq!(doc.motion.len(), frames * channels, "{name}: values");
-    assert_eq!(doc.frame(frames - 1).len(), channels);
+    assert_eq!(doc.frame(frames - 1).unwrap().len(), channels);
     assert_eq!(doc.joints[0].parent, None);
     for (i, joint) in doc.joints.iter().enumerate().skip(1) {
         assert!(joint.parent.is_some_and(|p| p < i), "{name}: parent of {i}");
@@ -123,14 +123,14 @@ fn documented_layouts_in_detail() {
     let walk = load(&data.join("games105_walk60.bvh"));
     assert_eq!(walk.joints[0].name, "RootJoint");
     assert_eq!(walk.joints[0].channels.len(), 6);
-    assert_eq!(walk.channel_offset(0), 0);
-    assert_eq!(walk.channel_offset(1), 6);
-    assert_eq!(walk.channel_offset(2), 9);
-    assert_eq!(walk.channel_offset(walk.joints.len()), 63);
+    assert_eq!(walk.channel_offset(0).unwrap(), 0);
+    assert_eq!(walk.channel_offset(1).unwrap(), 6);
+    assert_eq!(walk.channel_offset(2).unwrap(), 9);
+    assert_eq!(walk.channel_offset(walk.joints.len()).unwrap(), 63);
     assert_eq!(walk.joints[1].name, "lHip");
     assert_eq!(walk.joints[1].parent, Some(0));
     assert_eq!(walk.joints[1].offset, [0.1, -0.051395, 0.0]);
-    assert_eq!(walk.frame(0)[..3], [-0.001735, 0.855388, 0.315499]);
+    assert_eq!(walk.frame(0).unwrap()[..3], [-0.001735, 0.855388, 0.315499]);
 
     // CMU 3dsMax conversion: ZYX on the legs and spine, ZXY on the arms, in one file.
     let cmu = load(&data.join("cmu_131_01.bvh"));
@@ -149,13 +149,13 @@ fn documented_layouts_in_detail() {
         .find(|j| j.name == "LeftShoulder")
         .unwrap();
     assert_eq!(arm.channels, [Zrotation, Xrotation, Yrotation]);
-    assert_eq!(cmu.frame(0)[0], 5.23);
+    assert_eq!(cmu.frame(0).unwrap()[0], 5.23);
     assert_eq!(cmu.frame_time, 0.0083333);
 
     // Tab-separated values with exponents such as -5.35E-015.
     let tabs = load(&data.join("edge_cases/mh_03_03_tab_separated.bvh"));
-    assert_eq!(tabs.frame(0)[12], -5.35e-15);
-    assert_eq!(tabs.frame(0)[..3], [52.67, 77.88, -219.42]);
+    assert_eq!(tabs.frame(0).unwrap()[12], -5.35e-15);
+    assert_eq!(tabs.frame(0).unwrap()[..3], [52.67, 77.88, -219.42]);
 
     // One line of 951 values; joints with six channels below the root.
     let tpose = load(&data.join("edge_cases/mh_tpose_6channel_joints.bvh"));
@@ -270,9 +270,12 @@ fn assert_error(text: &str, line: usize, phrase: &str) {
 fn base_file_parses_to_the_expected_document() {
     assert_eq!(bvh::parse(BASE).unwrap(), base_doc());
     let doc = base_doc();
-    assert_eq!(doc.frame(1), (10..=18).map(f64::from).collect::<Vec<_>>());
-    assert_eq!(doc.channel_offset(1), 6);
-    assert_eq!(doc.channel_offset(2), 9);
+    assert_eq!(
+        doc.frame(1).unwrap(),
+        (10..=18).map(f64::from).collect::<Vec<_>>()
+    );
+    assert_eq!(doc.channel_offset(1).unwrap(), 6);
+    assert_eq!(doc.channel_offset(2).unwrap(), 9);
 }
 
 #[test]
@@ -339,7 +342,7 @@ fn zero_channels_and_any_channel_subset() {
         doc.joints[1].channels,
         [Yrotation, Zposition, Xrotation, Xposition, Zrotation]
     );
-    assert_eq!(doc.frame(1)[6..], [16., 17., 18., 3., 4.]);
+    assert_eq!(doc.frame(1).unwrap()[6..], [16., 17., 18., 3., 4.]);
     assert_eq!(bvh::parse(&bvh::to_string(&doc).unwrap()).unwrap(), doc);
 }
 

@@ -1219,3 +1219,98 @@ fn frame_tracks_refuse_foreign_frames_and_wrong_lengths_and_follow_the_closed_fo
         assert!((by_q[i][0] - closed(q)).norm() < 1e-12);
     }
 }
+
+/// A root with position and rotation channels and one child with rotations, two frames.
+const TWO_JOINT_BVH: &str = "HIERARCHY
+ROOT hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT knee
+  {
+    OFFSET 0 -1 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 -1 0
+    }
+  }
+}
+MOTION
+Frames: 2
+Frame Time: 0.1
+1 2 3 0 0 0 30 0 0
+4 5 6 0 0 0 -45 0 0
+";
+
+#[test]
+fn bvh_rows_and_offsets_refuse_indices_and_lengths() {
+    use sinew::io::bvh::{BvhOptions, from_document, from_text, parse};
+    let doc = parse(TWO_JOINT_BVH).unwrap();
+    assert_eq!((doc.num_frames, doc.num_channels()), (2, 9));
+    assert_eq!(doc.frame(2), None);
+    assert_eq!(doc.frame(usize::MAX), None);
+    assert_eq!(doc.channel_offset(3), None);
+    assert_eq!(doc.channel_offset(usize::MAX), None);
+    // In range: the file's own values and channel counts.
+    assert_eq!(
+        doc.frame(1).unwrap(),
+        [4., 5., 6., 0., 0., 0., -45., 0., 0.]
+    );
+    assert_eq!(
+        (
+            doc.channel_offset(0),
+            doc.channel_offset(1),
+            doc.channel_offset(2)
+        ),
+        (Some(0), Some(6), Some(9))
+    );
+    // A document whose motion is shorter than its frames say is refused when made a model.
+    let mut short = doc.clone();
+    short.motion.truncate(10);
+    assert_eq!(short.frame(1), None);
+    let e = from_document(short, "short", &BvhOptions::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("10 motion values, but 2 frames of 9 channels"),
+        "{e}"
+    );
+    // Rows and configurations of the wrong length.
+    let bvh = from_text(TWO_JOINT_BVH, "two", &BvhOptions::default()).unwrap();
+    let nq = bvh.model.nq();
+    let mut q = vec![7.0; nq];
+    let row_error = |found| KinematicsError::Buffer {
+        what: "BVH frame row",
+        needed: 9,
+        found,
+    };
+    assert_eq!(bvh.row_to_q(&[0.0; 8], &mut q).unwrap_err(), row_error(8));
+    assert_eq!(
+        bvh.row_to_q(doc.frame(0).unwrap(), &mut vec![0.0; nq + 1])
+            .unwrap_err(),
+        wrong_length(nq, nq + 1)
+    );
+    let mut row = [7.0; 9];
+    assert_eq!(
+        bvh.q_to_row(&bvh.clip.frames[0], None, &mut [0.0; 10])
+            .unwrap_err(),
+        row_error(10)
+    );
+    assert_eq!(
+        bvh.q_to_row(&bvh.clip.frames[0], Some(&[0.0; 3]), &mut row)
+            .unwrap_err(),
+        row_error(3)
+    );
+    assert_eq!(
+        bvh.q_to_row(&[0.0; 2], None, &mut row).unwrap_err(),
+        wrong_length(nq, 2)
+    );
+    assert_eq!((&q, row), (&vec![7.0; nq], [7.0; 9]), "nothing written");
+    // In range: a row read back is the clip's frame, and written again is the file's row.
+    bvh.row_to_q(doc.frame(1).unwrap(), &mut q).unwrap();
+    assert_eq!(q, bvh.clip.frames[1]);
+    bvh.q_to_row(&q, None, &mut row).unwrap();
+    for (a, b) in row.iter().zip(doc.frame(1).unwrap()) {
+        assert!((a - b).abs() < 1e-9, "{row:?}");
+    }
+}

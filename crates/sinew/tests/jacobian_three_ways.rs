@@ -191,8 +191,8 @@ fn euler_view_spans_the_ball_joint_columns() {
         }
         let mut qb = mb.neutral();
         let mut qe = me.neutral();
-        ball.row_to_q(&row, &mut qb);
-        euler.row_to_q(&row, &mut qe);
+        ball.row_to_q(&row, &mut qb).unwrap();
+        euler.row_to_q(&row, &mut qe).unwrap();
         let target = Target::Pose(Iso3::from_parts(
             random_point(&mut rng, 1.0).into(),
             rng.rotation(),

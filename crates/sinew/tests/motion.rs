@@ -331,12 +331,12 @@ fn round_trip(c: &Clipped, frames: &[Vec<Real>], untouched: &[&str]) -> Clip {
     }
     for name in untouched {
         let b = c.doc.joints.iter().position(|j| j.name == *name).unwrap();
-        let o = c.doc.channel_offset(b);
+        let o = c.doc.channel_offset(b).unwrap();
         let n = c.doc.joints[b].channels.len();
         for f in 0..c.doc.num_frames {
             assert_eq!(
-                back.frame(f)[o..o + n],
-                c.doc.frame(f)[o..o + n],
+                back.frame(f).unwrap()[o..o + n],
+                c.doc.frame(f).unwrap()[o..o + n],
                 "{name} frame {f}"
             );
         }

@@ -29,7 +29,9 @@
 //! than [`MAX_REACH`](crate::model::MAX_REACH) from the root.
 
 use super::{BvhDocument, BvhError, Channel, euler_to_rotation, rotation_to_euler};
+use crate::kinematics::KinematicsError;
 use crate::math::{Iso3, Real, Vec3};
+use crate::model::config::ConfigError;
 use crate::model::config::{quat_at, set_quat};
 use crate::model::{JointId, JointKind, Model, ModelBuilder, ModelError};
 use std::path::{Path, PathBuf};
@@ -250,11 +252,23 @@ pub fn from_document(doc: BvhDocument, name: &str, opts: &BvhOptions) -> Result<
         )));
     }
     let model_err = |error| BvhLoadError::Model { path: None, error };
+    // A document put together by hand may hold fewer (or more) values than its frames need.
+    let nc = doc.num_channels();
+    if doc.num_frames.checked_mul(nc) != Some(doc.motion.len()) {
+        return Err(model_err(ModelError::BadValue {
+            name: name.to_string(),
+            what: format!(
+                "the document has {} motion values, but {} frames of {nc} channels",
+                doc.motion.len(),
+                doc.num_frames
+            ),
+        }));
+    }
     // The builder checks the rest pose; the frames' position channels are checked here.
     let mut reach = Vec::new();
     for i in 0..doc.num_frames {
         let limit = crate::model::MAX_REACH / opts.scale;
-        let found = super::first_overreach(&doc.joints, Some(doc.frame(i)), limit, &mut reach);
+        let found = super::first_overreach(&doc.joints, Some(doc.frame_at(i)), limit, &mut reach);
         if let Some((j, _, r)) = found {
             return Err(model_err(ModelError::BadValue {
                 name: doc.joints[j].name.clone(),
@@ -406,7 +420,7 @@ pub fn from_document(doc: BvhDocument, name: &str, opts: &BvhOptions) -> Result<
     let mut frames = Vec::with_capacity(doc.num_frames);
     for i in 0..doc.num_frames {
         let mut q = bvh.model.neutral();
-        bvh.row_to_q(doc.frame(i), &mut q);
+        bvh.row_to_q_at(doc.frame_at(i), &mut q);
         frames.push(q);
     }
     bvh.clip.frames = frames;
@@ -419,8 +433,37 @@ impl Bvh {
         self.header.num_channels()
     }
 
-    /// The configuration of one BVH frame row (`num_channels` values, degrees and file units).
-    pub fn row_to_q(&self, row: &[Real], q: &mut [Real]) {
+    /// Refuses a frame row of other than [`Bvh::num_channels`] values and a configuration of
+    /// other than the model's length.
+    fn check_row(&self, row: usize, q: usize) -> Result<(), KinematicsError> {
+        let needed = self.num_channels();
+        if row != needed {
+            return Err(KinematicsError::Buffer {
+                what: "BVH frame row",
+                needed,
+                found: row,
+            });
+        }
+        if q != self.model.nq() {
+            return Err(ConfigError::Length {
+                expected: self.model.nq(),
+                found: q,
+            }
+            .into());
+        }
+        Ok(())
+    }
+
+    /// The configuration of one BVH frame row (`num_channels` values, degrees and file units),
+    /// into `q` (the model's length). Other lengths are refused (nothing is written).
+    pub fn row_to_q(&self, row: &[Real], q: &mut [Real]) -> Result<(), KinematicsError> {
+        self.check_row(row.len(), q.len())?;
+        self.row_to_q_at(row, q);
+        Ok(())
+    }
+
+    /// [`Bvh::row_to_q`] for a row and configuration of the right lengths.
+    pub(crate) fn row_to_q_at(&self, row: &[Real], q: &mut [Real]) {
         let deg = std::f64::consts::PI / 180.0;
         for (j, l) in self.header.joints.iter().zip(&self.layout) {
             let vals = &row[l.channel_offset..l.channel_offset + j.channels.len()];
@@ -477,8 +520,25 @@ impl Bvh {
     }
 
     /// The BVH frame row of configuration `q`. With `near` (the previous frame's row), Euler
-    /// angles are chosen closest to it, so a clip stays continuous (no 360 degree jumps).
-    pub fn q_to_row(&self, q: &[Real], near: Option<&[Real]>, row: &mut [Real]) {
+    /// angles are chosen closest to it, so a clip stays continuous (no 360 degree jumps). A `q`
+    /// of other than the model's length, or a `row` or `near` of other than
+    /// [`Bvh::num_channels`] values, is refused (nothing is written).
+    pub fn q_to_row(
+        &self,
+        q: &[Real],
+        near: Option<&[Real]>,
+        row: &mut [Real],
+    ) -> Result<(), KinematicsError> {
+        self.check_row(row.len(), q.len())?;
+        if let Some(near) = near {
+            self.check_row(near.len(), q.len())?;
+        }
+        self.q_to_row_at(q, near, row);
+        Ok(())
+    }
+
+    /// [`Bvh::q_to_row`] for a configuration and rows of the right lengths.
+    pub(crate) fn q_to_row_at(&self, q: &[Real], near: Option<&[Real]>, row: &mut [Real]) {
         let deg = 180.0 / std::f64::consts::PI;
         for (j, l) in self.header.joints.iter().zip(&self.layout) {
             let o = l.channel_offset;
@@ -555,7 +615,7 @@ impl Bvh {
             } else {
                 None
             };
-            self.q_to_row(q, near, &mut rest[..nc]);
+            self.q_to_row_at(q, near, &mut rest[..nc]);
         }
         let mut header = self.header.clone();
         header.num_frames = frames.len();

@@ -50,7 +50,7 @@ pub fn document_preserving(
     let groups: Vec<Group> = (0..original.joints.len())
         .map(|b| {
             let bj = &original.joints[b];
-            let o = original.channel_offset(b);
+            let o = original.channel_offset_at(b);
             let len = bj.channels.len();
             let joints = model_joints_of(model, original, b);
             let qs = joints
@@ -89,7 +89,7 @@ pub fn document_preserving(
     for (f, q) in edited.iter().enumerate() {
         let (before, rest) = motion.split_at_mut(f * nc);
         let row = &mut rest[..nc];
-        let orig_row = (f < original.num_frames).then(|| original.frame(f));
+        let orig_row = original.frame(f);
         let near_row: Option<&[Real]> = if f > 0 {
             Some(&before[(f - 1) * nc..])
         } else {
@@ -143,7 +143,7 @@ pub fn document_preserving(
                 }
                 Writer::General => {
                     if !general_done && needs_general {
-                        bvh.q_to_row(q, near_row, &mut general);
+                        bvh.q_to_row_at(q, near_row, &mut general);
                         general_done = true;
                     }
                     row[o..o + len].copy_from_slice(&general[o..o + len]);

@@ -122,23 +122,34 @@ impl BvhDocument {
         self.joints.iter().map(|j| j.channels.len()).sum()
     }
 
-    /// The values of frame `i`, one per channel.
-    ///
-    /// # Panics
-    ///
-    /// If `i >= num_frames` or `motion` is shorter than the frame count says.
-    pub fn frame(&self, i: usize) -> &[f64] {
+    /// The values of frame `i`, one per channel; `None` when `i >= num_frames` or `motion` is
+    /// shorter than the frame count says.
+    pub fn frame(&self, i: usize) -> Option<&[f64]> {
+        let n = self.num_channels();
+        if i >= self.num_frames {
+            return None;
+        }
+        let start = i.checked_mul(n)?;
+        self.motion.get(start..start.checked_add(n)?)
+    }
+
+    /// [`BvhDocument::frame`] for `i < num_frames` of a parsed document (whose motion holds
+    /// every frame).
+    pub(crate) fn frame_at(&self, i: usize) -> &[f64] {
         let n = self.num_channels();
         &self.motion[i * n..(i + 1) * n]
     }
 
     /// Index within a frame row of the first channel of joint `joint`. For
-    /// `joint == joints.len()` this is [`num_channels`](BvhDocument::num_channels).
-    ///
-    /// # Panics
-    ///
-    /// If `joint > joints.len()`.
-    pub fn channel_offset(&self, joint: usize) -> usize {
+    /// `joint == joints.len()` this is [`num_channels`](BvhDocument::num_channels); `None` for
+    /// `joint > joints.len()`.
+    pub fn channel_offset(&self, joint: usize) -> Option<usize> {
+        let joints = self.joints.get(..joint)?;
+        Some(joints.iter().map(|j| j.channels.len()).sum())
+    }
+
+    /// [`BvhDocument::channel_offset`] for `joint < joints.len()`.
+    pub(crate) fn channel_offset_at(&self, joint: usize) -> usize {
         self.joints[..joint].iter().map(|j| j.channels.len()).sum()
     }
 }

@@ -105,7 +105,7 @@ fn validate(doc: &BvhDocument) -> io::Result<()> {
     }
     check_finite(&doc.motion, || "a motion value".to_string())?;
     let mut reach = Vec::new();
-    let rows = (0..doc.num_frames).map(|i| Some(doc.frame(i)));
+    let rows = (0..doc.num_frames).map(|i| Some(doc.frame_at(i)));
     for (i, row) in std::iter::once(None).chain(rows).enumerate() {
         if let Some((j, _, r)) = first_overreach(&doc.joints, row, MAX_VALUE, &mut reach) {
             let when = match i {

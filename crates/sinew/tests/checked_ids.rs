@@ -1314,3 +1314,54 @@ fn bvh_rows_and_offsets_refuse_indices_and_lengths() {
         assert!((a - b).abs() < 1e-9, "{row:?}");
     }
 }
+
+/// A ball joint under a revolute root: the cone's joint is `ball` (joint 1).
+fn ball_arm() -> Model {
+    let mut b = ModelBuilder::new("ball");
+    b.joint(
+        "root",
+        None,
+        JointKind::Revolute {
+            axis: Vec3::z_axis(),
+        },
+        Iso3::identity(),
+    );
+    b.joint(
+        "ball",
+        Some("root"),
+        JointKind::Spherical,
+        Iso3::translation(1.0, 0.0, 0.0),
+    );
+    b.finish().unwrap()
+}
+
+#[test]
+fn cone_checks_refuse_wrong_lengths_and_foreign_limits() {
+    use sinew::limit::{Cone, Limits};
+    let m = ball_arm();
+    let cone = Cone {
+        bone: Vec3::x(),
+        centre: Vec3::x(),
+        swing: 0.5,
+        twist_min: -0.2,
+        twist_max: 0.2,
+    };
+    let mut limits = Limits::default();
+    limits.set_cone(&m, JointId(1), cone).unwrap();
+    assert_eq!(
+        limits.within_cones(&m, &[0.0; 4], 0.0).unwrap_err(),
+        wrong_length(5, 4)
+    );
+    // The limits of the ball arm asked about the planar arm, whose joint 1 is its last.
+    let small = planar(1);
+    assert_eq!(
+        limits.within_cones(&small, &[0.0], 0.0).unwrap_err(),
+        KinematicsError::Model(out_of_range("joint", 1, 1))
+    );
+    // In range: the rest pose is within, a swing of 0.8 rad about y is not.
+    let mut q = m.neutral();
+    assert!(limits.within_cones(&m, &q, 0.0).unwrap());
+    let (s, c) = (0.4_f64.sin(), 0.4_f64.cos());
+    q[1..5].copy_from_slice(&[0.0, s, 0.0, c]);
+    assert!(!limits.within_cones(&m, &q, 0.0).unwrap());
+}

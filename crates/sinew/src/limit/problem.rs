@@ -135,11 +135,22 @@ impl Limits {
     pub fn clear_cones(&mut self) {
         self.cones.clear();
     }
-    /// True when every cone holds in `q` to `tol` [rad].
-    pub fn within_cones(&self, model: &Model, q: &[Real], tol: Real) -> bool {
-        self.cones
+    /// True when every cone holds in `q` to `tol` [rad]. A `q` of the wrong length or a cone on a
+    /// joint that is not `model`'s (limits set up for another model) is refused.
+    pub fn within_cones(
+        &self,
+        model: &Model,
+        q: &[Real],
+        tol: Real,
+    ) -> Result<bool, crate::kinematics::KinematicsError> {
+        model.check_q(q)?;
+        for (j, _) in &self.cones {
+            model.joint(*j)?;
+        }
+        Ok(self
+            .cones
             .iter()
-            .all(|(j, c)| c.contains(&crate::limit::local_rotation(model.joint_at(*j), q), tol))
+            .all(|(j, c)| c.contains(&crate::limit::local_rotation(model.joint_at(*j), q), tol)))
     }
     /// Projects the joints of `q` that own some of the tangent indices `dofs` (sorted) onto their
     /// cones, softly against `before` (the pose the step started from, see

@@ -41,7 +41,7 @@ fn collect(dir: &Path, out: &mut Vec<PathBuf>) {
 
 /// Every joint's world position per the BVH definition, with plain 4x4 matrices.
 fn reference_fk(doc: &BvhDocument, frame: usize) -> Vec<Vec3> {
-    let row = doc.frame(frame);
+    let row = doc.frame(frame).unwrap();
     let mut world: Vec<Matrix4<f64>> = Vec::with_capacity(doc.joints.len());
     let mut ch = 0;
     for j in &doc.joints {
@@ -371,7 +371,7 @@ fn toe_to_wrist_chain_runs_up_through_the_root_and_keeps_the_toe() {
             }
         }
         let q0 = q.clone();
-        m.integrate(&q0, &v, &mut q);
+        m.integrate(&q0, &v, &mut q).unwrap();
         forward_kinematics(m, &q, &mut ws).unwrap();
         anchor_base(m, &mut q, &mut ws, &c, &toe).unwrap();
         let mut fresh = Workspace::new(m);

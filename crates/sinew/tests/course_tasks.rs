@@ -67,7 +67,7 @@ fn run_holding(
             println!(
                 "{base} -> {}: target {d:.4} from the base, chain reach {:.4}",
                 m.frame_info(g.frame).unwrap().name,
-                p.reach(i)
+                p.reach(i).unwrap()
             );
         }
     }
@@ -89,7 +89,7 @@ fn run_holding(
         let e = (ws2.frame_position(m, g.frame).unwrap() - g.target.position().unwrap()).norm();
         assert!(e < 1e-4, "{}: {e}", m.frame_info(g.frame).unwrap().name);
     }
-    assert!(m.within_limits(&q, 1e-9));
+    assert!(m.within_limits(&q, 1e-9).unwrap());
     assert_eq!(r.status, Status::Converged);
     (r, q)
 }

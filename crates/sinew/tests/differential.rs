@@ -80,7 +80,11 @@ fn every_rule_reaches_random_targets() {
             let mut q = m.neutral();
             let mut solver = Differential::new(rule);
             let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
-            assert!(m.within_limits(&q, 1e-9), "{}: limits", rule.name());
+            assert!(
+                m.within_limits(&q, 1e-9).unwrap(),
+                "{}: limits",
+                rule.name()
+            );
             assert!(q.iter().all(|x| x.is_finite()));
             if r.status == Status::Converged {
                 ok += 1;
@@ -155,7 +159,7 @@ fn unreachable_target_is_reported_with_closest_pose() {
             .unwrap();
         assert_eq!(r.status, Status::Unreachable, "{}", rule.name());
         forward_kinematics(&m, &q, &mut ws).unwrap();
-        let reach = p.reach(0);
+        let reach = p.reach(0).unwrap();
         let dist = (ws.frame_position(&m, tip).unwrap() - target).norm();
         // Closest possible distance is |target| - reach; the solver must get near it.
         if !matches!(
@@ -348,7 +352,7 @@ fn swing_twist_limits_hold_for_every_rule() {
             Differential::new(rule)
                 .solve(&m, &p, &mut ws, &mut q)
                 .unwrap();
-            assert!(m.within_limits(&q, 1e-9), "{}: {q:?}", rule.name());
+            assert!(m.within_limits(&q, 1e-9).unwrap(), "{}: {q:?}", rule.name());
             assert!(q.iter().all(|x| x.is_finite()));
         }
     }

@@ -158,7 +158,7 @@ fn unreachable_target_stretches_the_chain_toward_it() {
         assert_eq!(r.status, Status::Unreachable);
         if let Kinds::Ball = kinds {
             assert!(on_ray(&m, &ws, &target, 1e-6), "seed {seed}: {r:?}");
-            assert!((r.position_error - (20.0 - p.reach(0))).abs() < 1e-9);
+            assert!((r.position_error - (20.0 - p.reach(0).unwrap())).abs() < 1e-9);
         } else {
             // Hinges can only turn about their axes: stretched as far as they allow, and closer
             // than where the solve started.
@@ -289,7 +289,7 @@ fn iteration_limit_and_time_budget_are_respected() {
     let mut q = m.neutral();
     let r = Fabrik::new().solve(&m, &p, &mut ws, &mut q).unwrap();
     assert_eq!((r.status, r.iterations), (Status::TimedOut, 1));
-    assert!(m.within_limits(&q, 1e-9) && q.iter().all(|x| x.is_finite()));
+    assert!(m.within_limits(&q, 1e-9).unwrap() && q.iter().all(|x| x.is_finite()));
 }
 
 #[test]

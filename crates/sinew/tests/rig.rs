@@ -17,6 +17,16 @@ fn repo() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
+/// The local rotation of ball joint `j` in `q`, from its values `w, x, y, z`
+/// (`Model::joint_values`).
+fn ball_rotation(m: &Model, j: JointId, q: &[Real]) -> Quat {
+    let name = &m.joint(j).unwrap().name;
+    let values = m.joint_values(q).unwrap();
+    let (_, v) = values.iter().find(|(n, _)| n == name).unwrap();
+    assert_eq!(v.len(), 4, "'{name}' is a ball joint");
+    Quat::new_normalize(nalgebra::Quaternion::new(v[0], v[1], v[2], v[3]))
+}
+
 fn load(rel: &str) -> Bvh {
     load_bvh(&repo().join(rel), &BvhOptions::default()).expect("repository clip loads")
 }
@@ -157,7 +167,7 @@ fn check_layouts(cases: &[LayoutCase]) {
         // Every detected map builds the default rig.
         Rig::humanoid(m).unwrap_or_else(|e| panic!("{}: {e}", m.name()));
         // The body frame is orthonormal and the left thigh lies on the left.
-        let body = map.body_frame(m);
+        let body = map.body_frame(m).unwrap();
         assert!((body.up.cross(&body.forward) - body.left).norm() < 1e-9);
     }
 }
@@ -269,7 +279,7 @@ fn the_preset_limits_every_role_and_hinges_bend_the_anatomical_way() {
         let m = &bvh.model;
         let map = HumanoidMap::detect(m).unwrap();
         let lim = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
-        let body = map.body_frame(m);
+        let body = map.body_frame(m).unwrap();
         for s in Side::BOTH {
             for r in [
                 Role::Thigh(s),
@@ -370,7 +380,7 @@ fn random_goals_checked(
         let (u, _, t) = rig.limb_joints(tip).unwrap();
         let p = ws.joint_pose(t).unwrap().translation.vector;
         *rig.goal_mut(tip).unwrap() = EffectorGoal::at(p);
-        let r = sinew::limit::local_rotation(m.joint(u).unwrap(), &q);
+        let r = ball_rotation(&m, u, &q);
         within &= rig.limits().within(u, &r, 0.0);
     }
     (q0, within)
@@ -446,7 +456,7 @@ fn joints_outside_every_stage_keep_their_values() {
         let (a, b, c) = rig.limb_joints(tip).unwrap();
         moved.extend([a, b, c]);
     }
-    moved.extend(map.neck_joints(&m));
+    moved.extend(map.neck_joints(&m).unwrap());
     moved.extend(
         [Role::Eye(Side::Left), Role::Eye(Side::Right)]
             .iter()
@@ -592,7 +602,7 @@ fn the_head_looks_at_a_point_within_its_angle_limit() {
         .unwrap()
         .translation
         .vector;
-    let body = map.body_frame(&m);
+    let body = map.body_frame(&m).unwrap();
     // A point ahead and to the left, within the limit: met.
     let target = head + (body.forward + body.left * 0.5 + body.up * 0.2) * 100.0;
     rig.set_look_at(Some(target), 1.0);
@@ -601,12 +611,7 @@ fn the_head_looks_at_a_point_within_its_angle_limit() {
     assert!(r.look_at_error < 1e-3, "{r:?}");
     // The eyes were turned too.
     let eye = map.get(Role::Eye(Side::Left)).unwrap();
-    assert!(
-        angle_of(
-            &(sinew::limit::local_rotation(m.joint(eye).unwrap(), &q)
-                * sinew::limit::local_rotation(m.joint(eye).unwrap(), &q0).inverse())
-        ) < 1.0
-    );
+    assert!(angle_of(&(ball_rotation(&m, eye, &q) * ball_rotation(&m, eye, &q0).inverse())) < 1.0);
     // A point behind: the head stops at 75 degrees from the chest's forward direction.
     rig.set_look_at(Some(head - body.forward * 100.0 + body.left * 10.0), 1.0);
     let mut q = q0.clone();
@@ -648,7 +653,7 @@ fn every_spine_solver_reaches_a_chest_goal() {
         let r = rig.solve(&mut ws, &mut q).unwrap();
         assert!(r.position_error < 1e-4, "{solver:?}: {r:?}");
         // Only the spine moved.
-        let spine = map.spine_joints(&m);
+        let spine = map.spine_joints(&m).unwrap();
         for (i, j) in m.joints().iter().enumerate() {
             if !spine.contains(&JointId(i)) {
                 let s = j.q_index..j.q_index + j.kind.nq();

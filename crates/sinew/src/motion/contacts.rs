@@ -37,7 +37,7 @@
 //! drift from jumping there. (A ground plane given to the editor moves the contacts onto it;
 //! detection always looks at the clip as it is.)
 
-use super::positions;
+use super::positions_at;
 use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
 use crate::math::{Real, Vec3};
@@ -187,8 +187,8 @@ pub fn leg_length(model: &Model, map: &HumanoidMap) -> Real {
 
 /// The frames of the heel and toe points of a foot.
 pub fn foot_point_frames(model: &Model, map: &HumanoidMap, side: Side) -> Option<[FrameId; 2]> {
-    let heel = model.joint_frame(map.get(Role::Foot(side))?);
-    let toe = map.toe_frame(model, side)?;
+    let heel = model.joint_frame_at(map.get(Role::Foot(side))?);
+    let toe = map.toe_frame_at(model, side)?;
     Some([heel, toe])
 }
 
@@ -224,7 +224,7 @@ pub fn detect_contacts(
         }
     }
     let ids: Vec<FrameId> = frames.iter().map(|f| f.2).collect();
-    let pos = positions(model, clip, &ids);
+    let pos = positions_at(model, clip, &ids);
     // Floor level per point kind and frame: the 5 % height quantile of both feet's points of that
     // kind within a sliding window, so a floor that slopes or steps is followed.
     let half = ((params.floor_window / dt).round() as usize).max(1);
@@ -365,14 +365,14 @@ pub fn point_clearance(model: &Model, map: &HumanoidMap) -> [Real; 2] {
     crate::kinematics::fk_trusted(model, &model.neutral(), &mut ws);
     // The rest pose may use another up axis than the clip (a Z-up rest, a Y-up clip): measure
     // along the rest pose's own up.
-    let rest_up = map.body_frame(model).up;
+    let rest_up = map.body_frame_at(model).up;
     let mut out = [0.0; 2];
     let mut count = [0usize; 2];
     for side in Side::BOTH {
         let Some(foot) = map.get(Role::Foot(side)) else {
             continue;
         };
-        let end = model.subtree_end(foot);
+        let end = model.subtree_end_at(foot);
         let mut sole = Real::INFINITY;
         for f in model.frames() {
             if let Some(j) = f.joint

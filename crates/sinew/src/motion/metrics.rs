@@ -5,7 +5,7 @@
 //! Angles are in radians, per frame (`/frame`, `/frame²`, `/frame³`); lengths in model units.
 
 use super::contacts::PointContacts;
-use super::positions_of;
+use super::positions_of_at;
 use crate::humanoid::{HumanoidMap, Role, Side};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::limit::anatomical::{AnatomicalLimits, JointAnatomy, LimitPreset};
@@ -40,7 +40,7 @@ pub fn foot_skate(
     up: &Vec3,
 ) -> Skate {
     let ids: Vec<_> = contacts.iter().map(|c| c.frame).collect();
-    let pos = positions_of(model, frames, &ids);
+    let pos = positions_of_at(model, frames, &ids);
     let (mut sum, mut max, mut count) = (0.0, 0.0 as Real, 0usize);
     for (k, c) in contacts.iter().enumerate() {
         for r in &c.intervals {
@@ -209,7 +209,7 @@ pub fn bend_side(
         let a = ws.joint_pose_at(upper).translation.vector;
         let b = ws.joint_pose_at(mid).translation.vector;
         let c = ws.joint_pose_at(tip).translation.vector;
-        let k = ws.placement_rotation(model, mid) * axis;
+        let k = ws.placement_rotation_at(model, mid) * axis;
         let np = (c - a).cross(&k);
         let l1 = (b - a).norm().max(1e-300);
         let margin = if np.norm() > 1e-12 {
@@ -294,7 +294,7 @@ pub struct TrackingRow {
 pub fn tracking_path(model: &Model, map: &HumanoidMap, frames: usize) -> Vec<Vec3> {
     let mut ws = Workspace::new(model);
     fk_trusted(model, &model.neutral(), &mut ws);
-    let body = map.body_frame(model);
+    let body = map.body_frame_at(model);
     let pos = |r: Role| map.get(r).map(|j| ws.joint_pose_at(j).translation.vector);
     let s = pos(Role::UpperArm(Side::Left)).unwrap_or_default();
     let e = pos(Role::Forearm(Side::Left)).unwrap_or_default();
@@ -342,8 +342,8 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
         .into_iter()
         .filter(|j| *j != chest)
         .collect();
-    let base = model.joint_frame(chest);
-    let eff = model.joint_frame(hand);
+    let base = model.joint_frame_at(chest);
+    let eff = model.joint_frame_at(hand);
     let limits = AnatomicalLimits::new(model, &map, &LimitPreset::humanoid());
     let elbow_axis = match limits.get(elbow) {
         Some(JointAnatomy::Hinge { axis, .. }) => *axis,

@@ -25,7 +25,7 @@
 //! weight is in m^2 per nat.
 
 use super::{PosePrior, PriorError, PriorSolver, PriorTask};
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, Vec3, angle_of};
 use crate::model::config::{quat_at, set_quat};
 use crate::model::{FrameId, JointId, JointKind, Model};
@@ -97,7 +97,7 @@ pub fn preset_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, Pr
         let j = map
             .require(r)
             .map_err(|e| PriorError::Unsupported(e.to_string()))?;
-        frames.push(model.frames()[model.joint_frame(j).0].name.clone());
+        frames.push(model.frames()[model.joint_frame_at(j).0].name.clone());
     }
     Ok(Effectors {
         frames,
@@ -140,10 +140,17 @@ pub fn tip_effectors(model: &Model, set: EffectorSet) -> Result<Effectors, Prior
 }
 
 /// The world positions of `frames` on every configuration of `clip`: `out[i][j]` is frame `j`
-/// on configuration `i` (the targets of a tracking run).
-pub fn frame_tracks(model: &Model, clip: &[Vec<Real>], frames: &[FrameId]) -> Vec<Vec<Vec3>> {
+/// on configuration `i` (the targets of a tracking run). A frame that is not the model's or a
+/// configuration of the wrong length is refused.
+pub fn frame_tracks(
+    model: &Model,
+    clip: &[Vec<Real>],
+    frames: &[FrameId],
+) -> Result<Vec<Vec<Vec3>>, KinematicsError> {
+    crate::motion::check_tracks(model, clip, frames)?;
     let mut ws = Workspace::new(model);
-    clip.iter()
+    Ok(clip
+        .iter()
         .map(|q| {
             fk_trusted(model, q, &mut ws);
             frames
@@ -151,7 +158,7 @@ pub fn frame_tracks(model: &Model, clip: &[Vec<Real>], frames: &[FrameId]) -> Ve
                 .map(|f| ws.frame_position_at(model, *f))
                 .collect()
         })
-        .collect()
+        .collect())
 }
 
 /// A guess of the model's length unit [m per model unit] from its rest height (lowest to highest
@@ -440,7 +447,7 @@ fn setup(model: &Model, eff: &Effectors) -> Result<Setup, PriorError> {
         frames.push(model.frame(f)?);
     }
     if eff.root_position {
-        frames.push(model.joint_frame(root));
+        frames.push(model.joint_frame_at(root));
     }
     Ok(Setup {
         model,
@@ -504,7 +511,7 @@ pub fn evaluate(
             .take(opts.max_frames.unwrap_or(usize::MAX))
             .map(|q| {
                 let mut q = q.clone();
-                model.scale_config(&mut q, mpu);
+                model.scale_config_at(&mut q, mpu);
                 q
             })
             .collect();
@@ -525,7 +532,7 @@ pub fn evaluate(
                 Method::Prior(p) => {
                     let task = PriorTask::new(p, model, opts.prior_weight_m2)?;
                     let joints: Vec<JointId> = task.features().joints().collect();
-                    problem.move_joints(model, &joints);
+                    problem.move_joints_at(model, &joints);
                     let mut s = PriorSolver::new(task.anchored(model, &problem));
                     s.lambda0 = opts.lm_lambda0;
                     s.task_tolerance = opts.task_tolerance;

@@ -186,7 +186,7 @@ impl Differential {
             // Re-draw the joints of the goals not met, starting from the best pose so far.
             trial.copy_from_slice(&best_q);
             fk_trusted(model, &trial, ws);
-            model.random_into(&mut rng, &mut draw);
+            model.random_into_at(&mut rng, &mut draw);
             if problem.limits.velocity().is_some() {
                 // A restart stays within the speeds from the start pose.
                 let mut tmp = std::mem::take(&mut self.s.tmp);
@@ -201,7 +201,7 @@ impl Differential {
                 self.s.tmp = tmp;
             }
             for (i, c) in problem.chains().iter().enumerate() {
-                let e = problem.goal_error(model, ws, i);
+                let e = problem.goal_error_at(model, ws, i);
                 if e.position <= problem.options.position_tolerance
                     && e.orientation <= problem.options.orientation_tolerance
                 {
@@ -210,7 +210,7 @@ impl Differential {
                 for cj in &c.joints {
                     let j = model.joint_at(cj.joint);
                     // A free base joint keeps its held translation: only its rotation is drawn.
-                    let from = if c.moves_dof(model, cj.joint, 0) {
+                    let from = if c.moves_dof_at(model, cj.joint, 0) {
                         0
                     } else {
                         3
@@ -411,7 +411,7 @@ impl Differential {
         s.q_trial.extend_from_slice(q);
         fk_trusted(model, q, ws);
         let world_from_base: Iso3 = ws.frame_pose_at(model, problem.base());
-        problem.place_anchor(model, q, ws, &world_from_base);
+        problem.place_anchor_at(model, q, ws, &world_from_base);
         let (pe, oe, _) = problem.start_errors(model, ws)?;
         s.escaper.begin(model, self.restart_seed);
         let settings = self.settings(problem, has_tasks, start);

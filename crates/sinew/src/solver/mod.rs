@@ -262,7 +262,7 @@ impl Escaper {
         self.kick.iter_mut().for_each(|k| *k = false);
         let opts = &problem.options;
         for (i, c) in problem.chains().iter().enumerate() {
-            let e = problem.goal_error(model, ws, i);
+            let e = problem.goal_error_at(model, ws, i);
             if e.position <= opts.position_tolerance && e.orientation <= opts.orientation_tolerance
             {
                 continue;
@@ -299,7 +299,7 @@ impl Escaper {
                 None => self.rng.range(-a, a),
             };
         }
-        model.integrate(q, &self.v, &mut self.q);
+        model.integrate_at(q, &self.v, &mut self.q);
         model.clamp_to_limits_dofs(&mut self.q, &self.dofs);
         problem
             .limits

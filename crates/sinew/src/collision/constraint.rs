@@ -9,6 +9,8 @@ use crate::solver::Problem;
 use crate::task::{Inequalities, NO_COLUMN, Task};
 use nalgebra as na;
 
+mod sweep;
+
 /// Largest [`ClearanceOptions::max_active`].
 pub const MAX_ACTIVE: usize = 32;
 /// Most capsules a [`Clearance`] takes (their world ends are kept on the stack while rows are
@@ -57,6 +59,10 @@ struct Cap {
     radius: Real,
     /// The radius of the sphere about the capsule's midpoint that holds it.
     bound: Real,
+    /// The moving joints above its frame, the nearest first, and where their motion bounds
+    /// start in the path check's scratch ([`sweep`]).
+    chain: Vec<JointId>,
+    at: usize,
 }
 
 #[derive(Clone, Debug)]
@@ -105,10 +111,17 @@ struct FootRow {
 /// trial pose that leaves a pair overlapping (deeper than the start) is shortened, never taken;
 /// the rows are then a soft margin above the hard zero.
 ///
-/// What it cannot do: a step so long that a capsule passes wholly through another in one
-/// iteration is not seen (the rows see only the pose they are linearised at); the engine's
-/// per-step limit and the acceptance test make that rare, not impossible. More than
-/// `max_active` violated constraints at once: the least violated wait for a later iteration.
+/// With hard pairs, a trial is also checked along the straight path from the step's start
+/// (`sweep`, [`Inequalities::path_clear`]): a capsule that would pass through another within
+/// one step, clear of it at both ends, is caught (proved clear, or found deeper than half the
+/// thinner capsule's radius, from a bound on how fast each capsule can move along the path),
+/// and the step is shortened.
+///
+/// What it cannot do: without hard pairs, a step so long that a capsule passes wholly through
+/// another in one iteration is not seen (the rows see only the pose they are linearised at);
+/// the engine's per-step limit and the acceptance test make that rare, not impossible. The
+/// engine's escapes from a stall are not steps and are not checked. More than `max_active`
+/// violated constraints at once: the least violated wait for a later iteration.
 #[derive(Clone, Debug)]
 pub struct Clearance {
     caps: Vec<Cap>,
@@ -190,17 +203,6 @@ impl Clearance {
             up: options.up / n,
             ..options
         };
-        let caps = set
-            .capsules
-            .iter()
-            .map(|c| Cap {
-                frame: c.frame,
-                a: c.a,
-                b: c.b,
-                radius: c.radius,
-                bound: 0.5 * (c.b - c.a).norm() + c.radius,
-            })
-            .collect();
         let ancestors = |f: FrameId| {
             let mut out = Vec::new();
             let mut j = model.frame_at(f).joint;
@@ -212,6 +214,24 @@ impl Clearance {
             }
             out
         };
+        let mut at = 0;
+        let caps = set
+            .capsules
+            .iter()
+            .map(|c| {
+                let chain = ancestors(c.frame);
+                at += chain.len();
+                Cap {
+                    frame: c.frame,
+                    a: c.a,
+                    b: c.b,
+                    radius: c.radius,
+                    bound: 0.5 * (c.b - c.a).norm() + c.radius,
+                    at: at - chain.len(),
+                    chain,
+                }
+            })
+            .collect();
         let pairs = set
             .pairs
             .iter()
@@ -593,5 +613,9 @@ impl Inequalities for Clearance {
 
     fn max_count(&self) -> usize {
         self.pairs.len()
+    }
+
+    fn path_clear(&self, model: &Model, path: &mut crate::task::StepPath<'_>) -> bool {
+        self.sweep_clear(model, path)
     }
 }

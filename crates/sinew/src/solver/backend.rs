@@ -71,6 +71,14 @@ pub(crate) struct Scratch {
     /// guard shortened or rejected.
     pub(crate) constrained_steps: usize,
     pub(crate) guarded_trials: usize,
+    /// The path check of a trial: the step's displacement, a configuration and the joint
+    /// poses between its ends, the constraints' scratch.
+    pub(crate) path_v: Vec<Real>,
+    pub(crate) path_q: Vec<Real>,
+    pub(crate) path_joints: Vec<Iso3>,
+    pub(crate) path_work: Vec<Real>,
+    /// The constrained step's solvers, built once and updated in place.
+    pub(crate) qp: super::qpstep::QpWorkspace,
 }
 
 /// Every task of a solve: the solver's own, the extra one, then the problem's.
@@ -246,6 +254,37 @@ impl ModelBackend<'_> {
         ok
     }
 
+    /// Whether the hard constraints stay met along the straight path from the current point
+    /// to the trial (kinematics at the trial, the current point's set aside in `held_joints`;
+    /// [`Inequalities::path_clear`](crate::task::Inequalities::path_clear)).
+    fn path_clear(&mut self) -> bool {
+        let model = self.model;
+        let s = &mut *self.s;
+        model.difference(self.q, &s.q_trial, &mut s.path_v);
+        let start = Workspace {
+            world_from_joint: std::mem::take(&mut s.held_joints),
+        };
+        let mut between = Workspace {
+            world_from_joint: std::mem::take(&mut s.path_joints),
+        };
+        let mut path = crate::task::StepPath {
+            model,
+            start: &start,
+            end: &*self.ws,
+            q_start: self.q,
+            v: &s.path_v,
+            q: &mut s.path_q,
+            ws: &mut between,
+            work: &mut s.path_work,
+        };
+        let clear = all_tasks(self.tasks, self.extra, self.problem)
+            .filter_map(|t| t.inequalities())
+            .all(|c| c.path_clear(model, &mut path));
+        s.held_joints = start.world_from_joint;
+        s.path_joints = between.world_from_joint;
+        clear
+    }
+
     /// The hard constraints at the pose of the kinematics: the deepest violation (0: none) and
     /// whether some is near.
     pub(crate) fn probe_hard(&self) -> (Real, bool) {
@@ -303,7 +342,7 @@ impl Backend for ModelBackend<'_> {
             }
             let s = &mut *self.s;
             s.constrained_steps += 1;
-            let out = super::qpstep::constrained_step(
+            let out = s.qp.constrained_step(
                 &s.na,
                 &s.nb,
                 n,
@@ -393,7 +432,9 @@ impl Backend for ModelBackend<'_> {
                 break;
             }
             self.s.probe_trial = self.probe_hard();
-            if self.s.probe_trial.0 >= self.s.guard_start.min(0.0) {
+            // No pair deeper than at the start at the trial, and none passing through another
+            // on the way there.
+            if self.s.probe_trial.0 >= self.s.guard_start.min(0.0) && self.path_clear() {
                 break;
             }
             self.s.guarded_trials += 1;

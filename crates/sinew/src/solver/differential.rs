@@ -389,6 +389,11 @@ impl Differential {
         s.held_joints.clear();
         s.held_joints
             .resize(ws.world_from_joint.len(), Iso3::identity());
+        s.path_joints.clear();
+        s.path_joints
+            .resize(ws.world_from_joint.len(), Iso3::identity());
+        s.path_q.clear();
+        s.path_q.extend_from_slice(q);
         for buf in [&mut s.grad, &mut s.a, &mut s.nb] {
             buf.clear();
             buf.resize(n, 0.0);
@@ -403,7 +408,7 @@ impl Differential {
         s.ineq_h.reserve(hard_rows);
         s.ineq_g.clear();
         s.ineq_g.reserve(hard_rows * n);
-        for buf in [&mut s.moved, &mut s.v] {
+        for buf in [&mut s.moved, &mut s.v, &mut s.path_v] {
             buf.clear();
             buf.resize(model.nv(), 0.0);
         }

@@ -18,9 +18,11 @@ mod closure;
 pub mod goal;
 mod pull;
 mod relative;
+mod step_path;
 pub use closure::{Closure, ClosureError, ClosureKind, ClosurePart};
 pub use pull::{Damping, Posture, PullError};
 pub use relative::{Relative, RelativeError, RelativeTarget};
+pub use step_path::StepPath;
 
 use crate::kinematics::{Workspace, joint_columns};
 use crate::math::{Mat3, Real, log_so3, so3_left_jacobian_inv};
@@ -216,6 +218,15 @@ pub trait Inequalities {
     /// The most constraints [`Inequalities::linearise`] appends (the engine reserves room for
     /// them once, so the linearisation allocates nothing).
     fn max_count(&self) -> usize;
+    /// Whether the constraints met at both ends of a trial step stay met along the straight
+    /// path between them (forward kinematics of both ends in `path`): a trial that passes the
+    /// end check is still shortened when this is `false`. `true` must be sound (no constraint
+    /// went negative and back within the step, to the tolerance the implementation documents);
+    /// `false` may be a false alarm. The default checks nothing more than the ends.
+    fn path_clear(&self, model: &Model, path: &mut StepPath<'_>) -> bool {
+        let _ = (model, path);
+        true
+    }
 }
 
 /// A task's part of the Gauss-Newton normal equations, formed directly (see

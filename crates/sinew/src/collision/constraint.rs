@@ -59,8 +59,8 @@ struct Cap {
     radius: Real,
     /// The radius of the sphere about the capsule's midpoint that holds it.
     bound: Real,
-    /// The moving joints above its frame, the nearest first, and where their motion bounds
-    /// start in the path check's scratch ([`sweep`]).
+    /// The moving joints above its frame, the nearest first, up to the last one some pair does
+    /// not share, and where their motion bounds start in the path check's scratch ([`sweep`]).
     chain: Vec<JointId>,
     at: usize,
 }
@@ -214,25 +214,20 @@ impl Clearance {
             }
             out
         };
-        let mut at = 0;
-        let caps = set
+        let mut caps: Vec<Cap> = set
             .capsules
             .iter()
-            .map(|c| {
-                let chain = ancestors(c.frame);
-                at += chain.len();
-                Cap {
-                    frame: c.frame,
-                    a: c.a,
-                    b: c.b,
-                    radius: c.radius,
-                    bound: 0.5 * (c.b - c.a).norm() + c.radius,
-                    at: at - chain.len(),
-                    chain,
-                }
+            .map(|c| Cap {
+                frame: c.frame,
+                a: c.a,
+                b: c.b,
+                radius: c.radius,
+                bound: 0.5 * (c.b - c.a).norm() + c.radius,
+                chain: ancestors(c.frame),
+                at: 0,
             })
             .collect();
-        let pairs = set
+        let pairs: Vec<PairRow> = set
             .pairs
             .iter()
             .map(|&(i, j)| {
@@ -246,6 +241,19 @@ impl Clearance {
                 }
             })
             .collect();
+        // Each capsule's chain up to the last joint some pair does not share (the joints above
+        // move every pair of it alike), and its place in the path check's scratch.
+        let mut need = vec![0; caps.len()];
+        for p in &pairs {
+            need[p.i] = need[p.i].max(p.joints_i.len());
+            need[p.j] = need[p.j].max(p.joints_j.len());
+        }
+        let mut at = 0;
+        for (c, n) in caps.iter_mut().zip(need) {
+            c.chain.truncate(n);
+            c.at = at;
+            at += n;
+        }
         let mut foot_rows = Vec::new();
         for &f in feet {
             if f.0 >= model.frames().len() {

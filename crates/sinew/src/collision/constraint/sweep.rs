@@ -70,13 +70,15 @@ impl Clearance {
         let total = self.caps.last().map_or(0, |c| c.at + c.chain.len());
         let v = path.v;
         let start = path.start;
-        let ends0 = self.paired_ends(model, start);
         let work = &mut *path.work;
         work.clear();
         work.resize(total, 0.0);
+        // The largest bound, and the smallest tolerance any pair can have.
+        let (mut most, mut thinnest): (Real, Real) = (0.0, Real::INFINITY);
         for &c in &self.paired {
             let cap = &self.caps[c];
-            let (a, b) = ends0[c];
+            thinnest = thinnest.min(cap.radius);
+            let mut ends = None;
             let mut m: Real = 0.0;
             for (l, &j) in cap.chain.iter().enumerate() {
                 let joint = model.joint_at(j);
@@ -90,6 +92,7 @@ impl Clearance {
                     JointKind::Fixed => (0.0, 0.0),
                 };
                 if w > 0.0 {
+                    let (a, b) = *ends.get_or_insert_with(|| self.world(model, start, c));
                     let o = start.world_from_joint[j.0].translation.vector;
                     let r = (a - o).norm().max((b - o).norm());
                     m += w * (r + m);
@@ -97,7 +100,13 @@ impl Clearance {
                 m += t;
                 work[cap.at + l] = m;
             }
+            most = most.max(m);
         }
+        // Every pair's mu is at most 2 most, and its tolerance at least the floor: all proved.
+        if most <= (0.5 * thinnest).max(hard.buffer) {
+            return true;
+        }
+        let ends0 = self.paired_ends(model, start);
         let motion = |c: usize, joints: usize| {
             if joints == 0 {
                 0.0

@@ -260,7 +260,7 @@ impl ModelBackend<'_> {
     fn path_clear(&mut self) -> bool {
         let model = self.model;
         let s = &mut *self.s;
-        model.difference(self.q, &s.q_trial, &mut s.path_v);
+        model.difference_at(self.q, &s.q_trial, &mut s.path_v);
         let start = Workspace {
             world_from_joint: std::mem::take(&mut s.held_joints),
         };

@@ -45,7 +45,7 @@ impl StepPath<'_> {
     pub fn pose_at(&mut self, s: Real) -> &Workspace {
         let s = s.clamp(0.0, 1.0);
         self.q.copy_from_slice(self.q_start);
-        self.model.integrate_in_place(self.q, self.v, s);
+        self.model.integrate_in_place_at(self.q, self.v, s);
         fk_trusted(self.model, self.q, self.ws);
         self.ws
     }

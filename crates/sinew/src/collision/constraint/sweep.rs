@@ -252,7 +252,7 @@ mod tests {
         forward_kinematics(model, q0, &mut w0).unwrap();
         forward_kinematics(model, q1, &mut w1).unwrap();
         let mut v = vec![0.0; model.nv()];
-        model.difference(q0, q1, &mut v);
+        model.difference_at(q0, q1, &mut v);
         let (mut q, mut ws, mut work) = (q0.to_vec(), Workspace::new(model), Vec::new());
         let mut path = StepPath {
             model,

@@ -274,15 +274,7 @@ impl SerialChain {
     /// Refuses a model configuration of other than the model's length.
     #[inline]
     fn check_q(&self, q: &[Real]) -> Result<(), KinematicsError> {
-        if q.len() == self.nq {
-            Ok(())
-        } else {
-            Err(ConfigError::Length {
-                expected: self.nq,
-                found: q.len(),
-            }
-            .into())
-        }
+        Ok(ConfigError::check_length(self.nq, q.len())?)
     }
 
     /// Lower and upper limit of joint `k` (infinite when the joint has none), or

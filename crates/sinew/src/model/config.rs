@@ -82,6 +82,19 @@ pub enum ConfigError {
     },
 }
 
+impl ConfigError {
+    /// `Ok` when a configuration of `found` values fits a model of `expected` (nq), else
+    /// [`ConfigError::Length`].
+    #[inline]
+    pub fn check_length(expected: usize, found: usize) -> Result<(), ConfigError> {
+        if found == expected {
+            Ok(())
+        } else {
+            Err(ConfigError::Length { expected, found })
+        }
+    }
+}
+
 fn near_list(near: &[String]) -> String {
     if near.is_empty() {
         String::new()
@@ -424,14 +437,7 @@ impl Model {
     /// [`forward_kinematics`]: crate::kinematics::forward_kinematics
     #[inline]
     pub fn check_q(&self, q: &[Real]) -> Result<(), ConfigError> {
-        if q.len() == self.nq {
-            Ok(())
-        } else {
-            Err(ConfigError::Length {
-                expected: self.nq,
-                found: q.len(),
-            })
-        }
+        ConfigError::check_length(self.nq, q.len())
     }
 
     /// Checks the length of a tangent step `v` only (`nv`), as [`Model::check_q`] does for `q`.

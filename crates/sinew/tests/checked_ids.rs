@@ -385,18 +385,7 @@ fn goal_jacobians_refuse_a_goal_or_problem_that_is_not_the_models() {
     );
     // On its own model the three agree with the closed form of the tip's position.
     let (a, b) = (q[0], q[1]);
-    let want = nalgebra::DMatrix::from_row_slice(
-        3,
-        2,
-        &[
-            -a.sin() - (a + b).sin(),
-            -(a + b).sin(),
-            a.cos() + (a + b).cos(),
-            (a + b).cos(),
-            0.0,
-            0.0,
-        ],
-    );
+    let want = planar_position_jacobian(a, b);
     let an = autodiff::goal_jacobian_analytic(&m, &p, 0, &q).unwrap();
     let ad = autodiff::goal_jacobian_autodiff(&m, &p, 0, &q).unwrap();
     let fd = autodiff::goal_jacobian_fd(&m, &p, 0, &q, 1e-6).unwrap();
@@ -911,18 +900,7 @@ fn task_rows_refuse_foreign_goals_workspaces_and_short_buffers() {
     let closed = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
     assert!((Vec3::from(out) - (closed - target)).norm() < 1e-12);
     goal_jacobian(&m, &ws, &q, &goal, &chain, &col_of, &mut jac, 0).unwrap();
-    let want = nalgebra::DMatrix::from_row_slice(
-        3,
-        2,
-        &[
-            -a.sin() - (a + b).sin(),
-            -(a + b).sin(),
-            a.cos() + (a + b).cos(),
-            (a + b).cos(),
-            0.0,
-            0.0,
-        ],
-    );
+    let want = planar_position_jacobian(a, b);
     assert!((&jac - &want).abs().max() < 1e-12, "{jac} vs {want}");
 }
 
@@ -1364,4 +1342,21 @@ fn cone_checks_refuse_wrong_lengths_and_foreign_limits() {
     let (s, c) = (0.4_f64.sin(), 0.4_f64.cos());
     q[1..5].copy_from_slice(&[0.0, s, 0.0, c]);
     assert!(!limits.within_cones(&m, &q, 0.0).unwrap());
+}
+
+/// The planar 2R arm's tip-position Jacobian (unit links) at joint angles `a`, `b`: the closed
+/// form the library's Jacobians are checked against.
+fn planar_position_jacobian(a: f64, b: f64) -> nalgebra::DMatrix<f64> {
+    nalgebra::DMatrix::from_row_slice(
+        3,
+        2,
+        &[
+            -a.sin() - (a + b).sin(),
+            -(a + b).sin(),
+            a.cos() + (a + b).cos(),
+            (a + b).cos(),
+            0.0,
+            0.0,
+        ],
+    )
 }

@@ -48,6 +48,7 @@ pub fn solve(e: SolveError) -> PyErr {
     match e {
         SolveError::Model(m) | SolveError::Chain(ChainError::Model(m)) => model(m),
         SolveError::Config(c) => config(c),
+        SolveError::Kinematics(k) => kinematics(k),
         e => value(e.to_string()),
     }
 }

@@ -104,7 +104,7 @@ pub fn success_rate(solver: &mut dyn Solver, kinds: Kinds) -> (f64, f64, usize) 
                     .unwrap();
                 let mut q = m.neutral();
                 forward_kinematics(&m, &q, &mut ws).unwrap();
-                let start = p.errors(&m, &ws).0;
+                let start = p.errors(&m, &ws).unwrap().0;
                 let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
                 // Every solve keeps the best pose it met: never worse than the start.
                 assert!(r.position_error <= start, "{} > {start}", r.position_error);
@@ -281,11 +281,11 @@ pub fn solve_body(
         }
         let mut q = q0.clone();
         forward_kinematics(&m, &q, &mut ws).unwrap();
-        let (_, _, cost0) = p.errors(&m, &ws);
+        let (_, _, cost0) = p.errors(&m, &ws).unwrap();
         let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
         let mut fresh = Workspace::new(&m);
         forward_kinematics(&m, &q, &mut fresh).unwrap();
-        let (_, _, cost) = p.errors(&m, &fresh);
+        let (_, _, cost) = p.errors(&m, &fresh).unwrap();
         assert!(
             cost <= cost0,
             "seed {seed}: the error rose from {cost0} to {cost}"

@@ -440,7 +440,7 @@ impl Session {
         let (mut trace, mut trace_orientation) = (Vec::new(), Vec::new());
         if s.trace && methods::replayable(&s.method) {
             forward_kinematics(model, &q0, &mut self.ws)?;
-            let (p, o, _) = problem.errors(model, &self.ws);
+            let (p, o, _) = problem.errors(model, &self.ws)?;
             trace.push(p);
             trace_orientation.push(o);
             let started = std::time::Instant::now();

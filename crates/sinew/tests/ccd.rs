@@ -296,12 +296,12 @@ fn four_effector_humanoid_reaches_converge() {
             p.set_target(i, Target::Position(*t)).unwrap();
         }
         forward_kinematics(&m, &q0, &mut ws).unwrap();
-        let (_, _, cost0) = p.errors(&m, &ws);
+        let (_, _, cost0) = p.errors(&m, &ws).unwrap();
         let mut q = q0.clone();
         let r = solver.solve(&m, &p, &mut ws, &mut q).unwrap();
         let mut fresh = Workspace::new(&m);
         forward_kinematics(&m, &q, &mut fresh).unwrap();
-        let (pe, _, cost) = p.errors(&m, &fresh);
+        let (pe, _, cost) = p.errors(&m, &fresh).unwrap();
         assert!(cost <= cost0, "seed {seed}");
         if r.status == Status::Converged {
             assert!(pe <= 1e-4, "seed {seed}: {pe}");
@@ -334,13 +334,13 @@ fn each_pass_lowers_the_error() {
             solver.escapes = 0;
             let mut q = m.neutral();
             forward_kinematics(&m, &q, &mut ws).unwrap();
-            let mut last = p.errors(&m, &ws).2;
+            let mut last = p.errors(&m, &ws).unwrap().2;
             for pass in 0..20 {
                 let before = q.clone();
                 solver.solve(&m, &p, &mut ws, &mut q).unwrap();
                 let mut fresh = Workspace::new(&m);
                 forward_kinematics(&m, &q, &mut fresh).unwrap();
-                let cost = p.errors(&m, &fresh).2;
+                let cost = p.errors(&m, &fresh).unwrap().2;
                 assert!(
                     cost <= last,
                     "relaxation {relaxation}, seed {seed}, pass {pass}"

@@ -1360,3 +1360,65 @@ fn planar_position_jacobian(a: f64, b: f64) -> nalgebra::DMatrix<f64> {
         ],
     )
 }
+
+#[test]
+fn problem_errors_and_status_refuse_foreign_workspaces_and_problems() {
+    use sinew::solver::{SolveError, Status};
+    let (a, b): (Real, Real) = (0.3, -0.8);
+    let (m, ws) = two_joint_at(&[a, b]);
+    let mut p = tip_problem(&m);
+    let other = Workspace::new(&planar(3));
+    let ws_err = KinematicsError::Workspace {
+        expected: 2,
+        found: 3,
+    };
+    assert_eq!(p.errors(&m, &other).unwrap_err(), ws_err);
+    assert_eq!(
+        p.classify(&m, &other, Status::MaxIterations).unwrap_err(),
+        ws_err
+    );
+    assert_eq!(p.any_unreachable(&m, &other).unwrap_err(), ws_err);
+    assert_eq!(p.beyond_reach(&m, &other).unwrap_err(), ws_err);
+    match p.start_errors(&m, &other).unwrap_err() {
+        SolveError::Kinematics(e) => assert_eq!(e, ws_err),
+        e => panic!("expected a workspace error, got {e:?}"),
+    }
+    // A problem of the big model asked about the small one: its tip is not the small model's.
+    let foreign = tip_problem(&planar(5));
+    let frame_err = KinematicsError::Model(out_of_range("frame", 5, 3));
+    assert_eq!(foreign.errors(&m, &ws).unwrap_err(), frame_err);
+    assert_eq!(
+        foreign
+            .classify(&m, &ws, Status::MaxIterations)
+            .unwrap_err(),
+        frame_err
+    );
+    assert_eq!(foreign.any_unreachable(&m, &ws).unwrap_err(), frame_err);
+    assert_eq!(foreign.beyond_reach(&m, &ws).unwrap_err(), frame_err);
+    match foreign.start_errors(&m, &ws).unwrap_err() {
+        SolveError::Kinematics(e) => assert_eq!(e, frame_err),
+        e => panic!("expected a frame error, got {e:?}"),
+    }
+    // In range: the closed-form tip's distance from the target, its square as the cost (unit
+    // weights), and the arm (links 1 + 1, reaching 0 to 2 from its first joint) reaches it.
+    let tip = Vec3::new(a.cos() + (a + b).cos(), a.sin() + (a + b).sin(), 0.0);
+    let d = (tip - Vec3::new(0.5, 0.5, 0.0)).norm();
+    let (pe, oe, cost) = p.errors(&m, &ws).unwrap();
+    assert!((pe - d).abs() < 1e-12 && oe == 0.0 && (cost - d * d).abs() < 1e-12);
+    assert_eq!(p.start_errors(&m, &ws).unwrap(), (pe, oe, cost));
+    assert_eq!(
+        p.classify(&m, &ws, Status::MaxIterations).unwrap(),
+        (Status::MaxIterations, pe, oe)
+    );
+    assert!(!p.any_unreachable(&m, &ws).unwrap() && !p.beyond_reach(&m, &ws).unwrap());
+    // 3 from the first joint: beyond the arm's reach of 2.
+    p.set_target(0, Target::Position(Vec3::new(3.0, 0.0, 0.0)))
+        .unwrap();
+    assert!(p.any_unreachable(&m, &ws).unwrap() && p.beyond_reach(&m, &ws).unwrap());
+    let (pe, _, _) = p.errors(&m, &ws).unwrap();
+    assert!((pe - (tip - Vec3::new(3.0, 0.0, 0.0)).norm()).abs() < 1e-12);
+    assert_eq!(
+        p.classify(&m, &ws, Status::MaxIterations).unwrap().0,
+        Status::Unreachable
+    );
+}

@@ -174,7 +174,7 @@ fn assert_untouched(
     // And the pose it reports is the pose it returned.
     let mut ws2 = Workspace::new(m);
     forward_kinematics(m, &q, &mut ws2).unwrap();
-    let e = p.errors(m, &ws2);
+    let e = p.errors(m, &ws2).unwrap();
     assert!(
         (e.0 - r.position_error).abs() <= 1e-9,
         "{name}: {e:?} {r:?}"

@@ -586,7 +586,7 @@ pub fn evaluate(
                     time += report.time;
                     // Goal cost plus the prior term (the solver leaves `ws` at `q`).
                     let objective = match &fast {
-                        Some(f) => 0.5 * problem.errors(model, &ws).2 + f.task().objective(&q),
+                        Some(f) => 0.5 * problem.errors_at(model, &ws).2 + f.task().objective(&q),
                         None => 0.0,
                     };
                     if best.as_ref().is_none_or(|b| objective < b.0) {

@@ -78,7 +78,7 @@ impl Stage {
 
     /// Whether the stage's goals are met (kinematics current).
     fn converged(&self, m: &crate::model::Model, ws: &Workspace) -> bool {
-        let (pe, oe, _) = self.problem.errors(m, ws);
+        let (pe, oe, _) = self.problem.errors_at(m, ws);
         self.problem.converged(pe, oe)
     }
 

@@ -633,7 +633,7 @@ impl Solver for ArmSolver {
             ik.options.time_budget = b;
         }
         fk_trusted(model, q, ws);
-        problem.start_errors(model, ws)?;
+        problem.start_errors_at(model, ws)?;
         let world_from_base = ws.frame_pose_at(model, chain.base);
         let target = world_from_base.inverse() * world_target;
         let n = ik.dof();
@@ -643,7 +643,7 @@ impl Solver for ArmSolver {
         let r = ik.solve_seeded_at(&target, &seed[..n], &mut out[..n]);
         ik.chain.scatter_at(&out[..n], q);
         fk_trusted(model, q, ws);
-        let (status, pe, oe) = problem.classify(model, ws, r.status);
+        let (status, pe, oe) = problem.classify_at(model, ws, r.status);
         Ok(SolveReport {
             status,
             iterations: r.iterations,

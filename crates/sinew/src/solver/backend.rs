@@ -467,7 +467,7 @@ impl Backend for ModelBackend<'_> {
         self.trial_pending = false;
         self.q.copy_from_slice(&self.s.q_trial);
         self.s.probe_now = self.s.probe_trial;
-        let errs = self.problem.errors(self.model, self.ws);
+        let errs = self.problem.errors_at(self.model, self.ws);
         self.pe = errs.0;
         self.oe = errs.1;
     }
@@ -502,7 +502,7 @@ impl Backend for ModelBackend<'_> {
     fn escape(&mut self) -> Option<Real> {
         let (model, problem) = (self.model, self.problem);
         let s = &mut *self.s;
-        if s.escaper.count >= self.escapes || problem.any_unreachable(model, self.ws) {
+        if s.escaper.count >= self.escapes || problem.any_unreachable_at(self.ws) {
             return None;
         }
         // From the best pose, bend the chains of the goals not met a little and move the joints
@@ -520,7 +520,7 @@ impl Backend for ModelBackend<'_> {
         let s = &mut *self.s;
         s.best.offer(self.q, cost);
         s.best.clear_history();
-        let errs = problem.errors(model, self.ws);
+        let errs = problem.errors_at(model, self.ws);
         self.pe = errs.0;
         self.oe = errs.1;
         self.frozen = false;

@@ -503,7 +503,7 @@ impl Pattern {
             if let Some(c) = anchor {
                 reanchor(model, &mut self.trial, ws, c, world_from_base);
             }
-            let e = problem.errors(model, ws);
+            let e = problem.errors_at(model, ws);
             if e.2.is_nan() || e.2 >= best.2 {
                 break;
             }
@@ -526,7 +526,7 @@ impl Pattern {
             reanchor(model, q, ws, c, world_from_base);
         }
         if best_scale > 0.0 {
-            problem.errors(model, ws)
+            problem.errors_at(model, ws)
         } else {
             errors
         }
@@ -602,7 +602,7 @@ impl Solver for Ccd {
         fk_trusted(model, q, ws);
         let world_from_base = ws.frame_pose_at(model, problem.base());
         start_within_limits(model, problem, ws, q, &world_from_base);
-        let (pe, oe, cost) = problem.start_errors(model, ws)?;
+        let (pe, oe, cost) = problem.start_errors_at(model, ws)?;
         self.best.reset(q, cost);
         self.best.reserve_window(opts.stall_window);
         self.escaper.begin(model, 1);
@@ -639,7 +639,7 @@ impl Solver for Ccd {
                         reanchor(model, q, ws, c, &world_from_base);
                     }
                 }
-                let errors = problem.errors(model, ws);
+                let errors = problem.errors_at(model, ws);
                 let errors = if self.extrapolate && self.max_step.is_none() {
                     self.scratch.pattern.extrapolate(
                         model,
@@ -662,13 +662,13 @@ impl Solver for Ccd {
                 }
                 if end == Some(Status::Stalled)
                     && self.escaper.count < self.escapes
-                    && !problem.any_unreachable(model, ws)
+                    && !problem.any_unreachable_at(ws)
                 {
                     self.escaper.escape(model, problem, ws, q, &self.best);
                     if let Some(c) = chains.iter().find(|c| c.anchor.is_some()) {
                         reanchor(model, q, ws, c, &world_from_base);
                     }
-                    self.best.offer(q, problem.errors(model, ws).2);
+                    self.best.offer(q, problem.errors_at(model, ws).2);
                     self.best.clear_history();
                     continue;
                 }

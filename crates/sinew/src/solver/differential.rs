@@ -174,7 +174,7 @@ impl Differential {
         trial.extend_from_slice(q);
         draw.clear();
         draw.resize(model.nq(), 0.0);
-        let mut best_cost = problem.errors(model, ws).2;
+        let mut best_cost = problem.errors_at(model, ws).2;
         let mut failed = None;
         for _ in 0..self.restarts {
             if let Some(b) = problem.options.time_budget
@@ -230,7 +230,7 @@ impl Differential {
                     break;
                 }
             };
-            let cost = problem.errors(model, ws).2;
+            let cost = problem.errors_at(model, ws).2;
             report.iterations += r.iterations;
             if r.status == Status::Converged || cost < best_cost {
                 best_cost = cost;
@@ -417,7 +417,7 @@ impl Differential {
         fk_trusted(model, q, ws);
         let world_from_base: Iso3 = ws.frame_pose_at(model, problem.base());
         problem.place_anchor_at(model, q, ws, &world_from_base);
-        let (pe, oe, _) = problem.start_errors(model, ws)?;
+        let (pe, oe, _) = problem.start_errors_at(model, ws)?;
         s.escaper.begin(model, self.restart_seed);
         let settings = self.settings(problem, has_tasks, start);
         let mut b = ModelBackend {
@@ -456,7 +456,7 @@ impl Differential {
         }
         fk_trusted(model, q, ws);
         let (status, pe, oe) =
-            problem.classify(model, ws, out.status.unwrap_or(Status::MaxIterations));
+            problem.classify_at(model, ws, out.status.unwrap_or(Status::MaxIterations));
         Ok(SolveReport {
             status,
             iterations: out.iterations,

@@ -118,6 +118,10 @@ pub enum SolveError {
         /// What is wrong.
         what: String,
     },
+    /// A workspace of another model, or a problem whose ids are not the model's
+    /// ([`Problem::start_errors`](crate::solver::Problem::start_errors)).
+    #[error(transparent)]
+    Kinematics(#[from] crate::kinematics::KinematicsError),
 }
 
 /// Why a solver cannot serve a problem ([`SolveError::Unsupported`]): one variant per reason.

@@ -359,7 +359,7 @@ pub(crate) fn finish(
 ) -> SolveReport {
     q.copy_from_slice(&best.q);
     fk_trusted(model, q, ws);
-    let (status, pe, oe) = problem.classify(model, ws, stop);
+    let (status, pe, oe) = problem.classify_at(model, ws, stop);
     SolveReport {
         status,
         iterations,

@@ -460,14 +460,48 @@ impl Problem {
     /// base), the target is farther than the links' summed lengths, or nearer than the longest
     /// link less all the others (by more than the tolerance). Prismatic and free joints make
     /// the span unbounded. Call after forward kinematics.
-    pub fn any_unreachable(&self, _model: &Model, ws: &Workspace) -> bool {
+    /// A workspace of another model, or a problem whose goal frames, chain pivots or relative
+    /// tasks' frames are not `model`'s (a problem made for another model), is refused as an error.
+    pub fn any_unreachable(&self, model: &Model, ws: &Workspace) -> Result<bool, KinematicsError> {
+        self.check_fk(model, ws)?;
+        Ok(self.any_unreachable_at(ws))
+    }
+
+    /// [`Problem::any_unreachable`] for a workspace of the problem's model (the solvers' loops).
+    pub(crate) fn any_unreachable_at(&self, ws: &Workspace) -> bool {
         self.outside_span(ws, true)
     }
 
     /// True when some position target lies farther from its chain's first pivot than the chain
-    /// reaches (the outer part of [`Problem::any_unreachable`]).
-    pub fn beyond_reach(&self, _model: &Model, ws: &Workspace) -> bool {
+    /// reaches (the outer part of [`Problem::any_unreachable`]), or an error like its.
+    pub fn beyond_reach(&self, model: &Model, ws: &Workspace) -> Result<bool, KinematicsError> {
+        self.check_fk(model, ws)?;
+        Ok(self.beyond_reach_at(ws))
+    }
+
+    /// [`Problem::beyond_reach`] for a workspace of the problem's model (the solvers' loops).
+    pub(crate) fn beyond_reach_at(&self, ws: &Workspace) -> bool {
         self.outside_span(ws, false)
+    }
+
+    /// Checks that `ws` is sized for `model` and that every id the problem reads from it (goal
+    /// frames, chain pivots, relative tasks' frames) is `model`'s.
+    fn check_fk(&self, model: &Model, ws: &Workspace) -> Result<(), KinematicsError> {
+        ws.check(model)?;
+        for g in &self.goals {
+            model.frame_info(g.frame)?;
+        }
+        for &(first, _, _) in &self.span {
+            model.joint(first)?;
+        }
+        for t in &self.tasks {
+            if let crate::task::AnyTask::Relative(r) = t {
+                for f in r.frames() {
+                    model.frame_info(f)?;
+                }
+            }
+        }
+        Ok(())
     }
 
     /// True when some position target lies farther from its chain's first pivot than the chain
@@ -487,13 +521,24 @@ impl Problem {
 
     /// The errors at the start of a solve (after forward kinematics of the start pose): an error
     /// when forward kinematics gives a NaN or infinite pose for some goal's frame, so that a solve
-    /// never ends on numbers it cannot compare.
+    /// never ends on numbers it cannot compare. A workspace of another model or a problem made
+    /// for another model is refused as [`SolveError::Kinematics`].
     pub fn start_errors(
         &self,
         model: &Model,
         ws: &Workspace,
     ) -> Result<(Real, Real, Real), SolveError> {
-        let e = self.errors(model, ws);
+        self.check_fk(model, ws)?;
+        self.start_errors_at(model, ws)
+    }
+
+    /// [`Problem::start_errors`] for a workspace of the problem's model (the solvers).
+    pub(crate) fn start_errors_at(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+    ) -> Result<(Real, Real, Real), SolveError> {
+        let e = self.errors_at(model, ws);
         if let Some(i) = (0..self.goals.len()).find(|&i| {
             let x = ws.frame_pose_at(model, self.goals[i].frame);
             !(is_finite3(&x.translation.vector) && x.rotation.coords.iter().all(|c| c.is_finite()))
@@ -515,12 +560,29 @@ impl Problem {
     /// How a solve ends at the current forward kinematics, the one rule every solver applies:
     /// converged when every goal's error is finite and within tolerance, else unreachable when a
     /// target is out of reach ([`Problem::any_unreachable`]), else `stop` (why the iterations
-    /// ended). Returns the status and the largest position and orientation errors.
-    pub fn classify(&self, model: &Model, ws: &Workspace, stop: Status) -> (Status, Real, Real) {
-        let (pe, oe, _) = self.errors(model, ws);
+    /// ended). Returns the status and the largest position and orientation errors, or an error
+    /// like [`Problem::errors`]'s.
+    pub fn classify(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        stop: Status,
+    ) -> Result<(Status, Real, Real), KinematicsError> {
+        self.check_fk(model, ws)?;
+        Ok(self.classify_at(model, ws, stop))
+    }
+
+    /// [`Problem::classify`] for a workspace of the problem's model (the solvers).
+    pub(crate) fn classify_at(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        stop: Status,
+    ) -> (Status, Real, Real) {
+        let (pe, oe, _) = self.errors_at(model, ws);
         let status = if self.converged(pe, oe) {
             Status::Converged
-        } else if self.any_unreachable(model, ws) {
+        } else if self.any_unreachable_at(ws) {
             Status::Unreachable
         } else if stop == Status::Converged {
             Status::Stalled
@@ -587,7 +649,19 @@ impl Problem {
     /// Largest position and orientation errors over all goals and relative tasks, and the
     /// weighted squared cost
     /// `sum_i (wp_i^2 |e_p|^2 + wo_i^2 |e_o|^2)`.
-    pub fn errors(&self, model: &Model, ws: &Workspace) -> (Real, Real, Real) {
+    /// A workspace of another model, or a problem whose goal frames, chain pivots or relative
+    /// tasks' frames are not `model`'s, is refused as an error.
+    pub fn errors(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+    ) -> Result<(Real, Real, Real), KinematicsError> {
+        self.check_fk(model, ws)?;
+        Ok(self.errors_at(model, ws))
+    }
+
+    /// [`Problem::errors`] for a workspace of the problem's model (the solvers' loops).
+    pub(crate) fn errors_at(&self, model: &Model, ws: &Workspace) -> (Real, Real, Real) {
         let (mut p, mut o, mut cost) = (0.0 as Real, 0.0 as Real, 0.0);
         for i in 0..self.goals.len() {
             let e = self.goal_error_at(model, ws, i);

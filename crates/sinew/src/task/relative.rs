@@ -58,6 +58,10 @@ pub struct Relative {
 }
 
 impl Relative {
+    /// Frames A and B (the ids the task reads from a workspace).
+    pub(crate) fn frames(&self) -> [FrameId; 2] {
+        [self.frame, self.relative_to]
+    }
     /// Frame `frame` held at `target` in `relative_to`'s frame, with both frames moved by the
     /// joints between `base` (the problem's base) and each of them. Unit weights, priority 0.
     pub fn new(

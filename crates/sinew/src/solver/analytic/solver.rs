@@ -257,11 +257,11 @@ impl Solver for TwoBone {
         let limb = classify(model, problem, ws)?;
         let opts = &problem.options;
         let goal = problem.goals()[0].clone();
-        let (_, _, cost0) = problem.start_errors(model, ws)?;
+        let (_, _, cost0) = problem.start_errors_at(model, ws)?;
         self.best.reset(q, cost0);
         self.best.reserve_window(opts.stall_window);
         let clamped = self.analytic(model, problem, ws, q, &limb);
-        let (pe, oe, cost) = problem.errors(model, ws);
+        let (pe, oe, cost) = problem.errors_at(model, ws);
         self.best.offer(q, cost);
         let mut iterations = 1;
         let mut stop = Status::Stalled;
@@ -278,7 +278,7 @@ impl Solver for TwoBone {
                     ctx.step(model, ws, q, cj, goals, &[0]);
                 }
                 ctx.end(model, ws, q);
-                let (p, o, cost) = problem.errors(model, ws);
+                let (p, o, cost) = problem.errors_at(model, ws);
                 self.best.offer(q, cost);
                 if problem.converged(p, o) {
                     break;

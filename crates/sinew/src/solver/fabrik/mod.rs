@@ -649,11 +649,11 @@ impl Solver for Fabrik {
         self.init(model, problem, ws, q);
         let anchor_chain = problem.chains().iter().find(|c| c.anchor.is_some());
         // A single position target beyond reach: stretch toward it.
-        let stretch = match (problem.goals(), problem.beyond_reach(model, ws)) {
+        let stretch = match (problem.goals(), problem.beyond_reach_at(ws)) {
             ([goal], true) => goal.target.position(),
             _ => None,
         };
-        let (pe, oe, cost) = problem.start_errors(model, ws)?;
+        let (pe, oe, cost) = problem.start_errors_at(model, ws)?;
         self.best.reset(q, cost);
         self.best.reserve_window(opts.stall_window);
         self.record_points();
@@ -692,7 +692,7 @@ impl Solver for Fabrik {
                 if let Some(c) = anchor_chain {
                     reanchor(model, q, ws, c, &world_from_base);
                 }
-                let errors = problem.errors(model, ws);
+                let errors = problem.errors_at(model, ws);
                 if errors.2 < self.best.cost {
                     self.record_points();
                     if projected {

@@ -265,7 +265,9 @@ fn clip_contacts(
     let Ok(map) = HumanoidMap::detect(model) else {
         return (Vec::new(), vec![Vec::new(); clip.len()], None);
     };
-    let up = estimate_up(model, &map, clip);
+    let Ok(up) = estimate_up(model, &map, clip) else {
+        return (Vec::new(), vec![Vec::new(); clip.len()], None);
+    };
     let params = ContactParams::default();
     let points = detect_contacts(model, &map, clip, &up, &params);
     let feet = points.iter().map(|p| p.frame).collect();

@@ -1422,3 +1422,95 @@ fn problem_errors_and_status_refuse_foreign_workspaces_and_problems() {
         Status::Unreachable
     );
 }
+
+#[test]
+fn motion_queries_refuse_foreign_maps_workspaces_and_frames() {
+    use sinew::humanoid::{HumanoidError, HumanoidMap, Role, Side};
+    use sinew::motion::contacts::{foot_point_frames, point_clearance};
+    use sinew::motion::{MotionError, estimate_up, heading};
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh/games105_walk60.bvh");
+    let bvh = sinew::io::bvh::load_bvh(&path, &sinew::io::bvh::BvhOptions::default()).unwrap();
+    let (m, clip) = (&bvh.model, &bvh.clip);
+    let map = HumanoidMap::detect(m).unwrap();
+    let n = m.joints().len();
+    let mut ws = Workspace::new(m);
+    forward_kinematics(m, &clip.frames[0], &mut ws).unwrap();
+    // A map whose head is a joint of a bigger model, past this one's joints.
+    let big = planar(n + 5);
+    let mut bad = map.clone();
+    bad.set(
+        Role::Head,
+        Some(big.joint_id(&format!("j{}", n + 2)).unwrap()),
+    );
+    let want = HumanoidError::UnknownJoint {
+        role: Role::Head.name(),
+        error: out_of_range("joint", n + 2, n),
+    };
+    assert_eq!(
+        estimate_up(m, &bad, clip).unwrap_err(),
+        MotionError::Map(want.clone())
+    );
+    assert_eq!(
+        heading(m, &bad, &ws, &Vec3::y()).unwrap_err(),
+        MotionError::Map(want.clone())
+    );
+    assert_eq!(point_clearance(m, &bad).unwrap_err(), want);
+    assert_eq!(foot_point_frames(m, &bad, Side::Left).unwrap_err(), want);
+    // A frame one coordinate short, a workspace of another model, a map without hips.
+    let nq = clip.frames[0].len();
+    let mut short = clip.clone();
+    short.frames[1].pop();
+    assert_eq!(
+        estimate_up(m, &map, &short).unwrap_err(),
+        MotionError::Kinematics(wrong_length(nq, nq - 1))
+    );
+    let other = Workspace::new(&planar(3));
+    assert_eq!(
+        heading(m, &map, &other, &Vec3::y()).unwrap_err(),
+        MotionError::Kinematics(KinematicsError::Workspace {
+            expected: n,
+            found: 3
+        })
+    );
+    let mut no_hips = map.clone();
+    no_hips.set(Role::Hips, None);
+    assert_eq!(
+        heading(m, &no_hips, &ws, &Vec3::y()).unwrap_err(),
+        MotionError::Map(HumanoidError::MissingRole(Role::Hips.name().to_string()))
+    );
+    // The model's own map: the up axis is the coordinate axis nearest the mean hips-to-head
+    // direction over the clip.
+    let (hips, head) = (map.get(Role::Hips).unwrap(), map.get(Role::Head).unwrap());
+    let mut w = Workspace::new(m);
+    let mut sum = Vec3::zeros();
+    for q in &clip.frames {
+        forward_kinematics(m, q, &mut w).unwrap();
+        let d = w.joint_pose(head).unwrap().translation.vector
+            - w.joint_pose(hips).unwrap().translation.vector;
+        sum += d.normalize();
+    }
+    let k = sum.iamax();
+    let mut axis = Vec3::zeros();
+    axis[k] = sum[k].signum();
+    let up = estimate_up(m, &map, clip).unwrap();
+    assert_eq!(up, axis);
+    // The heading's origin is the hips' position with its up component removed; forward and
+    // left are unit, horizontal and at right angles.
+    let (origin, fwd, left) = heading(m, &map, &ws, &up).unwrap();
+    let p = ws.joint_pose(hips).unwrap().translation.vector;
+    assert!((origin - (p - up * up.dot(&p))).norm() < 1e-9);
+    assert!((fwd.norm() - 1.0).abs() < 1e-9 && fwd.dot(&up).abs() < 1e-9);
+    assert!((left - up.cross(&fwd)).norm() < 1e-12);
+    // The heel is the foot joint's frame, the toe the map's toe frame.
+    let foot = map.get(Role::Foot(Side::Left)).unwrap();
+    assert_eq!(
+        foot_point_frames(m, &map, Side::Left).unwrap(),
+        Some([
+            m.joint_frame(foot).unwrap(),
+            map.toe_frame(m, Side::Left).unwrap().unwrap()
+        ])
+    );
+    let c = point_clearance(m, &map).unwrap();
+    assert!(c.iter().all(|h| h.is_finite() && *h >= 0.0), "{c:?}");
+}

@@ -99,7 +99,7 @@ fn slide(
 
 fn check(name: &str) {
     let (model, map, clip) = load(name);
-    let up = estimate_up(&model, &map, &clip);
+    let up = estimate_up(&model, &map, &clip).unwrap();
     let params = ContactParams::default();
     let original = detect_contacts(&model, &map, &clip, &up, &params);
     let reference = frames_of(&original);

@@ -118,7 +118,7 @@ fn lock_feet_on(clips: &[PathBuf]) {
 #[test]
 fn contacts_are_found_on_the_walks_and_everywhere_on_the_idle() {
     let idle = clip("data/bvh/games105_idle.bvh");
-    let up = estimate_up(&idle.bvh.model, &idle.map, &idle.bvh.clip);
+    let up = estimate_up(&idle.bvh.model, &idle.map, &idle.bvh.clip).unwrap();
     assert_eq!(up, Vec3::y());
     let c = detect_contacts(
         &idle.bvh.model,
@@ -286,7 +286,7 @@ fn contacts_land_on_a_raised_or_tilted_ground() {
         };
         let e = edit_clip(m, &c.map, &c.bvh.clip, &spec, &mut |_| {}).unwrap();
         let plane = e.ground.unwrap();
-        let clearance = sinew::motion::contacts::point_clearance(m, &c.map);
+        let clearance = sinew::motion::contacts::point_clearance(m, &c.map).unwrap();
         let mut ws = Workspace::new(m);
         let mut checked = 0;
         // On the first frame of each contact the point is at its clearance plus its height above

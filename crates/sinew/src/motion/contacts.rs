@@ -38,7 +38,7 @@
 //! detection always looks at the clip as it is.)
 
 use super::positions_at;
-use crate::humanoid::{HumanoidMap, Role, Side};
+use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, Model};
@@ -185,8 +185,23 @@ pub fn leg_length(model: &Model, map: &HumanoidMap) -> Real {
     }
 }
 
-/// The frames of the heel and toe points of a foot.
-pub fn foot_point_frames(model: &Model, map: &HumanoidMap, side: Side) -> Option<[FrameId; 2]> {
+/// The frames of the heel and toe points of a foot (`None` when the foot is not mapped). A map
+/// with joints that are not `model`'s is refused ([`HumanoidMap::check_joints`]).
+pub fn foot_point_frames(
+    model: &Model,
+    map: &HumanoidMap,
+    side: Side,
+) -> Result<Option<[FrameId; 2]>, HumanoidError> {
+    map.check_joints(model)?;
+    Ok(foot_point_frames_at(model, map, side))
+}
+
+/// [`foot_point_frames`] for a map of `model` (validated where it entered).
+pub(crate) fn foot_point_frames_at(
+    model: &Model,
+    map: &HumanoidMap,
+    side: Side,
+) -> Option<[FrameId; 2]> {
     let heel = model.joint_frame_at(map.get(Role::Foot(side))?);
     let toe = map.toe_frame_at(model, side)?;
     Some([heel, toe])
@@ -217,7 +232,7 @@ pub fn detect_contacts(
     let n = clip.len();
     let mut frames = Vec::new();
     for side in Side::BOTH {
-        if let Some(f) = foot_point_frames(model, map, side) {
+        if let Some(f) = foot_point_frames_at(model, map, side) {
             for (k, point) in [FootPoint::Heel, FootPoint::Toe].into_iter().enumerate() {
                 frames.push((side, point, f[k]));
             }
@@ -359,8 +374,15 @@ fn drift(speeds: &[Vec<Real>], n: usize, dt: Real, half_window: Real) -> Vec<Rea
 
 /// Clearances of the heel and toe points above the sole in the rest pose [model units]: the
 /// height of each point above the lowest point of the feet (joints and End Sites of the foot
-/// sub-trees), measured along the rest pose's up direction.
-pub fn point_clearance(model: &Model, map: &HumanoidMap) -> [Real; 2] {
+/// sub-trees), measured along the rest pose's up direction. A map with joints that are not
+/// `model`'s is refused ([`HumanoidMap::check_joints`]).
+pub fn point_clearance(model: &Model, map: &HumanoidMap) -> Result<[Real; 2], HumanoidError> {
+    map.check_joints(model)?;
+    Ok(point_clearance_at(model, map))
+}
+
+/// [`point_clearance`] for a map of `model` (validated where it entered).
+pub(crate) fn point_clearance_at(model: &Model, map: &HumanoidMap) -> [Real; 2] {
     let mut ws = crate::kinematics::Workspace::new(model);
     crate::kinematics::fk_trusted(model, &model.neutral(), &mut ws);
     // The rest pose may use another up axis than the clip (a Z-up rest, a Y-up clip): measure
@@ -385,7 +407,7 @@ pub fn point_clearance(model: &Model, map: &HumanoidMap) -> [Real; 2] {
                 sole = sole.min(p.dot(&rest_up));
             }
         }
-        if let Some([heel, toe]) = foot_point_frames(model, map, side) {
+        if let Some([heel, toe]) = foot_point_frames_at(model, map, side) {
             for (k, fr) in [heel, toe].into_iter().enumerate() {
                 let h = ws.frame_position_at(model, fr).dot(&rest_up) - sole;
                 out[k] += h.max(0.0);

@@ -22,6 +22,18 @@ pub struct Plane {
     pub offset: Real,
 }
 
+/// Why a motion query refused its input: a humanoid map with joints that are not the model's,
+/// a workspace of another model, or a clip frame of the wrong length.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum MotionError {
+    /// A map made for another model ([`HumanoidMap::check_joints`]).
+    #[error(transparent)]
+    Map(#[from] crate::humanoid::HumanoidError),
+    /// A workspace of another model or a configuration of the wrong length.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+}
+
 /// A plane `a x + b y + c z + d = 0` that cannot serve as a ground.
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 pub enum PlaneError {
@@ -141,8 +153,15 @@ pub(crate) fn positions_of_at(
 
 /// The world up axis of a clip, as a signed coordinate axis: the mean over the frames of the
 /// hips-to-head direction, rounded to the nearest axis (the rest pose's up when the clip is
-/// empty).
-pub fn estimate_up(model: &Model, map: &HumanoidMap, clip: &Clip) -> Vec3 {
+/// empty). A map with joints that are not `model`'s or a frame of the wrong length is refused.
+pub fn estimate_up(model: &Model, map: &HumanoidMap, clip: &Clip) -> Result<Vec3, MotionError> {
+    map.check_joints(model)?;
+    check_tracks(model, &clip.frames, &[])?;
+    Ok(estimate_up_at(model, map, clip))
+}
+
+/// [`estimate_up`] for a map and clip of `model` (validated where they entered).
+pub(crate) fn estimate_up_at(model: &Model, map: &HumanoidMap, clip: &Clip) -> Vec3 {
     let (Some(h), Some(t)) = (map.get(Role::Hips), map.get(Role::Head)) else {
         return Vec3::y();
     };
@@ -163,8 +182,32 @@ pub fn estimate_up(model: &Model, map: &HumanoidMap, clip: &Clip) -> Vec3 {
 
 /// The heading frame of the hips in a pose: the hips' horizontal position, and the character's
 /// forward and left directions turned by the hips' rotation and flattened onto the ground (unit).
-/// `ws` holds the pose's forward kinematics.
-pub fn heading(model: &Model, map: &HumanoidMap, ws: &Workspace, up: &Vec3) -> (Vec3, Vec3, Vec3) {
+/// `ws` holds the pose's forward kinematics. A map with joints that are not `model`'s, a map
+/// without hips ([`HumanoidError::MissingRole`](crate::humanoid::HumanoidError::MissingRole)) or a workspace
+/// of another model is refused.
+pub fn heading(
+    model: &Model,
+    map: &HumanoidMap,
+    ws: &Workspace,
+    up: &Vec3,
+) -> Result<(Vec3, Vec3, Vec3), MotionError> {
+    map.check_joints(model)?;
+    if map.get(Role::Hips).is_none() {
+        return Err(
+            crate::humanoid::HumanoidError::MissingRole(Role::Hips.name().to_string()).into(),
+        );
+    }
+    ws.check(model)?;
+    Ok(heading_at(model, map, ws, up))
+}
+
+/// [`heading`] for a map of `model` and a workspace of it (the library's own loops).
+pub(crate) fn heading_at(
+    model: &Model,
+    map: &HumanoidMap,
+    ws: &Workspace,
+    up: &Vec3,
+) -> (Vec3, Vec3, Vec3) {
     let body = map.body_frame_at(model);
     let hips = map.get(Role::Hips).expect("a validated map has hips");
     let x = ws.joint_pose_at(hips);

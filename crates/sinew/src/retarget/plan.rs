@@ -9,7 +9,7 @@ use crate::io::bvh::Clip;
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, Vec3};
 use crate::model::Model;
-use crate::motion::contacts::{ContactParams, detect_contacts, point_clearance};
+use crate::motion::contacts::{ContactParams, detect_contacts, point_clearance_at};
 use crate::solver::analytic::rotation_between;
 
 /// Per-frame targets of a retarget, in the target's world and units.
@@ -91,7 +91,7 @@ impl Plan {
             });
         }
         // The world: the source's up and rest forward onto the target's.
-        let up_s = crate::motion::estimate_up(model, hm, clip);
+        let up_s = crate::motion::estimate_up_at(model, hm, clip);
         let bf = hm.body_frame_at(model);
         let mut fwd_s = bf.forward - up_s * up_s.dot(&bf.forward);
         if fwd_s.norm() < 1e-9 {
@@ -115,7 +115,7 @@ impl Plan {
         let tgt_pos0 = |k: KeyBody| ws_t.frame_position_at(tm, target.map.frame(k));
         let src_pos0 = |k: KeyBody| ws_s.frame_position_at(model, src.frame(k));
         // Ankle clearances: the source's from its rest pose, the target's from its sole points.
-        let c_src = point_clearance(model, hm)[0];
+        let c_src = point_clearance_at(model, hm)[0];
         let c_tgt = Side::BOTH
             .map(|s| {
                 let x = ws_t.frame_pose_at(tm, target.map.frame(KeyBody::Ankle(s)));

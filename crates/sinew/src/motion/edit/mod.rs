@@ -27,9 +27,10 @@
 //!   the sole), instead of floating above or sinking into it. A ground implies foot locking.
 
 use super::contacts::{
-    ContactParams, ContactParamsError, FootPoint, PointContacts, detect_contacts, point_clearance,
+    ContactParams, ContactParamsError, FootPoint, PointContacts, detect_contacts,
+    point_clearance_at,
 };
-use super::{Plane, PlaneError, estimate_up, heading};
+use super::{Plane, PlaneError, estimate_up_at, heading_at};
 use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
 use crate::kinematics::{Workspace, fk_trusted};
@@ -437,7 +438,7 @@ pub fn edit_clip(
     let up = match spec.up {
         Some(u) if u.norm() > 1e-12 && u.iter().all(|x| x.is_finite()) => u.normalize(),
         Some(u) => return Err(EditError::BadUp([u.x, u.y, u.z])),
-        None => estimate_up(model, map, clip),
+        None => estimate_up_at(model, map, clip),
     };
     let ground = match spec.ground {
         None => None,
@@ -547,7 +548,7 @@ pub fn edit_clip(
     let mut pin_clip_pos = vec![Vec::with_capacity(n); pins.len()];
     for q in &clip.frames {
         fk_trusted(model, q, &mut ws);
-        clip_heading.push(heading(model, map, &ws, &up));
+        clip_heading.push(heading_at(model, map, &ws, &up));
         for (i, p) in pins.iter().enumerate() {
             pin_clip_pos[i].push(ws.frame_position_at(model, p.frame));
         }
@@ -588,7 +589,7 @@ pub fn edit_clip(
         .collect();
 
     // Foot plans.
-    let clearance = point_clearance(model, map);
+    let clearance = point_clearance_at(model, map);
     let foot_goals: Vec<Vec<Option<(Vec3, Quat, Real)>>> = feet
         .iter()
         .enumerate()

@@ -220,7 +220,7 @@ pub struct EditSpec {
     pub correction_speed: Real,
     /// The same for the foot's turn back to the clip's rotation [deg / s]. Default 90.
     pub correction_turn_speed: Real,
-    /// World up axis (`None`: estimated from the clip with [`estimate_up`]).
+    /// World up axis (`None`: estimated from the clip with [`estimate_up`](super::estimate_up)).
     pub up: Option<Vec3>,
     /// How pulling goals move the hips (`None`: vertically when only the feet are locked and
     /// the clip's planted feet slide less than 5 % of the leg's length on average; in any

@@ -23,9 +23,13 @@ pub fn skip_hint() -> &'static str {
 
 /// Installs Debian's chromium when it is missing, or fails saying how to.
 pub fn ensure_chromium() {
-    if Path::new(CHROMIUM).exists() {
-        return;
+    if !Path::new(CHROMIUM).exists() {
+        install_chromium();
     }
+}
+
+/// Installs Debian's chromium with apt-get, or fails saying how to.
+fn install_chromium() {
     if !runs("apt-get", &["--version"]) {
         panic!(
             "{CHROMIUM} is missing and apt-get is not available to install Debian's chromium; \
@@ -63,9 +67,13 @@ pub fn ensure_npm(dir: &Path, probe: &str) {
             skip_hint()
         );
     }
-    if dir.join("node_modules").join(probe).is_dir() {
-        return;
+    if !dir.join("node_modules").join(probe).is_dir() {
+        npm_ci(dir);
     }
+}
+
+/// `npm ci` in `dir`, or fails saying so.
+fn npm_ci(dir: &Path) {
     eprintln!("running npm ci in {}", dir.display());
     let ok = Command::new("npm")
         .args(["ci", "--no-audit", "--no-fund", "--loglevel=error"])

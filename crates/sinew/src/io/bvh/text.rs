@@ -126,10 +126,7 @@ impl BvhDocument {
     /// shorter than the frame count says.
     pub fn frame(&self, i: usize) -> Option<&[f64]> {
         let n = self.num_channels();
-        if i >= self.num_frames {
-            return None;
-        }
-        let start = i.checked_mul(n)?;
+        let start = i.checked_mul(n).filter(|_| i < self.num_frames)?;
         self.motion.get(start..start.checked_add(n)?)
     }
 

@@ -54,6 +54,11 @@ pub struct Args {
     #[arg(long, value_name = "HEIGHT", default_value_t = 0.0, allow_negative_numbers = true,
           value_parser = |s: &str| crate::options::bounded(s, 1e6, "target units"))]
     pub ground: Real,
+    /// Half-width of the window over which the pelvis' lag is settled in a second pass [s]
+    /// (0: no second pass).
+    #[arg(long, value_name = "SECONDS", default_value_t = 0.15, allow_negative_numbers = true,
+          value_parser = |s: &str| crate::options::non_negative_at_most(s, 10.0, "s"))]
+    pub settle: Real,
     /// Output frame rate [frames/s] (default: the source's).
     #[arg(long, value_name = "F", allow_negative_numbers = true,
           value_parser = |s: &str| crate::options::positive_at_most(s, 10_000.0, "frames/s"))]
@@ -225,6 +230,7 @@ struct ClipJson<'a> {
     max_jerk: Real,
     frames_per_second: Real,
     raised_frames: usize,
+    settled_frames: usize,
 }
 
 #[derive(Serialize)]
@@ -301,6 +307,7 @@ fn clip_json<'a>(job: &Job, r: &'a RetargetReport, target: &'a str) -> ClipJson<
         max_jerk: r.max_jerk,
         frames_per_second: r.frames_per_second,
         raised_frames: r.raised_frames,
+        settled_frames: r.settled_frames,
     }
 }
 
@@ -371,6 +378,7 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
         scale: args.scale,
         ground: args.ground,
         fps: args.fps,
+        settle: args.settle,
         ..RetargetOptions::default()
     };
     opts.validate()

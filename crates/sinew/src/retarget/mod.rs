@@ -21,7 +21,10 @@
 //!    priority 0; the torso's orientation, wrists, elbows, knees and head at priority 1 (in the
 //!    null space of the first), with damping toward the previous frame; configuration limits and
 //!    the model's velocity limits (dt = 1 / fps) hard. After a solve, a foot whose sole points
-//!    dip below the ground is raised and the frame solved again.
+//!    dip below the ground is raised and the frame solved again. Where the pelvis lagged its
+//!    target (the feet's constraints held it back), the lag is spread over a window of the
+//!    clip and the clip solved again from the first such frame ([`settle`]), so the pelvis pops
+//!    back less when a foot lets go.
 //! 5. **Report** ([`report`]): tracking error, foot slide in contact, ground penetration, limit
 //!    and velocity-limit violations, largest per-frame joint change and jerk, speed.
 //!
@@ -46,6 +49,7 @@ pub mod output;
 pub mod plan;
 pub mod report;
 pub mod scale;
+pub mod settle;
 pub mod solve;
 
 #[cfg(all(feature = "urdf", feature = "serde"))]
@@ -421,6 +425,9 @@ pub struct RetargetOptions {
     /// Keep a robot's capsule pairs apart as hard constraints of each step (true, the default),
     /// or only by the penalty rows (false; pairs may then overlap).
     pub hard_self_collision: bool,
+    /// Half-width of the window over which the pelvis' lag behind its targets is settled in a
+    /// second pass ([`settle`]) [s]; 0 turns the second pass off. Default 0.15.
+    pub settle: Real,
 }
 
 impl Default for RetargetOptions {
@@ -433,6 +440,7 @@ impl Default for RetargetOptions {
             damping: 0.1,
             velocity_limits: true,
             hard_self_collision: true,
+            settle: 0.15,
         }
     }
 }
@@ -466,6 +474,15 @@ impl RetargetOptions {
             return Err(RetargetError::BadOption {
                 name: "damping",
                 what: format!("must be finite and >= 0, got {}", self.damping),
+            });
+        }
+        if !(self.settle.is_finite() && (0.0..=10.0).contains(&self.settle)) {
+            return Err(RetargetError::BadOption {
+                name: "settle",
+                what: format!(
+                    "must be a number of seconds in [0, 10], got {}",
+                    self.settle
+                ),
             });
         }
         if self.iterations == 0 || self.iterations > 10_000 {
@@ -569,7 +586,8 @@ pub fn retarget(
         fps,
         solve_time,
     );
-    report.raised_frames = solver.raised;
+    report.raised_frames = solver.raised.iter().filter(|&&r| r).count();
+    report.settled_frames = solver.settled;
     Ok(Retargeted {
         fps,
         frames,

@@ -53,6 +53,8 @@ pub struct RetargetReport {
     pub frames_per_second: Real,
     /// Frames whose foot went below the ground and was raised and solved again.
     pub raised_frames: usize,
+    /// Frames the settling pass solved again and kept ([`super::settle`]).
+    pub settled_frames: usize,
 }
 
 impl RetargetReport {
@@ -229,6 +231,7 @@ impl RetargetReport {
                 0.0
             },
             raised_frames: 0,
+            settled_frames: 0,
         }
     }
 }

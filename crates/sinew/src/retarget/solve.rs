@@ -115,8 +115,9 @@ pub struct FrameSolver<'t> {
     /// body left out.
     secondary: Vec<Option<(usize, usize)>>,
     prev: Vec<Real>,
-    /// Frames whose solve hit a sole below the ground and was raised and solved again.
-    pub raised: usize,
+    /// Whether each frame's solve hit a sole below the ground and was raised and solved again
+    /// (the last solve of the frame, after [`FrameSolver::run`]'s second pass).
+    pub raised: Vec<bool>,
     /// Frames where a sole was still below the ground after that, and the whole robot was lifted
     /// by the depth.
     pub root_lifts: usize,
@@ -127,6 +128,11 @@ pub struct FrameSolver<'t> {
     pub stuck: [usize; 2],
     /// The configuration after the first stage of the current frame.
     legs_done: Vec<Real>,
+    /// Half-width of the window over which the pelvis' lag is settled [frames] (0: no second
+    /// pass).
+    settle: usize,
+    /// Frames the second pass solved again and kept.
+    pub settled: usize,
 }
 
 impl<'t> FrameSolver<'t> {
@@ -268,7 +274,9 @@ impl<'t> FrameSolver<'t> {
             secondary,
             legs_done: rest.clone(),
             prev: rest,
-            raised: 0,
+            raised: vec![false; plan.n],
+            settle: (opts.settle * fps).round() as usize,
+            settled: 0,
             root_lifts: 0,
             total_iterations: 0,
             stuck: [0; 2],
@@ -317,7 +325,8 @@ impl<'t> FrameSolver<'t> {
         })
     }
 
-    /// Solves every frame of `plan`; the configurations, one per frame.
+    /// Solves every frame of `plan`, then solves again the frames where the pelvis' lag is
+    /// settled ([`super::settle`]); the configurations, one per frame.
     pub fn run(&mut self, plan: &Plan) -> Result<Vec<Vec<Real>>, RetargetError> {
         let mut out = Vec::with_capacity(plan.n);
         let mut q = self.target.rest.clone();
@@ -326,7 +335,105 @@ impl<'t> FrameSolver<'t> {
             self.frame(plan, f, &mut q)?;
             out.push(q.clone());
         }
+        if self.settle > 0 && plan.n > 1 {
+            self.settle(plan, &mut out)?;
+        }
         Ok(out)
+    }
+
+    /// The second pass: the pelvis targets moved by the settled lag of `frames`, and every frame
+    /// from the first whose target moved to the clip's end solved again, from the frame before
+    /// it. (A solve warm-started from another pose keeps to its own branch of the redundant
+    /// joints, so a run solved again does not meet the first pass' frames again; it runs to the
+    /// end.) Kept only when it makes the pelvis' largest catch-up smaller and lets no planted
+    /// foot slide more than the first pass did, or than [`SLIDE_FREE`].
+    fn settle(&mut self, plan: &Plan, frames: &mut [Vec<Real>]) -> Result<(), RetargetError> {
+        let m = &self.target.model;
+        let pelvis = self.target.map.frame(KeyBody::Pelvis);
+        let achieved: Vec<Iso3> = frames
+            .iter()
+            .map(|q| {
+                fk_trusted(m, q, &mut self.ws);
+                self.ws.frame_pose_at(m, pelvis)
+            })
+            .collect();
+        let (targets, moved) = super::settle::settled_targets(
+            &plan.pelvis,
+            &achieved,
+            plan.segments.1.leg,
+            self.settle,
+        );
+        let Some(start) = moved.iter().position(|&x| x) else {
+            return Ok(());
+        };
+        let mut again = plan.clone();
+        again.pelvis = targets;
+        let mut q = self.target.rest.clone();
+        if start == 0 {
+            self.start(&again, &mut q);
+        } else {
+            q.copy_from_slice(&frames[start - 1]);
+            self.prev.copy_from_slice(&q);
+        }
+        let raised = self.raised.clone();
+        let mut window = Vec::with_capacity(plan.n - start);
+        for f in start..plan.n {
+            self.frame(&again, f, &mut q)?;
+            window.push(q.clone());
+        }
+        let (slide, catch_up) = self.window_quality(plan, frames, start, &window);
+        let (slide0, catch_up0) = self.window_quality(plan, frames, start, &frames[start..]);
+        if catch_up < catch_up0 && slide <= slide0.max(SLIDE_FREE * plan.segments.1.leg) {
+            for (k, w) in window.iter().enumerate() {
+                frames[start + k].copy_from_slice(w);
+            }
+            self.settled = window.len();
+        } else {
+            self.raised = raised;
+        }
+        Ok(())
+    }
+
+    /// Over the frames `start..start + window.len()` taken from `window` (the frame before them
+    /// from `frames`): the largest horizontal slide of a planted foot from one frame to the next,
+    /// and the largest change of the pelvis' lag behind the plan's target (its catch-up).
+    fn window_quality(
+        &mut self,
+        plan: &Plan,
+        frames: &[Vec<Real>],
+        start: usize,
+        window: &[Vec<Real>],
+    ) -> (Real, Real) {
+        let m = &self.target.model;
+        let map = &self.target.map;
+        let up = self.target.up;
+        let end = start + window.len();
+        let (lo, hi) = (start.saturating_sub(1), (end + 1).min(plan.n));
+        let mut last: Option<(Vec3, [Vec3; 2])> = None;
+        let (mut slide, mut catch_up): (Real, Real) = (0.0, 0.0);
+        for f in lo..hi {
+            let q = if (start..end).contains(&f) {
+                &window[f - start]
+            } else {
+                &frames[f]
+            };
+            fk_trusted(m, q, &mut self.ws);
+            let lag = self.ws.frame_position_at(m, map.frame(KeyBody::Pelvis))
+                - plan.pelvis[f].translation.vector;
+            let feet =
+                Side::BOTH.map(|s| self.ws.frame_position_at(m, map.frame(KeyBody::Ankle(s))));
+            if let Some((lag0, feet0)) = last {
+                catch_up = catch_up.max((lag - lag0).norm());
+                for s in 0..2 {
+                    if plan.planted[s][f] && plan.planted[s][f - 1] {
+                        let d = feet[s] - feet0[s];
+                        slide = slide.max((d - up * up.dot(&d)).norm());
+                    }
+                }
+            }
+            last = Some((lag, feet));
+        }
+        (slide, catch_up)
     }
 
     /// The first frame's start: the rest pose with the root on the pelvis target.
@@ -389,6 +496,9 @@ impl<'t> FrameSolver<'t> {
     fn solve_legs(&mut self, plan: &Plan, f: usize, q: &mut [Real]) -> Result<(), RetargetError> {
         let m = &self.target.model;
         let mut lift = [0.0; 2];
+        if let Some(r) = self.raised.get_mut(f) {
+            *r = false;
+        }
         for round in 0..4 {
             q.copy_from_slice(&self.prev);
             self.set_frame(plan, f, lift)?;
@@ -398,8 +508,8 @@ impl<'t> FrameSolver<'t> {
             if below.iter().all(|&b| b <= 0.0) || round == 3 {
                 break;
             }
-            if round == 0 {
-                self.raised += 1;
+            if let Some(r) = self.raised.get_mut(f) {
+                *r = true;
             }
             for s in 0..2 {
                 if below[s] > 0.0 {
@@ -428,6 +538,10 @@ impl<'t> FrameSolver<'t> {
         Ok(())
     }
 }
+
+/// A planted foot's slide per frame that the second pass may cause where the first pass had
+/// less [leg lengths]: 7.5e-4, 0.5 mm on the G1, half the 1 mm bound the retarget keeps.
+const SLIDE_FREE: Real = 7.5e-4;
 
 /// The pelvis goal's weights: position (per leg length) and orientation.
 const PELVIS_WEIGHT: (Real, Real) = (1.0, 0.2);

@@ -1,4 +1,4 @@
-//! `sinew bench retarget`: frames per second of the retarget's per-frame loop, the G1 with every
+//! `sinew bench retarget`: frames per second of the retarget's solve (both passes), the G1 with every
 //! constraint on (strict priorities, configuration and velocity limits, damping, feet held and
 //! kept above the ground), on one thread and on two.
 
@@ -65,20 +65,18 @@ pub fn run(a: RetargetArgs, out: &mut dyn Write) -> CmdResult {
     let plan = Plan::new(&bvh.model, &hm, &src, &bvh.clip, &target, &opts)
         .map_err(|e| CliError::input(e.to_string()))?;
     let fps = 1.0 / bvh.clip.frame_time.max(1e-9);
-    // One timed pass of the per-frame loop (the solver built and the plan made before the clock);
-    // the frames per second and the iterations per frame.
+    // One timed solve of the clip (the solver built and the plan made before the clock): every
+    // frame, then the frames the second pass solves again; the frames per second and the
+    // iterations per frame.
     let pass = || -> Result<(Real, Real), CliError> {
         let mut solver = FrameSolver::new(&target, &plan, &opts, fps)
             .map_err(|e| CliError::other(e.to_string()))?;
-        let mut q = target.rest.clone();
         let t = Instant::now();
-        solver.start(&plan, &mut q);
-        for f in 0..plan.n {
-            solver
-                .frame(&plan, f, &mut q)
-                .map_err(|e| CliError::other(e.to_string()))?;
-        }
+        let frames = solver
+            .run(&plan)
+            .map_err(|e| CliError::other(e.to_string()))?;
         let secs = t.elapsed().as_secs_f64().max(1e-12);
+        std::hint::black_box(frames);
         Ok((
             plan.n as Real / secs,
             solver.total_iterations as Real / plan.n as Real,

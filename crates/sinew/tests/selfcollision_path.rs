@@ -38,6 +38,13 @@ fn distance(t: Real) -> Real {
 /// first step, clear at both ends, would pass the post), and returns the joint angle and the
 /// trials the guard shortened.
 fn swing() -> (Real, usize) {
+    let (t, guarded, _) = swing_with(0, 1, 100);
+    (t, guarded)
+}
+
+/// [`swing`] with `escapes` escapes from the stall at the post (their perturbations drawn from
+/// `seed`) and at most `iterations` iterations; also the escapes made.
+fn swing_with(escapes: usize, seed: u64, iterations: usize) -> (Real, usize, usize) {
     let model = parse_urdf(ARM, &UrdfOptions::default()).unwrap().model;
     let f = |n: &str| model.frame(n).unwrap();
     let post = Vec3::new(POST_AT * POST_ANGLE.cos(), POST_AT * POST_ANGLE.sin(), 0.0);
@@ -64,7 +71,7 @@ fn swing() -> (Real, usize) {
     let a = 120f64.to_radians();
     let goal = Goal::new(f("tip"), Target::Position(Vec3::new(a.cos(), a.sin(), 0.0)));
     let opts = SolveOptions {
-        max_iterations: 100,
+        max_iterations: iterations,
         ..SolveOptions::default()
     };
     let mut problem = Problem::new(&model, f("base"), vec![goal], opts).unwrap();
@@ -85,13 +92,13 @@ fn swing() -> (Real, usize) {
         .unwrap();
     let mut solver = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
     solver.max_step = 0.5;
-    // The escapes from a stall jump without the guard (they are not steps).
-    solver.escapes = 0;
+    solver.escapes = escapes;
+    solver.restart_seed = seed;
     let mut ws = Workspace::new(&model);
     let mut q = vec![0.0];
     forward_kinematics(&model, &q, &mut ws).unwrap();
-    solver.solve(&model, &problem, &mut ws, &mut q).unwrap();
-    (q[0], solver.constrained_steps().1)
+    let report = solver.solve(&model, &problem, &mut ws, &mut q).unwrap();
+    (q[0], solver.constrained_steps().1, report.escapes)
 }
 
 #[test]
@@ -112,4 +119,33 @@ fn a_link_stops_at_a_post_one_step_would_carry_it_past() {
     assert!(t < POST_ANGLE, "the link went to {t} rad, past the post");
     assert!(distance(t) >= 0.0, "{}", distance(t));
     assert!(guarded > 0);
+}
+
+#[test]
+fn escapes_from_the_stall_at_the_post_do_not_jump_past_it() {
+    // Stalled against the post short of the goal, the solve escapes: the link is turned by a
+    // random angle (up to 1 rad by the fourth escape) from the best pose, which would land it
+    // past the post, nearer the goal, through the post. Every escape goes through the guard:
+    // the link ends, and every best pose on the way (the result after each iteration count)
+    // stays, on the start's side of the post and clear of it.
+    let mut escaped = 0;
+    for seed in 1..=8 {
+        let (t, _, escapes) = swing_with(4, seed, 100);
+        escaped += escapes;
+        assert!(
+            t < POST_ANGLE,
+            "seed {seed}: the link went to {t} rad, past the post"
+        );
+        assert!(distance(t) >= 0.0, "seed {seed}: {}", distance(t));
+        for iterations in 1..100 {
+            let (t, _, _) = swing_with(4, seed, iterations);
+            assert!(
+                t < POST_ANGLE && distance(t) >= 0.0,
+                "seed {seed}, {iterations} iterations: at {t} rad, {} from the post",
+                distance(t)
+            );
+        }
+    }
+    // The case is one with escapes: the stall was left (or tried) with them.
+    assert!(escaped > 0);
 }

@@ -119,8 +119,9 @@ struct FootRow {
 ///
 /// What it cannot do: without hard pairs, a step so long that a capsule passes wholly through
 /// another in one iteration is not seen (the rows see only the pose they are linearised at);
-/// the engine's per-step limit and the acceptance test make that rare, not impossible. The
-/// engine's escapes from a stall are not steps and are not checked. More than `max_active`
+/// the engine's per-step limit and the acceptance test make that rare, not impossible (with
+/// hard pairs, the engine's escapes from a stall go through the same end and path checks as a
+/// step). More than `max_active`
 /// violated constraints at once: the least violated wait for a later iteration.
 #[derive(Clone, Debug)]
 pub struct Clearance {

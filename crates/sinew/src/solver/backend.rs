@@ -77,6 +77,8 @@ pub(crate) struct Scratch {
     pub(crate) path_q: Vec<Real>,
     pub(crate) path_joints: Vec<Iso3>,
     pub(crate) path_work: Vec<Real>,
+    /// An escape's perturbation from the best pose (tangent, nv).
+    pub(crate) escape_v: Vec<Real>,
     /// The constrained step's solvers, built once and updated in place.
     pub(crate) qp: super::qpstep::QpWorkspace,
 }
@@ -288,10 +290,74 @@ impl ModelBackend<'_> {
     /// The hard constraints at the pose of the kinematics: the deepest violation (0: none) and
     /// whether some is near.
     pub(crate) fn probe_hard(&self) -> (Real, bool) {
+        self.probe_hard_at(self.ws)
+    }
+
+    /// [`ModelBackend::probe_hard`] at the pose of `ws`.
+    fn probe_hard_at(&self, ws: &Workspace) -> (Real, bool) {
         all_tasks(self.tasks, self.extra, self.problem)
             .filter_map(|t| t.inequalities())
-            .map(|c| c.probe(self.model, self.ws))
+            .map(|c| c.probe(self.model, ws))
             .fold((0.0, false), |(w, n), (w2, n2)| (w.min(w2), n || n2))
+    }
+
+    /// An escape through the guard of a trial: the escape's pose (in `q`, kinematics current)
+    /// is kept when no hard constraint is deeper there than at the best pose it perturbs (and
+    /// none below zero that is not below it there) and the straight path from the best pose
+    /// to it is clear ([`ModelBackend::path_clear`]); else the perturbation is halved toward
+    /// the best pose, up to [`ESCAPE_HALVINGS`] times. `false`: none of them passed, and `q`
+    /// (and the kinematics) is the best pose again.
+    fn guard_escape(&mut self) -> bool {
+        let (model, problem) = (self.model, self.problem);
+        let s = &mut *self.s;
+        // The perturbed pose as a trial from the best one, the best one's kinematics set aside
+        // where a trial keeps the current point's (no trial is pending between iterations).
+        s.q_trial.copy_from_slice(self.q);
+        self.q.copy_from_slice(&s.best.q);
+        model.difference_at(self.q, &s.q_trial, &mut s.escape_v);
+        let mut start = Workspace {
+            world_from_joint: std::mem::take(&mut s.held_joints),
+        };
+        fk_trusted(model, self.q, &mut start);
+        let floor = self.probe_hard_at(&start).0.min(0.0);
+        self.s.held_joints = start.world_from_joint;
+        let mut scale = 1.0;
+        for halving in 0..=ESCAPE_HALVINGS {
+            if halving > 0 {
+                scale *= 0.5;
+                let s = &mut *self.s;
+                s.q_trial.copy_from_slice(self.q);
+                model.integrate_in_place_at(&mut s.q_trial, &s.escape_v, scale);
+                if problem.limits.configuration {
+                    model.clamp_to_limits_dofs(&mut s.q_trial, &s.cols);
+                    problem
+                        .limits
+                        .project_cones(model, self.q, &mut s.q_trial, &s.cols);
+                }
+                if problem.limits.velocity().is_some() {
+                    keep_velocity(
+                        model,
+                        problem,
+                        &s.q_start,
+                        &mut s.q_trial,
+                        &s.cols,
+                        &mut s.tmp,
+                    );
+                }
+                fk_trusted(model, &s.q_trial, self.ws);
+                problem.place_anchor_at(model, &mut s.q_trial, self.ws, &self.world_from_base);
+            }
+            let probe = self.probe_hard();
+            if probe.0 >= floor && self.path_clear() {
+                self.q.copy_from_slice(&self.s.q_trial);
+                self.s.probe_now = probe;
+                return true;
+            }
+            self.s.guarded_trials += 1;
+        }
+        // Back to the best pose (its kinematics were set aside).
+        std::mem::swap(&mut self.ws.world_from_joint, &mut self.s.held_joints);
+        false
     }
 }
 
@@ -513,10 +579,10 @@ impl Backend for ModelBackend<'_> {
             fk_trusted(model, self.q, self.ws);
         }
         problem.place_anchor_at(model, self.q, self.ws, &self.world_from_base);
-        let cost = self.stack_current();
-        if self.hard {
-            self.s.probe_now = self.probe_hard();
+        if self.hard && !self.guard_escape() {
+            return None;
         }
+        let cost = self.stack_current();
         let s = &mut *self.s;
         s.best.offer(self.q, cost);
         s.best.clear_history();
@@ -527,6 +593,10 @@ impl Backend for ModelBackend<'_> {
         Some(cost)
     }
 }
+
+/// Most halvings of an escape's perturbation that the hard constraints refuse before the
+/// escape is given up.
+const ESCAPE_HALVINGS: usize = 3;
 
 /// Stacked weighted residual `e` and Jacobian `jac` of the goals, then of the tasks with rows
 /// (in the normal-equation form, the tasks that add their own blocks have none).

@@ -72,7 +72,10 @@ pub struct Differential {
     /// step vanishes) short of the goals and no target is out of reach, the solve goes on from
     /// the best pose with the chains of the goals not met bent by a small random turn (growing
     /// with each escape) and every joint pinned at a stop moved back into its range; the
-    /// iterations count against the same `max_iterations`. 0 turns escapes off.
+    /// iterations count against the same `max_iterations`. 0 turns escapes off. With hard
+    /// constraints ([`Task::inequalities`]) an escape's pose passes the guard of a step (no
+    /// deeper than the best pose, the straight path from it clear), its perturbation halved up
+    /// to three times until it does; else the solve stops at the best pose.
     pub escapes: usize,
     s: Scratch,
 }
@@ -408,7 +411,7 @@ impl Differential {
         s.ineq_h.reserve(hard_rows);
         s.ineq_g.clear();
         s.ineq_g.reserve(hard_rows * n);
-        for buf in [&mut s.moved, &mut s.v, &mut s.path_v] {
+        for buf in [&mut s.moved, &mut s.v, &mut s.path_v, &mut s.escape_v] {
             buf.clear();
             buf.resize(model.nv(), 0.0);
         }

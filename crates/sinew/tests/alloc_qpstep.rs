@@ -20,12 +20,23 @@ static GLOBAL: sinew_testkit::alloc::Counting = sinew_testkit::alloc::Counting;
 
 #[test]
 fn constrained_steps_allocate_nothing_after_a_warm_up() {
+    warm_steps_allocate_once(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
+}
+
+/// The pseudoinverse step has no quadratic model of its own: a step that would cut into the
+/// chest is replaced by the nearest one that does not, by the same solver.
+#[test]
+fn projected_steps_allocate_nothing_after_a_warm_up() {
+    warm_steps_allocate_once(StepRule::Pseudoinverse { cutoff: 1e-6 });
+}
+
+fn warm_steps_allocate_once(rule: StepRule) {
     let xml = include_str!("../../../data/urdf/unitree_g1_29dof.urdf");
     let model = parse_urdf(xml, &UrdfOptions::default()).unwrap().model;
     let set = CapsuleSet::from_urdf(&model, xml).unwrap();
     let base = model.frame("pelvis").unwrap();
     let hand = model.frame("left_rubber_hand").unwrap();
-    // One priority level: the damped least-squares step with hard constraints.
+    // One priority level: the rule's step with hard constraints.
     let g = Goal::new(hand, Target::Position(Vec3::new(0.0, -0.12, 0.25)));
     let opts = SolveOptions {
         max_iterations: 60,
@@ -46,7 +57,7 @@ fn constrained_steps_allocate_nothing_after_a_warm_up() {
         .unwrap();
     p.add_task(&model, sinew::task::AnyTask::Other(Arc::new(c)))
         .unwrap();
-    let mut s = Differential::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 });
+    let mut s = Differential::new(rule);
     let mut ws = Workspace::new(&model);
     let q0 = model.neutral();
     let mut q = q0.clone();
@@ -66,6 +77,7 @@ fn constrained_steps_allocate_nothing_after_a_warm_up() {
     let before = s.constrained_steps().0;
     let n = allocations(|| run(&mut p, &mut s, &mut q));
     let steps = s.constrained_steps().0 - before;
+    println!("{rule:?}: {n} allocations over {steps} constrained steps");
     assert!(steps > 20, "only {steps} constrained steps");
     // Every step here is one `clarabel` solve (no start overlaps: no elastic second solve).
     assert!(n <= steps, "{n} allocations over {steps} constrained steps");

@@ -106,8 +106,9 @@ struct FootRow {
 /// one level with the goals they are a penalty of weight `weight`, not a hard bound.
 ///
 /// With [`Clearance::with_hard_pairs`] the pairs are also hard constraints of the step
-/// ([`HardPairs`], [`Inequalities`]): the damped least-squares rules on one level minimise
-/// their step within the box and the linearised distances of the pairs near contact, and a
+/// ([`HardPairs`], [`Inequalities`]): every step is kept within the box and the linearised
+/// distances of the pairs near contact (the damped least-squares rules on one level minimise
+/// their model there, the other rules and levels take the nearest step there), and a
 /// trial pose that leaves a pair overlapping (deeper than the start) is shortened, never taken;
 /// the rows are then a soft margin above the hard zero.
 ///

@@ -232,6 +232,80 @@ impl ModelBackend<'_> {
         }
     }
 
+    /// The rule's step `dq` replaced by the nearest step within the box and the linearised hard
+    /// constraints (for the rules and levels without a quadratic model of their own: Jacobian
+    /// transpose, pseudoinverse, SDLS, priority levels, null-space objectives), in the metric
+    /// `M = J^T W J + l I`: `J` the stacked rows, `W` each row's level weight of the cost
+    /// ([`cost_of`]: 1e4 per level before the last), `l` 1e-3 of the largest column curvature
+    /// of the unweighted rows. So the step changes the rows' linearised motion `J dq` as little
+    /// as the constraints allow, the first levels' most, and of the steps of equal motion takes
+    /// the one nearest in the coordinates (`l`: motion in the rows' null space is cheap, which
+    /// lets a redundant chain go round a constraint). A rule whose step is `-B J^T e`, `B` the
+    /// inverse of `J^T J` on the rows' range (pseudoinverse, Gauss-Newton), then stops only
+    /// where `J^T e` is a non-negative combination of the constraints' gradients, the KKT
+    /// point of the least-squares cost with the constraints, up to the `l` term. Solved by the
+    /// same [`QpWorkspace`](super::qpstep::QpWorkspace) as the damped least-squares step
+    /// (`b = -(A + l I) dq`); when it fails, the rule's step stays, to the trial's guard. (For
+    /// the Jacobian transpose, `-a J^T e`, the coordinates' own metric would have the KKT points
+    /// as fixed points; tried on the wall of `tests/hard_slide.rs`, it slid less far in the
+    /// iterations the stall test allows than this metric does.)
+    fn project_step(&mut self) {
+        let (m, n) = (self.m, self.n);
+        let s = &mut *self.s;
+        s.constrained_steps += 1;
+        s.na[..n * n].fill(0.0);
+        let j = s.jac.as_slice();
+        let max_level = s.rows_of_level.iter().map(|r| r.2).max().unwrap_or(0);
+        // The largest unweighted curvature, from the columns' squared lengths.
+        let curvature = (0..n)
+            .map(|c| j[c * m..(c + 1) * m].iter().map(|x| x * x).sum::<Real>())
+            .fold(0.0, Real::max);
+        for &(r0, count, level) in &s.rows_of_level {
+            let w = 1e4f64.powi((max_level - level) as i32);
+            for r in r0..r0 + count {
+                s.nz.clear();
+                s.nz.extend((0..n).map(|c| (c, j[r + c * m])).filter(|&(_, v)| v != 0.0));
+                for (i, &(c2, v2)) in s.nz.iter().enumerate() {
+                    let col = &mut s.na[c2 * n..(c2 + 1) * n];
+                    for &(c1, v1) in &s.nz[i..] {
+                        col[c1] += w * v1 * v2;
+                    }
+                }
+            }
+        }
+        let l = 1e-3 * curvature + 1e-12;
+        // b = -(A + l I) dq, A symmetric from its lower triangle; the rule's step kept aside.
+        let dq = &s.step.dq[..n];
+        for c in 0..n {
+            s.nb[c] = -l * dq[c];
+            s.a[c] = dq[c];
+        }
+        for c2 in 0..n {
+            for c1 in c2..n {
+                let v = s.na[c1 + c2 * n];
+                s.nb[c1] -= v * dq[c2];
+                if c1 != c2 {
+                    s.nb[c2] -= v * dq[c1];
+                }
+            }
+        }
+        let out = s.qp.constrained_step(
+            &s.na,
+            &s.nb,
+            n,
+            l,
+            &s.step.lo,
+            &s.step.hi,
+            self.max_step,
+            &s.ineq_h,
+            &s.ineq_g,
+            &mut s.step.dq,
+        );
+        if out == super::qpstep::QpOutcome::Failed {
+            s.step.dq[..n].copy_from_slice(&s.a[..n]);
+        }
+    }
+
     /// Whether the step meets the linearised hard constraints of the current point.
     fn meets_linearised(&self) -> bool {
         let (s, n) = (&*self.s, self.n);
@@ -450,6 +524,12 @@ impl Backend for ModelBackend<'_> {
             });
             if !self.secondary.is_empty() {
                 null_space_secondary(model, self.q, self.secondary, s, self.m, n);
+            }
+            // A hard constraint near that the rule's step does not meet: the nearest step that
+            // does (else the guard could only shorten the step, and it would stop at the
+            // constraint instead of sliding along it).
+            if near && !self.meets_linearised() {
+                self.project_step();
             }
             true
         };

@@ -2,7 +2,9 @@
 //! damped least-squares step on its normal equations, minimised within the box the limits give
 //! and the linearised hard constraints of the tasks ([`Inequalities`](crate::task::Inequalities)),
 //! by the interior-point solver of the `clarabel` crate. Taken only for steps where some hard
-//! constraint is near (the box-only step of [`super::boxstep`] otherwise).
+//! constraint is near (the box-only step of [`super::boxstep`] otherwise). The step rules
+//! without a quadratic model (and priority levels) use it too, to project their step onto the
+//! same set (the model then a distance to their step; `ModelBackend::project_step`).
 //!
 //! # No allocation per step
 //!

@@ -251,20 +251,22 @@ pub trait Task: Send + Sync {
         None
     }
     /// The task's hard inequality constraints, when it has some (self-collision's capsule
-    /// distances): kept by the step of the damped least-squares rules on one level and by the
-    /// trial's guard (see [`Inequalities`]). Default none.
+    /// distances): kept by the step of every rule and level and by the trial's guard (see
+    /// [`Inequalities`]). Default none.
     fn inequalities(&self) -> Option<&dyn Inequalities> {
         None
     }
 }
 
-/// Hard inequality constraints `c_k(q) >= 0` of a task. The differential engine (DLS and
-/// Levenberg-Marquardt on one priority level) takes each step as the minimiser of its quadratic
-/// model within the box of the limits *and* the linearised constraints
-/// `c_k + grad c_k . dq >= buffer_k` of those the task calls near ([`Inequalities::linearise`]);
-/// a trial point where some `c_k < 0` (more than at the start of the step) is shortened, and
-/// rejected when halving does not clear it ([`Inequalities::probe`]). A step from a point
-/// where no constraint is near is the box step alone.
+/// Hard inequality constraints `c_k(q) >= 0` of a task. The differential engine keeps each
+/// step within the box of the limits *and* the linearised constraints
+/// `c_k + grad c_k . dq >= buffer_k` of those the task calls near ([`Inequalities::linearise`]):
+/// DLS and Levenberg-Marquardt on one priority level minimise their quadratic model there; the
+/// other rules and priority levels, when their step does not meet them, take the nearest step
+/// that does (in the metric of the rows' motion). A trial point where some `c_k < 0` (more than
+/// at the start of the step) is shortened, and rejected when halving does not clear it
+/// ([`Inequalities::probe`]); so is an escape from a stall. A step from a point where no
+/// constraint is near is the box step alone.
 pub trait Inequalities {
     /// Appends the near constraints at the current pose (forward kinematics current): for each,
     /// the lower bound of its linearised change, `buffer_k - c_k`, to `bounds`, and its gradient

@@ -21,18 +21,22 @@
 //! bounds the motion of every point of the capsule relative to the body above its `l`-th
 //! moving joint over the whole step, and `mu = M_i + M_j` (each over the joints not shared)
 //! bounds `|d(s) - d(s')| <= mu |s - s'|`. Between two points of the path with distances
-//! `d_a`, `d_b >= 0`, `|s_b - s_a| = h`, then `d >= (d_a + d_b - h mu) / 2` all along, so
-//! `d_a + d_b + 2 tol >= h mu` proves that the pair never went deeper than `tol` there.
+//! `d_a`, `d_b`, `|s_b - s_a| = h`, then `d >= (d_a + d_b - h mu) / 2` all along, so
+//! `d_a + d_b - 2 f >= h mu` proves that the pair never went below `f` there.
 //!
 //! # What it checks
 //!
-//! Each pair clear at both ends of the trial (a pair overlapping at either end is the end
-//! check's) is proved clear over the whole step from its two ends' distances when it can be
-//! (most pairs: by their bounding spheres alone, or by `mu <= 2 tol` before any distance is
-//! taken); the few left (at most [`MAX_SWEPT`]; more make the check fail) are measured at `N`
-//! evenly spaced points between (`N = ceil(mu / tol)`, 2 to [`MAX_SAMPLES`]) and proved
-//! interval by interval. A point of the path where a pair is deeper than `tol`, or an
-//! interval the bound cannot prove, fails the check: the engine halves the step. `tol` is half
+//! Each pair is held above its floor `f = min(d0, d1, 0) - tol` over the whole step (`d0`,
+//! `d1` its distances at the two ends): a pair clear at both ends never deeper than `tol`, a
+//! pair overlapping at an end (the end check's to allow: no deeper than the deepest pair at the
+//! start) never deeper on the way than at its deeper end by more than `tol`, so that a capsule
+//! already in another cannot pass through its axis and out again in one step. A pair is proved
+//! from its two ends' distances when it can be (most pairs: by their bounding spheres alone, or
+//! by `mu <= 2 tol` before any distance is taken); the few left (at most [`MAX_SWEPT`]; more
+//! make the check fail) are measured at `N` evenly spaced points between (`N = ceil(mu / tol)`,
+//! 2 to [`MAX_SAMPLES`]) and proved interval by interval. A point of the path where a pair is
+//! below its floor, or an interval the bound cannot prove, fails the check: the engine halves
+//! the step. `tol` is half
 //! the thinner capsule's radius, at least the hard pairs' buffer: a pass through the other
 //! capsule's axis goes `r_i + r_j` deep, far below it; grazing a capsule's surface between two
 //! clear ends by less than `tol` is let through (so that a hand sliding along the chest at
@@ -49,13 +53,13 @@ const MAX_SWEPT: usize = 16;
 /// Most points measured between the ends of one step.
 const MAX_SAMPLES: usize = 16;
 
-/// A pair the ends did not prove: its index, motion bound, tolerance, and the distance at the
-/// last point measured.
+/// A pair the ends did not prove: its index, motion bound, the depth it may not go below, and
+/// the distance at the last point measured.
 #[derive(Clone, Copy)]
 struct Swept {
     pair: usize,
     mu: Real,
-    tol: Real,
+    floor: Real,
     last: Real,
 }
 
@@ -102,7 +106,8 @@ impl Clearance {
             }
             most = most.max(m);
         }
-        // Every pair's mu is at most 2 most, and its tolerance at least the floor: all proved.
+        // Every pair's mu is at most 2 most, and its tolerance at least the floor: all proved
+        // (d >= (d0 + d1 - mu) / 2 >= min(d0, d1) - tol all along).
         if most <= (0.5 * thinnest).max(hard.buffer) {
             return true;
         }
@@ -119,7 +124,7 @@ impl Clearance {
         let mut swept = [Swept {
             pair: 0,
             mu: 0.0,
-            tol: 0.0,
+            floor: 0.0,
             last: 0.0,
         }; MAX_SWEPT];
         let mut count = 0;
@@ -128,14 +133,15 @@ impl Clearance {
             let (ci, cj) = (&self.caps[p.i], &self.caps[p.j]);
             let mu = motion(p.i, p.joints_i.len()) + motion(p.j, p.joints_j.len());
             let tol = (0.5 * ci.radius.min(cj.radius)).max(hard.buffer);
-            // Clear at both ends (d0, d1 >= 0) and mu <= 2 tol: proved.
+            // mu <= 2 tol: proved, as above.
             if mu <= 2.0 * tol {
                 continue;
             }
             let ends1 = ends1.get_or_insert_with(|| self.paired_ends(model, end));
             let (a0, b0) = (ends0[p.i], ends0[p.j]);
             let (a1, b1) = (ends1[p.i], ends1[p.j]);
-            // The bounding spheres' distances are lower bounds of the pair's.
+            // The bounding spheres' distances are lower bounds of the pair's: this proves the
+            // pair no deeper than tol, at most its floor.
             let reach = ci.bound + cj.bound;
             let sphere =
                 |x: (Vec3, Vec3), y: (Vec3, Vec3)| (0.5 * (x.0 + x.1 - y.0 - y.1)).norm() - reach;
@@ -146,7 +152,10 @@ impl Clearance {
                 closest_segments(&x.0, &x.1, &y.0, &y.1).distance - ci.radius - cj.radius
             };
             let (d0, d1) = (dist(a0, b0), dist(a1, b1));
-            if d0 < 0.0 || d1 < 0.0 || d0 + d1 + 2.0 * tol >= mu {
+            // A pair overlapping at an end (the end check's to allow) may not go deeper on the
+            // way than at its deeper end, by more than the tolerance.
+            let floor = d0.min(d1).min(0.0) - tol;
+            if d0 + d1 - 2.0 * floor >= mu {
                 continue;
             }
             if count == MAX_SWEPT {
@@ -155,7 +164,7 @@ impl Clearance {
             swept[count] = Swept {
                 pair: k,
                 mu,
-                tol,
+                floor,
                 last: d0,
             };
             count += 1;
@@ -173,7 +182,7 @@ impl Clearance {
             };
             for sw in &mut swept[..count] {
                 let d = self.pair_distance(model, ws, sw.pair).0;
-                if d < -sw.tol || sw.last + d + 2.0 * sw.tol < h * sw.mu {
+                if d < sw.floor || sw.last + d - 2.0 * sw.floor < h * sw.mu {
                     return false;
                 }
                 sw.last = d;
@@ -294,11 +303,41 @@ mod tests {
     }
 
     #[test]
+    fn a_pair_overlapping_at_the_start_may_not_pass_deeper_along_the_step() {
+        // The post on the first link's line, 0.3 out: the upper link's capsule (0.1 to 0.5 out,
+        // radius 0.02) overlaps the post (radius 0.03) at every small angle, its signed
+        // distance at angle t being 0.3 |sin t| - 0.05 (plane geometry: the post's axis is
+        // 0.3 |sin t| from the link's axis, within its ends).
+        let (model, c) = arm(Vec3::new(0.3, 0.0, 0.0));
+        let d = |t: Real| 0.3 * t.sin().abs() - 0.05;
+        let t = 0.1;
+        let mut ws = Workspace::new(&model);
+        for q in [[-t, 0.0], [t, 0.0]] {
+            forward_kinematics(&model, &q, &mut ws).unwrap();
+            assert!((c.min_pair_distance(&model, &ws) - d(q[0])).abs() < 1e-12);
+        }
+        // From -0.1 to 0.1 rad: as deep at both ends (0.02), 0.05 deep on the way, deeper than
+        // the ends by more than the tolerance (half the thinner radius, 0.01).
+        let (clear, deepest) = check(&model, &c, &[-t, 0.0], &[t, 0.0]);
+        assert!((deepest - d(0.0)).abs() < 1e-6, "{deepest}");
+        assert!(deepest < d(t) - 0.01);
+        assert!(
+            !clear,
+            "a step through the post from an overlap was let through"
+        );
+        // Out of the post from the same start, as far: clear.
+        let (clear, deepest) = check(&model, &c, &[-t, 0.0], &[-3.0 * t, 0.0]);
+        assert!(deepest >= d(-t) - 1e-9, "{deepest}");
+        assert!(clear, "a step out of the post was refused");
+    }
+
+    #[test]
     fn a_path_called_clear_never_goes_deeper_than_the_tolerance() {
         // Random steps of both joints around a post; whenever the check passes a step, the
-        // pairs along its whole path are no deeper than half the thinner radius (0.01).
+        // pairs along its whole path are no deeper than half the thinner radius (0.01) below
+        // the deeper end (or zero, when both ends are clear).
         let mut rng = Rng::new(5);
-        let mut passed = (0, 0);
+        let mut passed = [(0, 0); 2];
         for trial in 0..400 {
             let a = rng.range(-1.0, 1.0);
             let r = rng.range(0.15, 0.8);
@@ -307,22 +346,28 @@ mod tests {
             let s = if trial % 2 == 0 { 0.2 } else { 1.5 };
             let q1 = [q0[0] + rng.range(-s, s), q0[1] + rng.range(-s, s)];
             let mut ws = Workspace::new(&model);
-            let ends_clear = [&q0, &q1].iter().all(|q| {
+            let [e0, e1] = [&q0, &q1].map(|q| {
                 forward_kinematics(&model, &q[..], &mut ws).unwrap();
-                c.min_pair_distance(&model, &ws) >= 0.0
+                c.min_pair_distance(&model, &ws)
             });
-            if !ends_clear {
-                continue;
-            }
             let (clear, deepest) = check(&model, &c, &q0, &q1);
+            // Each pair no deeper than its deeper end (or zero) less the tolerance: over the
+            // pairs, no deeper than the deepest end.
+            let floor = e0.min(e1).min(0.0) - 0.01 - 1e-9;
+            let overlapping = e0.min(e1) < 0.0;
             if clear {
-                passed.0 += 1;
-                assert!(deepest >= -0.01 - 1e-9, "trial {trial}: {deepest} deep");
+                passed[overlapping as usize].0 += 1;
+                assert!(
+                    deepest >= floor,
+                    "trial {trial}: {deepest} deep, ends {e0}, {e1}"
+                );
             } else {
-                passed.1 += 1;
+                passed[overlapping as usize].1 += 1;
             }
         }
-        // Both outcomes came up often enough for the check to mean something.
-        assert!(passed.0 > 50 && passed.1 > 5, "{passed:?}");
+        // Both outcomes came up often enough, from clear ends and from overlapping ones, for
+        // the check to mean something.
+        assert!(passed.iter().all(|p| p.0 > 5 && p.1 > 5), "{passed:?}");
+        assert!(passed[0].0 > 50, "{passed:?}");
     }
 }

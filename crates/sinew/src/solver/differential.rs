@@ -104,7 +104,8 @@ impl Differential {
         Self::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 })
     }
     /// Steps taken with some hard constraint ([`Task::inequalities`]) near, within them and the
-    /// box, and trials shortened or rejected because they violated one, over the solver's life.
+    /// box (a rule's step projected onto them among them), and trials (an escape's pose among
+    /// them) shortened or rejected because they violated one, over the solver's life.
     pub fn constrained_steps(&self) -> (usize, usize) {
         (self.s.constrained_steps, self.s.guarded_trials)
     }

@@ -186,3 +186,11 @@ fn a_goal_before_a_posture_slides_along_a_wall() {
     // at 1, each step by damped least squares level after level.
     slides(StepRule::Dls { lambda: 0.05 }, Levels::GoalThenPosture);
 }
+
+#[test]
+fn pseudoinverse_levels_slide_along_a_wall() {
+    slides(
+        StepRule::Pseudoinverse { cutoff: 1e-6 },
+        Levels::GoalThenPosture,
+    );
+}

@@ -106,8 +106,9 @@ struct FootRow {
 /// one level with the goals they are a penalty of weight `weight`, not a hard bound.
 ///
 /// With [`Clearance::with_hard_pairs`] the pairs are also hard constraints of the step
-/// ([`HardPairs`], [`Inequalities`]): the damped least-squares rules on one level minimise
-/// their step within the box and the linearised distances of the pairs near contact, and a
+/// ([`HardPairs`], [`Inequalities`]): every step is kept within the box and the linearised
+/// distances of the pairs near contact (the damped least-squares rules on one level minimise
+/// their model there, the other rules and levels take the nearest step there), and a
 /// trial pose that leaves a pair overlapping (deeper than the start) is shortened, never taken;
 /// the rows are then a soft margin above the hard zero.
 ///
@@ -119,8 +120,9 @@ struct FootRow {
 ///
 /// What it cannot do: without hard pairs, a step so long that a capsule passes wholly through
 /// another in one iteration is not seen (the rows see only the pose they are linearised at);
-/// the engine's per-step limit and the acceptance test make that rare, not impossible. The
-/// engine's escapes from a stall are not steps and are not checked. More than `max_active`
+/// the engine's per-step limit and the acceptance test make that rare, not impossible (with
+/// hard pairs, the engine's escapes from a stall go through the same end and path checks as a
+/// step). More than `max_active`
 /// violated constraints at once: the least violated wait for a later iteration.
 #[derive(Clone, Debug)]
 pub struct Clearance {

@@ -72,7 +72,10 @@ pub struct Differential {
     /// step vanishes) short of the goals and no target is out of reach, the solve goes on from
     /// the best pose with the chains of the goals not met bent by a small random turn (growing
     /// with each escape) and every joint pinned at a stop moved back into its range; the
-    /// iterations count against the same `max_iterations`. 0 turns escapes off.
+    /// iterations count against the same `max_iterations`. 0 turns escapes off. With hard
+    /// constraints ([`Task::inequalities`]) an escape's pose passes the guard of a step (no
+    /// deeper than the best pose, the straight path from it clear), its perturbation halved up
+    /// to three times until it does; else the solve stops at the best pose.
     pub escapes: usize,
     s: Scratch,
 }
@@ -101,7 +104,8 @@ impl Differential {
         Self::new(StepRule::LevenbergMarquardt { lambda0: 1e-3 })
     }
     /// Steps taken with some hard constraint ([`Task::inequalities`]) near, within them and the
-    /// box, and trials shortened or rejected because they violated one, over the solver's life.
+    /// box (a rule's step projected onto them among them), and trials (an escape's pose among
+    /// them) shortened or rejected because they violated one, over the solver's life.
     pub fn constrained_steps(&self) -> (usize, usize) {
         (self.s.constrained_steps, self.s.guarded_trials)
     }
@@ -408,7 +412,7 @@ impl Differential {
         s.ineq_h.reserve(hard_rows);
         s.ineq_g.clear();
         s.ineq_g.reserve(hard_rows * n);
-        for buf in [&mut s.moved, &mut s.v, &mut s.path_v] {
+        for buf in [&mut s.moved, &mut s.v, &mut s.path_v, &mut s.escape_v] {
             buf.clear();
             buf.resize(model.nv(), 0.0);
         }

@@ -341,13 +341,20 @@ impl<'t> FrameSolver<'t> {
         Ok(out)
     }
 
-    /// The second pass: the pelvis targets moved by the settled lag of `frames`, and every frame
+    /// The second pass, on a clip whose pelvis catches up by more than the position dead zone
+    /// ([`super::settle::DEAD_ZONE`]) in some frame: the pelvis targets moved by the settled lag
+    /// of `frames`, and every frame
     /// from the first whose target moved to the clip's end solved again, from the frame before
     /// it. (A solve warm-started from another pose keeps to its own branch of the redundant
     /// joints, so a run solved again does not meet the first pass' frames again; it runs to the
     /// end.) Kept only when it makes the pelvis' largest catch-up smaller and lets no planted
     /// foot slide more than the first pass did, or than [`SLIDE_FREE`].
     fn settle(&mut self, plan: &Plan, frames: &mut [Vec<Real>]) -> Result<(), RetargetError> {
+        // No pop: the pelvis never catches up by more than the dead zone in one frame.
+        let leg = plan.segments.1.leg;
+        if self.window_quality(plan, frames, 0, frames).1 <= super::settle::DEAD_ZONE.0 * leg {
+            return Ok(());
+        }
         let m = &self.target.model;
         let pelvis = self.target.map.frame(KeyBody::Pelvis);
         let achieved: Vec<Iso3> = frames

@@ -6,8 +6,9 @@ use crate::math::Real;
 
 /// Solves `A x = b` in place for a symmetric positive definite `n x n` matrix `a` (column-major,
 /// overwritten by its Cholesky factor). Returns `false` (leaving `b` unspecified) when `A` is not
-/// positive definite to working precision.
-pub fn cholesky_solve(a: &mut [Real], n: usize, b: &mut [Real]) -> bool {
+/// positive definite to working precision. Crate-internal: the solvers size `a` and `b`
+/// themselves (at least `n * n` and `n`), so only the debug build checks them.
+pub(crate) fn cholesky_solve(a: &mut [Real], n: usize, b: &mut [Real]) -> bool {
     debug_assert!(a.len() >= n * n && b.len() >= n);
     // Left-looking, column by column, so that every inner loop runs down contiguous columns.
     for j in 0..n {
@@ -104,8 +105,9 @@ pub fn cholesky_solve_fixed<const N: usize>(a: &mut [[Real; N]; N], b: &mut [Rea
 /// One-sided Jacobi SVD of the `m x n` matrix `a` (column-major), overwritten with `U * diag(s)`
 /// (column `i` is `s_i u_i`); `v` (`n x n`, column-major) receives `V`; `s` the singular values
 /// (unsorted). `A = U diag(s) V^T`. Converges to machine precision in a few sweeps for the small
-/// matrices of IK.
-pub fn jacobi_svd(a: &mut [Real], m: usize, n: usize, v: &mut [Real], s: &mut [Real]) {
+/// matrices of IK. Crate-internal: the solvers size the buffers themselves (`a` at least
+/// `m * n`, `v` at least `n * n`, `s` at least `n`), so only the debug build checks them.
+pub(crate) fn jacobi_svd(a: &mut [Real], m: usize, n: usize, v: &mut [Real], s: &mut [Real]) {
     debug_assert!(a.len() >= m * n && v.len() >= n * n && s.len() >= n);
     for x in v[..n * n].iter_mut() {
         *x = 0.0;

@@ -60,7 +60,9 @@ pub fn assert_closures_finite(m: &Model, closures: &[sinew::task::Closure]) {
         forward_kinematics(m, &q, &mut ws)
             .expect("forward kinematics of a configuration of the model");
         for c in closures {
-            let e = c.error(m, &ws);
+            let e = c
+                .error(m, &ws)
+                .expect("a loop of the model at a workspace of the model");
             assert!(
                 e.distance.is_finite() && e.angle.is_finite(),
                 "loop {}: {e:?}",

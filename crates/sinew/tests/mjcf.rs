@@ -176,15 +176,15 @@ fn equality_constraints_become_closures() {
     let mut ws = Workspace::new(m);
     forward_kinematics(m, &m.neutral(), &mut ws).unwrap();
     for c in &load.closures {
-        let e = c.error(m, &ws);
+        let e = c.error(m, &ws).unwrap();
         assert!(e.distance < 1e-12 && e.angle < 1e-12, "{}: {e:?}", c.name);
     }
     let mut q = m.neutral();
     let elbow = m.joint(m.joint_id("elbow").unwrap()).unwrap().q_index;
     q[elbow] = 0.3;
     forward_kinematics(m, &q, &mut ws).unwrap();
-    assert!(load.closures[0].error(m, &ws).distance > 1e-3);
-    assert!(load.closures[1].error(m, &ws).angle > 0.29);
+    assert!(load.closures[0].error(m, &ws).unwrap().distance > 1e-3);
+    assert!(load.closures[1].error(m, &ws).unwrap().angle > 0.29);
 }
 
 #[test]

@@ -55,7 +55,7 @@ fn cassie_has_its_tree_and_four_loops() {
         ws
     };
     for c in &load.closures {
-        assert!(c.error(m, &ws).distance < 1e-12, "{}", c.name);
+        assert!(c.error(m, &ws).unwrap().distance < 1e-12, "{}", c.name);
     }
 }
 
@@ -157,11 +157,11 @@ fn poses_relative_to_frames_axes_and_joint_kinds() {
     let mut ws = Workspace::new(m);
     forward_kinematics(m, &q, &mut ws).unwrap();
     for c in &load.closures {
-        let e = c.error(m, &ws);
+        let e = c.error(m, &ws).unwrap();
         assert!(e.distance < 1e-12 && e.angle < 1e-12, "{}: {e:?}", c.name);
     }
     let mut q3 = q.clone();
     q3[m.joint(m.joint_id("wrist").unwrap()).unwrap().q_index] = 0.2;
     forward_kinematics(m, &q3, &mut ws).unwrap();
-    assert!(load.closures[1].error(m, &ws).angle > 0.19);
+    assert!(load.closures[1].error(m, &ws).unwrap().angle > 0.19);
 }

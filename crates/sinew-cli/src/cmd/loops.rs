@@ -5,7 +5,7 @@
 use crate::CliError;
 use crate::models::Loaded;
 use serde::Serialize;
-use sinew::kinematics::Workspace;
+use sinew::kinematics::{KinematicsError, Workspace};
 use sinew::math::Real;
 use sinew::solver::Problem;
 
@@ -30,17 +30,17 @@ pub struct ClosureJson {
 }
 
 /// Each loop's error at the pose in `ws`.
-pub fn results(loaded: &Loaded, ws: &Workspace) -> Vec<ClosureJson> {
+pub fn results(loaded: &Loaded, ws: &Workspace) -> Result<Vec<ClosureJson>, KinematicsError> {
     loaded
         .closures
         .iter()
         .map(|c| {
-            let e = c.error(loaded.model(), ws);
-            ClosureJson {
+            let e = c.error(loaded.model(), ws)?;
+            Ok(ClosureJson {
                 name: c.name.clone(),
                 error: e.distance,
                 error_rad: (c.kind == sinew::task::ClosureKind::Weld).then_some(e.angle),
-            }
+            })
         })
         .collect()
 }

@@ -674,7 +674,7 @@ impl Problem {
         // A relative task (a closed loop) is met like a goal.
         for t in &self.tasks {
             if let crate::task::AnyTask::Relative(r) = t {
-                let (a, b) = r.error(model, ws);
+                let (a, b) = r.error_at(model, ws);
                 p = nan_max(p, a);
                 o = nan_max(o, b);
                 cost += a * a + b * b;

@@ -10,7 +10,7 @@
 //! | [`ClosureKind::Weld`] (a fixed joint, an MJCF `weld`) | the pose of one body in the other | one pose task |
 
 use super::{Relative, RelativeError, RelativeTarget};
-use crate::kinematics::Workspace;
+use crate::kinematics::{KinematicsError, Workspace};
 use crate::math::Real;
 use crate::model::{FrameId, Model};
 
@@ -79,8 +79,20 @@ impl Closure {
             .collect()
     }
 
-    /// The closure's error at the forward kinematics in `ws`.
-    pub fn error(&self, model: &Model, ws: &Workspace) -> ClosureError {
+    /// The closure's error at the forward kinematics in `ws`. A workspace of another model
+    /// ([`KinematicsError::Workspace`]) or a part whose frames are not `model`'s
+    /// ([`KinematicsError::Model`]: a closure of a bigger model) is refused.
+    pub fn error(&self, model: &Model, ws: &Workspace) -> Result<ClosureError, KinematicsError> {
+        ws.check(model)?;
+        for p in &self.parts {
+            model.frame_info(p.frame)?;
+            model.frame_info(p.relative_to)?;
+        }
+        Ok(self.error_at(model, ws))
+    }
+
+    /// [`Closure::error`] for a closure and workspace of `model`.
+    pub(crate) fn error_at(&self, model: &Model, ws: &Workspace) -> ClosureError {
         let mut e = ClosureError {
             distance: 0.0,
             angle: 0.0,

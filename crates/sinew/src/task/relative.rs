@@ -11,7 +11,7 @@
 //! `J_l^{-1}(r) w_A - J_r^{-1}(r) w_B` with `w_A`, `w_B` the frames' angular velocity columns.
 
 use super::{NO_COLUMN, Task};
-use crate::kinematics::{Workspace, joint_columns_at};
+use crate::kinematics::{KinematicsError, Workspace, joint_columns_at};
 use crate::math::so3_left_jacobian_inv;
 use crate::math::{Iso3, Real, Vec3, is_finite3, log_so3};
 use crate::model::{Chain, ChainError, Direction, FrameId, Model};
@@ -144,8 +144,19 @@ impl Relative {
         [&self.chain_a, &self.chain_b]
     }
     /// The errors at the current forward kinematics: A's distance from its point [model units]
-    /// and, for a pose target, the rotation angle from its orientation [rad].
-    pub fn error(&self, model: &Model, ws: &Workspace) -> (Real, Real) {
+    /// and, for a pose target, the rotation angle from its orientation [rad]. A workspace of
+    /// another model ([`KinematicsError::Workspace`]) or a task whose frames are not `model`'s
+    /// ([`KinematicsError::Model`]: a task made for a bigger model) is refused.
+    pub fn error(&self, model: &Model, ws: &Workspace) -> Result<(Real, Real), KinematicsError> {
+        ws.check(model)?;
+        for f in self.frames() {
+            model.frame_info(f)?;
+        }
+        Ok(self.error_at(model, ws))
+    }
+
+    /// [`Relative::error`] for a task and workspace of `model` (the solvers' own loops).
+    pub(crate) fn error_at(&self, model: &Model, ws: &Workspace) -> (Real, Real) {
         let (xa, xb) = (
             ws.frame_pose_at(model, self.frame),
             ws.frame_pose_at(model, self.relative_to),

@@ -542,8 +542,8 @@ pub fn run(args: Args, out: &mut dyn Write) -> CmdResult {
     let mut ws = Workspace::new(model);
     forward_kinematics(model, &q, &mut ws)?;
     let goals = goal_results(model, &ws, &args.goals, &args.orients);
-    let attachments = attachment_results(model, &ws, &problem, &args.attach);
-    let closures = crate::cmd::loops::results(&loaded, &ws);
+    let attachments = attachment_results(model, &ws, &problem, &args.attach)?;
+    let closures = crate::cmd::loops::results(&loaded, &ws)?;
     let joints = frame_poses_of(model, &ws)?;
     let joint_values = JointValues(model.joint_values(&q).map_err(KinematicsError::from)?);
 

@@ -128,7 +128,7 @@ pub(super) fn attachment_results(
     ws: &Workspace,
     problem: &Problem,
     attach: &[AttachArg],
-) -> Vec<AttachJson> {
+) -> Result<Vec<AttachJson>, KinematicsError> {
     let relatives = problem.tasks().iter().filter_map(|t| match t {
         AnyTask::Relative(r) => Some(r),
         _ => None,
@@ -136,11 +136,13 @@ pub(super) fn attachment_results(
     attach
         .iter()
         .zip(relatives)
-        .map(|(a, r)| AttachJson {
-            frame: a.frame.clone(),
-            to: a.to.clone(),
-            point: a.point,
-            error: r.error(model, ws).0,
+        .map(|(a, r)| {
+            Ok(AttachJson {
+                frame: a.frame.clone(),
+                to: a.to.clone(),
+                point: a.point,
+                error: r.error(model, ws)?.0,
+            })
         })
         .collect()
 }

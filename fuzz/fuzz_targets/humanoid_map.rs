@@ -29,7 +29,8 @@ fuzz_target!(|data: &[u8]| {
     let body = map.body_frame(m).expect("a map read for the model names its joints");
     let text = format!("{body:?}");
     assert!(!text.contains("NaN") && !text.contains("inf"), "{text}");
-    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid())
+        .expect("a map read for the model names its joints");
     let Ok(mut rig) = Rig::new(m, map, limits, RigDesc::humanoid()) else {
         return;
     };

@@ -25,7 +25,7 @@ fuzz_target!(|data: &[u8]| {
     let h = &*common::HUMANOID;
     let m = &h.model;
     let map = HumanoidMap::detect(m).expect("the humanoid's map");
-    let limits = AnatomicalLimits::new(m, &map, &preset);
+    let limits = AnatomicalLimits::new(m, &map, &preset).expect("the humanoid's own map");
     for (i, _) in m.joints().iter().enumerate() {
         if let Some(l) = limits.get(sinew::model::JointId(i)) {
             let text = format!("{l:?}");

@@ -27,7 +27,8 @@ fuzz_target!(|data: &[u8]| {
     let h = &*common::HUMANOID;
     let m = &h.model;
     let map = HumanoidMap::detect(m).expect("the humanoid's map");
-    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid())
+        .expect("the humanoid's own map");
     let Ok(mut rig) = Rig::new(m, map.clone(), limits, desc) else {
         return;
     };

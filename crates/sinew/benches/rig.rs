@@ -61,7 +61,7 @@ fn bench_clip(c: &mut Criterion, rel: &str, label: &str) {
     let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
     let m = &bvh.model;
     let map = HumanoidMap::detect(m).unwrap();
-    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid()).unwrap();
     for (variant, desc, chest) in [
         ("hands+feet+look-at", RigDesc::humanoid(), false),
         ("+chest (spine DLS)", RigDesc::humanoid(), true),

@@ -25,7 +25,7 @@ fn walk() -> &'static (Bvh, AnatomicalLimits) {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh/games105_walk60.bvh");
         let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
         let map = HumanoidMap::detect(&bvh.model).unwrap();
-        let limits = AnatomicalLimits::new(&bvh.model, &map, &LimitPreset::humanoid());
+        let limits = AnatomicalLimits::new(&bvh.model, &map, &LimitPreset::humanoid()).unwrap();
         (bvh, limits)
     })
 }

@@ -545,7 +545,7 @@ fn rig_stages_asking_for_more_than_the_iteration_cap_are_refused() {
             _ => desc = desc.with_whole_body(0.05, iterations),
         }
         let desc = RigDesc::from_json(&desc.to_json()).unwrap();
-        let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+        let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid()).unwrap();
         Rig::new(m, map.clone(), limits, desc)
     };
     for stage in ["spine", "whole_body"] {

@@ -278,7 +278,7 @@ fn the_preset_limits_every_role_and_hinges_bend_the_anatomical_way() {
         let bvh = load(rel);
         let m = &bvh.model;
         let map = HumanoidMap::detect(m).unwrap();
-        let lim = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+        let lim = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid()).unwrap();
         let body = map.body_frame(m).unwrap();
         for s in Side::BOTH {
             for r in [
@@ -433,7 +433,7 @@ fn limb_goals_are_met_on_every_layout_with_knees_and_elbows_bent_the_right_way()
             "{rel}: {met}/{total} met ({outside} outside the cones)"
         );
         assert!(total >= 20, "{rel}: only {total} trials within the limits");
-        for (limb, side) in sinew::motion::metrics::limb_bend_sides(&m, &map, &solved) {
+        for (limb, side) in sinew::motion::metrics::limb_bend_sides(&m, &map, &solved).unwrap() {
             assert_eq!(side.wrong_side, 0, "{rel}: {limb} bent backward: {side:?}");
         }
     }
@@ -503,7 +503,7 @@ fn pull_drags_the_hips_to_an_unreachable_hand_target_and_a_fixed_root_refuses_it
     let mut desc = RigDesc::humanoid();
     desc.pull_axes = PullAxes::Vertical;
     let map = HumanoidMap::detect(&m).unwrap();
-    let limits = AnatomicalLimits::new(&m, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new(&m, &map, &LimitPreset::humanoid()).unwrap();
     let mut rig_v = Rig::new(&m, map.clone(), limits.clone(), desc).unwrap();
     let foot = map.get(Role::Foot(Side::Left)).unwrap();
     forward_kinematics(&m, &q0, &mut ws).unwrap();
@@ -646,7 +646,7 @@ fn every_spine_solver_reaches_a_chest_goal() {
             solver,
             iterations: 50,
         };
-        let limits = AnatomicalLimits::new(&m, &map, &LimitPreset::humanoid());
+        let limits = AnatomicalLimits::new(&m, &map, &LimitPreset::humanoid()).unwrap();
         let mut rig = Rig::new(&m, map.clone(), limits, desc).unwrap();
         *rig.goal_mut(Role::Chest).unwrap() = EffectorGoal::at(target);
         let mut q = q0.clone();
@@ -668,7 +668,7 @@ fn a_whole_body_pass_serves_a_pin_on_an_elbow() {
     let bvh = load("data/bvh/games105_idle.bvh");
     let m = bvh.model.clone();
     let map = HumanoidMap::detect(&m).unwrap();
-    let limits = AnatomicalLimits::new(&m, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new(&m, &map, &LimitPreset::humanoid()).unwrap();
     let elbow = m.frame("lElbow").unwrap();
     // Without a whole-body stage the pin is refused, naming what is missing.
     let mut plain = Rig::humanoid(&m).unwrap();
@@ -698,7 +698,7 @@ fn contradictory_or_malformed_rigs_are_refused_clearly() {
     let bvh = load("data/bvh/games105_walk60.bvh");
     let m = &bvh.model;
     let map = HumanoidMap::detect(m).unwrap();
-    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid()).unwrap();
     let build = |desc: RigDesc| Rig::new(m, map.clone(), limits.clone(), desc);
     let limb = |n: &str, u: &str, mid: &str, t: &str| StageDesc::Limb {
         name: n.into(),
@@ -844,6 +844,6 @@ fn the_shipped_rig_file_is_the_default_rig_and_the_documented_example_parses() {
     // Its look-at turns the neck: a layout with a neck joint.
     let bvh = load("data/bvh/cmu_daz_02_02.bvh");
     let map = HumanoidMap::detect(&bvh.model).unwrap();
-    let limits = AnatomicalLimits::new(&bvh.model, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new(&bvh.model, &map, &LimitPreset::humanoid()).unwrap();
     Rig::new(&bvh.model, map, limits, desc).unwrap();
 }

@@ -25,7 +25,7 @@ fn solving_frames_after_warm_up_allocates_nothing() {
         let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
         let m = &bvh.model;
         let map = HumanoidMap::detect(m).unwrap();
-        let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+        let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid()).unwrap();
         let desc = RigDesc::humanoid().with_whole_body(0.05, 10);
         let mut rig = Rig::new(m, map.clone(), limits, desc).unwrap();
         let elbow = m

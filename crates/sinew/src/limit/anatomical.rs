@@ -280,7 +280,18 @@ impl AnatomicalLimits {
     }
 
     /// Resolves `preset` onto the joints of `model` through `map` (see the [module docs](self)).
-    pub fn new(model: &Model, map: &HumanoidMap, preset: &LimitPreset) -> Self {
+    /// A map with joints that are not `model`'s is refused ([`HumanoidMap::check_joints`]).
+    pub fn new(
+        model: &Model,
+        map: &HumanoidMap,
+        preset: &LimitPreset,
+    ) -> Result<Self, HumanoidError> {
+        map.check_joints(model)?;
+        Ok(Self::new_at(model, map, preset))
+    }
+
+    /// [`AnatomicalLimits::new`] for a map of `model` (validated where it entered).
+    pub(crate) fn new_at(model: &Model, map: &HumanoidMap, preset: &LimitPreset) -> Self {
         let mut out = AnatomicalLimits::none(model);
         let mut ws = Workspace::new(model);
         fk_trusted(model, &model.neutral(), &mut ws);

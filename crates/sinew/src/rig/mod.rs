@@ -244,7 +244,7 @@ impl Rig {
     /// the built-in limit preset.
     pub fn humanoid(model: &Model) -> Result<Rig, RigError> {
         let map = HumanoidMap::detect(model)?;
-        let limits = AnatomicalLimits::new(model, &map, &LimitPreset::humanoid());
+        let limits = AnatomicalLimits::new_at(model, &map, &LimitPreset::humanoid());
         Rig::new(model, map, limits, RigDesc::humanoid())
     }
 
@@ -427,7 +427,7 @@ impl Rig {
     pub fn from_json(model: &Model, text: &str) -> Result<Rig, RigError> {
         let desc = RigDesc::from_json(text)?;
         let map = HumanoidMap::detect(model)?;
-        let limits = AnatomicalLimits::new(model, &map, &LimitPreset::humanoid());
+        let limits = AnatomicalLimits::new_at(model, &map, &LimitPreset::humanoid());
         Rig::new(model, map, limits, desc)
     }
 

@@ -20,7 +20,8 @@ pub(super) fn run_rig(
     let m = &bvh.model;
     let err = |e: String| CliError::other(e);
     let map = HumanoidMap::detect(m).map_err(|e| err(e.to_string()))?;
-    let limits = AnatomicalLimits::new(m, &map, &LimitPreset::humanoid());
+    let limits =
+        AnatomicalLimits::new(m, &map, &LimitPreset::humanoid()).map_err(|e| err(e.to_string()))?;
     let mut rig =
         Rig::new(m, map.clone(), limits, RigDesc::humanoid()).map_err(|e| err(e.to_string()))?;
     let sides = [Side::Left, Side::Right];

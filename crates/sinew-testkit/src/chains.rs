@@ -498,3 +498,27 @@ pub fn limits_hold(
     }
     Ok(())
 }
+
+/// `n` revolute joints about z in a row, each link 1 long (the first at the origin), and a
+/// `tip` frame one link past the last joint. Frames: the joints' own (ids 0..n), then `tip`.
+pub fn planar(n: usize) -> Model {
+    let mut b = ModelBuilder::new("planar");
+    let z = JointKind::Revolute {
+        axis: Vec3::z_axis(),
+    };
+    for i in 0..n {
+        let parent = (i > 0).then(|| format!("j{}", i - 1));
+        let at = if i == 0 {
+            Iso3::identity()
+        } else {
+            Iso3::translation(1.0, 0.0, 0.0)
+        };
+        b.joint(&format!("j{i}"), parent.as_deref(), z.clone(), at);
+    }
+    b.frame(
+        "tip",
+        Some(&format!("j{}", n - 1)),
+        Iso3::translation(1.0, 0.0, 0.0),
+    );
+    b.finish().unwrap()
+}

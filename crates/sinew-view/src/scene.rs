@@ -269,12 +269,16 @@ fn clip_contacts(
         return (Vec::new(), vec![Vec::new(); clip.len()], None);
     };
     let params = ContactParams::default();
-    let points = detect_contacts(model, &map, clip, &up, &params);
+    let Ok(points) = detect_contacts(model, &map, clip, &up, &params) else {
+        return (Vec::new(), vec![Vec::new(); clip.len()], None);
+    };
     let feet = points.iter().map(|p| p.frame).collect();
     let contacts = (0..clip.len())
         .map(|f| points.iter().map(|p| p.contains(f)).collect())
         .collect();
-    let leg = leg_length(model, &map);
+    let Ok(leg) = leg_length(model, &map) else {
+        return (Vec::new(), vec![Vec::new(); clip.len()], None);
+    };
     let rule = ContactRule {
         height: params.height_on * leg,
         speed: params.speed_on * leg,

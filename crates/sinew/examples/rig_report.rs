@@ -79,7 +79,7 @@ fn main() {
             ..EditSpec::default()
         };
         let e = edit_clip(m, &map, &bvh.clip, &spec, &mut |_| {}).unwrap();
-        let r = edit_report(m, &map, &bvh.clip, &e, MARGIN.to_radians());
+        let r = edit_report(m, &map, &bvh.clip, &e, MARGIN.to_radians()).unwrap();
         let (wo, we): (usize, usize) = r
             .bends
             .iter()
@@ -142,7 +142,7 @@ fn main() {
             ..EditSpec::default()
         };
         let e = edit_clip(m, &map, &bvh.clip, &spec, &mut |_| {}).unwrap();
-        let r = edit_report(m, &map, &bvh.clip, &e, MARGIN.to_radians());
+        let r = edit_report(m, &map, &bvh.clip, &e, MARGIN.to_radians()).unwrap();
         let (_, n, mean, max) = &r.pins[0];
         println!(
             "| {} | {n} | {:.2e} | {:.2e} | {:.2} / {:.2} | {} |",

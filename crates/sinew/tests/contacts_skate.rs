@@ -101,7 +101,7 @@ fn check(name: &str) {
     let (model, map, clip) = load(name);
     let up = estimate_up(&model, &map, &clip).unwrap();
     let params = ContactParams::default();
-    let original = detect_contacts(&model, &map, &clip, &up, &params);
+    let original = detect_contacts(&model, &map, &clip, &up, &params).unwrap();
     let reference = frames_of(&original);
     let count: usize = original.iter().map(|p| p.intervals.len()).sum();
     println!(
@@ -114,7 +114,7 @@ fn check(name: &str) {
         drift_gain: 0.0,
         ..params
     };
-    let plain = detect_contacts(&model, &map, &clip, &up, &absolute);
+    let plain = detect_contacts(&model, &map, &clip, &up, &absolute).unwrap();
     for (a, b) in original.iter().zip(&plain) {
         println!(
             "  {:?} {:?}: {:?} / absolute {:?}",
@@ -141,11 +141,11 @@ fn check(name: &str) {
     assert!(root_moved(&model, &edit.frames, &clip.frames, &up) < 1e-9);
     for s in [1.25, 1.5] {
         let skated = skating(&model, &clip, &up, s);
-        let found = detect_contacts(&model, &map, &skated, &up, &params);
+        let found = detect_contacts(&model, &map, &skated, &up, &params).unwrap();
         let got = frames_of(&found);
         let differ = reference.symmetric_difference(&got).count();
         // Absolute thresholds lose most of them (the problem this detector solves).
-        let lost = frames_of(&detect_contacts(&model, &map, &skated, &up, &absolute));
+        let lost = frames_of(&detect_contacts(&model, &map, &skated, &up, &absolute).unwrap());
         println!(
             "  x{s}: absolute thresholds find {} contact frames",
             lost.len()

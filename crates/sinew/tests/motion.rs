@@ -86,7 +86,7 @@ fn lock_feet_on(clips: &[PathBuf]) {
             ..EditSpec::default()
         };
         let e = edit_clip(m, &c.map, &c.bvh.clip, &spec, &mut |_| {}).unwrap();
-        let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians());
+        let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians()).unwrap();
         let label = path.display();
         // Skate: below half a centimetre on average, and at most a third of the clip's.
         if let Some(before) = r.cm(r.skate_before.mean) {
@@ -126,7 +126,8 @@ fn contacts_are_found_on_the_walks_and_everywhere_on_the_idle() {
         &idle.bvh.clip,
         &up,
         &ContactParams::default(),
-    );
+    )
+    .unwrap();
     assert_eq!(c.len(), 4);
     assert!(c.iter().all(|p| p.frames() == idle.bvh.clip.len()), "{c:?}");
     let walk = clip("data/bvh/games105_walk60.bvh");
@@ -136,7 +137,8 @@ fn contacts_are_found_on_the_walks_and_everywhere_on_the_idle() {
         &walk.bvh.clip,
         &up,
         &ContactParams::default(),
-    );
+    )
+    .unwrap();
     for side in Side::BOTH {
         let heel = c
             .iter()
@@ -186,7 +188,7 @@ fn world_pins_hold_on_every_pinned_frame_and_ease_in_and_out() {
     );
     let after: Vec<Real> = (141..200).step_by(10).map(|f| dist(f, &mut ws)).collect();
     assert!(after.windows(2).all(|w| w[0] < w[1]), "{after:?}");
-    let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians());
+    let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians()).unwrap();
     assert!(r.pops.is_empty(), "{:?}", r.pops);
     // An End Site below the hand is pinned through the arm too.
     let end = m.frame("lWrist_end").unwrap();
@@ -239,7 +241,7 @@ fn the_games105_lab_task_holds_the_hand_relative_to_the_walking_body() {
         }
         // Holding the hand out in front changes the arm's motion on purpose, so its joints are
         // compared with the clip's fastest joint: no joint turns faster than that plus the margin.
-        let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians());
+        let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians()).unwrap();
         assert!(
             r.edited.speed <= r.original.speed + r.pop_margin,
             "{rel}: {} > {}",
@@ -307,7 +309,7 @@ fn contacts_land_on_a_raised_or_tilted_ground() {
             }
         }
         assert!(checked >= 6, "{ground:?}: {checked} contacts on the ground");
-        let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians());
+        let r = edit_report(m, &c.map, &c.bvh.clip, &e, MARGIN.to_radians()).unwrap();
         assert!(r.cm(r.skate_after.mean).unwrap() < 0.5);
     }
     assert!(Plane::new(1.0, 0.0, 0.0, 0.0, &up).is_err());
@@ -408,7 +410,7 @@ fn smoothness_and_skate_measures_measure() {
     let m = &c.bvh.model;
     // A clip that holds still has no speed; a jump of one joint shows as that joint's speed.
     let still = vec![c.bvh.clip.frames[0].clone(); 10];
-    let s = smoothness(m, &still, None);
+    let s = smoothness(m, &still, None).unwrap();
     assert!(s.max.speed < 1e-12);
     let mut jump = still.clone();
     let j = m.joint(m.joint_id("lKnee").unwrap()).unwrap();
@@ -423,12 +425,17 @@ fn smoothness_and_skate_measures_measure() {
         let r = r0 * sinew::math::Quat::from_scaled_axis(Vec3::new(0.3, 0.0, 0.0));
         q[i..i + 4].copy_from_slice(&[r.i, r.j, r.k, r.w]);
     }
-    let s = smoothness(m, &jump, None);
+    let s = smoothness(m, &jump, None).unwrap();
     assert!(s.max.speed > 0.2 && s.max.accel > 0.2);
     let up = Vec3::y();
-    let contacts = detect_contacts(m, &c.map, &c.bvh.clip, &up, &ContactParams::default());
-    assert_eq!(foot_skate(m, &still, &contacts, &up).mean, 0.0);
-    assert!(foot_skate(m, &c.bvh.clip.frames, &contacts, &up).mean > 0.0);
+    let contacts = detect_contacts(m, &c.map, &c.bvh.clip, &up, &ContactParams::default()).unwrap();
+    assert_eq!(foot_skate(m, &still, &contacts, &up).unwrap().mean, 0.0);
+    assert!(
+        foot_skate(m, &c.bvh.clip.frames, &contacts, &up)
+            .unwrap()
+            .mean
+            > 0.0
+    );
 }
 
 #[test]

@@ -112,7 +112,9 @@ fn warm_started_limbs_reach_the_targets_reached_from_the_clip_pose() {
             &failed[..failed.len().min(5)]
         );
         let map = sinew::humanoid::HumanoidMap::detect(&bvh.model).unwrap();
-        for (limb, side) in sinew::motion::metrics::limb_bend_sides(&bvh.model, &map, &t.solved) {
+        for (limb, side) in
+            sinew::motion::metrics::limb_bend_sides(&bvh.model, &map, &t.solved).unwrap()
+        {
             assert_eq!(side.wrong_side, 0, "{rel}: {limb} bent backward: {side:?}");
             assert_eq!(side.flips, 0, "{rel}: {limb} flipped: {side:?}");
         }

@@ -37,7 +37,7 @@
 //! drift from jumping there. (A ground plane given to the editor moves the contacts onto it;
 //! detection always looks at the clip as it is.)
 
-use super::positions_at;
+use super::{MotionError, check_tracks, positions_at};
 use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
 use crate::math::{Real, Vec3};
@@ -169,8 +169,16 @@ impl PointContacts {
     }
 }
 
-/// The rest hip-to-ankle length of the left leg [model units].
-pub fn leg_length(model: &Model, map: &HumanoidMap) -> Real {
+/// The rest hip-to-ankle length of the left leg [model units] (1 when the left leg is not
+/// mapped). A map with joints that are not `model`'s is refused
+/// ([`HumanoidMap::check_joints`]).
+pub fn leg_length(model: &Model, map: &HumanoidMap) -> Result<Real, HumanoidError> {
+    map.check_joints(model)?;
+    Ok(leg_length_at(model, map))
+}
+
+/// [`leg_length`] for a map of `model` (validated where it entered).
+pub(crate) fn leg_length_at(model: &Model, map: &HumanoidMap) -> Real {
     let mut ws = crate::kinematics::Workspace::new(model);
     crate::kinematics::fk_trusted(model, &model.neutral(), &mut ws);
     match (
@@ -220,14 +228,31 @@ fn quantile(v: &mut [Real], p: Real) -> Real {
 }
 
 /// Detects the contacts of both feet (heel and toe each) over a clip; `up` is the world up axis.
+/// A map with joints that are not `model`'s ([`MotionError::Map`]), a clip frame of the wrong
+/// length ([`MotionError::Kinematics`]) or thresholds that [`ContactParams::validate`] refuses
+/// ([`MotionError::Contacts`]) are refused.
 pub fn detect_contacts(
     model: &Model,
     map: &HumanoidMap,
     clip: &Clip,
     up: &Vec3,
     params: &ContactParams,
+) -> Result<Vec<PointContacts>, MotionError> {
+    map.check_joints(model)?;
+    check_tracks(model, &clip.frames, &[])?;
+    params.validate()?;
+    Ok(detect_contacts_at(model, map, clip, up, params))
+}
+
+/// [`detect_contacts`] for a map and clip of `model` and valid thresholds.
+pub(crate) fn detect_contacts_at(
+    model: &Model,
+    map: &HumanoidMap,
+    clip: &Clip,
+    up: &Vec3,
+    params: &ContactParams,
 ) -> Vec<PointContacts> {
-    let leg = leg_length(model, map);
+    let leg = leg_length_at(model, map);
     let dt = clip.frame_time.max(1e-9);
     let n = clip.len();
     let mut frames = Vec::new();

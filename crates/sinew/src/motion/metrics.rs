@@ -5,9 +5,9 @@
 //! Angles are in radians, per frame (`/frame`, `/frame²`, `/frame³`); lengths in model units.
 
 use super::contacts::PointContacts;
-use super::positions_of_at;
-use crate::humanoid::{HumanoidMap, Role, Side};
-use crate::kinematics::{Workspace, fk_trusted};
+use super::{MotionError, check_tracks, positions_of_at};
+use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::limit::anatomical::{AnatomicalLimits, JointAnatomy, LimitPreset};
 use crate::math::{Real, Vec3, log_so3};
 use crate::model::BaseHold;
@@ -32,8 +32,22 @@ pub struct Skate {
 
 /// Foot skate of `frames` over the given contacts: for every contact interval of every point,
 /// the horizontal distance (perpendicular to `up`) of the point from its position on the
-/// interval's first frame, on each later frame of the interval.
+/// interval's first frame, on each later frame of the interval. A configuration of the wrong
+/// length ([`KinematicsError::Config`]) or a contact point whose frame is not `model`'s
+/// ([`KinematicsError::Model`]) is refused.
 pub fn foot_skate(
+    model: &Model,
+    frames: &[Vec<Real>],
+    contacts: &[PointContacts],
+    up: &Vec3,
+) -> Result<Skate, KinematicsError> {
+    let ids: Vec<_> = contacts.iter().map(|c| c.frame).collect();
+    check_tracks(model, frames, &ids)?;
+    Ok(foot_skate_at(model, frames, contacts, up))
+}
+
+/// [`foot_skate`] for configurations and contacts of `model` (checked where they entered).
+pub(crate) fn foot_skate_at(
     model: &Model,
     frames: &[Vec<Real>],
     contacts: &[PointContacts],
@@ -98,8 +112,27 @@ fn rotation_of(model: &Model, q: &[Real], j: usize) -> Option<crate::math::Quat>
 
 /// Speed, acceleration and jerk of every joint's local rotation over `frames` (the rotation
 /// vector `v_t = log(R_t⁻¹ R_{t+1})` in the joint's frame, its first and second differences).
-/// `joints` restricts the maximum to those joints (`None`: all).
-pub fn smoothness(model: &Model, frames: &[Vec<Real>], joints: Option<&[JointId]>) -> Smoothness {
+/// `joints` restricts the maximum to those joints (`None`: all). A configuration of the wrong
+/// length ([`KinematicsError::Config`]) or a joint in `joints` that is not `model`'s
+/// ([`KinematicsError::Model`]) is refused.
+pub fn smoothness(
+    model: &Model,
+    frames: &[Vec<Real>],
+    joints: Option<&[JointId]>,
+) -> Result<Smoothness, KinematicsError> {
+    check_tracks(model, frames, &[])?;
+    for &j in joints.unwrap_or_default() {
+        model.joint(j)?;
+    }
+    Ok(smoothness_at(model, frames, joints))
+}
+
+/// [`smoothness`] for configurations and joints of `model`.
+pub(crate) fn smoothness_at(
+    model: &Model,
+    frames: &[Vec<Real>],
+    joints: Option<&[JointId]>,
+) -> Smoothness {
     let nj = model.joints().len();
     let mut per = vec![JointMotion::default(); nj];
     for (j, pj) in per.iter_mut().enumerate() {
@@ -189,8 +222,25 @@ pub struct BendSide {
 /// The bend side of a limb (`upper`, `mid`, `tip` joints) over `frames`. The pole plane contains
 /// the root–tip line and the anatomical flexion axis `axis` (unit, in the middle joint's placement
 /// frame, as in [`JointAnatomy::Hinge`]); a limb bent the anatomical way has its middle joint on
-/// the positive side.
+/// the positive side. A configuration of the wrong length ([`KinematicsError::Config`]) or a
+/// joint that is not `model`'s ([`KinematicsError::Model`]) is refused.
 pub fn bend_side(
+    model: &Model,
+    frames: &[Vec<Real>],
+    upper: JointId,
+    mid: JointId,
+    tip: JointId,
+    axis: &Vec3,
+) -> Result<BendSide, KinematicsError> {
+    check_tracks(model, frames, &[])?;
+    for j in [upper, mid, tip] {
+        model.joint(j)?;
+    }
+    Ok(bend_side_at(model, frames, upper, mid, tip, axis))
+}
+
+/// [`bend_side`] for configurations and joints of `model`.
+pub(crate) fn bend_side_at(
     model: &Model,
     frames: &[Vec<Real>],
     upper: JointId,
@@ -238,13 +288,26 @@ pub fn bend_side(
 }
 
 /// Bend sides of the four limbs (left leg, right leg, left arm, right arm) of a humanoid, with
-/// the built-in limit preset's hinge axes.
+/// the built-in limit preset's hinge axes. A map with joints that are not `model`'s
+/// ([`MotionError::Map`]) or a configuration of the wrong length ([`MotionError::Kinematics`])
+/// is refused.
 pub fn limb_bend_sides(
     model: &Model,
     map: &HumanoidMap,
     frames: &[Vec<Real>],
+) -> Result<Vec<(String, BendSide)>, MotionError> {
+    map.check_joints(model)?;
+    check_tracks(model, frames, &[])?;
+    Ok(limb_bend_sides_at(model, map, frames))
+}
+
+/// [`limb_bend_sides`] for a map and configurations of `model`.
+pub(crate) fn limb_bend_sides_at(
+    model: &Model,
+    map: &HumanoidMap,
+    frames: &[Vec<Real>],
 ) -> Vec<(String, BendSide)> {
-    let limits = AnatomicalLimits::new(model, map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new_at(model, map, &LimitPreset::humanoid());
     let mut out = Vec::new();
     for s in Side::BOTH {
         for (name, u, m, t) in [
@@ -257,7 +320,7 @@ pub fn limb_bend_sides(
             if let Some(JointAnatomy::Hinge { axis, .. }) = limits.get(b) {
                 out.push((
                     format!("{}_{name}", s.name()),
-                    bend_side(model, frames, a, b, c, axis),
+                    bend_side_at(model, frames, a, b, c, axis),
                 ));
             }
         }
@@ -290,8 +353,19 @@ pub struct TrackingRow {
 
 /// The hand target path of [`tracking_benchmark`]: `frames` world points around the left
 /// shoulder of the rest pose, a smooth figure in front of the chest that runs out of the arm's
-/// reach and back (about frames 60–70 % of the way).
-pub fn tracking_path(model: &Model, map: &HumanoidMap, frames: usize) -> Vec<Vec3> {
+/// reach and back (about frames 60–70 % of the way). A map with joints that are not `model`'s
+/// is refused ([`HumanoidMap::check_joints`]).
+pub fn tracking_path(
+    model: &Model,
+    map: &HumanoidMap,
+    frames: usize,
+) -> Result<Vec<Vec3>, HumanoidError> {
+    map.check_joints(model)?;
+    Ok(tracking_path_at(model, map, frames))
+}
+
+/// [`tracking_path`] for a map of `model`.
+pub(crate) fn tracking_path_at(model: &Model, map: &HumanoidMap, frames: usize) -> Vec<Vec3> {
     let mut ws = Workspace::new(model);
     fk_trusted(model, &model.neutral(), &mut ws);
     let body = map.body_frame_at(model);
@@ -321,7 +395,7 @@ pub fn tracking_path(model: &Model, map: &HumanoidMap, frames: usize) -> Vec<Vec
 /// tracking error where the target is reachable.
 pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRow>, RigError> {
     let map = HumanoidMap::detect(model)?;
-    let path = tracking_path(model, &map, frames);
+    let path = tracking_path_at(model, &map, frames);
     let chest = map.require(Role::Chest)?;
     let hand = map.require(Role::Hand(Side::Left))?;
     let shoulder = map.require(Role::UpperArm(Side::Left))?;
@@ -344,7 +418,7 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
         .collect();
     let base = model.joint_frame_at(chest);
     let eff = model.joint_frame_at(hand);
-    let limits = AnatomicalLimits::new(model, &map, &LimitPreset::humanoid());
+    let limits = AnatomicalLimits::new_at(model, &map, &LimitPreset::humanoid());
     let elbow_axis = match limits.get(elbow) {
         Some(JointAnatomy::Hinge { axis, .. }) => *axis,
         _ => Vec3::zeros(),
@@ -371,8 +445,8 @@ pub fn tracking_benchmark(model: &Model, frames: usize) -> Result<Vec<TrackingRo
                 }
                 out.push(q.clone());
             }
-            let sm = smoothness(model, &out, Some(&chain_joints));
-            let elbow_side = bend_side(model, &out, shoulder, elbow, hand, &elbow_axis);
+            let sm = smoothness_at(model, &out, Some(&chain_joints));
+            let elbow_side = bend_side_at(model, &out, shoulder, elbow, hand, &elbow_axis);
             times.sort();
             TrackingRow {
                 method: name.to_string(),
@@ -462,24 +536,42 @@ impl EditReport {
 /// Measures an edit against its clip: foot skate before and after over the contacts the edit
 /// found, pin errors, joint speeds with the pops the edit added (a joint turning faster than the
 /// clip's own fastest frame for it plus `pop_margin` [rad/s]), and knee / elbow bend sides.
+/// A map with joints that are not `model`'s ([`MotionError::Map`]), a clip or edit frame of the
+/// wrong length or a contact point whose frame is not `model`'s ([`MotionError::Kinematics`])
+/// is refused.
 pub fn edit_report(
     model: &Model,
     map: &HumanoidMap,
     clip: &crate::io::bvh::Clip,
     edit: &super::edit::Edit,
     pop_margin: Real,
+) -> Result<EditReport, MotionError> {
+    map.check_joints(model)?;
+    let ids: Vec<_> = edit.contacts.iter().map(|c| c.frame).collect();
+    check_tracks(model, &clip.frames, &ids)?;
+    check_tracks(model, &edit.frames, &[])?;
+    Ok(edit_report_at(model, map, clip, edit, pop_margin))
+}
+
+/// [`edit_report`] for a map, clip and edit of `model`.
+fn edit_report_at(
+    model: &Model,
+    map: &HumanoidMap,
+    clip: &crate::io::bvh::Clip,
+    edit: &super::edit::Edit,
+    pop_margin: Real,
 ) -> EditReport {
-    let so = smoothness(model, &clip.frames, None);
-    let se = smoothness(model, &edit.frames, None);
+    let so = smoothness_at(model, &clip.frames, None);
+    let se = smoothness_at(model, &edit.frames, None);
     let margin = pop_margin * clip.frame_time;
-    let bo = limb_bend_sides(model, map, &clip.frames);
-    let be = limb_bend_sides(model, map, &edit.frames);
+    let bo = limb_bend_sides_at(model, map, &clip.frames);
+    let be = limb_bend_sides_at(model, map, &edit.frames);
     EditReport {
         frames: clip.len(),
         frame_time: clip.frame_time,
         unit_m: map.length_unit(),
-        skate_before: foot_skate(model, &clip.frames, &edit.contacts, &edit.up),
-        skate_after: foot_skate(model, &edit.frames, &edit.contacts, &edit.up),
+        skate_before: foot_skate_at(model, &clip.frames, &edit.contacts, &edit.up),
+        skate_after: foot_skate_at(model, &edit.frames, &edit.contacts, &edit.up),
         pins: edit
             .pins
             .iter()

@@ -23,7 +23,8 @@ pub struct Plane {
 }
 
 /// Why a motion query refused its input: a humanoid map with joints that are not the model's,
-/// a workspace of another model, or a clip frame of the wrong length.
+/// a workspace of another model, a clip frame of the wrong length, or contact thresholds out of
+/// range.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum MotionError {
     /// A map made for another model ([`HumanoidMap::check_joints`]).
@@ -32,6 +33,10 @@ pub enum MotionError {
     /// A workspace of another model or a configuration of the wrong length.
     #[error(transparent)]
     Kinematics(#[from] KinematicsError),
+    /// Contact thresholds that [`ContactParams::validate`](contacts::ContactParams::validate)
+    /// refuses.
+    #[error(transparent)]
+    Contacts(#[from] contacts::ContactParamsError),
 }
 
 /// A plane `a x + b y + c z + d = 0` that cannot serve as a ground.

@@ -9,7 +9,7 @@ use crate::io::bvh::Clip;
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::{Iso3, Quat, Real, Vec3};
 use crate::model::Model;
-use crate::motion::contacts::{ContactParams, detect_contacts, point_clearance_at};
+use crate::motion::contacts::{ContactParams, detect_contacts_at, point_clearance_at};
 use crate::solver::analytic::rotation_between;
 
 /// Per-frame targets of a retarget, in the target's world and units.
@@ -129,7 +129,7 @@ impl Plan {
             .sum::<Real>()
             * 0.5;
         // Source contacts and floor.
-        let contacts = detect_contacts(model, hm, clip, &up_s, &ContactParams::default());
+        let contacts = detect_contacts_at(model, hm, clip, &up_s, &ContactParams::default());
         let mut floor = vec![Real::INFINITY; n];
         let mut planted = [vec![false; n], vec![false; n]];
         for c in &contacts {

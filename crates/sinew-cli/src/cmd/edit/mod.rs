@@ -599,11 +599,12 @@ fn edit_jobs(
             .zip(jobs.par_iter())
             .zip(edits.par_iter())
             .map(|((c, j), (e, t))| {
-                let r = edit_report(&c.bvh.model, &c.map, &c.bvh.clip, e, margin);
-                record(c, j, e, &r, t.as_secs_f64())
+                let r = edit_report(&c.bvh.model, &c.map, &c.bvh.clip, e, margin)
+                    .map_err(|e| CliError::other(e.to_string()))?;
+                Ok(record(c, j, e, &r, t.as_secs_f64()))
             })
-            .collect()
-    });
+            .collect::<Result<_, CliError>>()
+    })?;
     Ok(Report {
         clips,
         frames: total,

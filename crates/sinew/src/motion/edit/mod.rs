@@ -27,13 +27,13 @@
 //!   the sole), instead of floating above or sinking into it. A ground implies foot locking.
 
 use super::contacts::{
-    ContactParams, ContactParamsError, FootPoint, PointContacts, detect_contacts,
+    ContactParams, ContactParamsError, FootPoint, PointContacts, detect_contacts_at,
     point_clearance_at,
 };
 use super::{Plane, PlaneError, estimate_up_at, heading_at};
 use crate::humanoid::{HumanoidError, HumanoidMap, Role, Side};
 use crate::io::bvh::Clip;
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::limit::anatomical::{AnatomicalLimits, LimitPreset};
 use crate::math::{Quat, Real, Vec3};
 use crate::model::{FrameId, JointId, Model, ModelError};
@@ -116,6 +116,9 @@ pub enum EditError {
     /// The pose prior does not fit the character.
     #[error("pose prior: {0}")]
     Prior(#[from] crate::prior::PriorError),
+    /// A clip frame of the wrong length for the model.
+    #[error("clip: {0}")]
+    Clip(#[from] KinematicsError),
 }
 
 /// A set of frames (0-based, ranges inclusive), such as `10..=50` or `[10..=10, 12..=12, 20..=30]`.
@@ -384,7 +387,7 @@ fn edit_rig(
         None => PullAxes::All,
     };
     let preset = spec.limits.clone().unwrap_or_else(LimitPreset::humanoid);
-    let limits = AnatomicalLimits::new(model, map, &preset);
+    let limits = AnatomicalLimits::new_at(model, map, &preset);
     let mut rig = Rig::new(model, map.clone(), limits, desc)?;
     if let Some((prior, weight)) = &spec.prior {
         let task = crate::prior::PriorTask::new(prior, model, *weight)?;
@@ -433,8 +436,9 @@ pub fn edit_clip(
         spec.correction_turn_speed,
         spec.correction_turn_speed > 0.0,
     )?;
-    let leg = super::contacts::leg_length(model, map);
     map.validate(model)?;
+    super::check_tracks(model, &clip.frames, &[])?;
+    let leg = super::contacts::leg_length_at(model, map);
     let up = match spec.up {
         Some(u) if u.norm() > 1e-12 && u.iter().all(|x| x.is_finite()) => u.normalize(),
         Some(u) => return Err(EditError::BadUp([u.x, u.y, u.z])),
@@ -513,14 +517,14 @@ pub fn edit_clip(
     let limb_pins = pins.iter().any(|p| matches!(p.kind, PinKind::Limb(_)));
     drop(probe);
     let contacts = if lock {
-        detect_contacts(model, map, clip, &up, &spec.contacts)
+        detect_contacts_at(model, map, clip, &up, &spec.contacts)
     } else {
         Vec::new()
     };
     // A clip whose planted feet slide (its root sped up, a retimed or retargeted clip) cannot be
     // held by lowering the hips alone: the hips then follow the feet along the ground too.
     let skating = !contacts.is_empty()
-        && super::metrics::foot_skate(model, &clip.frames, &contacts, &up).mean
+        && super::metrics::foot_skate_at(model, &clip.frames, &contacts, &up).mean
             > SKATING_SLIDE * leg;
     let mut rig = edit_rig(model, map, spec, needs_whole_body, limb_pins, skating)?;
     rig.set_up(up)?;

@@ -137,7 +137,7 @@ fn closed_form(c: &mut Criterion) {
     let mut sols = Solutions::default();
     c.bench_function("closed_form/ur5 all solutions, one target", |b| {
         b.iter(|| {
-            ik.solve(black_box(&tgt[0].1), None, &mut sols);
+            ik.solve(black_box(&tgt[0].1), None, &mut sols).unwrap();
             black_box(sols.len())
         })
     });
@@ -147,7 +147,7 @@ fn closed_form(c: &mut Criterion) {
         |b| {
             b.iter(|| {
                 i = (i + 1) % tgt.len();
-                ik.solve(black_box(&tgt[i].1), None, &mut sols);
+                ik.solve(black_box(&tgt[i].1), None, &mut sols).unwrap();
                 black_box(sols.len())
             })
         },

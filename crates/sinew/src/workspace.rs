@@ -289,7 +289,7 @@ pub fn sample(
                 (None, Some(k)) => q[k],
                 (None, None) => 0.0,
             };
-            ik.solve_at(&st.tip_pose(), value, Some(&q), &mut sols);
+            ik.solve_trusted(&st.tip_pose(), value, Some(&q), &mut sols);
             let within = sols.as_slice().iter().filter(|s| s.within_limits).count();
             (sols.len() as u8, within as u8)
         });

@@ -507,3 +507,146 @@ fn relative_and_closure_errors_refuse_foreign_workspaces_and_tasks() {
     assert!((e.distance - want).abs() < 1e-12, "{e:?}");
     assert!((e.angle - 0.3).abs() < 1e-12, "{e:?}");
 }
+
+/// The UR5's arm (data/urdf/ur5.urdf) from its base to its tool flange.
+fn ur5() -> (
+    Model,
+    sinew::model::Chain,
+    sinew::kinematics::serial::SerialChain,
+) {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/urdf/ur5.urdf");
+    let model = sinew::io::urdf::load_urdf(&p, &sinew::io::urdf::UrdfOptions::default())
+        .unwrap()
+        .model;
+    let chain = sinew::model::Chain::by_name(&model, "base_link", "tool0").unwrap();
+    let serial = sinew::kinematics::serial::SerialChain::new(&model, &chain).unwrap();
+    (model, chain, serial)
+}
+
+#[test]
+fn closed_form_products_hints_and_seeds_refuse_wrong_lengths() {
+    use sinew::solver::arm::AnalyticSeed;
+    use sinew::solver::closed_form::{ClosedForm, ClosedFormError, MAX_CLOSED_DOF, Poe, Solutions};
+    let (model, chain, serial) = ur5();
+    // The tool's pose in the base frame at chain values x, by the model's own forward
+    // kinematics (independent of the product of exponentials).
+    let mut ws = Workspace::new(&model);
+    let mut pose = |x: &[Real]| {
+        let mut q = model.neutral();
+        serial.scatter(x, &mut q).unwrap();
+        forward_kinematics(&model, &q, &mut ws).unwrap();
+        ws.frame_pose(&model, chain.base).unwrap().inverse()
+            * ws.frame_pose(&model, chain.effector).unwrap()
+    };
+    let coords = |expected: usize, found: usize| ClosedFormError::Coordinates { expected, found };
+    let poe = Poe::of_chain(&serial).unwrap();
+    assert_eq!(poe.n, 6);
+    assert_eq!(poe.forward(&[0.0; 5]).unwrap_err(), coords(6, 5));
+    assert_eq!(poe.forward(&[0.0; 7]).unwrap_err(), coords(6, 7));
+    for k in [6, 7, usize::MAX] {
+        assert_eq!(
+            poe.hold(k, 0.3).unwrap_err(),
+            ClosedFormError::FreeIndex { index: k, dof: 6 }
+        );
+    }
+    // `n` is a public field: an arm of more joints than the arrays hold is refused.
+    let mut long = poe.clone();
+    long.n = MAX_CLOSED_DOF + 2;
+    let too_many = ClosedFormError::JointCount {
+        expected: MAX_CLOSED_DOF,
+        dof: MAX_CLOSED_DOF + 2,
+    };
+    assert_eq!(long.forward(&[0.0; 9]).unwrap_err(), too_many);
+    assert_eq!(long.hold(0, 0.1).unwrap_err(), too_many);
+    assert_eq!(long.reversed().unwrap_err(), too_many);
+
+    // The product of exponentials is the model's own forward kinematics; holding joint 2 at
+    // 0.4 leaves the arm of the other five; the reversed arm at the negated, reversed values
+    // is the inverse pose.
+    let x = [0.3, -1.1, 0.9, -0.4, 1.3, 0.2];
+    let close = |a: &Iso3, r: &sinew::math::Mat3, t: &Vec3| {
+        (a.rotation.to_rotation_matrix().matrix() - r).norm() < 1e-12
+            && (a.translation.vector - t).norm() < 1e-12
+    };
+    let target = pose(&x);
+    let (r, t) = poe.forward(&x).unwrap();
+    assert!(close(&target, &r, &t), "{target:?} vs {r:?}, {t:?}");
+    let held = poe.hold(2, x[2]).unwrap();
+    let (r, t) = held.forward(&[x[0], x[1], x[3], x[4], x[5]]).unwrap();
+    assert!(close(&target, &r, &t));
+    let back: Vec<Real> = x.iter().rev().map(|v| -v).collect();
+    let (r, t) = poe.reversed().unwrap().forward(&back).unwrap();
+    assert!(close(&target.inverse(), &r, &t));
+
+    // A hint of the wrong length is refused and the solutions left as they were; the right
+    // length gives solutions that all reach the target, x among them.
+    let ik = ClosedForm::new(&serial).unwrap();
+    let mut sols = Solutions::default();
+    ik.solve(&target, None, &mut sols).unwrap();
+    let before = sols.as_slice().to_vec();
+    assert!(!before.is_empty());
+    assert_eq!(
+        ik.solve(&pose(&[0.0; 6]), Some(&x[..5]), &mut sols)
+            .unwrap_err(),
+        coords(6, 5)
+    );
+    assert_eq!(
+        ik.solve_at(&pose(&[0.0; 6]), 0.0, Some(&[0.0; 7]), &mut sols)
+            .unwrap_err(),
+        coords(6, 7)
+    );
+    assert_eq!(sols.as_slice(), &before[..]);
+    ik.solve(&target, Some(&x), &mut sols).unwrap();
+    let mut found = false;
+    for s in sols.as_slice() {
+        let p = pose(&s.q[..6]);
+        assert!((p.translation.vector - target.translation.vector).norm() < 1e-10);
+        assert!((p.rotation.inverse() * target.rotation).angle() < 1e-10);
+        found |= s.q[..6].iter().zip(&x).all(|(a, b)| (a - b).abs() < 1e-6);
+    }
+    assert!(found, "{:?}", sols.as_slice());
+
+    // The nearest solution: a seed, limits or output of the wrong length is refused, the
+    // output untouched; a seed at x gives x.
+    let limits = ik.limits().to_vec();
+    let mut out = [9.0; 6];
+    assert_eq!(
+        sols.nearest(&x[..5], &limits, &mut out).unwrap_err(),
+        coords(6, 5)
+    );
+    assert_eq!(
+        sols.nearest(&x, &limits[..4], &mut out).unwrap_err(),
+        coords(6, 4)
+    );
+    assert_eq!(
+        sols.nearest(&x, &limits, &mut [9.0; 7]).unwrap_err(),
+        coords(6, 7)
+    );
+    assert_eq!(out, [9.0; 6]);
+    let (_, inside) = sols.nearest(&x, &limits, &mut out).unwrap().unwrap();
+    assert!(inside);
+    assert!(
+        out.iter().zip(&x).all(|(a, b)| (a - b).abs() < 1e-6),
+        "{out:?}"
+    );
+
+    // The arm solver's seed: the same refusals, and the solution nearest a seed at x is x.
+    let mut seed = AnalyticSeed::default();
+    seed.refresh(&serial);
+    assert!(seed.available());
+    let mut out = [9.0; 6];
+    assert_eq!(
+        seed.nearest(&target, &x[..5], &mut out).unwrap_err(),
+        coords(6, 5)
+    );
+    assert_eq!(
+        seed.nearest(&target, &x, &mut [9.0; 7]).unwrap_err(),
+        coords(6, 7)
+    );
+    assert_eq!(out, [9.0; 6]);
+    assert!(seed.nearest(&target, &x, &mut out).unwrap());
+    assert!(
+        out.iter().zip(&x).all(|(a, b)| (a - b).abs() < 1e-6),
+        "{out:?}"
+    );
+}

@@ -132,7 +132,7 @@ fn random_poses(arm: &mut Arm, count: usize, seed: u64) -> [usize; 9] {
     for i in 0..count {
         let q: Vec<Real> = (0..6).map(|_| rng.range(-PI, PI)).collect();
         let target = arm.pose(&q);
-        ik.solve(&target, None, &mut sols);
+        ik.solve(&target, None, &mut sols).unwrap();
         let n = check_solutions(arm, &target, &sols, &format!("pose {i} from {q:?}"));
         assert!(
             found(&sols, &q),
@@ -185,7 +185,7 @@ fn ur5_wrist_singular_pose_gives_one_representative_per_family() {
     // shoulders and two elbows is a continuum, given once (q6 at the hint), flagged singular.
     let q = [0.4, -1.1, 1.3, -0.6, 0.0, 0.8];
     let target = arm.pose(&q);
-    ik.solve(&target, Some(&q), &mut sols);
+    ik.solve(&target, Some(&q), &mut sols).unwrap();
     let n = check_solutions(&mut arm, &target, &sols, "wrist singular");
     assert!(found(&sols, &q));
     // The shoulder of q has the wrist singular: one q5 (a double root) and up to two elbows,
@@ -202,7 +202,7 @@ fn ur5_wrist_singular_pose_gives_one_representative_per_family() {
         assert!((wrapped(s.q[0] - q[0])).abs() < 1e-9 && wrapped(s.q[4]).abs() < 1e-7);
     }
     // Without the hint the free joint is 0 and the solutions still reach the target.
-    ik.solve(&target, None, &mut sols);
+    ik.solve(&target, None, &mut sols).unwrap();
     assert_eq!(check_solutions(&mut arm, &target, &sols, "no hint"), n);
 }
 
@@ -213,7 +213,7 @@ fn ur5_stretched_elbow_gives_the_double_root_once() {
     let mut sols = Solutions::default();
     let q = [0.4, -1.1, 0.0, -0.6, 0.9, 0.8];
     let target = arm.pose(&q);
-    ik.solve(&target, None, &mut sols);
+    ik.solve(&target, None, &mut sols).unwrap();
     let n = check_solutions(&mut arm, &target, &sols, "stretched");
     assert!(found(&sols, &q));
     // The shoulder and wrist of q have the elbow's double root once; the other three pairs of
@@ -230,15 +230,15 @@ fn targets_out_of_reach_or_not_finite_have_no_solution() {
     for arm in [&mut ur5, &mut irb] {
         let ik = ClosedForm::new(&arm.serial).unwrap();
         let far = Iso3::translation(10.0, 0.0, 1.0);
-        ik.solve(&far, None, &mut sols);
+        ik.solve(&far, None, &mut sols).unwrap();
         assert!(sols.is_empty(), "{:?}", sols.as_slice());
         let nan = Iso3::translation(Real::NAN, 0.0, 0.0);
-        ik.solve(&nan, None, &mut sols);
+        ik.solve(&nan, None, &mut sols).unwrap();
         assert!(sols.is_empty());
         // Any pose of the arm scaled out by half its reach again is beyond it.
         let mut beyond = arm.pose(&[0.3, -0.5, 0.2, 0.2, 0.6, 0.1]);
         beyond.translation.vector *= 1.5 * 3.0 / beyond.translation.vector.norm();
-        ik.solve(&beyond, None, &mut sols);
+        ik.solve(&beyond, None, &mut sols).unwrap();
         assert!(sols.is_empty(), "{:?}", sols.as_slice());
     }
 }
@@ -252,7 +252,7 @@ fn irb6640_wrist_and_shoulder_singular_poses() {
     // representative each.
     let q = [0.4, 0.3, -0.2, 0.7, 0.0, -0.5];
     let target = arm.pose(&q);
-    ik.solve(&target, Some(&q), &mut sols);
+    ik.solve(&target, Some(&q), &mut sols).unwrap();
     let n = check_solutions(&mut arm, &target, &sols, "wrist");
     assert!(found(&sols, &q));
     // The wrist singularity depends on the arm's placement of the wrist: the placement of q
@@ -284,7 +284,7 @@ fn irb6640_wrist_and_shoulder_singular_poses() {
     }
     let q = [0.9, 0.5 * (lo + hi), q3, 0.4, 0.8, -0.3];
     let target = arm.pose(&q);
-    ik.solve(&target, Some(&q), &mut sols);
+    ik.solve(&target, Some(&q), &mut sols).unwrap();
     let n = check_solutions(&mut arm, &target, &sols, "shoulder");
     assert!(found(&sols, &q));
     assert!(sols.as_slice().iter().any(|s| s.singular));
@@ -298,7 +298,7 @@ fn the_chooser_takes_the_nearest_solution_within_the_limits() {
     let mut sols = Solutions::default();
     let q = [0.4, -1.1, 1.3, -0.6, 0.9, 0.8];
     let target = arm.serial.tip_pose(&q).unwrap();
-    ik.solve(&target, None, &mut sols);
+    ik.solve(&target, None, &mut sols).unwrap();
     let mut out = [0.0; 6];
     let seed = [0.45, -1.0, 1.2, -0.5, 1.0, 0.7];
     ik_nearest(&ik, &sols, &seed, &mut out);
@@ -313,12 +313,12 @@ fn the_chooser_takes_the_nearest_solution_within_the_limits() {
     // those even though q is nearer the seed.
     let mut limits = ik.limits().to_vec();
     limits[2] = (-PI, 0.0);
-    let (i, inside) = sols.nearest(&seed, &limits, &mut out).unwrap();
+    let (i, inside) = sols.nearest(&seed, &limits, &mut out).unwrap().unwrap();
     assert!(inside && out[2] <= 0.0, "{out:?} ({i})");
 }
 
 fn ik_nearest(ik: &ClosedForm, sols: &Solutions, seed: &[Real], out: &mut [Real]) {
-    sols.nearest(seed, ik.limits(), out).unwrap();
+    sols.nearest(seed, ik.limits(), out).unwrap().unwrap();
 }
 
 #[test]
@@ -374,7 +374,7 @@ fn the_reversed_chain_is_recognised_too() {
     for i in 0..1000 {
         let q: Vec<Real> = (0..6).map(|_| rng.range(-PI, PI)).collect();
         let target = arm.pose(&q);
-        ik.solve(&target, None, &mut sols);
+        ik.solve(&target, None, &mut sols).unwrap();
         check_solutions(&mut arm, &target, &sols, &format!("reversed {i}"));
         assert!(found(&sols, &q));
     }
@@ -413,7 +413,7 @@ fn a_geometry_right_only_to_the_tolerance_is_refined_on_the_chain_itself() {
     for i in 0..1000 {
         let q: Vec<Real> = (0..6).map(|_| rng.range(-PI, PI)).collect();
         let target = arm.pose(&q);
-        ik.solve(&target, None, &mut sols);
+        ik.solve(&target, None, &mut sols).unwrap();
         check_solutions(&mut arm, &target, &sols, &format!("tilted {i}"));
         assert!(found(&sols, &q), "tilted {i}: {q:?}");
     }

@@ -56,7 +56,7 @@ fn check_held(file: &str, base: &str, tip: &str, free: usize, count: usize) {
     for i in 0..count {
         let q = random_within(&serial, &mut rng);
         let target = pose(&model, &chain, &serial, &q);
-        ik.solve_at(&target, q[free], None, &mut sols);
+        ik.solve_at(&target, q[free], None, &mut sols).unwrap();
         assert!(sols.len() <= 8);
         for s in sols.as_slice() {
             let x = pose(&model, &chain, &serial, &s.q[..7]);

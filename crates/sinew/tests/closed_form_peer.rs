@@ -85,7 +85,7 @@ fn solution_counts_equal_ik_geo_on_the_recorded_poses() {
             dp < 1e-12 && da < 1e-7,
             "{name}: the script's arm differs: {dp:e} m, {da:e} rad"
         );
-        ik.solve(&pose, None, &mut sols);
+        ik.solve(&pose, None, &mut sols).unwrap();
         assert_eq!(
             sols.len(),
             count,

@@ -188,7 +188,7 @@ fn every_solution_at_a_poses_own_swivel_angle_reaches_it_and_q_is_among_them() {
         let q = random_within(&arm.serial, &mut rng);
         let (target, pts) = frames(&arm, &q);
         let psi = sew_angle(pts);
-        ik.solve_at(&target, psi, None, &mut sols);
+        ik.solve_at(&target, psi, None, &mut sols).unwrap();
         let found = check(&arm, &target, &sols, &q, &format!("pose {i}"));
         assert!(
             found || !regular(&q),
@@ -211,7 +211,7 @@ fn other_swivel_angles_of_the_same_pose_reach_it_too() {
         let q = random_within(&arm.serial, &mut rng);
         let (target, _) = frames(&arm, &q);
         let psi = rng.range(-4.0, 4.0);
-        ik.solve_at(&target, psi, Some(&q), &mut sols);
+        ik.solve_at(&target, psi, Some(&q), &mut sols).unwrap();
         check(&arm, &target, &sols, &q, &format!("pose {i} at {psi}"));
         assert!(!sols.is_empty());
         assert_at_angle(&arm, &sols, psi, &format!("pose {i} at {psi}"));
@@ -228,7 +228,7 @@ fn a_stretched_elbow_has_four_solutions_and_beyond_it_none() {
         // Stretched: |S - W| = 0.42 + 0.4 m (the URDF's 0.2045 + 0.2155 and 0.1845 + 0.2155).
         assert!(((w - s).norm() - 0.82).abs() < 1e-9);
         let psi = ik.swivel_of(&q).unwrap();
-        ik.solve_at(&target, psi, None, &mut sols);
+        ik.solve_at(&target, psi, None, &mut sols).unwrap();
         let found = check(&arm, &target, &sols, &q, &format!("stretched {i}"));
         assert!(
             found || q[1].sin().abs() < 1e-3 || q[5].sin().abs() < 1e-3,
@@ -243,7 +243,7 @@ fn a_stretched_elbow_has_four_solutions_and_beyond_it_none() {
                 .all(|s| s.singular && s.q[3].abs() < 1e-7)
         );
         // Any other angle: four more, reaching the pose.
-        ik.solve_at(&target, psi + 1.0, None, &mut sols);
+        ik.solve_at(&target, psi + 1.0, None, &mut sols).unwrap();
         check(&arm, &target, &sols, &q, &format!("stretched {i} turned"));
         assert_eq!(sols.len(), 4);
         // The wrist 1 mm beyond the reach: nothing, at any angle.
@@ -252,7 +252,7 @@ fn a_stretched_elbow_has_four_solutions_and_beyond_it_none() {
             target.rotation,
         );
         for a in [-2.0, 0.0, psi, 3.0] {
-            ik.solve_at(&out, a, None, &mut sols);
+            ik.solve_at(&out, a, None, &mut sols).unwrap();
             assert!(sols.is_empty(), "beyond reach {i}: {:?}", sols.as_slice());
         }
     }
@@ -260,7 +260,8 @@ fn a_stretched_elbow_has_four_solutions_and_beyond_it_none() {
     let mut q = random_within(&arm.serial, &mut rng);
     q[3] = PI;
     let (target, _) = frames(&arm, &q);
-    ik.solve_at(&target, ik.swivel_of(&q).unwrap(), None, &mut sols);
+    ik.solve_at(&target, ik.swivel_of(&q).unwrap(), None, &mut sols)
+        .unwrap();
     assert!(check(&arm, &target, &sols, &q, "folded"));
     assert_eq!(sols.len(), 4);
     assert!(sols.as_slice().iter().all(|s| !s.within_limits));
@@ -305,7 +306,7 @@ fn the_wrist_on_the_shoulders_axis_has_eight_solutions_at_every_angle() {
         assert!(off.norm() < 1e-11, "{off:?}");
         let psi = ik.swivel_of(&q).unwrap();
         assert!(psi.is_finite());
-        ik.solve_at(&target, psi, None, &mut sols);
+        ik.solve_at(&target, psi, None, &mut sols).unwrap();
         let found = check(&arm, &target, &sols, &q, &format!("on the axis {i}"));
         assert!(
             found || !regular(&q),
@@ -314,7 +315,7 @@ fn the_wrist_on_the_shoulders_axis_has_eight_solutions_at_every_angle() {
         );
         assert_eq!(sols.len(), 8);
         for a in [-3.0, -1.0, 0.5, 2.5] {
-            ik.solve_at(&target, a, None, &mut sols);
+            ik.solve_at(&target, a, None, &mut sols).unwrap();
             check(&arm, &target, &sols, &q, &format!("on the axis {i} at {a}"));
             assert_eq!(sols.len(), 8);
             for s in sols.as_slice() {
@@ -342,7 +343,8 @@ fn lined_up(k: usize) {
             continue;
         }
         let (target, _) = frames(&arm, &q);
-        ik.solve_at(&target, ik.swivel_of(&q).unwrap(), None, &mut sols);
+        ik.solve_at(&target, ik.swivel_of(&q).unwrap(), None, &mut sols)
+            .unwrap();
         check(
             &arm,
             &target,
@@ -426,18 +428,19 @@ fn out_of_reach_and_non_finite_targets_have_no_solution() {
     let ik = ClosedForm::with_swivel(&arm.serial).unwrap();
     let mut sols = Solutions::default();
     let far = Iso3::translation(2.0, 0.0, 0.5);
-    ik.solve_at(&far, 0.0, None, &mut sols);
+    ik.solve_at(&far, 0.0, None, &mut sols).unwrap();
     assert!(sols.is_empty());
     let (t, _) = frames(&arm, &[0.1, 0.5, 0.2, -1.0, 0.3, 0.4, 0.5]);
-    ik.solve_at(&t, Real::NAN, None, &mut sols);
+    ik.solve_at(&t, Real::NAN, None, &mut sols).unwrap();
     assert!(sols.is_empty());
-    ik.solve_at(&t, Real::INFINITY, None, &mut sols);
+    ik.solve_at(&t, Real::INFINITY, None, &mut sols).unwrap();
     assert!(sols.is_empty());
     let bad = Iso3::translation(Real::NAN, 0.0, 0.5);
-    ik.solve_at(&bad, 0.3, None, &mut sols);
+    ik.solve_at(&bad, 0.3, None, &mut sols).unwrap();
     assert!(sols.is_empty());
     // A non-finite hint is ignored.
-    ik.solve_at(&t, 0.3, Some(&[Real::NAN; 7]), &mut sols);
+    ik.solve_at(&t, 0.3, Some(&[Real::NAN; 7]), &mut sols)
+        .unwrap();
     assert_eq!(sols.len(), 8);
 }
 
@@ -467,7 +470,8 @@ fn a_swivel_solve_allocates_nothing() {
     let mut sols = Solutions::default();
     let n = sinew_testkit::alloc::allocations(|| {
         for i in 0..100 {
-            ik.solve_at(&t, -3.0 + 0.06 * i as Real, None, &mut sols);
+            ik.solve_at(&t, -3.0 + 0.06 * i as Real, None, &mut sols)
+                .unwrap();
         }
     });
     assert_eq!(n, 0);
@@ -531,7 +535,7 @@ fn refined_solutions_keep_their_swivel_angle_and_reach_the_pose() {
             let (target, _) = frames(&arm, &q);
             // The pose's own angle (q is then among the solutions), and another one.
             let own = ik.swivel_of(&q).unwrap();
-            ik.solve_at(&target, own, None, &mut sols);
+            ik.solve_at(&target, own, None, &mut sols).unwrap();
             check_kept(
                 &arm,
                 &ik,
@@ -551,7 +555,7 @@ fn refined_solutions_keep_their_swivel_angle_and_reach_the_pose() {
             }
             counted += sols.len();
             let psi = rng.range(-PI, PI);
-            ik.solve_at(&target, psi, Some(&q), &mut sols);
+            ik.solve_at(&target, psi, Some(&q), &mut sols).unwrap();
             check_kept(
                 &arm,
                 &ik,

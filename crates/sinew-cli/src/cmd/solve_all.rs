@@ -233,11 +233,13 @@ pub fn run(args: &Request, loaded: &Loaded, q0: &[Real], out: &mut dyn Write) ->
     let mut free_json = None;
     match free {
         None => {
-            ik.solve(&target, Some(&hint[..6]), &mut sols);
+            ik.solve(&target, Some(&hint[..6]), &mut sols)
+                .map_err(|e| CliError::input(format!("--all-solutions: {e}")))?;
             list.extend_from_slice(sols.as_slice());
         }
         Some((k, Some(v))) => {
-            ik.solve_at(&target, v, Some(&hint[..7]), &mut sols);
+            ik.solve_at(&target, v, Some(&hint[..7]), &mut sols)
+                .map_err(|e| CliError::input(format!("--all-solutions: {e}")))?;
             list.extend_from_slice(sols.as_slice());
             free_json = Some(FreeJson {
                 joint: free_name(k),

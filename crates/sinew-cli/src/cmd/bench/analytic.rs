@@ -188,7 +188,8 @@ pub fn run(a: AnalyticArgs, out: &mut dyn Write) -> CmdResult {
         let v = value_of(t)?;
         let clock = Instant::now();
         for _ in 0..a.repeat {
-            ik.solve_at(std::hint::black_box(&t.pose), v, None, &mut sols);
+            ik.solve_at(std::hint::black_box(&t.pose), v, None, &mut sols)
+                .map_err(|e| CliError::other(e.to_string()))?;
             std::hint::black_box(&sols);
         }
         times.push(clock.elapsed().as_secs_f64() * 1e6 / a.repeat as f64);

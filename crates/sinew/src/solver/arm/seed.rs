@@ -10,7 +10,7 @@ use super::{ArmIk, ArmReport};
 use crate::kinematics::KinematicsError;
 use crate::kinematics::serial::SerialChain;
 use crate::math::{Iso3, Real};
-use crate::solver::closed_form::{ClosedForm, MAX_CLOSED_DOF, Poe, Solutions};
+use crate::solver::closed_form::{ClosedForm, ClosedFormError, MAX_CLOSED_DOF, Poe, Solutions};
 use std::f64::consts::PI;
 use std::time::Instant;
 
@@ -70,8 +70,24 @@ impl AnalyticSeed {
 
     /// The closed-form solution within the limits nearest `seed` for `target` (in the base
     /// frame), into `out`; false when there is none (no closed form, out of reach, or no
-    /// solution within the limits at any value of a 7R chain's parameter tried).
-    pub fn nearest(&mut self, target: &Iso3, seed: &[Real], out: &mut [Real]) -> bool {
+    /// solution within the limits at any value of a 7R chain's parameter tried). With a closed
+    /// form, a `seed` or `out` of other than one value per joint of the chain is refused
+    /// ([`ClosedFormError::Coordinates`]), `out` left as it was.
+    pub fn nearest(
+        &mut self,
+        target: &Iso3,
+        seed: &[Real],
+        out: &mut [Real],
+    ) -> Result<bool, ClosedFormError> {
+        if let Some(ik) = &self.ik {
+            ClosedFormError::check_coordinates(ik.dof(), seed.len())?;
+            ClosedFormError::check_coordinates(ik.dof(), out.len())?;
+        }
+        Ok(self.nearest_at(target, seed, out))
+    }
+
+    /// [`AnalyticSeed::nearest`] for a `seed` and `out` of at least the chain's joints.
+    pub(crate) fn nearest_at(&mut self, target: &Iso3, seed: &[Real], out: &mut [Real]) -> bool {
         let Some(ik) = &self.ik else { return false };
         let n = ik.dof();
         let limits = ik.limits();
@@ -89,9 +105,9 @@ impl AnalyticSeed {
             let v = if seed[k].is_finite() { seed[k] } else { 0.0 };
             (v.clamp(lo, hi), lo, hi, false)
         } else {
-            ik.solve(target, Some(seed), &mut self.sols);
+            ik.solve_trusted(target, 0.0, Some(seed), &mut self.sols);
             return matches!(
-                self.sols.nearest(seed, limits, &mut out[..n]),
+                self.sols.nearest_at(seed, limits, &mut out[..n]),
                 Some((_, true))
             );
         };
@@ -111,8 +127,8 @@ impl AnalyticSeed {
                 } else if v < lo || v > hi {
                     continue;
                 }
-                ik.solve_at(target, v, Some(seed), &mut self.sols);
-                if let Some((_, true)) = self.sols.nearest(seed, limits, &mut out[..n]) {
+                ik.solve_trusted(target, v, Some(seed), &mut self.sols);
+                if let Some((_, true)) = self.sols.nearest_at(seed, limits, &mut out[..n]) {
                     return true;
                 }
             }
@@ -156,7 +172,11 @@ impl ArmIk {
         self.analytic.refresh(&self.chain);
         let n = self.dof();
         let mut start_q = [0.0; MAX_CLOSED_DOF];
-        if n <= MAX_CLOSED_DOF && self.analytic.nearest(base_from_target, seed, &mut start_q) {
+        if n <= MAX_CLOSED_DOF
+            && self
+                .analytic
+                .nearest_at(base_from_target, seed, &mut start_q)
+        {
             let before = start.elapsed();
             let mut r = self.solve_at(base_from_target, &start_q[..n], out);
             r.time += before;

@@ -114,6 +114,26 @@ pub enum ClosedFormError {
         "no closed form for this geometry: {0} (solved: axes 2-4 parallel with axes 5 and 6 meeting, as the UR arms; or three consecutive axes meeting at one end, the spherical wrist, with the other end's axes 2 and 3 parallel, 1 and 2 meeting or 1 and 2 parallel)"
     )]
     Geometry(String),
+    /// Joint values (a configuration, a hint, a seed, limits or an output) of other than one
+    /// per joint of the arm.
+    #[error("the arm has {expected} joints; {found} values were given")]
+    Coordinates {
+        /// The arm's joints.
+        expected: usize,
+        /// Values given.
+        found: usize,
+    },
+}
+
+impl ClosedFormError {
+    /// [`ClosedFormError::Coordinates`] unless `found == expected`.
+    pub(crate) fn check_coordinates(expected: usize, found: usize) -> Result<(), ClosedFormError> {
+        if found == expected {
+            Ok(())
+        } else {
+            Err(ClosedFormError::Coordinates { expected, found })
+        }
+    }
 }
 
 /// The closed-form solver of one chain (see the [module docs](self)).
@@ -167,7 +187,7 @@ impl ClosedForm {
             });
         }
         for v in [0.0, 0.7, -1.9] {
-            Plan6::recognise(&arm.hold(free, v))?;
+            Plan6::recognise(&arm.hold_at(free, v))?;
         }
         let mut out = ClosedForm::unplanned(chain, arm, Some(free));
         out.exact = out.check_exact();
@@ -222,7 +242,8 @@ impl ClosedForm {
     /// is not finite.
     pub fn swivel_of(&self, q: &[Real]) -> Option<Real> {
         let sw = self.swivel.as_ref()?;
-        if q.len() < 7 || !q[..7].iter().all(|x| x.is_finite()) {
+        let q: &[Real; 7] = q.get(..7)?.try_into().ok()?;
+        if !q.iter().all(|x| x.is_finite()) {
             return None;
         }
         Some(sw.angle_of(q))
@@ -317,7 +338,7 @@ impl ClosedForm {
         }
         match &self.plan {
             Some(p) => p.method(),
-            None => match Plan6::recognise(&self.arm.hold(self.free.unwrap_or(0), value)) {
+            None => match Plan6::recognise(&self.arm.hold_at(self.free.unwrap_or(0), value)) {
                 Ok(p) => p.method(),
                 Err(_) => "none",
             },
@@ -325,15 +346,39 @@ impl ClosedForm {
     }
 
     /// Every solution for the tip pose `base_from_tip` (in the chain's base frame) of a 6R
-    /// chain; a joint a singular pose leaves free takes its value in `hint` (else 0). For a 7R
-    /// chain, use [`solve_at`](Self::solve_at). Allocates nothing.
-    pub fn solve(&self, base_from_tip: &Iso3, hint: Option<&[Real]>, out: &mut Solutions) {
-        self.solve_raw(base_from_tip, 0.0, hint, !self.exact, out);
+    /// chain; a joint a singular pose leaves free takes its value in `hint` (one value per
+    /// joint, [`dof`](Self::dof); a NaN or no hint reads as 0). For a 7R chain, use
+    /// [`solve_at`](Self::solve_at). Allocates nothing. A hint of another length is refused
+    /// ([`ClosedFormError::Coordinates`]), `out` left as it was.
+    pub fn solve(
+        &self,
+        base_from_tip: &Iso3,
+        hint: Option<&[Real]>,
+        out: &mut Solutions,
+    ) -> Result<(), ClosedFormError> {
+        self.solve_at(base_from_tip, 0.0, hint, out)
     }
 
     /// Every solution of a 7R chain with the free joint held at `value` (the 6R chain ignores
-    /// `value`: it is [`solve`](Self::solve)).
+    /// `value`: it is [`solve`](Self::solve)). A hint of other than [`dof`](Self::dof) values
+    /// is refused ([`ClosedFormError::Coordinates`]), `out` left as it was.
     pub fn solve_at(
+        &self,
+        base_from_tip: &Iso3,
+        value: Real,
+        hint: Option<&[Real]>,
+        out: &mut Solutions,
+    ) -> Result<(), ClosedFormError> {
+        if let Some(h) = hint {
+            ClosedFormError::check_coordinates(self.arm.n, h.len())?;
+        }
+        self.solve_trusted(base_from_tip, value, hint, out);
+        Ok(())
+    }
+
+    /// [`solve_at`](Self::solve_at) for a hint of [`dof`](Self::dof) values or none (the
+    /// library's own loops; a shorter hint reads as 0 past its end).
+    pub(crate) fn solve_trusted(
         &self,
         base_from_tip: &Iso3,
         value: Real,
@@ -399,7 +444,7 @@ impl ClosedForm {
         let mut raw = Raw::default();
         match &self.plan {
             Some(p) => p.solve(&rt, &tt, &h6, &mut raw),
-            None => match Plan6::recognise(&self.arm.hold(skip.unwrap_or(0), value)) {
+            None => match Plan6::recognise(&self.arm.hold_at(skip.unwrap_or(0), value)) {
                 Ok(p) => p.solve(&rt, &tt, &h6, &mut raw),
                 Err(_) => return,
             },
@@ -570,7 +615,7 @@ impl ClosedForm {
         out.clear();
         let mut s = Solutions::default();
         if self.free.is_none() && self.swivel.is_none() {
-            self.solve(base_from_tip, None, &mut s);
+            self.solve_trusted(base_from_tip, 0.0, None, &mut s);
             out.extend(
                 s.as_slice()
                     .iter()
@@ -580,7 +625,7 @@ impl ClosedForm {
             return;
         }
         for v in self.sweep_range(steps) {
-            self.solve_at(base_from_tip, v, None, &mut s);
+            self.solve_trusted(base_from_tip, v, None, &mut s);
             for sol in s.as_slice().iter().filter(|s| s.within_limits) {
                 let mut sol = *sol;
                 if let Some(k) = self.free {

@@ -66,7 +66,7 @@ impl Plan6 {
                 reversed: false,
             });
         }
-        let rev = arm.reversed();
+        let rev = arm.reversed_at();
         if let Some(plan) = try_one(&rev) {
             return Ok(Plan6 {
                 plan,

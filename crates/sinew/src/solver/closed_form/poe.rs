@@ -62,9 +62,36 @@ impl Poe {
         s + (self.t0 - self.p[self.n - 1]).norm()
     }
 
+    /// Checks that the arm has at most [`MAX_CLOSED_DOF`] joints (`n` is a public field):
+    /// [`ClosedFormError::JointCount`] otherwise.
+    fn check_n(&self) -> Result<(), ClosedFormError> {
+        if self.n <= MAX_CLOSED_DOF {
+            Ok(())
+        } else {
+            Err(ClosedFormError::JointCount {
+                expected: MAX_CLOSED_DOF,
+                dof: self.n,
+            })
+        }
+    }
+
     /// The 6R arm left when joint `k` of this 7R arm is held at `value`: the joints after it
-    /// are carried by its turn, and so is the tip.
-    pub fn hold(&self, k: usize, value: Real) -> Poe {
+    /// are carried by its turn, and so is the tip. A `k` that is not one of the arm's joints
+    /// ([`ClosedFormError::FreeIndex`]) or an arm of more than [`MAX_CLOSED_DOF`] joints
+    /// ([`ClosedFormError::JointCount`]) is refused.
+    pub fn hold(&self, k: usize, value: Real) -> Result<Poe, ClosedFormError> {
+        self.check_n()?;
+        if k >= self.n {
+            return Err(ClosedFormError::FreeIndex {
+                index: k,
+                dof: self.n,
+            });
+        }
+        Ok(self.hold_at(k, value))
+    }
+
+    /// [`Poe::hold`] for a joint `k < n` of an arm made by [`Poe::of_chain`].
+    pub(super) fn hold_at(&self, k: usize, value: Real) -> Poe {
         let r = geometry::rot(&self.h[k], value);
         let pk = self.p[k];
         let mut out = Poe {
@@ -92,8 +119,15 @@ impl Poe {
     }
 
     /// The same motion read from the tip: `T^-1 = exp(xi'_n (-q_n)) ... exp(xi'_1 (-q_1))
-    /// T(0)^-1`, with the axes carried into the tip's frame at zero.
-    pub fn reversed(&self) -> Poe {
+    /// T(0)^-1`, with the axes carried into the tip's frame at zero. An arm of more than
+    /// [`MAX_CLOSED_DOF`] joints is refused ([`ClosedFormError::JointCount`]).
+    pub fn reversed(&self) -> Result<Poe, ClosedFormError> {
+        self.check_n()?;
+        Ok(self.reversed_at())
+    }
+
+    /// [`Poe::reversed`] for an arm made by [`Poe::of_chain`] (or held from one).
+    pub(super) fn reversed_at(&self) -> Poe {
         let rt = self.r0.transpose();
         let mut out = Poe {
             n: self.n,
@@ -110,8 +144,12 @@ impl Poe {
         out
     }
 
-    /// The tip pose for `q` (rotation, position): the product of exponentials itself.
-    pub fn forward(&self, q: &[Real]) -> (Mat3, Vec3) {
+    /// The tip pose for `q` (rotation, position): the product of exponentials itself. A `q` of
+    /// other than `n` values ([`ClosedFormError::Coordinates`]) or an arm of more than
+    /// [`MAX_CLOSED_DOF`] joints ([`ClosedFormError::JointCount`]) is refused.
+    pub fn forward(&self, q: &[Real]) -> Result<(Mat3, Vec3), ClosedFormError> {
+        self.check_n()?;
+        ClosedFormError::check_coordinates(self.n, q.len())?;
         let mut r = Mat3::identity();
         let mut t = Vec3::zeros();
         for k in 0..self.n {
@@ -120,7 +158,7 @@ impl Poe {
             t += r * (self.p[k] - rk * self.p[k]);
             r *= rk;
         }
-        (r * self.r0, r * self.t0 + t)
+        Ok((r * self.r0, r * self.t0 + t))
     }
 }
 

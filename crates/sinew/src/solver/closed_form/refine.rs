@@ -54,6 +54,10 @@ pub(super) fn refine_swivel(
     q: &mut [Real],
     psi: Real,
 ) -> bool {
+    // The swivel form is made for seven joints only (`ClosedForm::with_swivel`).
+    let Ok(q) = <&mut [Real; 7]>::try_from(q) else {
+        return false;
+    };
     let mut st = SerialState::default();
     let tr = *t.rotation.to_rotation_matrix().matrix();
     let size = cf.arm.size().max(1.0);

@@ -57,8 +57,24 @@ impl Solutions {
     /// The solution nearest `seed` (sum of squared joint differences), within `limits` first
     /// (one `(lower, upper)` per joint); each joint moved by whole turns toward the seed as far
     /// as the limits allow. Writes it into `out` (length [`dof`](Self::dof)) and returns its
-    /// index and whether it is within the limits, `None` when there is no solution.
+    /// index and whether it is within the limits, `None` when there is no solution. A `seed`,
+    /// `limits` or `out` of other than [`dof`](Self::dof) values is refused
+    /// ([`ClosedFormError::Coordinates`]), `out` left as it was.
     pub fn nearest(
+        &self,
+        seed: &[Real],
+        limits: &[(Real, Real)],
+        out: &mut [Real],
+    ) -> Result<Option<(usize, bool)>, ClosedFormError> {
+        for found in [seed.len(), limits.len(), out.len()] {
+            ClosedFormError::check_coordinates(self.dof, found)?;
+        }
+        Ok(self.nearest_at(seed, limits, out))
+    }
+
+    /// [`Solutions::nearest`] for a seed, limits and output of at least [`dof`](Self::dof)
+    /// values (the library's own loops).
+    pub(crate) fn nearest_at(
         &self,
         seed: &[Real],
         limits: &[(Real, Real)],

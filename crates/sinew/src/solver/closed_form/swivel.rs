@@ -205,8 +205,9 @@ impl Swivel {
         (c.abs() - self.amplitude).abs() <= d * self.snap
     }
 
-    /// The swivel angle of the configuration `q` (seven joint values).
-    pub fn angle_of(&self, q: &[Real]) -> Real {
+    /// The swivel angle of the configuration `q` (seven joint values; an array, so no other
+    /// length can reach it).
+    pub fn angle_of(&self, q: &[Real; 7]) -> Real {
         let h = &self.h;
         let r = rot(&h[0], q[0]) * rot(&h[1], q[1]) * rot(&h[2], q[2]);
         let (s4, c4) = q[3].sin_cos();
@@ -228,7 +229,7 @@ impl Swivel {
     /// across `e` and `n1`, `n2 = e x n1` the reference directions (`n1` the unit part of `r`
     /// across `e`), the angle moves by the turn of `c` about `e` less that of `n1`:
     /// `dpsi = (dx . (e x c) - (e . x) dv . (e x c) / |v|) / |x_perp| + (e . r) dv . n2 / (|r_perp| |v|)`.
-    pub fn angle_gradient(&self, q: &[Real]) -> Option<(Real, [Real; 7])> {
+    pub fn angle_gradient(&self, q: &[Real; 7]) -> Option<(Real, [Real; 7])> {
         let h = &self.h;
         let r1 = rot(&h[0], q[0]);
         let r12 = r1 * rot(&h[1], q[1]);

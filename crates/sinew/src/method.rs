@@ -243,8 +243,8 @@ pub fn solve_with_prior(
     let rule = method.prior_rule()?;
     let task = PriorTask::new(prior, model, prior_weight_in_model_units(model, weight_m2))?;
     let mut problem = problem.clone();
-    PriorThenGoals::cover(model, &mut problem, task.features());
-    let mut solver = PriorThenGoals::new(model, &problem, task, rule);
+    PriorThenGoals::cover(model, &mut problem, task.features()).map_err(PriorError::from)?;
+    let mut solver = PriorThenGoals::new(model, &problem, task, rule)?;
     let report = solver.solve(model, &problem, ws, q)?;
     Ok(Ran {
         method: Method::Differential(rule),

@@ -425,8 +425,8 @@ fn prior_then_goals_keeps_to_the_iterations_and_meets_the_goals() {
                 .unwrap();
         p.options.max_iterations = k;
         let task = PriorTask::new(&prior, m, 1e-6).unwrap();
-        PriorThenGoals::cover(m, &mut p, task.features());
-        let mut solver = PriorThenGoals::new(m, &p, task, PriorThenGoals::DEFAULT_RULE);
+        PriorThenGoals::cover(m, &mut p, task.features()).unwrap();
+        let mut solver = PriorThenGoals::new(m, &p, task, PriorThenGoals::DEFAULT_RULE).unwrap();
         let mut q = bvh.clip.frames[0].clone();
         let mut ws = Workspace::new(m);
         let r = solver.solve(m, &p, &mut ws, &mut q).unwrap();

@@ -650,3 +650,201 @@ fn closed_form_products_hints_and_seeds_refuse_wrong_lengths() {
         "{out:?}"
     );
 }
+
+/// A free root, a ball joint below it and a hinge about x below that: features root tilt (2),
+/// ball (3) and hinge (1), nq = 7 + 4 + 1.
+fn root_ball_hinge() -> Model {
+    use sinew::model::{JointKind, ModelBuilder};
+    let mut b = ModelBuilder::new("rbh");
+    b.joint("root", None, JointKind::Free, Iso3::identity());
+    b.joint(
+        "ball",
+        Some("root"),
+        JointKind::Spherical,
+        Iso3::translation(0.0, 1.0, 0.0),
+    );
+    b.joint(
+        "hinge",
+        Some("ball"),
+        JointKind::Revolute {
+            axis: Vec3::x_axis(),
+        },
+        Iso3::translation(0.0, 1.0, 0.0),
+    );
+    b.finish().unwrap()
+}
+
+#[test]
+fn prior_features_refuse_buffers_of_the_wrong_length_and_write_nothing() {
+    use sinew::math::Mat3;
+    use sinew::prior::{FeatureError, FeatureLayout};
+    let m = root_ball_hinge();
+    let layout = FeatureLayout::from_model(&m).unwrap();
+    let f = layout.bind(&m, "rbh").unwrap();
+    let (nq, dim) = (m.nq(), f.dim());
+    assert_eq!((nq, dim, f.num_blocks()), (12, 6, 3));
+    let config = |found: usize| {
+        FeatureError::Config(ConfigError::Length {
+            expected: 12,
+            found,
+        })
+    };
+    let feats = |found: usize| FeatureError::Features { expected: 6, found };
+    // A pose: the root tilted 0.2 about x (no heading), the ball turned by w, the hinge at 0.7.
+    let w = Vec3::new(0.1, -0.4, 0.25);
+    let mut q = m.neutral();
+    let (root, ball, hinge) = (
+        m.joint(JointId(0)).unwrap().q_index,
+        m.joint(JointId(1)).unwrap().q_index,
+        m.joint(JointId(2)).unwrap().q_index,
+    );
+    let quat =
+        |r: Quat, q: &mut [Real], at: usize| q[at..at + 4].copy_from_slice(&[r.i, r.j, r.k, r.w]);
+    quat(Quat::from_scaled_axis(Vec3::x() * 0.2), &mut q, root + 3);
+    quat(Quat::from_scaled_axis(w), &mut q, ball);
+    q[hinge] = 0.7;
+    let want = [0.2, 0.0, w.x, w.y, w.z, 0.7];
+
+    let mut out = [9.0; 6];
+    assert_eq!(f.features(&q[..11], &mut out).unwrap_err(), config(11));
+    assert_eq!(f.features(&q, &mut [9.0; 5]).unwrap_err(), feats(5));
+    let mut jac = [Mat3::zeros(); 3];
+    assert_eq!(
+        f.features_and_jacobian(&q, &mut out, &mut jac[..2])
+            .unwrap_err(),
+        FeatureError::Blocks {
+            expected: 3,
+            found: 2
+        }
+    );
+    assert_eq!(
+        f.features_and_jacobian(&[0.0; 13], &mut out, &mut jac)
+            .unwrap_err(),
+        config(13)
+    );
+    assert_eq!(out, [9.0; 6]);
+    assert_eq!(jac, [Mat3::zeros(); 3]);
+    let mut q2 = m.neutral();
+    let rest = q2.clone();
+    assert_eq!(f.set_features(&want[..5], &mut q2).unwrap_err(), feats(5));
+    assert_eq!(
+        f.set_features(&want, &mut q2[..11]).unwrap_err(),
+        config(11)
+    );
+    assert_eq!(q2, rest);
+    let block = |index: usize| ModelError::OutOfRange {
+        what: "feature block",
+        index,
+        count: 3,
+    };
+    assert_eq!(f.joint(3).unwrap_err(), block(3));
+    assert_eq!(layout.offset(usize::MAX).unwrap_err(), block(usize::MAX));
+    assert_eq!(f.joint(2).unwrap(), JointId(2));
+    assert_eq!(layout.offset(2).unwrap(), 5);
+
+    // The features are the tilt (0.2, 0), the ball's rotation vector and the hinge angle; set
+    // back, they give the same features.
+    f.features(&q, &mut out).unwrap();
+    for (a, b) in out.iter().zip(&want) {
+        assert!((a - b).abs() < 1e-12, "{out:?} vs {want:?}");
+    }
+    f.features_and_jacobian(&q, &mut out, &mut jac).unwrap();
+    assert!(out.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-12));
+    // The hinge block's derivative is 1.
+    assert_eq!(jac[2][(0, 0)], 1.0);
+    f.set_features(&want, &mut q2).unwrap();
+    let mut again = [0.0; 6];
+    f.features(&q2, &mut again).unwrap();
+    assert!(again.iter().zip(&want).all(|(a, b)| (a - b).abs() < 1e-12));
+}
+
+#[test]
+fn prior_queries_refuse_configurations_problems_and_vectors_of_the_wrong_shape() {
+    use sinew::prior::{FeatureError, FeatureLayout, MirrorMap, PosePrior, PriorError};
+    use sinew::prior::{PriorTask, PriorThenGoals};
+    use sinew::solver::Problem;
+    use sinew::task::goal::Target;
+    let bvh = walk();
+    let m = &bvh.model;
+    let nq = m.nq();
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../data/priors/humanoid_gmm.json");
+    let prior = PosePrior::load(&path).unwrap();
+    let q = &bvh.clip.frames[30];
+    let short = &q[..nq - 1];
+    let config = FeatureError::Config(ConfigError::Length {
+        expected: nq,
+        found: nq - 1,
+    });
+    assert_eq!(
+        prior.nll(m, short).unwrap_err(),
+        PriorError::Features(config.clone())
+    );
+    // The log-likelihood is the mixture's at the configuration's features.
+    let bound = prior.bind(m).unwrap();
+    let mut x = vec![0.0; bound.dim()];
+    bound.features(q, &mut x).unwrap();
+    let nll = prior.nll(m, q).unwrap();
+    assert!((nll - prior.mixture().nll(&x)).abs() <= 1e-12 * nll.abs().max(1.0));
+
+    let task = PriorTask::new(&prior, m, 0.5).unwrap();
+    assert_eq!(task.objective(short).unwrap_err(), config);
+    // The task's objective is its weight times the log-likelihood above the mixture's floor.
+    let o = task.objective(q).unwrap();
+    let want = 0.5 * (nll - prior.mixture().nll_floor());
+    assert!(
+        (o - want).abs() <= 1e-9 * want.abs().max(1.0),
+        "{o} vs {want}"
+    );
+
+    // A problem of another model: its base is not this model's frame, its joints not these.
+    let small = planar(2);
+    let mut p = Problem::from_names(&small, "j0", &[("tip", Target::Position(Vec3::x()))]).unwrap();
+    let walk_p = Problem::from_names(
+        m,
+        "lShoulder",
+        &[("lWrist_end", Target::Position(Vec3::y()))],
+    )
+    .unwrap();
+    let base = walk_p.base();
+    assert!(base.0 >= 3);
+    assert_eq!(
+        PriorTask::new(&prior, m, 0.5)
+            .unwrap()
+            .anchored(&small, &walk_p)
+            .unwrap_err(),
+        PriorError::Model(out_of_range("frame", base.0, 3))
+    );
+    let first_past = task.features().joints().find(|j| j.0 >= 2).unwrap();
+    let before = p.dofs().to_vec();
+    assert_eq!(
+        PriorThenGoals::cover(&small, &mut p, task.features()).unwrap_err(),
+        out_of_range("joint", first_past.0, 2)
+    );
+    assert_eq!(p.dofs(), &before[..]);
+    assert_eq!(
+        PriorThenGoals::new(&small, &walk_p, task, PriorThenGoals::DEFAULT_RULE).unwrap_err(),
+        PriorError::Model(out_of_range("frame", base.0, 3))
+    );
+
+    // Mirroring: vectors of the wrong length are refused, the output untouched; mirroring twice
+    // is the identity.
+    let layout = FeatureLayout::from_model(m).unwrap();
+    let mirror = MirrorMap::new(&layout, m).unwrap();
+    let d = layout.dim();
+    let mut y = vec![9.0; d];
+    let x = {
+        let f = layout.bind(m, "walk").unwrap();
+        let mut x = vec![0.0; d];
+        f.features(q, &mut x).unwrap();
+        x
+    };
+    let feats = |found: usize| FeatureError::Features { expected: d, found };
+    assert_eq!(mirror.apply(&x[..d - 1], &mut y).unwrap_err(), feats(d - 1));
+    assert_eq!(mirror.apply(&x, &mut y[..d - 2]).unwrap_err(), feats(d - 2));
+    assert_eq!(y, vec![9.0; d]);
+    mirror.apply(&x, &mut y).unwrap();
+    let mut z = vec![0.0; d];
+    mirror.apply(&y, &mut z).unwrap();
+    assert_eq!(z, x);
+}

@@ -219,7 +219,7 @@ fn gradient_and_jacobian_match_finite_differences() {
             m.integrate(&w.clip.frames[f], &v, &mut q).unwrap();
             let (e, jac) = task_eval(&task, m, &q);
             let cost = 0.5 * e.iter().map(|x| x * x).sum::<Real>();
-            assert!((cost - task.objective(&q)).abs() < 1e-9 * (1.0 + cost));
+            assert!((cost - task.objective(&q).unwrap()).abs() < 1e-9 * (1.0 + cost));
             let grad = jac.transpose() * nalgebra::DVector::from_column_slice(&e);
             let h = 1e-6;
             let mut max_jac_err: Real = 0.0;
@@ -231,7 +231,7 @@ fn gradient_and_jacobian_match_finite_differences() {
                 m.integrate(&q, &d, &mut qp).unwrap();
                 d[k] = -h;
                 m.integrate(&q, &d, &mut qm).unwrap();
-                let fd = (task.objective(&qp) - task.objective(&qm)) / (2.0 * h);
+                let fd = (task.objective(&qp).unwrap() - task.objective(&qm).unwrap()) / (2.0 * h);
                 assert!(
                     (fd - grad[k]).abs() < 1e-5 * (1.0 + grad[k].abs()),
                     "{} frame {f} dof {k}: gradient {} vs finite difference {fd}",
@@ -247,7 +247,7 @@ fn gradient_and_jacobian_match_finite_differences() {
             }
             let mut resp = vec![0.0; prior.mixture().len()];
             let mut x = vec![0.0; prior.mixture().dim()];
-            task.features().features(&q, &mut x);
+            task.features().features(&q, &mut x).unwrap();
             prior.mixture().responsibilities(&x, &mut resp);
             let single = resp.iter().filter(|r| **r > 1e-14).count() == 1;
             if single {
@@ -288,7 +288,10 @@ fn jacobian_through_the_root_matches_finite_differences() {
     )
     .unwrap();
     assert!(problem.anchor().is_some());
-    let task = PriorTask::new(prior, m, 1.0).unwrap().anchored(m, &problem);
+    let task = PriorTask::new(prior, m, 1.0)
+        .unwrap()
+        .anchored(m, &problem)
+        .unwrap();
     let chain = problem.chains()[0].clone();
     let world_from_base = ws.frame_pose(m, toe).unwrap();
     let (e, jac) = task_eval(&task, m, &q0);
@@ -460,11 +463,11 @@ fn mirroring_pairs_the_limbs_and_is_an_involution() {
     assert!(map.pairs.iter().any(|(a, b)| a == "lHip" && b == "rHip"));
     let bound = gaussian().bind(&w.model).unwrap();
     let mut x = vec![0.0; layout.dim()];
-    bound.features(&w.clip.frames[20], &mut x);
+    bound.features(&w.clip.frames[20], &mut x).unwrap();
     let mut y = vec![0.0; x.len()];
     let mut z = vec![0.0; x.len()];
-    map.apply(&x, &mut y);
-    map.apply(&y, &mut z);
+    map.apply(&x, &mut y).unwrap();
+    map.apply(&y, &mut z).unwrap();
     assert_eq!(x, z);
     assert_ne!(x, y);
     // A skeleton whose left and right differ along z (not mirrored in x) is refused.
@@ -686,7 +689,7 @@ fn normal_equations_match_the_rows() {
         for anchor in [false, true] {
             let mut task = PriorTask::new(prior, m, 0.3).unwrap();
             if anchor {
-                task = task.anchored(m, &anchored);
+                task = task.anchored(m, &anchored).unwrap();
             }
             for f in [0, 40, 90, 150] {
                 let mut v = vec![0.0; m.nv()];
@@ -705,7 +708,7 @@ fn normal_equations_match_the_rows() {
                 let mut a = vec![0.0; n * n];
                 let mut b = vec![0.0; n];
                 let cost = task.add_normal_equations(m, &ws, &q, &col_of, n, &mut a, &mut b);
-                assert!((cost - task.objective(&q)).abs() < 1e-12 * (1.0 + cost));
+                assert!((cost - task.objective(&q).unwrap()).abs() < 1e-12 * (1.0 + cost));
                 let scale = 1.0 + jtj.amax();
                 for c2 in 0..n {
                     assert!((b[c2] - jte[c2]).abs() < 1e-9 * (1.0 + jte.amax()));
@@ -762,7 +765,10 @@ fn the_prior_solver_meets_the_goals_and_matches_the_generic_solver() {
         assert!(rf.position_error <= 1e-3);
         assert!(m.within_limits(&qf, 1e-9).unwrap());
         assert_eq!(rg.status, Status::Converged);
-        let (of, og) = (objective.objective(&qf), objective.objective(&qg));
+        let (of, og) = (
+            objective.objective(&qf).unwrap(),
+            objective.objective(&qg).unwrap(),
+        );
         if of > og + 1e-3 * og.abs().max(1e-9) {
             worse += 1;
         }

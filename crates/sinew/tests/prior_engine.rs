@@ -91,7 +91,7 @@ fn objective(m: &Model, p: &Problem, prior: &PriorTask, q: &[Real], ws: &mut Wor
             _ => unreachable!("position goals only"),
         })
         .sum();
-    0.5 * goals + prior.objective(q) + posture
+    0.5 * goals + prior.objective(q).unwrap() + posture
 }
 
 /// The posture task's reference configuration.

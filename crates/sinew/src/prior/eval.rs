@@ -533,7 +533,7 @@ pub fn evaluate(
                     let task = PriorTask::new(p, model, opts.prior_weight_m2)?;
                     let joints: Vec<JointId> = task.features().joints().collect();
                     problem.move_joints_at(model, &joints);
-                    let mut s = PriorSolver::new(task.anchored(model, &problem));
+                    let mut s = PriorSolver::new(task.anchored_at(model, &problem));
                     s.lambda0 = opts.lm_lambda0;
                     s.task_tolerance = opts.task_tolerance;
                     Some(s)
@@ -586,7 +586,9 @@ pub fn evaluate(
                     time += report.time;
                     // Goal cost plus the prior term (the solver leaves `ws` at `q`).
                     let objective = match &fast {
-                        Some(f) => 0.5 * problem.errors_at(model, &ws).2 + f.task().objective(&q),
+                        Some(f) => {
+                            0.5 * problem.errors_at(model, &ws).2 + f.task().objective_at(&q)
+                        }
                         None => 0.0,
                     };
                     if best.as_ref().is_none_or(|b| objective < b.0) {

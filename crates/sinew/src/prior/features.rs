@@ -24,8 +24,45 @@
 
 use super::PriorError;
 use crate::math::{Mat3, Quat, Real, Vec3, log_so3, so3_right_jacobian_inv};
-use crate::model::config::quat_at;
-use crate::model::{JointId, JointKind, Model};
+use crate::model::config::{ConfigError, quat_at};
+use crate::model::{JointId, JointKind, Model, ModelError};
+
+/// Buffers of the wrong length for a feature map: a configuration of another length than the
+/// model's bound to, a feature vector of another length than the layout's, too few Jacobian
+/// blocks.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FeatureError {
+    /// A configuration of the wrong length for the model the features were bound to.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// A feature vector of the wrong length.
+    #[error("the feature vector has {expected} values, {found} were given")]
+    Features {
+        /// The layout's [`dim`](BoundFeatures::dim).
+        expected: usize,
+        /// Values given.
+        found: usize,
+    },
+    /// A Jacobian buffer of the wrong number of blocks.
+    #[error("the features have {expected} blocks, {found} Jacobian blocks were given")]
+    Blocks {
+        /// The layout's [`num_blocks`](BoundFeatures::num_blocks).
+        expected: usize,
+        /// Blocks given.
+        found: usize,
+    },
+}
+
+impl FeatureError {
+    /// [`FeatureError::Features`] unless `found == expected`.
+    pub(crate) fn check_features(expected: usize, found: usize) -> Result<(), FeatureError> {
+        if found == expected {
+            Ok(())
+        } else {
+            Err(FeatureError::Features { expected, found })
+        }
+    }
+}
 
 /// What one block of the feature vector describes.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash)]
@@ -131,8 +168,17 @@ impl FeatureLayout {
     pub fn specs(&self) -> &[FeatureSpec] {
         &self.specs
     }
-    /// Offset of block `i` in the feature vector.
-    pub fn offset(&self, i: usize) -> usize {
+    /// Offset of block `i` in the feature vector; a block past the layout's is refused
+    /// ([`ModelError::OutOfRange`]).
+    pub fn offset(&self, i: usize) -> Result<usize, ModelError> {
+        self.offsets.get(i).copied().ok_or(ModelError::OutOfRange {
+            what: "feature block",
+            index: i,
+            count: self.offsets.len(),
+        })
+    }
+    /// [`FeatureLayout::offset`] for a block of the layout.
+    pub(crate) fn offset_at(&self, i: usize) -> usize {
         self.offsets[i]
     }
     /// Length of the feature vector.
@@ -223,6 +269,7 @@ impl FeatureLayout {
             blocks,
             names,
             dim: self.dim,
+            nq: model.nq(),
             root,
         })
     }
@@ -258,6 +305,8 @@ pub struct BoundFeatures {
     /// The blocks' joint names in the model bound to.
     names: Vec<String>,
     dim: usize,
+    /// The configuration length of the model bound to.
+    nq: usize,
     root: Option<usize>,
 }
 
@@ -270,9 +319,17 @@ impl BoundFeatures {
     pub fn num_blocks(&self) -> usize {
         self.blocks.len()
     }
-    /// The joint of block `i`.
-    pub fn joint(&self, i: usize) -> JointId {
-        self.blocks[i].joint
+    /// The joint of block `i`; a block past the features' is refused
+    /// ([`ModelError::OutOfRange`]).
+    pub fn joint(&self, i: usize) -> Result<JointId, ModelError> {
+        self.blocks
+            .get(i)
+            .map(|b| b.joint)
+            .ok_or(ModelError::OutOfRange {
+                what: "feature block",
+                index: i,
+                count: self.blocks.len(),
+            })
     }
     /// The joints the features cover, in block order.
     pub fn joints(&self) -> impl Iterator<Item = JointId> + '_ {
@@ -301,8 +358,25 @@ impl BoundFeatures {
         })
     }
 
-    /// Writes the features of configuration `q` into `out` (length [`dim`](Self::dim)).
-    pub fn features(&self, q: &[Real], out: &mut [Real]) {
+    /// Checks a configuration's length against the model's bound to.
+    pub(crate) fn check_q(&self, q: &[Real]) -> Result<(), FeatureError> {
+        Ok(ConfigError::check_length(self.nq, q.len())?)
+    }
+
+    /// Writes the features of configuration `q` into `out` (length [`dim`](Self::dim)). A `q`
+    /// of another length than the bound model's ([`FeatureError::Config`]) or an `out` of
+    /// another length than [`dim`](Self::dim) ([`FeatureError::Features`]) is refused, `out`
+    /// left as it was.
+    pub fn features(&self, q: &[Real], out: &mut [Real]) -> Result<(), FeatureError> {
+        self.check_q(q)?;
+        FeatureError::check_features(self.dim, out.len())?;
+        self.features_at(q, out);
+        Ok(())
+    }
+
+    /// [`BoundFeatures::features`] for a configuration of the bound model and an `out` of
+    /// [`dim`](Self::dim) values (the prior task's own evaluations).
+    pub(crate) fn features_at(&self, q: &[Real], out: &mut [Real]) {
         for b in &self.blocks {
             let o = b.offset;
             match b.kind {
@@ -322,8 +396,18 @@ impl BoundFeatures {
 
     /// Sets the rotations of `q` to those with features `x`: ball joints to `exp(x)`, hinges to
     /// the angle, the root to its tilt `exp((a_x, 0, a_z))` (heading 0). Inverse of
-    /// [`features`](Self::features) up to the root's heading.
-    pub fn set_features(&self, x: &[Real], q: &mut [Real]) {
+    /// [`features`](Self::features) up to the root's heading. An `x` of another length than
+    /// [`dim`](Self::dim) ([`FeatureError::Features`]) or a `q` of another length than the bound
+    /// model's ([`FeatureError::Config`]) is refused, `q` left as it was.
+    pub fn set_features(&self, x: &[Real], q: &mut [Real]) -> Result<(), FeatureError> {
+        FeatureError::check_features(self.dim, x.len())?;
+        self.check_q(q)?;
+        self.set_features_at(x, q);
+        Ok(())
+    }
+
+    /// [`BoundFeatures::set_features`] for buffers of the right lengths.
+    pub(crate) fn set_features_at(&self, x: &[Real], q: &mut [Real]) {
         for b in &self.blocks {
             let o = b.offset;
             match b.kind {
@@ -342,8 +426,30 @@ impl BoundFeatures {
 
     /// Writes the features into `out` and, per block, the Jacobian of the block's values with
     /// respect to the joint's rotational tangent coordinates into `jac[block]` (a ball: 3x3; the
-    /// root tilt: the first 2 rows; a hinge: entry (0, 0)).
-    pub fn features_and_jacobian(&self, q: &[Real], out: &mut [Real], jac: &mut [Mat3]) {
+    /// root tilt: the first 2 rows; a hinge: entry (0, 0)). Refuses what
+    /// [`features`](Self::features) refuses, and a `jac` of another length than
+    /// [`num_blocks`](Self::num_blocks) ([`FeatureError::Blocks`]); nothing is written then.
+    pub fn features_and_jacobian(
+        &self,
+        q: &[Real],
+        out: &mut [Real],
+        jac: &mut [Mat3],
+    ) -> Result<(), FeatureError> {
+        self.check_q(q)?;
+        FeatureError::check_features(self.dim, out.len())?;
+        if jac.len() != self.blocks.len() {
+            return Err(FeatureError::Blocks {
+                expected: self.blocks.len(),
+                found: jac.len(),
+            });
+        }
+        self.features_and_jacobian_at(q, out, jac);
+        Ok(())
+    }
+
+    /// [`BoundFeatures::features_and_jacobian`] for buffers of the right lengths (the prior
+    /// task's own evaluations).
+    pub(crate) fn features_and_jacobian_at(&self, q: &[Real], out: &mut [Real], jac: &mut [Mat3]) {
         for (i, b) in self.blocks.iter().enumerate() {
             let o = b.offset;
             match b.kind {

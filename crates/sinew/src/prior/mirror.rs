@@ -15,7 +15,7 @@
 //! partners' parents must be partners too. Revolute joints are not mirrored (refused).
 
 use super::PriorError;
-use super::features::{FeatureKind, FeatureLayout};
+use super::features::{FeatureError, FeatureKind, FeatureLayout};
 use crate::math::Real;
 use crate::model::Model;
 
@@ -92,7 +92,7 @@ impl MirrorMap {
             if p != s.joint && i < pi {
                 pairs.push((s.joint.clone(), p.clone()));
             }
-            let (o, po) = (layout.offset(i), layout.offset(pi));
+            let (o, po) = (layout.offset_at(i), layout.offset_at(pi));
             let signs: &[Real] = match s.kind {
                 FeatureKind::Ball => &[1.0, -1.0, -1.0],
                 FeatureKind::RootTilt => &[1.0, -1.0],
@@ -111,8 +111,17 @@ impl MirrorMap {
         Ok(MirrorMap { dst, sign, pairs })
     }
 
-    /// Writes the mirrored feature vector of `x` into `out`.
-    pub fn apply(&self, x: &[Real], out: &mut [Real]) {
+    /// Writes the mirrored feature vector of `x` into `out`. An `x` or `out` of another length
+    /// than the layout's is refused ([`FeatureError::Features`]), `out` left as it was.
+    pub fn apply(&self, x: &[Real], out: &mut [Real]) -> Result<(), FeatureError> {
+        FeatureError::check_features(self.dst.len(), x.len())?;
+        FeatureError::check_features(self.dst.len(), out.len())?;
+        self.apply_at(x, out);
+        Ok(())
+    }
+
+    /// [`MirrorMap::apply`] for vectors of the layout's length.
+    pub(crate) fn apply_at(&self, x: &[Real], out: &mut [Real]) {
         for i in 0..x.len() {
             out[self.dst[i]] = self.sign[i] * x[i];
         }

@@ -51,7 +51,7 @@ pub mod solve;
 pub mod task;
 mod then_goals;
 
-pub use features::{BoundFeatures, FeatureKind, FeatureLayout, FeatureSpec};
+pub use features::{BoundFeatures, FeatureError, FeatureKind, FeatureLayout, FeatureSpec};
 pub use mirror::MirrorMap;
 pub use mixture::{EmIteration, FitOptions, FitReport, Mixture, Shrinkage};
 pub use solve::PriorSolver;
@@ -123,6 +123,9 @@ pub enum PriorError {
     /// A solve could not be set up.
     #[error(transparent)]
     Solve(#[from] crate::solver::SolveError),
+    /// A configuration or feature vector of the wrong length.
+    #[error(transparent)]
+    Features(#[from] features::FeatureError),
 }
 
 /// The skeleton a prior was fitted on.
@@ -312,15 +315,16 @@ impl PosePrior {
                 what: format!("{k} is not below {}", self.mixture.len()),
             })?;
         let mut q = model.neutral();
-        f.set_features(c.mean().as_slice(), &mut q);
+        f.set_features(c.mean().as_slice(), &mut q)?;
         Ok(q)
     }
 
-    /// The negative log-likelihood `-log p(x(q))` [nats] of configuration `q` of `model`.
+    /// The negative log-likelihood `-log p(x(q))` [nats] of configuration `q` of `model`. A `q`
+    /// of the wrong length is refused ([`PriorError::Features`]).
     pub fn nll(&self, model: &Model, q: &[Real]) -> Result<Real, PriorError> {
         let f = self.bind(model)?;
         let mut x = vec![0.0; f.dim()];
-        f.features(q, &mut x);
+        f.features(q, &mut x)?;
         Ok(self.mixture.nll(&x))
     }
 }
@@ -359,10 +363,10 @@ pub fn training_data(
                     c.model.nq()
                 )));
             }
-            bound.features(q, &mut x);
+            bound.features_at(q, &mut x);
             cols.extend_from_slice(&x);
             if let Some(m) = &mirror {
-                m.apply(&x, &mut xm);
+                m.apply_at(&x, &mut xm);
                 cols.extend_from_slice(&xm);
             }
         }

@@ -36,7 +36,7 @@
 
 use super::PosePrior;
 use super::PriorError;
-use super::features::BoundFeatures;
+use super::features::{BoundFeatures, FeatureError};
 use super::mixture::Mixture;
 use crate::kinematics::{Workspace, joint_columns_at};
 use crate::math::{Mat3, Real, Vec3};
@@ -154,13 +154,20 @@ impl PriorTask {
     }
 
     /// Records which joints turn the root when `problem` re-places it to keep its base fixed
-    /// (see the [module docs](self)); a problem without an anchor clears them.
-    pub fn anchored(mut self, model: &Model, problem: &Problem) -> Self {
+    /// (see the [module docs](self)); a problem without an anchor clears them. A problem whose
+    /// base frame is not `model`'s is refused ([`PriorError::Model`]).
+    pub fn anchored(self, model: &Model, problem: &Problem) -> Result<Self, PriorError> {
+        model.frame_info(problem.base())?;
+        Ok(self.anchored_at(model, problem))
+    }
+
+    /// [`PriorTask::anchored`] for a problem of `model`.
+    pub(crate) fn anchored_at(mut self, model: &Model, problem: &Problem) -> Self {
         self.up.clear();
         let (Some(anchor), Some(rb)) = (problem.anchor(), self.features.root_block()) else {
             return self;
         };
-        if self.features.joint(rb) != anchor {
+        if self.features.blocks[rb].joint != anchor {
             return self;
         }
         let mut j = model.frame_joint_at(problem.base());
@@ -196,11 +203,18 @@ impl PriorTask {
         &self.mixture
     }
     /// The scalar objective the task adds, `w_D (-log p(x(q)) - C)` (equal to `0.5 |e|^2`);
-    /// allocates nothing.
-    pub fn objective(&self, q: &[Real]) -> Real {
+    /// allocates nothing. A `q` of another length than the model's is refused
+    /// ([`FeatureError::Config`]).
+    pub fn objective(&self, q: &[Real]) -> Result<Real, FeatureError> {
+        self.features.check_q(q)?;
+        Ok(self.objective_at(q))
+    }
+
+    /// [`PriorTask::objective`] for a configuration of the model.
+    pub(crate) fn objective_at(&self, q: &[Real]) -> Real {
         let mut guard = self.scratch.lock().unwrap_or_else(|p| p.into_inner());
         let s = &mut *guard;
-        self.features.features(q, &mut s.x);
+        self.features.features_at(q, &mut s.x);
         self.mixture.component_logs(&s.x, &mut s.z, &mut s.logs);
         s.at.clear();
         s.at.extend_from_slice(q);
@@ -280,7 +294,7 @@ fn check_weight(w: Real) -> Result<(), PriorError> {
 
 impl NormalEquations for PriorTask {
     fn objective(&self, _model: &Model, _ws: &Workspace, q: &[Real]) -> Real {
-        PriorTask::objective(self, q)
+        self.objective_at(q)
     }
     /// Adds the task's part of the Gauss-Newton normal equations to the lower triangle of `a`
     /// (`n x n`, column-major; the upper triangle is left alone) and to `b` (`n`): `a += J^T J = w_D F^T H F` and `b += J^T e = w_D F^T sum_k r_k
@@ -303,7 +317,8 @@ impl NormalEquations for PriorTask {
         let d = self.features.dim();
         let mix = &*self.mixture;
         let w = self.weight;
-        self.features.features_and_jacobian(q, &mut s.x, &mut s.fj);
+        self.features
+            .features_and_jacobian_at(q, &mut s.x, &mut s.fj);
         if s.at.as_slice() != q {
             mix.component_logs(&s.x, &mut s.z, &mut s.logs);
             s.at.clear();
@@ -393,7 +408,8 @@ impl Task for PriorTask {
         let mix = &*self.mixture;
         let sw = self.weight.sqrt();
         s.at.clear();
-        self.features.features_and_jacobian(q, &mut s.x, &mut s.fj);
+        self.features
+            .features_and_jacobian_at(q, &mut s.x, &mut s.fj);
         mix.component_logs(&s.x, &mut s.z, &mut s.logs);
         let (lse, active, best) = responsibilities(&s.logs, &mut s.r);
         let nll = -lse;

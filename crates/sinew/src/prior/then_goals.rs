@@ -1,10 +1,10 @@
 //! The pose-prior policy, "the prior first, then the goals" ([`PriorThenGoals`]): the prior's
 //! solve on the engine of [`crate::solver`], then the goals alone when one is still missed.
 
-use super::{BoundFeatures, PriorSolver, PriorTask};
+use super::{BoundFeatures, PriorError, PriorSolver, PriorTask};
 use crate::kinematics::Workspace;
 use crate::math::Real;
-use crate::model::Model;
+use crate::model::{Model, ModelError};
 use crate::solver::{Differential, Problem, SolveError, SolveReport, Solver, Status, StepRule};
 
 /// The pose-prior policy, "the prior first, then the goals": a solve with the prior (goals and
@@ -39,16 +39,27 @@ impl PriorThenGoals {
     pub const DEFAULT_RULE: StepRule = StepRule::LevenbergMarquardt { lambda0: 1e-6 };
 
     /// Lets `problem` move every joint the prior's features cover, beyond the goals' chains
-    /// ([`Problem::move_joints`]): call before [`PriorThenGoals::new`].
-    pub fn cover(model: &Model, problem: &mut Problem, features: &BoundFeatures) {
+    /// ([`Problem::move_joints`]): call before [`PriorThenGoals::new`]. Features or a problem
+    /// of another model are refused ([`ModelError::OutOfRange`]; nothing changes).
+    pub fn cover(
+        model: &Model,
+        problem: &mut Problem,
+        features: &BoundFeatures,
+    ) -> Result<(), ModelError> {
         let joints: Vec<_> = features.joints().collect();
-        problem.move_joints_at(model, &joints);
+        problem.move_joints(model, &joints)
     }
 
     /// The policy for `problem` (already [covered](PriorThenGoals::cover)): `task` is anchored to
     /// the problem's base here, and both solves use `rule`.
-    pub fn new(model: &Model, problem: &Problem, task: PriorTask, rule: StepRule) -> Self {
-        let task = task.anchored(model, problem);
+    /// A problem whose base is not `model`'s is refused ([`PriorError::Model`]).
+    pub fn new(
+        model: &Model,
+        problem: &Problem,
+        task: PriorTask,
+        rule: StepRule,
+    ) -> Result<Self, PriorError> {
+        let task = task.anchored(model, problem)?;
         let one_level = problem.goals().iter().all(|g| g.priority == 0);
         let with_prior: Box<dyn Solver> = match rule {
             StepRule::LevenbergMarquardt { lambda0 } if one_level => {
@@ -62,11 +73,11 @@ impl PriorThenGoals {
                 Box::new(s)
             }
         };
-        PriorThenGoals {
+        Ok(PriorThenGoals {
             with_prior,
             finish: Differential::new(rule),
             part: None,
-        }
+        })
     }
 }
 

@@ -81,7 +81,7 @@ fn g1_capsules_pair_arms_with_the_body_and_the_legs_with_each_other() {
     // The neutral pose is clear by the default rule's own 1 cm.
     let mut ws = Workspace::new(&model);
     forward_kinematics(&model, &model.neutral(), &mut ws).unwrap();
-    let (d, _) = set.min_distance(&model, &ws).unwrap();
+    let (d, _) = set.min_distance(&model, &ws).unwrap().unwrap();
     assert!(d >= 0.01, "{d}");
     // The foot spheres of the URDF are there.
     let foot = model.frame("left_ankle_roll_link").unwrap();

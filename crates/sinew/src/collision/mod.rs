@@ -63,7 +63,7 @@ pub mod geometry;
 pub use constraint::{Clearance, ClearanceOptions, HardPairs, MAX_ACTIVE, MAX_CAPSULES};
 pub use geometry::{Closest, capsule_distance, closest_segments};
 
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::math::{Real, Vec3};
 use crate::model::{FrameId, JointId, Model};
 
@@ -105,6 +105,9 @@ pub enum CollisionError {
     /// The constraint's chain to a foot cannot be built from the problem's base.
     #[error(transparent)]
     Chain(#[from] crate::model::ChainError),
+    /// A workspace of another model.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
 }
 
 /// A capsule: the segment `[a, b]` in `frame`'s coordinates swept by a sphere of `radius`.
@@ -123,8 +126,16 @@ pub struct Capsule {
 }
 
 impl Capsule {
-    /// The ends in world coordinates (kinematics current).
-    pub fn world(&self, model: &Model, ws: &Workspace) -> (Vec3, Vec3) {
+    /// The ends in world coordinates (kinematics current). A workspace of another model or a
+    /// capsule on a frame that is not `model`'s is refused.
+    pub fn world(&self, model: &Model, ws: &Workspace) -> Result<(Vec3, Vec3), KinematicsError> {
+        ws.check(model)?;
+        model.frame_info(self.frame)?;
+        Ok(self.world_at(model, ws))
+    }
+
+    /// [`Capsule::world`] for a capsule and workspace of `model`.
+    pub(crate) fn world_at(&self, model: &Model, ws: &Workspace) -> (Vec3, Vec3) {
         let x = ws.frame_pose_at(model, self.frame);
         (
             x.transform_point(&self.a.into()).coords,
@@ -170,7 +181,7 @@ impl CapsuleSet {
             left_out: Vec::new(),
         };
         set.check(model)?;
-        set.default_pairs(model);
+        set.default_pairs_at(model);
         Ok(set)
     }
 
@@ -215,8 +226,17 @@ impl CapsuleSet {
         (0..self.capsules.len()).filter(move |&i| self.capsules[i].frame == frame)
     }
 
-    /// Replaces the pairs with the default rule of the [module docs](self).
-    pub fn default_pairs(&mut self, model: &Model) {
+    /// Replaces the pairs with the default rule of the [module docs](self). A set whose
+    /// capsules or pairs are not valid for `model` (the checks of [`CapsuleSet::new`]) is
+    /// refused, the pairs left as they were.
+    pub fn default_pairs(&mut self, model: &Model) -> Result<(), CollisionError> {
+        self.check(model)?;
+        self.default_pairs_at(model);
+        Ok(())
+    }
+
+    /// [`CapsuleSet::default_pairs`] for a set checked against `model`.
+    fn default_pairs_at(&mut self, model: &Model) {
         // The body of a joint: its nearest moving ancestor-or-self.
         let body = |f: FrameId| model.moving_ancestor_at(model.frame_at(f).joint);
         let moving_parent = |j: JointId| model.moving_ancestor_at(model.joints()[j.0].parent);
@@ -314,8 +334,8 @@ impl CapsuleSet {
                     continue;
                 }
                 let (ci, cj) = (&self.capsules[i], &self.capsules[j]);
-                let (a1, b1) = ci.world(model, &ws);
-                let (a2, b2) = cj.world(model, &ws);
+                let (a1, b1) = ci.world_at(model, &ws);
+                let (a2, b2) = cj.world_at(model, &ws);
                 if capsule_distance(&a1, &b1, ci.radius, &a2, &b2, cj.radius) < NEUTRAL_CLEARANCE {
                     self.left_out.push((i, j));
                 } else {
@@ -469,13 +489,25 @@ impl CapsuleSet {
     }
 
     /// The smallest signed distance over the pairs (kinematics current), and the pair; `None`
-    /// without pairs.
-    pub fn min_distance(&self, model: &Model, ws: &Workspace) -> Option<(Real, (usize, usize))> {
+    /// without pairs. A set not valid for `model` (the checks of [`CapsuleSet::new`]) or a
+    /// workspace of another model is refused.
+    pub fn min_distance(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+    ) -> Result<Option<(Real, (usize, usize))>, CollisionError> {
+        self.check(model)?;
+        ws.check(model)?;
+        Ok(self.min_distance_at(model, ws))
+    }
+
+    /// [`CapsuleSet::min_distance`] for a set and workspace of `model`.
+    fn min_distance_at(&self, model: &Model, ws: &Workspace) -> Option<(Real, (usize, usize))> {
         let mut best: Option<(Real, (usize, usize))> = None;
         for &(i, j) in &self.pairs {
             let (ci, cj) = (&self.capsules[i], &self.capsules[j]);
-            let (a1, b1) = ci.world(model, ws);
-            let (a2, b2) = cj.world(model, ws);
+            let (a1, b1) = ci.world_at(model, ws);
+            let (a2, b2) = cj.world_at(model, ws);
             let d = capsule_distance(&a1, &b1, ci.radius, &a2, &b2, cj.radius);
             if best.is_none_or(|(b, _)| d < b) {
                 best = Some((d, (i, j)));

@@ -184,8 +184,8 @@ impl RetargetReport {
                 fk_trusted(m, q, &mut ws);
                 for &(i, j) in &set.pairs {
                     let (a, b) = (&set.capsules[i], &set.capsules[j]);
-                    let (a0, a1) = a.world(m, &ws);
-                    let (b0, b1) = b.world(m, &ws);
+                    let (a0, a1) = a.world_at(m, &ws);
+                    let (b0, b1) = b.world_at(m, &ws);
                     best = best.min(crate::collision::capsule_distance(
                         &a0, &a1, a.radius, &b0, &b1, b.radius,
                     ));

@@ -360,7 +360,7 @@ fn random_goals_checked(
         let wu = ws.joint_pose(u).unwrap().rotation;
         set_world_rotation(&m, &ws, &mut q, u, &(turn * wu));
         forward_kinematics(&m, &q, &mut ws).unwrap();
-        let k = rig.hinge_axis(tip, &ws).unwrap();
+        let k = rig.hinge_axis(tip, &ws).unwrap().unwrap();
         let (a, b, c) = (
             ws.joint_pose(u).unwrap().translation.vector,
             ws.joint_pose(mid).unwrap().translation.vector,

@@ -483,11 +483,19 @@ impl Rig {
             .map(|l| (l.upper, l.mid, l.tip))
     }
     /// The world flexion axis of a limb's middle joint in the pose of `ws` (unit), by the tip's
-    /// role: a positive rotation of the lower bone about it flexes the limb.
-    pub fn hinge_axis(&self, tip: Role, ws: &Workspace) -> Option<Vec3> {
-        let l = self.limbs.iter().find(|l| l.tip_role == tip)?;
-        let (k, _, _) = l.hinge?;
-        Some(ws.placement_rotation_at(&self.model, l.mid) * k)
+    /// role: a positive rotation of the lower bone about it flexes the limb (`None` for a tip
+    /// without a hinged limb). A workspace of another model is refused
+    /// ([`KinematicsError::Workspace`](crate::kinematics::KinematicsError::Workspace)).
+    pub fn hinge_axis(
+        &self,
+        tip: Role,
+        ws: &Workspace,
+    ) -> Result<Option<Vec3>, crate::kinematics::KinematicsError> {
+        ws.check(&self.model)?;
+        Ok(self.limbs.iter().find(|l| l.tip_role == tip).and_then(|l| {
+            let (k, _, _) = l.hinge?;
+            Some(ws.placement_rotation_at(&self.model, l.mid) * k)
+        }))
     }
 
     /// The goal of a limb tip (`Hand`, `Foot` roles) or of the chest (`Chest`, with a spine

@@ -359,21 +359,62 @@ fn world_name(model: &Model) -> String {
     name
 }
 
+/// Why a pose cannot be placed on targets ([`place_pose`], [`placed_rest_pose`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlaceError {
+    /// A workspace of another model, a configuration of the wrong length or a frame that is
+    /// not the model's.
+    #[error(transparent)]
+    Kinematics(#[from] KinematicsError),
+    /// Other than one target per frame.
+    #[error("{frames} frames but {targets} targets: one target per frame")]
+    Targets {
+        /// Frames given.
+        frames: usize,
+        /// Targets given.
+        targets: usize,
+    },
+}
+
 /// The rest pose placed by the yaw (about +Y) and translation that best fit its `frames`' rest
-/// positions onto `targets` (least squares).
+/// positions onto `targets` (least squares). Refuses what [`place_pose`] refuses.
 pub fn placed_rest_pose(
     model: &Model,
     ws: &mut Workspace,
     frames: &[FrameId],
     targets: &[Vec3],
-) -> Vec<Real> {
-    place_pose(model, ws, &model.neutral(), frames, targets).0
+) -> Result<Vec<Real>, PlaceError> {
+    Ok(place_pose(model, ws, &model.neutral(), frames, targets)?.0)
 }
 
 /// `q` turned about +Y and moved (through its root joint) by the yaw and translation that best
 /// fit its `frames`' positions onto `targets` (least squares), and the remaining sum of squared
-/// distances [model units^2].
+/// distances [model units^2]. A workspace of another model, a `q` of the wrong length, a frame
+/// that is not `model`'s ([`PlaceError::Kinematics`]) or other than one target per frame
+/// ([`PlaceError::Targets`]) is refused, `ws` left as it was.
 pub fn place_pose(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[Real],
+    frames: &[FrameId],
+    targets: &[Vec3],
+) -> Result<(Vec<Real>, Real), PlaceError> {
+    ws.check(model)?;
+    model.check_q(q).map_err(KinematicsError::from)?;
+    for &f in frames {
+        model.frame_info(f).map_err(KinematicsError::from)?;
+    }
+    if frames.len() != targets.len() {
+        return Err(PlaceError::Targets {
+            frames: frames.len(),
+            targets: targets.len(),
+        });
+    }
+    Ok(place_pose_at(model, ws, q, frames, targets))
+}
+
+/// [`place_pose`] for a workspace, configuration and frames of `model`, one target per frame.
+pub(crate) fn place_pose_at(
     model: &Model,
     ws: &mut Workspace,
     q: &[Real],
@@ -561,10 +602,11 @@ pub fn evaluate(
                     (Some(p), true) => vec![p.clone()],
                     _ => {
                         let rest =
-                            place_pose(model, &mut ws, &model.neutral(), &su.frames, &targets).0;
+                            place_pose_at(model, &mut ws, &model.neutral(), &su.frames, &targets).0;
                         ranked.clear();
                         for m in &means {
-                            let (qs, misfit) = place_pose(model, &mut ws, m, &su.frames, &targets);
+                            let (qs, misfit) =
+                                place_pose_at(model, &mut ws, m, &su.frames, &targets);
                             ranked.push((misfit, qs));
                         }
                         ranked.sort_by(|a, b| a.0.total_cmp(&b.0));

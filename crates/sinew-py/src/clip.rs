@@ -233,7 +233,8 @@ impl PyClip {
     #[pyo3(signature = (path, *, overwrite = false))]
     fn save(&self, py: Python<'_>, path: &Bound<'_, PyAny>, overwrite: bool) -> PyResult<()> {
         let path = path_arg(path)?;
-        let doc = document_preserving(&self.bvh, &self.doc, &self.bvh.clip, &self.frames);
+        let doc = document_preserving(&self.bvh, &self.doc, &self.bvh.clip, &self.frames)
+            .map_err(|e| value(e.to_string()))?;
         if doc.motion.iter().any(|x| !x.is_finite()) {
             return Err(value(
                 "the clip has a NaN or infinite value; nothing was written",

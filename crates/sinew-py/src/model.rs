@@ -108,8 +108,10 @@ pub fn load_any(arg: &str, scale: Option<f64>) -> PyResult<Loaded> {
                 scale,
                 ..BvhOptions::default()
             };
-            let text = sinew::io::bvh::to_string(&b.to_document(&b.clip.frames))
+            let doc = b
+                .to_document(&b.clip.frames)
                 .map_err(|e| value(e.to_string()))?;
+            let text = sinew::io::bvh::to_string(&doc).map_err(|e| value(e.to_string()))?;
             let name = b.model.name().to_string();
             let scaled = from_text(&text, &name, &opts).map_err(|e| value(e.to_string()))?;
             loaded.model = scaled.model.clone();

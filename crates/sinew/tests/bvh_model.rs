@@ -194,7 +194,7 @@ fn rewritten_euler_angles_are_continuous_on_the_shared_clips() {
 fn rewritten_euler_angles_are_continuous_on(files: &[PathBuf]) {
     for path in files {
         let bvh = load_bvh(path, &BvhOptions::default()).unwrap();
-        let doc = bvh.to_document(&bvh.clip.frames);
+        let doc = bvh.to_document(&bvh.clip.frames).unwrap();
         let nc = doc.num_channels();
         let original = parse(&String::from_utf8_lossy(&std::fs::read(path).unwrap())).unwrap();
         for f in 1..doc.num_frames {

@@ -322,7 +322,7 @@ fn contacts_land_on_a_raised_or_tilted_ground() {
 
 /// Parses written text back and compares untouched channels exactly.
 fn round_trip(c: &Clipped, frames: &[Vec<Real>], untouched: &[&str]) -> Clip {
-    let doc = document_preserving(&c.bvh, &c.doc, &c.bvh.clip, frames);
+    let doc = document_preserving(&c.bvh, &c.doc, &c.bvh.clip, frames).unwrap();
     let text = sinew::io::bvh::to_string(&doc).unwrap();
     let back = parse(&text).unwrap();
     assert_eq!(back.frame_time, c.doc.frame_time);

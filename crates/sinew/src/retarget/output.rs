@@ -83,7 +83,9 @@ pub fn write_bvh(
             "a robot target is written as CSV or NPZ, not BVH",
         ));
     };
-    let mut doc = bvh.to_document(frames);
+    let mut doc = bvh
+        .to_document(frames)
+        .map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e))?;
     doc.frame_time = 1.0 / fps;
     crate::io::bvh::write(&doc, &mut WriteRef(out))
 }

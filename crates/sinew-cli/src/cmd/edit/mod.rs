@@ -425,7 +425,7 @@ fn load_gltf_clip(path: &Path, map_file: Option<&str>) -> Result<Clip, CliError>
         [2, 0, 1],
     )
     .map_err(|e| CliError::input(format!("{label}: {e}")))?;
-    let doc = bvh.to_document(&bvh.clip.frames);
+    let doc = bvh.to_document(&bvh.clip.frames)?;
     finish_clip(path, &label, bvh, doc, map_file, Some(Box::new(loaded)))
 }
 
@@ -481,7 +481,7 @@ pub(crate) fn edit_document(
         CliError::Other(m) => CliError::other(format!("{label}: {m}")),
         x => x,
     })?;
-    let doc = document_preserving(&c.bvh, &c.doc, &c.bvh.clip, &edit.frames);
+    let doc = document_preserving(&c.bvh, &c.doc, &c.bvh.clip, &edit.frames)?;
     Ok((edit, doc))
 }
 
@@ -500,7 +500,7 @@ fn edit_and_write(
             _ => crate::cmd::convert::Kind::Bvh,
         };
         if kind != crate::cmd::convert::Kind::Bvh {
-            let frames = sinew::io::bvh::transfer_frames(&c.bvh.model, g.model(), &edit.frames);
+            let frames = sinew::io::bvh::transfer_frames(&c.bvh.model, g.model(), &edit.frames)?;
             crate::cmd::convert::write_clip(
                 g,
                 &frames,

@@ -1,7 +1,7 @@
 //! Any model and clip as a BVH document (for converting glTF or URDF motion to BVH).
 
 use super::{BvhDocument, BvhJoint, Channel, rotation_to_euler};
-use crate::kinematics::joint_motion_at;
+use crate::kinematics::{KinematicsError, joint_motion_at};
 use crate::math::Real;
 use crate::model::{JointKind, Model};
 
@@ -178,7 +178,21 @@ pub fn bvh_of_model(
 /// the way back from [`bvh_of_model`]. A joint of `to` takes the rotation (ball and free joints)
 /// and translation (free joints) of its namesake relative to its own placement; joints without a
 /// namesake stay neutral.
-pub fn transfer_frames(from: &Model, to: &Model, frames: &[Vec<Real>]) -> Vec<Vec<Real>> {
+///
+/// A configuration of the wrong length for `from` is refused ([`KinematicsError::Config`]).
+pub fn transfer_frames(
+    from: &Model,
+    to: &Model,
+    frames: &[Vec<Real>],
+) -> Result<Vec<Vec<Real>>, KinematicsError> {
+    for q in frames {
+        from.check_q(q)?;
+    }
+    Ok(transfer_frames_at(from, to, frames))
+}
+
+/// [`transfer_frames`] for configurations of `from`.
+fn transfer_frames_at(from: &Model, to: &Model, frames: &[Vec<Real>]) -> Vec<Vec<Real>> {
     let map: Vec<Option<usize>> = to
         .joints()
         .iter()

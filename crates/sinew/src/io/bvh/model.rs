@@ -604,8 +604,17 @@ impl Bvh {
     }
 
     /// A BVH document of the given configurations in this file's own layout (hierarchy, channel
-    /// order, frame time as read), Euler angles continuous across frames.
-    pub fn to_document(&self, frames: &[Vec<Real>]) -> BvhDocument {
+    /// order, frame time as read), Euler angles continuous across frames. A configuration of
+    /// the wrong length for the model is refused ([`KinematicsError::Config`]).
+    pub fn to_document(&self, frames: &[Vec<Real>]) -> Result<BvhDocument, KinematicsError> {
+        for q in frames {
+            self.model.check_q(q)?;
+        }
+        Ok(self.to_document_at(frames))
+    }
+
+    /// [`Bvh::to_document`] for configurations of the model.
+    pub(crate) fn to_document_at(&self, frames: &[Vec<Real>]) -> BvhDocument {
         let nc = self.num_channels();
         let mut motion = vec![0.0; nc * frames.len()];
         for (i, q) in frames.iter().enumerate() {
@@ -624,12 +633,18 @@ impl Bvh {
         header
     }
 
-    /// Writes the given configurations as BVH text in this file's layout.
+    /// Writes the given configurations as BVH text in this file's layout. A configuration of
+    /// the wrong length is refused before anything is written (an
+    /// [`InvalidInput`](std::io::ErrorKind::InvalidInput) error whose source is the
+    /// [`KinematicsError`]).
     pub fn write(
         &self,
         frames: &[Vec<Real>],
         out: &mut impl std::io::Write,
     ) -> std::io::Result<()> {
-        super::write(&self.to_document(frames), out)
+        let doc = self
+            .to_document(frames)
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
+        super::write(&doc, out)
     }
 }

@@ -1,6 +1,7 @@
 //! Writing edited frames back into the layout of the BVH file they came from.
 
 use super::{Bvh, BvhDocument, Clip, rotation_to_euler};
+use crate::kinematics::KinematicsError;
 use crate::math::Real;
 use crate::model::{JointId, JointKind, Model};
 
@@ -36,8 +37,23 @@ enum Writer {
 /// The BVH document of edited frames in the file's own layout: joints whose model coordinates
 /// equal the clip's on a frame keep the original file's values exactly; the others are written
 /// from the edited configuration, Euler angles continuous with the previous frame (the first
-/// frame: closest to the original file's angles).
+/// frame: closest to the original file's angles). An edited or clip frame of the wrong length
+/// for the model is refused ([`KinematicsError::Config`]); `original` must be the document
+/// `bvh` was read from.
 pub fn document_preserving(
+    bvh: &Bvh,
+    original: &BvhDocument,
+    clip: &Clip,
+    edited: &[Vec<Real>],
+) -> Result<BvhDocument, KinematicsError> {
+    for q in edited.iter().chain(&clip.frames) {
+        bvh.model.check_q(q)?;
+    }
+    Ok(document_preserving_at(bvh, original, clip, edited))
+}
+
+/// [`document_preserving`] for frames of the model.
+fn document_preserving_at(
     bvh: &Bvh,
     original: &BvhDocument,
     clip: &Clip,

@@ -155,6 +155,10 @@ pub struct CapsuleSet {
     pub left_out: Vec<(usize, usize)>,
 }
 
+/// A signed distance [model units] and the pair of capsule indices it is between
+/// ([`CapsuleSet::min_distance`]).
+pub type PairDistance = (Real, (usize, usize));
+
 /// Pairs closer than this in the neutral pose are left out of the default pairs [model units].
 const NEUTRAL_CLEARANCE: Real = 0.01;
 /// Spheres of a smaller radius are contact points, left out of the default pairs [model units].
@@ -495,14 +499,14 @@ impl CapsuleSet {
         &self,
         model: &Model,
         ws: &Workspace,
-    ) -> Result<Option<(Real, (usize, usize))>, CollisionError> {
+    ) -> Result<Option<PairDistance>, CollisionError> {
         self.check(model)?;
         ws.check(model)?;
         Ok(self.min_distance_at(model, ws))
     }
 
     /// [`CapsuleSet::min_distance`] for a set and workspace of `model`.
-    fn min_distance_at(&self, model: &Model, ws: &Workspace) -> Option<(Real, (usize, usize))> {
+    fn min_distance_at(&self, model: &Model, ws: &Workspace) -> Option<PairDistance> {
         let mut best: Option<(Real, (usize, usize))> = None;
         for &(i, j) in &self.pairs {
             let (ci, cj) = (&self.capsules[i], &self.capsules[j]);

@@ -71,7 +71,7 @@ fn motion_measures_refuse_short_frames_and_foreign_joints_and_frames() {
         point: FootPoint::Heel,
         frame,
         floor: vec![0.0; frames.len()],
-        intervals: vec![0..3],
+        intervals: std::iter::once(0..3).collect(),
     };
     let up = Vec3::z();
     let mut short = frames.clone();
@@ -273,7 +273,7 @@ fn edit_report_refuses_foreign_maps_frames_and_contacts() {
         point: FootPoint::Heel,
         frame,
         floor: vec![0.0; 12],
-        intervals: vec![2..9],
+        intervals: std::iter::once(2..9).collect(),
     };
     let edit = Edit {
         frames: clip.frames.clone(),

@@ -228,7 +228,7 @@ fn a_limb_two_bone_refuses_falls_back_to_lm() {
     let mut ws = Workspace::new(&m);
     forward_kinematics(&m, &m.neutral(), &mut ws).unwrap();
     assert_eq!(
-        Auto::choose(&m, &p, &ws),
+        Auto::choose(&m, &p, &ws).unwrap(),
         (AutoChoice::TwoBone, Some(AutoChoice::Lm)),
         "the shape is a two-bone limb"
     );

@@ -5,7 +5,8 @@
 //! another model; `place_pose` and `placed_rest_pose` with a foreign workspace, frame,
 //! configuration or a target count that does not match; `Bvh::to_document`, `Bvh::write`,
 //! `transfer_frames` and `document_preserving` with a frame of the wrong length (nothing
-//! written). Each valid call is checked against a closed form or a second formulation.
+//! written); `Auto::choose` with a foreign workspace or problem. Each valid call is checked
+//! against a closed form or a second formulation.
 
 use sinew::collision::{Capsule, CapsuleSet, CollisionError};
 use sinew::io::bvh::{BvhOptions, document_preserving, from_document, parse, transfer_frames};
@@ -278,4 +279,50 @@ fn bvh_writers_refuse_frames_of_the_wrong_length_and_write_nothing() {
             assert!((x.rotation.inverse() * y.rotation).angle() < 1e-9);
         }
     }
+}
+
+#[test]
+fn auto_choice_refuses_a_foreign_workspace_or_problem() {
+    use sinew::solver::auto::{Auto, AutoChoice};
+    use sinew::solver::{Problem, SolveOptions};
+    use sinew::task::goal::{Goal, Target};
+    let m = planar(2);
+    let big = planar(5);
+    let mut ws = Workspace::new(&m);
+    forward_kinematics(&m, &[0.3, 0.4], &mut ws).unwrap();
+    let on = |model: &Model, target: Target| {
+        let tip = model.frame("tip").unwrap();
+        let base = model.frame("j0").unwrap();
+        Problem::new(
+            model,
+            base,
+            vec![Goal::new(tip, target)],
+            SolveOptions::default(),
+        )
+        .unwrap()
+    };
+    let point = on(&m, Target::Position(Vec3::new(1.0, 1.0, 0.0)));
+    let foreign = on(&big, Target::Position(Vec3::new(1.0, 1.0, 0.0)));
+    assert_eq!(
+        Auto::choose(&m, &point, &Workspace::new(&big)).unwrap_err(),
+        KinematicsError::Workspace {
+            expected: 2,
+            found: 5
+        }
+    );
+    assert_eq!(
+        Auto::choose(&m, &foreign, &ws).unwrap_err(),
+        KinematicsError::Model(out_of_range("frame", 5, 3))
+    );
+    // By the module's rules: a point on a chain of two joints is a two-bone limb, a pose on a
+    // chain of hinges running down from the base an arm; both fall back to LM (no ball joint).
+    assert_eq!(
+        Auto::choose(&m, &point, &ws).unwrap(),
+        (AutoChoice::TwoBone, Some(AutoChoice::Lm))
+    );
+    let pose = on(&m, Target::Pose(Iso3::translation(1.0, 1.0, 0.0)));
+    assert_eq!(
+        Auto::choose(&m, &pose, &ws).unwrap(),
+        (AutoChoice::Arm, Some(AutoChoice::Lm))
+    );
 }

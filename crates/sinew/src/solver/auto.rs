@@ -46,7 +46,7 @@ use super::arm::{ArmOptions, ArmSolver, MAX_ARM_DOF};
 use super::{
     Differential, Problem, Secondary, SolveError, SolveOptions, SolveReport, Solver, Status,
 };
-use crate::kinematics::{Workspace, fk_trusted};
+use crate::kinematics::{KinematicsError, Workspace, fk_trusted};
 use crate::math::Real;
 use crate::model::{Chain, Direction, FrameId, JointKind, Model};
 use crate::task::goal::Target;
@@ -184,8 +184,29 @@ impl Auto {
     }
 
     /// The first choice and its fallback for `problem`, with `ws` holding forward kinematics of
-    /// a pose of `model` (the tests that need it are rigid, so any pose serves).
+    /// a pose of `model` (the tests that need it are rigid, so any pose serves). A workspace of
+    /// another model ([`KinematicsError::Workspace`]) or a problem whose goal frames or chain
+    /// joints are not `model`'s ([`KinematicsError::Model`]: a problem made for another model)
+    /// is refused.
     pub fn choose(
+        model: &Model,
+        problem: &Problem,
+        ws: &Workspace,
+    ) -> Result<(AutoChoice, Option<AutoChoice>), KinematicsError> {
+        ws.check(model)?;
+        for g in problem.goals() {
+            model.frame_info(g.frame)?;
+        }
+        for c in problem.chains() {
+            for cj in &c.joints {
+                model.joint(cj.joint)?;
+            }
+        }
+        Ok(Self::choose_at(model, problem, ws))
+    }
+
+    /// [`Auto::choose`] for a problem and workspace of `model`.
+    fn choose_at(
         model: &Model,
         problem: &Problem,
         ws: &Workspace,
@@ -216,7 +237,7 @@ impl Auto {
             // The rest pose of the posture pull belongs to the model.
             self.lm_posture = None;
         }
-        self.order = Self::choose(model, problem, ws);
+        self.order = Self::choose_at(model, problem, ws);
         self.refused = false;
         self.key = Key {
             model: model.name().to_string(),

@@ -88,7 +88,7 @@ pub fn retarget<'py>(
             )
         })
         .map_err(|e| value(format!("retarget onto {to}: {e}")))?;
-    let a = output::arrays(&target, &out.frames, out.fps);
+    let a = output::arrays(&target, &out.frames, out.fps).map_err(|e| value(e.to_string()))?;
     let n = a.frames;
     let d = PyDict::new(py);
     d.set_item("fps", a.fps)?;

@@ -106,7 +106,8 @@ impl Scene {
             &RetargetOptions::default(),
         )
         .map_err(|e| LoadError(format!("retarget onto {to}: {e}")))?;
-        let src_map = BodyMap::from_humanoid(&bvh.model, &map);
+        let src_map = BodyMap::from_humanoid(&bvh.model, &map)
+            .map_err(|e| LoadError(format!("retarget onto {to}: {e}")))?;
         let label = source
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())

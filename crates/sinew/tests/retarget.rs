@@ -252,7 +252,7 @@ fn g1_link_positions_are_those_of_an_independent_forward_kinematics() {
     );
     let fk = UrdfFk::new(g1_text());
     let rows = parse_csv(&target, &r.frames);
-    let (names, pos) = output::body_positions(&target, &r.frames);
+    let (names, pos) = output::body_positions(&target, &r.frames).unwrap();
     assert!(names.iter().any(|n| n == "left_ankle_roll_link"));
     let mut worst = 0.0f64;
     for (f, (p, rot, q)) in rows.iter().enumerate() {
@@ -419,7 +419,8 @@ fn bad_targets_and_options_are_refused_naming_what_is_wrong() {
         t.model
             .frame_info(
                 t.map
-                    .frame(sinew::retarget::KeyBody::Wrist(sinew::humanoid::Side::Left))
+                    .get(sinew::retarget::KeyBody::Wrist(sinew::humanoid::Side::Left))
+                    .unwrap()
             )
             .unwrap()
             .name,

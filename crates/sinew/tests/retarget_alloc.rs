@@ -24,11 +24,11 @@ fn frames_after_warm_up_allocate_nothing() {
     let hm = HumanoidMap::detect(&bvh.model).unwrap();
     let target = Target::from_urdf(sinew::io::builtin::builtin("g1").unwrap().text, None).unwrap();
     let opts = RetargetOptions::default();
-    let src = BodyMap::from_humanoid(&bvh.model, &hm);
+    let src = BodyMap::from_humanoid(&bvh.model, &hm).unwrap();
     let plan = Plan::new(&bvh.model, &hm, &src, &bvh.clip, &target, &opts).unwrap();
     let mut solver = FrameSolver::new(&target, &plan, &opts, 60.0).unwrap();
     let mut q = target.rest.clone();
-    solver.start(&plan, &mut q);
+    solver.start(&plan, &mut q).unwrap();
     for f in 0..5 {
         solver.frame(&plan, f, &mut q).unwrap();
     }

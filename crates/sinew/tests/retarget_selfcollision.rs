@@ -158,7 +158,7 @@ fn hand_through_chest(mode: Mode) -> Outcome {
         hard_self_collision: mode == Mode::Hard,
         ..RetargetOptions::default()
     };
-    let src = BodyMap::from_humanoid(&bvh.model, &hm);
+    let src = BodyMap::from_humanoid(&bvh.model, &hm).unwrap();
     let mut plan = Plan::new(&bvh.model, &hm, &src, &clip, &target, &opts).unwrap();
     for (k, pos) in plan.secondary.iter_mut() {
         let lift = match k {
@@ -275,7 +275,7 @@ fn frozen_waist_frames(clip: &str) -> (usize, usize) {
     let urdf = sinew::io::builtin::builtin("g1").unwrap().text;
     let target = Target::from_urdf(urdf, None).unwrap();
     let opts = RetargetOptions::default();
-    let src = BodyMap::from_humanoid(&bvh.model, &hm);
+    let src = BodyMap::from_humanoid(&bvh.model, &hm).unwrap();
     let plan = Plan::new(&bvh.model, &hm, &src, &bvh.clip, &target, &opts).unwrap();
     let mut solver = FrameSolver::new(&target, &plan, &opts, 1.0 / bvh.clip.frame_time).unwrap();
     let frames = solver.run(&plan).unwrap();

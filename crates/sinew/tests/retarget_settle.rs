@@ -38,7 +38,7 @@ fn run(name: &str, t: &Target, settle: f64) -> Retargeted {
 fn lag(t: &Target, r: &Retargeted) -> Vec<(Vector3<f64>, f64)> {
     let m = &t.model;
     let mut ws = Workspace::new(m);
-    let pelvis = t.map.frame(KeyBody::Pelvis);
+    let pelvis = t.map.get(KeyBody::Pelvis).unwrap();
     r.frames
         .iter()
         .zip(&r.plan.pelvis)

@@ -21,7 +21,7 @@ fn g1() -> Target {
 fn poses(t: &Target, frames: &[Vec<f64>]) -> Vec<[nalgebra::Isometry3<f64>; 3]> {
     let m = &t.model;
     let mut ws = Workspace::new(m);
-    let f = |k| t.map.frame(k);
+    let f = |k| t.map.get(k).unwrap();
     frames
         .iter()
         .map(|q| {
@@ -42,7 +42,7 @@ fn a_swing_foot_turned_past_the_ankle_limits_does_not_tilt_the_pelvis() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh/games105_walk60.bvh");
     let bvh = load_bvh(&path, &BvhOptions::default()).unwrap();
     let hm = HumanoidMap::detect(&bvh.model).unwrap();
-    let src = BodyMap::from_humanoid(&bvh.model, &hm);
+    let src = BodyMap::from_humanoid(&bvh.model, &hm).unwrap();
     let t = g1();
     let opts = RetargetOptions::default();
     let plan = Plan::new(&bvh.model, &hm, &src, &bvh.clip, &t, &opts).unwrap();

@@ -124,8 +124,9 @@ impl BodyMap {
     pub fn get(&self, k: KeyBody) -> Option<FrameId> {
         self.frames[k.index()]
     }
-    /// The frame of a key body that [`BodyMap::check`] made sure of.
-    pub fn frame(&self, k: KeyBody) -> FrameId {
+    /// The frame of a key body that [`BodyMap::check_for`] made sure of (the library's own
+    /// maps; [`BodyMap::get`] for any other).
+    pub(crate) fn frame(&self, k: KeyBody) -> FrameId {
         self.get(k)
             .expect("a checked map has every required key body")
     }
@@ -142,7 +143,9 @@ impl BodyMap {
 
     /// The key bodies of a humanoid map: the hips, chest (or the last spine joint), head, thighs,
     /// shins, feet, upper arms, forearms and hands, at their joints' frames.
-    pub fn from_humanoid(model: &Model, map: &HumanoidMap) -> BodyMap {
+    /// A map of another model (a joint `model` does not have) is refused.
+    pub fn from_humanoid(model: &Model, map: &HumanoidMap) -> Result<BodyMap, RetargetError> {
+        map.check_joints(model)?;
         let mut out = BodyMap { frames: [None; 15] };
         for k in KeyBody::ALL {
             let j = match k {
@@ -154,7 +157,7 @@ impl BodyMap {
             };
             out.set(k, j.map(|j| model.joint_frame_at(j)));
         }
-        out
+        Ok(out)
     }
 
     /// The key bodies of a robot from its link names and tree shape (see the module docs of
@@ -288,6 +291,16 @@ impl BodyMap {
                 .frame(name)
                 .map_err(|e| bad(format!("'{key}': {e}")))?;
             self.set(k, Some(f));
+        }
+        Ok(())
+    }
+
+    /// [`BodyMap::check`], and that every mapped frame is one of `model`'s
+    /// ([`ModelError::OutOfRange`](crate::model::ModelError::OutOfRange) otherwise).
+    pub fn check_for(&self, model: &Model, what: &str) -> Result<(), RetargetError> {
+        self.check(what)?;
+        for (_, f) in self.iter() {
+            model.frame_info(f)?;
         }
         Ok(())
     }

@@ -106,6 +106,20 @@ pub enum RetargetError {
     /// The model refused a change.
     #[error(transparent)]
     Model(#[from] crate::model::ModelError),
+    /// A configuration (a frame, a rest pose) of the wrong length for its model.
+    #[error(transparent)]
+    Config(#[from] crate::model::config::ConfigError),
+    /// A humanoid map of another model.
+    #[error(transparent)]
+    Humanoid(#[from] crate::humanoid::HumanoidError),
+    /// A frame index past the plan's end.
+    #[error("frame {frame} of a plan of {frames} frames")]
+    FrameOutOfRange {
+        /// The frame asked for.
+        frame: usize,
+        /// The plan's frames.
+        frames: usize,
+    },
     /// The target's document could not be read.
     #[error("target '{target}': {message}")]
     Load {
@@ -259,7 +273,7 @@ impl Target {
             None => HumanoidMap::detect(model)
                 .map_err(|e| RetargetError::Source(format!("target: {e}")))?,
         };
-        let body = BodyMap::from_humanoid(model, &hm);
+        let body = BodyMap::from_humanoid(model, &hm)?;
         body.check(&format!("target '{}'", model.name()))?;
         let bf = hm.body_frame_at(model);
         let up = crate::humanoid::nearest_axis(&bf.up);
@@ -302,6 +316,35 @@ impl Target {
             .filter(|(_, j)| j.kind.nq() == 1)
             .map(|(i, _)| i)
             .collect()
+    }
+
+    /// Checks that `plan` can be solved and measured on this target: the target's key bodies
+    /// are its model's, and every per-frame target of the plan has one entry per frame.
+    pub fn check_plan(&self, plan: &plan::Plan) -> Result<(), RetargetError> {
+        self.map.check_for(&self.model, "target")?;
+        self.model.check_q(&self.rest)?;
+        let n = plan.n;
+        let lengths = [
+            plan.pelvis.len(),
+            plan.torso.len(),
+            plan.feet[0].len(),
+            plan.feet[1].len(),
+            plan.planted[0].len(),
+            plan.planted[1].len(),
+            plan.hold[0].len(),
+            plan.hold[1].len(),
+        ];
+        let short = lengths
+            .into_iter()
+            .chain(plan.secondary.iter().map(|s| s.1.len()))
+            .find(|&l| l != n);
+        match short {
+            None => Ok(()),
+            Some(l) => Err(RetargetError::BadOption {
+                name: "plan",
+                what: format!("{l} per-frame targets for {n} frames"),
+            }),
+        }
     }
 
     /// The free root joint (the floating base).
@@ -561,7 +604,7 @@ pub fn retarget(
     opts: &RetargetOptions,
 ) -> Result<Retargeted, RetargetError> {
     opts.validate()?;
-    let src_map = BodyMap::from_humanoid(source.model, source.map);
+    let src_map = BodyMap::from_humanoid(source.model, source.map)?;
     src_map.check(&format!("source '{}'", source.model.name()))?;
     let resampled;
     let clip = match opts.fps {
@@ -577,7 +620,7 @@ pub fn retarget(
     let mut solver = solve::FrameSolver::new(target, &plan, opts, fps)?;
     let frames = solver.run(&plan)?;
     let solve_time = start.elapsed();
-    let mut report = report::RetargetReport::measure(
+    let mut report = report::RetargetReport::measure_at(
         source.model,
         &src_map,
         target,

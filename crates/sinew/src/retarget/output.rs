@@ -12,6 +12,7 @@
 use super::{Target, TargetKind};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
+use crate::model::config::ConfigError;
 use std::io::{self, Write};
 
 /// The root position and rotation (x y z w) of configuration `q`.
@@ -38,13 +39,25 @@ pub fn joint_names(target: &Target) -> Vec<String> {
         .collect()
 }
 
-/// Writes the CSV layout (see the [module docs](self)).
+/// Checks that every frame is a configuration of the target's model.
+fn check_frames(target: &Target, frames: &[Vec<Real>]) -> Result<(), ConfigError> {
+    frames.iter().try_for_each(|q| target.model.check_q(q))
+}
+
+/// [`check_frames`] as the writers' error: invalid input, nothing written.
+fn check_written(target: &Target, frames: &[Vec<Real>]) -> io::Result<()> {
+    check_frames(target, frames).map_err(|e| io::Error::new(io::ErrorKind::InvalidInput, e))
+}
+
+/// Writes the CSV layout (see the [module docs](self)); a frame of the wrong length is an
+/// [`io::ErrorKind::InvalidInput`] error, with nothing written.
 pub fn write_csv(
     target: &Target,
     frames: &[Vec<Real>],
     header: bool,
     out: &mut dyn Write,
 ) -> io::Result<()> {
+    check_written(target, frames)?;
     let dofs = target.dof_joints();
     if header {
         write!(out, "root_x,root_y,root_z,root_qx,root_qy,root_qz,root_qw")?;
@@ -101,8 +114,18 @@ impl Write for WriteRef<'_> {
     }
 }
 
-/// The body positions of every frame: `(names, positions[frame][body])`.
-pub fn body_positions(target: &Target, frames: &[Vec<Real>]) -> (Vec<String>, Vec<Vec<[Real; 3]>>) {
+/// The body positions of every frame: `(names, positions[frame][body])`; a frame of the wrong
+/// length is refused.
+pub fn body_positions(target: &Target, frames: &[Vec<Real>]) -> Result<BodyPositions, ConfigError> {
+    check_frames(target, frames)?;
+    Ok(body_positions_at(target, frames))
+}
+
+/// Body names and their positions per frame.
+pub type BodyPositions = (Vec<String>, Vec<Vec<[Real; 3]>>);
+
+/// [`body_positions`] of checked frames.
+fn body_positions_at(target: &Target, frames: &[Vec<Real>]) -> BodyPositions {
     let m = &target.model;
     let bodies = target.bodies();
     let names = bodies.iter().map(|&f| m.frame_at(f).name.clone()).collect();
@@ -185,11 +208,17 @@ pub struct Arrays {
     pub body_pos: Vec<Real>,
 }
 
-/// The NPZ arrays of a retargeted clip.
-pub fn arrays(target: &Target, frames: &[Vec<Real>], fps: Real) -> Arrays {
+/// The NPZ arrays of a retargeted clip; a frame of the wrong length is refused.
+pub fn arrays(target: &Target, frames: &[Vec<Real>], fps: Real) -> Result<Arrays, ConfigError> {
+    check_frames(target, frames)?;
+    Ok(arrays_at(target, frames, fps))
+}
+
+/// [`arrays`] of checked frames.
+fn arrays_at(target: &Target, frames: &[Vec<Real>], fps: Real) -> Arrays {
     let dofs = target.dof_joints();
     let roots: Vec<_> = frames.iter().map(|q| root(target, q)).collect();
-    let (body_names, body_pos) = body_positions(target, frames);
+    let (body_names, body_pos) = body_positions_at(target, frames);
     let joints = target.model.joints();
     Arrays {
         fps,
@@ -206,7 +235,8 @@ pub fn arrays(target: &Target, frames: &[Vec<Real>], fps: Real) -> Arrays {
     }
 }
 
-/// Writes the NPZ layout (see the [module docs](self)).
+/// Writes the NPZ layout (see the [module docs](self)); a frame of the wrong length is an
+/// [`io::ErrorKind::InvalidInput`] error, with nothing written.
 #[cfg(feature = "npz")]
 pub fn write_npz(
     target: &Target,
@@ -214,7 +244,8 @@ pub fn write_npz(
     fps: Real,
     out: &mut dyn Write,
 ) -> io::Result<()> {
-    let a = arrays(target, frames, fps);
+    check_written(target, frames)?;
+    let a = arrays_at(target, frames, fps);
     let n = a.frames as u64;
     let ndof = a.joint_names.len() as u64;
     let nb = a.body_names.len() as u64;

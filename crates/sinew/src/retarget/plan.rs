@@ -77,9 +77,14 @@ impl Plan {
         if n == 0 {
             return Err(RetargetError::Source("the clip has no frames".into()));
         }
+        // Maps, frames and rest poses of these models: refused as errors, never a panic below.
+        hm.check_joints(model)?;
+        for q in &clip.frames {
+            model.check_q(q)?;
+        }
         let src_rest = model.neutral();
-        let src_seg = Segments::measure(model, src, &src_rest);
-        let tgt_seg = Segments::measure(&target.model, &target.map, &target.rest);
+        let src_seg = Segments::measure(model, src, &src_rest)?;
+        let tgt_seg = Segments::measure(&target.model, &target.map, &target.rest)?;
         let scale = match opts.scale {
             Some(s) => Scale::uniform(s),
             None => Scale::from_segments(&src_seg, &tgt_seg),

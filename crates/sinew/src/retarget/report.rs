@@ -1,11 +1,11 @@
 //! The report of a retarget: mapping, scale, tracking, feet, limits, smoothness and speed,
 //! measured on the forward kinematics of the frames written.
 
-use super::Target;
 use super::mapping::{BodyMap, KeyBody};
 use super::plan::Plan;
 use super::scale::Scale;
 use super::solve::sole_height;
+use super::{RetargetError, Target};
 use crate::humanoid::Side;
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
@@ -58,9 +58,38 @@ pub struct RetargetReport {
 }
 
 impl RetargetReport {
-    /// Measures the solved `frames` (forward kinematics of each).
+    /// Measures the solved `frames` (forward kinematics of each). Maps of other models, a frame
+    /// of the wrong length, more frames than the plan has, or a plan whose per-frame targets
+    /// are not all of its length, are refused.
     #[allow(clippy::too_many_arguments)]
     pub fn measure(
+        src_model: &Model,
+        src_map: &BodyMap,
+        target: &Target,
+        plan: &Plan,
+        frames: &[Vec<Real>],
+        fps: Real,
+        time: Duration,
+    ) -> Result<RetargetReport, RetargetError> {
+        src_map.check_for(src_model, "source")?;
+        target.check_plan(plan)?;
+        if frames.len() > plan.n {
+            return Err(RetargetError::FrameOutOfRange {
+                frame: frames.len() - 1,
+                frames: plan.n,
+            });
+        }
+        for q in frames {
+            target.model.check_q(q)?;
+        }
+        Ok(Self::measure_at(
+            src_model, src_map, target, plan, frames, fps, time,
+        ))
+    }
+
+    /// [`RetargetReport::measure`] of checked inputs.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn measure_at(
         src_model: &Model,
         src_map: &BodyMap,
         target: &Target,

@@ -1,5 +1,6 @@
 //! Scale: from the two skeletons' own segment lengths, legs, arms and torso separately.
 
+use super::RetargetError;
 use super::mapping::{BodyMap, KeyBody};
 use crate::humanoid::Side;
 use crate::kinematics::{Workspace, fk_trusted};
@@ -18,8 +19,17 @@ pub struct Segments {
 }
 
 impl Segments {
-    /// Measured on `model` at configuration `q` (its rest pose) with the key bodies of `map`.
-    pub fn measure(model: &Model, map: &BodyMap, q: &[Real]) -> Segments {
+    /// Measured on `model` at configuration `q` (its rest pose) with the key bodies of `map`; a
+    /// map without the required key bodies or with frames of another model, and a `q` of the
+    /// wrong length, are refused.
+    pub fn measure(model: &Model, map: &BodyMap, q: &[Real]) -> Result<Segments, RetargetError> {
+        map.check_for(model, "key bodies")?;
+        model.check_q(q)?;
+        Ok(Self::measure_at(model, map, q))
+    }
+
+    /// [`Segments::measure`] of a checked map and configuration.
+    pub(crate) fn measure_at(model: &Model, map: &BodyMap, q: &[Real]) -> Segments {
         let mut ws = Workspace::new(model);
         fk_trusted(model, q, &mut ws);
         let p = |k: KeyBody| ws.frame_position_at(model, map.frame(k));

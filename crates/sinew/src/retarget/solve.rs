@@ -143,6 +143,7 @@ impl<'t> FrameSolver<'t> {
         opts: &RetargetOptions,
         fps: Real,
     ) -> Result<FrameSolver<'t>, RetargetError> {
+        target.check_plan(plan)?;
         let m = &target.model;
         let map = &target.map;
         let leg = plan.segments.1.leg.max(1e-9);
@@ -330,9 +331,10 @@ impl<'t> FrameSolver<'t> {
     pub fn run(&mut self, plan: &Plan) -> Result<Vec<Vec<Real>>, RetargetError> {
         let mut out = Vec::with_capacity(plan.n);
         let mut q = self.target.rest.clone();
-        self.start(plan, &mut q);
+        self.check_frame(plan, 0, &q)?;
+        self.start_at(plan, &mut q);
         for f in 0..plan.n {
-            self.frame(plan, f, &mut q)?;
+            self.frame_at(plan, f, &mut q)?;
             out.push(q.clone());
         }
         if self.settle > 0 && plan.n > 1 {
@@ -377,7 +379,7 @@ impl<'t> FrameSolver<'t> {
         again.pelvis = targets;
         let mut q = self.target.rest.clone();
         if start == 0 {
-            self.start(&again, &mut q);
+            self.start_at(&again, &mut q);
         } else {
             q.copy_from_slice(&frames[start - 1]);
             self.prev.copy_from_slice(&q);
@@ -385,7 +387,7 @@ impl<'t> FrameSolver<'t> {
         let raised = self.raised.clone();
         let mut window = Vec::with_capacity(plan.n - start);
         for f in start..plan.n {
-            self.frame(&again, f, &mut q)?;
+            self.frame_at(&again, f, &mut q)?;
             window.push(q.clone());
         }
         let (slide, catch_up) = self.window_quality(plan, frames, start, &window);
@@ -444,7 +446,37 @@ impl<'t> FrameSolver<'t> {
     }
 
     /// The first frame's start: the rest pose with the root on the pelvis target.
-    pub fn start(&mut self, plan: &Plan, q: &mut [Real]) {
+    pub fn start(&mut self, plan: &Plan, q: &mut [Real]) -> Result<(), RetargetError> {
+        self.check_frame(plan, 0, q)?;
+        self.start_at(plan, q);
+        Ok(())
+    }
+
+    /// Checks that frame `f` of `plan` can be solved into `q`: a plan of the solver's length
+    /// whose targets are the target's, `f` within it, `q` of the model's length.
+    fn check_frame(&self, plan: &Plan, f: usize, q: &[Real]) -> Result<(), RetargetError> {
+        self.target.model.check_q(q)?;
+        if plan.n != self.raised.len() {
+            return Err(RetargetError::BadOption {
+                name: "plan",
+                what: format!(
+                    "{} frames, but the solver was built for {}",
+                    plan.n,
+                    self.raised.len()
+                ),
+            });
+        }
+        if f >= plan.n {
+            return Err(RetargetError::FrameOutOfRange {
+                frame: f,
+                frames: plan.n,
+            });
+        }
+        self.target.check_plan(plan)
+    }
+
+    /// [`FrameSolver::start`] of a checked plan and configuration.
+    fn start_at(&mut self, plan: &Plan, q: &mut [Real]) {
         let m = &self.target.model;
         q.copy_from_slice(&self.target.rest);
         fk_trusted(m, q, &mut self.ws);
@@ -473,6 +505,12 @@ impl<'t> FrameSolver<'t> {
     /// for frame 0), in place. Allocates nothing, except in a step that a hard self-collision
     /// constraint bounds (the QP solver's own buffers).
     pub fn frame(&mut self, plan: &Plan, f: usize, q: &mut [Real]) -> Result<(), RetargetError> {
+        self.check_frame(plan, f, q)?;
+        self.frame_at(plan, f, q)
+    }
+
+    /// [`FrameSolver::frame`] of a checked plan, frame and configuration.
+    fn frame_at(&mut self, plan: &Plan, f: usize, q: &mut [Real]) -> Result<(), RetargetError> {
         let m = &self.target.model;
         // Self-collision: each stage's near capsule pairs are hard constraints of its steps
         // (with hard_self_collision), so neither stage leaves a pair overlapping.

@@ -59,8 +59,8 @@ pub fn run(a: RetargetArgs, out: &mut dyn Write) -> CmdResult {
     let target =
         Target::from_urdf(g1.text, None).map_err(|e| CliError::other(format!("g1: {e}")))?;
     let opts = RetargetOptions::default();
-    let src = BodyMap::from_humanoid(&bvh.model, &hm);
-    src.check("clip")
+    let src = BodyMap::from_humanoid(&bvh.model, &hm)
+        .and_then(|m| m.check("clip").map(|_| m))
         .map_err(|e| CliError::input(e.to_string()))?;
     let plan = Plan::new(&bvh.model, &hm, &src, &bvh.clip, &target, &opts)
         .map_err(|e| CliError::input(e.to_string()))?;

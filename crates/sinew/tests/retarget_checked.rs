@@ -124,9 +124,7 @@ fn the_frame_solver_and_the_writers_refuse_frames_past_the_plan_and_short_config
     // A plan of another length than the solver's.
     let mut shorter = plan.clone();
     shorter.n -= 1;
-    for v in [&mut shorter.pelvis] {
-        v.pop();
-    }
+    shorter.pelvis.pop();
     let e = solver.frame(&shorter, 1, &mut q).unwrap_err();
     assert!(
         matches!(e, RetargetError::BadOption { name: "plan", .. }),

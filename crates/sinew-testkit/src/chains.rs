@@ -522,3 +522,25 @@ pub fn planar(n: usize) -> Model {
     );
     b.finish().unwrap()
 }
+
+/// A free root, a ball joint (`ball`) one unit up the y axis from it and a hinge about x
+/// (`hinge`) one unit above that: nq = 7 + 4 + 1.
+pub fn root_ball_hinge() -> Model {
+    let mut b = ModelBuilder::new("root-ball-hinge");
+    b.joint("root", None, JointKind::Free, Iso3::identity());
+    b.joint(
+        "ball",
+        Some("root"),
+        JointKind::Spherical,
+        Iso3::translation(0.0, 1.0, 0.0),
+    );
+    b.joint(
+        "hinge",
+        Some("ball"),
+        JointKind::Revolute {
+            axis: Vec3::x_axis(),
+        },
+        Iso3::translation(0.0, 1.0, 0.0),
+    );
+    b.finish().unwrap()
+}

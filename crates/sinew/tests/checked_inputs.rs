@@ -651,34 +651,11 @@ fn closed_form_products_hints_and_seeds_refuse_wrong_lengths() {
     );
 }
 
-/// A free root, a ball joint below it and a hinge about x below that: features root tilt (2),
-/// ball (3) and hinge (1), nq = 7 + 4 + 1.
-fn root_ball_hinge() -> Model {
-    use sinew::model::{JointKind, ModelBuilder};
-    let mut b = ModelBuilder::new("rbh");
-    b.joint("root", None, JointKind::Free, Iso3::identity());
-    b.joint(
-        "ball",
-        Some("root"),
-        JointKind::Spherical,
-        Iso3::translation(0.0, 1.0, 0.0),
-    );
-    b.joint(
-        "hinge",
-        Some("ball"),
-        JointKind::Revolute {
-            axis: Vec3::x_axis(),
-        },
-        Iso3::translation(0.0, 1.0, 0.0),
-    );
-    b.finish().unwrap()
-}
-
 #[test]
 fn prior_features_refuse_buffers_of_the_wrong_length_and_write_nothing() {
     use sinew::math::Mat3;
     use sinew::prior::{FeatureError, FeatureLayout};
-    let m = root_ball_hinge();
+    let m = sinew_testkit::chains::root_ball_hinge();
     let layout = FeatureLayout::from_model(&m).unwrap();
     let f = layout.bind(&m, "rbh").unwrap();
     let (nq, dim) = (m.nq(), f.dim());

@@ -13,7 +13,7 @@ use sinew::io::bvh::{BvhOptions, document_preserving, from_document, parse, tran
 use sinew::kinematics::{KinematicsError, Workspace, forward_kinematics};
 use sinew::math::{Iso3, Quat, Real, Vec3};
 use sinew::model::config::ConfigError;
-use sinew::model::{FrameId, JointKind, Model, ModelBuilder, ModelError};
+use sinew::model::{FrameId, Model, ModelError};
 use sinew_testkit::chains::planar;
 
 fn out_of_range(what: &'static str, index: usize, count: usize) -> ModelError {
@@ -131,31 +131,10 @@ fn rig_hinge_axis_refuses_a_workspace_of_another_model() {
     assert_eq!(rig.hinge_axis(Role::Head, &ws).unwrap(), None);
 }
 
-/// A free root, a ball joint one unit up and a hinge one unit above that.
-fn floating_pair() -> Model {
-    let mut b = ModelBuilder::new("pair");
-    b.joint("root", None, JointKind::Free, Iso3::identity());
-    b.joint(
-        "ball",
-        Some("root"),
-        JointKind::Spherical,
-        Iso3::translation(0.0, 1.0, 0.0),
-    );
-    b.joint(
-        "hinge",
-        Some("ball"),
-        JointKind::Revolute {
-            axis: Vec3::x_axis(),
-        },
-        Iso3::translation(0.0, 1.0, 0.0),
-    );
-    b.finish().unwrap()
-}
-
 #[test]
 fn place_pose_refuses_foreign_input_and_fits_a_turned_and_moved_copy() {
     use sinew::prior::eval::{PlaceError, place_pose, placed_rest_pose};
-    let m = floating_pair();
+    let m = sinew_testkit::chains::root_ball_hinge();
     let frames = [m.frame("ball").unwrap(), m.frame("hinge").unwrap()];
     // The ball turned 0.5 about z so that the hinge is off the y axis.
     let mut q = m.neutral();

@@ -85,6 +85,22 @@ pub(crate) struct Scratch {
     pub(crate) qp: super::qpstep::QpWorkspace,
 }
 
+impl Scratch {
+    /// The trial within the velocity limits from the frame's start (when there are any).
+    fn keep_trial_velocity(&mut self, model: &Model, problem: &Problem) {
+        if problem.limits.velocity().is_some() {
+            keep_velocity(
+                model,
+                problem,
+                &self.q_start,
+                &mut self.q_trial,
+                &self.cols,
+                &mut self.tmp,
+            );
+        }
+    }
+}
+
 /// Every task of a solve: the solver's own, the extra one, then the problem's.
 pub(crate) fn all_tasks<'t>(
     tasks: &'t [Box<dyn Task>],
@@ -342,16 +358,7 @@ impl Backend for ModelBackend<'_> {
                 &s.cols,
                 scale,
             );
-            if problem.limits.velocity().is_some() {
-                keep_velocity(
-                    model,
-                    problem,
-                    &s.q_start,
-                    &mut s.q_trial,
-                    &s.cols,
-                    &mut s.tmp,
-                );
-            }
+            s.keep_trial_velocity(model, problem);
             // The current point's linearisation is set aside for a rejection (every joint pose,
             // row and entry is written again below). A line search's later trials overwrite the
             // earlier trial's, not the current point's.

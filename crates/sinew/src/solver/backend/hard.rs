@@ -1,7 +1,7 @@
 //! The engine's hard constraints: their linearisation at the current point, the projection of
 //! a step onto them, the trial's path check and the guard of an escape.
 
-use super::{ModelBackend, all_tasks, keep_velocity};
+use super::{ModelBackend, all_tasks};
 use crate::kinematics::{Workspace, fk_trusted};
 use crate::math::Real;
 
@@ -198,16 +198,7 @@ impl ModelBackend<'_> {
                         .limits
                         .project_cones(model, self.q, &mut s.q_trial, &s.cols);
                 }
-                if problem.limits.velocity().is_some() {
-                    keep_velocity(
-                        model,
-                        problem,
-                        &s.q_start,
-                        &mut s.q_trial,
-                        &s.cols,
-                        &mut s.tmp,
-                    );
-                }
+                s.keep_trial_velocity(model, problem);
                 fk_trusted(model, &s.q_trial, self.ws);
                 problem.place_anchor_at(model, &mut s.q_trial, self.ws, &self.world_from_base);
             }

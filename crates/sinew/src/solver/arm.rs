@@ -611,7 +611,7 @@ impl Solver for ArmSolver {
         ws: &mut Workspace,
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
-        problem.validate_for("arm", model, q)?;
+        problem.validate_for("arm", model, ws, q)?;
         let [goal] = problem.goals() else {
             return Err(super::Unsupported::ArmGoalCount.into());
         };

@@ -193,15 +193,7 @@ impl Auto {
         problem: &Problem,
         ws: &Workspace,
     ) -> Result<(AutoChoice, Option<AutoChoice>), KinematicsError> {
-        ws.check(model)?;
-        for g in problem.goals() {
-            model.frame_info(g.frame)?;
-        }
-        for c in problem.chains() {
-            for cj in &c.joints {
-                model.joint(cj.joint)?;
-            }
-        }
+        problem.check_fk(model, ws)?;
         Ok(Self::choose_at(model, problem, ws))
     }
 
@@ -365,7 +357,7 @@ impl Solver for Auto {
         let clock = Instant::now();
         self.used = None;
         self.fell_back = false;
-        problem.validate(model, q)?;
+        problem.validate(model, ws, q)?;
         if !self.key.fits(model, problem) {
             fk_trusted(model, q, ws);
             self.inspect(model, problem, ws);

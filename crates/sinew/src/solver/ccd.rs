@@ -583,7 +583,7 @@ impl Solver for Ccd {
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
-        problem.validate_for("ccd", model, q)?;
+        problem.validate_for("ccd", model, ws, q)?;
         if let Some(cap) = self.max_step
             && !(cap.is_finite() && cap > 0.0)
         {

@@ -158,7 +158,7 @@ impl Differential {
         let start = Instant::now();
         // Velocity limits count from the pose the caller gave (within its ranges), over every
         // attempt.
-        problem.validate(model, q)?;
+        problem.validate(model, ws, q)?;
         if problem.limits.configuration {
             model.clamp_to_limits_dofs(q, problem.dofs());
         }

@@ -432,12 +432,21 @@ impl Problem {
         self.served_by("").is_err()
     }
 
-    /// Checks `q` against the model (length, finite, unit quaternions to 1e-6) and the options,
-    /// then renormalises the quaternions of the joints the problem moves ([`Problem::dofs`]).
-    /// Every other coordinate is left bit for bit as it is: a solver writes only the problem's
-    /// degrees of freedom (and the anchor, when a chain runs up through the hierarchy).
-    pub fn validate(&self, model: &Model, q: &mut [Real]) -> Result<(), SolveError> {
+    /// Checks `q` against the model (length, finite, unit quaternions to 1e-6), `ws` and the
+    /// problem against the model (a workspace of another model, or goal frames, chain pivots or
+    /// relative tasks' frames that are not `model`'s, are refused as [`SolveError::Kinematics`],
+    /// like [`Problem::errors`] refuses them) and the options, then renormalises the quaternions
+    /// of the joints the problem moves ([`Problem::dofs`]). Every other coordinate is left bit
+    /// for bit as it is: a solver writes only the problem's degrees of freedom (and the anchor,
+    /// when a chain runs up through the hierarchy). Allocates nothing unless it fails.
+    pub fn validate(
+        &self,
+        model: &Model,
+        ws: &Workspace,
+        q: &mut [Real],
+    ) -> Result<(), SolveError> {
         model.check_config_exact(q)?;
+        self.check_fk(model, ws)?;
         check_options(&self.options)?;
         model.renormalize_dofs(q, &self.dofs);
         Ok(())
@@ -449,9 +458,10 @@ impl Problem {
         &self,
         solver: &'static str,
         model: &Model,
+        ws: &Workspace,
         q: &mut [Real],
     ) -> Result<(), SolveError> {
-        self.validate(model, q)?;
+        self.validate(model, ws, q)?;
         self.served_by(solver)
     }
 
@@ -485,14 +495,20 @@ impl Problem {
     }
 
     /// Checks that `ws` is sized for `model` and that every id the problem reads from it (goal
-    /// frames, chain pivots, relative tasks' frames) is `model`'s.
-    fn check_fk(&self, model: &Model, ws: &Workspace) -> Result<(), KinematicsError> {
+    /// frames, chain joints and pivots, relative tasks' frames) is `model`'s: the one check of a
+    /// foreign workspace or a problem made for another model. Allocates nothing unless it fails.
+    pub(crate) fn check_fk(&self, model: &Model, ws: &Workspace) -> Result<(), KinematicsError> {
         ws.check(model)?;
         for g in &self.goals {
             model.frame_info(g.frame)?;
         }
         for &(first, _, _) in &self.span {
             model.joint(first)?;
+        }
+        for c in &self.chains {
+            for cj in &c.joints {
+                model.joint(cj.joint)?;
+            }
         }
         for t in &self.tasks {
             if let crate::task::AnyTask::Relative(r) = t {

@@ -237,7 +237,7 @@ impl Solver for TwoBone {
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
-        problem.validate_for("two-bone", model, q)?;
+        problem.validate_for("two-bone", model, ws, q)?;
         if !(0.0..=1.0).contains(&self.soften) {
             return Err(SolveError::BadOption {
                 name: "soften",

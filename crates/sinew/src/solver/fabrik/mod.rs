@@ -640,7 +640,7 @@ impl Solver for Fabrik {
         q: &mut [Real],
     ) -> Result<SolveReport, SolveError> {
         let start = Instant::now();
-        problem.validate_for("fabrik", model, q)?;
+        problem.validate_for("fabrik", model, ws, q)?;
         self.build(model, problem)?;
         let opts = &problem.options;
         fk_trusted(model, q, ws);

@@ -1,12 +1,14 @@
 //! Every `Solver::solve` refuses a workspace of another model and a problem made for another
-//! model as a typed error (`SolveError::Kinematics`), never a panic, and leaves the caller's
+//! model (its frames, chain joints or degrees of freedom: `SolveError::Kinematics`; its cones:
+//! `SolveError::Limit`) as a typed error, never a panic, and leaves the caller's
 //! configuration as it was: Differential (LM and DLS), CCD, FABRIK, two-bone, the arm solver and
 //! Auto. The valid call on the same model still reaches the target, checked against the planar
 //! two-link closed form (law of cosines and forward kinematics written out here).
 
 use sinew::kinematics::{KinematicsError, Workspace};
+use sinew::limit::{Cone, LimitError, Limits};
 use sinew::math::{Iso3, Quat, Real, Vec3};
-use sinew::model::{JointKind, Model, ModelBuilder, ModelError};
+use sinew::model::{JointId, JointKind, Model, ModelBuilder, ModelError};
 use sinew::solver::analytic::TwoBone;
 use sinew::solver::arm::ArmSolver;
 use sinew::solver::ccd::Ccd;
@@ -230,4 +232,75 @@ fn ball_and_hinge_solvers_refuse_foreign_input_and_reach_the_closed_form() {
             "{name}: bend {got}, closed form {want}"
         );
     }
+}
+
+/// Limits with a wide cone on `joint` of `m` (it holds every pose the tests reach).
+fn wide_cone_limits(m: &Model, joint: usize) -> Limits {
+    let mut l = Limits::default();
+    let cone = Cone {
+        bone: Vec3::x(),
+        centre: Vec3::x(),
+        swing: 3.0,
+        twist_min: -3.0,
+        twist_max: 3.0,
+    };
+    l.set_cone(m, JointId(joint), cone).unwrap();
+    l
+}
+
+#[test]
+fn every_solver_refuses_cones_and_degrees_of_freedom_of_another_model() {
+    let m = planar(2);
+    let start = [0.3, 0.4];
+    let ball = ball_and_hinge();
+    // The same joint and frame counts as the planar arm, but four degrees of freedom: the
+    // problem's chain moves tangent indices 0..4, out of the planar arm's two.
+    let p_ball = problem(&ball, "tip");
+    // The planar arm's own problem with the limits of the ball model: a cone on joint 0, a
+    // hinge here.
+    let mut p_cone = problem(&m, "tip");
+    p_cone.limits = wide_cone_limits(&ball, 0);
+    // A cone on joint 2 of a three-ball chain: no such joint here.
+    let mut p_far = problem(&m, "tip");
+    p_far.limits = wide_cone_limits(&sinew_testkit::chains::ball_chain(3, 1), 2);
+    let cases = [
+        (
+            &p_ball,
+            kin(KinematicsError::Model(ModelError::OutOfRange {
+                what: "degree of freedom",
+                index: 3,
+                count: 2,
+            })),
+        ),
+        (
+            &p_cone,
+            SolveError::Limit(LimitError::BadCone {
+                joint: 0,
+                what: "not a ball joint",
+            }),
+        ),
+        (
+            &p_far,
+            SolveError::Limit(LimitError::BadCone {
+                joint: 2,
+                what: "no such joint",
+            }),
+        ),
+    ];
+    for (name, mut s) in solvers() {
+        for (p, want) in &cases {
+            let mut ws = Workspace::new(&m);
+            let mut q = start;
+            let err = s.solve(&m, p, &mut ws, &mut q).unwrap_err();
+            assert_eq!(&err, want, "{name}");
+            assert_eq!(q, start, "{name}: the configuration is unchanged");
+        }
+    }
+    // The cones on the model they were set for are served (CCD keeps cones).
+    let mut p = problem(&ball, "tip");
+    p.limits = wide_cone_limits(&ball, 0);
+    let mut ws = Workspace::new(&ball);
+    let mut q = ball.neutral();
+    let r = Ccd::new().solve(&ball, &p, &mut ws, &mut q).unwrap();
+    assert_eq!(r.status, Status::Converged);
 }

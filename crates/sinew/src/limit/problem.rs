@@ -19,7 +19,7 @@
 //! is kept by projecting it back onto its limit after every step (the model's limits by
 //! [`Model::clamp_to_limits`](crate::model::Model::clamp_to_limits)'s projection, hard; a
 //! rotation-angle limit by shrinking the rotation to the largest angle about the same axis;
-//! [`Limits::project_cones`] for the cones), the cones softly: a step never takes a joint farther outside a cone than the pose it started from, so a
+//! `Limits::project_cones` for the cones), the cones softly: a step never takes a joint farther outside a cone than the pose it started from, so a
 //! pose within the cones stays within them. A ball joint's velocity bound (a box on its rotation
 //! vector from the start) is linearised in the step and then made exact by the same kind of
 //! projection. Only the problem's degrees of freedom are projected. With velocity limits and a
@@ -77,6 +77,17 @@ pub enum LimitError {
     },
 }
 
+/// Why `joint` cannot hold a cone on `model` (out of range, or not a ball or free joint).
+fn not_a_cone_joint(model: &Model, joint: JointId) -> Option<&'static str> {
+    match model.joint(joint) {
+        Err(_) => Some("no such joint"),
+        Ok(j) if !matches!(j.kind, JointKind::Spherical | JointKind::Free) => {
+            Some("not a ball joint")
+        }
+        Ok(_) => None,
+    }
+}
+
 impl Limits {
     /// Sets the cone of a ball (or free) joint, replacing the one it had. `bone` and `centre` are
     /// normalised; refused: another kind of joint, a joint out of range, non-finite numbers, zero
@@ -93,14 +104,8 @@ impl Limits {
                 what,
             })
         };
-        if joint.0 >= model.joints().len() {
-            return bad("no such joint");
-        }
-        if !matches!(
-            model.joint_at(joint).kind,
-            JointKind::Spherical | JointKind::Free
-        ) {
-            return bad("not a ball joint");
+        if let Some(what) = not_a_cone_joint(model, joint) {
+            return bad(what);
         }
         let finite = |v: &Vec3| v.iter().all(|x| x.is_finite());
         if !(finite(&cone.bone) && finite(&cone.centre))
@@ -124,6 +129,19 @@ impl Limits {
         match self.cones.binary_search_by_key(&joint, |c| c.0) {
             Ok(i) => self.cones[i].1 = cone,
             Err(i) => self.cones.insert(i, (joint, cone)),
+        }
+        Ok(())
+    }
+    /// Refuses cones on joints that are not `model`'s ball or free joints (limits set up for
+    /// another model), as [`Limits::set_cone`] refuses them. Allocates nothing unless it fails.
+    pub(crate) fn check_cones(&self, model: &Model) -> Result<(), LimitError> {
+        for &(joint, _) in &self.cones {
+            if let Some(what) = not_a_cone_joint(model, joint) {
+                return Err(LimitError::BadCone {
+                    joint: joint.0,
+                    what,
+                });
+            }
         }
         Ok(())
     }
@@ -156,7 +174,7 @@ impl Limits {
     /// cones, softly against `before` (the pose the step started from, see
     /// [`Cone::project_soft`]). Nothing when the configuration limits are off. Returns true when
     /// a joint moved. Allocates nothing.
-    pub fn project_cones(
+    pub(crate) fn project_cones(
         &self,
         model: &Model,
         before: &[Real],

@@ -51,7 +51,7 @@ pub struct Ccd {
     /// Largest rotation of one joint in one step \[rad\] (`None`: no cap). A cap spreads the motion
     /// over the chain instead of letting the joints nearest the effector take it all.
     pub max_step: Option<Real>,
-    /// Escapes from a stall within one solve (default 4; see [`Escaper`]): the chains of the
+    /// Escapes from a stall within one solve (default 4): the chains of the
     /// goals not met are bent a little and joints pinned at a stop moved back into their range.
     pub escapes: usize,
     /// Over-relaxation factor in `(0, 2)` (default [`Ccd::DEFAULT_RELAXATION`]): each joint turns

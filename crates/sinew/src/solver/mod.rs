@@ -123,7 +123,7 @@ pub struct SolveReport {
 
 /// Tracks the best configuration seen during a solve and the stall test.
 #[derive(Clone, Debug, Default)]
-pub struct BestTracker {
+pub(crate) struct BestTracker {
     /// Best q so far.
     pub q: Vec<Real>,
     /// Its cost.
@@ -198,7 +198,7 @@ impl BestTracker {
 /// small random turn and the joints pinned at a stop moved back into their range. Allocates
 /// nothing once sized for a model.
 #[derive(Clone, Debug, Default)]
-pub struct Escaper {
+pub(crate) struct Escaper {
     /// Escapes made in this solve.
     pub count: usize,
     rng: crate::math::Rng,

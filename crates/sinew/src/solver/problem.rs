@@ -435,7 +435,8 @@ impl Problem {
     /// Checks `q` against the model (length, finite, unit quaternions to 1e-6), `ws` and the
     /// problem against the model (a workspace of another model, or goal frames, chain pivots or
     /// relative tasks' frames that are not `model`'s, are refused as [`SolveError::Kinematics`],
-    /// like [`Problem::errors`] refuses them) and the options, then renormalises the quaternions
+    /// like [`Problem::errors`] refuses them), the cones of [`Problem::limits`] (a cone on a
+    /// joint that is not `model`'s ball or free joint: [`SolveError::Limit`]) and the options, then renormalises the quaternions
     /// of the joints the problem moves ([`Problem::dofs`]). Every other coordinate is left bit
     /// for bit as it is: a solver writes only the problem's degrees of freedom (and the anchor,
     /// when a chain runs up through the hierarchy). Allocates nothing unless it fails.
@@ -447,6 +448,7 @@ impl Problem {
     ) -> Result<(), SolveError> {
         model.check_config_exact(q)?;
         self.check_fk(model, ws)?;
+        self.limits.check_cones(model)?;
         check_options(&self.options)?;
         model.renormalize_dofs(q, &self.dofs);
         Ok(())
@@ -495,8 +497,9 @@ impl Problem {
     }
 
     /// Checks that `ws` is sized for `model` and that every id the problem reads from it (goal
-    /// frames, chain joints and pivots, relative tasks' frames) is `model`'s: the one check of a
-    /// foreign workspace or a problem made for another model. Allocates nothing unless it fails.
+    /// frames, chain joints and pivots, the anchor, the degrees of freedom moved, relative tasks'
+    /// frames) is `model`'s: the one check of a foreign workspace or a problem made for another
+    /// model. Allocates nothing unless it fails.
     pub(crate) fn check_fk(&self, model: &Model, ws: &Workspace) -> Result<(), KinematicsError> {
         ws.check(model)?;
         for g in &self.goals {
@@ -505,10 +508,24 @@ impl Problem {
         for &(first, _, _) in &self.span {
             model.joint(first)?;
         }
-        for c in &self.chains {
+        for c in self.chains.iter().chain(&self.loop_chains) {
             for cj in &c.joints {
                 model.joint(cj.joint)?;
             }
+        }
+        if let Some(a) = self.anchor {
+            model.joint(a)?;
+        }
+        // The tangent indices are sorted: the last is the largest.
+        if let Some(&v) = self.dofs.last()
+            && v >= model.nv()
+        {
+            return Err(ModelError::OutOfRange {
+                what: "degree of freedom",
+                index: v,
+                count: model.nv(),
+            }
+            .into());
         }
         for t in &self.tasks {
             if let crate::task::AnyTask::Relative(r) = t {

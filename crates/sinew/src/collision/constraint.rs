@@ -299,11 +299,7 @@ impl Clearance {
     #[inline]
     fn world(&self, model: &Model, ws: &Workspace, c: usize) -> (Vec3, Vec3) {
         let cap = &self.caps[c];
-        let x = ws.frame_pose_at(model, cap.frame);
-        (
-            x.transform_point(&cap.a.into()).coords,
-            x.transform_point(&cap.b.into()).coords,
-        )
+        super::ends_at(model, ws, cap.frame, &cap.a, &cap.b)
     }
 
     /// Signed distance of pair `k` and its two closest points (kinematics current).

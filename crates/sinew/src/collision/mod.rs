@@ -136,12 +136,26 @@ impl Capsule {
 
     /// [`Capsule::world`] for a capsule and workspace of `model`.
     pub(crate) fn world_at(&self, model: &Model, ws: &Workspace) -> (Vec3, Vec3) {
-        let x = ws.frame_pose_at(model, self.frame);
-        (
-            x.transform_point(&self.a.into()).coords,
-            x.transform_point(&self.b.into()).coords,
-        )
+        ends_at(model, ws, self.frame, &self.a, &self.b)
     }
+}
+
+/// World positions of the ends `a` and `b` (in `frame`'s coordinates) of a capsule on `frame`
+/// of `model`, `ws` holding its forward kinematics: [`Capsule::world`] unchecked, for every
+/// capsule of the library ([`Capsule`]s and the clearance rows' copies).
+#[inline]
+pub(crate) fn ends_at(
+    model: &Model,
+    ws: &Workspace,
+    frame: FrameId,
+    a: &Vec3,
+    b: &Vec3,
+) -> (Vec3, Vec3) {
+    let x = ws.frame_pose_at(model, frame);
+    (
+        x.transform_point(&(*a).into()).coords,
+        x.transform_point(&(*b).into()).coords,
+    )
 }
 
 /// Capsules on a model and the pairs of them that must stay apart.

@@ -185,9 +185,9 @@ impl Auto {
 
     /// The first choice and its fallback for `problem`, with `ws` holding forward kinematics of
     /// a pose of `model` (the tests that need it are rigid, so any pose serves). A workspace of
-    /// another model ([`KinematicsError::Workspace`]) or a problem whose goal frames or chain
-    /// joints are not `model`'s ([`KinematicsError::Model`]: a problem made for another model)
-    /// is refused.
+    /// another model ([`KinematicsError::Workspace`]) or a problem whose goal frames, chain
+    /// joints or degrees of freedom are not `model`'s ([`KinematicsError::Model`]: a problem
+    /// made for another model) is refused, by the check [`Solver::solve`] makes too.
     pub fn choose(
         model: &Model,
         problem: &Problem,

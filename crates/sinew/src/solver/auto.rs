@@ -185,23 +185,15 @@ impl Auto {
 
     /// The first choice and its fallback for `problem`, with `ws` holding forward kinematics of
     /// a pose of `model` (the tests that need it are rigid, so any pose serves). A workspace of
-    /// another model ([`KinematicsError::Workspace`]) or a problem whose goal frames or chain
-    /// joints are not `model`'s ([`KinematicsError::Model`]: a problem made for another model)
-    /// is refused.
+    /// another model ([`KinematicsError::Workspace`]) or a problem whose goal frames, chain
+    /// joints or degrees of freedom are not `model`'s ([`KinematicsError::Model`]: a problem
+    /// made for another model) is refused, by the check [`Solver::solve`] makes too.
     pub fn choose(
         model: &Model,
         problem: &Problem,
         ws: &Workspace,
     ) -> Result<(AutoChoice, Option<AutoChoice>), KinematicsError> {
-        ws.check(model)?;
-        for g in problem.goals() {
-            model.frame_info(g.frame)?;
-        }
-        for c in problem.chains() {
-            for cj in &c.joints {
-                model.joint(cj.joint)?;
-            }
-        }
+        problem.check_fk(model, ws)?;
         Ok(Self::choose_at(model, problem, ws))
     }
 
@@ -365,7 +357,7 @@ impl Solver for Auto {
         let clock = Instant::now();
         self.used = None;
         self.fell_back = false;
-        problem.validate(model, q)?;
+        problem.validate(model, ws, q)?;
         if !self.key.fits(model, problem) {
             fk_trusted(model, q, ws);
             self.inspect(model, problem, ws);

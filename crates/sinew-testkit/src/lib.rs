@@ -7,9 +7,11 @@
 //!   body with several effectors), their target sets and the measurements the CCD and FABRIK
 //!   tests share;
 //! - [`course`]: the GAMES-105 course tasks;
+//! - [`checks`]: the errors and foreign inputs of the checked-input tests;
 //! - [`alloc`]: a counting global allocator for the tests that check that a solve allocates
 //!   nothing.
 
 pub mod alloc;
 pub mod chains;
+pub mod checks;
 pub mod course;

@@ -23,13 +23,7 @@ use sinew::task::goal::{Goal, Target};
 use sinew::task::{goal_jacobian, goal_residual};
 use sinew_testkit::chains::planar;
 
-fn out_of_range(what: &'static str, index: usize, count: usize) -> ModelError {
-    ModelError::OutOfRange { what, index, count }
-}
-
-fn wrong_length(expected: usize, found: usize) -> KinematicsError {
-    KinematicsError::Config(ConfigError::Length { expected, found })
-}
+use sinew_testkit::checks::{out_of_range, wrong_length};
 
 /// The two-joint planar arm with its forward kinematics at `q`.
 fn two_joint_at(q: &[Real]) -> (Model, Workspace) {
@@ -1414,16 +1408,7 @@ fn motion_queries_refuse_foreign_maps_workspaces_and_frames() {
     let mut ws = Workspace::new(m);
     forward_kinematics(m, &clip.frames[0], &mut ws).unwrap();
     // A map whose head is a joint of a bigger model, past this one's joints.
-    let big = planar(n + 5);
-    let mut bad = map.clone();
-    bad.set(
-        Role::Head,
-        Some(big.joint_id(&format!("j{}", n + 2)).unwrap()),
-    );
-    let want = HumanoidError::UnknownJoint {
-        role: Role::Head.name(),
-        error: out_of_range("joint", n + 2, n),
-    };
+    let (bad, want) = sinew_testkit::checks::foreign_head(m, &map);
     assert_eq!(
         estimate_up(m, &bad, clip).unwrap_err(),
         MotionError::Map(want.clone())

@@ -16,35 +16,12 @@ use sinew::model::config::ConfigError;
 use sinew::model::{FrameId, JointId, Model, ModelError};
 use sinew_testkit::chains::planar;
 
-fn out_of_range(what: &'static str, index: usize, count: usize) -> ModelError {
-    ModelError::OutOfRange { what, index, count }
-}
-
-fn wrong_length(expected: usize, found: usize) -> KinematicsError {
-    KinematicsError::Config(ConfigError::Length { expected, found })
-}
+use sinew_testkit::checks::{foreign_head, out_of_range, wrong_length};
 
 fn walk() -> Bvh {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/bvh/games105_walk60.bvh");
     load_bvh(&path, &BvhOptions::default()).unwrap()
-}
-
-/// The map of `m` with its head moved to a joint of a bigger model, past `m`'s joints, and the
-/// error every map query gives for it.
-fn foreign_head(m: &Model, map: &HumanoidMap) -> (HumanoidMap, HumanoidError) {
-    let n = m.joints().len();
-    let big = planar(n + 5);
-    let mut bad = map.clone();
-    bad.set(
-        Role::Head,
-        Some(big.joint_id(&format!("j{}", n + 2)).unwrap()),
-    );
-    let want = HumanoidError::UnknownJoint {
-        role: Role::Head.name(),
-        error: out_of_range("joint", n + 2, n),
-    };
-    (bad, want)
 }
 
 /// The tip of the two-joint planar arm at `(a, b)`.

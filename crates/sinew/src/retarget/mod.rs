@@ -323,28 +323,7 @@ impl Target {
     pub fn check_plan(&self, plan: &plan::Plan) -> Result<(), RetargetError> {
         self.map.check_for(&self.model, "target")?;
         self.model.check_q(&self.rest)?;
-        let n = plan.n;
-        let lengths = [
-            plan.pelvis.len(),
-            plan.torso.len(),
-            plan.feet[0].len(),
-            plan.feet[1].len(),
-            plan.planted[0].len(),
-            plan.planted[1].len(),
-            plan.hold[0].len(),
-            plan.hold[1].len(),
-        ];
-        let short = lengths
-            .into_iter()
-            .chain(plan.secondary.iter().map(|s| s.1.len()))
-            .find(|&l| l != n);
-        match short {
-            None => Ok(()),
-            Some(l) => Err(RetargetError::BadOption {
-                name: "plan",
-                what: format!("{l} per-frame targets for {n} frames"),
-            }),
-        }
+        plan.check_lengths()
     }
 
     /// The free root joint (the floating base).

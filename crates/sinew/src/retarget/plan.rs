@@ -297,6 +297,33 @@ impl Plan {
         })
     }
 
+    /// Checks that every per-frame target has one entry per frame ([`RetargetError::BadOption`]
+    /// `plan` otherwise).
+    pub fn check_lengths(&self) -> Result<(), RetargetError> {
+        let n = self.n;
+        let lengths = [
+            self.pelvis.len(),
+            self.torso.len(),
+            self.feet[0].len(),
+            self.feet[1].len(),
+            self.planted[0].len(),
+            self.planted[1].len(),
+            self.hold[0].len(),
+            self.hold[1].len(),
+        ];
+        let short = lengths
+            .into_iter()
+            .chain(self.secondary.iter().map(|s| s.1.len()))
+            .find(|&l| l != n);
+        match short {
+            None => Ok(()),
+            Some(l) => Err(RetargetError::BadOption {
+                name: "plan",
+                what: format!("{l} per-frame targets for {n} frames"),
+            }),
+        }
+    }
+
     /// A point of the source's world on frame `f` (`p`, source units) where the plan puts it
     /// in the target's world: turned onto the target's up and forward, its floor moved to the
     /// ground, and scaled by the legs' factor about the world origin, as the pelvis and feet

@@ -352,26 +352,15 @@ impl<'t> FrameSolver<'t> {
     /// end.) Kept only when it makes the pelvis' largest catch-up smaller and lets no planted
     /// foot slide more than the first pass did, or than [`SLIDE_FREE`].
     fn settle(&mut self, plan: &Plan, frames: &mut [Vec<Real>]) -> Result<(), RetargetError> {
-        // No pop: the pelvis never catches up by more than the dead zone in one frame.
         let leg = plan.segments.1.leg;
-        if self.window_quality(plan, frames, 0, frames).1 <= super::settle::DEAD_ZONE.0 * leg {
+        let first = self.bodies(frames);
+        // No pop: the pelvis never catches up by more than the dead zone in one frame.
+        if quality(plan, &self.target.up, 0, &first).1 <= super::settle::DEAD_ZONE.0 * leg {
             return Ok(());
         }
-        let m = &self.target.model;
-        let pelvis = self.target.map.frame(KeyBody::Pelvis);
-        let achieved: Vec<Iso3> = frames
-            .iter()
-            .map(|q| {
-                fk_trusted(m, q, &mut self.ws);
-                self.ws.frame_pose_at(m, pelvis)
-            })
-            .collect();
-        let (targets, moved) = super::settle::settled_targets(
-            &plan.pelvis,
-            &achieved,
-            plan.segments.1.leg,
-            self.settle,
-        );
+        let achieved: Vec<Iso3> = first.iter().map(|b| b.0).collect();
+        let (targets, moved) =
+            super::settle::settled_targets(&plan.pelvis, &achieved, leg, self.settle);
         let Some(start) = moved.iter().position(|&x| x) else {
             return Ok(());
         };
@@ -390,9 +379,13 @@ impl<'t> FrameSolver<'t> {
             self.frame_at(&again, f, &mut q)?;
             window.push(q.clone());
         }
-        let (slide, catch_up) = self.window_quality(plan, frames, start, &window);
-        let (slide0, catch_up0) = self.window_quality(plan, frames, start, &frames[start..]);
-        if catch_up < catch_up0 && slide <= slide0.max(SLIDE_FREE * plan.segments.1.leg) {
+        // Both passes measured from the frame before the run (the first pass' own).
+        let from = start.saturating_sub(1);
+        let mut second = first[from..start].to_vec();
+        second.extend(self.bodies(&window));
+        let (slide, catch_up) = quality(plan, &self.target.up, from, &second);
+        let (slide0, catch_up0) = quality(plan, &self.target.up, from, &first[from..]);
+        if catch_up < catch_up0 && slide <= slide0.max(SLIDE_FREE * leg) {
             for (k, w) in window.iter().enumerate() {
                 frames[start + k].copy_from_slice(w);
             }
@@ -403,46 +396,20 @@ impl<'t> FrameSolver<'t> {
         Ok(())
     }
 
-    /// Over the frames `start..start + window.len()` taken from `window` (the frame before them
-    /// from `frames`): the largest horizontal slide of a planted foot from one frame to the next,
-    /// and the largest change of the pelvis' lag behind the plan's target (its catch-up).
-    fn window_quality(
-        &mut self,
-        plan: &Plan,
-        frames: &[Vec<Real>],
-        start: usize,
-        window: &[Vec<Real>],
-    ) -> (Real, Real) {
+    /// The pelvis pose and the ankles' positions of each configuration.
+    fn bodies(&mut self, frames: &[Vec<Real>]) -> Vec<(Iso3, [Vec3; 2])> {
         let m = &self.target.model;
         let map = &self.target.map;
-        let up = self.target.up;
-        let end = start + window.len();
-        let (lo, hi) = (start.saturating_sub(1), (end + 1).min(plan.n));
-        let mut last: Option<(Vec3, [Vec3; 2])> = None;
-        let (mut slide, mut catch_up): (Real, Real) = (0.0, 0.0);
-        for f in lo..hi {
-            let q = if (start..end).contains(&f) {
-                &window[f - start]
-            } else {
-                &frames[f]
-            };
-            fk_trusted(m, q, &mut self.ws);
-            let lag = self.ws.frame_position_at(m, map.frame(KeyBody::Pelvis))
-                - plan.pelvis[f].translation.vector;
-            let feet =
-                Side::BOTH.map(|s| self.ws.frame_position_at(m, map.frame(KeyBody::Ankle(s))));
-            if let Some((lag0, feet0)) = last {
-                catch_up = catch_up.max((lag - lag0).norm());
-                for s in 0..2 {
-                    if plan.planted[s][f] && plan.planted[s][f - 1] {
-                        let d = feet[s] - feet0[s];
-                        slide = slide.max((d - up * up.dot(&d)).norm());
-                    }
-                }
-            }
-            last = Some((lag, feet));
-        }
-        (slide, catch_up)
+        frames
+            .iter()
+            .map(|q| {
+                fk_trusted(m, q, &mut self.ws);
+                (
+                    self.ws.frame_pose_at(m, map.frame(KeyBody::Pelvis)),
+                    Side::BOTH.map(|s| self.ws.frame_position_at(m, map.frame(KeyBody::Ankle(s)))),
+                )
+            })
+            .collect()
     }
 
     /// The first frame's start: the rest pose with the root on the pelvis target.
@@ -472,7 +439,8 @@ impl<'t> FrameSolver<'t> {
                 frames: plan.n,
             });
         }
-        self.target.check_plan(plan)
+        // The target's map and rest pose were checked when the solver was built.
+        plan.check_lengths()
     }
 
     /// [`FrameSolver::start`] of a checked plan and configuration.
@@ -582,6 +550,25 @@ impl<'t> FrameSolver<'t> {
         }
         Ok(())
     }
+}
+
+/// Over consecutive frames `from..` of `plan` with their bodies ([`FrameSolver::bodies`]): the
+/// largest horizontal slide of a planted foot from one frame to the next (`up`: the target's
+/// up), and the largest change of the pelvis' lag behind the plan's target (its catch-up).
+fn quality(plan: &Plan, up: &Vec3, from: usize, bodies: &[(Iso3, [Vec3; 2])]) -> (Real, Real) {
+    let (mut slide, mut catch_up): (Real, Real) = (0.0, 0.0);
+    let lag = |k: usize| bodies[k].0.translation.vector - plan.pelvis[from + k].translation.vector;
+    for k in 1..bodies.len() {
+        let f = from + k;
+        catch_up = catch_up.max((lag(k) - lag(k - 1)).norm());
+        for s in 0..2 {
+            if plan.planted[s][f] && plan.planted[s][f - 1] {
+                let d = bodies[k].1[s] - bodies[k - 1].1[s];
+                slide = slide.max((d - up * up.dot(&d)).norm());
+            }
+        }
+    }
+    (slide, catch_up)
 }
 
 /// A planted foot's slide per frame that the second pass may cause where the first pass had
